@@ -1,0 +1,36 @@
+cmake_minimum_required(VERSION 3.25)
+project(egoexo VERSION 0.1.0 LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(EGOEXO_BUILD_TESTS "Build unit, integration tests and benchmarks" ON)
+option(EGOEXO_WERROR "Treat warnings as errors" OFF)
+
+add_compile_options(-Wall -Wextra)
+if(EGOEXO_WERROR)
+  add_compile_options(-Werror)
+endif()
+
+include(cmake/Dependencies.cmake)
+include(cmake/EgoexoHelpers.cmake)
+
+if(EGOEXO_BUILD_TESTS)
+  enable_testing()
+endif()
+
+add_subdirectory(common)
+add_subdirectory(proto)
+add_subdirectory(renderer)
+add_subdirectory(sim)
+add_subdirectory(slam)
+add_subdirectory(server)
+if(EGOEXO_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()

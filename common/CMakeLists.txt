@@ -1,0 +1,5 @@
+add_library(egoexo_common src/transform.cc src/camera.cc)
+target_include_directories(egoexo_common PUBLIC include)
+target_link_libraries(egoexo_common PUBLIC Eigen3::Eigen Threads::Threads)
+
+egoexo_test(common_test SOURCES tests/camera_test.cc tests/queue_test.cc LIBS egoexo_common)

@@ -1,0 +1,80 @@
+// JSON text messages of the WebSocket protocol (proto/README.md is the reference).
+//
+// Parsing never throws: every client message is validated field by field and a bad one comes
+// back as an Error whose `code` the server sends to the client in an `error` message.
+// Pure functions; any thread may call them.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <variant>
+
+#include "egoexo/common/error.h"
+#include "egoexo/proto/frame_header.h"
+
+namespace egoexo::proto {
+
+inline constexpr size_t kMaxTextMessageBytes = 64 * 1024;  // larger messages get `too_large`
+
+// Limits the server enforces on a view (sent to the client in `welcome.limits`).
+struct ViewLimits {
+  int max_width = 1920;   // pixels
+  int max_height = 1080;  // pixels
+  int max_fps = 60;       // frames per second per client
+};
+
+enum class Role { kPilot, kObserver, kTrainer };
+const char* RoleName(Role role);
+const char* ModeName(ViewMode mode);
+
+struct Hello {
+  Role role = Role::kObserver;
+  std::string name;                  // at most 64 bytes
+  std::optional<std::string> token;  // needed by pilot and trainer (issue 7)
+};
+
+// The camera a client asks for. Angles in degrees, distances in world metres, world z up.
+struct View {
+  uint32_t seq = 0;                 // client's counter, echoed in each frame's header
+  ViewMode mode = ViewMode::kOrbit;
+  double yaw_deg = 180.0;           // "yaw": eye direction from the target about world z
+  double pitch_deg = 20.0;          // "pitch": eye elevation above the target, [-89, 89]
+  double distance_m = 3.0;          // "distance": eye to target, [0.2, 500]
+  std::optional<std::array<double, 3>> target_world;  // "target"; absent: the ROV's position
+  double fov_deg = 60.0;            // "fov": vertical field of view, [10, 120]
+  int width = 640, height = 480;    // pixels, [16, limits]
+  int quality = 80;                 // JPEG quality, [1, 100]
+  int max_fps = 30;                 // frames per second this client wants, [1, limits]
+  std::optional<int> f;             // "f": frames back, eob mode (issue 5)
+  std::optional<std::string> follow_session;  // "session": follow mode (issue 7)
+};
+
+struct Ping {
+  std::optional<double> t;  // echoed in the pong, any number (client's clock)
+};
+
+using ClientMessage = std::variant<Hello, View, Ping>;
+
+// Parses one text message. `limits` bounds the view's size and rate.
+Expected<ClientMessage> ParseClientMessage(std::string_view text, const ViewLimits& limits);
+
+// Server -> client messages, serialized as compact JSON.
+std::string SerializeWelcome(uint64_t session_id, Role role, const ViewLimits& limits);
+std::string SerializeError(const Error& error);
+std::string SerializePong(std::optional<double> t, uint64_t server_time_ns);
+
+// The part of the scene a client needs to aim its camera (issue 7 extends it).
+struct SceneSummary {
+  uint64_t version = 0;
+  uint64_t capture_time_ns = 0;                // wall clock, Unix ns
+  std::array<double, 3> rov_position_world{};  // metres
+  std::array<double, 4> rov_orientation_world{0, 0, 0, 1};  // quaternion x, y, z, w (body->world)
+  double rov_heading_deg = 0;                  // body x about world z, from world x to world y
+  int clients = 0;
+};
+std::string SerializeScene(const SceneSummary& scene);
+
+}  // namespace egoexo::proto

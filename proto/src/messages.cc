@@ -1,0 +1,240 @@
+#include "egoexo/proto/messages.h"
+
+#include <cmath>
+#include <functional>
+#include <initializer_list>
+#include <nlohmann/json.hpp>
+
+namespace egoexo::proto {
+namespace {
+
+using nlohmann::json;
+
+Error BadField(const std::string& message) { return Error{"bad_field", message}; }
+
+// Field readers: each returns an error naming the field, or fills `out` (left alone if absent).
+std::optional<Error> ReadNumber(const json& msg, const char* key, double lo, double hi,
+                                double* out) {
+  const auto it = msg.find(key);
+  if (it == msg.end()) return std::nullopt;
+  if (!it->is_number()) return BadField(std::string("'") + key + "' must be a number");
+  const double v = it->get<double>();
+  if (!std::isfinite(v) || v < lo || v > hi) {
+    return BadField(std::string("'") + key + "' must be within [" + std::to_string(lo) + ", " +
+                    std::to_string(hi) + "], got " + it->dump());
+  }
+  *out = v;
+  return std::nullopt;
+}
+
+std::optional<Error> ReadInt(const json& msg, const char* key, int64_t lo, int64_t hi,
+                             int64_t* out) {
+  const auto it = msg.find(key);
+  if (it == msg.end()) return std::nullopt;
+  if (!it->is_number_integer() && !it->is_number_unsigned()) {
+    return BadField(std::string("'") + key + "' must be an integer");
+  }
+  // Unsigned values above int64 range would wrap; compare as double first.
+  if (it->get<double>() < static_cast<double>(lo) || it->get<double>() > static_cast<double>(hi)) {
+    return BadField(std::string("'") + key + "' must be within [" + std::to_string(lo) + ", " +
+                    std::to_string(hi) + "], got " + it->dump());
+  }
+  *out = it->get<int64_t>();
+  return std::nullopt;
+}
+
+std::optional<Error> ReadString(const json& msg, const char* key, size_t max_bytes,
+                                std::optional<std::string>* out) {
+  const auto it = msg.find(key);
+  if (it == msg.end()) return std::nullopt;
+  if (!it->is_string()) return BadField(std::string("'") + key + "' must be a string");
+  const auto& s = it->get_ref<const std::string&>();
+  if (s.size() > max_bytes) {
+    return BadField(std::string("'") + key + "' longer than " + std::to_string(max_bytes));
+  }
+  *out = s;
+  return std::nullopt;
+}
+
+std::optional<Error> RejectUnknownKeys(const json& msg, std::initializer_list<const char*> keys) {
+  for (const auto& [key, value] : msg.items()) {
+    bool known = false;
+    for (const char* k : keys) known = known || key == k;
+    if (!known) {
+      return BadField("unknown field '" + key.substr(0, 64) + "' in '" +
+                      msg["type"].get<std::string>() + "'");
+    }
+  }
+  return std::nullopt;
+}
+
+Expected<ClientMessage> ParseHello(const json& msg) {
+  if (auto e = RejectUnknownKeys(msg, {"type", "role", "name", "token"})) return *e;
+  Hello hello;
+  std::optional<std::string> role, name;
+  if (auto e = ReadString(msg, "role", 16, &role)) return *e;
+  if (auto e = ReadString(msg, "name", 64, &name)) return *e;
+  if (auto e = ReadString(msg, "token", 256, &hello.token)) return *e;
+  if (role) {
+    if (*role == "pilot") hello.role = Role::kPilot;
+    else if (*role == "observer") hello.role = Role::kObserver;
+    else if (*role == "trainer") hello.role = Role::kTrainer;
+    else return BadField("'role' must be pilot, observer or trainer");
+  }
+  hello.name = name.value_or("");
+  return ClientMessage{hello};
+}
+
+Expected<ClientMessage> ParseView(const json& msg, const ViewLimits& limits) {
+  if (auto e = RejectUnknownKeys(msg, {"type", "seq", "mode", "yaw", "pitch", "distance",
+                                       "target", "fov", "width", "height", "quality", "max_fps",
+                                       "f", "session"})) {
+    return *e;
+  }
+  View v;
+  std::optional<std::string> mode;
+  if (auto e = ReadString(msg, "mode", 16, &mode)) return *e;
+  if (!mode) return BadField("'view' needs a 'mode'");
+  if (*mode == "ego") v.mode = ViewMode::kEgo;
+  else if (*mode == "eob") v.mode = ViewMode::kEob;
+  else if (*mode == "orbit") v.mode = ViewMode::kOrbit;
+  else if (*mode == "follow") v.mode = ViewMode::kFollow;
+  else return BadField("'mode' must be ego, eob, orbit or follow");
+
+  int64_t seq = 0, width = v.width, height = v.height, quality = v.quality, max_fps = v.max_fps;
+  if (auto e = ReadInt(msg, "seq", 0, UINT32_MAX, &seq)) return *e;
+  if (auto e = ReadNumber(msg, "yaw", -1e6, 1e6, &v.yaw_deg)) return *e;
+  if (auto e = ReadNumber(msg, "pitch", -89.0, 89.0, &v.pitch_deg)) return *e;
+  if (auto e = ReadNumber(msg, "distance", 0.2, 500.0, &v.distance_m)) return *e;
+  if (auto e = ReadNumber(msg, "fov", 10.0, 120.0, &v.fov_deg)) return *e;
+  if (auto e = ReadInt(msg, "width", 16, limits.max_width, &width)) return *e;
+  if (auto e = ReadInt(msg, "height", 16, limits.max_height, &height)) return *e;
+  if (auto e = ReadInt(msg, "quality", 1, 100, &quality)) return *e;
+  if (auto e = ReadInt(msg, "max_fps", 1, limits.max_fps, &max_fps)) return *e;
+  v.seq = static_cast<uint32_t>(seq);
+  v.width = static_cast<int>(width);
+  v.height = static_cast<int>(height);
+  v.quality = static_cast<int>(quality);
+  v.max_fps = static_cast<int>(max_fps);
+  if (const auto it = msg.find("target"); it != msg.end() && !it->is_null()) {
+    if (!it->is_array() || it->size() != 3) {
+      return BadField("'target' must be null or an array of 3 numbers [x, y, z] in metres");
+    }
+    std::array<double, 3> t{};
+    for (int i = 0; i < 3; ++i) {
+      const json& c = (*it)[i];
+      if (!c.is_number() || !std::isfinite(c.get<double>()) || std::abs(c.get<double>()) > 1e5) {
+        return BadField("'target' must hold 3 finite numbers within ±100000 m");
+      }
+      t[i] = c.get<double>();
+    }
+    v.target_world = t;
+  }
+  int64_t f = 0;
+  if (msg.contains("f")) {
+    if (auto e = ReadInt(msg, "f", 0, 10000, &f)) return *e;
+    v.f = static_cast<int>(f);
+  }
+  if (auto e = ReadString(msg, "session", 32, &v.follow_session)) return *e;
+  return ClientMessage{v};
+}
+
+Expected<ClientMessage> ParsePing(const json& msg) {
+  if (auto e = RejectUnknownKeys(msg, {"type", "t"})) return *e;
+  Ping ping;
+  double t = 0;
+  if (msg.contains("t")) {
+    if (auto e = ReadNumber(msg, "t", -1e300, 1e300, &t)) return *e;
+    ping.t = t;
+  }
+  return ClientMessage{ping};
+}
+
+}  // namespace
+
+const char* RoleName(Role role) {
+  switch (role) {
+    case Role::kPilot: return "pilot";
+    case Role::kObserver: return "observer";
+    case Role::kTrainer: return "trainer";
+  }
+  return "observer";
+}
+
+const char* ModeName(ViewMode mode) {
+  switch (mode) {
+    case ViewMode::kEgo: return "ego";
+    case ViewMode::kEob: return "eob";
+    case ViewMode::kOrbit: return "orbit";
+    case ViewMode::kFollow: return "follow";
+  }
+  return "orbit";
+}
+
+Expected<ClientMessage> ParseClientMessage(std::string_view text, const ViewLimits& limits) {
+  if (text.size() > kMaxTextMessageBytes) {
+    return Error{"too_large", "message of " + std::to_string(text.size()) +
+                                  " bytes exceeds the limit of " +
+                                  std::to_string(kMaxTextMessageBytes)};
+  }
+  // Depth-limited parse: a callback rejects nesting deeper than 8, so a hostile "[[[[..." cannot
+  // exhaust the stack.
+  int depth_exceeded = 0;
+  json::parser_callback_t depth_guard = [&](int depth, json::parse_event_t, json&) {
+    if (depth > 8) depth_exceeded = 1;
+    return depth <= 8;
+  };
+  json msg = json::parse(text.begin(), text.end(), depth_guard, /*allow_exceptions=*/false);
+  if (depth_exceeded) return Error{"bad_json", "message nested deeper than 8 levels"};
+  if (msg.is_discarded()) return Error{"bad_json", "message is not valid JSON"};
+  if (!msg.is_object()) return Error{"bad_json", "message must be a JSON object"};
+  const auto type = msg.find("type");
+  if (type == msg.end() || !type->is_string()) {
+    return Error{"bad_type", "message needs a string 'type'"};
+  }
+  const auto& t = type->get_ref<const std::string&>();
+  if (t == "hello") return ParseHello(msg);
+  if (t == "view") return ParseView(msg, limits);
+  if (t == "ping") return ParsePing(msg);
+  return Error{"bad_type", "unknown message type '" + t.substr(0, 32) + "'"};
+}
+
+std::string SerializeWelcome(uint64_t session_id, Role role, const ViewLimits& limits) {
+  json j = {{"type", "welcome"},
+            {"session", std::to_string(session_id)},
+            {"role", RoleName(role)},
+            {"roles", {"pilot", "observer", "trainer"}},
+            {"modes", {"orbit"}},
+            {"limits",
+             {{"max_width", limits.max_width},
+              {"max_height", limits.max_height},
+              {"max_fps", limits.max_fps},
+              {"max_message_bytes", kMaxTextMessageBytes}}}};
+  return j.dump();
+}
+
+std::string SerializeError(const Error& error) {
+  // dump() with replacement: a message quoting client bytes may hold invalid UTF-8.
+  return json{{"type", "error"}, {"code", error.code}, {"message", error.message}}.dump(
+      -1, ' ', false, json::error_handler_t::replace);
+}
+
+std::string SerializePong(std::optional<double> t, uint64_t server_time_ns) {
+  json j = {{"type", "pong"}, {"server_time_ns", server_time_ns}};
+  if (t) j["t"] = *t;
+  return j.dump();
+}
+
+std::string SerializeScene(const SceneSummary& s) {
+  json j = {{"type", "scene"},
+            {"version", s.version},
+            {"capture_time_ns", s.capture_time_ns},
+            {"rov_pose",
+             {{"position", s.rov_position_world},
+              {"orientation_xyzw", s.rov_orientation_world},
+              {"heading_deg", s.rov_heading_deg}}},
+            {"clients", s.clients}};
+  return j.dump();
+}
+
+}  // namespace egoexo::proto

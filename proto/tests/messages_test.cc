@@ -1,0 +1,83 @@
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "egoexo/proto/messages.h"
+
+namespace egoexo::proto {
+namespace {
+
+const ViewLimits kLimits;
+
+Error ErrorOf(const std::string& text) {
+  const auto r = ParseClientMessage(text, kLimits);
+  EXPECT_FALSE(r.ok()) << text;
+  return r.ok() ? Error{} : r.error();
+}
+
+TEST(Messages, ParsesHello) {
+  const auto r = ParseClientMessage(R"({"type":"hello","role":"pilot","name":"ana"})", kLimits);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  const auto& hello = std::get<Hello>(r.value());
+  EXPECT_EQ(hello.role, Role::kPilot);
+  EXPECT_EQ(hello.name, "ana");
+}
+
+TEST(Messages, ParsesOrbitViewWithDefaults) {
+  const auto r = ParseClientMessage(
+      R"({"type":"view","seq":7,"mode":"orbit","yaw":45.5,"pitch":-10,"distance":4,
+          "target":[1,2,-3],"fov":50,"width":320,"height":240,"quality":70})",
+      kLimits);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  const auto& v = std::get<View>(r.value());
+  EXPECT_EQ(v.seq, 7u);
+  EXPECT_EQ(v.mode, ViewMode::kOrbit);
+  EXPECT_DOUBLE_EQ(v.yaw_deg, 45.5);
+  EXPECT_DOUBLE_EQ(v.pitch_deg, -10);
+  ASSERT_TRUE(v.target_world.has_value());
+  EXPECT_DOUBLE_EQ((*v.target_world)[2], -3);
+  EXPECT_EQ(v.width, 320);
+  EXPECT_EQ(v.max_fps, 30);  // default
+}
+
+TEST(Messages, RejectsMalformedInputWithCodes) {
+  EXPECT_EQ(ErrorOf("{not json").code, "bad_json");
+  EXPECT_EQ(ErrorOf("[1,2]").code, "bad_json");
+  EXPECT_EQ(ErrorOf(R"({"no":"type"})").code, "bad_type");
+  EXPECT_EQ(ErrorOf(R"({"type":"launch_torpedo"})").code, "bad_type");
+  EXPECT_EQ(ErrorOf(R"({"type":"view","mode":"orbit","width":100000})").code, "bad_field");
+  EXPECT_EQ(ErrorOf(R"({"type":"view","mode":"orbit","width":"640"})").code, "bad_field");
+  EXPECT_EQ(ErrorOf(R"({"type":"view","mode":"orbit","width":640.5})").code, "bad_field");
+  EXPECT_EQ(ErrorOf(R"({"type":"view","mode":"orbit","quality":0})").code, "bad_field");
+  EXPECT_EQ(ErrorOf(R"({"type":"view","mode":"orbit","seq":-1})").code, "bad_field");
+  EXPECT_EQ(ErrorOf(R"({"type":"view","mode":"orbit","target":[1,2]})").code, "bad_field");
+  EXPECT_EQ(ErrorOf(R"({"type":"view","mode":"sideways"})").code, "bad_field");
+  EXPECT_EQ(ErrorOf(R"({"type":"view"})").code, "bad_field");
+  EXPECT_EQ(ErrorOf(R"({"type":"view","mode":"orbit","pich":3})").code, "bad_field");
+  EXPECT_EQ(ErrorOf(R"({"type":"hello","role":"admiral"})").code, "bad_field");
+  EXPECT_EQ(ErrorOf(R"({"type":"hello","name":")" + std::string(65, 'x') + "\"}").code,
+            "bad_field");
+}
+
+TEST(Messages, RejectsOversizedAndDeeplyNestedMessages) {
+  EXPECT_EQ(ErrorOf(std::string(kMaxTextMessageBytes + 1, ' ')).code, "too_large");
+  EXPECT_EQ(ErrorOf(std::string(20000, '[') + std::string(20000, ']')).code, "bad_json");
+}
+
+TEST(Messages, ErrorsSerializeEvenWithInvalidUtf8) {
+  const std::string text = SerializeError(Error{"bad_type", "unknown type '\xff\xfe'"});
+  const auto j = nlohmann::json::parse(text);
+  EXPECT_EQ(j["type"], "error");
+  EXPECT_EQ(j["code"], "bad_type");
+}
+
+TEST(Messages, WelcomeCarriesSessionAndLimits) {
+  const auto j = nlohmann::json::parse(SerializeWelcome(12, Role::kObserver, kLimits));
+  EXPECT_EQ(j["type"], "welcome");
+  EXPECT_EQ(j["session"], "12");
+  EXPECT_EQ(j["limits"]["max_width"], kLimits.max_width);
+}
+
+}  // namespace
+}  // namespace egoexo::proto

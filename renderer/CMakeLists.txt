@@ -1,0 +1,5 @@
+add_library(egoexo_renderer src/mesh.cc src/embree_renderer.cc src/procedural_rov.cc)
+target_include_directories(egoexo_renderer PUBLIC include)
+target_link_libraries(egoexo_renderer PUBLIC egoexo_common PRIVATE embree TBB::tbb)
+
+egoexo_test(renderer_test SOURCES tests/renderer_test.cc LIBS egoexo_renderer)

@@ -1,0 +1,267 @@
+// Embree 3 backend: one Embree scene per mesh, instanced into a top-level scene so that moving a
+// mesh (the ROV) is a transform update, not a BVH rebuild. Rays are traced in 4x4 packets
+// (rtcIntersect16: 3-5x faster than rtcIntersect1 here, DESIGN.md "What this machine can do").
+#include <embree3/rtcore.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "egoexo/common/error.h"
+#include "egoexo/renderer/renderer.h"
+
+namespace egoexo {
+
+void RendererOptions::Check() const {
+  if (num_threads < 0 || num_threads > 256) {
+    throw InputError("renderer threads must be within [0, 256] (0 = all), got " +
+                     std::to_string(num_threads));
+  }
+  if (tile_px < 4 || tile_px % 4 != 0 || tile_px > 256) {
+    throw InputError("renderer tile size must be a multiple of 4 within [4, 256], got " +
+                     std::to_string(tile_px));
+  }
+}
+
+namespace {
+
+constexpr int kPacket = 4;  // 4x4 = 16 rays per rtcIntersect16
+
+struct Instance {
+  std::shared_ptr<const Mesh> mesh;
+  RTCScene scene = nullptr;                 // the mesh's own BVH
+  unsigned geom_id = RTC_INVALID_GEOMETRY_ID;  // its instance in the top-level scene
+  Eigen::Matrix3f R_world_mesh = Eigen::Matrix3f::Identity();  // rotates normals to world
+  std::vector<Eigen::Vector3f> face_normals;  // mesh frame, used when the mesh has no normals
+};
+
+inline float Clamp01(float x) { return std::min(1.0f, std::max(0.0f, x)); }
+
+Eigen::Vector3f SampleBilinear(const Texture& tex, float u, float v) {
+  // Clamp to the edge; texel centres at (i + 0.5) / size.
+  const float x = Clamp01(u) * tex.width - 0.5f, y = Clamp01(v) * tex.height - 0.5f;
+  const int x0 = std::clamp(static_cast<int>(std::floor(x)), 0, tex.width - 1);
+  const int y0 = std::clamp(static_cast<int>(std::floor(y)), 0, tex.height - 1);
+  const int x1 = std::min(x0 + 1, tex.width - 1), y1 = std::min(y0 + 1, tex.height - 1);
+  const float fx = Clamp01(x - x0), fy = Clamp01(y - y0);
+  auto texel = [&](int xi, int yi) {
+    const uint8_t* p = &tex.rgb[(static_cast<size_t>(yi) * tex.width + xi) * 3];
+    return Eigen::Vector3f(p[0], p[1], p[2]);
+  };
+  const Eigen::Vector3f c = (1 - fy) * ((1 - fx) * texel(x0, y0) + fx * texel(x1, y0)) +
+                            fy * ((1 - fx) * texel(x0, y1) + fx * texel(x1, y1));
+  return c * (1.0f / 255.0f);
+}
+
+class EmbreeRenderer final : public Renderer {
+ public:
+  explicit EmbreeRenderer(const RendererOptions& options)
+      : options_(options),
+        arena_(options.num_threads > 0 ? options.num_threads : tbb::task_arena::automatic) {
+    options_.Check();
+    device_ = rtcNewDevice(nullptr);
+    if (!device_) {
+      throw InputError("Embree could not start (rtcNewDevice failed, error " +
+                       std::to_string(rtcGetDeviceError(nullptr)) + ")");
+    }
+    top_ = rtcNewScene(device_);
+    rtcSetSceneFlags(top_, RTC_SCENE_FLAG_DYNAMIC);
+    rtcSetSceneBuildQuality(top_, RTC_BUILD_QUALITY_LOW);
+  }
+
+  ~EmbreeRenderer() override {
+    for (auto& inst : instances_) rtcReleaseScene(inst.scene);
+    rtcReleaseScene(top_);
+    rtcReleaseDevice(device_);
+  }
+
+  int AddMesh(std::shared_ptr<const Mesh> mesh, const Isometry3& T_world_mesh) override {
+    EGOEXO_CHECK(mesh != nullptr);
+    Instance inst;
+    inst.mesh = mesh;
+    inst.scene = rtcNewScene(device_);
+    RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
+    auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
+        geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float),
+        mesh->positions.size()));
+    for (size_t i = 0; i < mesh->positions.size(); ++i) {
+      for (int k = 0; k < 3; ++k) vertices[3 * i + k] = mesh->positions[i][k];
+    }
+    auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
+        mesh->triangles.size()));
+    for (size_t i = 0; i < mesh->triangles.size(); ++i) {
+      for (int k = 0; k < 3; ++k) {
+        const int vi = mesh->triangles[i][k];
+        EGOEXO_CHECK(vi >= 0 && static_cast<size_t>(vi) < mesh->positions.size());
+        indices[3 * i + k] = static_cast<unsigned>(vi);
+      }
+    }
+    rtcCommitGeometry(geom);
+    rtcAttachGeometry(inst.scene, geom);
+    rtcReleaseGeometry(geom);
+    rtcCommitScene(inst.scene);
+
+    if (mesh->normals.size() != mesh->positions.size()) {
+      inst.face_normals.reserve(mesh->triangles.size());
+      for (const auto& t : mesh->triangles) {
+        inst.face_normals.push_back((mesh->positions[t[1]] - mesh->positions[t[0]])
+                                        .cross(mesh->positions[t[2]] - mesh->positions[t[0]])
+                                        .normalized());
+      }
+    }
+    RTCGeometry instance = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_INSTANCE);
+    rtcSetGeometryInstancedScene(instance, inst.scene);
+    inst.geom_id = rtcAttachGeometry(top_, instance);
+    rtcReleaseGeometry(instance);
+    const int handle = static_cast<int>(instances_.size());
+    if (geom_to_instance_.size() <= inst.geom_id) geom_to_instance_.resize(inst.geom_id + 1, -1);
+    geom_to_instance_[inst.geom_id] = handle;
+    instances_.push_back(std::move(inst));
+    SetMeshPose(handle, T_world_mesh);
+    return handle;
+  }
+
+  void SetMeshPose(int handle, const Isometry3& T_world_mesh) override {
+    EGOEXO_CHECK(handle >= 0 && static_cast<size_t>(handle) < instances_.size());
+    Instance& inst = instances_[handle];
+    const Eigen::Matrix<float, 3, 4> m = T_world_mesh.matrix().topRows<3>().cast<float>();
+    RTCGeometry geom = rtcGetGeometry(top_, inst.geom_id);
+    rtcSetGeometryTransform(geom, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, m.data());
+    rtcCommitGeometry(geom);
+    inst.R_world_mesh = m.leftCols<3>();
+    dirty_ = true;
+  }
+
+  void SetShading(const Shading& shading) override { shading_ = shading; }
+
+  std::string name() const override { return "embree"; }
+
+  void Render(const RenderCamera& camera, ImageRgb8* out) override {
+    if (dirty_) {
+      rtcCommitScene(top_);
+      dirty_ = false;
+    }
+    const PinholeIntrinsics& K = camera.K;
+    out->Resize(K.width, K.height);
+    const int tile = options_.tile_px;
+    const int tiles_x = (K.width + tile - 1) / tile, tiles_y = (K.height + tile - 1) / tile;
+    arena_.execute([&] {
+      tbb::parallel_for(tbb::blocked_range<int>(0, tiles_x * tiles_y),
+                        [&](const tbb::blocked_range<int>& range) {
+                          for (int t = range.begin(); t != range.end(); ++t) {
+                            RenderTile(camera, (t % tiles_x) * tile, (t / tiles_x) * tile, out);
+                          }
+                        });
+    });
+  }
+
+ private:
+  void RenderTile(const RenderCamera& camera, int x0, int y0, ImageRgb8* out) const {
+    const PinholeIntrinsics& K = camera.K;
+    const Eigen::Matrix3f R = camera.T_world_cam.linear().cast<float>();
+    const Eigen::Vector3f origin = camera.T_world_cam.translation().cast<float>();
+    const int x_end = std::min(x0 + options_.tile_px, K.width);
+    const int y_end = std::min(y0 + options_.tile_px, K.height);
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    alignas(64) RTCRayHit16 packet;
+    alignas(64) int valid[16];
+    for (int py = y0; py < y_end; py += kPacket) {
+      for (int px = x0; px < x_end; px += kPacket) {
+        for (int i = 0; i < 16; ++i) {
+          const int x = px + i % kPacket, y = py + i / kPacket;
+          valid[i] = (x < x_end && y < y_end) ? -1 : 0;
+          const Eigen::Vector3f dir_world =
+              (R * K.Unproject({x, y}).cast<float>()).normalized();
+          packet.ray.org_x[i] = origin.x();
+          packet.ray.org_y[i] = origin.y();
+          packet.ray.org_z[i] = origin.z();
+          packet.ray.dir_x[i] = dir_world.x();
+          packet.ray.dir_y[i] = dir_world.y();
+          packet.ray.dir_z[i] = dir_world.z();
+          packet.ray.tnear[i] = 0.0f;
+          packet.ray.tfar[i] = std::numeric_limits<float>::infinity();
+          packet.ray.time[i] = 0.0f;
+          packet.ray.mask[i] = 0xFFFFFFFFu;
+          packet.ray.id[i] = static_cast<unsigned>(i);
+          packet.ray.flags[i] = 0;
+          packet.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+          packet.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+        }
+        rtcIntersect16(valid, top_, &context, &packet);
+        for (int i = 0; i < 16; ++i) {
+          if (!valid[i]) continue;
+          const Eigen::Vector3f dir(packet.ray.dir_x[i], packet.ray.dir_y[i], packet.ray.dir_z[i]);
+          const Eigen::Vector3f c = Shade(packet, i, dir);
+          uint8_t* p = out->Pixel(px + i % kPacket, py + i / kPacket);
+          for (int k = 0; k < 3; ++k) p[k] = static_cast<uint8_t>(Clamp01(c[k]) * 255.0f + 0.5f);
+        }
+      }
+    }
+  }
+
+  Eigen::Vector3f Background(const Eigen::Vector3f& dir_world) const {
+    // Brighter toward the surface, darker toward the depths.
+    return shading_.water_rgb * (0.75f + 0.35f * dir_world.z());
+  }
+
+  Eigen::Vector3f Shade(const RTCRayHit16& packet, int i, const Eigen::Vector3f& dir) const {
+    const unsigned inst_geom = packet.hit.instID[0][i];
+    if (packet.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID || inst_geom >= geom_to_instance_.size()) {
+      return Background(dir);
+    }
+    const Instance& inst = instances_[geom_to_instance_[inst_geom]];
+    const Mesh& mesh = *inst.mesh;
+    const unsigned prim = packet.hit.primID[i];
+    const float u = packet.hit.u[i], v = packet.hit.v[i], w = 1.0f - u - v;
+    const Eigen::Vector3i& tri = mesh.triangles[prim];
+    const Material& mat = mesh.materials[mesh.material_ids.empty() ? 0 : mesh.material_ids[prim]];
+
+    Eigen::Vector3f albedo = mat.albedo;
+    if (mat.textured && mesh.texture && !mesh.uvs.empty()) {
+      const Eigen::Vector2f uv = w * mesh.uvs[tri[0]] + u * mesh.uvs[tri[1]] + v * mesh.uvs[tri[2]];
+      albedo = albedo.cwiseProduct(SampleBilinear(*mesh.texture, uv.x(), uv.y()));
+    }
+    Eigen::Vector3f color;
+    if (mat.emission > 0) {
+      color = albedo * mat.emission;
+    } else {
+      Eigen::Vector3f n_mesh = inst.face_normals.empty()
+                                   ? Eigen::Vector3f(w * mesh.normals[tri[0]] +
+                                                     u * mesh.normals[tri[1]] +
+                                                     v * mesh.normals[tri[2]])
+                                   : inst.face_normals[prim];
+      Eigen::Vector3f n = (inst.R_world_mesh * n_mesh).normalized();
+      if (n.dot(dir) > 0) n = -n;  // two-sided: winding never matters
+      const float lambert = std::max(0.0f, n.dot(shading_.light_dir_world.normalized()));
+      // A little headlight so that faces turned from the light keep their shape.
+      const float head = 0.15f * std::max(0.0f, -n.dot(dir));
+      color = albedo * (shading_.ambient + shading_.diffuse * lambert + head);
+    }
+    const float transmission = std::exp(-shading_.beta_per_m * packet.ray.tfar[i]);
+    return transmission * color + (1.0f - transmission) * Background(dir);
+  }
+
+  RendererOptions options_;
+  tbb::task_arena arena_;
+  RTCDevice device_ = nullptr;
+  RTCScene top_ = nullptr;
+  std::vector<Instance> instances_;
+  std::vector<int> geom_to_instance_;
+  Shading shading_;
+  bool dirty_ = true;
+};
+
+}  // namespace
+
+std::unique_ptr<Renderer> CreateEmbreeRenderer(const RendererOptions& options) {
+  return std::make_unique<EmbreeRenderer>(options);
+}
+
+}  // namespace egoexo

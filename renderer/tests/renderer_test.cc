@@ -1,0 +1,110 @@
+#include <gtest/gtest.h>
+
+#include "egoexo/common/error.h"
+#include "egoexo/renderer/procedural_rov.h"
+#include "egoexo/renderer/renderer.h"
+
+namespace egoexo {
+namespace {
+
+Isometry3 At(const Eigen::Vector3d& t) {
+  Isometry3 T = Isometry3::Identity();
+  T.translation() = t;
+  return T;
+}
+
+RenderCamera CameraLookingAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
+  RenderCamera cam;
+  cam.T_world_cam = LookAt(eye, target, Eigen::Vector3d::UnitZ());
+  cam.K = PinholeIntrinsics::FromVerticalFov(50, 320, 240);
+  return cam;
+}
+
+// Centroid of the pixels that differ from the background colour.
+Eigen::Vector2d Centroid(const ImageRgb8& img, const ImageRgb8& background) {
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  int count = 0;
+  for (int y = 0; y < img.height; ++y) {
+    for (int x = 0; x < img.width; ++x) {
+      int diff = 0;
+      for (int k = 0; k < 3; ++k) diff += std::abs(img.Pixel(x, y)[k] - background.Pixel(x, y)[k]);
+      if (diff > 30) {
+        sum += Eigen::Vector2d(x, y);
+        ++count;
+      }
+    }
+  }
+  EXPECT_GT(count, 0);
+  return sum / std::max(count, 1);
+}
+
+TEST(EmbreeRenderer, SphereAppearsWhereThePinholeModelProjectsIt) {
+  auto renderer = CreateEmbreeRenderer({});
+  const Eigen::Vector3d centre_world(2.0, 0.7, -0.4);
+  const RenderCamera cam = CameraLookingAt({-3, -1, 1.5}, {0, 0, 0});
+  ImageRgb8 empty, with_sphere;
+  renderer->Render(cam, &empty);
+  Material white;
+  white.albedo = {1, 1, 1};
+  white.emission = 1.0f;  // flat colour: the silhouette is symmetric, so its centroid is exact
+  renderer->AddMesh(std::make_shared<const Mesh>(MakeSphere(0.15f, 64, white)), At(centre_world));
+  renderer->Render(cam, &with_sphere);
+  const Eigen::Vector2d expected = cam.K.Project(cam.T_world_cam.inverse() * centre_world);
+  // A sphere's image is an ellipse whose centre lies slightly off the projected centre; at this
+  // size and distance the offset is far below a pixel.
+  EXPECT_NEAR((Centroid(with_sphere, empty) - expected).norm(), 0.0, 0.5);
+}
+
+TEST(EmbreeRenderer, MovingAMeshMovesItsImage) {
+  auto renderer = CreateEmbreeRenderer({});
+  const RenderCamera cam = CameraLookingAt({0, -4, 0}, {0, 0, 0});
+  ImageRgb8 empty, a, b;
+  renderer->Render(cam, &empty);
+  const int h = renderer->AddMesh(std::make_shared<const Mesh>(MakeBox({0.3f, 0.3f, 0.3f}, {})),
+                                  At({-0.5, 0, 0}));
+  renderer->Render(cam, &a);
+  renderer->SetMeshPose(h, At({0.5, 0, 0}));
+  renderer->Render(cam, &b);
+  // World +x is image right for a camera looking along +y with z up.
+  EXPECT_LT(Centroid(a, empty).x(), cam.K.cx - 10);
+  EXPECT_GT(Centroid(b, empty).x(), cam.K.cx + 10);
+}
+
+TEST(EmbreeRenderer, OneAndTwoThreadsGiveIdenticalImages) {
+  RendererOptions one, two;
+  one.num_threads = 1;
+  two.num_threads = 2;
+  const RenderCamera cam = CameraLookingAt({1.5, -1.2, 0.8}, {0, 0, 0});
+  ImageRgb8 a, b;
+  for (auto* opts : {&one, &two}) {
+    auto renderer = CreateEmbreeRenderer(*opts);
+    renderer->AddMesh(MakeProceduralRov().mesh, Isometry3::Identity());
+    renderer->Render(cam, opts == &one ? &a : &b);
+  }
+  EXPECT_EQ(a.rgb, b.rgb);
+}
+
+TEST(EmbreeRenderer, RejectsBadOptions) {
+  RendererOptions bad;
+  bad.tile_px = 6;
+  EXPECT_THROW(CreateEmbreeRenderer(bad), InputError);
+}
+
+TEST(ProceduralRov, HasBlueRov2Dimensions) {
+  const RovModel rov = MakeProceduralRov();
+  Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e9f), hi = -lo;
+  for (const auto& p : rov.mesh->positions) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const Eigen::Vector3f size = hi - lo;
+  EXPECT_NEAR(size.x(), 0.46, 0.03);  // BlueROV2: 457 x 338 x 254 mm
+  EXPECT_NEAR(size.y(), 0.34, 0.03);
+  EXPECT_NEAR(size.z(), 0.25, 0.04);
+  // The camera looks forward (body x) with image down = body -z.
+  EXPECT_NEAR((rov.T_body_cam.linear() * Eigen::Vector3d::UnitZ() - Eigen::Vector3d::UnitX()).norm(), 0, 1e-12);
+  EXPECT_NEAR((rov.T_body_cam.linear() * Eigen::Vector3d::UnitY() + Eigen::Vector3d::UnitZ()).norm(), 0, 1e-12);
+}
+
+}  // namespace
+}  // namespace egoexo

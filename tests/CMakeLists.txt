@@ -1,0 +1,1 @@
+# integration, e2e and benchmarks
