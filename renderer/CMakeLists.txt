@@ -1,5 +1,5 @@
-add_library(egoexo_renderer src/mesh.cc src/embree_renderer.cc src/procedural_rov.cc)
+add_library(egoexo_renderer src/mesh.cc src/embree_renderer.cc src/procedural_rov.cc src/jpeg.cc)
 target_include_directories(egoexo_renderer PUBLIC include)
-target_link_libraries(egoexo_renderer PUBLIC egoexo_common PRIVATE embree TBB::tbb)
+target_link_libraries(egoexo_renderer PUBLIC egoexo_common PRIVATE embree TBB::tbb PkgConfig::TURBOJPEG)
 
 egoexo_test(renderer_test SOURCES tests/renderer_test.cc LIBS egoexo_renderer)

@@ -1,1 +1,14 @@
+add_library(egoexo_server_lib STATIC
+  src/session_table.cc src/demo_dive.cc src/render_service.cc src/ws_server.cc src/options.cc
+  src/server.cc)
+target_include_directories(egoexo_server_lib PUBLIC src)
+target_compile_definitions(egoexo_server_lib PRIVATE EGOEXO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(egoexo_server_lib
+  PUBLIC egoexo_proto egoexo_renderer egoexo_sim
+  PRIVATE PkgConfig::LWS nlohmann_json::nlohmann_json)
 
+add_executable(egoexo-server src/main.cc)
+target_link_libraries(egoexo-server PRIVATE egoexo_server_lib)
+
+egoexo_test(server_test SOURCES tests/session_table_test.cc tests/options_test.cc
+            LIBS egoexo_server_lib)

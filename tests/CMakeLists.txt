@@ -1,1 +1,16 @@
-# integration, e2e and benchmarks
+# Integration and end-to-end tests (Node: a real WebSocket client, a real browser) and benchmarks.
+add_executable(bench_render bench/bench_render.cc)
+target_link_libraries(bench_render PRIVATE egoexo_renderer egoexo_sim benchmark::benchmark)
+
+find_program(NODE_EXECUTABLE node REQUIRED)
+# Each Node test file is one ctest test; they start their own egoexo-server on a free port.
+foreach(name integration/server e2e/page)
+  string(REPLACE "/" "_" test_name "${name}")
+  add_test(NAME node_${test_name}
+           COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/${name}.test.mjs)
+  set_tests_properties(node_${test_name} PROPERTIES
+    ENVIRONMENT "EGOEXO_SERVER=$<TARGET_FILE:egoexo-server>;EGOEXO_TEST_OUTPUT=${CMAKE_BINARY_DIR}/test-output"
+    TIMEOUT 300)
+endforeach()
+# A smoke run of the benchmark so that it cannot rot (times are not asserted).
+add_test(NAME bench_render_smoke COMMAND bench_render --benchmark_filter=BM_Render/w:640/h:480/threads:1 --benchmark_min_time=0.01)

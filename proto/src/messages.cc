@@ -88,7 +88,7 @@ Expected<ClientMessage> ParseHello(const json& msg) {
 Expected<ClientMessage> ParseView(const json& msg, const ViewLimits& limits) {
   if (auto e = RejectUnknownKeys(msg, {"type", "seq", "mode", "yaw", "pitch", "distance",
                                        "target", "fov", "width", "height", "quality", "max_fps",
-                                       "f", "session"})) {
+                                       "f", "session", "rov"})) {
     return *e;
   }
   View v;
@@ -129,6 +129,10 @@ Expected<ClientMessage> ParseView(const json& msg, const ViewLimits& limits) {
       t[i] = c.get<double>();
     }
     v.target_world = t;
+  }
+  if (const auto it = msg.find("rov"); it != msg.end()) {
+    if (!it->is_boolean()) return BadField("'rov' must be true or false");
+    v.show_rov = it->get<bool>();
   }
   int64_t f = 0;
   if (msg.contains("f")) {

@@ -32,12 +32,54 @@ namespace {
 
 constexpr int kPacket = 4;  // 4x4 = 16 rays per rtcIntersect16
 
+// Box-filtered mip levels of a texture; level 0 is the texture itself.
+struct MipChain {
+  std::vector<Texture> levels;
+  float texel_m = 0;  // world size of a level-0 texel on the mesh (mean over triangles), metres
+};
+
+MipChain BuildMips(const Mesh& mesh) {
+  MipChain chain;
+  chain.levels.push_back(*mesh.texture);
+  while (chain.levels.back().width > 1 && chain.levels.back().height > 1) {
+    const Texture& src = chain.levels.back();
+    Texture dst;
+    dst.width = src.width / 2;
+    dst.height = src.height / 2;
+    dst.rgb.resize(static_cast<size_t>(dst.width) * dst.height * 3);
+    for (int y = 0; y < dst.height; ++y) {
+      for (int x = 0; x < dst.width; ++x) {
+        for (int k = 0; k < 3; ++k) {
+          auto at = [&](int xx, int yy) { return src.rgb[(static_cast<size_t>(yy) * src.width + xx) * 3 + k]; };
+          dst.rgb[(static_cast<size_t>(y) * dst.width + x) * 3 + k] = static_cast<uint8_t>(
+              (at(2 * x, 2 * y) + at(2 * x + 1, 2 * y) + at(2 * x, 2 * y + 1) + at(2 * x + 1, 2 * y + 1) + 2) / 4);
+        }
+      }
+    }
+    chain.levels.push_back(std::move(dst));
+  }
+  // World metres per texel: ratio of edge lengths in space and in texels, over a sample of edges.
+  double world = 0, texels = 0;
+  const size_t step = std::max<size_t>(1, mesh.triangles.size() / 1000);
+  for (size_t t = 0; t < mesh.triangles.size(); t += step) {
+    const auto& tri = mesh.triangles[t];
+    world += (mesh.positions[tri[1]] - mesh.positions[tri[0]]).norm();
+    texels += (mesh.uvs[tri[1]] - mesh.uvs[tri[0]])
+                  .cwiseProduct(Eigen::Vector2f(mesh.texture->width, mesh.texture->height))
+                  .norm();
+  }
+  chain.texel_m = texels > 0 ? static_cast<float>(world / texels) : 0.0f;
+  return chain;
+}
+
 struct Instance {
   std::shared_ptr<const Mesh> mesh;
+  std::shared_ptr<const MipChain> mips;  // textured meshes only
   RTCScene scene = nullptr;                 // the mesh's own BVH
   unsigned geom_id = RTC_INVALID_GEOMETRY_ID;  // its instance in the top-level scene
   Eigen::Matrix3f R_world_mesh = Eigen::Matrix3f::Identity();  // rotates normals to world
   std::vector<Eigen::Vector3f> face_normals;  // mesh frame, used when the mesh has no normals
+  bool visible = true;
 };
 
 inline float Clamp01(float x) { return std::min(1.0f, std::max(0.0f, x)); }
@@ -107,6 +149,9 @@ class EmbreeRenderer final : public Renderer {
     rtcReleaseGeometry(geom);
     rtcCommitScene(inst.scene);
 
+    if (mesh->texture && mesh->uvs.size() == mesh->positions.size() && !mesh->triangles.empty()) {
+      inst.mips = std::make_shared<const MipChain>(BuildMips(*mesh));
+    }
     if (mesh->normals.size() != mesh->positions.size()) {
       inst.face_normals.reserve(mesh->triangles.size());
       for (const auto& t : mesh->triangles) {
@@ -138,6 +183,17 @@ class EmbreeRenderer final : public Renderer {
     dirty_ = true;
   }
 
+  void SetMeshVisible(int handle, bool visible) override {
+    EGOEXO_CHECK(handle >= 0 && static_cast<size_t>(handle) < instances_.size());
+    Instance& inst = instances_[handle];
+    if (inst.visible == visible) return;
+    RTCGeometry geom = rtcGetGeometry(top_, inst.geom_id);
+    if (visible) rtcEnableGeometry(geom);
+    else rtcDisableGeometry(geom);
+    inst.visible = visible;
+    dirty_ = true;
+  }
+
   void SetShading(const Shading& shading) override { shading_ = shading; }
 
   std::string name() const override { return "embree"; }
@@ -149,6 +205,15 @@ class EmbreeRenderer final : public Renderer {
     }
     const PinholeIntrinsics& K = camera.K;
     out->Resize(K.width, K.height);
+    light_dir_ = shading_.light_dir_world.normalized();
+    // A pixel at distance d covers d / f metres (facing the camera): the mip footprint.
+    metres_per_pixel_per_m_ = static_cast<float>(1.0 / std::max(K.fx, K.fy));
+    // Ray through pixel (x, y): R * ((x - cx) / fx, (y - cy) / fy, 1), linear in x and y.
+    const Eigen::Matrix3f R = camera.T_world_cam.linear().cast<float>();
+    ray_dir_dx_ = R.col(0) * static_cast<float>(1.0 / K.fx);
+    ray_dir_dy_ = R.col(1) * static_cast<float>(1.0 / K.fy);
+    ray_dir_origin_ = R.col(2) - static_cast<float>(K.cx) * ray_dir_dx_ -
+                      static_cast<float>(K.cy) * ray_dir_dy_;
     const int tile = options_.tile_px;
     const int tiles_x = (K.width + tile - 1) / tile, tiles_y = (K.height + tile - 1) / tile;
     arena_.execute([&] {
@@ -164,7 +229,6 @@ class EmbreeRenderer final : public Renderer {
  private:
   void RenderTile(const RenderCamera& camera, int x0, int y0, ImageRgb8* out) const {
     const PinholeIntrinsics& K = camera.K;
-    const Eigen::Matrix3f R = camera.T_world_cam.linear().cast<float>();
     const Eigen::Vector3f origin = camera.T_world_cam.translation().cast<float>();
     const int x_end = std::min(x0 + options_.tile_px, K.width);
     const int y_end = std::min(y0 + options_.tile_px, K.height);
@@ -177,8 +241,9 @@ class EmbreeRenderer final : public Renderer {
         for (int i = 0; i < 16; ++i) {
           const int x = px + i % kPacket, y = py + i / kPacket;
           valid[i] = (x < x_end && y < y_end) ? -1 : 0;
-          const Eigen::Vector3f dir_world =
-              (R * K.Unproject({x, y}).cast<float>()).normalized();
+          // Unnormalised direction R * K^-1 [x, y, 1]: Embree needs no unit vectors, and t then
+          // measures depth along the optical axis (z_cam), not distance.
+          const Eigen::Vector3f dir_world = ray_dir_origin_ + x * ray_dir_dx_ + y * ray_dir_dy_;
           packet.ray.org_x[i] = origin.x();
           packet.ray.org_y[i] = origin.y();
           packet.ray.org_z[i] = origin.z();
@@ -198,7 +263,8 @@ class EmbreeRenderer final : public Renderer {
         for (int i = 0; i < 16; ++i) {
           if (!valid[i]) continue;
           const Eigen::Vector3f dir(packet.ray.dir_x[i], packet.ray.dir_y[i], packet.ray.dir_z[i]);
-          const Eigen::Vector3f c = Shade(packet, i, dir);
+          const float inv_len = 1.0f / dir.norm();
+          const Eigen::Vector3f c = Shade(packet, i, dir * inv_len, packet.ray.tfar[i] / inv_len);
           uint8_t* p = out->Pixel(px + i % kPacket, py + i / kPacket);
           for (int k = 0; k < 3; ++k) p[k] = static_cast<uint8_t>(Clamp01(c[k]) * 255.0f + 0.5f);
         }
@@ -211,7 +277,9 @@ class EmbreeRenderer final : public Renderer {
     return shading_.water_rgb * (0.75f + 0.35f * dir_world.z());
   }
 
-  Eigen::Vector3f Shade(const RTCRayHit16& packet, int i, const Eigen::Vector3f& dir) const {
+  // `dir` is the unit ray direction, `distance_m` the distance to the hit (inf on a miss).
+  Eigen::Vector3f Shade(const RTCRayHit16& packet, int i, const Eigen::Vector3f& dir,
+                        float distance_m) const {
     const unsigned inst_geom = packet.hit.instID[0][i];
     if (packet.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID || inst_geom >= geom_to_instance_.size()) {
       return Background(dir);
@@ -224,9 +292,14 @@ class EmbreeRenderer final : public Renderer {
     const Material& mat = mesh.materials[mesh.material_ids.empty() ? 0 : mesh.material_ids[prim]];
 
     Eigen::Vector3f albedo = mat.albedo;
-    if (mat.textured && mesh.texture && !mesh.uvs.empty()) {
+    if (mat.textured && inst.mips) {
       const Eigen::Vector2f uv = w * mesh.uvs[tri[0]] + u * mesh.uvs[tri[1]] + v * mesh.uvs[tri[2]];
-      albedo = albedo.cwiseProduct(SampleBilinear(*mesh.texture, uv.x(), uv.y()));
+      // Mip level from the pixel's footprint in texels (isotropic: no slant correction, which
+      // keeps grazing views sharp at the cost of a little aliasing).
+      const float footprint = distance_m * metres_per_pixel_per_m_ / inst.mips->texel_m;
+      const int level = std::clamp(static_cast<int>(std::log2(std::max(footprint, 1.0f))), 0,
+                                   static_cast<int>(inst.mips->levels.size()) - 1);
+      albedo = albedo.cwiseProduct(SampleBilinear(inst.mips->levels[level], uv.x(), uv.y()));
     }
     Eigen::Vector3f color;
     if (mat.emission > 0) {
@@ -239,12 +312,12 @@ class EmbreeRenderer final : public Renderer {
                                    : inst.face_normals[prim];
       Eigen::Vector3f n = (inst.R_world_mesh * n_mesh).normalized();
       if (n.dot(dir) > 0) n = -n;  // two-sided: winding never matters
-      const float lambert = std::max(0.0f, n.dot(shading_.light_dir_world.normalized()));
+      const float lambert = std::max(0.0f, n.dot(light_dir_));
       // A little headlight so that faces turned from the light keep their shape.
       const float head = 0.15f * std::max(0.0f, -n.dot(dir));
       color = albedo * (shading_.ambient + shading_.diffuse * lambert + head);
     }
-    const float transmission = std::exp(-shading_.beta_per_m * packet.ray.tfar[i]);
+    const float transmission = std::exp(-shading_.beta_per_m * distance_m);
     return transmission * color + (1.0f - transmission) * Background(dir);
   }
 
@@ -255,6 +328,9 @@ class EmbreeRenderer final : public Renderer {
   std::vector<Instance> instances_;
   std::vector<int> geom_to_instance_;
   Shading shading_;
+  Eigen::Vector3f light_dir_ = Eigen::Vector3f::UnitZ();  // normalised, per Render()
+  float metres_per_pixel_per_m_ = 0;                       // per Render()
+  Eigen::Vector3f ray_dir_origin_, ray_dir_dx_, ray_dir_dy_;  // world ray of pixel (0,0), steps
   bool dirty_ = true;
 };
 

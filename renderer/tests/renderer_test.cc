@@ -108,3 +108,20 @@ TEST(ProceduralRov, HasBlueRov2Dimensions) {
 
 }  // namespace
 }  // namespace egoexo
+
+namespace egoexo {
+namespace {
+TEST(EmbreeRenderer, HiddenMeshesAreNotDrawn) {
+  auto renderer = CreateEmbreeRenderer({});
+  const RenderCamera cam = CameraLookingAt({0, -4, 0}, {0, 0, 0});
+  ImageRgb8 empty, shown, hidden;
+  renderer->Render(cam, &empty);
+  const int h = renderer->AddMesh(std::make_shared<const Mesh>(MakeBox({1, 1, 1}, {})), Isometry3::Identity());
+  renderer->Render(cam, &shown);
+  renderer->SetMeshVisible(h, false);
+  renderer->Render(cam, &hidden);
+  EXPECT_NE(shown.rgb, empty.rgb);
+  EXPECT_EQ(hidden.rgb, empty.rgb);
+}
+}  // namespace
+}  // namespace egoexo

@@ -48,6 +48,7 @@ struct View {
   int width = 640, height = 480;    // pixels, [16, limits]
   int quality = 80;                 // JPEG quality, [1, 100]
   int max_fps = 30;                 // frames per second this client wants, [1, limits]
+  bool show_rov = true;             // "rov": draw the vehicle model
   std::optional<int> f;             // "f": frames back, eob mode (issue 5)
   std::optional<std::string> follow_session;  // "session": follow mode (issue 7)
 };

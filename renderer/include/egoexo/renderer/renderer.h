@@ -44,6 +44,8 @@ class Renderer {
   virtual int AddMesh(std::shared_ptr<const Mesh> mesh, const Isometry3& T_world_mesh) = 0;
   // Moves a mesh (cheap: meshes are instances).
   virtual void SetMeshPose(int handle, const Isometry3& T_world_mesh) = 0;
+  // Hidden meshes are skipped by rays (cheap: no rebuild).
+  virtual void SetMeshVisible(int handle, bool visible) = 0;
   virtual void SetShading(const Shading& shading) = 0;
 
   // Renders the scene into `out` (resized to the camera's size).

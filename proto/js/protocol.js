@@ -1,0 +1,65 @@
+// The EgoExo wire protocol for JavaScript (browser and Node): the binary frame header and
+// builders for client messages. proto/README.md is the reference; the C++ twin is
+// proto/include/egoexo/proto/{frame_header,messages}.h. Keep the three in step.
+
+export const FRAME_MAGIC = 0x46584745; // "EGXF" little-endian
+export const FRAME_VERSION = 1;
+export const FRAME_HEADER_BYTES = 72;
+export const MODES = ['ego', 'eob', 'orbit', 'follow'];
+
+// Byte offsets of the little-endian header fields.
+export const OFFSETS = Object.freeze({
+  magic: 0, version: 4, headerBytes: 6, seq: 8, mode: 12, quality: 13, flags: 14,
+  frameNumber: 16, sceneVersion: 24, captureTimeNs: 32, viewReceivedNs: 40, sentNs: 48,
+  renderMs: 56, encodeMs: 60, width: 64, height: 66, jpegBytes: 68,
+});
+
+// Parses one binary message (ArrayBuffer, or a Node Buffer/Uint8Array).
+// Returns {header, jpeg} where jpeg is a Uint8Array view, or throws Error naming the problem.
+export function parseFrame(data) {
+  const bytes = data instanceof ArrayBuffer ? new Uint8Array(data)
+      : new Uint8Array(data.buffer, data.byteOffset, data.byteLength);
+  if (bytes.byteLength < FRAME_HEADER_BYTES) {
+    throw new Error(`frame of ${bytes.byteLength} bytes is shorter than its header`);
+  }
+  const v = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
+  const le = true;
+  if (v.getUint32(OFFSETS.magic, le) !== FRAME_MAGIC) throw new Error('bad frame magic');
+  const version = v.getUint16(OFFSETS.version, le);
+  if (version !== FRAME_VERSION) throw new Error(`frame version ${version}, expected ${FRAME_VERSION}`);
+  const u64 = (o) => Number(v.getBigUint64(o, le));  // ns since 1970 fit a double to ~0.25 us
+  const header = {
+    seq: v.getUint32(OFFSETS.seq, le),
+    mode: MODES[v.getUint8(OFFSETS.mode)],
+    quality: v.getUint8(OFFSETS.quality),
+    frameNumber: u64(OFFSETS.frameNumber),
+    sceneVersion: u64(OFFSETS.sceneVersion),
+    captureTimeNs: u64(OFFSETS.captureTimeNs),
+    viewReceivedNs: u64(OFFSETS.viewReceivedNs),
+    sentNs: u64(OFFSETS.sentNs),
+    renderMs: v.getFloat32(OFFSETS.renderMs, le),
+    encodeMs: v.getFloat32(OFFSETS.encodeMs, le),
+    width: v.getUint16(OFFSETS.width, le),
+    height: v.getUint16(OFFSETS.height, le),
+    jpegBytes: v.getUint32(OFFSETS.jpegBytes, le),
+  };
+  if (bytes.byteLength - FRAME_HEADER_BYTES !== header.jpegBytes) {
+    throw new Error(`jpeg_bytes ${header.jpegBytes} but ${bytes.byteLength - FRAME_HEADER_BYTES} follow`);
+  }
+  return { header, jpeg: bytes.subarray(FRAME_HEADER_BYTES) };
+}
+
+// Client messages. Angles in degrees, distances in metres, sizes in pixels.
+export function hello(role = 'observer', name = '') {
+  return JSON.stringify({ type: 'hello', role, name });
+}
+
+// `view` fields: seq, mode, yaw, pitch, distance, target ([x,y,z] or null = the ROV), fov
+// (vertical), width, height, quality, max_fps, rov (draw the vehicle, default true). Unset fields take the server's defaults.
+export function view(fields) {
+  return JSON.stringify({ type: 'view', mode: 'orbit', ...fields });
+}
+
+export function ping(t) {
+  return JSON.stringify({ type: 'ping', t });
+}

@@ -1,0 +1,61 @@
+#include "egoexo/renderer/jpeg.h"
+
+#include <turbojpeg.h>
+
+#include <string>
+
+#include "egoexo/common/check.h"
+
+namespace egoexo {
+
+struct JpegCodec::Impl {
+  tjhandle compressor = tjInitCompress();
+  tjhandle decompressor = tjInitDecompress();
+  ~Impl() {
+    if (compressor) tjDestroy(compressor);
+    if (decompressor) tjDestroy(decompressor);
+  }
+};
+
+JpegCodec::JpegCodec() : impl_(std::make_unique<Impl>()) {
+  if (!impl_->compressor || !impl_->decompressor) {
+    throw InputError(std::string("TurboJPEG could not start: ") + tjGetErrorStr());
+  }
+}
+
+JpegCodec::~JpegCodec() = default;
+
+void JpegCodec::Encode(const ImageRgb8& image, int quality, std::vector<uint8_t>* out) {
+  EGOEXO_CHECK(quality >= 1 && quality <= 100 && image.width > 0 && image.height > 0);
+  // Compress straight into `out`: reserve the worst case so TurboJPEG never reallocates.
+  const unsigned long bound = tjBufSize(image.width, image.height, TJSAMP_420);
+  const size_t offset = out->size();
+  out->resize(offset + bound);
+  unsigned char* dst = out->data() + offset;
+  unsigned long jpeg_size = bound;
+  const int rc = tjCompress2(impl_->compressor, image.rgb.data(), image.width, 0, image.height,
+                             TJPF_RGB, &dst, &jpeg_size, TJSAMP_420, quality,
+                             TJFLAG_NOREALLOC | TJFLAG_FASTDCT);
+  EGOEXO_CHECK(rc == 0);  // only fails on bad arguments: a bug
+  out->resize(offset + jpeg_size);
+}
+
+Expected<ImageRgb8> JpegCodec::Decode(const uint8_t* data, size_t size) {
+  int width = 0, height = 0, subsamp = 0, colorspace = 0;
+  if (tjDecompressHeader3(impl_->decompressor, data, size, &width, &height, &subsamp,
+                          &colorspace) != 0) {
+    return Error{"bad_jpeg", std::string("not a JPEG: ") + tjGetErrorStr2(impl_->decompressor)};
+  }
+  if (width <= 0 || height <= 0 || static_cast<int64_t>(width) * height > (1 << 26)) {
+    return Error{"bad_jpeg", "JPEG of " + std::to_string(width) + "x" + std::to_string(height) +
+                                 " is empty or too large"};
+  }
+  ImageRgb8 image(width, height);
+  if (tjDecompress2(impl_->decompressor, data, size, image.rgb.data(), width, 0, height, TJPF_RGB,
+                    0) != 0) {
+    return Error{"bad_jpeg", std::string("corrupt JPEG: ") + tjGetErrorStr2(impl_->decompressor)};
+  }
+  return image;
+}
+
+}  // namespace egoexo

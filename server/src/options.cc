@@ -1,0 +1,84 @@
+#include "options.h"
+
+#include <cstdlib>
+#include <filesystem>
+#include <string_view>
+
+#include "egoexo/common/error.h"
+
+#ifndef EGOEXO_SOURCE_DIR
+#define EGOEXO_SOURCE_DIR "."
+#endif
+
+namespace egoexo::server {
+namespace {
+
+int ParseInt(std::string_view flag, const std::string& value, int lo, int hi) {
+  char* end = nullptr;
+  errno = 0;
+  const long v = std::strtol(value.c_str(), &end, 10);
+  if (value.empty() || *end != '\0' || errno != 0 || v < lo || v > hi) {
+    throw InputError(std::string(flag) + " expects an integer within [" + std::to_string(lo) +
+                     ", " + std::to_string(hi) + "], got '" + value + "'");
+  }
+  return static_cast<int>(v);
+}
+
+}  // namespace
+
+std::string UsageText() {
+  return R"(Usage: egoexo-server [--demo] [options]
+
+Serves third-person views of an ROV dive to browsers: open the URL it prints.
+
+Input:
+  --demo                 embedded synthetic dive (default; needs no files)
+  --seed N               seed of the synthetic world (default 7)
+
+Network:
+  --bind ADDR            IPv4 address to listen on (default 127.0.0.1; 0.0.0.0 = all)
+  --port N               HTTP and WebSocket port (default 8080; 0 = any free port)
+  --web-root DIR         the web page (default: the source tree's web/)
+  --max-clients N        WebSocket clients at once (default 128)
+
+Rendering:
+  --render-threads N     threads that render tiles (default 0 = all cores)
+
+  --help                 this text
+)";
+}
+
+void ServerOptions::Check() const {
+  network.Check();
+  renderer.Check();
+  demo_options.Check();
+}
+
+ServerOptions ParseCommandLine(int argc, char** argv) {
+  ServerOptions o;
+  o.network.web_root = std::string(EGOEXO_SOURCE_DIR) + "/web";
+  o.network.proto_root = std::string(EGOEXO_SOURCE_DIR) + "/proto/js";
+  for (int i = 1; i < argc; ++i) {
+    const std::string_view flag = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) throw InputError(std::string(flag) + " needs a value (see --help)");
+      return argv[++i];
+    };
+    if (flag == "--help" || flag == "-h") o.show_help = true;
+    else if (flag == "--demo") o.demo = true;
+    else if (flag == "--seed") o.demo_options.seabed.seed = ParseInt(flag, value(), 0, 1 << 30);
+    else if (flag == "--bind") o.network.bind_address = value();
+    else if (flag == "--port") o.network.port = ParseInt(flag, value(), 0, 65535);
+    else if (flag == "--web-root") o.network.web_root = value();
+    else if (flag == "--max-clients") o.network.max_clients = ParseInt(flag, value(), 1, 10000);
+    else if (flag == "--render-threads") o.renderer.num_threads = ParseInt(flag, value(), 0, 256);
+    else throw InputError("unknown option '" + std::string(flag) + "' (see --help)");
+  }
+  // The page's protocol module: beside an installed web root, else the source tree's.
+  const std::filesystem::path installed = std::filesystem::path(o.network.web_root) / ".." / "proto";
+  if (std::filesystem::is_directory(installed / "js")) o.network.proto_root = (installed / "js").string();
+  if (!o.show_help) o.Check();
+  return o;
+}
+
+}  // namespace egoexo::server

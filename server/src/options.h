@@ -1,0 +1,25 @@
+// Command-line options of egoexo-server. Every tunable has a default (commented) and is checked.
+#pragma once
+
+#include <string>
+
+#include "demo_dive.h"
+#include "egoexo/renderer/renderer.h"
+#include "ws_server.h"
+
+namespace egoexo::server {
+
+struct ServerOptions {
+  bool demo = true;              // --demo: the embedded synthetic dive (the only input so far)
+  NetworkOptions network;        // --bind, --port, --web-root, --max-clients
+  RendererOptions renderer;      // --render-threads
+  DemoOptions demo_options;      // --seed
+  bool show_help = false;
+  void Check() const;            // throws InputError
+};
+
+// Parses argv; throws InputError naming an unknown flag or a bad value.
+ServerOptions ParseCommandLine(int argc, char** argv);
+std::string UsageText();
+
+}  // namespace egoexo::server

@@ -1,0 +1,58 @@
+// The render thread: turns due sessions' views into JPEG frames (DESIGN.md "render pool").
+// Sessions that ask for the same camera of the same scene version share one render and one JPEG.
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <thread>
+
+#include "egoexo/common/snapshot.h"
+#include "egoexo/common/wake_signal.h"
+#include "egoexo/renderer/jpeg.h"
+#include "egoexo/renderer/renderer.h"
+#include "scene_state.h"
+#include "session_table.h"
+
+namespace egoexo::server {
+
+struct RenderStats {
+  std::atomic<uint64_t> renders{0};      // distinct images rendered
+  std::atomic<uint64_t> frames{0};       // frames delivered to sessions (shared ones count each)
+  std::atomic<uint64_t> render_us{0};    // total time rendering
+  std::atomic<uint64_t> encode_us{0};    // total time encoding
+};
+
+class RenderService {
+ public:
+  // `renderer` must already hold the static scene; `rov_handle` is the ROV mesh in it.
+  // `on_frames` runs on the render thread after each batch (wakes the network thread).
+  RenderService(std::unique_ptr<Renderer> renderer, int rov_handle, SessionTable* sessions,
+                const Snapshot<SceneState>* scene, WakeSignal* wake,
+                std::function<void()> on_frames);
+  ~RenderService();  // stops and joins the thread
+
+  void Start();
+  const RenderStats& stats() const { return stats_; }
+
+ private:
+  void Loop();
+  void RenderBatch(const SceneState& scene, const std::vector<RenderJob>& jobs);
+
+  std::unique_ptr<Renderer> renderer_;
+  int rov_handle_;
+  SessionTable* sessions_;
+  const Snapshot<SceneState>* scene_;
+  WakeSignal* wake_;
+  std::function<void()> on_frames_;
+  JpegCodec jpeg_;
+  ImageRgb8 image_;
+  RenderStats stats_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+// The orbit camera of a view: around its target, or around the ROV when it names none.
+RenderCamera OrbitCamera(const proto::View& view, const SceneState& scene);
+
+}  // namespace egoexo::server

@@ -1,0 +1,18 @@
+// The live scene as the render and network threads see it: an immutable snapshot, replaced as a
+// whole by the scene source (DESIGN.md "Data flow": scene snapshot, versioned, immutable).
+#pragma once
+
+#include <cstdint>
+
+#include "egoexo/common/transform.h"
+
+namespace egoexo::server {
+
+struct SceneState {
+  uint64_t version = 0;          // increases by one per published state
+  uint64_t capture_time_ns = 0;  // wall clock (Unix ns) at which this state was true
+  double dive_time_s = 0;        // time since the start of the dive
+  Isometry3 T_world_body = Isometry3::Identity();  // the ROV (FLU body frame) in the world
+};
+
+}  // namespace egoexo::server

@@ -1,0 +1,55 @@
+#include "server.h"
+
+#include <csignal>
+#include <cstdio>
+
+#include "egoexo/renderer/procedural_rov.h"
+#include "render_service.h"
+
+namespace egoexo::server {
+namespace {
+
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop = true; }
+
+}  // namespace
+
+int RunServer(const ServerOptions& options) {
+  Snapshot<SceneState> scene;  // scene source -> render + network threads
+  WakeSignal render_wake;      // views, scene updates and freed frame slots wake the renderer
+  SessionTable sessions(&render_wake);
+
+  // Network thread (this one) owns every socket. Bound first, so a port in use fails at once.
+  WebSocketServer network(options.network, &sessions, &scene);
+
+  // Scene source: the synthetic dive (SLAM and ground fusion join here in later stages).
+  std::fprintf(stderr, "building the synthetic dive (seed %u)...\n", options.demo_options.seabed.seed);
+  DemoDive dive(options.demo_options, &scene, &render_wake);
+
+  // Renderer: the static world once, the ROV as a moving instance.
+  auto renderer = CreateEmbreeRenderer(options.renderer);
+  renderer->AddMesh(dive.seabed().mesh(), Isometry3::Identity());
+  renderer->AddMesh(dive.seabed().guideline(), Isometry3::Identity());
+  const int rov = renderer->AddMesh(MakeProceduralRov().mesh, Isometry3::Identity());
+
+  // The render thread wakes the network thread when frames are ready.
+  RenderService render(std::move(renderer), rov, &sessions, &scene, &render_wake,
+                       [&network] { network.Wake(); });
+
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  std::signal(SIGPIPE, SIG_IGN);
+  dive.Start();
+  render.Start();
+  std::printf("egoexo-server: serving the demo dive at http://%s:%d/\n",
+              options.network.bind_address == "0.0.0.0" ? "localhost"
+                                                         : options.network.bind_address.c_str(),
+              network.port());
+  std::fflush(stdout);
+  network.Run(g_stop);
+  std::fprintf(stderr, "egoexo-server: stopping (%llu frames sent)\n",
+               static_cast<unsigned long long>(network.stats().frames_sent.load()));
+  return 0;
+}
+
+}  // namespace egoexo::server

@@ -1,0 +1,78 @@
+// Sessions as the render thread sees them: each connected client's requested view and its one
+// outgoing frame slot (latest wins). The network thread adds, removes and updates sessions and
+// takes frames; the render thread collects due jobs and delivers frames. Any thread may call any
+// method (one mutex; every operation is short).
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <vector>
+
+#include "egoexo/common/wake_signal.h"
+#include "egoexo/proto/messages.h"
+
+namespace egoexo::server {
+
+// One rendered, encoded image; shared by every session whose camera was the same.
+struct EncodedFrame {
+  std::vector<uint8_t> jpeg;
+  int width = 0, height = 0, quality = 0;
+  float render_ms = 0, encode_ms = 0;
+  uint64_t scene_version = 0, capture_time_ns = 0;
+  proto::ViewMode mode = proto::ViewMode::kOrbit;
+};
+
+struct OutgoingFrame {
+  std::shared_ptr<const EncodedFrame> frame;
+  uint32_t seq = 0;              // the view it answers
+  uint64_t frame_number = 0;     // per session, from 1
+  uint64_t view_received_ns = 0;
+  uint64_t sent_ns = 0;          // when delivered to the network thread
+};
+
+struct RenderJob {
+  uint64_t session_id = 0;
+  proto::View view;
+  uint64_t view_received_ns = 0;
+};
+
+class SessionTable {
+ public:
+  explicit SessionTable(WakeSignal* render_wake) : render_wake_(render_wake) {}
+
+  // Network thread.
+  uint64_t Add();
+  void Remove(uint64_t id);
+  void SetView(uint64_t id, const proto::View& view, uint64_t received_ns);
+  std::optional<OutgoingFrame> TakeFrame(uint64_t id);
+  std::vector<uint64_t> SessionsWithFrames() const;
+  size_t size() const;
+
+  // Render thread. Jobs for sessions that want a new frame now: their view or the scene changed,
+  // their last frame has been sent, and their max_fps allows it. `next_due_s` (steady clock)
+  // receives the earliest time a session held back by max_fps becomes due (or +inf).
+  std::vector<RenderJob> CollectDue(uint64_t scene_version, double now_s, double* next_due_s);
+  void Deliver(uint64_t id, std::shared_ptr<const EncodedFrame> frame, uint32_t seq,
+               uint64_t view_received_ns);
+
+ private:
+  struct Record {
+    std::optional<proto::View> view;
+    uint64_t view_received_ns = 0;
+    uint64_t view_generation = 0, rendered_generation = 0;
+    uint64_t rendered_scene_version = 0;
+    bool in_render = false;  // collected, not yet delivered
+    std::optional<OutgoingFrame> pending;
+    uint64_t frames = 0;
+    double next_allowed_s = 0;
+  };
+  mutable std::mutex mutex_;
+  std::map<uint64_t, Record> records_;
+  uint64_t next_id_ = 1;
+  WakeSignal* render_wake_;
+};
+
+}  // namespace egoexo::server

@@ -1,0 +1,453 @@
+#include "ws_server.h"
+
+#include <arpa/inet.h>
+#include <libwebsockets.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <deque>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <unordered_map>
+#include <variant>
+
+#include "egoexo/common/error.h"
+#include "egoexo/common/time.h"
+#include "egoexo/proto/frame_header.h"
+
+namespace egoexo::server {
+
+void NetworkOptions::Check() const {
+  if (port < 0 || port > 65535) throw InputError("--port must be within [0, 65535]");
+  in_addr addr{};
+  if (inet_pton(AF_INET, bind_address.c_str(), &addr) != 1) {
+    throw InputError("--bind '" + bind_address + "' is not an IPv4 address (e.g. 127.0.0.1)");
+  }
+  for (const auto& [dir, what] : {std::pair{web_root, "web root"}, {proto_root, "proto root"}}) {
+    if (!std::filesystem::is_directory(dir)) {
+      throw InputError(std::string(what) + " '" + dir + "' is not a directory");
+    }
+  }
+  if (max_clients < 1 || max_clients > 10000) throw InputError("max clients must be 1-10000");
+  if (!(scene_json_hz > 0 && scene_json_hz <= 10)) throw InputError("scene rate must be (0, 10] Hz");
+}
+
+namespace {
+
+// Connection state, owned and touched by the network thread only.
+struct Connection {
+  uint64_t session_id = 0;
+  bool said_hello = false;
+  proto::Role role = proto::Role::kObserver;
+  std::string rx;                 // the message being assembled from fragments
+  bool rx_too_large = false;
+  bool rx_binary = false;
+  std::deque<std::string> text_out;
+  std::vector<uint8_t> tx;        // reused: LWS_PRE + payload
+  uint64_t scene_version_sent = 0;
+  bool scene_pending = false;     // the newest scene JSON is due (latest wins, never queued)
+  bool closing = false;
+};
+
+struct PerSession {
+  Connection* conn;    // WebSocket connections
+  std::string* body;   // HTTP API responses (/healthz)
+  size_t body_sent;
+};
+
+// Checks that the address and port can be bound, to say why not before lws tries.
+void CheckCanListen(const std::string& address, int port) {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  if (fd < 0) throw InputError(std::string("cannot create a socket: ") + std::strerror(errno));
+  const int one = 1;
+  setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));  // as lws does
+  sockaddr_in sa{};
+  sa.sin_family = AF_INET;
+  sa.sin_port = htons(static_cast<uint16_t>(port));
+  inet_pton(AF_INET, address.c_str(), &sa.sin_addr);
+  const int rc = bind(fd, reinterpret_cast<sockaddr*>(&sa), sizeof(sa));
+  const int err = errno;
+  close(fd);
+  if (rc != 0) {
+    const std::string where = address + ":" + std::to_string(port);
+    if (err == EADDRINUSE) {
+      throw InputError("cannot listen on " + where +
+                       ": the port is already in use (stop the other server or pick --port)");
+    }
+    throw InputError("cannot listen on " + where + ": " + std::strerror(err));
+  }
+}
+
+}  // namespace
+
+struct WebSocketServer::Impl {
+  NetworkOptions options;
+  SessionTable* sessions;
+  const Snapshot<SceneState>* scene;
+  NetworkStats stats;
+  lws_context* context = nullptr;
+  lws_vhost* vhost = nullptr;
+  int port = 0;
+  std::unordered_map<uint64_t, lws*> wsi_by_session;
+  std::string scene_json;        // cached serialization of the newest scene
+  uint64_t scene_json_version = 0;
+  lws_sorted_usec_list_t scene_timer{};
+  lws_protocols protocols[2]{};
+  lws_http_mount mounts[3]{};
+
+  static Impl* From(lws* wsi) { return static_cast<Impl*>(lws_context_user(lws_get_context(wsi))); }
+
+  static int Callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, size_t len) {
+    auto* pss = static_cast<PerSession*>(user);
+    switch (reason) {
+      case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION:
+        return From(wsi)->Filter(wsi);
+      case LWS_CALLBACK_ESTABLISHED:
+        From(wsi)->Open(wsi, pss);
+        return 0;
+      case LWS_CALLBACK_CLOSED:
+        From(wsi)->Closed(pss);
+        return 0;
+      case LWS_CALLBACK_RECEIVE:
+        return pss->conn ? From(wsi)->Receive(wsi, pss->conn, in, len) : -1;
+      case LWS_CALLBACK_SERVER_WRITEABLE:
+        return pss->conn ? From(wsi)->Writeable(wsi, pss->conn) : -1;
+      case LWS_CALLBACK_EVENT_WAIT_CANCELLED:
+        if (lws_get_context(wsi) && lws_context_user(lws_get_context(wsi))) From(wsi)->OnWake();
+        return 0;
+      case LWS_CALLBACK_HTTP:
+        return From(wsi)->Http(wsi, pss, static_cast<const char*>(in));
+      case LWS_CALLBACK_HTTP_WRITEABLE:
+        return HttpWrite(wsi, pss);
+      case LWS_CALLBACK_HTTP_DROP_PROTOCOL:
+        if (pss) {
+          delete pss->body;
+          pss->body = nullptr;
+        }
+        break;
+      default:
+        break;
+    }
+    return lws_callback_http_dummy(wsi, reason, user, in, len);
+  }
+
+  int Filter(lws* wsi) {
+    char uri[64] = {0};
+    if (lws_hdr_copy(wsi, uri, sizeof(uri), WSI_TOKEN_GET_URI) < 0 || std::strcmp(uri, "/ws") != 0) {
+      return 1;  // WebSockets only at /ws
+    }
+    if (static_cast<int>(wsi_by_session.size()) >= options.max_clients) {
+      lwsl_warn("refusing a WebSocket: %d clients already connected\n", options.max_clients);
+      return 1;
+    }
+    return 0;
+  }
+
+  void Open(lws* wsi, PerSession* pss) {
+    pss->conn = new Connection();
+    pss->conn->session_id = sessions->Add();
+    wsi_by_session[pss->conn->session_id] = wsi;
+  }
+
+  void Closed(PerSession* pss) {
+    if (!pss || !pss->conn) return;
+    sessions->Remove(pss->conn->session_id);
+    wsi_by_session.erase(pss->conn->session_id);
+    delete pss->conn;
+    pss->conn = nullptr;
+    stats.clients_closed++;
+  }
+
+  // Queues a text message; a client that lets too many pile up is closed (returns false).
+  bool QueueText(lws* wsi, Connection* c, std::string text) {
+    if (c->text_out.size() >= options.max_queued_text) {
+      c->closing = true;
+      static const char kReason[] = "flood: too many queued messages";
+      lws_close_reason(wsi, LWS_CLOSE_STATUS_POLICY_VIOLATION,
+                       reinterpret_cast<unsigned char*>(const_cast<char*>(kReason)),
+                       sizeof(kReason) - 1);
+      return false;
+    }
+    c->text_out.push_back(std::move(text));
+    lws_callback_on_writable(wsi);
+    return true;
+  }
+
+  bool SendError(lws* wsi, Connection* c, const Error& e) {
+    stats.errors_sent++;
+    return QueueText(wsi, c, proto::SerializeError(e));
+  }
+
+  int Receive(lws* wsi, Connection* c, void* in, size_t len) {
+    if (c->closing) return -1;
+    if (lws_is_first_fragment(wsi)) {
+      c->rx.clear();
+      c->rx_too_large = false;
+      c->rx_binary = lws_frame_is_binary(wsi);
+    }
+    if (!c->rx_too_large) {
+      if (c->rx.size() + len > proto::kMaxTextMessageBytes) {
+        c->rx_too_large = true;  // keep reading the rest, but drop it
+        c->rx.clear();
+        c->rx.shrink_to_fit();
+      } else {
+        c->rx.append(static_cast<const char*>(in), len);
+      }
+    }
+    if (!lws_is_final_fragment(wsi) || lws_remaining_packet_payload(wsi) > 0) return 0;
+    bool ok;
+    if (c->rx_too_large) {
+      ok = SendError(wsi, c, {"too_large", "message exceeds " +
+                                               std::to_string(proto::kMaxTextMessageBytes) +
+                                               " bytes"});
+    } else if (c->rx_binary) {
+      ok = SendError(wsi, c, {"bad_type", "binary messages are not accepted from clients"});
+    } else {
+      ok = Handle(wsi, c, c->rx);
+    }
+    c->rx.clear();
+    return ok ? 0 : -1;
+  }
+
+  bool Handle(lws* wsi, Connection* c, const std::string& text) {
+    const uint64_t received_ns = WallClockNs();
+    auto parsed = proto::ParseClientMessage(text, options.limits);
+    if (!parsed.ok()) return SendError(wsi, c, parsed.error());
+    const proto::ClientMessage& msg = parsed.value();
+    if (const auto* hello = std::get_if<proto::Hello>(&msg)) {
+      c->said_hello = true;
+      c->role = hello->role;
+      lwsl_user("session %llu: hello from '%s' as %s\n",
+                static_cast<unsigned long long>(c->session_id), hello->name.c_str(),
+                proto::RoleName(hello->role));
+      return QueueText(wsi, c, proto::SerializeWelcome(c->session_id, c->role, options.limits)) &&
+             SendSceneIfNew(wsi, c);
+    }
+    if (const auto* ping = std::get_if<proto::Ping>(&msg)) {
+      return QueueText(wsi, c, proto::SerializePong(ping->t, WallClockNs()));
+    }
+    const auto& view = std::get<proto::View>(msg);
+    if (!c->said_hello) return SendError(wsi, c, {"bad_state", "send 'hello' before 'view'"});
+    if (view.mode != proto::ViewMode::kOrbit) {
+      return SendError(wsi, c, {"unsupported", std::string("view mode '") +
+                                                   proto::ModeName(view.mode) +
+                                                   "' is not available in this version"});
+    }
+    sessions->SetView(c->session_id, view, received_ns);
+    return true;
+  }
+
+  bool WriteText(lws* wsi, Connection* c, const std::string& text) {
+    c->tx.resize(LWS_PRE + text.size());
+    std::memcpy(c->tx.data() + LWS_PRE, text.data(), text.size());
+    return lws_write(wsi, c->tx.data() + LWS_PRE, text.size(), LWS_WRITE_TEXT) >=
+           static_cast<int>(text.size());
+  }
+
+  bool WriteFrame(lws* wsi, Connection* c, const OutgoingFrame& out) {
+    const EncodedFrame& f = *out.frame;
+    proto::FrameHeader h;
+    h.seq = out.seq;
+    h.mode = f.mode;
+    h.quality = static_cast<uint8_t>(f.quality);
+    h.frame_number = out.frame_number;
+    h.scene_version = f.scene_version;
+    h.capture_time_ns = f.capture_time_ns;
+    h.view_received_ns = out.view_received_ns;
+    h.sent_ns = out.sent_ns;
+    h.render_ms = f.render_ms;
+    h.encode_ms = f.encode_ms;
+    h.width = static_cast<uint16_t>(f.width);
+    h.height = static_cast<uint16_t>(f.height);
+    h.jpeg_bytes = static_cast<uint32_t>(f.jpeg.size());
+    // The header carries per-session fields, so each session gets its own copy of the bytes.
+    const size_t n = proto::kFrameHeaderBytes + f.jpeg.size();
+    c->tx.resize(LWS_PRE + n);
+    proto::SerializeFrameHeader(h, c->tx.data() + LWS_PRE);
+    std::memcpy(c->tx.data() + LWS_PRE + proto::kFrameHeaderBytes, f.jpeg.data(), f.jpeg.size());
+    if (lws_write(wsi, c->tx.data() + LWS_PRE, n, LWS_WRITE_BINARY) < static_cast<int>(n)) {
+      return false;
+    }
+    stats.frames_sent++;
+    stats.bytes_sent += n;
+    return true;
+  }
+
+  // One message per writeable callback (lws's rule): replies first, then the scene, then a frame.
+  int Writeable(lws* wsi, Connection* c) {
+    if (c->closing) return -1;
+    bool ok = true;
+    if (!c->text_out.empty()) {
+      ok = WriteText(wsi, c, c->text_out.front());
+      c->text_out.pop_front();
+    } else if (c->scene_pending) {
+      c->scene_pending = false;
+      ok = WriteText(wsi, c, scene_json);
+    } else if (auto out = sessions->TakeFrame(c->session_id)) {
+      ok = WriteFrame(wsi, c, *out);
+    }
+    if (!ok) return -1;
+    if (!c->text_out.empty() || c->scene_pending) lws_callback_on_writable(wsi);
+    return 0;
+  }
+
+  void OnWake() {
+    for (uint64_t id : sessions->SessionsWithFrames()) {
+      auto it = wsi_by_session.find(id);
+      if (it != wsi_by_session.end()) lws_callback_on_writable(it->second);
+    }
+  }
+
+  bool SendSceneIfNew(lws* wsi, Connection* c) {
+    if (!c->said_hello || scene_json_version == 0 || c->scene_version_sent == scene_json_version) {
+      return true;
+    }
+    c->scene_version_sent = scene_json_version;
+    c->scene_pending = true;
+    lws_callback_on_writable(wsi);
+    return true;
+  }
+
+  static void OnSceneTimer(lws_sorted_usec_list_t* sul) {
+    Impl* self = reinterpret_cast<Impl*>(reinterpret_cast<char*>(sul) - offsetof(Impl, scene_timer));
+    self->BroadcastScene();
+    lws_sul_schedule(self->context, 0, &self->scene_timer, OnSceneTimer,
+                     static_cast<lws_usec_t>(1e6 / self->options.scene_json_hz));
+  }
+
+  void BroadcastScene() {
+    const auto state = scene->Get();
+    if (!state || state->version == scene_json_version) return;
+    proto::SceneSummary s;
+    s.version = state->version;
+    s.capture_time_ns = state->capture_time_ns;
+    const Eigen::Vector3d p = state->T_world_body.translation();
+    const Eigen::Quaterniond q(state->T_world_body.linear());
+    s.rov_position_world = {p.x(), p.y(), p.z()};
+    s.rov_orientation_world = {q.x(), q.y(), q.z(), q.w()};
+    const Eigen::Vector3d x_body = state->T_world_body.linear().col(0);
+    s.rov_heading_deg = std::atan2(x_body.y(), x_body.x()) * 180.0 / M_PI;
+    s.clients = static_cast<int>(wsi_by_session.size());
+    scene_json = proto::SerializeScene(s);
+    scene_json_version = state->version;
+    for (auto& [id, wsi] : wsi_by_session) {
+      auto* pss = static_cast<PerSession*>(lws_wsi_user(wsi));
+      if (pss && pss->conn) SendSceneIfNew(wsi, pss->conn);
+    }
+  }
+
+  int Http(lws* wsi, PerSession* pss, const char* path) {
+    // Only /healthz reaches here (the callback mount); files are served by lws mounts.
+    (void)path;
+    const auto state = scene->Get();
+    nlohmann::json j = {{"status", "ok"},
+                        {"clients", wsi_by_session.size()},
+                        {"scene_version", state ? state->version : 0},
+                        {"frames_sent", stats.frames_sent.load()}};
+    pss->body = new std::string(j.dump() + "\n");
+    pss->body_sent = 0;
+    unsigned char headers[LWS_PRE + 512];
+    unsigned char *p = headers + LWS_PRE, *end = headers + sizeof(headers) - 1;
+    if (lws_add_http_common_headers(wsi, HTTP_STATUS_OK, "application/json", pss->body->size(), &p,
+                                    end) ||
+        lws_add_http_header_by_token(wsi, WSI_TOKEN_HTTP_CACHE_CONTROL,
+                                     reinterpret_cast<const unsigned char*>("no-store"), 8, &p,
+                                     end) ||
+        lws_finalize_write_http_header(wsi, headers + LWS_PRE, &p, end)) {
+      return 1;
+    }
+    lws_callback_on_writable(wsi);
+    return 0;
+  }
+
+  static int HttpWrite(lws* wsi, PerSession* pss) {
+    if (!pss || !pss->body) return lws_callback_http_dummy(wsi, LWS_CALLBACK_HTTP_WRITEABLE, pss, nullptr, 0);
+    std::vector<unsigned char> buf(LWS_PRE + pss->body->size());
+    std::memcpy(buf.data() + LWS_PRE, pss->body->data(), pss->body->size());
+    if (lws_write(wsi, buf.data() + LWS_PRE, pss->body->size(), LWS_WRITE_HTTP_FINAL) <
+        static_cast<int>(pss->body->size())) {
+      return 1;
+    }
+    delete pss->body;
+    pss->body = nullptr;
+    return lws_http_transaction_completed(wsi) ? -1 : 0;
+  }
+};
+
+WebSocketServer::WebSocketServer(const NetworkOptions& options, SessionTable* sessions,
+                                 const Snapshot<SceneState>* scene)
+    : impl_(std::make_unique<Impl>()) {
+  options.Check();
+  if (options.port != 0) CheckCanListen(options.bind_address, options.port);
+  Impl& s = *impl_;
+  s.options = options;
+  s.sessions = sessions;
+  s.scene = scene;
+
+  s.protocols[0] = {"egoexo", Impl::Callback, sizeof(PerSession), 4096, 0, nullptr, 0};
+  // Longest mount point wins in lws, so the order here only chains them.
+  s.mounts[0].mountpoint = "/healthz";
+  s.mounts[0].mountpoint_len = 8;
+  s.mounts[0].origin = "egoexo";
+  s.mounts[0].origin_protocol = LWSMPRO_CALLBACK;
+  s.mounts[0].mount_next = &s.mounts[1];
+  s.mounts[1].mountpoint = "/proto";
+  s.mounts[1].mountpoint_len = 6;
+  s.mounts[1].origin = s.options.proto_root.c_str();
+  s.mounts[1].origin_protocol = LWSMPRO_FILE;
+  s.mounts[1].mount_next = &s.mounts[2];
+  s.mounts[2].mountpoint = "/";
+  s.mounts[2].mountpoint_len = 1;
+  s.mounts[2].origin = s.options.web_root.c_str();
+  s.mounts[2].def = "index.html";
+  s.mounts[2].origin_protocol = LWSMPRO_FILE;
+
+  lws_context_creation_info info{};
+  info.port = options.port;
+  info.iface = options.bind_address == "0.0.0.0" ? nullptr : s.options.bind_address.c_str();
+  info.protocols = s.protocols;
+  info.mounts = &s.mounts[0];
+  info.user = &s;
+  info.options = LWS_SERVER_OPTION_DISABLE_IPV6 | LWS_SERVER_OPTION_VALIDATE_UTF8;
+  info.vhost_name = "egoexo";
+  s.context = lws_create_context(&info);
+  if (!s.context) {
+    throw InputError("cannot listen on " + options.bind_address + ":" +
+                     std::to_string(options.port) + " (libwebsockets could not start)");
+  }
+  s.vhost = lws_get_vhost_by_name(s.context, "egoexo");
+  s.port = s.vhost ? lws_get_vhost_listen_port(s.vhost) : -1;
+  if (s.port <= 0) {
+    lws_context_destroy(s.context);
+    s.context = nullptr;
+    throw InputError("cannot listen on " + options.bind_address + ":" +
+                     std::to_string(options.port));
+  }
+  lws_sul_schedule(s.context, 0, &s.scene_timer, Impl::OnSceneTimer,
+                   static_cast<lws_usec_t>(1e6 / options.scene_json_hz));
+}
+
+WebSocketServer::~WebSocketServer() {
+  if (impl_->context) {
+    lws_sul_cancel(&impl_->scene_timer);
+    lws_context_destroy(impl_->context);
+  }
+}
+
+int WebSocketServer::port() const { return impl_->port; }
+
+void WebSocketServer::Run(const std::atomic<bool>& stop) {
+  while (!stop) {
+    // Returns after activity or the next timer (the scene timer fires every 100 ms).
+    if (lws_service(impl_->context, 0) < 0) break;
+  }
+}
+
+void WebSocketServer::Wake() { lws_cancel_service(impl_->context); }
+
+const NetworkStats& WebSocketServer::stats() const { return impl_->stats; }
+
+}  // namespace egoexo::server

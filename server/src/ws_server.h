@@ -1,0 +1,53 @@
+// HTTP (static files, /healthz) and the WebSocket endpoint /ws, on libwebsockets (hidden).
+//
+// Threading: the constructor and Run() belong to the network thread, which owns every socket.
+// Wake() may be called from any thread (it interrupts the network thread's wait).
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "egoexo/common/snapshot.h"
+#include "egoexo/proto/messages.h"
+#include "scene_state.h"
+#include "session_table.h"
+
+namespace egoexo::server {
+
+struct NetworkOptions {
+  std::string bind_address = "127.0.0.1";  // "0.0.0.0" listens on every interface
+  int port = 8080;                         // 0: the kernel picks a free port
+  std::string web_root;                    // served at /
+  std::string proto_root;                  // served at /proto (the page's protocol module)
+  proto::ViewLimits limits;
+  int max_clients = 128;                   // further WebSocket upgrades are refused
+  size_t max_queued_text = 64;             // a client that lets more pile up is closed (flood)
+  double scene_json_hz = 10.0;             // scene messages per second per client, at most
+  void Check() const;                      // throws InputError
+};
+
+struct NetworkStats {
+  std::atomic<uint64_t> frames_sent{0}, bytes_sent{0}, errors_sent{0}, clients_closed{0};
+};
+
+class WebSocketServer {
+ public:
+  // Binds and listens; throws InputError naming the address and the reason if it cannot.
+  WebSocketServer(const NetworkOptions& options, SessionTable* sessions,
+                  const Snapshot<SceneState>* scene);
+  ~WebSocketServer();
+
+  int port() const;  // the port really listened on
+  // Serves until `stop` becomes true (checked at least every 100 ms).
+  void Run(const std::atomic<bool>& stop);
+  void Wake();
+  const NetworkStats& stats() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace egoexo::server

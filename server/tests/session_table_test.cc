@@ -1,0 +1,66 @@
+#include <gtest/gtest.h>
+
+#include "session_table.h"
+
+namespace egoexo::server {
+namespace {
+
+proto::View OrbitView(uint32_t seq, int max_fps = 30) {
+  proto::View v;
+  v.seq = seq;
+  v.max_fps = max_fps;
+  return v;
+}
+
+TEST(SessionTable, RendersOnViewOrSceneChangeOnlyWhenTheSlotIsFree) {
+  WakeSignal wake;
+  SessionTable table(&wake);
+  const uint64_t id = table.Add();
+  double next_due = 0;
+  EXPECT_TRUE(table.CollectDue(1, 0.0, &next_due).empty());  // no view yet
+  table.SetView(id, OrbitView(1), 0);
+  auto jobs = table.CollectDue(1, 0.0, &next_due);
+  ASSERT_EQ(jobs.size(), 1u);
+  EXPECT_EQ(jobs[0].view.seq, 1u);
+  // Until delivered, and while the frame waits to be sent, nothing more is rendered.
+  EXPECT_TRUE(table.CollectDue(2, 1.0, &next_due).empty());
+  table.Deliver(id, std::make_shared<EncodedFrame>(), 1, 0);
+  EXPECT_TRUE(table.CollectDue(2, 1.0, &next_due).empty());
+  const auto frame = table.TakeFrame(id);
+  ASSERT_TRUE(frame.has_value());
+  EXPECT_EQ(frame->frame_number, 1u);
+  // Same view, same scene: nothing to do. New scene version: render again.
+  EXPECT_TRUE(table.CollectDue(1, 1.0, &next_due).empty());
+  EXPECT_EQ(table.CollectDue(2, 1.0, &next_due).size(), 1u);
+}
+
+TEST(SessionTable, PacesEachSessionToItsMaxFps) {
+  WakeSignal wake;
+  SessionTable table(&wake);
+  const uint64_t id = table.Add();
+  table.SetView(id, OrbitView(1, /*max_fps=*/10), 0);
+  double next_due = 0;
+  ASSERT_EQ(table.CollectDue(1, 100.0, &next_due).size(), 1u);
+  table.Deliver(id, std::make_shared<EncodedFrame>(), 1, 0);
+  table.TakeFrame(id);
+  EXPECT_TRUE(table.CollectDue(2, 100.02, &next_due).empty());
+  EXPECT_GT(next_due, 100.02);
+  EXPECT_LE(next_due, 100.1 + 1e-9);
+  EXPECT_EQ(table.CollectDue(2, 100.1, &next_due).size(), 1u);
+}
+
+TEST(SessionTable, FramesForDepartedSessionsAreDropped) {
+  WakeSignal wake;
+  SessionTable table(&wake);
+  const uint64_t id = table.Add();
+  table.SetView(id, OrbitView(1), 0);
+  double next_due = 0;
+  ASSERT_EQ(table.CollectDue(1, 0.0, &next_due).size(), 1u);
+  table.Remove(id);
+  table.Deliver(id, std::make_shared<EncodedFrame>(), 1, 0);
+  EXPECT_FALSE(table.TakeFrame(id).has_value());
+  EXPECT_EQ(table.size(), 0u);
+}
+
+}  // namespace
+}  // namespace egoexo::server

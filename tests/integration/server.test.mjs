@@ -1,0 +1,143 @@
+// The real egoexo-server process, a real WebSocket client on loopback, real JPEG decoding.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import net from 'node:net';
+import { startServer, runServer } from '../lib/server.mjs';
+import { Client, connect, decodeJpeg, meanAbsDiff } from '../lib/client.mjs';
+import { view } from '../../proto/js/protocol.js';
+
+let server;
+before(async () => { server = await startServer(); });
+after(async () => { await server?.stop(); });
+
+test('serves the page and /healthz over HTTP', async () => {
+  const page = await fetch(server.url);
+  assert.equal(page.status, 200);
+  assert.match(await page.text(), /<html|<!doctype html/i);
+  const health = await (await fetch(server.url + 'healthz')).json();
+  assert.equal(health.status, 'ok');
+  const proto = await fetch(server.url + 'proto/protocol.js');
+  assert.equal(proto.status, 200);
+  assert.match(proto.headers.get('content-type'), /javascript/);
+});
+
+test('hello gets a welcome with a session id', async () => {
+  const c = new Client(server.wsUrl);
+  await c.open();
+  c.send(JSON.stringify({ type: 'hello', role: 'observer', name: 'it' }));
+  const welcome = await c.waitText('welcome');
+  assert.match(welcome.session, /^\d+$/);
+  assert.equal(welcome.role, 'observer');
+  assert.ok(welcome.limits.max_width >= 1280);
+  c.close();
+});
+
+test('two views with different yaw give two different JPEGs of the asked size, ROV in the middle', async () => {
+  const c = await connect(server.wsUrl);
+  const scene = await c.waitText('scene');
+  assert.equal(scene.rov_pose.position.length, 3);
+  const base = { width: 640, height: 480, fov: 60, distance: 3, pitch: 25, quality: 90 };
+  c.send(view({ ...base, seq: 1, yaw: 0 }));
+  c.send(view({ ...base, seq: 2, yaw: 90 }));
+  const f2 = await c.waitFrame(2);
+  const img2 = decodeJpeg(f2.jpeg);
+  assert.equal(img2.width, 640);
+  assert.equal(img2.height, 480);
+  assert.equal(f2.header.width, 640);
+  assert.ok(f2.header.viewReceivedNs > 0 && f2.header.sentNs >= f2.header.viewReceivedNs);
+  // seq 1 may have been superseded by seq 2 before it rendered (latest wins): ask again.
+  c.send(view({ ...base, seq: 3, yaw: 0 }));
+  const img1 = decodeJpeg((await c.waitFrame(3)).jpeg);
+  const diff = meanAbsDiff(img1, img2);
+  assert.ok(diff > 5, `yaw 0 and yaw 90 images differ by only ${diff.toFixed(2)}/255`);
+
+  // The vehicle is in the picture: the same camera with and without the ROV differs at the
+  // centre (the camera orbits a fixed target, the ROV's position a moment ago).
+  const latest = c.texts.filter((m) => m.type === 'scene').at(-1);
+  const target = latest.rov_pose.position;
+  c.send(view({ ...base, seq: 4, yaw: 30, target, rov: false }));
+  const without = decodeJpeg((await c.waitFrame(4)).jpeg);
+  c.send(view({ ...base, seq: 5, yaw: 30, target, rov: true }));
+  const withRov = decodeJpeg((await c.waitFrame(5)).jpeg);
+  const centre = { x0: 280, y0: 200, w: 80, h: 80 };
+  const corner = { x0: 0, y0: 0, w: 80, h: 80 };
+  const dCentre = meanAbsDiff(withRov, without, centre);
+  const dCorner = meanAbsDiff(withRov, without, corner);
+  assert.ok(dCentre > 15, `ROV barely visible at the centre: diff ${dCentre.toFixed(2)}`);
+  assert.ok(dCorner < 1, `image corner changed with the ROV: diff ${dCorner.toFixed(2)}`);
+  c.close();
+});
+
+test('frames keep coming as the ROV moves, each for the latest view', async () => {
+  const c = await connect(server.wsUrl);
+  c.send(view({ seq: 10, width: 320, height: 240, max_fps: 30 }));
+  await c.waitFor(() => c.frames.length >= 5, '5 frames');
+  const versions = c.frames.map((f) => f.header.sceneVersion);
+  assert.ok(versions.at(-1) > versions[0], 'scene version advances');
+  assert.ok(c.frames.every((f) => f.header.seq === 10));
+  const numbers = c.frames.map((f) => f.header.frameNumber);
+  assert.deepEqual(numbers, numbers.map((_, i) => numbers[0] + i), 'frame numbers count up by one');
+  c.close();
+});
+
+test('bad input gets an error and the session goes on; other clients are not disturbed', async () => {
+  const watcher = await connect(server.wsUrl);
+  watcher.send(view({ seq: 1, width: 160, height: 120 }));
+  await watcher.waitFrame(1);
+
+  const c = await connect(server.wsUrl);
+  const cases = [
+    ['{not json', 'bad_json'],
+    ['[1,2,3]', 'bad_json'],
+    [JSON.stringify({ type: 'fly_me_to_the_moon' }), 'bad_type'],
+    [JSON.stringify({ type: 'view', mode: 'orbit', width: 'wide' }), 'bad_field'],
+    [JSON.stringify({ type: 'view', mode: 'orbit', width: 100000 }), 'bad_field'],
+    [JSON.stringify({ type: 'view', mode: 'orbit', yaw: null }), 'bad_field'],
+    [JSON.stringify({ type: 'view', mode: 'orbit', target: [1, 2, 'x'] }), 'bad_field'],
+    [JSON.stringify({ type: 'view', mode: 'eob', f: 10 }), 'unsupported'],
+    ['{"type":"view","pad":"' + 'x'.repeat(70000) + '"}', 'too_large'],
+    [Buffer.from([0xde, 0xad, 0xbe, 0xef]), 'bad_type'],
+  ];
+  for (const [message, code] of cases) {
+    const before = c.texts.length;
+    c.send(message);
+    const err = await c.waitText('error', { after: before });
+    assert.equal(err.code, code, `for ${String(message).slice(0, 60)}: ${err.message}`);
+    assert.ok(err.message.length > 0);
+  }
+  // Still served after all that.
+  c.send(view({ seq: 99, width: 200, height: 150 }));
+  const f = await c.waitFrame(99);
+  assert.equal(decodeJpeg(f.jpeg).width, 200);
+  // The watcher kept receiving frames throughout.
+  const n = watcher.frames.length;
+  await watcher.waitFor(() => watcher.frames.length > n + 2, 'more frames for the watcher');
+  assert.equal(c.closed, null);
+  c.close();
+  watcher.close();
+});
+
+test('a client that vanishes mid-stream does not hurt the server', async () => {
+  const raw = net.connect(server.port, '127.0.0.1');
+  await new Promise((r) => raw.once('connect', r));
+  raw.write('GET /ws HTTP/1.1\r\nHost: x\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n' +
+            'Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n');
+  raw.write(Buffer.from([0x81, 0xfe, 0x7f, 0xff, 1, 2, 3, 4, 5]));  // a 32 KiB frame, cut short
+  raw.destroy();
+  const c = await connect(server.wsUrl);
+  c.send(view({ seq: 1, width: 64, height: 48 }));
+  await c.waitFrame(1);
+  c.close();
+});
+
+test('a second server on the same port fails with a clear message', async () => {
+  const r = await runServer(['--demo', '--port', String(server.port)]);
+  assert.equal(r.code, 2);
+  assert.match(r.stderr, /already in use/);
+});
+
+test('unknown flags are reported', async () => {
+  const r = await runServer(['--no-such-flag']);
+  assert.equal(r.code, 2);
+  assert.match(r.stderr, /unknown option '--no-such-flag'/);
+});

@@ -1,0 +1,67 @@
+// Starts the real egoexo-server process for a test and stops it afterwards.
+import { spawn } from 'node:child_process';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+export const SOURCE_DIR = path.resolve(here, '..', '..');
+export const SERVER_BIN = process.env.EGOEXO_SERVER ?? path.join(SOURCE_DIR, 'build', 'bin', 'egoexo-server');
+
+// Resolves to {port, url, proc, stderr(), stop()} once the server prints its URL.
+export function startServer(args = ['--demo', '--port', '0'], { timeoutMs = 30000 } = {}) {
+  return new Promise((resolve, reject) => {
+    const proc = spawn(SERVER_BIN, args, { stdio: ['ignore', 'pipe', 'pipe'] });
+    let out = '';
+    let err = '';
+    const timer = setTimeout(() => {
+      proc.kill('SIGKILL');
+      reject(new Error(`server did not print its URL within ${timeoutMs} ms\n${err}`));
+    }, timeoutMs);
+    proc.stdout.on('data', (d) => {
+      out += d;
+      const m = out.match(/http:\/\/([\d.]+):(\d+)\//);
+      if (m) {
+        clearTimeout(timer);
+        const port = Number(m[2]);
+        resolve({
+          port,
+          url: `http://127.0.0.1:${port}/`,
+          wsUrl: `ws://127.0.0.1:${port}/ws`,
+          proc,
+          stderr: () => err,
+          stop: () => stopProcess(proc),
+        });
+      }
+    });
+    proc.stderr.on('data', (d) => { err += d; });
+    proc.on('exit', (code) => {
+      clearTimeout(timer);
+      reject(new Error(`server exited with ${code} before listening\n${err}`));
+    });
+  });
+}
+
+// Runs the server to completion (for start-up errors): {code, stdout, stderr}.
+export function runServer(args, { timeoutMs = 30000 } = {}) {
+  return new Promise((resolve) => {
+    const proc = spawn(SERVER_BIN, args, { stdio: ['ignore', 'pipe', 'pipe'] });
+    let out = '';
+    let err = '';
+    const timer = setTimeout(() => proc.kill('SIGKILL'), timeoutMs);
+    proc.stdout.on('data', (d) => { out += d; });
+    proc.stderr.on('data', (d) => { err += d; });
+    proc.on('exit', (code) => {
+      clearTimeout(timer);
+      resolve({ code, stdout: out, stderr: err });
+    });
+  });
+}
+
+export function stopProcess(proc) {
+  return new Promise((resolve) => {
+    if (proc.exitCode !== null || proc.signalCode !== null) return resolve(proc.exitCode);
+    const kill = setTimeout(() => proc.kill('SIGKILL'), 5000);
+    proc.once('exit', (code) => { clearTimeout(kill); resolve(code); });
+    proc.kill('SIGTERM');
+  });
+}
