@@ -10,7 +10,7 @@ foreach(name integration/server e2e/page)
            COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/${name}.test.mjs)
   set_tests_properties(node_${test_name} PROPERTIES
     ENVIRONMENT "EGOEXO_SERVER=$<TARGET_FILE:egoexo-server>;EGOEXO_TEST_OUTPUT=${CMAKE_BINARY_DIR}/test-output"
-    TIMEOUT 300)
+    TIMEOUT 300 RUN_SERIAL TRUE)
 endforeach()
 # A smoke run of the benchmark so that it cannot rot (times are not asserted).
 add_test(NAME bench_render_smoke COMMAND bench_render --benchmark_filter=BM_Render/w:640/h:480/threads:1 --benchmark_min_time=0.01)

@@ -1,8 +1,9 @@
+#include "egoexo/common/camera.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-#include "egoexo/common/camera.h"
 #include "egoexo/common/transform.h"
 
 namespace egoexo {

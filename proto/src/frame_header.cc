@@ -52,8 +52,8 @@ void SerializeFrameHeader(const FrameHeader& h, uint8_t* out) {
 Expected<FrameHeader> ParseFrameHeader(const uint8_t* data, size_t size) {
   using namespace offsets;
   if (size < kFrameHeaderBytes) {
-    return Error{"bad_frame", "binary frame shorter than its " +
-                                  std::to_string(kFrameHeaderBytes) + "-byte header"};
+    return Error{"bad_frame", "binary frame shorter than its " + std::to_string(kFrameHeaderBytes) +
+                                  "-byte header"};
   }
   if (Load<uint32_t>(data, kMagic) != kFrameMagic) return Error{"bad_frame", "bad magic"};
   const uint16_t version = Load<uint16_t>(data, kVersion);

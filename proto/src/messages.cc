@@ -76,30 +76,39 @@ Expected<ClientMessage> ParseHello(const json& msg) {
   if (auto e = ReadString(msg, "name", 64, &name)) return *e;
   if (auto e = ReadString(msg, "token", 256, &hello.token)) return *e;
   if (role) {
-    if (*role == "pilot") hello.role = Role::kPilot;
-    else if (*role == "observer") hello.role = Role::kObserver;
-    else if (*role == "trainer") hello.role = Role::kTrainer;
-    else return BadField("'role' must be pilot, observer or trainer");
+    if (*role == "pilot")
+      hello.role = Role::kPilot;
+    else if (*role == "observer")
+      hello.role = Role::kObserver;
+    else if (*role == "trainer")
+      hello.role = Role::kTrainer;
+    else
+      return BadField("'role' must be pilot, observer or trainer");
   }
   hello.name = name.value_or("");
   return ClientMessage{hello};
 }
 
 Expected<ClientMessage> ParseView(const json& msg, const ViewLimits& limits) {
-  if (auto e = RejectUnknownKeys(msg, {"type", "seq", "mode", "yaw", "pitch", "distance",
-                                       "target", "fov", "width", "height", "quality", "max_fps",
-                                       "f", "session", "rov"})) {
+  if (auto e = RejectUnknownKeys(
+          msg, {"type", "seq", "mode", "yaw", "pitch", "distance", "target", "fov", "width",
+                "height", "quality", "max_fps", "f", "session", "rov"})) {
     return *e;
   }
   View v;
   std::optional<std::string> mode;
   if (auto e = ReadString(msg, "mode", 16, &mode)) return *e;
   if (!mode) return BadField("'view' needs a 'mode'");
-  if (*mode == "ego") v.mode = ViewMode::kEgo;
-  else if (*mode == "eob") v.mode = ViewMode::kEob;
-  else if (*mode == "orbit") v.mode = ViewMode::kOrbit;
-  else if (*mode == "follow") v.mode = ViewMode::kFollow;
-  else return BadField("'mode' must be ego, eob, orbit or follow");
+  if (*mode == "ego")
+    v.mode = ViewMode::kEgo;
+  else if (*mode == "eob")
+    v.mode = ViewMode::kEob;
+  else if (*mode == "orbit")
+    v.mode = ViewMode::kOrbit;
+  else if (*mode == "follow")
+    v.mode = ViewMode::kFollow;
+  else
+    return BadField("'mode' must be ego, eob, orbit or follow");
 
   int64_t seq = 0, width = v.width, height = v.height, quality = v.quality, max_fps = v.max_fps;
   if (auto e = ReadInt(msg, "seq", 0, UINT32_MAX, &seq)) return *e;
@@ -158,19 +167,26 @@ Expected<ClientMessage> ParsePing(const json& msg) {
 
 const char* RoleName(Role role) {
   switch (role) {
-    case Role::kPilot: return "pilot";
-    case Role::kObserver: return "observer";
-    case Role::kTrainer: return "trainer";
+    case Role::kPilot:
+      return "pilot";
+    case Role::kObserver:
+      return "observer";
+    case Role::kTrainer:
+      return "trainer";
   }
   return "observer";
 }
 
 const char* ModeName(ViewMode mode) {
   switch (mode) {
-    case ViewMode::kEgo: return "ego";
-    case ViewMode::kEob: return "eob";
-    case ViewMode::kOrbit: return "orbit";
-    case ViewMode::kFollow: return "follow";
+    case ViewMode::kEgo:
+      return "ego";
+    case ViewMode::kEob:
+      return "eob";
+    case ViewMode::kOrbit:
+      return "orbit";
+    case ViewMode::kFollow:
+      return "follow";
   }
   return "orbit";
 }

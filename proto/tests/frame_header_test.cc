@@ -1,8 +1,8 @@
+#include "egoexo/proto/frame_header.h"
+
 #include <gtest/gtest.h>
 
 #include <vector>
-
-#include "egoexo/proto/frame_header.h"
 
 namespace egoexo::proto {
 namespace {

@@ -1,9 +1,9 @@
+#include "egoexo/proto/messages.h"
+
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
 #include <string>
-
-#include "egoexo/proto/messages.h"
 
 namespace egoexo::proto {
 namespace {

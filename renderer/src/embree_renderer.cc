@@ -50,9 +50,13 @@ MipChain BuildMips(const Mesh& mesh) {
     for (int y = 0; y < dst.height; ++y) {
       for (int x = 0; x < dst.width; ++x) {
         for (int k = 0; k < 3; ++k) {
-          auto at = [&](int xx, int yy) { return src.rgb[(static_cast<size_t>(yy) * src.width + xx) * 3 + k]; };
-          dst.rgb[(static_cast<size_t>(y) * dst.width + x) * 3 + k] = static_cast<uint8_t>(
-              (at(2 * x, 2 * y) + at(2 * x + 1, 2 * y) + at(2 * x, 2 * y + 1) + at(2 * x + 1, 2 * y + 1) + 2) / 4);
+          auto at = [&](int xx, int yy) {
+            return src.rgb[(static_cast<size_t>(yy) * src.width + xx) * 3 + k];
+          };
+          dst.rgb[(static_cast<size_t>(y) * dst.width + x) * 3 + k] =
+              static_cast<uint8_t>((at(2 * x, 2 * y) + at(2 * x + 1, 2 * y) + at(2 * x, 2 * y + 1) +
+                                    at(2 * x + 1, 2 * y + 1) + 2) /
+                                   4);
         }
       }
     }
@@ -74,8 +78,8 @@ MipChain BuildMips(const Mesh& mesh) {
 
 struct Instance {
   std::shared_ptr<const Mesh> mesh;
-  std::shared_ptr<const MipChain> mips;  // textured meshes only
-  RTCScene scene = nullptr;                 // the mesh's own BVH
+  std::shared_ptr<const MipChain> mips;        // textured meshes only
+  RTCScene scene = nullptr;                    // the mesh's own BVH
   unsigned geom_id = RTC_INVALID_GEOMETRY_ID;  // its instance in the top-level scene
   Eigen::Matrix3f R_world_mesh = Eigen::Matrix3f::Identity();  // rotates normals to world
   std::vector<Eigen::Vector3f> face_normals;  // mesh frame, used when the mesh has no normals
@@ -128,15 +132,15 @@ class EmbreeRenderer final : public Renderer {
     inst.mesh = mesh;
     inst.scene = rtcNewScene(device_);
     RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
-    auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
-        geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float),
-        mesh->positions.size()));
+    auto* vertices = static_cast<float*>(
+        rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                3 * sizeof(float), mesh->positions.size()));
     for (size_t i = 0; i < mesh->positions.size(); ++i) {
       for (int k = 0; k < 3; ++k) vertices[3 * i + k] = mesh->positions[i][k];
     }
-    auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
-        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
-        mesh->triangles.size()));
+    auto* indices = static_cast<unsigned*>(
+        rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                3 * sizeof(unsigned), mesh->triangles.size()));
     for (size_t i = 0; i < mesh->triangles.size(); ++i) {
       for (int k = 0; k < 3; ++k) {
         const int vi = mesh->triangles[i][k];
@@ -188,8 +192,10 @@ class EmbreeRenderer final : public Renderer {
     Instance& inst = instances_[handle];
     if (inst.visible == visible) return;
     RTCGeometry geom = rtcGetGeometry(top_, inst.geom_id);
-    if (visible) rtcEnableGeometry(geom);
-    else rtcDisableGeometry(geom);
+    if (visible)
+      rtcEnableGeometry(geom);
+    else
+      rtcDisableGeometry(geom);
     inst.visible = visible;
     dirty_ = true;
   }
@@ -212,8 +218,8 @@ class EmbreeRenderer final : public Renderer {
     const Eigen::Matrix3f R = camera.T_world_cam.linear().cast<float>();
     ray_dir_dx_ = R.col(0) * static_cast<float>(1.0 / K.fx);
     ray_dir_dy_ = R.col(1) * static_cast<float>(1.0 / K.fy);
-    ray_dir_origin_ = R.col(2) - static_cast<float>(K.cx) * ray_dir_dx_ -
-                      static_cast<float>(K.cy) * ray_dir_dy_;
+    ray_dir_origin_ =
+        R.col(2) - static_cast<float>(K.cx) * ray_dir_dx_ - static_cast<float>(K.cy) * ray_dir_dy_;
     const int tile = options_.tile_px;
     const int tiles_x = (K.width + tile - 1) / tile, tiles_y = (K.height + tile - 1) / tile;
     arena_.execute([&] {
@@ -305,11 +311,11 @@ class EmbreeRenderer final : public Renderer {
     if (mat.emission > 0) {
       color = albedo * mat.emission;
     } else {
-      Eigen::Vector3f n_mesh = inst.face_normals.empty()
-                                   ? Eigen::Vector3f(w * mesh.normals[tri[0]] +
-                                                     u * mesh.normals[tri[1]] +
-                                                     v * mesh.normals[tri[2]])
-                                   : inst.face_normals[prim];
+      Eigen::Vector3f n_mesh =
+          inst.face_normals.empty()
+              ? Eigen::Vector3f(w * mesh.normals[tri[0]] + u * mesh.normals[tri[1]] +
+                                v * mesh.normals[tri[2]])
+              : inst.face_normals[prim];
       Eigen::Vector3f n = (inst.R_world_mesh * n_mesh).normalized();
       if (n.dot(dir) > 0) n = -n;  // two-sided: winding never matters
       const float lambert = std::max(0.0f, n.dot(light_dir_));
@@ -328,8 +334,8 @@ class EmbreeRenderer final : public Renderer {
   std::vector<Instance> instances_;
   std::vector<int> geom_to_instance_;
   Shading shading_;
-  Eigen::Vector3f light_dir_ = Eigen::Vector3f::UnitZ();  // normalised, per Render()
-  float metres_per_pixel_per_m_ = 0;                       // per Render()
+  Eigen::Vector3f light_dir_ = Eigen::Vector3f::UnitZ();      // normalised, per Render()
+  float metres_per_pixel_per_m_ = 0;                          // per Render()
   Eigen::Vector3f ray_dir_origin_, ray_dir_dx_, ray_dir_dy_;  // world ray of pixel (0,0), steps
   bool dirty_ = true;
 };

@@ -33,9 +33,9 @@ void JpegCodec::Encode(const ImageRgb8& image, int quality, std::vector<uint8_t>
   out->resize(offset + bound);
   unsigned char* dst = out->data() + offset;
   unsigned long jpeg_size = bound;
-  const int rc = tjCompress2(impl_->compressor, image.rgb.data(), image.width, 0, image.height,
-                             TJPF_RGB, &dst, &jpeg_size, TJSAMP_420, quality,
-                             TJFLAG_NOREALLOC | TJFLAG_FASTDCT);
+  const int rc =
+      tjCompress2(impl_->compressor, image.rgb.data(), image.width, 0, image.height, TJPF_RGB, &dst,
+                  &jpeg_size, TJSAMP_420, quality, TJFLAG_NOREALLOC | TJFLAG_FASTDCT);
   EGOEXO_CHECK(rc == 0);  // only fails on bad arguments: a bug
   out->resize(offset + jpeg_size);
 }

@@ -12,14 +12,15 @@ void Mesh::Append(const Mesh& other, const Isometry3& T_this_other) {
   const int vertex_offset = static_cast<int>(positions.size());
   const uint16_t material_offset = static_cast<uint16_t>(materials.size());
   // Normals: keep them all or none, so per-vertex indexing stays valid.
-  const bool keep_normals = normals.size() == positions.size() &&
-                            other.normals.size() == other.positions.size();
+  const bool keep_normals =
+      normals.size() == positions.size() && other.normals.size() == other.positions.size();
   if (!keep_normals) normals.clear();
   for (size_t i = 0; i < other.positions.size(); ++i) {
     positions.push_back(R * other.positions[i] + t);
     if (keep_normals) normals.push_back(R * other.normals[i]);
   }
-  if (uvs.size() == static_cast<size_t>(vertex_offset) && other.uvs.size() == other.positions.size()) {
+  if (uvs.size() == static_cast<size_t>(vertex_offset) &&
+      other.uvs.size() == other.positions.size()) {
     uvs.insert(uvs.end(), other.uvs.begin(), other.uvs.end());
   } else {
     uvs.clear();
@@ -109,8 +110,10 @@ Mesh MakeCylinder(float radius_m, float length_m, int segments, const Material& 
     }
     for (int i = 0; i < segments; ++i) {
       const int p = centre + 1 + i, q = centre + 1 + (i + 1) % segments;
-      if (side > 0) m.triangles.emplace_back(centre, p, q);
-      else m.triangles.emplace_back(centre, q, p);
+      if (side > 0)
+        m.triangles.emplace_back(centre, p, q);
+      else
+        m.triangles.emplace_back(centre, q, p);
     }
   }
   return m;

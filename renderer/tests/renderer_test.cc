@@ -1,8 +1,9 @@
+#include "egoexo/renderer/renderer.h"
+
 #include <gtest/gtest.h>
 
 #include "egoexo/common/error.h"
 #include "egoexo/renderer/procedural_rov.h"
-#include "egoexo/renderer/renderer.h"
 
 namespace egoexo {
 namespace {
@@ -102,8 +103,12 @@ TEST(ProceduralRov, HasBlueRov2Dimensions) {
   EXPECT_NEAR(size.y(), 0.34, 0.03);
   EXPECT_NEAR(size.z(), 0.25, 0.04);
   // The camera looks forward (body x) with image down = body -z.
-  EXPECT_NEAR((rov.T_body_cam.linear() * Eigen::Vector3d::UnitZ() - Eigen::Vector3d::UnitX()).norm(), 0, 1e-12);
-  EXPECT_NEAR((rov.T_body_cam.linear() * Eigen::Vector3d::UnitY() + Eigen::Vector3d::UnitZ()).norm(), 0, 1e-12);
+  EXPECT_NEAR(
+      (rov.T_body_cam.linear() * Eigen::Vector3d::UnitZ() - Eigen::Vector3d::UnitX()).norm(), 0,
+      1e-12);
+  EXPECT_NEAR(
+      (rov.T_body_cam.linear() * Eigen::Vector3d::UnitY() + Eigen::Vector3d::UnitZ()).norm(), 0,
+      1e-12);
 }
 
 }  // namespace
@@ -116,7 +121,8 @@ TEST(EmbreeRenderer, HiddenMeshesAreNotDrawn) {
   const RenderCamera cam = CameraLookingAt({0, -4, 0}, {0, 0, 0});
   ImageRgb8 empty, shown, hidden;
   renderer->Render(cam, &empty);
-  const int h = renderer->AddMesh(std::make_shared<const Mesh>(MakeBox({1, 1, 1}, {})), Isometry3::Identity());
+  const int h = renderer->AddMesh(std::make_shared<const Mesh>(MakeBox({1, 1, 1}, {})),
+                                  Isometry3::Identity());
   renderer->Render(cam, &shown);
   renderer->SetMeshVisible(h, false);
   renderer->Render(cam, &hidden);

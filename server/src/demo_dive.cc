@@ -11,12 +11,16 @@ namespace egoexo::server {
 void DemoOptions::Check() const {
   seabed.Check();
   if (!(update_hz >= 1 && update_hz <= 120)) {
-    throw InputError("demo update rate must be within [1, 120] Hz, got " + std::to_string(update_hz));
+    throw InputError("demo update rate must be within [1, 120] Hz, got " +
+                     std::to_string(update_hz));
   }
 }
 
 DemoDive::DemoDive(const DemoOptions& options, Snapshot<SceneState>* scene, WakeSignal* wake)
-    : options_(options), seabed_(options.seabed), survey_(seabed_, options.survey), scene_(scene),
+    : options_(options),
+      seabed_(options.seabed),
+      survey_(seabed_, options.survey),
+      scene_(scene),
       wake_(wake) {
   options_.Check();
 }
@@ -26,7 +30,9 @@ DemoDive::~DemoDive() {
   if (thread_.joinable()) thread_.join();
 }
 
-void DemoDive::Start() { thread_ = std::thread([this] { Loop(); }); }
+void DemoDive::Start() {
+  thread_ = std::thread([this] { Loop(); });
+}
 
 void DemoDive::Loop() {
   using Clock = std::chrono::steady_clock;

@@ -15,10 +15,10 @@
 namespace egoexo::server {
 
 struct DemoOptions {
-  sim::SeabedOptions seabed;     // the world (deterministic from its seed)
-  sim::SurveyOptions survey;     // the ROV's path
-  double update_hz = 30.0;       // scene snapshots per second (a 30 fps camera)
-  void Check() const;            // throws InputError
+  sim::SeabedOptions seabed;  // the world (deterministic from its seed)
+  sim::SurveyOptions survey;  // the ROV's path
+  double update_hz = 30.0;    // scene snapshots per second (a 30 fps camera)
+  void Check() const;         // throws InputError
 };
 
 class DemoDive {

@@ -64,19 +64,30 @@ ServerOptions ParseCommandLine(int argc, char** argv) {
       if (i + 1 >= argc) throw InputError(std::string(flag) + " needs a value (see --help)");
       return argv[++i];
     };
-    if (flag == "--help" || flag == "-h") o.show_help = true;
-    else if (flag == "--demo") o.demo = true;
-    else if (flag == "--seed") o.demo_options.seabed.seed = ParseInt(flag, value(), 0, 1 << 30);
-    else if (flag == "--bind") o.network.bind_address = value();
-    else if (flag == "--port") o.network.port = ParseInt(flag, value(), 0, 65535);
-    else if (flag == "--web-root") o.network.web_root = value();
-    else if (flag == "--max-clients") o.network.max_clients = ParseInt(flag, value(), 1, 10000);
-    else if (flag == "--render-threads") o.renderer.num_threads = ParseInt(flag, value(), 0, 256);
-    else throw InputError("unknown option '" + std::string(flag) + "' (see --help)");
+    if (flag == "--help" || flag == "-h")
+      o.show_help = true;
+    else if (flag == "--demo")
+      o.demo = true;
+    else if (flag == "--seed")
+      o.demo_options.seabed.seed = ParseInt(flag, value(), 0, 1 << 30);
+    else if (flag == "--bind")
+      o.network.bind_address = value();
+    else if (flag == "--port")
+      o.network.port = ParseInt(flag, value(), 0, 65535);
+    else if (flag == "--web-root")
+      o.network.web_root = value();
+    else if (flag == "--max-clients")
+      o.network.max_clients = ParseInt(flag, value(), 1, 10000);
+    else if (flag == "--render-threads")
+      o.renderer.num_threads = ParseInt(flag, value(), 0, 256);
+    else
+      throw InputError("unknown option '" + std::string(flag) + "' (see --help)");
   }
   // The page's protocol module: beside an installed web root, else the source tree's.
-  const std::filesystem::path installed = std::filesystem::path(o.network.web_root) / ".." / "proto";
-  if (std::filesystem::is_directory(installed / "js")) o.network.proto_root = (installed / "js").string();
+  const std::filesystem::path installed =
+      std::filesystem::path(o.network.web_root) / ".." / "proto";
+  if (std::filesystem::is_directory(installed / "js"))
+    o.network.proto_root = (installed / "js").string();
   if (!o.show_help) o.Check();
   return o;
 }

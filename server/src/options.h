@@ -10,12 +10,12 @@
 namespace egoexo::server {
 
 struct ServerOptions {
-  bool demo = true;              // --demo: the embedded synthetic dive (the only input so far)
-  NetworkOptions network;        // --bind, --port, --web-root, --max-clients
-  RendererOptions renderer;      // --render-threads
-  DemoOptions demo_options;      // --seed
+  bool demo = true;          // --demo: the embedded synthetic dive (the only input so far)
+  NetworkOptions network;    // --bind, --port, --web-root, --max-clients
+  RendererOptions renderer;  // --render-threads
+  DemoOptions demo_options;  // --seed
   bool show_help = false;
-  void Check() const;            // throws InputError
+  void Check() const;  // throws InputError
 };
 
 // Parses argv; throws InputError naming an unknown flag or a bad value.

@@ -27,8 +27,12 @@ RenderCamera OrbitCamera(const proto::View& view, const SceneState& scene) {
 RenderService::RenderService(std::unique_ptr<Renderer> renderer, int rov_handle,
                              SessionTable* sessions, const Snapshot<SceneState>* scene,
                              WakeSignal* wake, std::function<void()> on_frames)
-    : renderer_(std::move(renderer)), rov_handle_(rov_handle), sessions_(sessions), scene_(scene),
-      wake_(wake), on_frames_(std::move(on_frames)) {}
+    : renderer_(std::move(renderer)),
+      rov_handle_(rov_handle),
+      sessions_(sessions),
+      scene_(scene),
+      wake_(wake),
+      on_frames_(std::move(on_frames)) {}
 
 RenderService::~RenderService() {
   stop_ = true;
@@ -36,7 +40,9 @@ RenderService::~RenderService() {
   if (thread_.joinable()) thread_.join();
 }
 
-void RenderService::Start() { thread_ = std::thread([this] { Loop(); }); }
+void RenderService::Start() {
+  thread_ = std::thread([this] { Loop(); });
+}
 
 void RenderService::Loop() {
   using Clock = std::chrono::steady_clock;
@@ -60,15 +66,16 @@ void RenderService::Loop() {
 void RenderService::RenderBatch(const SceneState& scene, const std::vector<RenderJob>& jobs) {
   renderer_->SetMeshPose(rov_handle_, scene.T_world_body);
   // Identical cameras share one render: key on everything that changes the image.
-  using Key = std::tuple<double, double, double, double, double, double, double, int, int, int, bool>;
+  using Key =
+      std::tuple<double, double, double, double, double, double, double, int, int, int, bool>;
   std::map<Key, std::shared_ptr<const EncodedFrame>> done;
   for (const RenderJob& job : jobs) {
     const proto::View& v = job.view;
     const RenderCamera camera = OrbitCamera(v, scene);
     const Eigen::Vector3d& eye = camera.T_world_cam.translation();
     const Eigen::Vector3d z = camera.T_world_cam.linear().col(2);
-    const Key key{eye.x(), eye.y(), eye.z(), z.x(), z.y(), z.z(), v.fov_deg, v.width, v.height,
-                  v.quality, v.show_rov};
+    const Key key{eye.x(),   eye.y(), eye.z(),  z.x(),     z.y(),     z.z(),
+                  v.fov_deg, v.width, v.height, v.quality, v.show_rov};
     auto it = done.find(key);
     if (it == done.end()) {
       auto frame = std::make_shared<EncodedFrame>();

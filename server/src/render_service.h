@@ -17,10 +17,10 @@
 namespace egoexo::server {
 
 struct RenderStats {
-  std::atomic<uint64_t> renders{0};      // distinct images rendered
-  std::atomic<uint64_t> frames{0};       // frames delivered to sessions (shared ones count each)
-  std::atomic<uint64_t> render_us{0};    // total time rendering
-  std::atomic<uint64_t> encode_us{0};    // total time encoding
+  std::atomic<uint64_t> renders{0};    // distinct images rendered
+  std::atomic<uint64_t> frames{0};     // frames delivered to sessions (shared ones count each)
+  std::atomic<uint64_t> render_us{0};  // total time rendering
+  std::atomic<uint64_t> encode_us{0};  // total time encoding
 };
 
 class RenderService {

@@ -23,7 +23,8 @@ int RunServer(const ServerOptions& options) {
   WebSocketServer network(options.network, &sessions, &scene);
 
   // Scene source: the synthetic dive (SLAM and ground fusion join here in later stages).
-  std::fprintf(stderr, "building the synthetic dive (seed %u)...\n", options.demo_options.seabed.seed);
+  std::fprintf(stderr, "building the synthetic dive (seed %u)...\n",
+               options.demo_options.seabed.seed);
   DemoDive dive(options.demo_options, &scene, &render_wake);
 
   // Renderer: the static world once, the ROV as a moving instance.
@@ -43,7 +44,7 @@ int RunServer(const ServerOptions& options) {
   render.Start();
   std::printf("egoexo-server: serving the demo dive at http://%s:%d/\n",
               options.network.bind_address == "0.0.0.0" ? "localhost"
-                                                         : options.network.bind_address.c_str(),
+                                                        : options.network.bind_address.c_str(),
               network.port());
   std::fflush(stdout);
   network.Run(g_stop);

@@ -75,7 +75,8 @@ std::vector<RenderJob> SessionTable::CollectDue(uint64_t scene_version, double n
     r.rendered_scene_version = scene_version;
     r.in_render = true;
     // Pace from the later of the due time and now, so that a late frame does not cause a burst.
-    r.next_allowed_s = std::max(r.next_allowed_s + 1.0 / r.view->max_fps, now_s + 0.5 / r.view->max_fps);
+    r.next_allowed_s =
+        std::max(r.next_allowed_s + 1.0 / r.view->max_fps, now_s + 0.5 / r.view->max_fps);
     jobs.push_back({id, *r.view, r.view_received_ns});
   }
   return jobs;

@@ -27,10 +27,10 @@ struct EncodedFrame {
 
 struct OutgoingFrame {
   std::shared_ptr<const EncodedFrame> frame;
-  uint32_t seq = 0;              // the view it answers
-  uint64_t frame_number = 0;     // per session, from 1
+  uint32_t seq = 0;           // the view it answers
+  uint64_t frame_number = 0;  // per session, from 1
   uint64_t view_received_ns = 0;
-  uint64_t sent_ns = 0;          // when delivered to the network thread
+  uint64_t sent_ns = 0;  // when delivered to the network thread
 };
 
 struct RenderJob {

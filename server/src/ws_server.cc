@@ -32,7 +32,8 @@ void NetworkOptions::Check() const {
     }
   }
   if (max_clients < 1 || max_clients > 10000) throw InputError("max clients must be 1-10000");
-  if (!(scene_json_hz > 0 && scene_json_hz <= 10)) throw InputError("scene rate must be (0, 10] Hz");
+  if (!(scene_json_hz > 0 && scene_json_hz <= 10))
+    throw InputError("scene rate must be (0, 10] Hz");
 }
 
 namespace {
@@ -42,19 +43,19 @@ struct Connection {
   uint64_t session_id = 0;
   bool said_hello = false;
   proto::Role role = proto::Role::kObserver;
-  std::string rx;                 // the message being assembled from fragments
+  std::string rx;  // the message being assembled from fragments
   bool rx_too_large = false;
   bool rx_binary = false;
   std::deque<std::string> text_out;
-  std::vector<uint8_t> tx;        // reused: LWS_PRE + payload
+  std::vector<uint8_t> tx;  // reused: LWS_PRE + payload
   uint64_t scene_version_sent = 0;
-  bool scene_pending = false;     // the newest scene JSON is due (latest wins, never queued)
+  bool scene_pending = false;  // the newest scene JSON is due (latest wins, never queued)
   bool closing = false;
 };
 
 struct PerSession {
-  Connection* conn;    // WebSocket connections
-  std::string* body;   // HTTP API responses (/healthz)
+  Connection* conn;   // WebSocket connections
+  std::string* body;  // HTTP API responses (/healthz)
   size_t body_sent;
 };
 
@@ -92,7 +93,7 @@ struct WebSocketServer::Impl {
   lws_vhost* vhost = nullptr;
   int port = 0;
   std::unordered_map<uint64_t, lws*> wsi_by_session;
-  std::string scene_json;        // cached serialization of the newest scene
+  std::string scene_json;  // cached serialization of the newest scene
   uint64_t scene_json_version = 0;
   lws_sorted_usec_list_t scene_timer{};
   lws_protocols protocols[2]{};
@@ -136,7 +137,8 @@ struct WebSocketServer::Impl {
 
   int Filter(lws* wsi) {
     char uri[64] = {0};
-    if (lws_hdr_copy(wsi, uri, sizeof(uri), WSI_TOKEN_GET_URI) < 0 || std::strcmp(uri, "/ws") != 0) {
+    if (lws_hdr_copy(wsi, uri, sizeof(uri), WSI_TOKEN_GET_URI) < 0 ||
+        std::strcmp(uri, "/ws") != 0) {
       return 1;  // WebSockets only at /ws
     }
     if (static_cast<int>(wsi_by_session.size()) >= options.max_clients) {
@@ -200,9 +202,9 @@ struct WebSocketServer::Impl {
     if (!lws_is_final_fragment(wsi) || lws_remaining_packet_payload(wsi) > 0) return 0;
     bool ok;
     if (c->rx_too_large) {
-      ok = SendError(wsi, c, {"too_large", "message exceeds " +
-                                               std::to_string(proto::kMaxTextMessageBytes) +
-                                               " bytes"});
+      ok = SendError(wsi, c,
+                     {"too_large",
+                      "message exceeds " + std::to_string(proto::kMaxTextMessageBytes) + " bytes"});
     } else if (c->rx_binary) {
       ok = SendError(wsi, c, {"bad_type", "binary messages are not accepted from clients"});
     } else {
@@ -232,9 +234,9 @@ struct WebSocketServer::Impl {
     const auto& view = std::get<proto::View>(msg);
     if (!c->said_hello) return SendError(wsi, c, {"bad_state", "send 'hello' before 'view'"});
     if (view.mode != proto::ViewMode::kOrbit) {
-      return SendError(wsi, c, {"unsupported", std::string("view mode '") +
-                                                   proto::ModeName(view.mode) +
-                                                   "' is not available in this version"});
+      return SendError(wsi, c,
+                       {"unsupported", std::string("view mode '") + proto::ModeName(view.mode) +
+                                           "' is not available in this version"});
     }
     sessions->SetView(c->session_id, view, received_ns);
     return true;
@@ -280,6 +282,7 @@ struct WebSocketServer::Impl {
   int Writeable(lws* wsi, Connection* c) {
     if (c->closing) return -1;
     bool ok = true;
+    bool wrote_text = true;
     if (!c->text_out.empty()) {
       ok = WriteText(wsi, c, c->text_out.front());
       c->text_out.pop_front();
@@ -288,9 +291,14 @@ struct WebSocketServer::Impl {
       ok = WriteText(wsi, c, scene_json);
     } else if (auto out = sessions->TakeFrame(c->session_id)) {
       ok = WriteFrame(wsi, c, *out);
+      wrote_text = false;
+    } else {
+      wrote_text = false;
     }
     if (!ok) return -1;
-    if (!c->text_out.empty() || c->scene_pending) lws_callback_on_writable(wsi);
+    // After a text message, come back: more text, or a frame that arrived meanwhile (its wake-up
+    // may have been spent on this callback), may be waiting.
+    if (wrote_text || !c->text_out.empty() || c->scene_pending) lws_callback_on_writable(wsi);
     return 0;
   }
 
@@ -312,7 +320,8 @@ struct WebSocketServer::Impl {
   }
 
   static void OnSceneTimer(lws_sorted_usec_list_t* sul) {
-    Impl* self = reinterpret_cast<Impl*>(reinterpret_cast<char*>(sul) - offsetof(Impl, scene_timer));
+    Impl* self =
+        reinterpret_cast<Impl*>(reinterpret_cast<char*>(sul) - offsetof(Impl, scene_timer));
     self->BroadcastScene();
     lws_sul_schedule(self->context, 0, &self->scene_timer, OnSceneTimer,
                      static_cast<lws_usec_t>(1e6 / self->options.scene_json_hz));
@@ -364,7 +373,8 @@ struct WebSocketServer::Impl {
   }
 
   static int HttpWrite(lws* wsi, PerSession* pss) {
-    if (!pss || !pss->body) return lws_callback_http_dummy(wsi, LWS_CALLBACK_HTTP_WRITEABLE, pss, nullptr, 0);
+    if (!pss || !pss->body)
+      return lws_callback_http_dummy(wsi, LWS_CALLBACK_HTTP_WRITEABLE, pss, nullptr, 0);
     std::vector<unsigned char> buf(LWS_PRE + pss->body->size());
     std::memcpy(buf.data() + LWS_PRE, pss->body->data(), pss->body->size());
     if (lws_write(wsi, buf.data() + LWS_PRE, pss->body->size(), LWS_WRITE_HTTP_FINAL) <

@@ -22,10 +22,10 @@ struct NetworkOptions {
   std::string web_root;                    // served at /
   std::string proto_root;                  // served at /proto (the page's protocol module)
   proto::ViewLimits limits;
-  int max_clients = 128;                   // further WebSocket upgrades are refused
-  size_t max_queued_text = 64;             // a client that lets more pile up is closed (flood)
-  double scene_json_hz = 10.0;             // scene messages per second per client, at most
-  void Check() const;                      // throws InputError
+  int max_clients = 128;        // further WebSocket upgrades are refused
+  size_t max_queued_text = 64;  // a client that lets more pile up is closed (flood)
+  double scene_json_hz = 10.0;  // scene messages per second per client, at most
+  void Check() const;           // throws InputError
 };
 
 struct NetworkStats {

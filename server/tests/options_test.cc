@@ -1,10 +1,11 @@
+#include "options.h"
+
 #include <gtest/gtest.h>
 
 #include <string>
 #include <vector>
 
 #include "egoexo/common/error.h"
-#include "options.h"
 
 namespace egoexo::server {
 namespace {
@@ -33,7 +34,8 @@ TEST(ServerOptions, DefaultsAreTheDemoOnLoopback8080) {
 }
 
 TEST(ServerOptions, ParsesFlags) {
-  const ServerOptions o = Parse({"--demo", "--port", "0", "--bind", "0.0.0.0", "--render-threads", "2"});
+  const ServerOptions o =
+      Parse({"--demo", "--port", "0", "--bind", "0.0.0.0", "--render-threads", "2"});
   EXPECT_EQ(o.network.port, 0);
   EXPECT_EQ(o.network.bind_address, "0.0.0.0");
   EXPECT_EQ(o.renderer.num_threads, 2);

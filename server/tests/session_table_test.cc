@@ -1,6 +1,6 @@
-#include <gtest/gtest.h>
-
 #include "session_table.h"
+
+#include <gtest/gtest.h>
 
 namespace egoexo::server {
 namespace {

@@ -35,7 +35,8 @@ SplinePath2d::SplinePath2d(const std::vector<Eigen::Vector2d>& w, double sample_
     const auto& p2 = w[(i + 1) % n];
     const auto& p3 = w[(i + 2) % n];
     const int steps = std::max(2, static_cast<int>(std::ceil((p2 - p1).norm() / sample_m)));
-    for (int k = 0; k < steps; ++k) samples_.push_back(CatmullRom(p0, p1, p2, p3, double(k) / steps));
+    for (int k = 0; k < steps; ++k)
+      samples_.push_back(CatmullRom(p0, p1, p2, p3, double(k) / steps));
   }
   samples_.push_back(samples_.front());  // closed
   cumulative_m_.push_back(0);

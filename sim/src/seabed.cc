@@ -90,7 +90,8 @@ Seabed::Seabed(const SeabedOptions& options) : options_(options) {
   }
   Material cord;
   cord.albedo = {0.95f, 0.85f, 0.15f};
-  guideline_ = std::make_shared<const Mesh>(MakeTube(line, static_cast<float>(options_.guideline_radius_m), 6, cord));
+  guideline_ = std::make_shared<const Mesh>(
+      MakeTube(line, static_cast<float>(options_.guideline_radius_m), 6, cord));
 }
 
 double Seabed::RockHeight(double x, double y) const {
@@ -100,7 +101,8 @@ double Seabed::RockHeight(double x, double y) const {
     const double d2 = dx * dx + dy * dy;
     if (d2 >= r.radius_m * r.radius_m * 1.44) continue;
     // A rounded dome with a lumpy outline: the radius wobbles with the angle.
-    const double wobble = 0.8 + 0.4 * ValueNoise(std::atan2(dy, dx) * 1.5 + 10, r.x_m, options_.seed + 3);
+    const double wobble =
+        0.8 + 0.4 * ValueNoise(std::atan2(dy, dx) * 1.5 + 10, r.x_m, options_.seed + 3);
     const double rr = r.radius_m * wobble;
     const double t = std::sqrt(d2) / rr;
     if (t < 1) h = std::max(h, r.height_m * std::sqrt(1 - t * t));
@@ -129,9 +131,12 @@ double Seabed::HeightAt(double x, double y) const {
   const double gy = std::clamp((y + half) / step, 0.0, n_ - 1.0);
   const int i = std::min(static_cast<int>(gx), n_ - 2), j = std::min(static_cast<int>(gy), n_ - 2);
   const double fx = gx - i, fy = gy - j;
-  auto h = [&](int ii, int jj) { return static_cast<double>(heights_[static_cast<size_t>(jj) * n_ + ii]); };
+  auto h = [&](int ii, int jj) {
+    return static_cast<double>(heights_[static_cast<size_t>(jj) * n_ + ii]);
+  };
   // Triangles (a, b, d) below the diagonal (fx >= fy) and (a, d, c) above it.
-  if (fx >= fy) return h(i, j) + fx * (h(i + 1, j) - h(i, j)) + fy * (h(i + 1, j + 1) - h(i + 1, j));
+  if (fx >= fy)
+    return h(i, j) + fx * (h(i + 1, j) - h(i, j)) + fy * (h(i + 1, j + 1) - h(i + 1, j));
   return h(i, j) + fy * (h(i, j + 1) - h(i, j)) + fx * (h(i + 1, j + 1) - h(i, j + 1));
 }
 
@@ -156,7 +161,8 @@ std::shared_ptr<const Texture> Seabed::MakeTexture() const {
       // Pebbles and shells: sparse dark or bright specks of a few centimetres.
       const double speck = ValueNoise(x / 0.04, y / 0.04, s + 24);
       if (speck > 0.93) r *= 0.55, g *= 0.55, b *= 0.6;
-      if (speck < 0.04) r = std::min(1.0, r * 1.35), g = std::min(1.0, g * 1.3), b = std::min(1.0, b * 1.25);
+      if (speck < 0.04)
+        r = std::min(1.0, r * 1.35), g = std::min(1.0, g * 1.3), b = std::min(1.0, b * 1.25);
       // Algae patches: greenish-brown stains.
       const double algae = SmoothStep(0.62, 0.75, Fbm(x / 2.5, y / 2.5, 3, s + 25));
       r = r * (1 - 0.5 * algae) + 0.20 * 0.5 * algae;

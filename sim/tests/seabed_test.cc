@@ -1,8 +1,9 @@
+#include "egoexo/sim/seabed.h"
+
 #include <gtest/gtest.h>
 
 #include "egoexo/common/error.h"
 #include "egoexo/sim/path.h"
-#include "egoexo/sim/seabed.h"
 
 namespace egoexo::sim {
 namespace {
@@ -59,13 +60,16 @@ TEST(LawnmowerSurvey, IsSmoothClosedAndAtTheRequestedAltitudeAndSpeed) {
     const double speed = (b.translation() - a.translation()).head<2>().norm() / dt;
     max_speed = std::max(max_speed, speed);
     min_speed = std::min(min_speed, speed);
-    EXPECT_NEAR(a.translation().z() - seabed.SmoothHeightAt(a.translation().x(), a.translation().y()),
-                o.altitude_m, 1e-9);
+    EXPECT_NEAR(
+        a.translation().z() - seabed.SmoothHeightAt(a.translation().x(), a.translation().y()),
+        o.altitude_m, 1e-9);
     EXPECT_NEAR(a.linear().determinant(), 1.0, 1e-9);
   }
   EXPECT_NEAR(max_speed, o.speed_m_s, 0.02);
   EXPECT_NEAR(min_speed, o.speed_m_s, 0.05);
-  EXPECT_NEAR((survey.T_world_body(0).translation() - survey.T_world_body(period).translation()).norm(), 0, 1e-6);
+  EXPECT_NEAR(
+      (survey.T_world_body(0).translation() - survey.T_world_body(period).translation()).norm(), 0,
+      1e-6);
 }
 
 }  // namespace

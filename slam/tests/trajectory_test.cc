@@ -1,10 +1,10 @@
+#include "egoexo/slam/trajectory.h"
+
 #include <gtest/gtest.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-
-#include "egoexo/slam/trajectory.h"
 
 namespace egoexo::slam {
 namespace {

@@ -70,8 +70,10 @@ test('two views with different yaw give two different JPEGs of the asked size, R
 
 test('frames keep coming as the ROV moves, each for the latest view', async () => {
   const c = await connect(server.wsUrl);
-  c.send(view({ seq: 10, width: 320, height: 240, max_fps: 30 }));
-  await c.waitFor(() => c.frames.length >= 5, '5 frames');
+  c.send(view({ seq: 10, width: 160, height: 120, max_fps: 30 }));
+  // Many frames, interleaved with scene messages: a stream that stalls after a while fails here.
+  await c.waitFor(() => c.frames.length >= 45, '45 frames', 20000);
+  assert.ok(c.texts.filter((m) => m.type === 'scene').length >= 5, 'scene messages arrive too');
   const versions = c.frames.map((f) => f.header.sceneVersion);
   assert.ok(versions.at(-1) > versions[0], 'scene version advances');
   assert.ok(c.frames.every((f) => f.header.seq === 10));

@@ -21,9 +21,9 @@ Isometry3 LookAt(const Eigen::Vector3d& eye_world, const Eigen::Vector3d& target
 // from above) and distance of an orbit camera around `target_world`, in a z-up world.
 struct OrbitParams {
   Eigen::Vector3d target_world = Eigen::Vector3d::Zero();
-  double yaw_deg = 0.0;    // direction from the target to the eye, about world z
-  double pitch_deg = 20.0; // elevation of the eye above the target's horizontal plane
-  double distance_m = 2.0; // eye to target
+  double yaw_deg = 0.0;     // direction from the target to the eye, about world z
+  double pitch_deg = 20.0;  // elevation of the eye above the target's horizontal plane
+  double distance_m = 2.0;  // eye to target
 };
 
 // T_world_cam of the orbit camera. Pitch is clamped to (-89.9, 89.9) degrees.

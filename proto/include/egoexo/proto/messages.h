@@ -38,18 +38,18 @@ struct Hello {
 
 // The camera a client asks for. Angles in degrees, distances in world metres, world z up.
 struct View {
-  uint32_t seq = 0;                 // client's counter, echoed in each frame's header
+  uint32_t seq = 0;  // client's counter, echoed in each frame's header
   ViewMode mode = ViewMode::kOrbit;
-  double yaw_deg = 180.0;           // "yaw": eye direction from the target about world z
-  double pitch_deg = 20.0;          // "pitch": eye elevation above the target, [-89, 89]
-  double distance_m = 3.0;          // "distance": eye to target, [0.2, 500]
+  double yaw_deg = 180.0;   // "yaw": eye direction from the target about world z
+  double pitch_deg = 20.0;  // "pitch": eye elevation above the target, [-89, 89]
+  double distance_m = 3.0;  // "distance": eye to target, [0.2, 500]
   std::optional<std::array<double, 3>> target_world;  // "target"; absent: the ROV's position
-  double fov_deg = 60.0;            // "fov": vertical field of view, [10, 120]
-  int width = 640, height = 480;    // pixels, [16, limits]
-  int quality = 80;                 // JPEG quality, [1, 100]
-  int max_fps = 30;                 // frames per second this client wants, [1, limits]
-  bool show_rov = true;             // "rov": draw the vehicle model
-  std::optional<int> f;             // "f": frames back, eob mode (issue 5)
+  double fov_deg = 60.0;                              // "fov": vertical field of view, [10, 120]
+  int width = 640, height = 480;                      // pixels, [16, limits]
+  int quality = 80;                                   // JPEG quality, [1, 100]
+  int max_fps = 30;                           // frames per second this client wants, [1, limits]
+  bool show_rov = true;                       // "rov": draw the vehicle model
+  std::optional<int> f;                       // "f": frames back, eob mode (issue 5)
   std::optional<std::string> follow_session;  // "session": follow mode (issue 7)
 };
 
@@ -70,10 +70,10 @@ std::string SerializePong(std::optional<double> t, uint64_t server_time_ns);
 // The part of the scene a client needs to aim its camera (issue 7 extends it).
 struct SceneSummary {
   uint64_t version = 0;
-  uint64_t capture_time_ns = 0;                // wall clock, Unix ns
-  std::array<double, 3> rov_position_world{};  // metres
+  uint64_t capture_time_ns = 0;                             // wall clock, Unix ns
+  std::array<double, 3> rov_position_world{};               // metres
   std::array<double, 4> rov_orientation_world{0, 0, 0, 1};  // quaternion x, y, z, w (body->world)
-  double rov_heading_deg = 0;                  // body x about world z, from world x to world y
+  double rov_heading_deg = 0;  // body x about world z, from world x to world y
   int clients = 0;
 };
 std::string SerializeScene(const SceneSummary& scene);

@@ -18,7 +18,9 @@ struct ImageRgb8 {
     height = h;
     rgb.resize(static_cast<size_t>(w) * h * 3);
   }
-  uint8_t* Pixel(int col, int row) { return rgb.data() + (static_cast<size_t>(row) * width + col) * 3; }
+  uint8_t* Pixel(int col, int row) {
+    return rgb.data() + (static_cast<size_t>(row) * width + col) * 3;
+  }
   const uint8_t* Pixel(int col, int row) const {
     return rgb.data() + (static_cast<size_t>(row) * width + col) * 3;
   }

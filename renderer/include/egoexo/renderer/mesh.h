@@ -23,13 +23,13 @@ struct Material {
 };
 
 struct Mesh {
-  std::vector<Eigen::Vector3f> positions;    // mesh frame, metres
-  std::vector<Eigen::Vector3f> normals;      // per vertex (optional: empty = flat shading)
-  std::vector<Eigen::Vector2f> uvs;          // per vertex (needed by textured materials)
-  std::vector<Eigen::Vector3i> triangles;    // vertex indices, counter-clockwise seen from outside
-  std::vector<uint16_t> material_ids;        // per triangle (empty = material 0)
+  std::vector<Eigen::Vector3f> positions;  // mesh frame, metres
+  std::vector<Eigen::Vector3f> normals;    // per vertex (optional: empty = flat shading)
+  std::vector<Eigen::Vector2f> uvs;        // per vertex (needed by textured materials)
+  std::vector<Eigen::Vector3i> triangles;  // vertex indices, counter-clockwise seen from outside
+  std::vector<uint16_t> material_ids;      // per triangle (empty = material 0)
   std::vector<Material> materials{Material{}};
-  std::shared_ptr<const Texture> texture;    // used by materials with `textured`
+  std::shared_ptr<const Texture> texture;  // used by materials with `textured`
 
   size_t num_triangles() const { return triangles.size(); }
   // Appends `other` transformed by T_this_other, remapping its materials after ours.

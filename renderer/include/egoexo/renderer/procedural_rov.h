@@ -12,8 +12,8 @@
 namespace egoexo {
 
 struct RovModel {
-  std::shared_ptr<const Mesh> mesh;      // body frame
-  Isometry3 T_body_cam;                  // the front camera (OpenCV frame) in the body frame
+  std::shared_ptr<const Mesh> mesh;  // body frame
+  Isometry3 T_body_cam;              // the front camera (OpenCV frame) in the body frame
 };
 
 // Frame plates, main and battery tubes, buoyancy block, six thrusters (four vectored, two

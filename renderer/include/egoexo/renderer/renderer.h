@@ -18,17 +18,17 @@ namespace egoexo {
 struct RendererOptions {
   int num_threads = 0;  // worker threads for tiles; 0 = all hardware threads
   int tile_px = 16;     // square tiles of this many pixels are the unit of parallel work
-  void Check() const;  // throws InputError naming a bad value
+  void Check() const;   // throws InputError naming a bad value
 };
 
 // Simple lighting for exocentric views: downwelling light plus water attenuation.
 // I = albedo * light * e^(-beta d) + water * (1 - e^(-beta d)), d = distance from the camera.
 struct Shading {
   Eigen::Vector3f light_dir_world{0.3f, 0.2f, 1.0f};  // toward the light (normalised on use)
-  float ambient = 0.35f;                               // light from all directions
-  float diffuse = 0.75f;                               // Lambert term weight
-  Eigen::Vector3f water_rgb{0.05f, 0.22f, 0.30f};      // backscatter / background colour
-  float beta_per_m = 0.06f;                            // attenuation coefficient, 1/m
+  float ambient = 0.35f;                              // light from all directions
+  float diffuse = 0.75f;                              // Lambert term weight
+  Eigen::Vector3f water_rgb{0.05f, 0.22f, 0.30f};     // backscatter / background colour
+  float beta_per_m = 0.06f;                           // attenuation coefficient, 1/m
 };
 
 struct RenderCamera {

@@ -24,7 +24,9 @@ class Rng {
  public:
   explicit Rng(uint64_t seed) : state_(seed) {}
   uint64_t Next();
-  double Uniform(double lo, double hi) { return lo + (hi - lo) * (Next() >> 11) * (1.0 / 9007199254740992.0); }
+  double Uniform(double lo, double hi) {
+    return lo + (hi - lo) * (Next() >> 11) * (1.0 / 9007199254740992.0);
+  }
 
  private:
   uint64_t state_;

@@ -21,7 +21,7 @@ struct SeabedOptions {
   double ripple_m = 0.02;     // sand ripple amplitude
   int num_rocks = 70;         // rocks and boulders scattered over the floor
   double guideline_radius_m = 0.008;
-  void Check() const;         // throws InputError
+  void Check() const;  // throws InputError
 };
 
 struct Rock {
@@ -50,8 +50,8 @@ class Seabed {
 
   SeabedOptions options_;
   std::vector<Rock> rocks_;
-  int n_ = 0;                    // vertices per side
-  std::vector<float> heights_;   // n_ x n_ grid, row-major in y
+  int n_ = 0;                   // vertices per side
+  std::vector<float> heights_;  // n_ x n_ grid, row-major in y
   std::shared_ptr<const Mesh> mesh_;
   std::shared_ptr<const Mesh> guideline_;
 };

@@ -1,0 +1,110 @@
+// The real page in a real browser against the real server: it loads, frames arrive, and a mouse
+// drag changes the picture. Screenshots go to $EGOEXO_TEST_OUTPUT/e2e (default test-output/).
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import path from 'node:path';
+import { startServer, SOURCE_DIR } from '../lib/server.mjs';
+import { launchBrowser } from '../lib/browser.mjs';
+
+const outDir = path.join(process.env.EGOEXO_TEST_OUTPUT ?? path.join(SOURCE_DIR, 'test-output'), 'e2e');
+let server;
+let browser;
+before(async () => {
+  fs.mkdirSync(outDir, { recursive: true });
+  server = await startServer();
+  browser = await launchBrowser();
+});
+after(async () => {
+  await browser?.close();
+  await server?.stop();
+});
+
+// Mean absolute difference between two canvas snapshots, over 16x16-pixel block means (0-255):
+// the seabed's fine texture makes per-pixel differences large for any small motion, while block
+// means change little when the camera follows the ROV and a lot when it orbits.
+function diff(a, b) {
+  const block = 16;
+  let sum = 0;
+  let n = 0;
+  for (let by = 0; by + block <= a.height; by += block) {
+    for (let bx = 0; bx + block <= a.width; bx += block) {
+      for (let k = 0; k < 3; ++k) {
+        let sa = 0;
+        let sb = 0;
+        for (let y = by; y < by + block; ++y) {
+          for (let x = bx; x < bx + block; ++x) {
+            const i = (y * a.width + x) * 4 + k;
+            sa += a.data[i];
+            sb += b.data[i];
+          }
+        }
+        sum += Math.abs(sa - sb) / (block * block);
+        ++n;
+      }
+    }
+  }
+  return sum / n;
+}
+
+const snapshot = (page) => page.evaluate(() => {
+  const c = document.getElementById('view');
+  return { width: c.width, height: c.height,
+    data: Array.from(c.getContext('2d').getImageData(0, 0, c.width, c.height).data) };
+});
+
+test('the page loads, streams frames, shows fps and latency, and a drag orbits the camera', async () => {
+  const page = await browser.newPage({ viewport: { width: 960, height: 600 } });
+  const consoleErrors = [];
+  page.on('pageerror', (e) => consoleErrors.push(e.message));
+  await page.goto(server.url);
+  await page.waitForFunction(() => window.egoexo?.stats.framesDrawn >= 5, null, { timeout: 20000 });
+  assert.deepEqual(consoleErrors, []);
+  assert.equal(await page.locator('#hud-link').textContent(), 'connected');
+
+  // Frames keep arriving: the HUD's frame rate and latency become numbers.
+  await page.waitForFunction(() => Number(document.getElementById('hud-fps').textContent) > 0 &&
+      !Number.isNaN(Number(document.getElementById('hud-latency').textContent)), null, { timeout: 10000 });
+  const size = await page.evaluate(() => [document.getElementById('view').width, document.getElementById('view').height]);
+  assert.deepEqual(size, [960, 600]);
+  await page.screenshot({ path: path.join(outDir, 'orbit-before-drag.png') });
+
+  // A right-drag pans: the camera stops following the ROV and orbits a fixed point near it,
+  // so that from now on the picture changes only where the ROV moves, or when we orbit.
+  const seqPan = await page.evaluate(() => window.egoexo.stats.lastSeq);
+  await page.mouse.move(300, 300);
+  await page.mouse.down({ button: 'right' });
+  await page.mouse.move(303, 300);
+  await page.mouse.up({ button: 'right' });
+  assert.ok(await page.evaluate(() => Array.isArray(window.egoexo.controls.target)), 'pan sets a target');
+  await page.waitForFunction((s) => window.egoexo.stats.drawnSeq > s &&
+      window.egoexo.stats.drawnSeq === window.egoexo.stats.lastSeq, seqPan, { timeout: 10000 });
+
+  // Drag a third of the width: the camera orbits; wait for a frame answering the new view.
+  const b = await snapshot(page);
+  const t0 = Date.now();
+  const seqBefore = await page.evaluate(() => window.egoexo.stats.lastSeq);
+  await page.mouse.move(480, 300);
+  await page.mouse.down();
+  for (let i = 1; i <= 10; ++i) await page.mouse.move(480 + 32 * i, 300 + 4 * i);
+  await page.mouse.up();
+  const yaw = await page.evaluate(() => window.egoexo.controls.yaw);
+  await page.waitForFunction((s) => window.egoexo.stats.drawnSeq > s &&
+      window.egoexo.stats.drawnSeq === window.egoexo.stats.lastSeq, seqBefore, { timeout: 10000 });
+  const c = await snapshot(page);
+  const elapsed = Date.now() - t0;
+  const dragged = diff(b, c);
+  await page.screenshot({ path: path.join(outDir, 'orbit-after-drag.png') });
+  // The same span of time without input changes the picture only by the ROV's own motion.
+  await page.waitForTimeout(elapsed);
+  const idle = diff(c, await snapshot(page));
+  assert.ok(dragged > 2 * idle && dragged > 8,
+    `drag changed the picture by ${dragged.toFixed(2)}/255, the same time idle by ${idle.toFixed(2)}/255 (yaw now ${yaw})`);
+
+  // The wheel zooms: the distance grows and the server answers.
+  const distance = await page.evaluate(() => window.egoexo.controls.distance);
+  await page.mouse.wheel(0, 400);
+  await page.waitForFunction((d) => window.egoexo.controls.distance > d * 1.2, distance);
+  assert.deepEqual(consoleErrors, []);
+  await page.close();
+});
