@@ -1,6 +1,6 @@
 # Integration and end-to-end tests (Node: a real WebSocket client, a real browser) and benchmarks.
 add_executable(bench_render bench/bench_render.cc)
-target_link_libraries(bench_render PRIVATE egoexo_renderer egoexo_sim benchmark::benchmark)
+target_link_libraries(bench_render PRIVATE egoexo_renderer egoexo_sim embree benchmark::benchmark)
 
 find_program(NODE_EXECUTABLE node REQUIRED)
 # Each Node test file is one ctest test; they start their own egoexo-server on a free port.

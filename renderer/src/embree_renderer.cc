@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <string>
 #include <vector>
@@ -32,35 +33,73 @@ namespace {
 
 constexpr int kPacket = 4;  // 4x4 = 16 rays per rtcIntersect16
 
-// Box-filtered mip levels of a texture; level 0 is the texture itself.
-struct MipChain {
-  std::vector<Texture> levels;
-  float texel_m = 0;  // world size of a level-0 texel on the mesh (mean over triangles), metres
+// A texture level stored in 4x4-texel blocks of RGBA8 (64 bytes, one cache line), so that the
+// four texels of a bilinear fetch almost always share a line: row-major RGB8 made texture
+// fetches the largest cost of shading (cache misses over a 12 MB texture).
+struct TiledLevel {
+  int width = 0, height = 0;  // texels
+  int blocks_x = 0;
+  std::vector<uint32_t> texels;  // block-major, then row-major inside the block
+
+  uint32_t At(int x, int y) const {
+    return texels[(static_cast<size_t>(y >> 2) * blocks_x + (x >> 2)) * 16 + (y & 3) * 4 + (x & 3)];
+  }
 };
+
+TiledLevel Tile(const Texture& tex) {
+  TiledLevel level;
+  level.width = tex.width;
+  level.height = tex.height;
+  level.blocks_x = (tex.width + 3) / 4;
+  const int blocks_y = (tex.height + 3) / 4;
+  level.texels.assign(static_cast<size_t>(level.blocks_x) * blocks_y * 16, 0);
+  for (int y = 0; y < tex.height; ++y) {
+    for (int x = 0; x < tex.width; ++x) {
+      const uint8_t* p = &tex.rgb[(static_cast<size_t>(y) * tex.width + x) * 3];
+      level.texels[(static_cast<size_t>(y >> 2) * level.blocks_x + (x >> 2)) * 16 + (y & 3) * 4 +
+                   (x & 3)] = p[0] | (p[1] << 8) | (p[2] << 16);
+    }
+  }
+  return level;
+}
+
+// Box-filtered mip levels of a texture, tiled; level 0 is the texture itself.
+struct MipChain {
+  std::vector<TiledLevel> levels;
+  float texels_per_m = 0;  // level-0 texels per metre on the mesh (mean over triangles)
+};
+
+Texture HalfSize(const Texture& src) {
+  Texture dst;
+  dst.width = std::max(1, src.width / 2);
+  dst.height = std::max(1, src.height / 2);
+  dst.rgb.resize(static_cast<size_t>(dst.width) * dst.height * 3);
+  auto at = [&](int x, int y, int k) {
+    return src.rgb[(static_cast<size_t>(std::min(y, src.height - 1)) * src.width +
+                    std::min(x, src.width - 1)) *
+                       3 +
+                   k];
+  };
+  for (int y = 0; y < dst.height; ++y) {
+    for (int x = 0; x < dst.width; ++x) {
+      for (int k = 0; k < 3; ++k) {
+        dst.rgb[(static_cast<size_t>(y) * dst.width + x) * 3 + k] =
+            static_cast<uint8_t>((at(2 * x, 2 * y, k) + at(2 * x + 1, 2 * y, k) +
+                                  at(2 * x, 2 * y + 1, k) + at(2 * x + 1, 2 * y + 1, k) + 2) /
+                                 4);
+      }
+    }
+  }
+  return dst;
+}
 
 MipChain BuildMips(const Mesh& mesh) {
   MipChain chain;
-  chain.levels.push_back(*mesh.texture);
-  while (chain.levels.back().width > 1 && chain.levels.back().height > 1) {
-    const Texture& src = chain.levels.back();
-    Texture dst;
-    dst.width = src.width / 2;
-    dst.height = src.height / 2;
-    dst.rgb.resize(static_cast<size_t>(dst.width) * dst.height * 3);
-    for (int y = 0; y < dst.height; ++y) {
-      for (int x = 0; x < dst.width; ++x) {
-        for (int k = 0; k < 3; ++k) {
-          auto at = [&](int xx, int yy) {
-            return src.rgb[(static_cast<size_t>(yy) * src.width + xx) * 3 + k];
-          };
-          dst.rgb[(static_cast<size_t>(y) * dst.width + x) * 3 + k] =
-              static_cast<uint8_t>((at(2 * x, 2 * y) + at(2 * x + 1, 2 * y) + at(2 * x, 2 * y + 1) +
-                                    at(2 * x + 1, 2 * y + 1) + 2) /
-                                   4);
-        }
-      }
-    }
-    chain.levels.push_back(std::move(dst));
+  Texture level = *mesh.texture;
+  chain.levels.push_back(Tile(level));
+  while (level.width > 1 || level.height > 1) {
+    level = HalfSize(level);
+    chain.levels.push_back(Tile(level));
   }
   // World metres per texel: ratio of edge lengths in space and in texels, over a sample of edges.
   double world = 0, texels = 0;
@@ -72,8 +111,61 @@ MipChain BuildMips(const Mesh& mesh) {
                   .cwiseProduct(Eigen::Vector2f(mesh.texture->width, mesh.texture->height))
                   .norm();
   }
-  chain.texel_m = texels > 0 ? static_cast<float>(world / texels) : 0.0f;
+  chain.texels_per_m = world > 0 ? static_cast<float>(texels / world) : 0.0f;
   return chain;
+}
+
+inline float Clamp01(float x) { return std::min(1.0f, std::max(0.0f, x)); }
+
+// floor(log2(x)) for x >= 1 from the float's exponent bits, 0 below 1 (no libm call).
+inline int FloorLog2(float x) {
+  if (!(x >= 1.0f)) return 0;
+  uint32_t bits;
+  std::memcpy(&bits, &x, sizeof(bits));
+  return static_cast<int>((bits >> 23) & 0xFF) - 127;
+}
+
+// e^(-beta d) tabulated over distance: the fog term without a libm call per pixel.
+class Transmission {
+ public:
+  void Set(float beta_per_m) {
+    // Up to the distance where less than 0.1 % of the light is left; linear interpolation
+    // between entries is accurate to ~1e-5.
+    max_m_ = std::log(1000.0f) / std::max(beta_per_m, 1e-4f);
+    step_m_ = max_m_ / (kEntries - 1);
+    inv_step_ = 1.0f / step_m_;
+    for (int i = 0; i < kEntries; ++i) table_[i] = std::exp(-beta_per_m * i * step_m_);
+  }
+  float operator()(float distance_m) const {
+    if (!(distance_m < max_m_)) return 0.0f;  // also for a miss (infinity)
+    const float x = distance_m * inv_step_;
+    const int i = static_cast<int>(x);
+    return table_[i] + (x - i) * (table_[i + 1] - table_[i]);
+  }
+
+ private:
+  static constexpr int kEntries = 1024;
+  float table_[kEntries + 1] = {};
+  float max_m_ = 0, step_m_ = 1, inv_step_ = 1;
+};
+
+Eigen::Vector3f SampleBilinear(const TiledLevel& tex, float u, float v) {
+  // Clamp to the edge; texel centres at (i + 0.5) / size.
+  // x, y >= -0.5, so truncating x + 1 is floor(x) + 1 without a libm call (the x86-64 baseline
+  // has no rounding instruction, and floorf calls cost as much as the rest of the fetch).
+  const float x = Clamp01(u) * tex.width - 0.5f, y = Clamp01(v) * tex.height - 0.5f;
+  const int x0 = std::clamp(static_cast<int>(x + 1.0f) - 1, 0, tex.width - 1);
+  const int y0 = std::clamp(static_cast<int>(y + 1.0f) - 1, 0, tex.height - 1);
+  const int x1 = std::min(x0 + 1, tex.width - 1), y1 = std::min(y0 + 1, tex.height - 1);
+  const float fx = Clamp01(x - x0), fy = Clamp01(y - y0);
+  const float w00 = (1 - fx) * (1 - fy), w10 = fx * (1 - fy), w01 = (1 - fx) * fy, w11 = fx * fy;
+  const uint32_t t00 = tex.At(x0, y0), t10 = tex.At(x1, y0), t01 = tex.At(x0, y1),
+                 t11 = tex.At(x1, y1);
+  auto channel = [&](int shift) {
+    return w00 * ((t00 >> shift) & 0xFF) + w10 * ((t10 >> shift) & 0xFF) +
+           w01 * ((t01 >> shift) & 0xFF) + w11 * ((t11 >> shift) & 0xFF);
+  };
+  return Eigen::Vector3f(channel(0), channel(8), channel(16)) * (1.0f / 255.0f);
 }
 
 struct Instance {
@@ -85,24 +177,6 @@ struct Instance {
   std::vector<Eigen::Vector3f> face_normals;  // mesh frame, used when the mesh has no normals
   bool visible = true;
 };
-
-inline float Clamp01(float x) { return std::min(1.0f, std::max(0.0f, x)); }
-
-Eigen::Vector3f SampleBilinear(const Texture& tex, float u, float v) {
-  // Clamp to the edge; texel centres at (i + 0.5) / size.
-  const float x = Clamp01(u) * tex.width - 0.5f, y = Clamp01(v) * tex.height - 0.5f;
-  const int x0 = std::clamp(static_cast<int>(std::floor(x)), 0, tex.width - 1);
-  const int y0 = std::clamp(static_cast<int>(std::floor(y)), 0, tex.height - 1);
-  const int x1 = std::min(x0 + 1, tex.width - 1), y1 = std::min(y0 + 1, tex.height - 1);
-  const float fx = Clamp01(x - x0), fy = Clamp01(y - y0);
-  auto texel = [&](int xi, int yi) {
-    const uint8_t* p = &tex.rgb[(static_cast<size_t>(yi) * tex.width + xi) * 3];
-    return Eigen::Vector3f(p[0], p[1], p[2]);
-  };
-  const Eigen::Vector3f c = (1 - fy) * ((1 - fx) * texel(x0, y0) + fx * texel(x1, y0)) +
-                            fy * ((1 - fx) * texel(x0, y1) + fx * texel(x1, y1));
-  return c * (1.0f / 255.0f);
-}
 
 class EmbreeRenderer final : public Renderer {
  public:
@@ -118,6 +192,7 @@ class EmbreeRenderer final : public Renderer {
     top_ = rtcNewScene(device_);
     rtcSetSceneFlags(top_, RTC_SCENE_FLAG_DYNAMIC);
     rtcSetSceneBuildQuality(top_, RTC_BUILD_QUALITY_LOW);
+    transmission_.Set(shading_.beta_per_m);
   }
 
   ~EmbreeRenderer() override {
@@ -200,7 +275,10 @@ class EmbreeRenderer final : public Renderer {
     dirty_ = true;
   }
 
-  void SetShading(const Shading& shading) override { shading_ = shading; }
+  void SetShading(const Shading& shading) override {
+    shading_ = shading;
+    transmission_.Set(shading.beta_per_m);
+  }
 
   std::string name() const override { return "embree"; }
 
@@ -240,6 +318,9 @@ class EmbreeRenderer final : public Renderer {
     const int y_end = std::min(y0 + options_.tile_px, K.height);
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
+    // Primary rays of a 4x4 pixel block are coherent. Embree's default (incoherent) makes
+    // rtcIntersect16 about 2x slower here, even on a one-triangle scene.
+    context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
     alignas(64) RTCRayHit16 packet;
     alignas(64) int valid[16];
     for (int py = y0; py < y_end; py += kPacket) {
@@ -302,9 +383,9 @@ class EmbreeRenderer final : public Renderer {
       const Eigen::Vector2f uv = w * mesh.uvs[tri[0]] + u * mesh.uvs[tri[1]] + v * mesh.uvs[tri[2]];
       // Mip level from the pixel's footprint in texels (isotropic: no slant correction, which
       // keeps grazing views sharp at the cost of a little aliasing).
-      const float footprint = distance_m * metres_per_pixel_per_m_ / inst.mips->texel_m;
-      const int level = std::clamp(static_cast<int>(std::log2(std::max(footprint, 1.0f))), 0,
-                                   static_cast<int>(inst.mips->levels.size()) - 1);
+      const float footprint = distance_m * metres_per_pixel_per_m_ * inst.mips->texels_per_m;
+      const int level =
+          std::min(FloorLog2(footprint), static_cast<int>(inst.mips->levels.size()) - 1);
       albedo = albedo.cwiseProduct(SampleBilinear(inst.mips->levels[level], uv.x(), uv.y()));
     }
     Eigen::Vector3f color;
@@ -316,14 +397,15 @@ class EmbreeRenderer final : public Renderer {
               ? Eigen::Vector3f(w * mesh.normals[tri[0]] + u * mesh.normals[tri[1]] +
                                 v * mesh.normals[tri[2]])
               : inst.face_normals[prim];
-      Eigen::Vector3f n = (inst.R_world_mesh * n_mesh).normalized();
-      if (n.dot(dir) > 0) n = -n;  // two-sided: winding never matters
+      Eigen::Vector3f n = inst.R_world_mesh * n_mesh;
+      n *= 1.0f / std::sqrt(n.squaredNorm());  // one division, not Eigen's three
+      if (n.dot(dir) > 0) n = -n;              // two-sided: winding never matters
       const float lambert = std::max(0.0f, n.dot(light_dir_));
       // A little headlight so that faces turned from the light keep their shape.
       const float head = 0.15f * std::max(0.0f, -n.dot(dir));
       color = albedo * (shading_.ambient + shading_.diffuse * lambert + head);
     }
-    const float transmission = std::exp(-shading_.beta_per_m * distance_m);
+    const float transmission = transmission_(distance_m);
     return transmission * color + (1.0f - transmission) * Background(dir);
   }
 
@@ -334,6 +416,7 @@ class EmbreeRenderer final : public Renderer {
   std::vector<Instance> instances_;
   std::vector<int> geom_to_instance_;
   Shading shading_;
+  Transmission transmission_;
   Eigen::Vector3f light_dir_ = Eigen::Vector3f::UnitZ();      // normalised, per Render()
   float metres_per_pixel_per_m_ = 0;                          // per Render()
   Eigen::Vector3f ray_dir_origin_, ray_dir_dx_, ray_dir_dy_;  // world ray of pixel (0,0), steps

@@ -2,6 +2,9 @@
 // behind the ROV, at 640x480 and 1280x720, with 1 and 2 render threads.
 //   build/bin/bench_render --benchmark_min_time=2
 #include <benchmark/benchmark.h>
+#include <embree3/rtcore.h>
+
+#include <limits>
 
 #include "egoexo/renderer/jpeg.h"
 #include "egoexo/renderer/procedural_rov.h"
@@ -77,6 +80,61 @@ void BM_Encode(benchmark::State& state) {
   }
 }
 
+// The floor under BM_Render: the same primary rays against the same seabed in plain Embree
+// (one level, no instancing, no shading, one thread), so that BM_Render / BM_TraceOnly is the
+// overhead of our renderer, measured in the same process.
+void BM_TraceOnly(benchmark::State& state) {
+  const int width = state.range(0), height = state.range(1);
+  const Scene s = MakeScene(1, width, height);
+  const Mesh& mesh = *DemoSeabed().mesh();
+  RTCDevice device = rtcNewDevice(nullptr);
+  RTCScene scene = rtcNewScene(device);
+  RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+  auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
+      geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 12, mesh.positions.size()));
+  for (size_t i = 0; i < mesh.positions.size(); ++i) {
+    for (int k = 0; k < 3; ++k) v[3 * i + k] = mesh.positions[i][k];
+  }
+  auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+      geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 12, mesh.triangles.size()));
+  for (size_t i = 0; i < mesh.triangles.size(); ++i) {
+    for (int k = 0; k < 3; ++k) idx[3 * i + k] = static_cast<unsigned>(mesh.triangles[i][k]);
+  }
+  rtcCommitGeometry(geom);
+  rtcAttachGeometry(scene, geom);
+  rtcReleaseGeometry(geom);
+  rtcCommitScene(scene);
+  const Eigen::Matrix3f R = s.camera.T_world_cam.linear().cast<float>();
+  const Eigen::Vector3f o = s.camera.T_world_cam.translation().cast<float>();
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  int64_t hits = 0;
+  for (auto _ : state) {
+    for (int py = 0; py < height; py += 4) {
+      for (int px = 0; px < width; px += 4) {
+        alignas(64) RTCRayHit16 r;
+        alignas(64) int valid[16];
+        for (int i = 0; i < 16; ++i) {
+          valid[i] = -1;
+          const Eigen::Vector3f d =
+              R * s.camera.K.Unproject({px + i % 4, py + i / 4}).cast<float>();
+          r.ray.org_x[i] = o.x(), r.ray.org_y[i] = o.y(), r.ray.org_z[i] = o.z();
+          r.ray.dir_x[i] = d.x(), r.ray.dir_y[i] = d.y(), r.ray.dir_z[i] = d.z();
+          r.ray.tnear[i] = 0, r.ray.tfar[i] = std::numeric_limits<float>::infinity();
+          r.ray.time[i] = 0, r.ray.mask[i] = ~0u, r.ray.flags[i] = 0, r.ray.id[i] = i;
+          r.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+        }
+        rtcIntersect16(valid, scene, &context, &r);
+        hits += r.hit.geomID[0] != RTC_INVALID_GEOMETRY_ID;
+      }
+    }
+  }
+  benchmark::DoNotOptimize(hits);
+  rtcReleaseScene(scene);
+  rtcReleaseDevice(device);
+}
+
 void Sizes(benchmark::internal::Benchmark* b) {
   b->ArgNames({"w", "h", "threads"});
   for (int threads : {1, 2}) {
@@ -88,6 +146,11 @@ void Sizes(benchmark::internal::Benchmark* b) {
 
 BENCHMARK(BM_Render)->Apply(Sizes);
 BENCHMARK(BM_RenderEncode)->Apply(Sizes);
+BENCHMARK(BM_TraceOnly)
+    ->Args({640, 480})
+    ->Args({1280, 720})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(BM_Encode)->Args({640, 480})->Args({1280, 720})->Unit(benchmark::kMillisecond);
 
 }  // namespace
