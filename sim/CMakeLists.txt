@@ -1,5 +1,8 @@
-add_library(egoexo_sim src/noise.cc src/seabed.cc src/path.cc)
+add_library(egoexo_sim src/noise.cc src/seabed.cc src/world.cc src/path.cc src/dive.cc src/output.cc)
 target_include_directories(egoexo_sim PUBLIC include)
-target_link_libraries(egoexo_sim PUBLIC egoexo_renderer PRIVATE TBB::tbb)
+target_link_libraries(egoexo_sim PUBLIC egoexo_renderer PRIVATE TBB::tbb opencv_core)
 
-egoexo_test(sim_test SOURCES tests/seabed_test.cc LIBS egoexo_sim)
+add_executable(egoexo-sim tools/egoexo_sim.cc)
+target_link_libraries(egoexo-sim PRIVATE egoexo_sim egoexo_slam opencv_core opencv_imgproc opencv_imgcodecs)
+
+egoexo_test(sim_test SOURCES tests/seabed_test.cc tests/dive_test.cc LIBS egoexo_sim opencv_core)

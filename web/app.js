@@ -9,6 +9,7 @@ const $ = (id) => document.getElementById(id);
 
 const params = new URLSearchParams(location.search);
 const state = {
+  mode: ['orbit', 'ego'].includes(params.get('mode')) ? params.get('mode') : 'orbit',
   ws: null,
   seq: 0,
   sentAt: new Map(),      // seq -> performance.now() when its view was sent
@@ -23,7 +24,24 @@ const state = {
   stats: { framesReceived: 0, framesDrawn: 0, lastSeq: 0, lastFrameSeq: 0, errors: [] },
 };
 
-const controls = new OrbitControls(canvas, () => { state.dirty = true; });
+const controls = new OrbitControls(canvas, () => { if (state.mode === 'orbit') state.dirty = true; });
+
+// View modes: buttons and keys 1/2 (3, the trailing view, is not built yet: shown disabled).
+function setMode(mode) {
+  const button = document.querySelector(`#modes button[data-mode="${mode}"]`);
+  if (!button || button.disabled) return;
+  state.mode = mode;
+  $('mode').textContent = mode === 'ego' ? 'camera' : mode;
+  for (const b of document.querySelectorAll('#modes button')) {
+    b.setAttribute('aria-pressed', String(b.dataset.mode === mode));
+  }
+  state.dirty = true;
+}
+for (const b of document.querySelectorAll('#modes button')) b.addEventListener('click', () => setMode(b.dataset.mode));
+window.addEventListener('keydown', (e) => {
+  const mode = { 1: 'orbit', 2: 'ego', 3: 'eob' }[e.key];
+  if (mode) setMode(mode);
+});
 window.egoexo = { state, controls, stats: state.stats };
 
 function showError(text) {
@@ -50,11 +68,13 @@ function sendView() {
   state.seq = (state.seq + 1) >>> 0;
   state.sentAt.set(state.seq, performance.now());
   if (state.sentAt.size > 256) state.sentAt.delete(state.sentAt.keys().next().value);
-  state.ws.send(view({
-    seq: state.seq, mode: 'orbit', yaw: controls.yaw, pitch: controls.pitch,
-    distance: controls.distance, target: controls.target, fov: controls.fov,
-    width, height, quality: Number(params.get('quality') ?? 80), max_fps: 30,
-  }));
+  state.ws.send(view(state.mode === 'ego'
+    ? { seq: state.seq, mode: 'ego', max_fps: 30 }
+    : {
+      seq: state.seq, mode: 'orbit', yaw: controls.yaw, pitch: controls.pitch,
+      distance: controls.distance, target: controls.target, fov: controls.fov,
+      width, height, quality: Number(params.get('quality') ?? 80), max_fps: 30,
+    }));
   state.stats.lastSeq = state.seq;
   state.dirty = false;
 }
@@ -178,4 +198,5 @@ setInterval(() => {
   if (state.dirty) sendView();
   requestAnimationFrame(tick);
 })();
+setMode(state.mode);
 connect();

@@ -73,3 +73,33 @@ TEST(OrbitPose, PitchIsClampedAwayFromThePole) {
 
 }  // namespace
 }  // namespace egoexo
+
+namespace egoexo {
+namespace {
+
+TEST(RadTanDistortion, UndistortInvertsDistortAcrossTheImage) {
+  // Strong barrel distortion like the SUBVO pool camera.
+  RadTanDistortion d{-0.35, 0.12, 0.001, -0.0005, -0.02};
+  for (double x = -0.6; x <= 0.6; x += 0.1) {
+    for (double y = -0.45; y <= 0.45; y += 0.1) {
+      const Eigen::Vector2d xy(x, y);
+      EXPECT_NEAR((d.Undistort(d.Distort(xy)) - xy).norm(), 0, 1e-10) << x << " " << y;
+    }
+  }
+}
+
+TEST(CameraModel, ProjectMatchesOpenCvConventionAndUnprojectInvertsIt) {
+  CameraModel cam;
+  cam.K = PinholeIntrinsics::FromHorizontalFov(80, 640, 480);
+  cam.distortion = {-0.2, 0.05, 0, 0, 0};
+  const Eigen::Vector3d p_cam(0.4, -0.3, 2.0);
+  const Eigen::Vector2d uv = cam.Project(p_cam);
+  // By hand: x = 0.2, y = -0.15, r² = 0.0625, radial = 1 - 0.0125 + 0.05 * 0.00390625.
+  const double radial = 1 - 0.2 * 0.0625 + 0.05 * 0.0625 * 0.0625;
+  EXPECT_NEAR(uv.x(), cam.K.fx * 0.2 * radial + cam.K.cx, 1e-9);
+  EXPECT_NEAR(uv.y(), cam.K.fy * -0.15 * radial + cam.K.cy, 1e-9);
+  EXPECT_NEAR((cam.Unproject(uv) * p_cam.z() - p_cam).norm(), 0, 1e-9);
+}
+
+}  // namespace
+}  // namespace egoexo

@@ -224,7 +224,7 @@ std::string SerializeWelcome(uint64_t session_id, Role role, const ViewLimits& l
             {"session", std::to_string(session_id)},
             {"role", RoleName(role)},
             {"roles", {"pilot", "observer", "trainer"}},
-            {"modes", {"orbit"}},
+            {"modes", {"orbit", "ego"}},
             {"limits",
              {{"max_width", limits.max_width},
               {"max_height", limits.max_height},

@@ -282,18 +282,53 @@ class EmbreeRenderer final : public Renderer {
 
   std::string name() const override { return "embree"; }
 
+  std::optional<float> Intersect(const Eigen::Vector3f& origin_world,
+                                 const Eigen::Vector3f& dir_world) override {
+    CommitIfDirty();
+    const Eigen::Vector3f d = dir_world.normalized();
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    RTCRayHit rh{};
+    rh.ray.org_x = origin_world.x();
+    rh.ray.org_y = origin_world.y();
+    rh.ray.org_z = origin_world.z();
+    rh.ray.dir_x = d.x();
+    rh.ray.dir_y = d.y();
+    rh.ray.dir_z = d.z();
+    rh.ray.tfar = std::numeric_limits<float>::infinity();
+    rh.ray.mask = 0xFFFFFFFFu;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(top_, &context, &rh);
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
+    return rh.ray.tfar;
+  }
+
   void Render(const RenderCamera& camera, ImageRgb8* out) override {
-    if (dirty_) {
-      rtcCommitScene(top_);
-      dirty_ = false;
-    }
+    CommitIfDirty();
     const PinholeIntrinsics& K = camera.K;
     out->Resize(K.width, K.height);
     light_dir_ = shading_.light_dir_world.normalized();
+    camera_origin_ = camera.T_world_cam.translation().cast<float>();
+    spots_.clear();
+    for (const SpotLight& s : shading_.spots) {
+      SpotCache c;
+      c.position = s.position_world;
+      c.axis = s.direction_world.normalized();
+      c.cos_outer = std::cos(s.outer_deg * static_cast<float>(M_PI) / 180.0f);
+      const float cos_inner = std::cos(s.inner_deg * static_cast<float>(M_PI) / 180.0f);
+      c.inv_edge = 1.0f / std::max(cos_inner - c.cos_outer, 1e-4f);
+      c.intensity = s.intensity;
+      spots_.push_back(c);
+    }
     // A pixel at distance d covers d / f metres (facing the camera): the mip footprint.
     metres_per_pixel_per_m_ = static_cast<float>(1.0 / std::max(K.fx, K.fy));
-    // Ray through pixel (x, y): R * ((x - cx) / fx, (y - cy) / fy, 1), linear in x and y.
+    // Ray through pixel (x, y): R * ((x - cx) / fx, (y - cy) / fy, 1), linear in x and y; with
+    // distortion, R * table[x, y] (the undistorted rays, cached per camera model).
     const Eigen::Matrix3f R = camera.T_world_cam.linear().cast<float>();
+    R_world_cam_ = R;
+    use_ray_table_ = !camera.distortion.IsZero();
+    if (use_ray_table_) UpdateRayTable(camera);
     ray_dir_dx_ = R.col(0) * static_cast<float>(1.0 / K.fx);
     ray_dir_dy_ = R.col(1) * static_cast<float>(1.0 / K.fy);
     ray_dir_origin_ =
@@ -330,7 +365,13 @@ class EmbreeRenderer final : public Renderer {
           valid[i] = (x < x_end && y < y_end) ? -1 : 0;
           // Unnormalised direction R * K^-1 [x, y, 1]: Embree needs no unit vectors, and t then
           // measures depth along the optical axis (z_cam), not distance.
-          const Eigen::Vector3f dir_world = ray_dir_origin_ + x * ray_dir_dx_ + y * ray_dir_dy_;
+          const Eigen::Vector3f dir_world =
+              use_ray_table_
+                  ? Eigen::Vector3f(
+                        R_world_cam_ *
+                        ray_table_[static_cast<size_t>(std::min(y, K.height - 1)) * K.width +
+                                   std::min(x, K.width - 1)])
+                  : Eigen::Vector3f(ray_dir_origin_ + x * ray_dir_dx_ + y * ray_dir_dy_);
           packet.ray.org_x[i] = origin.x();
           packet.ray.org_y[i] = origin.y();
           packet.ray.org_z[i] = origin.z();
@@ -338,7 +379,8 @@ class EmbreeRenderer final : public Renderer {
           packet.ray.dir_y[i] = dir_world.y();
           packet.ray.dir_z[i] = dir_world.z();
           packet.ray.tnear[i] = 0.0f;
-          packet.ray.tfar[i] = std::numeric_limits<float>::infinity();
+          // tfar is in units of |dir|; max distance is in metres.
+          packet.ray.tfar[i] = shading_.max_distance_m / dir_world.norm();
           packet.ray.time[i] = 0.0f;
           packet.ray.mask[i] = 0xFFFFFFFFu;
           packet.ray.id[i] = static_cast<unsigned>(i);
@@ -357,6 +399,51 @@ class EmbreeRenderer final : public Renderer {
         }
       }
     }
+  }
+
+  void CommitIfDirty() {
+    if (dirty_) {
+      rtcCommitScene(top_);
+      dirty_ = false;
+    }
+  }
+
+  // Irradiance from the vehicle's lamps at surface point `p` with normal `n` (world frame).
+  float LampLight(const Eigen::Vector3f& p, const Eigen::Vector3f& n) const {
+    float sum = 0;
+    for (const SpotCache& spot : spots_) {
+      Eigen::Vector3f l = spot.position - p;
+      const float d2 = std::max(l.squaredNorm(), 1e-4f);
+      const float inv_d = 1.0f / std::sqrt(d2);
+      l *= inv_d;
+      const float cos_axis = -l.dot(spot.axis);
+      if (cos_axis <= spot.cos_outer) continue;
+      const float t = std::min(1.0f, (cos_axis - spot.cos_outer) * spot.inv_edge);
+      const float cone = t * t * (3 - 2 * t);  // smooth edge
+      sum += spot.intensity * cone * std::max(0.0f, n.dot(l)) * inv_d * inv_d *
+             transmission_(d2 * inv_d);  // the lamp's light is attenuated on its way too
+    }
+    return sum;
+  }
+
+  void UpdateRayTable(const RenderCamera& camera) {
+    const auto& K = camera.K;
+    const auto& d = camera.distortion;
+    if (ray_table_.size() == static_cast<size_t>(K.width) * K.height && table_K_.fx == K.fx &&
+        table_K_.fy == K.fy && table_K_.cx == K.cx && table_K_.cy == K.cy &&
+        table_K_.width == K.width && table_d_.k1 == d.k1 && table_d_.k2 == d.k2 &&
+        table_d_.p1 == d.p1 && table_d_.p2 == d.p2 && table_d_.k3 == d.k3) {
+      return;
+    }
+    const CameraModel model{K, d};
+    ray_table_.resize(static_cast<size_t>(K.width) * K.height);
+    for (int y = 0; y < K.height; ++y) {
+      for (int x = 0; x < K.width; ++x) {
+        ray_table_[static_cast<size_t>(y) * K.width + x] = model.Unproject({x, y}).cast<float>();
+      }
+    }
+    table_K_ = K;
+    table_d_ = d;
   }
 
   Eigen::Vector3f Background(const Eigen::Vector3f& dir_world) const {
@@ -402,8 +489,10 @@ class EmbreeRenderer final : public Renderer {
       if (n.dot(dir) > 0) n = -n;              // two-sided: winding never matters
       const float lambert = std::max(0.0f, n.dot(light_dir_));
       // A little headlight so that faces turned from the light keep their shape.
-      const float head = 0.15f * std::max(0.0f, -n.dot(dir));
-      color = albedo * (shading_.ambient + shading_.diffuse * lambert + head);
+      const float head = shading_.headlight * std::max(0.0f, -n.dot(dir));
+      float light = shading_.ambient + shading_.diffuse * lambert + head;
+      if (!shading_.spots.empty()) light += LampLight(camera_origin_ + dir * distance_m, n);
+      color = albedo * light;
     }
     const float transmission = transmission_(distance_m);
     return transmission * color + (1.0f - transmission) * Background(dir);
@@ -420,6 +509,17 @@ class EmbreeRenderer final : public Renderer {
   Eigen::Vector3f light_dir_ = Eigen::Vector3f::UnitZ();      // normalised, per Render()
   float metres_per_pixel_per_m_ = 0;                          // per Render()
   Eigen::Vector3f ray_dir_origin_, ray_dir_dx_, ray_dir_dy_;  // world ray of pixel (0,0), steps
+  Eigen::Matrix3f R_world_cam_ = Eigen::Matrix3f::Identity();
+  Eigen::Vector3f camera_origin_ = Eigen::Vector3f::Zero();
+  bool use_ray_table_ = false;
+  std::vector<Eigen::Vector3f> ray_table_;  // camera-frame rays (z = 1) of a distorted camera
+  PinholeIntrinsics table_K_;
+  RadTanDistortion table_d_;
+  struct SpotCache {
+    Eigen::Vector3f position, axis;
+    float cos_outer, inv_edge, intensity;
+  };
+  std::vector<SpotCache> spots_;
   bool dirty_ = true;
 };
 

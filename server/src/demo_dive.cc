@@ -5,39 +5,43 @@
 
 #include "egoexo/common/error.h"
 #include "egoexo/common/time.h"
+#include "egoexo/renderer/jpeg.h"
 
 namespace egoexo::server {
 
+DemoOptions::DemoOptions() {
+  // A 15 fps camera leaves a core for the clients' views on a 2-core machine (rendering a
+  // 640x480 camera frame takes ~35 ms on one core; docs/BENCHMARKS.md).
+  dive.camera.fps = 15.0;
+  dive.render_threads = 1;
+}
+
 void DemoOptions::Check() const {
-  seabed.Check();
-  if (!(update_hz >= 1 && update_hz <= 120)) {
-    throw InputError("demo update rate must be within [1, 120] Hz, got " +
-                     std::to_string(update_hz));
+  dive.Check();
+  if (!(pose_hz >= 1 && pose_hz <= 120)) {
+    throw InputError("demo pose rate must be within [1, 120] Hz, got " + std::to_string(pose_hz));
   }
+  if (camera_quality < 1 || camera_quality > 100) throw InputError("camera JPEG quality: 1-100");
 }
 
 DemoDive::DemoDive(const DemoOptions& options, Snapshot<SceneState>* scene, WakeSignal* wake)
-    : options_(options),
-      seabed_(options.seabed),
-      survey_(seabed_, options.survey),
-      scene_(scene),
-      wake_(wake) {
-  options_.Check();
-}
+    : options_(options), sim_((options.Check(), options.dive)), scene_(scene), wake_(wake) {}
 
 DemoDive::~DemoDive() {
   stop_ = true;
-  if (thread_.joinable()) thread_.join();
+  if (pose_thread_.joinable()) pose_thread_.join();
+  if (camera_thread_.joinable()) camera_thread_.join();
 }
 
 void DemoDive::Start() {
-  thread_ = std::thread([this] { Loop(); });
+  pose_thread_ = std::thread([this] { PoseLoop(); });
+  camera_thread_ = std::thread([this] { CameraLoop(); });
 }
 
-void DemoDive::Loop() {
+void DemoDive::PoseLoop() {
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
-  const auto period = std::chrono::duration<double>(1.0 / options_.update_hz);
+  const auto period = std::chrono::duration<double>(1.0 / options_.pose_hz);
   uint64_t version = 0;
   for (int64_t tick = 0; !stop_; ++tick) {
     const auto due = start + std::chrono::duration_cast<Clock::duration>(period * tick);
@@ -46,9 +50,51 @@ void DemoDive::Loop() {
     state->version = ++version;
     state->capture_time_ns = WallClockNs();
     state->dive_time_s = std::chrono::duration<double>(due - start).count();
-    state->T_world_body = survey_.T_world_body(state->dive_time_s);
+    state->T_world_body = sim_.path().T_world_body(state->dive_time_s);
+    {
+      std::lock_guard<std::mutex> lock(camera_mutex_);
+      state->camera = camera_;
+    }
     scene_->Publish(std::move(state));
     wake_->Notify();
+  }
+}
+
+void DemoDive::CameraLoop() {
+  using Clock = std::chrono::steady_clock;
+  const auto start = Clock::now();
+  const double fps = options_.dive.camera.fps;
+  JpegCodec jpeg;
+  int index = 0;
+  while (!stop_) {
+    // Render the frame whose exposure time is now; when rendering falls behind, skip frames
+    // (a live camera does not wait either).
+    const double now_s = std::chrono::duration<double>(Clock::now() - start).count();
+    index = std::max(index, static_cast<int>(now_s * fps));
+    const double t0 = SteadySeconds();
+    const sim::DiveFrame f = sim_.Render(index);
+    auto encoded = std::make_shared<EncodedFrame>();
+    const double t1 = SteadySeconds();
+    jpeg.Encode(f.image, options_.camera_quality, &encoded->jpeg);
+    encoded->width = f.image.width;
+    encoded->height = f.image.height;
+    encoded->quality = options_.camera_quality;
+    encoded->render_ms = static_cast<float>((t1 - t0) * 1e3);
+    encoded->encode_ms = static_cast<float>((SteadySeconds() - t1) * 1e3);
+    encoded->capture_time_ns = WallClockNs();
+    encoded->mode = proto::ViewMode::kEgo;
+    auto frame = std::make_shared<CameraFrame>();
+    frame->number = static_cast<uint64_t>(index) + 1;
+    frame->t_s = f.t_s;
+    frame->T_world_cam = f.T_world_cam;
+    frame->jpeg = std::move(encoded);
+    {
+      std::lock_guard<std::mutex> lock(camera_mutex_);
+      camera_ = std::move(frame);
+    }
+    ++index;
+    std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(
+                                              std::chrono::duration<double>(index / fps)));
   }
 }
 

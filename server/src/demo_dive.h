@@ -1,45 +1,49 @@
-// The `--demo` scene source: the synthetic seabed and a ROV flying a lawnmower survey over it,
-// published as SceneState snapshots at a fixed rate on its own thread.
+// The `--demo` scene source: the synthetic dive (sim/dive.h) on two threads. The pose thread
+// publishes the ROV's pose as SceneState snapshots at `pose_hz`; the camera thread renders what
+// the ROV's camera sees at `camera.fps`, JPEG-encodes it once, and the next snapshot carries it.
 #pragma once
 
 #include <atomic>
 #include <memory>
+#include <mutex>
 #include <thread>
 
 #include "egoexo/common/snapshot.h"
 #include "egoexo/common/wake_signal.h"
-#include "egoexo/sim/path.h"
-#include "egoexo/sim/seabed.h"
+#include "egoexo/sim/dive.h"
 #include "scene_state.h"
 
 namespace egoexo::server {
 
 struct DemoOptions {
-  sim::SeabedOptions seabed;  // the world (deterministic from its seed)
-  sim::SurveyOptions survey;  // the ROV's path
-  double update_hz = 30.0;    // scene snapshots per second (a 30 fps camera)
-  void Check() const;         // throws InputError
+  sim::DiveOptions dive;    // world (seed), path, camera, image formation
+  double pose_hz = 30.0;    // scene snapshots per second
+  int camera_quality = 85;  // JPEG quality of the camera frames
+  DemoOptions();            // the demo's defaults: 15 fps camera, one render thread
+  void Check() const;       // throws InputError
 };
 
 class DemoDive {
  public:
   // Builds the world (about a second). Publishes into `scene` and pokes `wake` per update.
   DemoDive(const DemoOptions& options, Snapshot<SceneState>* scene, WakeSignal* wake);
-  ~DemoDive();  // stops the thread
+  ~DemoDive();  // stops the threads
 
   void Start();
-  const sim::Seabed& seabed() const { return seabed_; }
+  const sim::World& world() const { return sim_.world(); }
 
  private:
-  void Loop();
+  void PoseLoop();
+  void CameraLoop();
 
   DemoOptions options_;
-  sim::Seabed seabed_;
-  sim::LawnmowerSurvey survey_;
+  sim::DiveSimulator sim_;  // used by the camera thread only (it owns a renderer)
   Snapshot<SceneState>* scene_;
   WakeSignal* wake_;
+  std::mutex camera_mutex_;
+  std::shared_ptr<const CameraFrame> camera_;  // newest camera frame, guarded by camera_mutex_
   std::atomic<bool> stop_{false};
-  std::thread thread_;
+  std::thread pose_thread_, camera_thread_;
 };
 
 }  // namespace egoexo::server

@@ -34,6 +34,8 @@ Serves third-person views of an ROV dive to browsers: open the URL it prints.
 Input:
   --demo                 embedded synthetic dive (default; needs no files)
   --seed N               seed of the synthetic world (default 7)
+  --path NAME            the ROV's path: lawnmower (default), cave, hover, dive
+  --camera-fps N         frame rate of the ROV's synthetic camera (default 15)
 
 Network:
   --bind ADDR            IPv4 address to listen on (default 127.0.0.1; 0.0.0.0 = all)
@@ -69,7 +71,11 @@ ServerOptions ParseCommandLine(int argc, char** argv) {
     else if (flag == "--demo")
       o.demo = true;
     else if (flag == "--seed")
-      o.demo_options.seabed.seed = ParseInt(flag, value(), 0, 1 << 30);
+      o.demo_options.dive.world.seabed.seed = ParseInt(flag, value(), 0, 1 << 30);
+    else if (flag == "--path")
+      o.demo_options.dive.path = value();
+    else if (flag == "--camera-fps")
+      o.demo_options.dive.camera.fps = ParseInt(flag, value(), 1, 60);
     else if (flag == "--bind")
       o.network.bind_address = value();
     else if (flag == "--port")

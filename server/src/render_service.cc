@@ -50,7 +50,10 @@ void RenderService::Loop() {
     const std::shared_ptr<const SceneState> scene = scene_->Get();
     double next_due_s = INFINITY;
     std::vector<RenderJob> jobs;
-    if (scene) jobs = sessions_->CollectDue(scene->version, SteadySeconds(), &next_due_s);
+    if (scene) {
+      const ContentVersions versions{scene->version, scene->camera ? scene->camera->number : 0};
+      jobs = sessions_->CollectDue(versions, SteadySeconds(), &next_due_s);
+    }
     if (!jobs.empty()) {
       RenderBatch(*scene, jobs);
       on_frames_();
@@ -71,6 +74,13 @@ void RenderService::RenderBatch(const SceneState& scene, const std::vector<Rende
   std::map<Key, std::shared_ptr<const EncodedFrame>> done;
   for (const RenderJob& job : jobs) {
     const proto::View& v = job.view;
+    if (v.mode == proto::ViewMode::kEgo) {
+      // The camera's own JPEG, as it came: no render, no re-encode. CollectDue only offers
+      // ego jobs once a camera frame exists.
+      sessions_->Deliver(job.session_id, scene.camera->jpeg, v.seq, job.view_received_ns);
+      stats_.frames++;
+      continue;
+    }
     const RenderCamera camera = OrbitCamera(v, scene);
     const Eigen::Vector3d& eye = camera.T_world_cam.translation();
     const Eigen::Vector3d z = camera.T_world_cam.linear().col(2);

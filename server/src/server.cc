@@ -23,14 +23,13 @@ int RunServer(const ServerOptions& options) {
   WebSocketServer network(options.network, &sessions, &scene);
 
   // Scene source: the synthetic dive (SLAM and ground fusion join here in later stages).
-  std::fprintf(stderr, "building the synthetic dive (seed %u)...\n",
-               options.demo_options.seabed.seed);
+  std::fprintf(stderr, "building the synthetic dive (seed %u, path %s)...\n",
+               options.demo_options.dive.world.seabed.seed, options.demo_options.dive.path.c_str());
   DemoDive dive(options.demo_options, &scene, &render_wake);
 
   // Renderer: the static world once, the ROV as a moving instance.
   auto renderer = CreateEmbreeRenderer(options.renderer);
-  renderer->AddMesh(dive.seabed().mesh(), Isometry3::Identity());
-  renderer->AddMesh(dive.seabed().guideline(), Isometry3::Identity());
+  for (const auto& mesh : dive.world().meshes()) renderer->AddMesh(mesh, Isometry3::Identity());
   const int rov = renderer->AddMesh(MakeProceduralRov().mesh, Isometry3::Identity());
 
   // The render thread wakes the network thread when frames are ready.

@@ -57,22 +57,24 @@ size_t SessionTable::size() const {
   return records_.size();
 }
 
-std::vector<RenderJob> SessionTable::CollectDue(uint64_t scene_version, double now_s,
+std::vector<RenderJob> SessionTable::CollectDue(const ContentVersions& versions, double now_s,
                                                 double* next_due_s) {
   std::lock_guard<std::mutex> lock(mutex_);
   std::vector<RenderJob> jobs;
   *next_due_s = std::numeric_limits<double>::infinity();
   for (auto& [id, r] : records_) {
     if (!r.view || r.pending || r.in_render) continue;
+    const uint64_t content = r.view->mode == proto::ViewMode::kEgo ? versions.ego : versions.scene;
+    if (content == 0) continue;  // nothing to show yet (no camera frame)
     const bool changed =
-        r.view_generation != r.rendered_generation || r.rendered_scene_version != scene_version;
+        r.view_generation != r.rendered_generation || r.rendered_content_version != content;
     if (!changed) continue;
     if (now_s < r.next_allowed_s) {
       *next_due_s = std::min(*next_due_s, r.next_allowed_s);
       continue;
     }
     r.rendered_generation = r.view_generation;
-    r.rendered_scene_version = scene_version;
+    r.rendered_content_version = content;
     r.in_render = true;
     // Pace from the later of the due time and now, so that a late frame does not cause a burst.
     r.next_allowed_s =

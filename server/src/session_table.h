@@ -13,17 +13,9 @@
 
 #include "egoexo/common/wake_signal.h"
 #include "egoexo/proto/messages.h"
+#include "encoded_frame.h"
 
 namespace egoexo::server {
-
-// One rendered, encoded image; shared by every session whose camera was the same.
-struct EncodedFrame {
-  std::vector<uint8_t> jpeg;
-  int width = 0, height = 0, quality = 0;
-  float render_ms = 0, encode_ms = 0;
-  uint64_t scene_version = 0, capture_time_ns = 0;
-  proto::ViewMode mode = proto::ViewMode::kOrbit;
-};
 
 struct OutgoingFrame {
   std::shared_ptr<const EncodedFrame> frame;
@@ -31,6 +23,12 @@ struct OutgoingFrame {
   uint64_t frame_number = 0;  // per session, from 1
   uint64_t view_received_ns = 0;
   uint64_t sent_ns = 0;  // when delivered to the network thread
+};
+
+// What a frame can show: the scene (pose, later the ground) or the newest camera frame.
+struct ContentVersions {
+  uint64_t scene = 0;
+  uint64_t ego = 0;  // camera frame number, 0 before the first
 };
 
 struct RenderJob {
@@ -51,10 +49,12 @@ class SessionTable {
   std::vector<uint64_t> SessionsWithFrames() const;
   size_t size() const;
 
-  // Render thread. Jobs for sessions that want a new frame now: their view or the scene changed,
-  // their last frame has been sent, and their max_fps allows it. `next_due_s` (steady clock)
-  // receives the earliest time a session held back by max_fps becomes due (or +inf).
-  std::vector<RenderJob> CollectDue(uint64_t scene_version, double now_s, double* next_due_s);
+  // Render thread. Jobs for sessions that want a new frame now: their view or what it shows
+  // changed (the scene for rendered views, the camera frame for ego views), their last frame has
+  // been sent, and their max_fps allows it. `next_due_s` (steady clock) receives the earliest
+  // time a session held back by max_fps becomes due (or +inf).
+  std::vector<RenderJob> CollectDue(const ContentVersions& versions, double now_s,
+                                    double* next_due_s);
   void Deliver(uint64_t id, std::shared_ptr<const EncodedFrame> frame, uint32_t seq,
                uint64_t view_received_ns);
 
@@ -63,7 +63,7 @@ class SessionTable {
     std::optional<proto::View> view;
     uint64_t view_received_ns = 0;
     uint64_t view_generation = 0, rendered_generation = 0;
-    uint64_t rendered_scene_version = 0;
+    uint64_t rendered_content_version = 0;
     bool in_render = false;  // collected, not yet delivered
     std::optional<OutgoingFrame> pending;
     uint64_t frames = 0;

@@ -17,21 +17,21 @@ TEST(SessionTable, RendersOnViewOrSceneChangeOnlyWhenTheSlotIsFree) {
   SessionTable table(&wake);
   const uint64_t id = table.Add();
   double next_due = 0;
-  EXPECT_TRUE(table.CollectDue(1, 0.0, &next_due).empty());  // no view yet
+  EXPECT_TRUE(table.CollectDue({1, 0}, 0.0, &next_due).empty());  // no view yet
   table.SetView(id, OrbitView(1), 0);
-  auto jobs = table.CollectDue(1, 0.0, &next_due);
+  auto jobs = table.CollectDue({1, 0}, 0.0, &next_due);
   ASSERT_EQ(jobs.size(), 1u);
   EXPECT_EQ(jobs[0].view.seq, 1u);
   // Until delivered, and while the frame waits to be sent, nothing more is rendered.
-  EXPECT_TRUE(table.CollectDue(2, 1.0, &next_due).empty());
+  EXPECT_TRUE(table.CollectDue({2, 0}, 1.0, &next_due).empty());
   table.Deliver(id, std::make_shared<EncodedFrame>(), 1, 0);
-  EXPECT_TRUE(table.CollectDue(2, 1.0, &next_due).empty());
+  EXPECT_TRUE(table.CollectDue({2, 0}, 1.0, &next_due).empty());
   const auto frame = table.TakeFrame(id);
   ASSERT_TRUE(frame.has_value());
   EXPECT_EQ(frame->frame_number, 1u);
   // Same view, same scene: nothing to do. New scene version: render again.
-  EXPECT_TRUE(table.CollectDue(1, 1.0, &next_due).empty());
-  EXPECT_EQ(table.CollectDue(2, 1.0, &next_due).size(), 1u);
+  EXPECT_TRUE(table.CollectDue({1, 0}, 1.0, &next_due).empty());
+  EXPECT_EQ(table.CollectDue({2, 0}, 1.0, &next_due).size(), 1u);
 }
 
 TEST(SessionTable, PacesEachSessionToItsMaxFps) {
@@ -40,13 +40,13 @@ TEST(SessionTable, PacesEachSessionToItsMaxFps) {
   const uint64_t id = table.Add();
   table.SetView(id, OrbitView(1, /*max_fps=*/10), 0);
   double next_due = 0;
-  ASSERT_EQ(table.CollectDue(1, 100.0, &next_due).size(), 1u);
+  ASSERT_EQ(table.CollectDue({1, 0}, 100.0, &next_due).size(), 1u);
   table.Deliver(id, std::make_shared<EncodedFrame>(), 1, 0);
   table.TakeFrame(id);
-  EXPECT_TRUE(table.CollectDue(2, 100.02, &next_due).empty());
+  EXPECT_TRUE(table.CollectDue({2, 0}, 100.02, &next_due).empty());
   EXPECT_GT(next_due, 100.02);
   EXPECT_LE(next_due, 100.1 + 1e-9);
-  EXPECT_EQ(table.CollectDue(2, 100.1, &next_due).size(), 1u);
+  EXPECT_EQ(table.CollectDue({2, 0}, 100.1, &next_due).size(), 1u);
 }
 
 TEST(SessionTable, FramesForDepartedSessionsAreDropped) {
@@ -55,11 +55,33 @@ TEST(SessionTable, FramesForDepartedSessionsAreDropped) {
   const uint64_t id = table.Add();
   table.SetView(id, OrbitView(1), 0);
   double next_due = 0;
-  ASSERT_EQ(table.CollectDue(1, 0.0, &next_due).size(), 1u);
+  ASSERT_EQ(table.CollectDue({1, 0}, 0.0, &next_due).size(), 1u);
   table.Remove(id);
   table.Deliver(id, std::make_shared<EncodedFrame>(), 1, 0);
   EXPECT_FALSE(table.TakeFrame(id).has_value());
   EXPECT_EQ(table.size(), 0u);
+}
+
+}  // namespace
+}  // namespace egoexo::server
+
+namespace egoexo::server {
+namespace {
+
+TEST(SessionTable, EgoViewsFollowTheCameraFrameNotTheScene) {
+  WakeSignal wake;
+  SessionTable table(&wake);
+  const uint64_t id = table.Add();
+  proto::View ego = OrbitView(1);
+  ego.mode = proto::ViewMode::kEgo;
+  table.SetView(id, ego, 0);
+  double next_due = 0;
+  EXPECT_TRUE(table.CollectDue({5, 0}, 0.0, &next_due).empty());  // no camera frame yet
+  ASSERT_EQ(table.CollectDue({5, 1}, 0.0, &next_due).size(), 1u);
+  table.Deliver(id, std::make_shared<EncodedFrame>(), 1, 0);
+  table.TakeFrame(id);
+  EXPECT_TRUE(table.CollectDue({6, 1}, 1.0, &next_due).empty());  // scene moved, same camera frame
+  EXPECT_EQ(table.CollectDue({6, 2}, 1.0, &next_due).size(), 1u);
 }
 
 }  // namespace

@@ -124,20 +124,25 @@ double Seabed::AnalyticHeight(double x, double y) const {
   return SmoothHeightAt(x, y) + ripples + rough + RockHeight(x, y);
 }
 
-double Seabed::HeightAt(double x, double y) const {
-  const double half = 0.5 * options_.size_m;
-  const double step = options_.size_m / (n_ - 1);
-  const double gx = std::clamp((x + half) / step, 0.0, n_ - 1.0);
-  const double gy = std::clamp((y + half) / step, 0.0, n_ - 1.0);
-  const int i = std::min(static_cast<int>(gx), n_ - 2), j = std::min(static_cast<int>(gy), n_ - 2);
+double GridHeightAt(const float* heights, int cols, int rows, double origin_x, double origin_y,
+                    double step, double x, double y) {
+  const double gx = std::clamp((x - origin_x) / step, 0.0, cols - 1.0);
+  const double gy = std::clamp((y - origin_y) / step, 0.0, rows - 1.0);
+  const int i = std::min(static_cast<int>(gx), cols - 2),
+            j = std::min(static_cast<int>(gy), rows - 2);
   const double fx = gx - i, fy = gy - j;
   auto h = [&](int ii, int jj) {
-    return static_cast<double>(heights_[static_cast<size_t>(jj) * n_ + ii]);
+    return static_cast<double>(heights[static_cast<size_t>(jj) * cols + ii]);
   };
   // Triangles (a, b, d) below the diagonal (fx >= fy) and (a, d, c) above it.
   if (fx >= fy)
     return h(i, j) + fx * (h(i + 1, j) - h(i, j)) + fy * (h(i + 1, j + 1) - h(i + 1, j));
   return h(i, j) + fy * (h(i, j + 1) - h(i, j)) + fx * (h(i + 1, j + 1) - h(i, j + 1));
+}
+
+double Seabed::HeightAt(double x, double y) const {
+  const double half = 0.5 * options_.size_m;
+  return GridHeightAt(heights_.data(), n_, n_, -half, -half, grid_step_m(), x, y);
 }
 
 std::shared_ptr<const Texture> Seabed::MakeTexture() const {

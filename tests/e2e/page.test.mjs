@@ -108,3 +108,30 @@ test('the page loads, streams frames, shows fps and latency, and a drag orbits t
   assert.deepEqual(consoleErrors, []);
   await page.close();
 });
+
+test('keys switch between the orbit view and the ROV camera; the trailing view is shown disabled', async () => {
+  const page = await browser.newPage({ viewport: { width: 800, height: 500 } });
+  const errors = [];
+  page.on('pageerror', (e) => errors.push(e.message));
+  await page.goto(server.url);
+  await page.waitForFunction(() => window.egoexo?.stats.framesDrawn >= 2, null, { timeout: 20000 });
+  assert.equal(await page.locator('#modes button[data-mode="eob"]').isDisabled(), true);
+
+  const seq = await page.evaluate(() => window.egoexo.stats.lastSeq);
+  await page.keyboard.press('2');
+  await page.waitForFunction((s) => window.egoexo.stats.drawnSeq > s, seq, { timeout: 10000 });
+  // The camera's frames keep coming: the picture changes as the ROV moves.
+  const before = await page.evaluate(() => window.egoexo.stats.framesDrawn);
+  await page.waitForFunction((n) => window.egoexo.stats.framesDrawn >= n + 3, before, { timeout: 10000 });
+  const size = await page.evaluate(() => [document.getElementById('view').width, document.getElementById('view').height]);
+  assert.deepEqual(size, [640, 480], 'the camera frame at its own size');
+  assert.equal(await page.locator('#modes button[data-mode="ego"]').getAttribute('aria-pressed'), 'true');
+  await page.screenshot({ path: path.join(outDir, 'camera.png') });
+
+  await page.keyboard.press('3');  // disabled: nothing changes
+  assert.equal(await page.evaluate(() => window.egoexo.state.mode), 'ego');
+  await page.keyboard.press('1');
+  await page.waitForFunction(() => document.getElementById('view').width === 800, null, { timeout: 10000 });
+  assert.deepEqual(errors, []);
+  await page.close();
+});

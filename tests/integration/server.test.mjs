@@ -82,6 +82,29 @@ test('frames keep coming as the ROV moves, each for the latest view', async () =
   c.close();
 });
 
+test('ego views get the camera\'s own JPEG frames, identical bytes for every client', async () => {
+  const a = await connect(server.wsUrl);
+  const b = await connect(server.wsUrl);
+  a.send(view({ seq: 1, mode: 'ego' }));
+  b.send(view({ seq: 1, mode: 'ego' }));
+  await a.waitFor(() => a.frames.length >= 3, '3 ego frames', 20000);
+  const f = a.frames.at(-1);
+  assert.equal(f.header.mode, 'ego');
+  const img = decodeJpeg(f.jpeg);
+  assert.deepEqual([img.width, img.height], [640, 480]);  // the camera's size, not the view's
+  // Successive camera frames differ (the ROV moves), and a frame is never sent twice.
+  assert.notDeepEqual(Buffer.from(a.frames[0].jpeg), Buffer.from(a.frames[1].jpeg));
+  const times = a.frames.map((fr) => fr.header.captureTimeNs);
+  assert.equal(new Set(times).size, times.length, 'each camera frame is sent once');
+  // The other client got the very same bytes for the same camera frame: no per-client encode.
+  const key = (fr) => fr.header.captureTimeNs;
+  await b.waitFor(() => b.frames.some((fr) => key(fr) === key(f)), 'the same camera frame', 20000);
+  const same = b.frames.find((fr) => key(fr) === key(f));
+  assert.deepEqual(Buffer.from(same.jpeg), Buffer.from(f.jpeg));
+  a.close();
+  b.close();
+});
+
 test('bad input gets an error and the session goes on; other clients are not disturbed', async () => {
   const watcher = await connect(server.wsUrl);
   watcher.send(view({ seq: 1, width: 160, height: 120 }));

@@ -5,8 +5,11 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <limits>
 #include <memory>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "egoexo/common/camera.h"
 #include "egoexo/common/transform.h"
@@ -21,19 +24,36 @@ struct RendererOptions {
   void Check() const;   // throws InputError naming a bad value
 };
 
-// Simple lighting for exocentric views: downwelling light plus water attenuation.
-// I = albedo * light * e^(-beta d) + water * (1 - e^(-beta d)), d = distance from the camera.
-struct Shading {
-  Eigen::Vector3f light_dir_world{0.3f, 0.2f, 1.0f};  // toward the light (normalised on use)
-  float ambient = 0.35f;                              // light from all directions
-  float diffuse = 0.75f;                              // Lambert term weight
-  Eigen::Vector3f water_rgb{0.05f, 0.22f, 0.30f};     // backscatter / background colour
-  float beta_per_m = 0.06f;                           // attenuation coefficient, 1/m
+// A lamp on the vehicle: a spot cone with a smooth edge, inverse-square falloff.
+struct SpotLight {
+  Eigen::Vector3f position_world = Eigen::Vector3f::Zero();
+  Eigen::Vector3f direction_world = Eigen::Vector3f::UnitX();  // cone axis (normalised on use)
+  float inner_deg = 25.0f;  // full intensity inside this half-angle
+  float outer_deg = 45.0f;  // no light outside this half-angle
+  float intensity = 1.0f;   // irradiance on a facing surface 1 m away, in albedo units
 };
 
+// Lighting and underwater image formation (DESIGN.md; the I = J e^(-beta d) +
+// B (1 - e^(-beta d)), d = distance from the camera): J is the surface's albedo times the light it
+// gets (ambient, downwelling, headlight, lamps, each lamp's light also attenuated on its way).
+struct Shading {
+  Eigen::Vector3f light_dir_world{0.3f, 0.2f, 1.0f};  // toward the downwelling light
+  float ambient = 0.35f;                              // light from all directions
+  float diffuse = 0.75f;                              // downwelling Lambert weight
+  float headlight = 0.15f;                            // light from the camera itself
+  std::vector<SpotLight> spots;                       // vehicle lamps (egocentric frames)
+  Eigen::Vector3f water_rgb{0.05f, 0.22f, 0.30f};     // backscatter B and background colour
+  float beta_per_m = 0.06f;                           // attenuation coefficient, 1/m
+  // Rays stop here and see water (set it where e^(-beta d) is negligible: shorter rays are
+  // cheaper). Infinity: no limit.
+  float max_distance_m = std::numeric_limits<float>::infinity();
+};
+
+// Camera of a render: pose, intrinsics and (optional) radial-tangential distortion.
 struct RenderCamera {
   Isometry3 T_world_cam = Isometry3::Identity();  // OpenCV camera frame to world
   PinholeIntrinsics K;
+  RadTanDistortion distortion;  // zero: an ideal pinhole
 };
 
 class Renderer {
@@ -47,6 +67,11 @@ class Renderer {
   // Hidden meshes are skipped by rays (cheap: no rebuild).
   virtual void SetMeshVisible(int handle, bool visible) = 0;
   virtual void SetShading(const Shading& shading) = 0;
+
+  // Distance along the unit ray to the first visible surface, if any (single ray; for picking,
+  // altitude and tests, not for images).
+  virtual std::optional<float> Intersect(const Eigen::Vector3f& origin_world,
+                                         const Eigen::Vector3f& dir_world) = 0;
 
   // Renders the scene into `out` (resized to the camera's size).
   virtual void Render(const RenderCamera& camera, ImageRgb8* out) = 0;

@@ -28,6 +28,12 @@ struct Rock {
   double x_m, y_m, radius_m, height_m;
 };
 
+// Height at (x, y) of a regular height grid triangulated like the seabed mesh (each cell split
+// along its (i, j)-(i+1, j+1) diagonal), so it is exactly the drawn surface. Vertex (i, j) is at
+// (origin_x + i step, origin_y + j step); `heights` is row-major in j. Clamped at the edges.
+double GridHeightAt(const float* heights, int cols, int rows, double origin_x_m, double origin_y_m,
+                    double step_m, double x_m, double y_m);
+
 class Seabed {
  public:
   explicit Seabed(const SeabedOptions& options);
@@ -42,6 +48,10 @@ class Seabed {
   const std::shared_ptr<const Mesh>& guideline() const { return guideline_; }
   const std::vector<Rock>& rocks() const { return rocks_; }
   const SeabedOptions& options() const { return options_; }
+  // The vertex grid: grid_n() x grid_n() heights, row-major in y, from (-size/2, -size/2).
+  int grid_n() const { return n_; }
+  double grid_step_m() const { return options_.size_m / (n_ - 1); }
+  const std::vector<float>& grid_heights() const { return heights_; }
 
  private:
   double AnalyticHeight(double x_m, double y_m) const;

@@ -1,0 +1,19 @@
+// One encoded image as it travels to clients: shared (immutable) by every session that shows it.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "egoexo/proto/frame_header.h"
+
+namespace egoexo::server {
+
+struct EncodedFrame {
+  std::vector<uint8_t> jpeg;
+  int width = 0, height = 0, quality = 0;
+  float render_ms = 0, encode_ms = 0;
+  uint64_t scene_version = 0, capture_time_ns = 0;
+  proto::ViewMode mode = proto::ViewMode::kOrbit;
+};
+
+}  // namespace egoexo::server

@@ -1,0 +1,188 @@
+// egoexo-sim: writes a synthetic dive to a folder, with its ground truth.
+//   egoexo-sim --path lawnmower --seed 7 --frames 300 --out /tmp/dive
+// Output (all plain formats, documented in sim/README.md):
+//   frames/NNNNNN.png   the egocentric frames
+//   rgb.txt             "timestamp frames/NNNNNN.png" per frame (TUM list)
+//   calib.yaml          ORB-SLAM3 settings (Camera.fx ... Camera.width)
+//   groundtruth.txt     TUM "timestamp tx ty tz qx qy qz qw", T_world_cam
+//   frames.csv          index, t_s, altitude_m (camera above the seabed)
+//   heightmap.yaml      the true seabed heights (OpenCV FileStorage)
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+
+#include "egoexo/common/error.h"
+#include "egoexo/sim/dive.h"
+#include "egoexo/sim/output.h"
+#include "egoexo/slam/trajectory.h"
+
+namespace fs = std::filesystem;
+using egoexo::InputError;
+
+namespace {
+
+const char kUsage[] = R"(Usage: egoexo-sim --out DIR [options]
+
+Renders the ROV camera's view of a synthetic dive, with its ground truth.
+
+  --out DIR            output folder (created; must be empty unless --overwrite)
+  --path NAME          lawnmower (default), cave, hover, dive
+  --seed N             world seed (default 7)
+  --frames K           number of frames (default 300)
+  --width W --height H image size (default 640x480)
+  --fps F              frame rate (default 30)
+  --hfov DEG           horizontal field of view (default 80)
+  --k1 --k2 --p1 --p2  radial-tangential distortion (default 0)
+  --no-lamps --no-water --no-vignetting --no-noise   switch off parts of the image formation
+  --threads N          render threads (default 0 = all cores)
+  --overwrite          write into a non-empty DIR
+)";
+
+double ParseNumber(const std::string& flag, const char* text) {
+  char* end = nullptr;
+  const double v = std::strtod(text, &end);
+  if (!*text || *end || !std::isfinite(v))
+    throw InputError(flag + " expects a number, got '" + text + "'");
+  return v;
+}
+
+struct Args {
+  egoexo::sim::DiveOptions dive;
+  std::string out;
+  int frames = 300;
+  bool overwrite = false;
+};
+
+Args Parse(int argc, char** argv) {
+  Args a;
+  a.dive.render_threads = 0;
+  for (int i = 1; i < argc; ++i) {
+    const std::string flag = argv[i];
+    auto value = [&]() -> const char* {
+      if (i + 1 >= argc) throw InputError(flag + " needs a value (see --help)");
+      return argv[++i];
+    };
+    auto& cam = a.dive.camera;
+    auto& im = a.dive.image;
+    if (flag == "--help" || flag == "-h") {
+      std::fputs(kUsage, stdout);
+      std::exit(0);
+    } else if (flag == "--out")
+      a.out = value();
+    else if (flag == "--path")
+      a.dive.path = value();
+    else if (flag == "--seed")
+      a.dive.world.seabed.seed = static_cast<uint32_t>(ParseNumber(flag, value()));
+    else if (flag == "--frames")
+      a.frames = static_cast<int>(ParseNumber(flag, value()));
+    else if (flag == "--width")
+      cam.width = static_cast<int>(ParseNumber(flag, value()));
+    else if (flag == "--height")
+      cam.height = static_cast<int>(ParseNumber(flag, value()));
+    else if (flag == "--fps")
+      cam.fps = ParseNumber(flag, value());
+    else if (flag == "--hfov")
+      cam.hfov_deg = ParseNumber(flag, value());
+    else if (flag == "--k1")
+      cam.distortion.k1 = ParseNumber(flag, value());
+    else if (flag == "--k2")
+      cam.distortion.k2 = ParseNumber(flag, value());
+    else if (flag == "--p1")
+      cam.distortion.p1 = ParseNumber(flag, value());
+    else if (flag == "--p2")
+      cam.distortion.p2 = ParseNumber(flag, value());
+    else if (flag == "--no-lamps")
+      im.lamps = false;
+    else if (flag == "--no-water")
+      im.water = false;
+    else if (flag == "--no-vignetting")
+      im.vignetting = false;
+    else if (flag == "--no-noise")
+      im.noise = false;
+    else if (flag == "--threads")
+      a.dive.render_threads = static_cast<int>(ParseNumber(flag, value()));
+    else if (flag == "--overwrite")
+      a.overwrite = true;
+    else
+      throw InputError("unknown option '" + flag + "' (see --help)");
+  }
+  if (a.out.empty()) throw InputError("--out DIR is required (see --help)");
+  if (a.frames < 1 || a.frames > 1000000) throw InputError("--frames must be within [1, 1000000]");
+  a.dive.Check();
+  return a;
+}
+
+void Progress(int done, int total, double elapsed_s) {
+  const int width = 30;
+  const int filled = done * width / total;
+  const double fps = elapsed_s > 0 ? done / elapsed_s : 0;
+  const double eta = fps > 0 ? (total - done) / fps : 0;
+  std::fprintf(stderr, "\r[%.*s%*s] %d/%d frames, %.1f fps, %.0f s left ", filled,
+               "##############################", width - filled, "", done, total, fps, eta);
+  if (done == total) std::fputc('\n', stderr);
+}
+
+int Run(const Args& a) {
+  if (fs::exists(a.out) && !fs::is_directory(a.out))
+    throw InputError("--out '" + a.out + "' is a file");
+  if (fs::is_directory(a.out) && !fs::is_empty(a.out) && !a.overwrite) {
+    throw InputError("--out '" + a.out + "' is not empty (use --overwrite to write into it)");
+  }
+  fs::create_directories(fs::path(a.out) / "frames");
+  std::fprintf(stderr, "building the world (seed %u, path %s)...\n", a.dive.world.seabed.seed,
+               a.dive.path.c_str());
+  egoexo::sim::DiveSimulator sim(a.dive);
+  egoexo::sim::WriteCalibration((fs::path(a.out) / "calib.yaml").string(), sim.camera(),
+                                a.dive.camera.fps);
+  egoexo::sim::WriteHeightMap((fs::path(a.out) / "heightmap.yaml").string(), sim.world().seabed());
+
+  std::ofstream rgb(fs::path(a.out) / "rgb.txt");
+  std::ofstream csv(fs::path(a.out) / "frames.csv");
+  rgb << "# timestamp filename\n";
+  csv << "index,t_s,altitude_m\n";
+  std::vector<egoexo::slam::StampedPose> poses;
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<int> png_params{cv::IMWRITE_PNG_COMPRESSION, 1};
+  for (int k = 0; k < a.frames; ++k) {
+    const egoexo::sim::DiveFrame f = sim.Render(k);
+    char name[32];
+    std::snprintf(name, sizeof(name), "frames/%06d.png", k);
+    cv::Mat rgb_mat(f.image.height, f.image.width, CV_8UC3,
+                    const_cast<uint8_t*>(f.image.rgb.data()));
+    cv::Mat bgr;
+    cv::cvtColor(rgb_mat, bgr, cv::COLOR_RGB2BGR);
+    const std::string path = (fs::path(a.out) / name).string();
+    if (!cv::imwrite(path, bgr, png_params)) throw InputError("cannot write '" + path + "'");
+    char line[128];
+    std::snprintf(line, sizeof(line), "%.6f %s\n", f.t_s, name);
+    rgb << line;
+    std::snprintf(line, sizeof(line), "%d,%.6f,%.6f\n", k, f.t_s, f.altitude_m);
+    csv << line;
+    poses.push_back({f.t_s, f.T_world_cam});
+    Progress(k + 1, a.frames,
+             std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  }
+  egoexo::slam::WriteTumTrajectory((fs::path(a.out) / "groundtruth.txt").string(), poses);
+  if (!rgb || !csv) throw InputError("error writing into '" + a.out + "'");
+  std::fprintf(stderr, "wrote %d frames to %s\n", a.frames, a.out.c_str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return Run(Parse(argc, argv));
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "egoexo-sim: error: %s\n", e.what());
+    return 2;
+  } catch (const fs::filesystem_error& e) {
+    std::fprintf(stderr, "egoexo-sim: error: %s\n", e.what());
+    return 2;
+  }
+}
