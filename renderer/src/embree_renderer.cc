@@ -15,6 +15,8 @@
 
 #include "egoexo/common/error.h"
 #include "egoexo/renderer/renderer.h"
+#include "packet_shader.h"
+#include "texture_sampler.h"
 
 namespace egoexo {
 
@@ -33,140 +35,16 @@ namespace {
 
 constexpr int kPacket = 4;  // 4x4 = 16 rays per rtcIntersect16
 
-// A texture level stored in 4x4-texel blocks of RGBA8 (64 bytes, one cache line), so that the
-// four texels of a bilinear fetch almost always share a line: row-major RGB8 made texture
-// fetches the largest cost of shading (cache misses over a 12 MB texture).
-struct TiledLevel {
-  int width = 0, height = 0;  // texels
-  int blocks_x = 0;
-  std::vector<uint32_t> texels;  // block-major, then row-major inside the block
-
-  uint32_t At(int x, int y) const {
-    return texels[(static_cast<size_t>(y >> 2) * blocks_x + (x >> 2)) * 16 + (y & 3) * 4 + (x & 3)];
-  }
-};
-
-TiledLevel Tile(const Texture& tex) {
-  TiledLevel level;
-  level.width = tex.width;
-  level.height = tex.height;
-  level.blocks_x = (tex.width + 3) / 4;
-  const int blocks_y = (tex.height + 3) / 4;
-  level.texels.assign(static_cast<size_t>(level.blocks_x) * blocks_y * 16, 0);
-  for (int y = 0; y < tex.height; ++y) {
-    for (int x = 0; x < tex.width; ++x) {
-      const uint8_t* p = &tex.rgb[(static_cast<size_t>(y) * tex.width + x) * 3];
-      level.texels[(static_cast<size_t>(y >> 2) * level.blocks_x + (x >> 2)) * 16 + (y & 3) * 4 +
-                   (x & 3)] = p[0] | (p[1] << 8) | (p[2] << 16);
-    }
-  }
-  return level;
-}
-
-// Box-filtered mip levels of a texture, tiled; level 0 is the texture itself.
-struct MipChain {
-  std::vector<TiledLevel> levels;
-  float texels_per_m = 0;  // level-0 texels per metre on the mesh (mean over triangles)
-};
-
-Texture HalfSize(const Texture& src) {
-  Texture dst;
-  dst.width = std::max(1, src.width / 2);
-  dst.height = std::max(1, src.height / 2);
-  dst.rgb.resize(static_cast<size_t>(dst.width) * dst.height * 3);
-  auto at = [&](int x, int y, int k) {
-    return src.rgb[(static_cast<size_t>(std::min(y, src.height - 1)) * src.width +
-                    std::min(x, src.width - 1)) *
-                       3 +
-                   k];
-  };
-  for (int y = 0; y < dst.height; ++y) {
-    for (int x = 0; x < dst.width; ++x) {
-      for (int k = 0; k < 3; ++k) {
-        dst.rgb[(static_cast<size_t>(y) * dst.width + x) * 3 + k] =
-            static_cast<uint8_t>((at(2 * x, 2 * y, k) + at(2 * x + 1, 2 * y, k) +
-                                  at(2 * x, 2 * y + 1, k) + at(2 * x + 1, 2 * y + 1, k) + 2) /
-                                 4);
-      }
-    }
-  }
-  return dst;
-}
-
-MipChain BuildMips(const Mesh& mesh) {
-  MipChain chain;
-  Texture level = *mesh.texture;
-  chain.levels.push_back(Tile(level));
-  while (level.width > 1 || level.height > 1) {
-    level = HalfSize(level);
-    chain.levels.push_back(Tile(level));
-  }
-  // World metres per texel: ratio of edge lengths in space and in texels, over a sample of edges.
-  double world = 0, texels = 0;
-  const size_t step = std::max<size_t>(1, mesh.triangles.size() / 1000);
-  for (size_t t = 0; t < mesh.triangles.size(); t += step) {
-    const auto& tri = mesh.triangles[t];
-    world += (mesh.positions[tri[1]] - mesh.positions[tri[0]]).norm();
-    texels += (mesh.uvs[tri[1]] - mesh.uvs[tri[0]])
-                  .cwiseProduct(Eigen::Vector2f(mesh.texture->width, mesh.texture->height))
-                  .norm();
-  }
-  chain.texels_per_m = world > 0 ? static_cast<float>(texels / world) : 0.0f;
-  return chain;
-}
+using render_internal::BuildMipChain;
+using render_internal::FloorLog2;
+using render_internal::MipChain;
+using render_internal::PacketRays;
+using render_internal::PacketScene;
+using render_internal::SampleBilinear;
+using render_internal::ShadePacket;
+using render_internal::Transmission;
 
 inline float Clamp01(float x) { return std::min(1.0f, std::max(0.0f, x)); }
-
-// floor(log2(x)) for x >= 1 from the float's exponent bits, 0 below 1 (no libm call).
-inline int FloorLog2(float x) {
-  if (!(x >= 1.0f)) return 0;
-  uint32_t bits;
-  std::memcpy(&bits, &x, sizeof(bits));
-  return static_cast<int>((bits >> 23) & 0xFF) - 127;
-}
-
-// e^(-beta d) tabulated over distance: the fog term without a libm call per pixel.
-class Transmission {
- public:
-  void Set(float beta_per_m) {
-    // Up to the distance where less than 0.1 % of the light is left; linear interpolation
-    // between entries is accurate to ~1e-5.
-    max_m_ = std::log(1000.0f) / std::max(beta_per_m, 1e-4f);
-    step_m_ = max_m_ / (kEntries - 1);
-    inv_step_ = 1.0f / step_m_;
-    for (int i = 0; i < kEntries; ++i) table_[i] = std::exp(-beta_per_m * i * step_m_);
-  }
-  float operator()(float distance_m) const {
-    if (!(distance_m < max_m_)) return 0.0f;  // also for a miss (infinity)
-    const float x = distance_m * inv_step_;
-    const int i = static_cast<int>(x);
-    return table_[i] + (x - i) * (table_[i + 1] - table_[i]);
-  }
-
- private:
-  static constexpr int kEntries = 1024;
-  float table_[kEntries + 1] = {};
-  float max_m_ = 0, step_m_ = 1, inv_step_ = 1;
-};
-
-Eigen::Vector3f SampleBilinear(const TiledLevel& tex, float u, float v) {
-  // Clamp to the edge; texel centres at (i + 0.5) / size.
-  // x, y >= -0.5, so truncating x + 1 is floor(x) + 1 without a libm call (the x86-64 baseline
-  // has no rounding instruction, and floorf calls cost as much as the rest of the fetch).
-  const float x = Clamp01(u) * tex.width - 0.5f, y = Clamp01(v) * tex.height - 0.5f;
-  const int x0 = std::clamp(static_cast<int>(x + 1.0f) - 1, 0, tex.width - 1);
-  const int y0 = std::clamp(static_cast<int>(y + 1.0f) - 1, 0, tex.height - 1);
-  const int x1 = std::min(x0 + 1, tex.width - 1), y1 = std::min(y0 + 1, tex.height - 1);
-  const float fx = Clamp01(x - x0), fy = Clamp01(y - y0);
-  const float w00 = (1 - fx) * (1 - fy), w10 = fx * (1 - fy), w01 = (1 - fx) * fy, w11 = fx * fy;
-  const uint32_t t00 = tex.At(x0, y0), t10 = tex.At(x1, y0), t01 = tex.At(x0, y1),
-                 t11 = tex.At(x1, y1);
-  auto channel = [&](int shift) {
-    return w00 * ((t00 >> shift) & 0xFF) + w10 * ((t10 >> shift) & 0xFF) +
-           w01 * ((t01 >> shift) & 0xFF) + w11 * ((t11 >> shift) & 0xFF);
-  };
-  return Eigen::Vector3f(channel(0), channel(8), channel(16)) * (1.0f / 255.0f);
-}
 
 struct Instance {
   std::shared_ptr<const Mesh> mesh;
@@ -176,6 +54,8 @@ struct Instance {
   Eigen::Matrix3f R_world_mesh = Eigen::Matrix3f::Identity();  // rotates normals to world
   std::vector<Eigen::Vector3f> face_normals;  // mesh frame, used when the mesh has no normals
   bool visible = true;
+  // The packet shader takes meshes with vertex normals and one non-emissive material.
+  bool packet_shadable = false;
 };
 
 class EmbreeRenderer final : public Renderer {
@@ -229,8 +109,13 @@ class EmbreeRenderer final : public Renderer {
     rtcCommitScene(inst.scene);
 
     if (mesh->texture && mesh->uvs.size() == mesh->positions.size() && !mesh->triangles.empty()) {
-      inst.mips = std::make_shared<const MipChain>(BuildMips(*mesh));
+      inst.mips = std::make_shared<const MipChain>(BuildMipChain(*mesh));
     }
+    const bool one_material = std::all_of(mesh->material_ids.begin(), mesh->material_ids.end(),
+                                          [&](uint16_t id) { return id == mesh->material_ids.front(); });
+    const Material& first = mesh->materials[mesh->material_ids.empty() ? 0 : mesh->material_ids[0]];
+    inst.packet_shadable = mesh->normals.size() == mesh->positions.size() && one_material &&
+                           first.emission == 0 && (!first.textured || inst.mips);
     if (mesh->normals.size() != mesh->positions.size()) {
       inst.face_normals.reserve(mesh->triangles.size());
       for (const auto& t : mesh->triangles) {
@@ -323,6 +208,8 @@ class EmbreeRenderer final : public Renderer {
     }
     // A pixel at distance d covers d / f metres (facing the camera): the mip footprint.
     metres_per_pixel_per_m_ = static_cast<float>(1.0 / std::max(K.fx, K.fy));
+    packet_scenes_.assign(instances_.size(), PacketScene{});
+    for (size_t h = 0; h < instances_.size(); ++h) FillPacketScene(instances_[h], &packet_scenes_[h]);
     // Ray through pixel (x, y): R * ((x - cx) / fx, (y - cy) / fy, 1), linear in x and y; with
     // distortion, R * table[x, y] (the undistorted rays, cached per camera model).
     const Eigen::Matrix3f R = camera.T_world_cam.linear().cast<float>();
@@ -389,16 +276,100 @@ class EmbreeRenderer final : public Renderer {
           packet.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
         }
         rtcIntersect16(valid, top_, &context, &packet);
-        for (int i = 0; i < 16; ++i) {
-          if (!valid[i]) continue;
-          const Eigen::Vector3f dir(packet.ray.dir_x[i], packet.ray.dir_y[i], packet.ray.dir_z[i]);
-          const float inv_len = 1.0f / dir.norm();
-          const Eigen::Vector3f c = Shade(packet, i, dir * inv_len, packet.ray.tfar[i] / inv_len);
-          uint8_t* p = out->Pixel(px + i % kPacket, py + i / kPacket);
-          for (int k = 0; k < 3; ++k) p[k] = static_cast<uint8_t>(Clamp01(c[k]) * 255.0f + 0.5f);
-        }
+        ShadeHits(packet, valid, px, py, out);
       }
     }
+  }
+
+  // Shades the valid lanes of a traced packet into `out`: the lanes that hit the packet's most
+  // common packet-shadable mesh together (packet_shader.h), the others one by one.
+  void ShadeHits(const RTCRayHit16& packet, const int* valid, int px, int py, ImageRgb8* out) const {
+    PacketRays rays;
+    int handle_of[16];
+    int counts_best = 0, best = -1;
+    for (int i = 0; i < 16; ++i) {
+      const float dx = packet.ray.dir_x[i], dy = packet.ray.dir_y[i], dz = packet.ray.dir_z[i];
+      const float inv_len = 1.0f / std::sqrt(dx * dx + dy * dy + dz * dz);
+      rays.dir[0][i] = dx * inv_len;
+      rays.dir[1][i] = dy * inv_len;
+      rays.dir[2][i] = dz * inv_len;
+      rays.distance_m[i] = packet.ray.tfar[i] / inv_len;
+      const unsigned g = packet.hit.instID[0][i];
+      handle_of[i] = (valid[i] && packet.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID &&
+                      g < geom_to_instance_.size())
+                         ? geom_to_instance_[g]
+                         : -1;
+    }
+    // The mesh most lanes hit (usually all 16 hit the seabed).
+    for (int i = 0; i < 16; ++i) {
+      const int h = handle_of[i];
+      if (h < 0 || h == best || !instances_[h].packet_shadable) continue;
+      int n = 0;
+      for (int j = 0; j < 16; ++j) n += handle_of[j] == h;
+      if (n > counts_best) counts_best = n, best = h;
+    }
+    bool done[16] = {};
+    if (options_.packet_shading && best >= 0 && counts_best >= 4) {
+      int first = 0;
+      while (handle_of[first] != best) ++first;
+      for (int i = 0; i < 16; ++i) {
+        // Lanes of other meshes borrow a valid lane's hit (their result is discarded).
+        const int src = handle_of[i] == best ? i : first;
+        rays.u[i] = packet.hit.u[src];
+        rays.v[i] = packet.hit.v[src];
+        rays.prim[i] = static_cast<int>(packet.hit.primID[src]);
+        if (src != i) rays.distance_m[i] = rays.distance_m[first];
+      }
+      float rgb[3][16];
+      ShadePacket(packet_scenes_[best], rays, rgb);
+      for (int i = 0; i < 16; ++i) {
+        if (handle_of[i] != best) continue;
+        uint8_t* p = out->Pixel(px + i % kPacket, py + i / kPacket);
+        for (int k = 0; k < 3; ++k) p[k] = static_cast<uint8_t>(Clamp01(rgb[k][i]) * 255.0f + 0.5f);
+        done[i] = true;
+      }
+    }
+    for (int i = 0; i < 16; ++i) {
+      if (!valid[i] || done[i]) continue;
+      const float d = packet.ray.tfar[i];
+      const Eigen::Vector3f dir(packet.ray.dir_x[i], packet.ray.dir_y[i], packet.ray.dir_z[i]);
+      const float inv_len = 1.0f / dir.norm();
+      const Eigen::Vector3f c = Shade(packet, i, dir * inv_len, d / inv_len);
+      uint8_t* p = out->Pixel(px + i % kPacket, py + i / kPacket);
+      for (int k = 0; k < 3; ++k) p[k] = static_cast<uint8_t>(Clamp01(c[k]) * 255.0f + 0.5f);
+    }
+  }
+
+  void FillPacketScene(const Instance& inst, PacketScene* s) const {
+    const Mesh& mesh = *inst.mesh;
+    s->triangles = reinterpret_cast<const int*>(mesh.triangles.data());
+    s->normals = mesh.normals.empty() ? nullptr : reinterpret_cast<const float*>(mesh.normals.data());
+    s->uvs = mesh.uvs.empty() ? nullptr : reinterpret_cast<const float*>(mesh.uvs.data());
+    const Material& mat = mesh.materials[mesh.material_ids.empty() ? 0 : mesh.material_ids[0]];
+    s->mips = mat.textured ? inst.mips.get() : nullptr;
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) s->R_world_mesh[3 * r + c] = inst.R_world_mesh(r, c);
+      s->albedo[r] = mat.albedo[r];
+      s->light_dir[r] = light_dir_[r];
+      s->water[r] = shading_.water_rgb[r];
+      s->camera_origin[r] = camera_origin_[r];
+    }
+    s->ambient = shading_.ambient;
+    s->diffuse = shading_.diffuse;
+    s->headlight = shading_.headlight;
+    s->num_spots = std::min<int>(static_cast<int>(spots_.size()), render_internal::kMaxPacketSpots);
+    for (int l = 0; l < s->num_spots; ++l) {
+      for (int k = 0; k < 3; ++k) {
+        s->spot_pos[l][k] = spots_[l].position[k];
+        s->spot_axis[l][k] = spots_[l].axis[k];
+      }
+      s->spot_cos_outer[l] = spots_[l].cos_outer;
+      s->spot_inv_edge[l] = spots_[l].inv_edge;
+      s->spot_intensity[l] = spots_[l].intensity;
+    }
+    s->beta_per_m = shading_.beta_per_m;
+    s->max_distance_m = transmission_.max_m();
+    s->metres_per_pixel_per_m = metres_per_pixel_per_m_;
   }
 
   void CommitIfDirty() {
@@ -473,7 +444,7 @@ class EmbreeRenderer final : public Renderer {
       const float footprint = distance_m * metres_per_pixel_per_m_ * inst.mips->texels_per_m;
       const int level =
           std::min(FloorLog2(footprint), static_cast<int>(inst.mips->levels.size()) - 1);
-      albedo = albedo.cwiseProduct(SampleBilinear(inst.mips->levels[level], uv.x(), uv.y()));
+      albedo = albedo.cwiseProduct(SampleBilinear(*inst.mips, level, uv.x(), uv.y()));
     }
     Eigen::Vector3f color;
     if (mat.emission > 0) {
@@ -520,6 +491,7 @@ class EmbreeRenderer final : public Renderer {
     float cos_outer, inv_edge, intensity;
   };
   std::vector<SpotCache> spots_;
+  std::vector<PacketScene> packet_scenes_;  // per instance, per Render()
   bool dirty_ = true;
 };
 

@@ -131,3 +131,66 @@ TEST(EmbreeRenderer, HiddenMeshesAreNotDrawn) {
 }
 }  // namespace
 }  // namespace egoexo
+
+namespace egoexo {
+namespace {
+// The packet shader and the scalar one implement the same equations: on a textured, lit,
+// foggy scene (a terrain-like sheet, lamps) they agree to a level or two of 255.
+TEST(EmbreeRenderer, PacketShadingMatchesTheScalarReference) {
+  Mesh sheet;
+  const int n = 60;
+  for (int j = 0; j <= n; ++j) {
+    for (int i = 0; i <= n; ++i) {
+      const float x = -3 + 6.0f * i / n, y = -3 + 6.0f * j / n;
+      sheet.positions.emplace_back(x, y, 0.2f * std::sin(2 * x) * std::cos(3 * y));
+      sheet.uvs.emplace_back(static_cast<float>(i) / n, static_cast<float>(j) / n);
+    }
+  }
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < n; ++i) {
+      const int a = j * (n + 1) + i;
+      sheet.triangles.emplace_back(a, a + 1, a + n + 2);
+      sheet.triangles.emplace_back(a, a + n + 2, a + n + 1);
+    }
+  }
+  sheet.ComputeVertexNormals();
+  auto tex = std::make_shared<Texture>();
+  tex->width = tex->height = 256;
+  for (int k = 0; k < 256 * 256; ++k) {
+    tex->rgb.push_back(static_cast<uint8_t>((k * 7) % 256));
+    tex->rgb.push_back(static_cast<uint8_t>((k / 256 * 3) % 256));
+    tex->rgb.push_back(static_cast<uint8_t>(((k % 256) ^ (k / 256)) & 0xFF));
+  }
+  sheet.texture = tex;
+  sheet.materials[0].textured = true;
+  const auto mesh = std::make_shared<const Mesh>(std::move(sheet));
+  Shading shading;
+  shading.beta_per_m = 0.2f;
+  SpotLight lamp;
+  lamp.position_world = {0, -2, 1.5f};
+  lamp.direction_world = {0, 1, -0.8f};
+  lamp.intensity = 2.0f;
+  shading.spots = {lamp, lamp};
+  shading.spots[1].position_world.x() = 0.5f;
+  const RenderCamera cam = CameraLookingAt({0, -3, 1.8}, {0, 0, 0});
+  ImageRgb8 images[2];
+  for (int packet = 0; packet < 2; ++packet) {
+    RendererOptions o;
+    o.packet_shading = packet == 1;
+    auto r = CreateEmbreeRenderer(o);
+    r->AddMesh(mesh, Isometry3::Identity());
+    r->SetShading(shading);
+    r->Render(cam, &images[packet]);
+  }
+  double sum = 0;
+  int max_diff = 0;
+  for (size_t i = 0; i < images[0].rgb.size(); ++i) {
+    const int d = std::abs(images[0].rgb[i] - images[1].rgb[i]);
+    sum += d;
+    max_diff = std::max(max_diff, d);
+  }
+  EXPECT_LT(sum / images[0].rgb.size(), 0.2);
+  EXPECT_LE(max_diff, 2);
+}
+}  // namespace
+}  // namespace egoexo
