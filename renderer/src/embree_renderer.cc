@@ -111,8 +111,9 @@ class EmbreeRenderer final : public Renderer {
     if (mesh->texture && mesh->uvs.size() == mesh->positions.size() && !mesh->triangles.empty()) {
       inst.mips = std::make_shared<const MipChain>(BuildMipChain(*mesh));
     }
-    const bool one_material = std::all_of(mesh->material_ids.begin(), mesh->material_ids.end(),
-                                          [&](uint16_t id) { return id == mesh->material_ids.front(); });
+    const bool one_material =
+        std::all_of(mesh->material_ids.begin(), mesh->material_ids.end(),
+                    [&](uint16_t id) { return id == mesh->material_ids.front(); });
     const Material& first = mesh->materials[mesh->material_ids.empty() ? 0 : mesh->material_ids[0]];
     inst.packet_shadable = mesh->normals.size() == mesh->positions.size() && one_material &&
                            first.emission == 0 && (!first.textured || inst.mips);
@@ -209,7 +210,8 @@ class EmbreeRenderer final : public Renderer {
     // A pixel at distance d covers d / f metres (facing the camera): the mip footprint.
     metres_per_pixel_per_m_ = static_cast<float>(1.0 / std::max(K.fx, K.fy));
     packet_scenes_.assign(instances_.size(), PacketScene{});
-    for (size_t h = 0; h < instances_.size(); ++h) FillPacketScene(instances_[h], &packet_scenes_[h]);
+    for (size_t h = 0; h < instances_.size(); ++h)
+      FillPacketScene(instances_[h], &packet_scenes_[h]);
     // Ray through pixel (x, y): R * ((x - cx) / fx, (y - cy) / fy, 1), linear in x and y; with
     // distortion, R * table[x, y] (the undistorted rays, cached per camera model).
     const Eigen::Matrix3f R = camera.T_world_cam.linear().cast<float>();
@@ -247,27 +249,45 @@ class EmbreeRenderer final : public Renderer {
     alignas(64) int valid[16];
     for (int py = y0; py < y_end; py += kPacket) {
       for (int px = x0; px < x_end; px += kPacket) {
+        // Structure-of-arrays loops over the 16 lanes (vectorised by the compiler).
+        float xs[16], ys[16];
         for (int i = 0; i < 16; ++i) {
-          const int x = px + i % kPacket, y = py + i / kPacket;
+          const int x = px + (i & 3), y = py + (i >> 2);
           valid[i] = (x < x_end && y < y_end) ? -1 : 0;
-          // Unnormalised direction R * K^-1 [x, y, 1]: Embree needs no unit vectors, and t then
-          // measures depth along the optical axis (z_cam), not distance.
-          const Eigen::Vector3f dir_world =
-              use_ray_table_
-                  ? Eigen::Vector3f(
-                        R_world_cam_ *
-                        ray_table_[static_cast<size_t>(std::min(y, K.height - 1)) * K.width +
-                                   std::min(x, K.width - 1)])
-                  : Eigen::Vector3f(ray_dir_origin_ + x * ray_dir_dx_ + y * ray_dir_dy_);
+          xs[i] = static_cast<float>(x);
+          ys[i] = static_cast<float>(y);
+        }
+        if (use_ray_table_) {
+          for (int i = 0; i < 16; ++i) {
+            const int x = std::min(px + (i & 3), K.width - 1),
+                      y = std::min(py + (i >> 2), K.height - 1);
+            const Eigen::Vector3f d =
+                R_world_cam_ * ray_table_[static_cast<size_t>(y) * K.width + x];
+            packet.ray.dir_x[i] = d.x();
+            packet.ray.dir_y[i] = d.y();
+            packet.ray.dir_z[i] = d.z();
+          }
+        } else {
+          // Unnormalised direction R * K^-1 [x, y, 1]: Embree needs no unit vectors.
+          for (int i = 0; i < 16; ++i) {
+            packet.ray.dir_x[i] =
+                ray_dir_origin_.x() + xs[i] * ray_dir_dx_.x() + ys[i] * ray_dir_dy_.x();
+            packet.ray.dir_y[i] =
+                ray_dir_origin_.y() + xs[i] * ray_dir_dx_.y() + ys[i] * ray_dir_dy_.y();
+            packet.ray.dir_z[i] =
+                ray_dir_origin_.z() + xs[i] * ray_dir_dx_.z() + ys[i] * ray_dir_dy_.z();
+          }
+        }
+        for (int i = 0; i < 16; ++i) {
+          const float len2 = packet.ray.dir_x[i] * packet.ray.dir_x[i] +
+                             packet.ray.dir_y[i] * packet.ray.dir_y[i] +
+                             packet.ray.dir_z[i] * packet.ray.dir_z[i];
           packet.ray.org_x[i] = origin.x();
           packet.ray.org_y[i] = origin.y();
           packet.ray.org_z[i] = origin.z();
-          packet.ray.dir_x[i] = dir_world.x();
-          packet.ray.dir_y[i] = dir_world.y();
-          packet.ray.dir_z[i] = dir_world.z();
           packet.ray.tnear[i] = 0.0f;
-          // tfar is in units of |dir|; max distance is in metres.
-          packet.ray.tfar[i] = shading_.max_distance_m / dir_world.norm();
+          // tfar is in units of |dir|; the maximum distance is in metres.
+          packet.ray.tfar[i] = shading_.max_distance_m / std::sqrt(len2);
           packet.ray.time[i] = 0.0f;
           packet.ray.mask[i] = 0xFFFFFFFFu;
           packet.ray.id[i] = static_cast<unsigned>(i);
@@ -283,7 +303,8 @@ class EmbreeRenderer final : public Renderer {
 
   // Shades the valid lanes of a traced packet into `out`: the lanes that hit the packet's most
   // common packet-shadable mesh together (packet_shader.h), the others one by one.
-  void ShadeHits(const RTCRayHit16& packet, const int* valid, int px, int py, ImageRgb8* out) const {
+  void ShadeHits(const RTCRayHit16& packet, const int* valid, int px, int py,
+                 ImageRgb8* out) const {
     PacketRays rays;
     int handle_of[16];
     int counts_best = 0, best = -1;
@@ -343,7 +364,8 @@ class EmbreeRenderer final : public Renderer {
   void FillPacketScene(const Instance& inst, PacketScene* s) const {
     const Mesh& mesh = *inst.mesh;
     s->triangles = reinterpret_cast<const int*>(mesh.triangles.data());
-    s->normals = mesh.normals.empty() ? nullptr : reinterpret_cast<const float*>(mesh.normals.data());
+    s->normals =
+        mesh.normals.empty() ? nullptr : reinterpret_cast<const float*>(mesh.normals.data());
     s->uvs = mesh.uvs.empty() ? nullptr : reinterpret_cast<const float*>(mesh.uvs.data());
     const Material& mat = mesh.materials[mesh.material_ids.empty() ? 0 : mesh.material_ids[0]];
     s->mips = mat.textured ? inst.mips.get() : nullptr;

@@ -34,8 +34,10 @@ inline float ExpNeg(float x) {
   const int n = static_cast<int>(t);
   const float f = t - static_cast<float>(n);
   const float p =
-      1.0f + f * (0.693147182f + f * (0.240226507f + f * (0.0555041087f + f * (0.00961812911f +
-             f * (0.00133335581f + f * 0.000154035304f)))));
+      1.0f + f * (0.693147182f +
+                  f * (0.240226507f +
+                       f * (0.0555041087f +
+                            f * (0.00961812911f + f * (0.00133335581f + f * 0.000154035304f)))));
   const int32_t bits = (n + 127) << 23;
   float scale;
   std::memcpy(&scale, &bits, sizeof(scale));
@@ -53,8 +55,9 @@ inline int FloorLog2Fast(float x) {  // as FloorLog2, branch-free
 
 // Phases alternate: scalar loops gather what each lane needs (vertex attributes, texels), then
 // straight-line loops over the 16 lanes do the arithmetic, which the compiler vectorises.
-__attribute__((target_clones("avx2", "default")))
-void ShadePacket(const PacketScene& s, const PacketRays& r, float rgb[3][16]) {
+__attribute__((target_clones("avx2", "default"))) void ShadePacket(const PacketScene& s,
+                                                                   const PacketRays& r,
+                                                                   float rgb[3][16]) {
   // Gather: the hit triangle's vertex normals and uvs.
   float nv[9][16], uvv[6][16];
   for (int i = 0; i < 16; ++i) {
@@ -121,7 +124,8 @@ void ShadePacket(const PacketScene& s, const PacketRays& r, float rgb[3][16]) {
       const float w = 1.0f - r.u[i] - r.v[i];
       tu[i] = Clamp01(w * uvv[0][i] + r.u[i] * uvv[2][i] + r.v[i] * uvv[4][i]);
       tv[i] = Clamp01(w * uvv[1][i] + r.u[i] * uvv[3][i] + r.v[i] * uvv[5][i]);
-      level[i] = MinI(FloorLog2Fast(r.distance_m[i] * s.metres_per_pixel_per_m * chain.texels_per_m), last);
+      level[i] = MinI(
+          FloorLog2Fast(r.distance_m[i] * s.metres_per_pixel_per_m * chain.texels_per_m), last);
     }
     // Gather: the four texels of each lane's bilinear footprint.
     uint32_t t00[16], t10[16], t01[16], t11[16];

@@ -37,31 +37,31 @@ constexpr int kMaxPacketSpots = 4;
 // Everything a packet's shading reads, as plain arrays (no Eigen: vectorisable loops).
 struct PacketScene {
   // The mesh that every lane hit.
-  const int* triangles;       // 3 vertex indices per triangle
-  const float* normals;       // 3 per vertex, mesh frame
-  const float* uvs;           // 2 per vertex (textured only)
-  const MipChain* mips;       // null: untextured
-  float R_world_mesh[9];      // row-major, rotates normals to world
-  float albedo[3];            // material albedo (multiplies the texture)
+  const int* triangles;   // 3 vertex indices per triangle
+  const float* normals;   // 3 per vertex, mesh frame
+  const float* uvs;       // 2 per vertex (textured only)
+  const MipChain* mips;   // null: untextured
+  float R_world_mesh[9];  // row-major, rotates normals to world
+  float albedo[3];        // material albedo (multiplies the texture)
   // Lighting (renderer.h Shading), world frame.
-  float light_dir[3];         // normalised
+  float light_dir[3];  // normalised
   float ambient, diffuse, headlight;
   int num_spots;
   float spot_pos[kMaxPacketSpots][3], spot_axis[kMaxPacketSpots][3];
   float spot_cos_outer[kMaxPacketSpots], spot_inv_edge[kMaxPacketSpots];
   float spot_intensity[kMaxPacketSpots];
-  float water[3];             // backscatter / background colour
-  float beta_per_m;           // attenuation
-  float max_distance_m;       // beyond: no light comes back (the Transmission table's range)
+  float water[3];        // backscatter / background colour
+  float beta_per_m;      // attenuation
+  float max_distance_m;  // beyond: no light comes back (the Transmission table's range)
   float camera_origin[3];
   float metres_per_pixel_per_m;  // pixel footprint per metre of distance (mip level)
 };
 
 struct PacketRays {
-  float u[16], v[16];         // barycentrics of the hit
-  int prim[16];               // triangle
-  float distance_m[16];       // to the hit
-  float dir[3][16];           // unit ray directions, world frame
+  float u[16], v[16];    // barycentrics of the hit
+  int prim[16];          // triangle
+  float distance_m[16];  // to the hit
+  float dir[3][16];      // unit ray directions, world frame
 };
 
 // Shades the 16 lanes into rgb[channel][lane] (linear, [0, 1] after clamping by the caller).

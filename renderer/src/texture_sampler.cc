@@ -13,14 +13,17 @@ Texture HalfSize(const Texture& src) {
   dst.rgb.resize(static_cast<size_t>(dst.width) * dst.height * 3);
   auto at = [&](int x, int y, int k) {
     return src.rgb[(static_cast<size_t>(std::min(y, src.height - 1)) * src.width +
-                    std::min(x, src.width - 1)) * 3 + k];
+                    std::min(x, src.width - 1)) *
+                       3 +
+                   k];
   };
   for (int y = 0; y < dst.height; ++y) {
     for (int x = 0; x < dst.width; ++x) {
       for (int k = 0; k < 3; ++k) {
-        dst.rgb[(static_cast<size_t>(y) * dst.width + x) * 3 + k] = static_cast<uint8_t>(
-            (at(2 * x, 2 * y, k) + at(2 * x + 1, 2 * y, k) + at(2 * x, 2 * y + 1, k) +
-             at(2 * x + 1, 2 * y + 1, k) + 2) / 4);
+        dst.rgb[(static_cast<size_t>(y) * dst.width + x) * 3 + k] =
+            static_cast<uint8_t>((at(2 * x, 2 * y, k) + at(2 * x + 1, 2 * y, k) +
+                                  at(2 * x, 2 * y + 1, k) + at(2 * x + 1, 2 * y + 1, k) + 2) /
+                                 4);
       }
     }
   }
@@ -34,7 +37,8 @@ void AppendLevel(const Texture& tex, MipChain* chain) {
   level.blocks_x = (tex.width + 3) / 4;
   level.offset = static_cast<uint32_t>(chain->texels.size());
   const int blocks_y = (tex.height + 3) / 4;
-  chain->texels.resize(chain->texels.size() + static_cast<size_t>(level.blocks_x) * blocks_y * 16, 0);
+  chain->texels.resize(chain->texels.size() + static_cast<size_t>(level.blocks_x) * blocks_y * 16,
+                       0);
   for (int y = 0; y < tex.height; ++y) {
     for (int x = 0; x < tex.width; ++x) {
       const uint8_t* p = &tex.rgb[(static_cast<size_t>(y) * tex.width + x) * 3];

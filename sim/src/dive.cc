@@ -40,6 +40,7 @@ DiveSimulator::DiveSimulator(const DiveOptions& options) : options_(options) {
   T_body_cam_ =
       NoseCameraMount(MakeProceduralRov().T_body_cam.translation(), options_.camera.tilt_down_deg);
 
+  noise_table_ = MakeNoiseTable(options_.image, options_.world.seabed.seed);
   const auto& c = options_.camera;
   vignetting_.resize(static_cast<size_t>(c.width) * c.height, 1.0f);
   if (options_.image.vignetting) {
@@ -57,6 +58,20 @@ DiveSimulator::DiveSimulator(const DiveOptions& options) : options_(options) {
 }
 
 DiveSimulator::~DiveSimulator() = default;
+
+std::vector<float> DiveSimulator::MakeNoiseTable(const ImageFormationOptions& im, uint32_t seed) {
+  // 2^20 Gaussian samples (Box-Muller), sigma in 8-bit levels; zeros when noise is off.
+  std::vector<float> table(1 << 20, 0.0f);
+  if (!im.noise) return table;
+  Rng rng(seed * 0x2545F4914F6CDD1Dull + 17);
+  for (size_t i = 0; i < table.size(); i += 2) {
+    const double u1 = std::max(rng.Uniform(0, 1), 1e-12), u2 = rng.Uniform(0, 1);
+    const double r = std::sqrt(-2 * std::log(u1));
+    table[i] = static_cast<float>(im.noise_sigma * r * std::cos(2 * M_PI * u2));
+    table[i + 1] = static_cast<float>(im.noise_sigma * r * std::sin(2 * M_PI * u2));
+  }
+  return table;
+}
 
 CameraModel DiveSimulator::camera() const {
   const auto& c = options_.camera;
@@ -123,29 +138,20 @@ DiveFrame DiveSimulator::Render(int index) {
 void DiveSimulator::PostProcess(int index, ImageRgb8* image) const {
   const auto& im = options_.image;
   if (!im.vignetting && !im.noise) return;
-  // Seeded per (world seed, frame): the same dive gives the same noise, frame after frame.
+  // Sensor noise: a window of a fixed table of Gaussian samples, at an offset drawn per (world
+  // seed, frame), so the same dive gives the same noise and the loop is a plain vectorisable
+  // add (a generator call per sample cost several ms a frame).
   Rng rng((static_cast<uint64_t>(options_.world.seabed.seed) << 32) ^
           (static_cast<uint64_t>(index) * 0x9E3779B97F4A7C15ull));
   const size_t n = static_cast<size_t>(image->width) * image->height * 3;
-  // Irwin-Hall: the sum of four uniform bytes, centred and scaled, is close to Gaussian and
-  // costs one generator call per two samples (Box-Muller per sample took 15 ms a frame).
-  const float scale = im.noise ? im.noise_sigma * std::sqrt(3.0f) / 255.0f : 0.0f;
-  uint64_t bits = 0;
-  int left = 0;
+  const size_t mask = noise_table_.size() - 1;
+  const size_t offset = static_cast<size_t>(rng.Next()) & mask;
+  uint8_t* px = image->rgb.data();
+  const float* gain = vignetting_.data();
+  const float* noise = noise_table_.data();
   for (size_t i = 0; i < n; ++i) {
-    float v = image->rgb[i] * vignetting_[i / 3];
-    if (im.noise) {
-      if (left == 0) {
-        bits = rng.Next();
-        left = 2;
-      }
-      const int sum = static_cast<int>((bits & 0xFF) + ((bits >> 8) & 0xFF) +
-                                       ((bits >> 16) & 0xFF) + ((bits >> 24) & 0xFF));
-      bits >>= 32;
-      --left;
-      v += (sum - 510) * scale;  // mean of the sum is 4 * 127.5; its sigma is 255 / sqrt(3)
-    }
-    image->rgb[i] = static_cast<uint8_t>(std::clamp(v + 0.5f, 0.0f, 255.0f));
+    const float v = px[i] * gain[i / 3] + noise[(offset + i) & mask] + 0.5f;
+    px[i] = static_cast<uint8_t>(v < 0.0f ? 0.0f : (v > 255.0f ? 255.0f : v));
   }
 }
 

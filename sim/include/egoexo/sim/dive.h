@@ -84,7 +84,10 @@ class DiveSimulator {
   std::unique_ptr<VehiclePath> path_;
   std::unique_ptr<Renderer> renderer_;
   Isometry3 T_body_cam_;
-  std::vector<float> vignetting_;  // per pixel gain
+  static std::vector<float> MakeNoiseTable(const ImageFormationOptions& image, uint32_t seed);
+
+  std::vector<float> vignetting_;   // per pixel gain (1 without vignetting)
+  std::vector<float> noise_table_;  // Gaussian sensor noise samples, 8-bit levels
 };
 
 }  // namespace egoexo::sim
