@@ -48,7 +48,8 @@ TEST(EmbreeRenderer, SphereAppearsWhereThePinholeModelProjectsIt) {
   Material white;
   white.albedo = {1, 1, 1};
   white.emission = 1.0f;  // flat colour: the silhouette is symmetric, so its centroid is exact
-  renderer->AddMesh(std::make_shared<const Mesh>(MakeSphere(0.15f, 64, white)), At(centre_world));
+  renderer->AddMesh(std::make_shared<const Mesh>(MakeSphere(0.15f, 64, white)), At(centre_world),
+                    Renderer::Motion::kStatic);
   renderer->Render(cam, &with_sphere);
   const Eigen::Vector2d expected = cam.K.Project(cam.T_world_cam.inverse() * centre_world);
   // A sphere's image is an ellipse whose centre lies slightly off the projected centre; at this
@@ -62,7 +63,7 @@ TEST(EmbreeRenderer, MovingAMeshMovesItsImage) {
   ImageRgb8 empty, a, b;
   renderer->Render(cam, &empty);
   const int h = renderer->AddMesh(std::make_shared<const Mesh>(MakeBox({0.3f, 0.3f, 0.3f}, {})),
-                                  At({-0.5, 0, 0}));
+                                  At({-0.5, 0, 0}), Renderer::Motion::kMovable);
   renderer->Render(cam, &a);
   renderer->SetMeshPose(h, At({0.5, 0, 0}));
   renderer->Render(cam, &b);
@@ -79,7 +80,7 @@ TEST(EmbreeRenderer, OneAndTwoThreadsGiveIdenticalImages) {
   ImageRgb8 a, b;
   for (auto* opts : {&one, &two}) {
     auto renderer = CreateEmbreeRenderer(*opts);
-    renderer->AddMesh(MakeProceduralRov().mesh, Isometry3::Identity());
+    renderer->AddMesh(MakeProceduralRov().mesh, Isometry3::Identity(), Renderer::Motion::kMovable);
     renderer->Render(cam, opts == &one ? &a : &b);
   }
   EXPECT_EQ(a.rgb, b.rgb);
@@ -122,7 +123,7 @@ TEST(EmbreeRenderer, HiddenMeshesAreNotDrawn) {
   ImageRgb8 empty, shown, hidden;
   renderer->Render(cam, &empty);
   const int h = renderer->AddMesh(std::make_shared<const Mesh>(MakeBox({1, 1, 1}, {})),
-                                  Isometry3::Identity());
+                                  Isometry3::Identity(), Renderer::Motion::kStatic);
   renderer->Render(cam, &shown);
   renderer->SetMeshVisible(h, false);
   renderer->Render(cam, &hidden);
@@ -178,7 +179,7 @@ TEST(EmbreeRenderer, PacketShadingMatchesTheScalarReference) {
     RendererOptions o;
     o.packet_shading = packet == 1;
     auto r = CreateEmbreeRenderer(o);
-    r->AddMesh(mesh, Isometry3::Identity());
+    r->AddMesh(mesh, Isometry3::Identity(), Renderer::Motion::kStatic);
     r->SetShading(shading);
     r->Render(cam, &images[packet]);
   }

@@ -29,8 +29,8 @@ int RunServer(const ServerOptions& options) {
 
   // Renderer: the static world once, the ROV as a moving instance.
   auto renderer = CreateEmbreeRenderer(options.renderer);
-  for (const auto& mesh : dive.world().meshes()) renderer->AddMesh(mesh, Isometry3::Identity());
-  const int rov = renderer->AddMesh(MakeProceduralRov().mesh, Isometry3::Identity());
+  for (const auto& mesh : dive.world().meshes()) renderer->AddMesh(mesh, Isometry3::Identity(), Renderer::Motion::kStatic);
+  const int rov = renderer->AddMesh(MakeProceduralRov().mesh, Isometry3::Identity(), Renderer::Motion::kMovable);
 
   // The render thread wakes the network thread when frames are ready.
   RenderService render(std::move(renderer), rov, &sessions, &scene, &render_wake,

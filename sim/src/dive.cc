@@ -35,7 +35,7 @@ DiveSimulator::DiveSimulator(const DiveOptions& options) : options_(options) {
   RendererOptions ropts;
   ropts.num_threads = options_.render_threads;
   renderer_ = CreateEmbreeRenderer(ropts);
-  for (const auto& mesh : world_->meshes()) renderer_->AddMesh(mesh, Isometry3::Identity());
+  for (const auto& mesh : world_->meshes()) renderer_->AddMesh(mesh, Isometry3::Identity(), Renderer::Motion::kStatic);
   // The camera at the ROV's nose (procedural_rov.h's body frame), tilted down in its mount.
   T_body_cam_ =
       NoseCameraMount(MakeProceduralRov().T_body_cam.translation(), options_.camera.tilt_down_deg);
@@ -79,7 +79,7 @@ CameraModel DiveSimulator::camera() const {
 }
 
 void DiveSimulator::AddMesh(std::shared_ptr<const Mesh> mesh, const Isometry3& T_world_mesh) {
-  renderer_->AddMesh(std::move(mesh), T_world_mesh);
+  renderer_->AddMesh(std::move(mesh), T_world_mesh, Renderer::Motion::kStatic);
 }
 
 DiveFrame DiveSimulator::Pose(int index) const {

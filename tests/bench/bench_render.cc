@@ -31,11 +31,11 @@ Scene MakeScene(int threads, int width, int height) {
   options.num_threads = threads;
   s.renderer = CreateEmbreeRenderer(options);
   const sim::Seabed& seabed = DemoSeabed();
-  s.renderer->AddMesh(seabed.mesh(), Isometry3::Identity());
-  s.renderer->AddMesh(seabed.guideline(), Isometry3::Identity());
+  s.renderer->AddMesh(seabed.mesh(), Isometry3::Identity(), Renderer::Motion::kStatic);
+  s.renderer->AddMesh(seabed.guideline(), Isometry3::Identity(), Renderer::Motion::kStatic);
   const sim::LawnmowerSurvey survey(seabed, {});
   const Isometry3 T_world_body = survey.T_world_body(20.0);
-  s.renderer->AddMesh(MakeProceduralRov().mesh, T_world_body);
+  s.renderer->AddMesh(MakeProceduralRov().mesh, T_world_body, Renderer::Motion::kMovable);
   OrbitParams orbit;
   orbit.target_world = T_world_body.translation();
   orbit.yaw_deg = 200;

@@ -62,9 +62,13 @@ class Renderer {
  public:
   virtual ~Renderer() = default;
 
+  // Static meshes are placed once (fastest to trace); movable ones can be moved cheaply later.
+  enum class Motion { kStatic, kMovable };
+
   // Adds a mesh placed by T_world_mesh and returns its handle. The mesh is shared, not copied.
-  virtual int AddMesh(std::shared_ptr<const Mesh> mesh, const Isometry3& T_world_mesh) = 0;
-  // Moves a mesh (cheap: meshes are instances).
+  virtual int AddMesh(std::shared_ptr<const Mesh> mesh, const Isometry3& T_world_mesh,
+                      Motion motion) = 0;
+  // Moves a movable mesh (cheap: movable meshes are Embree instances).
   virtual void SetMeshPose(int handle, const Isometry3& T_world_mesh) = 0;
   // Hidden meshes are skipped by rays (cheap: no rebuild).
   virtual void SetMeshVisible(int handle, bool visible) = 0;
