@@ -1,4 +1,4 @@
-add_library(egoexo_renderer src/mesh.cc src/embree_renderer.cc src/texture_sampler.cc src/packet_shader.cc src/procedural_rov.cc src/jpeg.cc)
+add_library(egoexo_renderer src/mesh.cc src/embree_renderer.cc src/texture_sampler.cc src/packet_shader.cc src/procedural_rov.cc src/jpeg.cc src/image.cc)
 target_include_directories(egoexo_renderer PUBLIC include)
 # No errno from sqrt, no FP traps (never enabled here): lets the per-lane loops vectorise.
 target_compile_options(egoexo_renderer PRIVATE -fno-math-errno -fno-trapping-math)

@@ -21,22 +21,11 @@ RenderCamera CameraLookingAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& 
   return cam;
 }
 
-// Centroid of the pixels that differ from the background colour.
+// Centroid of the pixels that differ from the background render.
 Eigen::Vector2d Centroid(const ImageRgb8& img, const ImageRgb8& background) {
-  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
-  int count = 0;
-  for (int y = 0; y < img.height; ++y) {
-    for (int x = 0; x < img.width; ++x) {
-      int diff = 0;
-      for (int k = 0; k < 3; ++k) diff += std::abs(img.Pixel(x, y)[k] - background.Pixel(x, y)[k]);
-      if (diff > 30) {
-        sum += Eigen::Vector2d(x, y);
-        ++count;
-      }
-    }
-  }
-  EXPECT_GT(count, 0);
-  return sum / std::max(count, 1);
+  const auto c = ChangedPixelCentroid(img, background, 30);
+  EXPECT_TRUE(c.has_value()) << "nothing drawn";
+  return c.value_or(Eigen::Vector2d::Zero());
 }
 
 TEST(EmbreeRenderer, SphereAppearsWhereThePinholeModelProjectsIt) {

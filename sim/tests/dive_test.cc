@@ -27,25 +27,6 @@ DiveOptions GeometryOnly(DiveOptions o) {
   return o;
 }
 
-// Centroid of pixels that differ from `background` by more than `threshold` (sum over RGB).
-std::optional<Eigen::Vector2d> ChangedCentroid(const ImageRgb8& img, const ImageRgb8& background,
-                                               int threshold = 60) {
-  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
-  int n = 0;
-  for (int y = 0; y < img.height; ++y) {
-    for (int x = 0; x < img.width; ++x) {
-      int d = 0;
-      for (int k = 0; k < 3; ++k) d += std::abs(img.Pixel(x, y)[k] - background.Pixel(x, y)[k]);
-      if (d > threshold) {
-        sum += Eigen::Vector2d(x, y);
-        ++n;
-      }
-    }
-  }
-  if (n == 0) return std::nullopt;
-  return sum / n;
-}
-
 // A world point projected with the true pose and intrinsics (and distortion) lands where the
 // renderer drew a marker at that point: within 0.5 px, for several frames and paths.
 void CheckMarkerProjection(DiveOptions options, const RadTanDistortion& distortion) {
@@ -70,7 +51,7 @@ void CheckMarkerProjection(DiveOptions options, const RadTanDistortion& distorti
     with_marker.AddMesh(std::make_shared<const Mesh>(MakeSphere(0.02f, 48, glow)), T);
     const DiveFrame plain = sim.Render(frame);
     const DiveFrame marked = with_marker.Render(frame);
-    const auto centroid = ChangedCentroid(marked.image, plain.image);
+    const auto centroid = ChangedPixelCentroid(marked.image, plain.image, 60);
     ASSERT_TRUE(centroid.has_value()) << "marker not drawn in frame " << frame;
     const Eigen::Vector2d expected = sim.camera().Project(p_cam);
     EXPECT_LT((*centroid - expected).norm(), 0.5)

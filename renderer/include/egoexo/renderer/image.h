@@ -1,7 +1,9 @@
 // 8-bit RGB image, row-major, tightly packed (3 bytes per pixel, `width * 3` bytes per row).
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 namespace egoexo {
@@ -25,5 +27,11 @@ struct ImageRgb8 {
     return rgb.data() + (static_cast<size_t>(row) * width + col) * 3;
   }
 };
+
+// Mean pixel position (col, row) of the pixels whose RGB differs between `a` and `b` (same size)
+// by more than `threshold` (summed over the channels); none if no pixel does. Used to find where
+// something was drawn (a marker, the ROV) by comparing renders with and without it.
+std::optional<Eigen::Vector2d> ChangedPixelCentroid(const ImageRgb8& a, const ImageRgb8& b,
+                                                    int threshold);
 
 }  // namespace egoexo
