@@ -415,6 +415,8 @@ WebSocketServer::WebSocketServer(const NetworkOptions& options, SessionTable* se
   s.mounts[2].def = "index.html";
   s.mounts[2].origin_protocol = LWSMPRO_FILE;
 
+  // Errors, warnings and our own session log lines; not lws's start-up notices.
+  lws_set_log_level(LLL_ERR | LLL_WARN | LLL_USER, nullptr);
   lws_context_creation_info info{};
   info.port = options.port;
   info.iface = options.bind_address == "0.0.0.0" ? nullptr : s.options.bind_address.c_str();
