@@ -5,4 +5,4 @@ target_link_libraries(egoexo_sim PUBLIC egoexo_renderer PRIVATE TBB::tbb opencv_
 add_executable(egoexo-sim tools/egoexo_sim.cc)
 target_link_libraries(egoexo-sim PRIVATE egoexo_sim egoexo_slam opencv_core opencv_imgproc opencv_imgcodecs)
 
-egoexo_test(sim_test SOURCES tests/seabed_test.cc tests/dive_test.cc LIBS egoexo_sim opencv_core)
+egoexo_test(sim_test SOURCES tests/seabed_test.cc tests/dive_test.cc tests/eob_test.cc LIBS egoexo_sim opencv_core)

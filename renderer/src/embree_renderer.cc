@@ -212,6 +212,21 @@ class EmbreeRenderer final : public Renderer {
   }
 
   void Render(const RenderCamera& camera, ImageRgb8* out) override {
+    background_ = nullptr;
+    RenderImpl(camera, out);
+  }
+
+  void RenderOver(const RenderCamera& camera, const ImageRgb8& background, float opacity,
+                  ImageRgb8* out) override {
+    EGOEXO_CHECK(background.width == camera.K.width && background.height == camera.K.height);
+    EGOEXO_CHECK(&background != out);
+    background_ = &background;
+    opacity_ = std::clamp(opacity, 0.0f, 1.0f);
+    RenderImpl(camera, out);
+    background_ = nullptr;
+  }
+
+  void RenderImpl(const RenderCamera& camera, ImageRgb8* out) {
     CommitIfDirty();
     const PinholeIntrinsics& K = camera.K;
     out->Resize(K.width, K.height);
@@ -366,8 +381,7 @@ class EmbreeRenderer final : public Renderer {
       ShadePacket(packet_scenes_[best], rays, rgb);
       for (int i = 0; i < 16; ++i) {
         if (handle_of[i] != best) continue;
-        uint8_t* p = out->Pixel(px + i % kPacket, py + i / kPacket);
-        for (int k = 0; k < 3; ++k) p[k] = static_cast<uint8_t>(Clamp01(rgb[k][i]) * 255.0f + 0.5f);
+        Put(px + i % kPacket, py + i / kPacket, rgb[0][i], rgb[1][i], rgb[2][i], true, out);
         done[i] = true;
       }
     }
@@ -377,9 +391,24 @@ class EmbreeRenderer final : public Renderer {
       const Eigen::Vector3f dir(packet.ray.dir_x[i], packet.ray.dir_y[i], packet.ray.dir_z[i]);
       const float inv_len = 1.0f / dir.norm();
       const Eigen::Vector3f c = Shade(packet, i, dir * inv_len, d / inv_len);
-      uint8_t* p = out->Pixel(px + i % kPacket, py + i / kPacket);
-      for (int k = 0; k < 3; ++k) p[k] = static_cast<uint8_t>(Clamp01(c[k]) * 255.0f + 0.5f);
+      Put(px + i % kPacket, py + i / kPacket, c[0], c[1], c[2], handle_of[i] >= 0, out);
     }
+  }
+
+  // Writes a shaded pixel, or, over a background, blends hits into it and keeps it for misses.
+  void Put(int x, int y, float r, float g, float b, bool hit, ImageRgb8* out) const {
+    uint8_t* p = out->Pixel(x, y);
+    const float c[3] = {r, g, b};
+    if (background_) {
+      const uint8_t* q = background_->Pixel(x, y);
+      for (int k = 0; k < 3; ++k) {
+        p[k] = hit ? static_cast<uint8_t>(opacity_ * Clamp01(c[k]) * 255.0f +
+                                          (1.0f - opacity_) * q[k] + 0.5f)
+                   : q[k];
+      }
+      return;
+    }
+    for (int k = 0; k < 3; ++k) p[k] = static_cast<uint8_t>(Clamp01(c[k]) * 255.0f + 0.5f);
   }
 
   void FillPacketScene(const Instance& inst, PacketScene* s) const {
@@ -541,6 +570,8 @@ class EmbreeRenderer final : public Renderer {
   };
   std::vector<SpotCache> spots_;
   std::vector<PacketScene> packet_scenes_;  // per instance, per Render()
+  const ImageRgb8* background_ = nullptr;   // RenderOver's, during the call
+  float opacity_ = 1.0f;
   bool dirty_ = true;
 };
 

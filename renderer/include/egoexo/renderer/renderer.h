@@ -82,6 +82,12 @@ class Renderer {
   // Renders the scene into `out` (resized to the camera's size).
   virtual void Render(const RenderCamera& camera, ImageRgb8* out) = 0;
 
+  // Draws the scene over `background` (the camera's size): pixels whose ray hits nothing keep
+  // the background; hits are blended with it at `opacity` (1: opaque). The EOB composite uses
+  // it to draw the ROV into a past camera frame.
+  virtual void RenderOver(const RenderCamera& camera, const ImageRgb8& background, float opacity,
+                          ImageRgb8* out) = 0;
+
   virtual std::string name() const = 0;
 };
 
