@@ -9,7 +9,8 @@ const $ = (id) => document.getElementById(id);
 
 const params = new URLSearchParams(location.search);
 const state = {
-  mode: ['orbit', 'ego'].includes(params.get('mode')) ? params.get('mode') : 'orbit',
+  mode: ['orbit', 'ego', 'eob'].includes(params.get('mode')) ? params.get('mode') : 'orbit',
+  eobF: Number(params.get('f') ?? 40),  // EOB distance: buffered frames back
   ws: null,
   seq: 0,
   sentAt: new Map(),      // seq -> performance.now() when its view was sent
@@ -31,13 +32,23 @@ function setMode(mode) {
   const button = document.querySelector(`#modes button[data-mode="${mode}"]`);
   if (!button || button.disabled) return;
   state.mode = mode;
-  $('mode').textContent = mode === 'ego' ? 'camera' : mode;
+  $('mode').textContent = { ego: 'camera', eob: `trailing, f = ${state.eobF}`, orbit: 'orbit' }[mode];
+  $('eob-control').hidden = mode !== 'eob';
   for (const b of document.querySelectorAll('#modes button')) {
     b.setAttribute('aria-pressed', String(b.dataset.mode === mode));
   }
   state.dirty = true;
 }
 for (const b of document.querySelectorAll('#modes button')) b.addEventListener('click', () => setMode(b.dataset.mode));
+const eobSlider = $('eob-f');
+eobSlider.value = String(state.eobF);
+$('eob-f-value').textContent = String(state.eobF);
+eobSlider.addEventListener('input', () => {
+  state.eobF = Number(eobSlider.value);
+  $('eob-f-value').textContent = String(state.eobF);
+  $('mode').textContent = `trailing, f = ${state.eobF}`;
+  state.dirty = true;
+});
 window.addEventListener('keydown', (e) => {
   const mode = { 1: 'orbit', 2: 'ego', 3: 'eob' }[e.key];
   if (mode) setMode(mode);
@@ -68,8 +79,9 @@ function sendView() {
   state.seq = (state.seq + 1) >>> 0;
   state.sentAt.set(state.seq, performance.now());
   if (state.sentAt.size > 256) state.sentAt.delete(state.sentAt.keys().next().value);
-  state.ws.send(view(state.mode === 'ego'
-    ? { seq: state.seq, mode: 'ego', max_fps: 30 }
+  const quality = Number(params.get('quality') ?? 80);
+  state.ws.send(view(state.mode === 'ego' ? { seq: state.seq, mode: 'ego', max_fps: 30 }
+    : state.mode === 'eob' ? { seq: state.seq, mode: 'eob', f: state.eobF, quality, max_fps: 30 }
     : {
       seq: state.seq, mode: 'orbit', yaw: controls.yaw, pitch: controls.pitch,
       distance: controls.distance, target: controls.target, fov: controls.fov,

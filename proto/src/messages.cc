@@ -90,9 +90,9 @@ Expected<ClientMessage> ParseHello(const json& msg) {
 }
 
 Expected<ClientMessage> ParseView(const json& msg, const ViewLimits& limits) {
-  if (auto e = RejectUnknownKeys(
-          msg, {"type", "seq", "mode", "yaw", "pitch", "distance", "target", "fov", "width",
-                "height", "quality", "max_fps", "f", "session", "rov"})) {
+  if (auto e = RejectUnknownKeys(msg, {"type", "seq", "mode", "yaw", "pitch", "distance", "target",
+                                       "fov", "width", "height", "quality", "max_fps", "f",
+                                       "back_s", "back_m", "opacity", "session", "rov"})) {
     return *e;
   }
   View v;
@@ -148,6 +148,19 @@ Expected<ClientMessage> ParseView(const json& msg, const ViewLimits& limits) {
     if (auto e = ReadInt(msg, "f", 0, 10000, &f)) return *e;
     v.f = static_cast<int>(f);
   }
+  double back = 0;
+  if (msg.contains("back_s")) {
+    if (auto e = ReadNumber(msg, "back_s", 0.0, 3600.0, &back)) return *e;
+    v.back_s = back;
+  }
+  if (msg.contains("back_m")) {
+    if (auto e = ReadNumber(msg, "back_m", 0.0, 10000.0, &back)) return *e;
+    v.back_m = back;
+  }
+  if ((v.f.has_value() + v.back_s.has_value() + v.back_m.has_value()) > 1) {
+    return BadField("give at most one of 'f', 'back_s' and 'back_m'");
+  }
+  if (auto e = ReadNumber(msg, "opacity", 0.1, 1.0, &v.opacity)) return *e;
   if (auto e = ReadString(msg, "session", 32, &v.follow_session)) return *e;
   return ClientMessage{v};
 }
@@ -224,7 +237,7 @@ std::string SerializeWelcome(uint64_t session_id, Role role, const ViewLimits& l
             {"session", std::to_string(session_id)},
             {"role", RoleName(role)},
             {"roles", {"pilot", "observer", "trainer"}},
-            {"modes", {"orbit", "ego"}},
+            {"modes", {"orbit", "ego", "eob"}},
             {"limits",
              {{"max_width", limits.max_width},
               {"max_height", limits.max_height},

@@ -81,3 +81,21 @@ TEST(Messages, WelcomeCarriesSessionAndLimits) {
 
 }  // namespace
 }  // namespace egoexo::proto
+
+namespace egoexo::proto {
+namespace {
+TEST(Messages, ParsesEobReferenceChoices) {
+  const auto r =
+      ParseClientMessage(R"({"type":"view","mode":"eob","back_s":2.5,"opacity":0.6})", kLimits);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  const auto& v = std::get<View>(r.value());
+  EXPECT_EQ(v.mode, ViewMode::kEob);
+  EXPECT_DOUBLE_EQ(*v.back_s, 2.5);
+  EXPECT_FALSE(v.f.has_value());
+  EXPECT_DOUBLE_EQ(v.opacity, 0.6);
+  EXPECT_EQ(ErrorOf(R"({"type":"view","mode":"eob","f":3,"back_m":1})").code, "bad_field");
+  EXPECT_EQ(ErrorOf(R"({"type":"view","mode":"eob","f":-1})").code, "bad_field");
+  EXPECT_EQ(ErrorOf(R"({"type":"view","mode":"eob","opacity":0})").code, "bad_field");
+}
+}  // namespace
+}  // namespace egoexo::proto

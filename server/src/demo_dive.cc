@@ -22,6 +22,7 @@ void DemoOptions::Check() const {
     throw InputError("demo pose rate must be within [1, 120] Hz, got " + std::to_string(pose_hz));
   }
   if (camera_quality < 1 || camera_quality > 100) throw InputError("camera JPEG quality: 1-100");
+  buffer.Check();
 }
 
 DemoDive::DemoDive(const DemoOptions& options, Snapshot<SceneState>* scene, WakeSignal* wake)
@@ -54,6 +55,7 @@ void DemoDive::PoseLoop() {
     {
       std::lock_guard<std::mutex> lock(camera_mutex_);
       state->camera = camera_;
+      state->history = history_;
     }
     scene_->Publish(std::move(state));
     wake_->Notify();
@@ -88,9 +90,13 @@ void DemoDive::CameraLoop() {
     frame->t_s = f.t_s;
     frame->T_world_cam = f.T_world_cam;
     frame->jpeg = std::move(encoded);
+    // The history is only ever extended here, so building it outside the lock is safe.
+    std::shared_ptr<const CameraFrame> shared = std::move(frame);
+    auto history = FrameHistory::Admit(history_, shared, options_.buffer);
     {
       std::lock_guard<std::mutex> lock(camera_mutex_);
-      camera_ = std::move(frame);
+      camera_ = std::move(shared);
+      history_ = std::move(history);
     }
     ++index;
     std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(

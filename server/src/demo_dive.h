@@ -16,11 +16,12 @@
 namespace egoexo::server {
 
 struct DemoOptions {
-  sim::DiveOptions dive;    // world (seed), path, camera, image formation
-  double pose_hz = 30.0;    // scene snapshots per second
-  int camera_quality = 85;  // JPEG quality of the camera frames
-  DemoOptions();            // the demo's defaults: 15 fps camera, one render thread
-  void Check() const;       // throws InputError
+  sim::DiveOptions dive;       // world (seed), path, camera, image formation
+  double pose_hz = 30.0;       // scene snapshots per second
+  int camera_quality = 85;     // JPEG quality of the camera frames
+  FrameHistoryOptions buffer;  // the EOB buffer of past camera frames
+  DemoOptions();               // the demo's defaults: 15 fps camera, one render thread
+  void Check() const;          // throws InputError
 };
 
 class DemoDive {
@@ -31,6 +32,7 @@ class DemoDive {
 
   void Start();
   const sim::World& world() const { return sim_.world(); }
+  CameraModel camera() const { return sim_.camera(); }  // of the camera frames
 
  private:
   void PoseLoop();
@@ -41,7 +43,8 @@ class DemoDive {
   Snapshot<SceneState>* scene_;
   WakeSignal* wake_;
   std::mutex camera_mutex_;
-  std::shared_ptr<const CameraFrame> camera_;  // newest camera frame, guarded by camera_mutex_
+  std::shared_ptr<const CameraFrame> camera_;    // newest camera frame, guarded by camera_mutex_
+  std::shared_ptr<const FrameHistory> history_;  // the EOB buffer, guarded by camera_mutex_
   std::atomic<bool> stop_{false};
   std::thread pose_thread_, camera_thread_;
 };

@@ -25,10 +25,13 @@ RenderCamera OrbitCamera(const proto::View& view, const SceneState& scene) {
 }
 
 RenderService::RenderService(std::unique_ptr<Renderer> renderer, int rov_handle,
+                             std::unique_ptr<EobCompositor> eob, const CameraModel& camera,
                              SessionTable* sessions, const Snapshot<SceneState>* scene,
                              WakeSignal* wake, std::function<void()> on_frames)
     : renderer_(std::move(renderer)),
       rov_handle_(rov_handle),
+      eob_(std::move(eob)),
+      camera_(camera),
       sessions_(sessions),
       scene_(scene),
       wake_(wake),
@@ -51,7 +54,9 @@ void RenderService::Loop() {
     double next_due_s = INFINITY;
     std::vector<RenderJob> jobs;
     if (scene) {
-      const ContentVersions versions{scene->version, scene->camera ? scene->camera->number : 0};
+      const ContentVersions versions{
+          scene->version, scene->camera ? scene->camera->number : 0,
+          scene->history && scene->history->size() > 0 ? scene->version : 0};
       jobs = sessions_->CollectDue(versions, SteadySeconds(), &next_due_s);
     }
     if (!jobs.empty()) {
@@ -68,49 +73,90 @@ void RenderService::Loop() {
 
 void RenderService::RenderBatch(const SceneState& scene, const std::vector<RenderJob>& jobs) {
   renderer_->SetMeshPose(rov_handle_, scene.T_world_body);
-  // Identical cameras share one render: key on everything that changes the image.
-  using Key =
+  // Identical requests share one render and one JPEG: keyed on everything that changes them.
+  using OrbitKey =
       std::tuple<double, double, double, double, double, double, double, int, int, int, bool>;
-  std::map<Key, std::shared_ptr<const EncodedFrame>> done;
+  using EobKey = std::tuple<uint64_t, int, double>;  // reference frame, quality, opacity
+  std::map<OrbitKey, std::shared_ptr<const EncodedFrame>> orbits;
+  std::map<EobKey, std::shared_ptr<const EncodedFrame>> eobs;
   for (const RenderJob& job : jobs) {
     const proto::View& v = job.view;
+    std::shared_ptr<const EncodedFrame> frame;
     if (v.mode == proto::ViewMode::kEgo) {
       // The camera's own JPEG, as it came: no render, no re-encode. CollectDue only offers
       // ego jobs once a camera frame exists.
-      sessions_->Deliver(job.session_id, scene.camera->jpeg, v.seq, job.view_received_ns);
-      stats_.frames++;
-      continue;
+      frame = scene.camera->jpeg;
+    } else if (v.mode == proto::ViewMode::kEob) {
+      // CollectDue only offers eob jobs once the buffer holds a frame.
+      const CameraFrame* ref = v.back_s   ? scene.history->SecondsBack(*v.back_s)
+                               : v.back_m ? scene.history->DistanceBack(*v.back_m)
+                                          : scene.history->FramesBack(v.f.value_or(30));
+      auto& slot = eobs[EobKey{ref->number, v.quality, v.opacity}];
+      if (!slot) slot = RenderEob(scene, *ref, v);
+      frame = slot;
+    } else {
+      const RenderCamera camera = OrbitCamera(v, scene);
+      const Eigen::Vector3d& eye = camera.T_world_cam.translation();
+      const Eigen::Vector3d z = camera.T_world_cam.linear().col(2);
+      auto& slot = orbits[OrbitKey{eye.x(), eye.y(), eye.z(), z.x(), z.y(), z.z(), v.fov_deg,
+                                   v.width, v.height, v.quality, v.show_rov}];
+      if (!slot) {
+        const double t0 = SteadySeconds();
+        renderer_->SetMeshVisible(rov_handle_, v.show_rov);
+        renderer_->Render(camera, &image_);
+        slot = Encode(scene, v, SteadySeconds() - t0);
+      }
+      frame = slot;
     }
-    const RenderCamera camera = OrbitCamera(v, scene);
-    const Eigen::Vector3d& eye = camera.T_world_cam.translation();
-    const Eigen::Vector3d z = camera.T_world_cam.linear().col(2);
-    const Key key{eye.x(),   eye.y(), eye.z(),  z.x(),     z.y(),     z.z(),
-                  v.fov_deg, v.width, v.height, v.quality, v.show_rov};
-    auto it = done.find(key);
-    if (it == done.end()) {
-      auto frame = std::make_shared<EncodedFrame>();
-      const double t0 = SteadySeconds();
-      renderer_->SetMeshVisible(rov_handle_, v.show_rov);
-      renderer_->Render(camera, &image_);
-      const double t1 = SteadySeconds();
-      jpeg_.Encode(image_, v.quality, &frame->jpeg);
-      const double t2 = SteadySeconds();
-      frame->width = v.width;
-      frame->height = v.height;
-      frame->quality = v.quality;
-      frame->render_ms = static_cast<float>((t1 - t0) * 1e3);
-      frame->encode_ms = static_cast<float>((t2 - t1) * 1e3);
-      frame->scene_version = scene.version;
-      frame->capture_time_ns = scene.capture_time_ns;
-      frame->mode = v.mode;
-      stats_.renders++;
-      stats_.render_us += static_cast<uint64_t>((t1 - t0) * 1e6);
-      stats_.encode_us += static_cast<uint64_t>((t2 - t1) * 1e6);
-      it = done.emplace(key, std::move(frame)).first;
-    }
-    sessions_->Deliver(job.session_id, it->second, v.seq, job.view_received_ns);
+    sessions_->Deliver(job.session_id, std::move(frame), v.seq, job.view_received_ns);
     stats_.frames++;
   }
+}
+
+std::shared_ptr<const EncodedFrame> RenderService::RenderEob(const SceneState& scene,
+                                                             const CameraFrame& ref,
+                                                             const proto::View& v) {
+  const double t0 = SteadySeconds();
+  const ImageRgb8* past = DecodeCached(ref);
+  if (!past) {
+    // A frame we encoded ourselves does not decode: a bug, but not one to take the server down.
+    image_ = ImageRgb8(camera_.K.width, camera_.K.height);
+  } else {
+    eob_->Compose(*past, camera_, ref.T_world_cam, scene.T_world_body,
+                  static_cast<float>(v.opacity), &image_);
+  }
+  return Encode(scene, v, SteadySeconds() - t0);
+}
+
+const ImageRgb8* RenderService::DecodeCached(const CameraFrame& frame) {
+  for (const auto& [number, image] : decoded_) {
+    if (number == frame.number) return &image;
+  }
+  auto decoded = jpeg_.Decode(frame.jpeg->jpeg.data(), frame.jpeg->jpeg.size());
+  if (!decoded.ok()) return nullptr;
+  if (decoded_.size() >= 4) decoded_.pop_front();  // a slider being dragged: a few in use
+  decoded_.emplace_back(frame.number, std::move(decoded).value());
+  return &decoded_.back().second;
+}
+
+std::shared_ptr<const EncodedFrame> RenderService::Encode(const SceneState& scene,
+                                                          const proto::View& v, double render_s) {
+  auto frame = std::make_shared<EncodedFrame>();
+  const double t0 = SteadySeconds();
+  jpeg_.Encode(image_, v.quality, &frame->jpeg);
+  const double encode_s = SteadySeconds() - t0;
+  frame->width = image_.width;
+  frame->height = image_.height;
+  frame->quality = v.quality;
+  frame->render_ms = static_cast<float>(render_s * 1e3);
+  frame->encode_ms = static_cast<float>(encode_s * 1e3);
+  frame->scene_version = scene.version;
+  frame->capture_time_ns = scene.capture_time_ns;
+  frame->mode = v.mode;
+  stats_.renders++;
+  stats_.render_us += static_cast<uint64_t>(render_s * 1e6);
+  stats_.encode_us += static_cast<uint64_t>(encode_s * 1e6);
+  return frame;
 }
 
 }  // namespace egoexo::server

@@ -3,12 +3,14 @@
 #pragma once
 
 #include <atomic>
+#include <deque>
 #include <functional>
 #include <memory>
 #include <thread>
 
 #include "egoexo/common/snapshot.h"
 #include "egoexo/common/wake_signal.h"
+#include "egoexo/renderer/eob.h"
 #include "egoexo/renderer/jpeg.h"
 #include "egoexo/renderer/renderer.h"
 #include "scene_state.h"
@@ -27,8 +29,10 @@ class RenderService {
  public:
   // `renderer` must already hold the static scene; `rov_handle` is the ROV mesh in it.
   // `on_frames` runs on the render thread after each batch (wakes the network thread).
-  RenderService(std::unique_ptr<Renderer> renderer, int rov_handle, SessionTable* sessions,
-                const Snapshot<SceneState>* scene, WakeSignal* wake,
+  // `eob` draws the ROV into the past frames of `camera` (the ROV camera's model).
+  RenderService(std::unique_ptr<Renderer> renderer, int rov_handle,
+                std::unique_ptr<EobCompositor> eob, const CameraModel& camera,
+                SessionTable* sessions, const Snapshot<SceneState>* scene, WakeSignal* wake,
                 std::function<void()> on_frames);
   ~RenderService();  // stops and joins the thread
 
@@ -38,9 +42,18 @@ class RenderService {
  private:
   void Loop();
   void RenderBatch(const SceneState& scene, const std::vector<RenderJob>& jobs);
+  std::shared_ptr<const EncodedFrame> RenderEob(const SceneState& scene, const CameraFrame& ref,
+                                                const proto::View& v);
+  // image_ as a JPEG frame for `v`, with its timings.
+  std::shared_ptr<const EncodedFrame> Encode(const SceneState& scene, const proto::View& v,
+                                             double render_s);
+  const ImageRgb8* DecodeCached(const CameraFrame& frame);  // null if it does not decode
 
   std::unique_ptr<Renderer> renderer_;
   int rov_handle_;
+  std::unique_ptr<EobCompositor> eob_;
+  CameraModel camera_;
+  std::deque<std::pair<uint64_t, ImageRgb8>> decoded_;  // recent past frames, by number
   SessionTable* sessions_;
   const Snapshot<SceneState>* scene_;
   WakeSignal* wake_;

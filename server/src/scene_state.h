@@ -5,18 +5,12 @@
 #include <cstdint>
 #include <memory>
 
+#include "camera_frame.h"
 #include "egoexo/common/transform.h"
 #include "encoded_frame.h"
+#include "frame_history.h"
 
 namespace egoexo::server {
-
-// The newest frame of the ROV's own camera, as its JPEG (sent to ego views without re-encoding).
-struct CameraFrame {
-  uint64_t number = 0;  // from 1
-  double t_s = 0;       // dive time of the exposure
-  Isometry3 T_world_cam = Isometry3::Identity();
-  std::shared_ptr<const EncodedFrame> jpeg;
-};
 
 struct SceneState {
   uint64_t version = 0;          // increases by one per published state
@@ -24,6 +18,7 @@ struct SceneState {
   double dive_time_s = 0;        // time since the start of the dive
   Isometry3 T_world_body = Isometry3::Identity();  // the ROV (FLU body frame) in the world
   std::shared_ptr<const CameraFrame> camera;       // newest camera frame (null before the first)
+  std::shared_ptr<const FrameHistory> history;     // the EOB buffer (null before the first)
 };
 
 }  // namespace egoexo::server

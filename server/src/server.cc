@@ -29,12 +29,17 @@ int RunServer(const ServerOptions& options) {
 
   // Renderer: the static world once, the ROV as a moving instance.
   auto renderer = CreateEmbreeRenderer(options.renderer);
-  for (const auto& mesh : dive.world().meshes()) renderer->AddMesh(mesh, Isometry3::Identity(), Renderer::Motion::kStatic);
-  const int rov = renderer->AddMesh(MakeProceduralRov().mesh, Isometry3::Identity(), Renderer::Motion::kMovable);
+  for (const auto& mesh : dive.world().meshes())
+    renderer->AddMesh(mesh, Isometry3::Identity(), Renderer::Motion::kStatic);
+  const int rov = renderer->AddMesh(MakeProceduralRov().mesh, Isometry3::Identity(),
+                                    Renderer::Motion::kMovable);
+
+  // EOB views: the ROV drawn into the buffered past camera frames, by its own small tracer.
+  auto eob = std::make_unique<EobCompositor>(MakeProceduralRov().mesh, options.renderer);
 
   // The render thread wakes the network thread when frames are ready.
-  RenderService render(std::move(renderer), rov, &sessions, &scene, &render_wake,
-                       [&network] { network.Wake(); });
+  RenderService render(std::move(renderer), rov, std::move(eob), dive.camera(), &sessions, &scene,
+                       &render_wake, [&network] { network.Wake(); });
 
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);

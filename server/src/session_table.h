@@ -29,6 +29,7 @@ struct OutgoingFrame {
 struct ContentVersions {
   uint64_t scene = 0;
   uint64_t ego = 0;  // camera frame number, 0 before the first
+  uint64_t eob = 0;  // the scene version once the EOB buffer holds a frame, else 0
 };
 
 struct RenderJob {

@@ -233,7 +233,7 @@ struct WebSocketServer::Impl {
     }
     const auto& view = std::get<proto::View>(msg);
     if (!c->said_hello) return SendError(wsi, c, {"bad_state", "send 'hello' before 'view'"});
-    if (view.mode != proto::ViewMode::kOrbit && view.mode != proto::ViewMode::kEgo) {
+    if (view.mode == proto::ViewMode::kFollow) {
       return SendError(wsi, c,
                        {"unsupported", std::string("view mode '") + proto::ModeName(view.mode) +
                                            "' is not available in this version"});

@@ -109,17 +109,17 @@ test('the page loads, streams frames, shows fps and latency, and a drag orbits t
   await page.close();
 });
 
-test('keys switch between the orbit view and the ROV camera; the trailing view is shown disabled', async () => {
+test('keys switch between the orbit view, the ROV camera and the trailing view; the slider sets f', async () => {
   const page = await browser.newPage({ viewport: { width: 800, height: 500 } });
   const errors = [];
   page.on('pageerror', (e) => errors.push(e.message));
   await page.goto(server.url);
   await page.waitForFunction(() => window.egoexo?.stats.framesDrawn >= 2, null, { timeout: 20000 });
-  assert.equal(await page.locator('#modes button[data-mode="eob"]').isDisabled(), true);
+  const drawnFor = (s) => page.waitForFunction((q) => window.egoexo.stats.drawnSeq >= q, s, { timeout: 15000 });
 
-  const seq = await page.evaluate(() => window.egoexo.stats.lastSeq);
   await page.keyboard.press('2');
-  await page.waitForFunction((s) => window.egoexo.stats.drawnSeq > s, seq, { timeout: 10000 });
+  let seq = await page.evaluate(() => window.egoexo.stats.lastSeq);
+  await drawnFor(seq);
   // The camera's frames keep coming: the picture changes as the ROV moves.
   const before = await page.evaluate(() => window.egoexo.stats.framesDrawn);
   await page.waitForFunction((n) => window.egoexo.stats.framesDrawn >= n + 3, before, { timeout: 10000 });
@@ -128,10 +128,24 @@ test('keys switch between the orbit view and the ROV camera; the trailing view i
   assert.equal(await page.locator('#modes button[data-mode="ego"]').getAttribute('aria-pressed'), 'true');
   await page.screenshot({ path: path.join(outDir, 'camera.png') });
 
-  await page.keyboard.press('3');  // disabled: nothing changes
-  assert.equal(await page.evaluate(() => window.egoexo.state.mode), 'ego');
+  // Trailing view: the slider appears; moving it asks for another past frame.
+  await page.keyboard.press('3');
+  assert.equal(await page.locator('#eob-control').isVisible(), true);
+  seq = await page.evaluate(() => window.egoexo.stats.lastSeq);
+  await drawnFor(seq);
+  const near = await snapshot(page);
+  await page.locator('#eob-f').fill('100');
+  await page.waitForFunction(() => window.egoexo.state.eobF === 100);
+  seq = await page.evaluate(() => window.egoexo.stats.lastSeq);
+  await drawnFor(seq);
+  assert.equal(await page.locator('#eob-f-value').textContent(), '100');
+  const far = await snapshot(page);
+  assert.ok(diff(near, far) > 2, `f = 40 and f = 100 look the same (${diff(near, far).toFixed(2)})`);
+  await page.screenshot({ path: path.join(outDir, 'trailing.png') });
+
   await page.keyboard.press('1');
   await page.waitForFunction(() => document.getElementById('view').width === 800, null, { timeout: 10000 });
+  assert.equal(await page.locator('#eob-control').isVisible(), false);
   assert.deepEqual(errors, []);
   await page.close();
 });

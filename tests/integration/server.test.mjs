@@ -105,6 +105,27 @@ test('ego views get the camera\'s own JPEG frames, identical bytes for every cli
   b.close();
 });
 
+test('eob views draw the ROV into past camera frames; f picks how far back', async () => {
+  const c = await connect(server.wsUrl);
+  // Let the buffer fill a little (the camera runs at 15 fps).
+  await new Promise((r) => setTimeout(r, 2500));
+  c.send(view({ seq: 1, mode: 'eob', f: 0, quality: 90 }));
+  const near = await c.waitFrame(1, 20000);
+  assert.equal(near.header.mode, 'eob');
+  const nearImg = decodeJpeg(near.jpeg);
+  assert.deepEqual([nearImg.width, nearImg.height], [640, 480]);
+  c.send(view({ seq: 2, mode: 'eob', f: 25, quality: 90 }));
+  const far = decodeJpeg((await c.waitFrame(2, 20000)).jpeg);
+  // 25 frames back the ROV is ahead of the past camera: that picture differs from the newest
+  // frame's (in which the ROV, at the camera, is invisible).
+  const diff = meanAbsDiff(nearImg, far);
+  assert.ok(diff > 2, `f=0 and f=25 differ by only ${diff.toFixed(2)}/255`);
+  // Frames keep coming while the ROV moves.
+  const n = c.frames.length;
+  await c.waitFor(() => c.frames.length >= n + 3, 'more eob frames', 20000);
+  c.close();
+});
+
 test('bad input gets an error and the session goes on; other clients are not disturbed', async () => {
   const watcher = await connect(server.wsUrl);
   watcher.send(view({ seq: 1, width: 160, height: 120 }));
@@ -119,7 +140,8 @@ test('bad input gets an error and the session goes on; other clients are not dis
     [JSON.stringify({ type: 'view', mode: 'orbit', width: 100000 }), 'bad_field'],
     [JSON.stringify({ type: 'view', mode: 'orbit', yaw: null }), 'bad_field'],
     [JSON.stringify({ type: 'view', mode: 'orbit', target: [1, 2, 'x'] }), 'bad_field'],
-    [JSON.stringify({ type: 'view', mode: 'eob', f: 10 }), 'unsupported'],
+    [JSON.stringify({ type: 'view', mode: 'follow', session: '1' }), 'unsupported'],
+    [JSON.stringify({ type: 'view', mode: 'eob', f: 10, back_s: 2 }), 'bad_field'],
     ['{"type":"view","pad":"' + 'x'.repeat(70000) + '"}', 'too_large'],
     [Buffer.from([0xde, 0xad, 0xbe, 0xef]), 'bad_type'],
   ];

@@ -49,7 +49,11 @@ struct View {
   int quality = 80;                                   // JPEG quality, [1, 100]
   int max_fps = 30;                           // frames per second this client wants, [1, limits]
   bool show_rov = true;                       // "rov": draw the vehicle model
-  std::optional<int> f;                       // "f": frames back, eob mode (issue 5)
+  // eob: the past frame to draw the ROV into, by one of (default f = 30):
+  std::optional<int> f;                       // "f": buffered frames back, [0, 10000]
+  std::optional<double> back_s;               // "back_s": seconds back, [0, 3600]
+  std::optional<double> back_m;               // "back_m": metres travelled back, [0, 10000]
+  double opacity = 1.0;                       // "opacity": of the drawn ROV, [0.1, 1]
   std::optional<std::string> follow_session;  // "session": follow mode (issue 7)
 };
 
