@@ -5,6 +5,9 @@ target_link_libraries(bench_render PRIVATE egoexo_renderer egoexo_sim embree ben
 add_executable(bench_sim bench/bench_sim.cc)
 target_link_libraries(bench_sim PRIVATE egoexo_sim benchmark::benchmark)
 
+add_executable(bench_buffer bench/bench_buffer.cc)
+target_link_libraries(bench_buffer PRIVATE egoexo_server_lib egoexo_sim benchmark::benchmark)
+
 find_program(NODE_EXECUTABLE node REQUIRED)
 # Each Node test file is one ctest test; they start their own egoexo-server on a free port.
 foreach(name integration/server e2e/page)
