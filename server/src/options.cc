@@ -1,9 +1,11 @@
 #include "options.h"
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <string_view>
 
+#include "config_file.h"
 #include "egoexo/common/error.h"
 
 #ifndef EGOEXO_SOURCE_DIR
@@ -22,6 +24,15 @@ int ParseInt(std::string_view flag, const std::string& value, int lo, int hi) {
                      ", " + std::to_string(hi) + "], got '" + value + "'");
   }
   return static_cast<int>(v);
+}
+
+double ParseDouble(std::string_view flag, const std::string& value) {
+  char* end = nullptr;
+  const double v = std::strtod(value.c_str(), &end);
+  if (value.empty() || *end != '\0' || !std::isfinite(v)) {
+    throw InputError(std::string(flag) + " expects a number, got '" + value + "'");
+  }
+  return v;
 }
 
 }  // namespace
@@ -43,6 +54,12 @@ Network:
   --web-root DIR         the web page (default: the source tree's web/)
   --max-clients N        WebSocket clients at once (default 128)
 
+Vehicle:
+  --rov-model FILE       the ROV's mesh (glTF/GLB, DAE, OBJ, STL, PLY; default: procedural)
+  --rov-scale S          file units to metres (default 1)
+  --config FILE          JSON settings: rov (model, scale, rotate_deg, camera mount), buffer
+                         (see server/src/config_file.h)
+
 Rendering:
   --render-threads N     threads that render tiles (default 0 = all cores)
 
@@ -54,12 +71,21 @@ void ServerOptions::Check() const {
   network.Check();
   renderer.Check();
   demo_options.Check();
+  rov_file.Check();
+  if (!rov_model.empty() && !std::filesystem::is_regular_file(rov_model)) {
+    throw InputError("--rov-model '" + rov_model + "' does not exist");
+  }
 }
 
 ServerOptions ParseCommandLine(int argc, char** argv) {
   ServerOptions o;
   o.network.web_root = std::string(EGOEXO_SOURCE_DIR) + "/web";
   o.network.proto_root = std::string(EGOEXO_SOURCE_DIR) + "/proto/js";
+  // The config file first: flags on the command line override what it says.
+  for (int i = 1; i + 1 < argc; ++i) {
+    if (std::string_view(argv[i]) == "--config") o.config_file = argv[i + 1];
+  }
+  if (!o.config_file.empty()) ApplyConfigFile(o.config_file, &o);
   for (int i = 1; i < argc; ++i) {
     const std::string_view flag = argv[i];
     auto value = [&]() -> std::string {
@@ -76,6 +102,12 @@ ServerOptions ParseCommandLine(int argc, char** argv) {
       o.demo_options.dive.path = value();
     else if (flag == "--camera-fps")
       o.demo_options.dive.camera.fps = ParseInt(flag, value(), 1, 60);
+    else if (flag == "--config")
+      value();  // applied before the other flags, so that they override it
+    else if (flag == "--rov-model")
+      o.rov_model = value();
+    else if (flag == "--rov-scale")
+      o.rov_file.scale = ParseDouble(flag, value());
     else if (flag == "--bind")
       o.network.bind_address = value();
     else if (flag == "--port")

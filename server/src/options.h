@@ -4,6 +4,7 @@
 #include <string>
 
 #include "demo_dive.h"
+#include "egoexo/renderer/mesh_file.h"
 #include "egoexo/renderer/renderer.h"
 #include "ws_server.h"
 
@@ -13,7 +14,10 @@ struct ServerOptions {
   bool demo = true;          // --demo: the embedded synthetic dive (the only input so far)
   NetworkOptions network;    // --bind, --port, --web-root, --max-clients
   RendererOptions renderer;  // --render-threads
-  DemoOptions demo_options;  // --seed
+  DemoOptions demo_options;  // --seed, --path, --camera-fps
+  std::string rov_model;     // --rov-model FILE; empty: the procedural vehicle
+  MeshFileOptions rov_file;  // --rov-scale, and the config file's rov.rotate_deg
+  std::string config_file;   // --config FILE (config_file.h)
   bool show_help = false;
   void Check() const;  // throws InputError
 };

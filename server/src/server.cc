@@ -3,6 +3,7 @@
 #include <csignal>
 #include <cstdio>
 
+#include "egoexo/renderer/mesh_file.h"
 #include "egoexo/renderer/procedural_rov.h"
 #include "render_service.h"
 
@@ -27,15 +28,20 @@ int RunServer(const ServerOptions& options) {
                options.demo_options.dive.world.seabed.seed, options.demo_options.dive.path.c_str());
   DemoDive dive(options.demo_options, &scene, &render_wake);
 
+  // The vehicle: a mesh file, or the procedural BlueROV2-like model.
+  std::shared_ptr<const Mesh> rov_mesh =
+      options.rov_model.empty()
+          ? MakeProceduralRov().mesh
+          : std::make_shared<const Mesh>(LoadMeshFile(options.rov_model, options.rov_file));
+
   // Renderer: the static world once, the ROV as a moving instance.
   auto renderer = CreateEmbreeRenderer(options.renderer);
   for (const auto& mesh : dive.world().meshes())
     renderer->AddMesh(mesh, Isometry3::Identity(), Renderer::Motion::kStatic);
-  const int rov = renderer->AddMesh(MakeProceduralRov().mesh, Isometry3::Identity(),
-                                    Renderer::Motion::kMovable);
+  const int rov = renderer->AddMesh(rov_mesh, Isometry3::Identity(), Renderer::Motion::kMovable);
 
   // EOB views: the ROV drawn into the buffered past camera frames, by its own small tracer.
-  auto eob = std::make_unique<EobCompositor>(MakeProceduralRov().mesh, options.renderer);
+  auto eob = std::make_unique<EobCompositor>(rov_mesh, options.renderer);
 
   // The render thread wakes the network thread when frames are ready.
   RenderService render(std::move(renderer), rov, std::move(eob), dive.camera(), &sessions, &scene,

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -48,6 +50,46 @@ TEST(ServerOptions, BadInputNamesTheProblem) {
   EXPECT_NE(ErrorOf({"--port"}).find("needs a value"), std::string::npos);
   EXPECT_NE(ErrorOf({"--bind", "example.org"}).find("not an IPv4 address"), std::string::npos);
   EXPECT_NE(ErrorOf({"--web-root", "/no/such/dir"}).find("/no/such/dir"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace egoexo::server
+
+namespace egoexo::server {
+namespace {
+
+std::string WriteTemp(const std::string& name, const std::string& text) {
+  const auto path = std::filesystem::temp_directory_path() / name;
+  std::ofstream(path) << text;
+  return path.string();
+}
+
+TEST(ConfigFile, SetsTheVehicleAndBufferAndFlagsOverrideIt) {
+  const std::string model = WriteTemp("egoexo_model.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  const std::string config = WriteTemp("egoexo_config.json", R"({
+    // comments are allowed
+    "rov": {"model": "egoexo_model.obj", "scale": 0.5, "rotate_deg": [90, 0, 0],
+            "camera_position_m": [0.2, 0, 0.05], "camera_tilt_down_deg": 10},
+    "buffer": {"frames": 200}
+  })");
+  const ServerOptions o = Parse({"--config", config, "--rov-scale", "2"});
+  EXPECT_EQ(o.rov_model, model);            // relative to the config file
+  EXPECT_DOUBLE_EQ(o.rov_file.scale, 2.0);  // the flag wins
+  EXPECT_DOUBLE_EQ(o.rov_file.rotate_deg.x(), 90.0);
+  EXPECT_DOUBLE_EQ(o.demo_options.dive.camera.tilt_down_deg, 10.0);
+  EXPECT_DOUBLE_EQ(o.demo_options.dive.camera.position_body_m.z(), 0.05);
+  EXPECT_EQ(o.demo_options.buffer.capacity, 200u);
+}
+
+TEST(ConfigFile, UnknownKeysAndBadValuesAreReported) {
+  const std::string typo = WriteTemp("egoexo_typo.json", R"({"rov": {"scael": 2}})");
+  EXPECT_NE(ErrorOf({"--config", typo}).find("unknown key 'rov.scael'"), std::string::npos);
+  const std::string bad = WriteTemp("egoexo_bad.json", R"({"buffer": {"frames": -3}})");
+  EXPECT_NE(ErrorOf({"--config", bad}).find("buffer.frames"), std::string::npos);
+  const std::string broken = WriteTemp("egoexo_broken.json", "{");
+  EXPECT_NE(ErrorOf({"--config", broken}).find("not valid JSON"), std::string::npos);
+  EXPECT_NE(ErrorOf({"--config", "/no/such.json"}).find("cannot open"), std::string::npos);
+  EXPECT_NE(ErrorOf({"--rov-model", "/no/such.glb"}).find("does not exist"), std::string::npos);
 }
 
 }  // namespace

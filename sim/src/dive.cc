@@ -16,6 +16,9 @@ void CameraOptions::Check() const {
   if (!(hfov_deg > 10 && hfov_deg < 170)) throw InputError("camera hfov must be in (10, 170) deg");
   if (!(fps > 0 && fps <= 240)) throw InputError("camera fps must be in (0, 240]");
   if (!(std::abs(tilt_down_deg) <= 90)) throw InputError("camera tilt must be within ±90 deg");
+  if (!position_body_m.allFinite() || position_body_m.norm() > 10) {
+    throw InputError("camera position in the body frame must be within 10 m of its centre");
+  }
 }
 
 void DiveOptions::Check() const {
@@ -35,10 +38,10 @@ DiveSimulator::DiveSimulator(const DiveOptions& options) : options_(options) {
   RendererOptions ropts;
   ropts.num_threads = options_.render_threads;
   renderer_ = CreateEmbreeRenderer(ropts);
-  for (const auto& mesh : world_->meshes()) renderer_->AddMesh(mesh, Isometry3::Identity(), Renderer::Motion::kStatic);
+  for (const auto& mesh : world_->meshes())
+    renderer_->AddMesh(mesh, Isometry3::Identity(), Renderer::Motion::kStatic);
   // The camera at the ROV's nose (procedural_rov.h's body frame), tilted down in its mount.
-  T_body_cam_ =
-      NoseCameraMount(MakeProceduralRov().T_body_cam.translation(), options_.camera.tilt_down_deg);
+  T_body_cam_ = NoseCameraMount(options_.camera.position_body_m, options_.camera.tilt_down_deg);
 
   noise_table_ = MakeNoiseTable(options_.image, options_.world.seabed.seed);
   const auto& c = options_.camera;

@@ -188,3 +188,28 @@ test('unknown flags are reported', async () => {
   assert.equal(r.code, 2);
   assert.match(r.stderr, /unknown option '--no-such-flag'/);
 });
+
+test('a real vehicle mesh (the BlueROV2 OBJ from ../shared/data) is drawn instead of the procedural one', async () => {
+  const model = new URL('../../../shared/data/bluerov2/bluerov2_phy.obj', import.meta.url).pathname;
+  const s2 = await startServer(['--demo', '--port', '0', '--rov-model', model]);
+  try {
+    const c = await connect(s2.wsUrl);
+    const scene = await c.waitText('scene');
+    const base = { width: 320, height: 240, fov: 50, distance: 1.5, pitch: 30, yaw: 200, target: scene.rov_pose.position };
+    c.send(view({ ...base, seq: 1, rov: false }));
+    const without = decodeJpeg((await c.waitFrame(1)).jpeg);
+    c.send(view({ ...base, seq: 2, rov: true }));
+    const withRov = decodeJpeg((await c.waitFrame(2)).jpeg);
+    const d = meanAbsDiff(withRov, without, { x0: 130, y0: 90, w: 60, h: 60 });
+    assert.ok(d > 10, `the mesh is not at the centre (diff ${d.toFixed(2)})`);
+    c.close();
+  } finally {
+    await s2.stop();
+  }
+});
+
+test('a model file that does not exist is a clear start-up error', async () => {
+  const r = await runServer(['--rov-model', '/no/such/rov.glb']);
+  assert.equal(r.code, 2);
+  assert.match(r.stderr, /'\/no\/such\/rov.glb' does not exist/);
+});

@@ -19,11 +19,11 @@
 namespace egoexo {
 
 struct RendererOptions {
-  int num_threads = 0;  // worker threads for tiles; 0 = all hardware threads
-  int tile_px = 16;     // square tiles of this many pixels are the unit of parallel work
+  int num_threads = 0;         // worker threads for tiles; 0 = all hardware threads
+  int tile_px = 16;            // square tiles of this many pixels are the unit of parallel work
   bool packet_shading = true;  // shade 16-ray packets together where they hit one mesh (faster;
                                // off: every pixel by the scalar shader, the reference)
-  void Check() const;   // throws InputError naming a bad value
+  void Check() const;          // throws InputError naming a bad value
 };
 
 // A lamp on the vehicle: a spot cone with a smooth edge, inverse-square falloff.

@@ -22,6 +22,8 @@ struct CameraOptions {
   RadTanDistortion distortion;    // zero by default; the renderer applies it exactly
   double fps = 30.0;              // frame rate; frame k is at t = k / fps
   double tilt_down_deg = 20.0;    // camera pitched down in its mount at the ROV's nose
+  // Camera centre in the body frame (FLU, metres): the procedural ROV's nose.
+  Eigen::Vector3d position_body_m{0.225, 0.0, 0.02};
   void Check() const;
 };
 
