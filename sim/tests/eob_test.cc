@@ -50,7 +50,9 @@ TEST(Eob, ModelPointsLandOnTheirProjectionForEveryEobDistance) {
       compositor.Compose(black, camera, T_world_cam_r, T_world_body, 1.0f, &out);
       const auto drawn = ChangedPixelCentroid(out, black, 30);
       const auto expected = ProjectIntoPastFrame(camera, T_world_cam_r, T_world_body, p_body);
-      if (f == 0) EXPECT_FALSE(expected.has_value());  // the camera sits at the nose
+      if (f == 0) {
+        EXPECT_FALSE(expected.has_value());  // the camera sits at the nose
+      }
       if (!expected) {
         // Behind the reference camera (the rear of the vehicle, a few frames back): not drawn.
         EXPECT_FALSE(drawn.has_value()) << "f " << f;
