@@ -1,5 +1,6 @@
 #include "egoexo/renderer/mesh.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "egoexo/common/check.h"
@@ -143,6 +144,57 @@ Mesh MakeSphere(float radius_m, int segments, const Material& material) {
     }
   }
   return m;
+}
+
+Mesh SamplePointCloud(const Mesh& mesh, int count, float radius_m, uint64_t seed) {
+  EGOEXO_CHECK(count > 0 && radius_m > 0 && !mesh.triangles.empty());
+  // Cumulative triangle areas, then inverse-CDF sampling with a SplitMix64 stream.
+  std::vector<double> cumulative;
+  cumulative.reserve(mesh.triangles.size());
+  double total = 0;
+  for (const auto& t : mesh.triangles) {
+    total += 0.5 * (mesh.positions[t[1]] - mesh.positions[t[0]])
+                       .cross(mesh.positions[t[2]] - mesh.positions[t[0]])
+                       .norm();
+    cumulative.push_back(total);
+  }
+  uint64_t state = seed;
+  auto uniform = [&state]() {
+    uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return static_cast<double>((z ^ (z >> 31)) >> 11) * (1.0 / 9007199254740992.0);
+  };
+  Mesh out;
+  out.materials = mesh.materials;
+  const Eigen::Vector3f axes[6] = {{1, 0, 0},  {-1, 0, 0}, {0, 1, 0},
+                                   {0, -1, 0}, {0, 0, 1},  {0, 0, -1}};
+  static const int kFaces[8][3] = {{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4},
+                                   {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}};
+  for (int i = 0; i < count; ++i) {
+    const size_t t =
+        std::min<size_t>(std::lower_bound(cumulative.begin(), cumulative.end(), uniform() * total) -
+                             cumulative.begin(),
+                         mesh.triangles.size() - 1);
+    double a = uniform(), b = uniform();
+    if (a + b > 1) a = 1 - a, b = 1 - b;  // uniform on the triangle
+    const auto& tri = mesh.triangles[t];
+    const Eigen::Vector3f p =
+        mesh.positions[tri[0]] +
+        static_cast<float>(a) * (mesh.positions[tri[1]] - mesh.positions[tri[0]]) +
+        static_cast<float>(b) * (mesh.positions[tri[2]] - mesh.positions[tri[0]]);
+    const int base = static_cast<int>(out.positions.size());
+    for (const auto& axis : axes) {
+      out.positions.push_back(p + radius_m * axis);
+      out.normals.push_back(axis);
+    }
+    const uint16_t material = mesh.material_ids.empty() ? 0 : mesh.material_ids[t];
+    for (const auto& f : kFaces) {
+      out.triangles.emplace_back(base + f[0], base + f[1], base + f[2]);
+      out.material_ids.push_back(material);
+    }
+  }
+  return out;
 }
 
 Mesh MakeTube(const std::vector<Eigen::Vector3f>& points, float radius_m, int segments,

@@ -184,3 +184,22 @@ TEST(EmbreeRenderer, PacketShadingMatchesTheScalarReference) {
 }
 }  // namespace
 }  // namespace egoexo
+
+namespace egoexo {
+namespace {
+TEST(SamplePointCloud, PointsLieOnTheSurfaceDeterministically) {
+  const Mesh box = MakeBox({1.0f, 0.5f, 0.25f}, {});
+  const Mesh a = SamplePointCloud(box, 1000, 0.002f, 7), b = SamplePointCloud(box, 1000, 0.002f, 7);
+  EXPECT_EQ(a.triangles.size(), 8000u);  // an octahedron per point
+  EXPECT_EQ(a.positions, b.positions);
+  // Each octahedron's centre lies on the box's surface: one coordinate at its half extent.
+  for (size_t i = 0; i < a.positions.size(); i += 6) {
+    const Eigen::Vector3f c = 0.5f * (a.positions[i] + a.positions[i + 1]);
+    const Eigen::Vector3f half(0.5f, 0.25f, 0.125f);
+    const Eigen::Vector3f gap = (c.cwiseAbs() - half).cwiseAbs();
+    EXPECT_LT(gap.minCoeff(), 1e-5) << c.transpose();
+    EXPECT_TRUE((c.cwiseAbs().array() <= half.array() + 1e-5f).all());
+  }
+}
+}  // namespace
+}  // namespace egoexo

@@ -48,15 +48,22 @@ void ApplyConfigFile(const std::string& path, ServerOptions* o) {
   if (root.contains("rov")) {
     const json& rov = root["rov"];
     if (!rov.is_object()) throw InputError(path + ": 'rov' must be an object");
-    RejectUnknown(rov,
-                  {"model", "scale", "rotate_deg", "camera_position_m", "camera_tilt_down_deg"},
-                  "rov.", path);
+    RejectUnknown(
+        rov,
+        {"model", "scale", "rotate_deg", "points", "camera_position_m", "camera_tilt_down_deg"},
+        "rov.", path);
     if (rov.contains("model")) {
       if (!rov["model"].is_string()) throw InputError(path + ": 'rov.model' must be a file name");
       // Relative to the config file, as users expect of a file that names other files.
       std::filesystem::path model = rov["model"].get<std::string>();
       if (model.is_relative()) model = std::filesystem::path(path).parent_path() / model;
       o->rov_model = model.string();
+    }
+    if (rov.contains("points")) {
+      if (!rov["points"].is_number_unsigned() || rov["points"].get<uint64_t>() > 1000000) {
+        throw InputError(path + ": 'rov.points' must be an integer within [0, 1000000]");
+      }
+      o->rov_points = rov["points"].get<int>();
     }
     if (rov.contains("scale")) o->rov_file.scale = Number(rov["scale"], "rov.scale", path);
     if (rov.contains("rotate_deg"))

@@ -7,6 +7,8 @@
 //                                          // the procedural BlueROV2-like vehicle
 //       "scale": 1.0,                      // file units to metres
 //       "rotate_deg": [0, 0, 0],           // file axes to the FLU body frame (x, y, z order)
+//       "points": 0,                       // > 0: the trailing view draws that many sampled
+//                                          // points (the paper: 10000) instead of the solid
 //       "camera_position_m": [0.225, 0, 0.02],  // camera centre in the body frame
 //       "camera_tilt_down_deg": 20         // camera pitched down in its mount
 //     },

@@ -57,6 +57,8 @@ Network:
 Vehicle:
   --rov-model FILE       the ROV's mesh (glTF/GLB, DAE, OBJ, STL, PLY; default: procedural)
   --rov-scale S          file units to metres (default 1)
+  --rov-points N         draw the ROV as N sampled points in the trailing view (the paper:
+                         10000; default 0, the solid model)
   --config FILE          JSON settings: rov (model, scale, rotate_deg, camera mount), buffer
                          (see server/src/config_file.h)
 
@@ -106,6 +108,8 @@ ServerOptions ParseCommandLine(int argc, char** argv) {
       value();  // applied before the other flags, so that they override it
     else if (flag == "--rov-model")
       o.rov_model = value();
+    else if (flag == "--rov-points")
+      o.rov_points = ParseInt(flag, value(), 0, 1000000);
     else if (flag == "--rov-scale")
       o.rov_file.scale = ParseDouble(flag, value());
     else if (flag == "--bind")

@@ -17,6 +17,8 @@ struct ServerOptions {
   DemoOptions demo_options;  // --seed, --path, --camera-fps
   std::string rov_model;     // --rov-model FILE; empty: the procedural vehicle
   MeshFileOptions rov_file;  // --rov-scale, and the config file's rov.rotate_deg
+  int rov_points = 0;        // --rov-points N: EOB views draw N sampled points (paper: 10000)
+                             // instead of the solid model; 0: the solid model
   std::string config_file;   // --config FILE (config_file.h)
   bool show_help = false;
   void Check() const;  // throws InputError

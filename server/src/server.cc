@@ -41,7 +41,11 @@ int RunServer(const ServerOptions& options) {
   const int rov = renderer->AddMesh(rov_mesh, Isometry3::Identity(), Renderer::Motion::kMovable);
 
   // EOB views: the ROV drawn into the buffered past camera frames, by its own small tracer.
-  auto eob = std::make_unique<EobCompositor>(rov_mesh, options.renderer);
+  auto eob = std::make_unique<EobCompositor>(
+      options.rov_points > 0
+          ? std::make_shared<const Mesh>(SamplePointCloud(*rov_mesh, options.rov_points, 0.004f))
+          : rov_mesh,
+      options.renderer);
 
   // The render thread wakes the network thread when frames are ready.
   RenderService render(std::move(renderer), rov, std::move(eob), dive.camera(), &sessions, &scene,

@@ -45,6 +45,11 @@ Mesh MakeBox(const Eigen::Vector3f& size_m, const Material& material);
 Mesh MakeCylinder(float radius_m, float length_m, int segments, const Material& material);
 Mesh MakeSphere(float radius_m, int segments, const Material& material);
 // Tube of radius `radius_m` through `points` (a polyline), open ends.
+// `count` points sampled on `mesh`'s surface (area-weighted, deterministic from `seed`), each
+// drawn as a small octahedron of radius `radius_m` in its triangle's material: the paper's
+// point-cloud ROV (it samples 10,000 points).
+Mesh SamplePointCloud(const Mesh& mesh, int count, float radius_m, uint64_t seed = 1);
+
 Mesh MakeTube(const std::vector<Eigen::Vector3f>& points, float radius_m, int segments,
               const Material& material);
 
