@@ -266,8 +266,23 @@ std::string SerializeScene(const SceneSummary& s) {
              {{"position", s.rov_position_world},
               {"orientation_xyzw", s.rov_orientation_world},
               {"heading_deg", s.rov_heading_deg}}},
-            {"clients", s.clients}};
+            {"clients", s.clients},
+            {"tracking_state", s.tracking_state}};
+  if (s.altitude_m) {
+    j["altitude_m"] = *s.altitude_m;
+    j["altitude_source"] = s.altitude_source;
+  }
   return j.dump();
+}
+
+std::string WithTrajectory(const std::string& scene_json, size_t start,
+                           const std::vector<std::array<double, 3>>& points) {
+  if (start >= points.size() || scene_json.size() < 2) return scene_json;
+  json tail = json::array();
+  for (size_t i = start; i < points.size(); ++i) tail.push_back(points[i]);
+  const json trajectory = {{"start", start}, {"points", tail}};
+  // Splice into the object: the shared part is serialised once per scene version.
+  return scene_json.substr(0, scene_json.size() - 1) + ",\"trajectory\":" + trajectory.dump() + "}";
 }
 
 }  // namespace egoexo::proto

@@ -52,6 +52,22 @@ void DemoDive::PoseLoop() {
     state->capture_time_ns = WallClockNs();
     state->dive_time_s = std::chrono::duration<double>(due - start).count();
     state->T_world_body = sim_.path().T_world_body(state->dive_time_s);
+    // Ground truth from the simulator: the pose is known exactly, and so is the altitude.
+    state->tracking_state = "ground_truth";
+    const Eigen::Vector3d c = (state->T_world_body * sim_.T_body_cam()).translation();
+    state->altitude_m = c.z() - sim_.world().seabed().HeightAt(c.x(), c.y());
+    state->altitude_source = "simulator";
+    const Eigen::Vector3d p = state->T_world_body.translation();
+    const auto moved = [&](const std::array<double, 3>& q) {
+      return (Eigen::Vector3d(q[0], q[1], q[2]) - p).norm();
+    };
+    if (!trajectory_ || moved(trajectory_->back()) >= 0.1) {
+      auto next = trajectory_ ? std::make_shared<std::vector<std::array<double, 3>>>(*trajectory_)
+                              : std::make_shared<std::vector<std::array<double, 3>>>();
+      next->push_back({p.x(), p.y(), p.z()});
+      trajectory_ = std::move(next);
+    }
+    state->trajectory = trajectory_;
     {
       std::lock_guard<std::mutex> lock(camera_mutex_);
       state->camera = camera_;

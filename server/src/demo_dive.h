@@ -45,6 +45,7 @@ class DemoDive {
   std::mutex camera_mutex_;
   std::shared_ptr<const CameraFrame> camera_;    // newest camera frame, guarded by camera_mutex_
   std::shared_ptr<const FrameHistory> history_;  // the EOB buffer, guarded by camera_mutex_
+  std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory_;  // pose thread only
   std::atomic<bool> stop_{false};
   std::thread pose_thread_, camera_thread_;
 };

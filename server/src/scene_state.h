@@ -2,8 +2,11 @@
 // whole by the scene source (DESIGN.md "Data flow": scene snapshot, versioned, immutable).
 #pragma once
 
+#include <array>
+#include <cmath>
 #include <cstdint>
 #include <memory>
+#include <vector>
 
 #include "camera_frame.h"
 #include "egoexo/common/transform.h"
@@ -19,6 +22,11 @@ struct SceneState {
   Isometry3 T_world_body = Isometry3::Identity();  // the ROV (FLU body frame) in the world
   std::shared_ptr<const CameraFrame> camera;       // newest camera frame (null before the first)
   std::shared_ptr<const FrameHistory> history;     // the EOB buffer (null before the first)
+  // The ROV's path so far (world, metres), a point per 0.1 m travelled; shared, append-only.
+  std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory;
+  double altitude_m = NAN;           // camera centre above the ground (NaN: unknown)
+  const char* altitude_source = "";  // "simulator" (ground truth), later "ground" (estimated)
+  const char* tracking_state = "";   // "tracking", "lost", ... (the demo: "ground_truth")
 };
 
 }  // namespace egoexo::server

@@ -49,6 +49,7 @@ struct Connection {
   std::deque<std::string> text_out;
   std::vector<uint8_t> tx;  // reused: LWS_PRE + payload
   uint64_t scene_version_sent = 0;
+  size_t trajectory_sent = 0;  // trajectory points this client has (deltas after the first)
   bool scene_pending = false;  // the newest scene JSON is due (latest wins, never queued)
   bool closing = false;
 };
@@ -94,6 +95,7 @@ struct WebSocketServer::Impl {
   int port = 0;
   std::unordered_map<uint64_t, lws*> wsi_by_session;
   std::string scene_json;  // cached serialization of the newest scene
+  std::shared_ptr<const std::vector<std::array<double, 3>>> scene_trajectory;
   uint64_t scene_json_version = 0;
   lws_sorted_usec_list_t scene_timer{};
   lws_protocols protocols[2]{};
@@ -288,7 +290,13 @@ struct WebSocketServer::Impl {
       c->text_out.pop_front();
     } else if (c->scene_pending) {
       c->scene_pending = false;
-      ok = WriteText(wsi, c, scene_json);
+      if (scene_trajectory && scene_trajectory->size() > c->trajectory_sent) {
+        ok = WriteText(wsi, c,
+                       proto::WithTrajectory(scene_json, c->trajectory_sent, *scene_trajectory));
+        c->trajectory_sent = scene_trajectory->size();
+      } else {
+        ok = WriteText(wsi, c, scene_json);
+      }
     } else if (auto out = sessions->TakeFrame(c->session_id)) {
       ok = WriteFrame(wsi, c, *out);
       wrote_text = false;
@@ -340,7 +348,13 @@ struct WebSocketServer::Impl {
     const Eigen::Vector3d x_body = state->T_world_body.linear().col(0);
     s.rov_heading_deg = std::atan2(x_body.y(), x_body.x()) * 180.0 / M_PI;
     s.clients = static_cast<int>(wsi_by_session.size());
+    s.tracking_state = state->tracking_state;
+    if (std::isfinite(state->altitude_m)) {
+      s.altitude_m = state->altitude_m;
+      s.altitude_source = state->altitude_source;
+    }
     scene_json = proto::SerializeScene(s);
+    scene_trajectory = state->trajectory;
     scene_json_version = state->version;
     for (auto& [id, wsi] : wsi_by_session) {
       auto* pss = static_cast<PerSession*>(lws_wsi_user(wsi));

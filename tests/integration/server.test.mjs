@@ -32,6 +32,25 @@ test('hello gets a welcome with a session id', async () => {
   c.close();
 });
 
+test('scene messages carry altitude, tracking state and the trajectory as deltas', async () => {
+  const c = await connect(server.wsUrl);
+  await c.waitFor(() => c.texts.filter((m) => m.type === 'scene' && m.trajectory).length >= 3,
+    'three scene messages with trajectory points', 20000);
+  const scenes = c.texts.filter((m) => m.type === 'scene');
+  const first = scenes[0];
+  assert.equal(first.tracking_state, 'ground_truth');
+  assert.ok(first.altitude_m > 0.5 && first.altitude_m < 3, `altitude ${first.altitude_m}`);
+  assert.equal(first.trajectory.start, 0);
+  // Each later message continues where the client's copy ends.
+  let have = 0;
+  for (const m of scenes.filter((x) => x.trajectory)) {
+    assert.equal(m.trajectory.start, have);
+    have += m.trajectory.points.length;
+  }
+  assert.ok(have >= 1);
+  c.close();
+});
+
 test('two views with different yaw give two different JPEGs of the asked size, ROV in the middle', async () => {
   const c = await connect(server.wsUrl);
   const scene = await c.waitText('scene');

@@ -11,6 +11,7 @@
 #include <string>
 #include <string_view>
 #include <variant>
+#include <vector>
 
 #include "egoexo/common/error.h"
 #include "egoexo/proto/frame_header.h"
@@ -47,8 +48,8 @@ struct View {
   double fov_deg = 60.0;                              // "fov": vertical field of view, [10, 120]
   int width = 640, height = 480;                      // pixels, [16, limits]
   int quality = 80;                                   // JPEG quality, [1, 100]
-  int max_fps = 30;                           // frames per second this client wants, [1, limits]
-  bool show_rov = true;                       // "rov": draw the vehicle model
+  int max_fps = 30;      // frames per second this client wants, [1, limits]
+  bool show_rov = true;  // "rov": draw the vehicle model
   // eob: the past frame to draw the ROV into, by one of (default f = 30):
   std::optional<int> f;                       // "f": buffered frames back, [0, 10000]
   std::optional<double> back_s;               // "back_s": seconds back, [0, 3600]
@@ -77,9 +78,16 @@ struct SceneSummary {
   uint64_t capture_time_ns = 0;                             // wall clock, Unix ns
   std::array<double, 3> rov_position_world{};               // metres
   std::array<double, 4> rov_orientation_world{0, 0, 0, 1};  // quaternion x, y, z, w (body->world)
-  double rov_heading_deg = 0;  // body x about world z, from world x to world y
+  double rov_heading_deg = 0;        // body x about world z, from world x to world y
+  std::optional<double> altitude_m;  // camera above the ground, metres
+  std::string altitude_source;       // "simulator" (truth) or "ground" (estimated)
+  std::string tracking_state;        // "ground_truth", "tracking", "lost", ...
   int clients = 0;
 };
 std::string SerializeScene(const SceneSummary& scene);
+// The scene message with trajectory points [start, points.size()) appended as
+// "trajectory": {"start": start, "points": [[x, y, z], ...]} (clients keep what they had).
+std::string WithTrajectory(const std::string& scene_json, size_t start,
+                           const std::vector<std::array<double, 3>>& points);
 
 }  // namespace egoexo::proto
