@@ -1,16 +1,40 @@
 // The EgoExo page: connects to /ws, asks for the orbit view the controls describe, draws each
-// JPEG frame, and shows frame rate and latency. Test hooks live in window.egoexo.
+// JPEG frame, and shows frame rate, latency, the dive's state, a minimap and an altitude plot.
+// Test hooks live in window.egoexo. Angles in degrees, distances in metres, world z up.
 import { parseFrame, hello, view, ping } from './proto/protocol.js';
 import { OrbitControls } from './orbit.js';
+import { bindKeys, renderHelp } from './keys.js';
+import { NONE, num, lakeValue, setText, TrackingClock } from './hud.js';
+import { Minimap } from './minimap.js';
+import { StripPlot } from './plot.js';
+import { listenToCockpit } from './cockpit.js';
 
 const canvas = document.getElementById('view');
 const ctx = canvas.getContext('2d');
 const $ = (id) => document.getElementById(id);
 
+// URL parameters: mode, role, name, f, yaw, pitch, distance, fov, quality, compact,
+// depthVar, headingVar. A malformed number is reported and ignored, not turned into NaN.
 const params = new URLSearchParams(location.search);
+const badParams = [];
+function numberParam(key, fallback) {
+  if (!params.has(key)) return fallback;
+  const v = Number(params.get(key));
+  if (params.get(key).trim() === '' || !Number.isFinite(v)) {
+    badParams.push(`${key}=${params.get(key)}`);
+    return fallback;
+  }
+  return v;
+}
+if (params.has('mode') && !['orbit', 'ego', 'eob'].includes(params.get('mode'))) badParams.push(`mode=${params.get('mode')}`);
+const quality = Math.min(100, Math.max(1, Math.round(numberParam('quality', 80))));  // JPEG
 const state = {
   mode: ['orbit', 'ego', 'eob'].includes(params.get('mode')) ? params.get('mode') : 'orbit',
-  eobF: Number(params.get('f') ?? 40),  // EOB distance: buffered frames back
+  eobF: Math.min(100, Math.max(0, Math.round(numberParam('f', 40)))),  // EOB distance: buffered frames back
+  role: null,             // as the server granted it in welcome
+  scene: null,            // the latest scene message
+  compact: false,
+  cockpit: { depth: undefined, heading: undefined },  // values from Cockpit's data lake
   ws: null,
   seq: 0,
   sentAt: new Map(),      // seq -> performance.now() when its view was sent
@@ -25,15 +49,28 @@ const state = {
   stats: { framesReceived: 0, framesDrawn: 0, lastSeq: 0, lastFrameSeq: 0, errors: [] },
 };
 
-const controls = new OrbitControls(canvas, () => { if (state.mode === 'orbit') state.dirty = true; });
+const controls = new OrbitControls(canvas, () => {
+  if (state.mode === 'orbit') state.dirty = true;
+  $('hud-follow').textContent = controls.following ? 'on' : 'off';
+});
+const tracking = new TrackingClock();
+const minimap = new Minimap($('minimap'), (x, y) => {
+  // z: the ROV's, so that the orbit stays at its depth; without a scene there is no z.
+  const rov = state.scene?.rov_pose?.position;
+  if (!rov) return showError('no ROV position yet: the minimap cannot place a target');
+  controls.set({ target: [x, y, rov[2]] });
+  drawMinimap();
+});
+const plot = new StripPlot($('plot'), { windowS: 120, label: 'altitude', unit: 'm' });
 
-// View modes: buttons and keys 1/2 (3, the trailing view, is not built yet: shown disabled).
+// View modes: buttons and keys 1/2/3.
 function setMode(mode) {
   const button = document.querySelector(`#modes button[data-mode="${mode}"]`);
   if (!button || button.disabled) return;
   state.mode = mode;
   $('mode').textContent = { ego: 'camera', eob: `trailing, f = ${state.eobF}`, orbit: 'orbit' }[mode];
   $('eob-control').hidden = mode !== 'eob';
+  $('presets').hidden = mode !== 'orbit';
   for (const b of document.querySelectorAll('#modes button')) {
     b.setAttribute('aria-pressed', String(b.dataset.mode === mode));
   }
@@ -49,11 +86,82 @@ eobSlider.addEventListener('input', () => {
   $('mode').textContent = `trailing, f = ${state.eobF}`;
   state.dirty = true;
 });
-window.addEventListener('keydown', (e) => {
-  const mode = { 1: 'orbit', 2: 'ego', 3: 'eob' }[e.key];
-  if (mode) setMode(mode);
+
+// The ROV's heading from the latest scene (deg, 0 = east, counter-clockwise), or null.
+const heading = () => {
+  const h = state.scene?.rov_pose?.heading_deg;
+  return Number.isFinite(h) ? h : null;
+};
+
+// Orbit presets relative to the ROV's heading: yaw is the direction from the target to the eye,
+// so "back" (the eye behind the ROV) is heading + 180. Pitch 25 as after R; top looks straight
+// down (89, the most the protocol allows) with the ROV's front at the top of the picture.
+const PRESETS = {
+  back: { yaw: 180, pitch: 25 },
+  front: { yaw: 0, pitch: 25 },
+  side: { yaw: 90, pitch: 25 },
+  top: { yaw: 180, pitch: 89 },
+};
+function applyPreset(name) {
+  const h = heading();
+  if (h === null) return showError('no ROV heading yet: presets need a scene from the server');
+  controls.set({ yaw: h + PRESETS[name].yaw, pitch: PRESETS[name].pitch });
+}
+for (const b of document.querySelectorAll('#presets button')) {
+  b.addEventListener('click', () => applyPreset(b.dataset.preset));
+}
+
+// R: behind the ROV, pitch 25, 3 m, following it.
+function resetCamera() {
+  controls.set({ yaw: (heading() ?? 0) + 180, pitch: 25, distance: 3, target: null });
+}
+
+// F: following on -> fix the target where the ROV is now; off -> follow again.
+function toggleFollow() {
+  if (!controls.following) return controls.set({ target: null });
+  const rov = state.scene?.rov_pose?.position;
+  if (!rov) return showError('no ROV position yet: cannot fix the orbit target');
+  controls.set({ target: rov });
+}
+
+const helpOverlay = $('help-overlay');
+renderHelp(helpOverlay);
+bindKeys(window, {
+  'mode-orbit': () => setMode('orbit'),
+  'mode-ego': () => setMode('ego'),
+  'mode-eob': () => setMode('eob'),
+  'yaw-left': () => controls.orbitBy(5, 0),    // as a drag to the left
+  'yaw-right': () => controls.orbitBy(-5, 0),
+  'pitch-up': () => controls.orbitBy(0, 5),
+  'pitch-down': () => controls.orbitBy(0, -5),
+  'zoom-in': () => controls.zoom(1 / 1.2),
+  'zoom-out': () => controls.zoom(1.2),
+  reset: resetCamera,
+  follow: toggleFollow,
+  help: () => { helpOverlay.hidden = !helpOverlay.hidden; },
+  close: () => { helpOverlay.hidden = true; },
 });
-window.egoexo = { state, controls, stats: state.stats };
+
+// Compact: ?compact=1, or a viewport under 520 px wide (Cockpit's IFrame widget).
+const narrow = window.matchMedia('(max-width: 519px)');
+function applyCompact() {
+  state.compact = params.get('compact') === '1' || narrow.matches;
+  document.body.classList.toggle('compact', state.compact);
+  drawMinimap();
+  plot.draw();
+}
+narrow.addEventListener('change', applyCompact);
+
+// Cockpit: depth and heading from its data lake, shown beside our altitude.
+const inCockpit = listenToCockpit(
+  { depth: params.get('depthVar') || 'Depth', heading: params.get('headingVar') || 'Heading' },
+  (name, value) => {
+    state.cockpit[name] = value;
+    setText(`hud-${name}`, lakeValue(value));
+  });
+for (const row of document.querySelectorAll('#hud tr.cockpit')) row.hidden = !inCockpit;
+
+window.egoexo = { state, controls, stats: state.stats, minimap, plot, onText: (text) => onText(text) };
 
 function showError(text) {
   const toast = $('toast');
@@ -79,13 +187,12 @@ function sendView() {
   state.seq = (state.seq + 1) >>> 0;
   state.sentAt.set(state.seq, performance.now());
   if (state.sentAt.size > 256) state.sentAt.delete(state.sentAt.keys().next().value);
-  const quality = Number(params.get('quality') ?? 80);
   state.ws.send(view(state.mode === 'ego' ? { seq: state.seq, mode: 'ego', max_fps: 30 }
     : state.mode === 'eob' ? { seq: state.seq, mode: 'eob', f: state.eobF, quality, max_fps: 30 }
     : {
       seq: state.seq, mode: 'orbit', yaw: controls.yaw, pitch: controls.pitch,
       distance: controls.distance, target: controls.target, fov: controls.fov,
-      width, height, quality: Number(params.get('quality') ?? 80), max_fps: 30,
+      width, height, quality, max_fps: 30,
     }));
   state.stats.lastSeq = state.seq;
   state.dirty = false;
@@ -132,6 +239,8 @@ async function drawNext() {
     bitmap.close();
     state.stats.framesDrawn++;
     state.stats.drawnSeq = frame.header.seq;
+    state.stats.drawnMode = frame.header.mode;  // the mode the server rendered it in
+    state.stats.drawnWelcome = state.stats.welcomes;  // which session's frame
   } catch (e) {
     showError(`could not decode a frame: ${e.message}`);
   } finally {
@@ -149,21 +258,19 @@ function onText(text) {
   }
   switch (msg.type) {
     case 'welcome':
+      // After a reconnect too: the mode and the camera are still in `state` and `controls`,
+      // and the next tick sends them as this session's first view.
       state.session = msg.session;
       state.limits = msg.limits;
-      $('hud-session').textContent = `${msg.session} (${msg.role})`;
+      state.role = msg.role;
+      state.stats.welcomes = (state.stats.welcomes ?? 0) + 1;  // sessions so far (ids restart with the server)
+      setText('hud-session', msg.session ?? NONE);
+      setText('hud-role', msg.role ?? NONE);
       state.dirty = true;
       break;
-    case 'scene': {
-      const first = controls.rovPosition === null;
-      controls.rovPosition = msg.rov_pose.position;
-      if (first && !params.has('yaw')) {  // start behind the vehicle
-        controls.yaw = (msg.rov_pose.heading_deg + 180 + 360) % 360;
-        state.dirty = true;
-      }
-      $('hud-clients').textContent = msg.clients;
+    case 'scene':
+      onScene(msg);
       break;
-    }
     case 'pong':
       if (typeof msg.t === 'number') $('hud-rtt').textContent = (performance.now() - msg.t).toFixed(1);
       break;
@@ -176,6 +283,55 @@ function onText(text) {
   }
 }
 
+// Every field but rov_pose may be missing (older servers, no tracker): those show "–".
+function onScene(msg) {
+  const pose = msg.rov_pose;
+  if (!pose || !Array.isArray(pose.position)) return showError('scene without rov_pose.position');
+  const first = state.scene === null;
+  state.scene = msg;
+  controls.rovPosition = pose.position;
+  if (first && !params.has('yaw') && Number.isFinite(pose.heading_deg)) {  // start behind the vehicle
+    controls.yaw = (pose.heading_deg + 180 + 360) % 360;
+    state.dirty = true;
+  }
+  for (const b of document.querySelectorAll('#presets button')) b.disabled = heading() === null;
+  setText('hud-clients', Number.isFinite(msg.clients) ? String(msg.clients) : NONE);
+  tracking.update(msg.tracking_state, performance.now());
+  setText('hud-tracking', tracking.text(performance.now()));
+  setText('hud-altitude', num(msg.altitude_m, 2, 'm'));
+  $('hud-altitude').title = msg.altitude_source ? `above the seabed, from: ${msg.altitude_source}` : '';
+  if (Number.isFinite(msg.altitude_m) && Number.isFinite(msg.capture_time_ns)) {
+    plot.add(msg.capture_time_ns / 1e9, msg.altitude_m);
+    $('plot-note').hidden = true;
+  }
+  if (msg.trajectory !== undefined) {
+    try {
+      minimap.apply(msg.trajectory);
+      $('minimap-note').hidden = true;
+    } catch (e) {
+      showError(`bad trajectory from the server: ${e.message}`);
+    }
+  }
+  drawMinimap();
+  plot.draw();
+}
+
+function drawMinimap() {
+  minimap.draw(state.scene?.rov_pose?.position ?? null, heading(), controls.target);
+}
+
+// While disconnected: a banner counting down to the next try (the HUD's link row says it too).
+let retryAt = null;  // performance.now() of the next connection attempt, or null when connected
+function showRetry() {
+  const banner = $('banner');
+  if (retryAt === null) { banner.hidden = true; return; }
+  const s = Math.max(0, Math.ceil((retryAt - performance.now()) / 1000));
+  banner.textContent = s > 0 ? `connection lost — retrying in ${s} s` : 'connection lost — retrying now';
+  banner.hidden = false;
+  $('hud-link').textContent = s > 0 ? `lost; retrying in ${s} s` : 'connecting…';
+}
+setInterval(showRetry, 250);
+
 function connect() {
   const url = `${location.protocol === 'https:' ? 'wss' : 'ws'}://${location.host}/ws`;
   const ws = new WebSocket(url);
@@ -184,24 +340,33 @@ function connect() {
   $('hud-link').textContent = 'connecting…';
   ws.onopen = () => {
     state.reconnectMs = 500;
+    retryAt = null;
+    showRetry();
     $('hud-link').textContent = 'connected';
-    ws.send(hello(params.get('role') ?? 'observer', params.get('name') ?? 'browser'));
+    ws.send(hello(params.get('role') ?? 'observer', params.get('name') ?? 'browser',
+      params.get('token') ?? undefined));  // pilot and trainer: the token the server printed
   };
   ws.onmessage = (e) => (typeof e.data === 'string' ? onText(e.data) : onFrame(e.data));
   ws.onclose = () => {
     state.session = null;
-    $('hud-link').textContent = `lost; retrying in ${(state.reconnectMs / 1000).toFixed(1)} s`;
+    state.stats.disconnects = (state.stats.disconnects ?? 0) + 1;
+    retryAt = performance.now() + state.reconnectMs;
+    showRetry();
     setTimeout(connect, state.reconnectMs);
     state.reconnectMs = Math.min(8000, state.reconnectMs * 2);
   };
 }
 
-for (const key of ['yaw', 'pitch', 'distance', 'fov']) {
-  if (params.has(key)) controls[key] = Number(params.get(key));
+{
+  const v = {};
+  for (const key of ['yaw', 'pitch', 'distance']) if (params.has(key)) v[key] = numberParam(key, controls[key]);
+  controls.set(v);
+  controls.fov = Math.min(120, Math.max(10, numberParam('fov', controls.fov)));
 }
 window.addEventListener('resize', () => { state.dirty = true; });
 setInterval(() => {
   if (state.ws?.readyState === WebSocket.OPEN) state.ws.send(ping(performance.now()));
+  setText('hud-tracking', tracking.text(performance.now()));  // the "lost for N s" clock
   $('hud-fps').textContent = state.frameTimes.length;
   $('hud-latency').textContent = state.latencyMs === null ? '–' : state.latencyMs.toFixed(1);
 }, 1000);
@@ -211,4 +376,6 @@ setInterval(() => {
   requestAnimationFrame(tick);
 })();
 setMode(state.mode);
+applyCompact();
+if (badParams.length) showError(`ignored URL parameters: ${badParams.join(', ')}`);
 connect();

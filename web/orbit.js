@@ -17,10 +17,27 @@ export class OrbitControls {
   #changed() { this.onChange(); }
 
   orbit(dxPx, dyPx) {
-    this.yaw = (this.yaw - dxPx * 0.3 + 360) % 360;
-    this.pitch = Math.min(89, Math.max(-30, this.pitch + dyPx * 0.3));
+    this.orbitBy(-dxPx * 0.3, dyPx * 0.3);
+  }
+
+  // Turns the eye about the target by degrees (keys: 5 degrees a press). Pitch stays in
+  // [-30, 89]: below -30 the eye is under the seabed, at 90 the yaw is undefined.
+  orbitBy(dYawDeg, dPitchDeg) {
+    this.yaw = (((this.yaw + dYawDeg) % 360) + 360) % 360;
+    this.pitch = Math.min(89, Math.max(-30, this.pitch + dPitchDeg));
     this.#changed();
   }
+
+  // Sets any of yaw, pitch (deg), distance (m) and target ([x, y, z] m or null = follow the ROV).
+  set({ yaw, pitch, distance, target } = {}) {
+    if (yaw !== undefined) this.yaw = ((yaw % 360) + 360) % 360;
+    if (pitch !== undefined) this.pitch = Math.min(89, Math.max(-30, pitch));
+    if (distance !== undefined) this.distance = Math.min(200, Math.max(0.3, distance));
+    if (target !== undefined) this.target = target === null ? null : [...target];
+    this.#changed();
+  }
+
+  get following() { return this.target === null; }
 
   zoom(factor) {
     this.distance = Math.min(200, Math.max(0.3, this.distance * factor));

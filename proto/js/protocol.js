@@ -50,8 +50,13 @@ export function parseFrame(data) {
 }
 
 // Client messages. Angles in degrees, distances in metres, sizes in pixels.
-export function hello(role = 'observer', name = '') {
-  return JSON.stringify({ type: 'hello', role, name });
+// `token`: needed by the pilot and trainer roles (printed by the server at start).
+export function hello(role = 'observer', name = '', token = undefined) {
+  return JSON.stringify({ type: 'hello', role, name, ...(token ? { token } : {}) });
+}
+
+export function playback(action, fields = {}) {
+  return JSON.stringify({ type: 'playback', action, ...fields });
 }
 
 // `view` fields: seq, mode, yaw, pitch, distance, target ([x,y,z] or null = the ROV), fov

@@ -165,6 +165,36 @@ Expected<ClientMessage> ParseView(const json& msg, const ViewLimits& limits) {
   return ClientMessage{v};
 }
 
+Expected<ClientMessage> ParsePlayback(const json& msg) {
+  if (auto e = RejectUnknownKeys(msg, {"type", "action", "t", "speed"})) return *e;
+  Playback p;
+  std::optional<std::string> action;
+  if (auto e = ReadString(msg, "action", 16, &action)) return *e;
+  if (!action) return BadField("'playback' needs an 'action'");
+  if (*action == "play")
+    p.action = Playback::Action::kPlay;
+  else if (*action == "pause")
+    p.action = Playback::Action::kPause;
+  else if (*action == "seek")
+    p.action = Playback::Action::kSeek;
+  else if (*action == "speed")
+    p.action = Playback::Action::kSpeed;
+  else
+    return BadField("'action' must be play, pause, seek or speed");
+  double v = 0;
+  if (msg.contains("t")) {
+    if (auto e = ReadNumber(msg, "t", 0.0, 1e7, &v)) return *e;
+    p.t_s = v;
+  }
+  if (msg.contains("speed")) {
+    if (auto e = ReadNumber(msg, "speed", 0.1, 16.0, &v)) return *e;
+    p.speed = v;
+  }
+  if (p.action == Playback::Action::kSeek && !p.t_s) return BadField("'seek' needs 't'");
+  if (p.action == Playback::Action::kSpeed && !p.speed) return BadField("'speed' needs 'speed'");
+  return ClientMessage{p};
+}
+
 Expected<ClientMessage> ParsePing(const json& msg) {
   if (auto e = RejectUnknownKeys(msg, {"type", "t"})) return *e;
   Ping ping;
@@ -229,6 +259,7 @@ Expected<ClientMessage> ParseClientMessage(std::string_view text, const ViewLimi
   if (t == "hello") return ParseHello(msg);
   if (t == "view") return ParseView(msg, limits);
   if (t == "ping") return ParsePing(msg);
+  if (t == "playback") return ParsePlayback(msg);
   return Error{"bad_type", "unknown message type '" + t.substr(0, 32) + "'"};
 }
 

@@ -73,12 +73,15 @@ void RenderService::Loop() {
 
 void RenderService::RenderBatch(const SceneState& scene, const std::vector<RenderJob>& jobs) {
   renderer_->SetMeshPose(rov_handle_, scene.T_world_body);
-  // Identical requests share one render and one JPEG: keyed on everything that changes them.
-  using OrbitKey =
-      std::tuple<double, double, double, double, double, double, double, int, int, int, bool>;
-  using EobKey = std::tuple<uint64_t, int, double>;  // reference frame, quality, opacity
-  std::map<OrbitKey, std::shared_ptr<const EncodedFrame>> orbits;
-  std::map<EobKey, std::shared_ptr<const EncodedFrame>> eobs;
+  // Identical requests share one render and one JPEG, also across batches of the same scene
+  // version (a follower whose last frame was still being sent joins a later batch).
+  if (scene.version != cache_version_) {
+    orbit_cache_.clear();
+    eob_cache_.clear();
+    cache_version_ = scene.version;
+  }
+  auto& orbits = orbit_cache_;
+  auto& eobs = eob_cache_;
   for (const RenderJob& job : jobs) {
     const proto::View& v = job.view;
     std::shared_ptr<const EncodedFrame> frame;

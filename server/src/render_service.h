@@ -5,8 +5,10 @@
 #include <atomic>
 #include <deque>
 #include <functional>
+#include <map>
 #include <memory>
 #include <thread>
+#include <tuple>
 
 #include "egoexo/common/snapshot.h"
 #include "egoexo/common/wake_signal.h"
@@ -54,6 +56,13 @@ class RenderService {
   std::unique_ptr<EobCompositor> eob_;
   CameraModel camera_;
   std::deque<std::pair<uint64_t, ImageRgb8>> decoded_;  // recent past frames, by number
+  // Frames of the current scene version, keyed on everything that changes them.
+  using OrbitKey =
+      std::tuple<double, double, double, double, double, double, double, int, int, int, bool>;
+  using EobKey = std::tuple<uint64_t, int, double>;  // reference frame, quality, opacity
+  std::map<OrbitKey, std::shared_ptr<const EncodedFrame>> orbit_cache_;
+  std::map<EobKey, std::shared_ptr<const EncodedFrame>> eob_cache_;
+  uint64_t cache_version_ = 0;
   SessionTable* sessions_;
   const Snapshot<SceneState>* scene_;
   WakeSignal* wake_;

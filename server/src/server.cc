@@ -2,6 +2,9 @@
 
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
+#include <random>
+#include <string>
 
 #include "egoexo/renderer/mesh_file.h"
 #include "egoexo/renderer/procedural_rov.h"
@@ -15,7 +18,29 @@ void OnSignal(int) { g_stop = true; }
 
 }  // namespace
 
-int RunServer(const ServerOptions& options) {
+namespace {
+
+// A token from the environment, or a fresh random one (printed at start so the pilot can use it).
+std::string TokenFromEnvOrRandom(const char* variable, bool* generated) {
+  if (const char* v = std::getenv(variable); v && *v) {
+    *generated = false;
+    return v;
+  }
+  std::random_device random;
+  char buf[17];
+  std::snprintf(buf, sizeof(buf), "%08x%08x", random(), random());
+  *generated = true;
+  return buf;
+}
+
+}  // namespace
+
+int RunServer(const ServerOptions& input_options) {
+  ServerOptions options = input_options;
+  bool pilot_generated = false, trainer_generated = false;
+  options.network.pilot_token = TokenFromEnvOrRandom("EGOEXO_PILOT_TOKEN", &pilot_generated);
+  options.network.trainer_token = TokenFromEnvOrRandom("EGOEXO_TRAINER_TOKEN", &trainer_generated);
+  if (const char* v = std::getenv("EGOEXO_OBSERVER_TOKEN")) options.network.observer_token = v;
   Snapshot<SceneState> scene;  // scene source -> render + network threads
   WakeSignal render_wake;      // views, scene updates and freed frame slots wake the renderer
   SessionTable sessions(&render_wake);
@@ -51,6 +76,26 @@ int RunServer(const ServerOptions& options) {
   RenderService render(std::move(renderer), rov, std::move(eob), dive.camera(), &sessions, &scene,
                        &render_wake, [&network] { network.Wake(); });
 
+  network.SetMetricsSource([&render] {
+    const RenderStats& s = render.stats();
+    char text[1024];
+    std::snprintf(text, sizeof(text),
+                  "# HELP egoexo_renders_total Distinct images rendered (shared by identical "
+                  "views).\n# TYPE egoexo_renders_total counter\negoexo_renders_total %llu\n"
+                  "# HELP egoexo_frames_delivered_total Frames handed to sessions (a shared render "
+                  "counts once per session).\n# TYPE egoexo_frames_delivered_total counter\n"
+                  "egoexo_frames_delivered_total %llu\n"
+                  "# HELP egoexo_render_seconds_total Time spent rendering.\n"
+                  "# TYPE egoexo_render_seconds_total counter\negoexo_render_seconds_total %.6f\n"
+                  "# HELP egoexo_encode_seconds_total Time spent JPEG-encoding.\n"
+                  "# TYPE egoexo_encode_seconds_total counter\negoexo_encode_seconds_total %.6f\n"
+                  "# HELP egoexo_renderer_info The render backend.\n"
+                  "# TYPE egoexo_renderer_info gauge\negoexo_renderer_info{backend=\"embree\"} 1\n",
+                  static_cast<unsigned long long>(s.renders.load()),
+                  static_cast<unsigned long long>(s.frames.load()), s.render_us.load() * 1e-6,
+                  s.encode_us.load() * 1e-6);
+    return std::string(text);
+  });
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   std::signal(SIGPIPE, SIG_IGN);
@@ -60,6 +105,13 @@ int RunServer(const ServerOptions& options) {
               options.network.bind_address == "0.0.0.0" ? "localhost"
                                                         : options.network.bind_address.c_str(),
               network.port());
+  std::printf("  pilot:   http://%s:%d/?role=pilot&token=%s%s\n  trainer: token %s%s\n",
+              options.network.bind_address == "0.0.0.0" ? "localhost"
+                                                        : options.network.bind_address.c_str(),
+              network.port(), options.network.pilot_token.c_str(),
+              pilot_generated ? " (generated; set EGOEXO_PILOT_TOKEN to choose)" : "",
+              options.network.trainer_token.c_str(),
+              trainer_generated ? " (generated; set EGOEXO_TRAINER_TOKEN to choose)" : "");
   std::fflush(stdout);
   network.Run(g_stop);
   std::fprintf(stderr, "egoexo-server: stopping (%llu frames sent)\n",

@@ -1,5 +1,6 @@
 #include "session_table.h"
 
+#include <cstdlib>
 #include <limits>
 
 #include "egoexo/common/time.h"
@@ -28,6 +29,40 @@ void SessionTable::SetView(uint64_t id, const proto::View& view, uint64_t receiv
     ++it->second.view_generation;
   }
   render_wake_->Notify();
+}
+
+void SessionTable::SetRole(uint64_t id, proto::Role role) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto it = records_.find(id);
+  if (it != records_.end()) it->second.role = role;
+}
+
+const SessionTable::Record* SessionTable::FollowTarget(uint64_t follower,
+                                                       const std::string& session) const {
+  const Record* target = nullptr;
+  if (session == "pilot") {
+    for (const auto& [id, r] : records_) {
+      if (r.role == proto::Role::kPilot && id != follower) {
+        target = &r;
+        break;
+      }
+    }
+  } else {
+    char* end = nullptr;
+    const unsigned long long id = std::strtoull(session.c_str(), &end, 10);
+    auto it = records_.find(id);
+    if (!session.empty() && *end == '\0' && id != follower && it != records_.end()) {
+      target = &it->second;
+    }
+  }
+  // Following a follower would chain (or loop): follow what it shows instead, one level only.
+  if (target && target->view && target->view->mode == proto::ViewMode::kFollow) return nullptr;
+  return target;
+}
+
+bool SessionTable::CanFollow(uint64_t follower, const std::string& session) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return FollowTarget(follower, session) != nullptr;
 }
 
 std::optional<OutgoingFrame> SessionTable::TakeFrame(uint64_t id) {
@@ -64,22 +99,27 @@ std::vector<RenderJob> SessionTable::CollectDue(const ContentVersions& versions,
   *next_due_s = std::numeric_limits<double>::infinity();
   for (auto& [id, r] : records_) {
     if (!r.view || r.pending || r.in_render) continue;
-    const uint64_t content = r.view->mode == proto::ViewMode::kEgo ? versions.ego : versions.scene;
-    if (content == 0) continue;  // nothing to show yet (no camera frame)
+    // Followers are never rendered for: they get their target's frames as they are delivered.
+    if (r.view->mode == proto::ViewMode::kFollow) continue;
+    const proto::View& view = *r.view;
+    const uint64_t generation = r.view_generation;
+    const uint64_t content = view.mode == proto::ViewMode::kEgo   ? versions.ego
+                             : view.mode == proto::ViewMode::kEob ? versions.eob
+                                                                  : versions.scene;
+    if (content == 0) continue;  // nothing to show yet (no camera frame, an empty buffer)
     const bool changed =
-        r.view_generation != r.rendered_generation || r.rendered_content_version != content;
+        generation != r.rendered_generation || r.rendered_content_version != content;
     if (!changed) continue;
     if (now_s < r.next_allowed_s) {
       *next_due_s = std::min(*next_due_s, r.next_allowed_s);
       continue;
     }
-    r.rendered_generation = r.view_generation;
+    r.rendered_generation = generation;
     r.rendered_content_version = content;
     r.in_render = true;
     // Pace from the later of the due time and now, so that a late frame does not cause a burst.
-    r.next_allowed_s =
-        std::max(r.next_allowed_s + 1.0 / r.view->max_fps, now_s + 0.5 / r.view->max_fps);
-    jobs.push_back({id, *r.view, r.view_received_ns});
+    r.next_allowed_s = std::max(r.next_allowed_s + 1.0 / view.max_fps, now_s + 0.5 / view.max_fps);
+    jobs.push_back({id, view, r.view_received_ns});
   }
   return jobs;
 }
@@ -91,12 +131,28 @@ void SessionTable::Deliver(uint64_t id, std::shared_ptr<const EncodedFrame> fram
   if (it == records_.end()) return;  // the client left while we rendered
   Record& r = it->second;
   r.in_render = false;
+  const uint64_t now_ns = WallClockNs();
+  const double now_s = SteadySeconds();
+  // The same bytes for every follower of this session: followers cost only bandwidth.
+  for (auto& [fid, f] : records_) {
+    if (fid == id || !f.view || f.view->mode != proto::ViewMode::kFollow) continue;
+    if (FollowTarget(fid, f.view->follow_session.value_or("pilot")) != &r) continue;
+    if (now_s < f.next_allowed_s) continue;  // the follower's own max_fps
+    f.next_allowed_s = now_s + 0.9 / f.view->max_fps;
+    OutgoingFrame copy;
+    copy.frame = frame;
+    copy.seq = f.view->seq;
+    copy.frame_number = ++f.frames;
+    copy.view_received_ns = f.view_received_ns;
+    copy.sent_ns = now_ns;
+    f.pending = std::move(copy);  // latest wins
+  }
   OutgoingFrame out;
   out.frame = std::move(frame);
   out.seq = seq;
   out.frame_number = ++r.frames;
   out.view_received_ns = view_received_ns;
-  out.sent_ns = WallClockNs();
+  out.sent_ns = now_ns;
   r.pending = std::move(out);
 }
 

@@ -46,6 +46,9 @@ class SessionTable {
   uint64_t Add();
   void Remove(uint64_t id);
   void SetView(uint64_t id, const proto::View& view, uint64_t received_ns);
+  void SetRole(uint64_t id, proto::Role role);
+  // Whether `session` ("pilot" or a session id) names a client that could be followed now.
+  bool CanFollow(uint64_t follower, const std::string& session) const;
   std::optional<OutgoingFrame> TakeFrame(uint64_t id);
   std::vector<uint64_t> SessionsWithFrames() const;
   size_t size() const;
@@ -61,6 +64,7 @@ class SessionTable {
 
  private:
   struct Record {
+    proto::Role role = proto::Role::kObserver;
     std::optional<proto::View> view;
     uint64_t view_received_ns = 0;
     uint64_t view_generation = 0, rendered_generation = 0;
@@ -70,6 +74,9 @@ class SessionTable {
     uint64_t frames = 0;
     double next_allowed_s = 0;
   };
+  // The followed session for `session` ("pilot": the first pilot), or null. Lock held.
+  const Record* FollowTarget(uint64_t follower, const std::string& session) const;
+
   mutable std::mutex mutex_;
   std::map<uint64_t, Record> records_;
   uint64_t next_id_ = 1;

@@ -3,6 +3,7 @@
 #include <arpa/inet.h>
 #include <libwebsockets.h>
 #include <netinet/in.h>
+#include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -49,7 +50,10 @@ struct Connection {
   std::deque<std::string> text_out;
   std::vector<uint8_t> tx;  // reused: LWS_PRE + payload
   uint64_t scene_version_sent = 0;
-  size_t trajectory_sent = 0;  // trajectory points this client has (deltas after the first)
+  size_t trajectory_sent = 0;
+  double stalled_since_s = 0;  // steady clock; 0: writing normally
+  bool throttled = false;  // a frame waits because the client is behind  // trajectory points this
+                           // client has (deltas after the first)
   bool scene_pending = false;  // the newest scene JSON is due (latest wins, never queued)
   bool closing = false;
 };
@@ -97,9 +101,27 @@ struct WebSocketServer::Impl {
   std::string scene_json;  // cached serialization of the newest scene
   std::shared_ptr<const std::vector<std::array<double, 3>>> scene_trajectory;
   uint64_t scene_json_version = 0;
-  lws_sorted_usec_list_t scene_timer{};
+  // The 100 ms timer: lws hands back the list node, the first member of this standard-layout
+  // struct, so the struct (and the server) is found without offsetof on Impl.
+  struct Timer {
+    lws_sorted_usec_list_t sul{};
+    Impl* self = nullptr;
+  } scene_timer;
   lws_protocols protocols[2]{};
-  lws_http_mount mounts[3]{};
+  lws_http_mount mounts[4]{};
+  std::function<std::string()> metrics_source;  // the other stages' lines for /metrics
+
+  const std::string& TokenFor(proto::Role role) const {
+    switch (role) {
+      case proto::Role::kPilot:
+        return options.pilot_token;
+      case proto::Role::kTrainer:
+        return options.trainer_token;
+      case proto::Role::kObserver:
+        return options.observer_token;
+    }
+    return options.observer_token;
+  }
 
   static Impl* From(lws* wsi) { return static_cast<Impl*>(lws_context_user(lws_get_context(wsi))); }
 
@@ -222,8 +244,17 @@ struct WebSocketServer::Impl {
     if (!parsed.ok()) return SendError(wsi, c, parsed.error());
     const proto::ClientMessage& msg = parsed.value();
     if (const auto* hello = std::get_if<proto::Hello>(&msg)) {
+      const std::string& needed = TokenFor(hello->role);
+      if (!needed.empty() && hello->token.value_or("") != needed) {
+        return SendError(wsi, c,
+                         {"forbidden", std::string("role '") + proto::RoleName(hello->role) +
+                                           "' needs its token (see the server's start-up "
+                                           "output or EGOEXO_PILOT_TOKEN / "
+                                           "EGOEXO_TRAINER_TOKEN)"});
+      }
       c->said_hello = true;
       c->role = hello->role;
+      sessions->SetRole(c->session_id, c->role);
       lwsl_user("session %llu: hello from '%s' as %s\n",
                 static_cast<unsigned long long>(c->session_id), hello->name.c_str(),
                 proto::RoleName(hello->role));
@@ -233,12 +264,23 @@ struct WebSocketServer::Impl {
     if (const auto* ping = std::get_if<proto::Ping>(&msg)) {
       return QueueText(wsi, c, proto::SerializePong(ping->t, WallClockNs()));
     }
-    const auto& view = std::get<proto::View>(msg);
-    if (!c->said_hello) return SendError(wsi, c, {"bad_state", "send 'hello' before 'view'"});
-    if (view.mode == proto::ViewMode::kFollow) {
+    if (!c->said_hello) return SendError(wsi, c, {"bad_state", "send 'hello' first"});
+    if (std::holds_alternative<proto::Playback>(msg)) {
+      if (c->role == proto::Role::kObserver) {
+        return SendError(wsi, c, {"not_allowed", "only a pilot or a trainer may control playback"});
+      }
       return SendError(wsi, c,
-                       {"unsupported", std::string("view mode '") + proto::ModeName(view.mode) +
-                                           "' is not available in this version"});
+                       {"unsupported",
+                        "this dive is live: playback controls recorded "
+                        "dives (--replay, not available in this version)"});
+    }
+    const auto& view = std::get<proto::View>(msg);
+    if (view.mode == proto::ViewMode::kFollow &&
+        !sessions->CanFollow(c->session_id, view.follow_session.value_or("pilot"))) {
+      return SendError(wsi, c,
+                       {"not_found", "no session '" + view.follow_session.value_or("pilot") +
+                                         "' to follow: give a connected client's session "
+                                         "id or 'pilot' (followers cannot be followed)"});
     }
     sessions->SetView(c->session_id, view, received_ns);
     return true;
@@ -297,6 +339,11 @@ struct WebSocketServer::Impl {
       } else {
         ok = WriteText(wsi, c, scene_json);
       }
+    } else if (QueuedBytes(wsi) > options.max_queued_bytes) {
+      // The client is not keeping up: leave the frame in its slot (newer ones replace it, and no
+      // new one is rendered meanwhile); the backpressure timer looks again.
+      c->throttled = true;
+      wrote_text = false;
     } else if (auto out = sessions->TakeFrame(c->session_id)) {
       ok = WriteFrame(wsi, c, *out);
       wrote_text = false;
@@ -327,11 +374,49 @@ struct WebSocketServer::Impl {
     return true;
   }
 
+  // Bytes written to the socket that the client has not yet taken (the kernel's send queue).
+  static int QueuedBytes(lws* wsi) {
+    int queued = 0;
+    const int fd = lws_get_socket_fd(wsi);
+    if (fd < 0 || ioctl(fd, TIOCOUTQ, &queued) != 0) return 0;
+    return queued;
+  }
+
+  // Backpressure, every 100 ms: a throttled client that caught up gets its frame; one that has
+  // taken nothing for `max_stall_s` is closed, so that it holds no frames and costs no one
+  // anything (DESIGN.md: a client that stops reading is dropped; nobody else notices).
+  void CheckBackpressure() {
+    const double now = SteadySeconds();
+    for (auto& [id, wsi] : wsi_by_session) {
+      auto* pss = static_cast<PerSession*>(lws_wsi_user(wsi));
+      if (!pss || !pss->conn || pss->conn->closing) continue;
+      Connection* c = pss->conn;
+      const bool backed_up = QueuedBytes(wsi) > options.max_queued_bytes ||
+                             lws_send_pipe_choked(wsi) || lws_partial_buffered(wsi);
+      if (backed_up) {
+        if (c->stalled_since_s == 0) c->stalled_since_s = now;
+        if (now - c->stalled_since_s > options.max_stall_s) {
+          lwsl_warn("session %llu stopped reading for %.0f s: closing it\n",
+                    static_cast<unsigned long long>(id), now - c->stalled_since_s);
+          c->closing = true;
+          stats.clients_dropped_slow++;
+          lws_set_timeout(wsi, PENDING_TIMEOUT_CLOSE_SEND, LWS_TO_KILL_ASYNC);
+        }
+      } else {
+        c->stalled_since_s = 0;
+        if (c->throttled) {
+          c->throttled = false;
+          lws_callback_on_writable(wsi);
+        }
+      }
+    }
+  }
+
   static void OnSceneTimer(lws_sorted_usec_list_t* sul) {
-    Impl* self =
-        reinterpret_cast<Impl*>(reinterpret_cast<char*>(sul) - offsetof(Impl, scene_timer));
+    Impl* self = reinterpret_cast<Timer*>(sul)->self;
+    self->CheckBackpressure();
     self->BroadcastScene();
-    lws_sul_schedule(self->context, 0, &self->scene_timer, OnSceneTimer,
+    lws_sul_schedule(self->context, 0, &self->scene_timer.sul, OnSceneTimer,
                      static_cast<lws_usec_t>(1e6 / self->options.scene_json_hz));
   }
 
@@ -362,20 +447,56 @@ struct WebSocketServer::Impl {
     }
   }
 
-  int Http(lws* wsi, PerSession* pss, const char* path) {
-    // Only /healthz reaches here (the callback mount); files are served by lws mounts.
-    (void)path;
+  // Prometheus text format (version 0.0.4): the network's counters, then the other stages'.
+  std::string Metrics() const {
+    std::string out;
+    auto metric = [&out](const char* name, const char* type, const char* help, double value) {
+      char line[256];
+      std::snprintf(line, sizeof(line), "# HELP %s %s\n# TYPE %s %s\n%s %.17g\n", name, help, name,
+                    type, name, value);
+      out += line;
+    };
     const auto state = scene->Get();
-    nlohmann::json j = {{"status", "ok"},
-                        {"clients", wsi_by_session.size()},
-                        {"scene_version", state ? state->version : 0},
-                        {"frames_sent", stats.frames_sent.load()}};
-    pss->body = new std::string(j.dump() + "\n");
+    metric("egoexo_clients", "gauge", "Connected WebSocket clients.",
+           static_cast<double>(wsi_by_session.size()));
+    metric("egoexo_frames_sent_total", "counter", "Binary frames written to clients.",
+           static_cast<double>(stats.frames_sent.load()));
+    metric("egoexo_bytes_sent_total", "counter", "Bytes of binary frames written to clients.",
+           static_cast<double>(stats.bytes_sent.load()));
+    metric("egoexo_errors_sent_total", "counter", "Error messages sent to clients.",
+           static_cast<double>(stats.errors_sent.load()));
+    metric("egoexo_clients_closed_total", "counter", "WebSocket connections closed.",
+           static_cast<double>(stats.clients_closed.load()));
+    metric("egoexo_clients_dropped_slow_total", "counter",
+           "Clients closed because they stopped reading.",
+           static_cast<double>(stats.clients_dropped_slow.load()));
+    metric("egoexo_scene_version", "gauge", "Version of the newest scene snapshot.",
+           state ? static_cast<double>(state->version) : 0.0);
+    if (metrics_source) out += metrics_source();
+    return out;
+  }
+
+  int Http(lws* wsi, PerSession* pss, const char* path) {
+    // Only /healthz and /metrics reach here (callback mounts); lws serves the files.
+    (void)path;
+    char uri[32] = {0};
+    lws_hdr_copy(wsi, uri, sizeof(uri), WSI_TOKEN_GET_URI);
+    const bool metrics = std::strncmp(uri, "/metrics", 8) == 0;
+    const auto state = scene->Get();
+    if (metrics) {
+      pss->body = new std::string(Metrics());
+    } else {
+      nlohmann::json j = {{"status", "ok"},
+                          {"clients", wsi_by_session.size()},
+                          {"scene_version", state ? state->version : 0},
+                          {"frames_sent", stats.frames_sent.load()}};
+      pss->body = new std::string(j.dump() + "\n");
+    }
     pss->body_sent = 0;
     unsigned char headers[LWS_PRE + 512];
     unsigned char *p = headers + LWS_PRE, *end = headers + sizeof(headers) - 1;
-    if (lws_add_http_common_headers(wsi, HTTP_STATUS_OK, "application/json", pss->body->size(), &p,
-                                    end) ||
+    const char* type = metrics ? "text/plain; version=0.0.4" : "application/json";
+    if (lws_add_http_common_headers(wsi, HTTP_STATUS_OK, type, pss->body->size(), &p, end) ||
         lws_add_http_header_by_token(wsi, WSI_TOKEN_HTTP_CACHE_CONTROL,
                                      reinterpret_cast<const unsigned char*>("no-store"), 8, &p,
                                      end) ||
@@ -417,7 +538,12 @@ WebSocketServer::WebSocketServer(const NetworkOptions& options, SessionTable* se
   s.mounts[0].mountpoint_len = 8;
   s.mounts[0].origin = "egoexo";
   s.mounts[0].origin_protocol = LWSMPRO_CALLBACK;
-  s.mounts[0].mount_next = &s.mounts[1];
+  s.mounts[0].mount_next = &s.mounts[3];
+  s.mounts[3].mountpoint = "/metrics";
+  s.mounts[3].mountpoint_len = 8;
+  s.mounts[3].origin = "egoexo";
+  s.mounts[3].origin_protocol = LWSMPRO_CALLBACK;
+  s.mounts[3].mount_next = &s.mounts[1];
   s.mounts[1].mountpoint = "/proto";
   s.mounts[1].mountpoint_len = 6;
   s.mounts[1].origin = s.options.proto_root.c_str();
@@ -452,13 +578,14 @@ WebSocketServer::WebSocketServer(const NetworkOptions& options, SessionTable* se
     throw InputError("cannot listen on " + options.bind_address + ":" +
                      std::to_string(options.port));
   }
-  lws_sul_schedule(s.context, 0, &s.scene_timer, Impl::OnSceneTimer,
+  s.scene_timer.self = &s;
+  lws_sul_schedule(s.context, 0, &s.scene_timer.sul, Impl::OnSceneTimer,
                    static_cast<lws_usec_t>(1e6 / options.scene_json_hz));
 }
 
 WebSocketServer::~WebSocketServer() {
   if (impl_->context) {
-    lws_sul_cancel(&impl_->scene_timer);
+    lws_sul_cancel(&impl_->scene_timer.sul);
     lws_context_destroy(impl_->context);
   }
 }
@@ -473,6 +600,10 @@ void WebSocketServer::Run(const std::atomic<bool>& stop) {
 }
 
 void WebSocketServer::Wake() { lws_cancel_service(impl_->context); }
+
+void WebSocketServer::SetMetricsSource(std::function<std::string()> source) {
+  impl_->metrics_source = std::move(source);
+}
 
 const NetworkStats& WebSocketServer::stats() const { return impl_->stats; }
 

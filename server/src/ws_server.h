@@ -25,11 +25,16 @@ struct NetworkOptions {
   int max_clients = 128;        // further WebSocket upgrades are refused
   size_t max_queued_text = 64;  // a client that lets more pile up is closed (flood)
   double scene_json_hz = 10.0;  // scene messages per second per client, at most
-  void Check() const;           // throws InputError
+  // Tokens a hello must carry for each role; empty: none needed (observers by default).
+  std::string pilot_token, trainer_token, observer_token;
+  double max_stall_s = 5.0;           // a client unable to take data this long is closed
+  int max_queued_bytes = 512 * 1024;  // no new frame while more than this waits unread
+  void Check() const;                 // throws InputError
 };
 
 struct NetworkStats {
   std::atomic<uint64_t> frames_sent{0}, bytes_sent{0}, errors_sent{0}, clients_closed{0};
+  std::atomic<uint64_t> clients_dropped_slow{0};
 };
 
 class WebSocketServer {
@@ -43,6 +48,9 @@ class WebSocketServer {
   // Serves until `stop` becomes true (checked at least every 100 ms).
   void Run(const std::atomic<bool>& stop);
   void Wake();
+  // Lines in the Prometheus text format that /metrics adds after the network's (network thread
+  // calls it; it must only read atomics). Set before Run().
+  void SetMetricsSource(std::function<std::string()> source);
   const NetworkStats& stats() const;
 
  private:

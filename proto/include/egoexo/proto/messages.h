@@ -62,7 +62,14 @@ struct Ping {
   std::optional<double> t;  // echoed in the pong, any number (client's clock)
 };
 
-using ClientMessage = std::variant<Hello, View, Ping>;
+// Controls of a recorded dive (pilot and trainer only).
+struct Playback {
+  enum class Action { kPlay, kPause, kSeek, kSpeed } action = Action::kPlay;
+  std::optional<double> t_s;    // "t": seek target, seconds from the start, [0, 1e7]
+  std::optional<double> speed;  // "speed": playback rate, [0.1, 16]
+};
+
+using ClientMessage = std::variant<Hello, View, Ping, Playback>;
 
 // Parses one text message. `limits` bounds the view's size and rate.
 Expected<ClientMessage> ParseClientMessage(std::string_view text, const ViewLimits& limits);

@@ -1,0 +1,426 @@
+// The page's pilot features in a real browser against the real server (issue 8): keys and the
+// help overlay, orbit presets, HUD fields, the minimap and the altitude plot, compact mode and
+// URL parameters, Cockpit embedding, and reconnecting. Screenshots go to
+// $EGOEXO_TEST_OUTPUT/e2e (default test-output/). Waits are generous: the test machine has two
+// cores shared with the server and the browser; no timing is asserted.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import path from 'node:path';
+import { startServer, SOURCE_DIR } from '../lib/server.mjs';
+import { launchBrowser } from '../lib/browser.mjs';
+
+const outDir = path.join(process.env.EGOEXO_TEST_OUTPUT ?? path.join(SOURCE_DIR, 'test-output'), 'e2e');
+const WAIT = { timeout: 20000 };
+let server;
+let browser;
+before(async () => {
+  fs.mkdirSync(outDir, { recursive: true });
+  server = await startServer();
+  browser = await launchBrowser();
+});
+after(async () => {
+  await browser?.close();
+  await server?.stop();
+});
+
+// Opens the page (with a URL query) and waits for its first frames; collects page errors.
+async function open(query = '', viewport = { width: 960, height: 600 }, url = server.url) {
+  const page = await browser.newPage({ viewport });
+  page.errors = [];
+  page.on('pageerror', (e) => page.errors.push(e.message));
+  await page.goto(url + query);
+  await page.waitForFunction(() => window.egoexo?.stats.framesDrawn >= 2 && window.egoexo.state.scene, null, WAIT);
+  return page;
+}
+
+// Waits until a frame answering the newest view we sent has been drawn.
+async function frameForLatestView(page) {
+  const seq = await page.evaluate(() => window.egoexo.stats.lastSeq);
+  await page.waitForFunction((s) => window.egoexo.stats.drawnSeq >= s, seq, WAIT);
+  return seq;
+}
+
+// Presses a key that changes the view, then waits for the view it sends and a frame answering it
+// (views go out on the next animation frame, not at the key press).
+async function pressAndFrame(page, key) {
+  const seqBefore = await page.evaluate(() => window.egoexo.stats.lastSeq);
+  await page.keyboard.press(key);
+  await page.waitForFunction((s) => window.egoexo.stats.lastSeq > s, seqBefore, WAIT);
+  return frameForLatestView(page);
+}
+
+const camera = (page) => page.evaluate(() => {
+  const c = window.egoexo.controls;
+  return { yaw: c.yaw, pitch: c.pitch, distance: c.distance, target: c.target };
+});
+const angleDiff = (a, b) => Math.abs((((a - b) % 360) + 540) % 360 - 180);
+
+test('keys orbit, zoom, reset and toggle follow; each change gets a frame; ? opens the help', async () => {
+  const page = await open('?yaw=100&pitch=30&distance=5');
+  assert.deepEqual(await camera(page), { yaw: 100, pitch: 30, distance: 5, target: null }, 'URL view');
+  await frameForLatestView(page);
+
+  const steps = [
+    ['ArrowLeft', (c) => c.yaw === 105],
+    ['ArrowRight', (c) => c.yaw === 100],
+    ['ArrowUp', (c) => c.pitch === 35],
+    ['ArrowDown', (c) => c.pitch === 30],
+    ['+', (c) => Math.abs(c.distance - 5 / 1.2) < 1e-9],
+    ['-', (c) => Math.abs(c.distance - 5) < 1e-9],
+  ];
+  for (const [key, ok] of steps) {
+    const seqBefore = await page.evaluate(() => window.egoexo.stats.lastSeq);
+    await page.keyboard.press(key);
+    const c = await camera(page);
+    assert.ok(ok(c), `after ${key}: ${JSON.stringify(c)}`);
+    // The page sent a new view and the server answered it.
+    await page.waitForFunction((s) => window.egoexo.stats.lastSeq > s, seqBefore, WAIT);
+    await frameForLatestView(page);
+  }
+
+  // F: the target freezes at the ROV's position of that moment; F again: follow.
+  let seqBefore = await page.evaluate(() => window.egoexo.stats.lastSeq);
+  await page.keyboard.press('f');
+  const fixed = await page.evaluate(() => ({ t: window.egoexo.controls.target, rov: window.egoexo.state.scene.rov_pose.position }));
+  assert.ok(Array.isArray(fixed.t) && fixed.t.length === 3, `target ${JSON.stringify(fixed.t)}`);
+  assert.ok(Math.hypot(fixed.t[0] - fixed.rov[0], fixed.t[1] - fixed.rov[1], fixed.t[2] - fixed.rov[2]) < 1,
+    `target ${fixed.t} is the ROV's position ${fixed.rov}`);
+  assert.equal(await page.locator('#hud-follow').textContent(), 'off');
+  await page.waitForFunction((q) => window.egoexo.stats.lastSeq > q, seqBefore, WAIT);
+  await frameForLatestView(page);
+  await page.keyboard.press('F');
+  assert.equal((await camera(page)).target, null);
+  assert.equal(await page.locator('#hud-follow').textContent(), 'on');
+
+  // R: behind the ROV, pitch 25, 3 m, following.
+  await page.keyboard.press('ArrowUp');
+  await page.keyboard.press('f');
+  await frameForLatestView(page);
+  seqBefore = await page.evaluate(() => window.egoexo.stats.lastSeq);
+  await page.keyboard.press('r');
+  const reset = await camera(page);
+  const heading = await page.evaluate(() => window.egoexo.state.scene.rov_pose.heading_deg);
+  // The ROV may turn a little between the key press and the read: 5 degrees of slack.
+  assert.ok(angleDiff(reset.yaw, heading + 180) < 5, `yaw ${reset.yaw}, heading ${heading}`);
+  assert.deepEqual([reset.pitch, reset.distance, reset.target], [25, 3, null]);
+  await page.waitForFunction((q) => window.egoexo.stats.lastSeq > q, seqBefore, WAIT);
+  await frameForLatestView(page);
+
+  // ?: the help overlay lists the keys and gestures; ? again or Escape closes it.
+  assert.equal(await page.locator('#help-overlay').isVisible(), false);
+  await page.keyboard.press('?');
+  assert.equal(await page.locator('#help-overlay').isVisible(), true);
+  const help = await page.locator('#help-overlay').textContent();
+  for (const words of ['orbit view', 'zoom in', 'reset the orbit camera', 'follow the ROV', 'double-click', 'minimap']) {
+    assert.ok(help.includes(words), `help lacks "${words}": ${help}`);
+  }
+  await page.screenshot({ path: path.join(outDir, 'help-overlay.png') });
+  await page.keyboard.press('Escape');
+  assert.equal(await page.locator('#help-overlay').isVisible(), false);
+
+  // Keys typed into a text input are the input's: neither the mode nor the camera changes.
+  await page.evaluate(() => {
+    const input = Object.assign(document.createElement('input'), { id: 'typing', type: 'text' });
+    input.style.cssText = 'position:fixed;left:300px;top:300px;z-index:9';
+    document.body.append(input);
+  });
+  const beforeTyping = await camera(page);
+  await page.locator('#typing').focus();
+  await page.keyboard.type('2r?f+');
+  await page.keyboard.press('ArrowLeft');
+  assert.equal(await page.locator('#typing').inputValue(), '2r?f+');
+  assert.equal(await page.evaluate(() => window.egoexo.state.mode), 'orbit');
+  assert.deepEqual(await camera(page), beforeTyping);
+  assert.equal(await page.locator('#help-overlay').isVisible(), false);
+  assert.deepEqual(page.errors, []);
+  await page.close();
+});
+
+test('orbit presets set the yaw relative to the ROV heading and show only in orbit mode', async () => {
+  const page = await open();
+  assert.equal(await page.locator('#presets').isVisible(), true);
+  await page.waitForFunction(() => !document.querySelector('#presets button').disabled, null, WAIT);
+  const expected = { back: [180, 25], front: [0, 25], side: [90, 25], top: [180, 89] };
+  for (const [name, [dyaw, pitch]] of Object.entries(expected)) {
+    const seqBefore = await page.evaluate(() => window.egoexo.stats.lastSeq);
+    await page.locator(`#presets button[data-preset="${name}"]`).click();
+    const { c, heading } = await page.evaluate(() => ({
+      c: { yaw: window.egoexo.controls.yaw, pitch: window.egoexo.controls.pitch },
+      heading: window.egoexo.state.scene.rov_pose.heading_deg,
+    }));
+    // The heading may have moved by a scene between the click and the read: allow 5 degrees.
+    assert.ok(angleDiff(c.yaw, heading + dyaw) < 5, `${name}: yaw ${c.yaw}, heading ${heading}`);
+    assert.equal(c.pitch, pitch, name);
+    await page.waitForFunction((s) => window.egoexo.stats.lastSeq > s, seqBefore, WAIT);
+    await frameForLatestView(page);
+    await page.screenshot({ path: path.join(outDir, `preset-${name}.png`) });
+  }
+  await page.keyboard.press('2');
+  assert.equal(await page.locator('#presets').isVisible(), false, 'presets hidden in the camera view');
+  await page.keyboard.press('1');
+  assert.equal(await page.locator('#presets').isVisible(), true);
+  assert.deepEqual(page.errors, []);
+  await page.close();
+});
+
+test('the HUD shows role, clients, tracking and altitude, with "–" for fields the server does not send', async () => {
+  const page = await open('?role=observer');
+  await page.waitForFunction(() => document.getElementById('hud-role').textContent !== '–', null, WAIT);
+  assert.equal(await page.locator('#hud-role').textContent(), 'observer');
+  await page.waitForFunction(() => /^\d+$/.test(document.getElementById('hud-clients').textContent), null, WAIT);
+  assert.ok(Number(await page.locator('#hud-clients').textContent()) >= 1);
+
+  const scene = await page.evaluate(() => window.egoexo.state.scene);
+  const tracking = await page.locator('#hud-tracking').textContent();
+  const altitude = await page.locator('#hud-altitude').textContent();
+  if (typeof scene.tracking_state === 'string') {
+    assert.ok(tracking.startsWith(scene.tracking_state), `tracking "${tracking}" for "${scene.tracking_state}"`);
+  } else {
+    assert.equal(tracking, '–', 'no tracking_state from the server yet');
+  }
+  if (typeof scene.altitude_m === 'number') {
+    assert.match(altitude, /^-?\d+\.\d\d m$/);
+    await page.waitForFunction(() => document.getElementById('plot-note').hidden, null, WAIT);
+  } else {
+    assert.equal(altitude, '–', 'no altitude_m from the server yet');
+    assert.equal(await page.locator('#plot-note').isVisible(), true);
+  }
+
+  // The formatting and the "lost for N s" clock themselves, in the page's own modules.
+  const formatted = await page.evaluate(async () => {
+    const hud = await import('/hud.js');
+    const clock = new hud.TrackingClock();
+    const out = [hud.num(1.234, 2, 'm'), hud.num(undefined, 2, 'm'), hud.num(NaN, 2), hud.lakeValue(12.3),
+      hud.lakeValue(null), clock.text(0)];
+    clock.update('tracking', 0);
+    out.push(clock.text(0));
+    clock.update('lost', 1000);
+    clock.update('lost', 5000);  // still the first loss
+    out.push(clock.text(13500));
+    clock.update('tracking', 14000);
+    out.push(clock.text(15000));
+    return out;
+  });
+  assert.deepEqual(formatted, ['1.23 m', '–', '–', '12.3', '–', '–', 'tracking', 'lost for 12 s', 'tracking']);
+
+  // The altitude plot draws samples (fed to the page's own StripPlot: 2 minutes of a dive).
+  const plotted = await page.evaluate(async () => {
+    const { StripPlot } = await import('/plot.js');
+    const c = Object.assign(document.createElement('canvas'), { id: 'plot-test' });
+    c.style.cssText = 'position:fixed;left:0;top:0;width:200px;height:72px';
+    document.body.append(c);
+    const p = new StripPlot(c, { windowS: 120, label: 'altitude', unit: 'm' });
+    for (let t = 0; t <= 200; t += 0.1) p.add(t, 1.5 + Math.sin(t / 10));
+    p.draw();
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    let line = 0;
+    for (let i = 0; i < d.length; i += 4) if (d[i + 2] > 150 && d[i] < 140) ++line;  // #5fc8e8-ish
+    c.remove();
+    return { kept: p.samples[0][0], line };
+  });
+  assert.ok(plotted.kept >= 80 - 1e-6, `the plot keeps only the last 120 s (oldest ${plotted.kept})`);
+  assert.ok(plotted.line > 100, `the plot drew ${plotted.line} line pixels`);
+  assert.deepEqual(page.errors, []);
+  await page.close();
+});
+
+// Pixels of a canvas that differ from its background (the panel colour over the page).
+const nonBackground = (page, id) => page.evaluate((cid) => {
+  const c = document.getElementById(cid);
+  const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+  const [r, g, b] = [d[0], d[1], d[2]];  // the top-left corner is background
+  let n = 0;
+  for (let i = 0; i < d.length; i += 4) {
+    if (Math.abs(d[i] - r) + Math.abs(d[i + 1] - g) + Math.abs(d[i + 2] - b) > 60) ++n;
+  }
+  return n;
+}, id);
+
+test('the minimap draws the trajectory and the ROV, and a click sets the orbit target', async () => {
+  const page = await open();
+  // Not every scene carries `trajectory` (later ones only append): wait for points to arrive,
+  // and take a server that sends none in 10 s for one without trajectories.
+  const hasTrajectory = await page.waitForFunction(() => window.egoexo.minimap.points.length > 1, null,
+    { timeout: 10000 }).then(() => true, () => false);
+  if (hasTrajectory) {
+    assert.equal(await page.locator('#minimap-note').isVisible(), false);
+    assert.ok(await nonBackground(page, 'minimap') > 50, 'trajectory pixels on the minimap');
+  } else {
+    // The server does not send `trajectory` yet: the minimap says so, and shows the ROV alone.
+    assert.equal(await page.locator('#minimap-note').isVisible(), true);
+    assert.equal(await page.locator('#minimap-note').textContent(), 'no trajectory from the server');
+    assert.ok(await nonBackground(page, 'minimap') > 10, 'the ROV triangle on the minimap');
+  }
+
+  // The trajectory protocol itself, in the page's own Minimap: start 0 sets, later starts
+  // replace from there on, a gap is an error that leaves the points alone.
+  const merged = await page.evaluate(async () => {
+    const { Minimap } = await import('/minimap.js');
+    const c = Object.assign(document.createElement('canvas'), { id: 'minimap-test' });
+    c.style.cssText = 'position:fixed;left:0;top:0;width:200px;height:200px';
+    document.body.append(c);
+    const m = new Minimap(c, () => {});
+    m.apply({ start: 0, points: [[0, 0, -5], [10, 0, -5], [10, 10, -5]] });
+    m.apply({ start: 2, points: [[10, 5, -5], [0, 5, -5]] });
+    let gap = null;
+    try { m.apply({ start: 9, points: [[1, 1, 1]] }); } catch (e) { gap = e.message; }
+    m.draw([0, 5, -5], 180, null);
+    const pick = m.toWorld(100, 100);  // the centre: the middle of the bounds
+    return { points: m.points, gap, pick };
+  });
+  assert.deepEqual(merged.points, [[0, 0, -5], [10, 0, -5], [10, 5, -5], [0, 5, -5]]);
+  assert.match(merged.gap, /starts at 9 but only 4 points/);
+  assert.ok(Math.abs(merged.pick[0] - 5) < 1e-9 && Math.abs(merged.pick[1] - 2.5) < 1e-9, `pick ${merged.pick}`);
+  assert.ok(await nonBackground(page, 'minimap-test') > 300, 'trajectory pixels on the test minimap');
+  await page.screenshot({ path: path.join(outDir, 'minimap-trajectory.png') });
+  await page.evaluate(() => document.getElementById('minimap-test').remove());
+
+  // A click on the page's minimap: the target becomes that world point at the ROV's z,
+  // following stops, and the server answers the new view.
+  const seqBefore = await page.evaluate(() => window.egoexo.stats.lastSeq);
+  const box = await page.locator('#minimap').boundingBox();
+  await page.mouse.click(box.x + box.width * 0.25, box.y + box.height * 0.25);
+  const { target, rov, expected } = await page.evaluate((p) => ({
+    target: window.egoexo.controls.target,
+    rov: window.egoexo.state.scene.rov_pose.position,
+    expected: window.egoexo.minimap.toWorld(p[0], p[1]),
+  }), [box.width * 0.25, box.height * 0.25]);
+  assert.ok(Array.isArray(target), 'the click set a target');
+  // Up-left of the centre: west and north of the middle of the map; the map may have re-fitted
+  // by a scene since the click, so compare loosely.
+  assert.ok(Math.hypot(target[0] - expected[0], target[1] - expected[1]) < 2, `target ${target}, map says ${expected}`);
+  assert.ok(Math.abs(target[2] - rov[2]) < 0.5, `target z ${target[2]}, ROV z ${rov[2]}`);
+  assert.equal(await page.locator('#hud-follow').textContent(), 'off');
+  await page.waitForFunction((s) => window.egoexo.stats.lastSeq > s, seqBefore, WAIT);
+  await frameForLatestView(page);
+  await page.screenshot({ path: path.join(outDir, 'minimap-click.png') });
+  assert.deepEqual(page.errors, []);
+  await page.close();
+});
+
+test('compact mode (?compact=1 or a narrow viewport) keeps the picture and hides help, plot and minimap', async () => {
+  for (const [query, viewport] of [['?compact=1', { width: 800, height: 450 }], ['', { width: 480, height: 360 }]]) {
+    const page = await open(query, viewport);
+    assert.equal(await page.evaluate(() => window.egoexo.state.compact), true, `${query} ${viewport.width}`);
+    for (const id of ['#minimap-box', '#plot-box', '#help', '#hud-fps']) {
+      assert.equal(await page.locator(id).isVisible(), false, `${id} hidden (${query} ${viewport.width} px)`);
+    }
+    for (const id of ['#view', '#hud', '#hud-link', '#hud-altitude']) {
+      assert.equal(await page.locator(id).isVisible(), true, `${id} shown (${query} ${viewport.width} px)`);
+    }
+    await frameForLatestView(page);
+    await page.screenshot({ path: path.join(outDir, `compact-${viewport.width}.png`) });
+    assert.deepEqual(page.errors, []);
+    await page.close();
+  }
+  const wide = await open();
+  assert.equal(await wide.locator('#minimap-box').isVisible(), true);
+  assert.equal(await wide.locator('#plot-box').isVisible(), true);
+  await wide.close();
+});
+
+test('URL parameters choose the mode and f; a malformed one is reported, not used', async () => {
+  let page = await open('?mode=eob&f=60&role=observer');
+  assert.equal(await page.evaluate(() => window.egoexo.state.mode), 'eob');
+  await frameForLatestView(page);
+  assert.equal(await page.evaluate(() => window.egoexo.stats.drawnMode), 'eob');
+  assert.equal(await page.locator('#eob-f-value').textContent(), '60');
+  await page.close();
+
+  page = await open('?yaw=abc&distance=4');
+  assert.equal(await page.locator('#toast').isVisible(), true);
+  assert.match(await page.locator('#toast').textContent(), /ignored URL parameters: yaw=abc/);
+  const c = await camera(page);
+  assert.ok(Number.isFinite(c.yaw) && c.distance === 4, JSON.stringify(c));
+  assert.deepEqual(page.errors, []);
+  await page.close();
+});
+
+test('inside Cockpit\'s IFrame widget: asks for Depth and Heading and shows what Cockpit posts', async () => {
+  const page = await browser.newPage({ viewport: { width: 900, height: 560 } });
+  const errors = [];
+  page.on('pageerror', (e) => errors.push(e.message));
+  // A stand-in for Cockpit's IFrame widget: it answers each listen request as Cockpit does
+  // (src/components/widgets/IFrame.vue), posting the variable's value into the frame.
+  await page.setContent(`<!doctype html><body style="margin:0">
+    <iframe id="w" src="${server.url}?compact=1&depthVar=Depth&headingVar=Heading" width="480" height="360"></iframe>
+    <script>
+      window.requests = [];
+      const values = { Depth: 12.3, Heading: 271.456 };
+      window.addEventListener('message', (e) => {
+        if (e.data?.type !== 'cockpit:listenToDatalakeVariables') return;
+        window.requests.push(e.data.variable);
+        document.getElementById('w').contentWindow.postMessage(
+          { type: 'cockpit:datalakeVariable', variable: e.data.variable, value: values[e.data.variable] }, '*');
+      });
+    </script></body>`);
+  await page.waitForFunction(() => window.requests.length >= 2, null, WAIT);
+  assert.deepEqual((await page.evaluate(() => window.requests)).sort(), ['Depth', 'Heading']);
+  const frame = page.frameLocator('#w');
+  await frame.locator('#hud-depth').filter({ hasText: '12.3' }).waitFor(WAIT);
+  assert.equal(await frame.locator('#hud-depth').textContent(), '12.3');
+  assert.equal(await frame.locator('#hud-heading').textContent(), '271.46');
+  assert.equal(await frame.locator('#hud-depth').isVisible(), true);
+  assert.equal(await frame.locator('#hud-altitude').isVisible(), true, 'our altitude beside them');
+  const inner = page.frames().find((f) => f.url().startsWith(server.url));
+  await inner.waitForFunction(() => window.egoexo?.stats.framesDrawn >= 2, null, WAIT);
+  await page.screenshot({ path: path.join(outDir, 'cockpit-iframe.png') });
+  assert.deepEqual(errors, []);
+  await page.close();
+
+  // Not in a frame: nothing is posted and the Cockpit rows stay hidden.
+  const alone = await open();
+  assert.equal(await alone.locator('#hud-depth').isVisible(), false);
+  await alone.close();
+});
+
+test('a lost connection shows a countdown banner; the reconnected page gets its mode and camera back', async () => {
+  // A server of its own, restarted on the same port.
+  let own = await startServer();
+  const port = own.port;
+  const page = await open('?mode=eob&f=20', { width: 800, height: 500 }, own.url);
+  await page.keyboard.press('1');
+  await page.keyboard.press('ArrowLeft');
+  await page.keyboard.press('ArrowUp');
+  await page.keyboard.press('+');
+  await pressAndFrame(page, '3');  // back to the trailing view: the mode to restore
+  assert.equal(await page.evaluate(() => window.egoexo.stats.drawnMode), 'eob');
+  const cam = await camera(page);
+  const welcomes = await page.evaluate(() => window.egoexo.stats.welcomes);
+  assert.equal(welcomes, 1);
+
+  await own.stop();
+  await page.waitForFunction(() => !document.getElementById('banner').hidden, null, WAIT);
+  assert.match(await page.locator('#banner').textContent(), /^connection lost — retrying (in \d+ s|now)$/);
+  await page.screenshot({ path: path.join(outDir, 'reconnect-banner.png') });
+
+  // The port may linger briefly after the old process exits: try a few times.
+  for (let attempt = 0; ; ++attempt) {
+    try {
+      own = await startServer(['--demo', '--port', String(port)]);
+      break;
+    } catch (e) {
+      if (attempt >= 5) throw e;
+      await new Promise((r) => setTimeout(r, 1000));
+    }
+  }
+  try {
+    // Backoff is at most 8 s; give it two rounds.
+    // A frame of the new session answering the view sent after its welcome.
+    await page.waitForFunction((w) => window.egoexo.stats.welcomes > w && window.egoexo.state.session &&
+        window.egoexo.stats.drawnWelcome === window.egoexo.stats.welcomes &&
+        window.egoexo.stats.drawnSeq >= window.egoexo.stats.lastSeq, welcomes, { timeout: 30000 });
+    assert.equal(await page.locator('#banner').isVisible(), false);
+    assert.equal(await page.locator('#hud-link').textContent(), 'connected');
+    assert.equal(await page.evaluate(() => window.egoexo.state.mode), 'eob');
+    assert.equal(await page.evaluate(() => window.egoexo.stats.drawnMode), 'eob', 'the server renders the restored mode');
+    assert.deepEqual(await camera(page), cam, 'the orbit camera survives');
+    await pressAndFrame(page, '1');
+    assert.equal(await page.evaluate(() => window.egoexo.stats.drawnMode), 'orbit');
+    assert.deepEqual(page.errors, []);
+  } finally {
+    await page.close();
+    await own.stop();
+  }
+});

@@ -1,0 +1,136 @@
+// Many clients on one dive (issue 7): roles and tokens, follow mode with shared renders,
+// /metrics, and a client that stops reading. Real server, real WebSocket clients on loopback.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { startServer } from '../lib/server.mjs';
+import { Client, connect, decodeJpeg } from '../lib/client.mjs';
+import { view, hello, playback } from '../../proto/js/protocol.js';
+
+const PILOT_TOKEN = 'test-pilot-token';
+let server;
+before(async () => {
+  process.env.EGOEXO_PILOT_TOKEN = PILOT_TOKEN;
+  server = await startServer();
+});
+after(async () => { await server?.stop(); });
+
+async function metrics() {
+  const text = await (await fetch(server.url + 'metrics')).text();
+  const values = {};
+  for (const line of text.split('\n')) {
+    const m = line.match(/^([a-z_]+)(\{[^}]*\})? ([-0-9.e+]+)$/);
+    if (m) values[m[1]] = Number(m[3]);
+  }
+  return values;
+}
+
+async function pilot() {
+  const c = new Client(server.wsUrl);
+  await c.open();
+  c.send(hello('pilot', 'pilot', PILOT_TOKEN));
+  await c.waitText('welcome');
+  return c;
+}
+
+test('pilot and trainer need their token; observers may not control playback', async () => {
+  const c = new Client(server.wsUrl);
+  await c.open();
+  c.send(hello('pilot', 'impostor', 'wrong'));
+  const err = await c.waitText('error');
+  assert.equal(err.code, 'forbidden');
+  assert.equal(c.texts.some((m) => m.type === 'welcome'), false);
+  c.send(hello('pilot', 'pilot', PILOT_TOKEN));
+  const welcome = await c.waitText('welcome');
+  assert.equal(welcome.role, 'pilot');
+  c.send(playback('pause'));
+  assert.equal((await c.waitText('error', { after: c.texts.length })).code, 'unsupported');
+  c.close();
+
+  const o = await connect(server.wsUrl);  // observers need no token
+  o.send(playback('seek', { t: 10 }));
+  assert.equal((await o.waitText('error')).code, 'not_allowed');
+  o.send(view({ seq: 1, width: 64, height: 48 }));
+  await o.waitFrame(1);  // and stays connected
+  o.close();
+});
+
+test('20 clients with different views all get frames of the size they asked for', async () => {
+  const clients = await Promise.all(Array.from({ length: 20 }, () => connect(server.wsUrl)));
+  clients.forEach((c, i) => c.send(view({ seq: 1, yaw: i * 18, width: 80 + 8 * i, height: 60 + 4 * i })));
+  await Promise.all(clients.map((c) => c.waitFrame(1, 30000)));
+  clients.forEach((c, i) => {
+    const img = decodeJpeg(c.frames.find((f) => f.header.seq === 1).jpeg);
+    assert.deepEqual([img.width, img.height], [80 + 8 * i, 60 + 4 * i]);
+  });
+  clients.forEach((c) => c.close());
+});
+
+test('10 followers of the pilot get the pilot\'s frames, rendered once', async () => {
+  const p = await pilot();
+  p.send(view({ seq: 1, yaw: 100, width: 320, height: 240, max_fps: 15 }));
+  await p.waitFrame(1);
+  const followers = await Promise.all(Array.from({ length: 10 }, () => connect(server.wsUrl)));
+  followers.forEach((f, i) => f.send(view({ seq: 100 + i, mode: 'follow', session: 'pilot' })));
+  await Promise.all(followers.map((f, i) => f.waitFrame(100 + i, 20000)));
+  const m0 = await metrics();
+  const pilotFrames0 = p.frames.length;
+  await new Promise((r) => setTimeout(r, 3000));
+  const m1 = await metrics();
+  const pilotFrames = p.frames.length - pilotFrames0;
+  const renders = m1.egoexo_renders_total - m0.egoexo_renders_total;
+  assert.ok(pilotFrames >= 10, `the pilot got only ${pilotFrames} frames in 3 s`);
+  // One render per pilot frame (a follower never adds one); allow the edges of the window.
+  assert.ok(renders <= pilotFrames + 2, `${renders} renders for ${pilotFrames} pilot frames`);
+  // The followers' frames are byte for byte the pilot's (same scene version, same picture).
+  const last = p.frames.at(-1);
+  for (const f of followers) {
+    await f.waitFor(() => f.frames.some((x) => x.header.sceneVersion >= last.header.sceneVersion), 'a recent frame', 20000);
+    const same = f.frames.find((x) => x.header.sceneVersion === last.header.sceneVersion);
+    if (same) assert.deepEqual(Buffer.from(same.jpeg), Buffer.from(last.jpeg));
+    assert.ok(f.frames.every((x) => x.header.width === 320));
+  }
+  // Following nobody is an error, not a hang.
+  const lost = await connect(server.wsUrl);
+  lost.send(view({ seq: 1, mode: 'follow', session: '999999' }));
+  assert.equal((await lost.waitText('error')).code, 'not_found');
+  [p, lost, ...followers].forEach((c) => c.close());
+});
+
+test('a client that stops reading is closed, and the others keep their frame rate', async () => {
+  const watcher = await connect(server.wsUrl);
+  watcher.send(view({ seq: 1, width: 320, height: 240, max_fps: 20 }));
+  await watcher.waitFrame(1);
+  const rate = async (ms) => {
+    const n = watcher.frames.length;
+    await new Promise((r) => setTimeout(r, ms));
+    return (watcher.frames.length - n) / (ms / 1000);
+  };
+  const alone = await rate(3000);
+  const m0 = await metrics();
+  // The slow client asks for large frames (so that socket buffers fill in seconds, not minutes),
+  // then never reads its socket again.
+  const slow = await connect(server.wsUrl);
+  slow.send(view({ seq: 1, width: 960, height: 720, quality: 95, max_fps: 30 }));
+  slow.ws._socket.pause();
+  const whileFilling = await rate(4000);
+  // The server counts the client it closes (the client, not reading, cannot see the close yet).
+  const deadline = Date.now() + 60000;
+  let m1 = await metrics();
+  while (m1.egoexo_clients_dropped_slow_total === m0.egoexo_clients_dropped_slow_total && Date.now() < deadline) {
+    await new Promise((r) => setTimeout(r, 500));
+    m1 = await metrics();
+  }
+  assert.ok(m1.egoexo_clients_dropped_slow_total > m0.egoexo_clients_dropped_slow_total,
+    'the server closed the client that stopped reading');
+  slow.ws._socket.resume();  // now it reads: the close arrives after what was queued
+  await slow.waitFor(() => slow.closed, 'the close to reach the slow client', 30000);
+  const after = await rate(3000);
+  console.log(`watcher: ${alone.toFixed(1)} fps alone, ${whileFilling.toFixed(1)} fps while the ` +
+              `stalled client's buffers filled, ${after.toFixed(1)} fps after it was closed`);
+  // Until its socket buffers are full a client that stopped reading looks like one that reads,
+  // and its renders take their share of the two cores; after that it costs nothing. The test
+  // asserts that the watcher is never starved and recovers; the numbers are in the docs.
+  assert.ok(whileFilling >= 0.7 * alone, `watcher starved: ${alone.toFixed(1)} -> ${whileFilling.toFixed(1)} fps`);
+  assert.ok(after >= 0.8 * alone, `watcher did not recover: ${alone.toFixed(1)} -> ${after.toFixed(1)} fps`);
+  watcher.close();
+});

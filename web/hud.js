@@ -1,0 +1,48 @@
+// Formatting for the HUD. Every field the server or Cockpit may leave out shows "–" rather
+// than "undefined" or "NaN", so that an older server or a missing sensor reads as "no data".
+
+export const NONE = '–';
+
+export function setText(id, text) {
+  const el = document.getElementById(id);
+  if (!el) throw new Error(`the page has no #${id}`);
+  el.textContent = text;
+}
+
+// A number with `digits` decimals and an optional unit, or "–" for anything not finite.
+export function num(value, digits, unit = '') {
+  if (typeof value !== 'number' || !Number.isFinite(value)) return NONE;
+  return unit ? `${value.toFixed(digits)} ${unit}` : value.toFixed(digits);
+}
+
+// A value from Cockpit's data lake (number, string or boolean): numbers to at most 2 decimals
+// without trailing zeros (12.3 stays "12.3"), the rest as text.
+export function lakeValue(value) {
+  if (value === undefined || value === null) return NONE;
+  if (typeof value === 'number') return Number.isFinite(value) ? String(Number(value.toFixed(2))) : NONE;
+  return String(value);
+}
+
+// The tracking state ("tracking", "lost", ...) and, once lost, for how long. The loss time is
+// this page's clock at the first scene that said "lost" (the scene is sent only on changes, so
+// the server's capture times would stop while nothing changes).
+export class TrackingClock {
+  constructor() {
+    this.state = undefined;
+    this.lostSinceMs = null;  // performance.now() when "lost" was first seen
+  }
+
+  update(state, nowMs) {
+    if (state === 'lost' && this.state !== 'lost') this.lostSinceMs = nowMs;
+    if (state !== 'lost') this.lostSinceMs = null;
+    this.state = state;
+  }
+
+  text(nowMs) {
+    if (typeof this.state !== 'string' || this.state === '') return NONE;
+    if (this.state === 'lost' && this.lostSinceMs !== null) {
+      return `lost for ${Math.floor((nowMs - this.lostSinceMs) / 1000)} s`;
+    }
+    return this.state;
+  }
+}
