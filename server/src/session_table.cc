@@ -138,7 +138,9 @@ void SessionTable::Deliver(uint64_t id, std::shared_ptr<const EncodedFrame> fram
     if (fid == id || !f.view || f.view->mode != proto::ViewMode::kFollow) continue;
     if (FollowTarget(fid, f.view->follow_session.value_or("pilot")) != &r) continue;
     if (now_s < f.next_allowed_s) continue;  // the follower's own max_fps
-    f.next_allowed_s = now_s + 0.9 / f.view->max_fps;
+    // Half a period: the target is paced already, so this only thins a faster target's frames
+    // for a slower follower, without dropping every other frame to the target's jitter.
+    f.next_allowed_s = now_s + 0.5 / f.view->max_fps;
     OutgoingFrame copy;
     copy.frame = frame;
     copy.seq = f.view->seq;
