@@ -1,5 +1,6 @@
 #include "session_table.h"
 
+#include <algorithm>
 #include <cstdlib>
 #include <limits>
 
@@ -24,6 +25,13 @@ void SessionTable::SetView(uint64_t id, const proto::View& view, uint64_t receiv
     std::lock_guard<std::mutex> lock(mutex_);
     auto it = records_.find(id);
     if (it == records_.end()) return;
+    // A change of camera (not merely a re-sent identical view) starts an interaction.
+    const bool same = it->second.view && it->second.view->yaw_deg == view.yaw_deg &&
+                      it->second.view->pitch_deg == view.pitch_deg &&
+                      it->second.view->distance_m == view.distance_m &&
+                      it->second.view->target_world == view.target_world &&
+                      it->second.view->mode == view.mode && it->second.view->f == view.f;
+    if (!same) it->second.view_changed_s = SteadySeconds();
     it->second.view = view;
     it->second.view_received_ns = received_ns;
     ++it->second.view_generation;
@@ -101,20 +109,29 @@ std::vector<RenderJob> SessionTable::CollectDue(const ContentVersions& versions,
     if (!r.view || r.pending || r.in_render) continue;
     // Followers are never rendered for: they get their target's frames as they are delivered.
     if (r.view->mode == proto::ViewMode::kFollow) continue;
-    const proto::View& view = *r.view;
+    proto::View view = *r.view;
     const uint64_t generation = r.view_generation;
+    // Rendered views only: the camera's own JPEGs are sent as they are.
+    const bool adapts = adaptive_.enabled && view.mode != proto::ViewMode::kEgo;
+    const bool interactive = adapts && now_s - r.view_changed_s < adaptive_.still_after_s;
+    if (interactive) {
+      view.quality = std::min(view.quality, adaptive_.interactive_quality);
+      *next_due_s = std::min(*next_due_s, r.view_changed_s + adaptive_.still_after_s);
+    }
     const uint64_t content = view.mode == proto::ViewMode::kEgo   ? versions.ego
                              : view.mode == proto::ViewMode::kEob ? versions.eob
                                                                   : versions.scene;
     if (content == 0) continue;  // nothing to show yet (no camera frame, an empty buffer)
+    const bool still_due = r.rendered_interactive && !interactive;  // the full-quality still
     const bool changed =
-        generation != r.rendered_generation || r.rendered_content_version != content;
+        generation != r.rendered_generation || r.rendered_content_version != content || still_due;
     if (!changed) continue;
     if (now_s < r.next_allowed_s) {
       *next_due_s = std::min(*next_due_s, r.next_allowed_s);
       continue;
     }
     r.rendered_generation = generation;
+    r.rendered_interactive = interactive;
     r.rendered_content_version = content;
     r.in_render = true;
     // Pace from the later of the due time and now, so that a late frame does not cause a burst.

@@ -38,9 +38,19 @@ struct RenderJob {
   uint64_t view_received_ns = 0;
 };
 
+// Interactive quality (as trame/ParaViewWeb do): while a client's view keeps changing, its
+// frames are encoded at a lower JPEG quality; once it has been still for `still_after_s`, one
+// more frame at the quality it asked for.
+struct AdaptiveQuality {
+  bool enabled = true;
+  int interactive_quality = 50;  // JPEG quality while the view changes (capped by the client's)
+  double still_after_s = 0.15;   // no view change for this long: a full-quality still
+};
+
 class SessionTable {
  public:
-  explicit SessionTable(WakeSignal* render_wake) : render_wake_(render_wake) {}
+  explicit SessionTable(WakeSignal* render_wake, AdaptiveQuality adaptive = {})
+      : render_wake_(render_wake), adaptive_(adaptive) {}
 
   // Network thread.
   uint64_t Add();
@@ -67,6 +77,8 @@ class SessionTable {
     proto::Role role = proto::Role::kObserver;
     std::optional<proto::View> view;
     uint64_t view_received_ns = 0;
+    double view_changed_s = -1e9;       // steady clock of the last view change
+    bool rendered_interactive = false;  // the last frame was at the interactive quality
     uint64_t view_generation = 0, rendered_generation = 0;
     uint64_t rendered_content_version = 0;
     bool in_render = false;  // collected, not yet delivered
@@ -81,6 +93,7 @@ class SessionTable {
   std::map<uint64_t, Record> records_;
   uint64_t next_id_ = 1;
   WakeSignal* render_wake_;
+  AdaptiveQuality adaptive_;
 };
 
 }  // namespace egoexo::server

@@ -557,7 +557,11 @@ WebSocketServer::WebSocketServer(const NetworkOptions& options, SessionTable* se
 
   // Errors, warnings and our own session log lines; not lws's start-up notices.
   lws_set_log_level(LLL_ERR | LLL_WARN | LLL_USER, nullptr);
+  // Keep-alive: a PING after 30 s without traffic, so that proxies (nginx closes idle sockets
+  // after 60 s) keep the connection; a client silent for 75 s more is hung up.
+  static const lws_retry_bo_t kKeepAlive = {nullptr, 0, 0, 30, 105, 0};
   lws_context_creation_info info{};
+  info.retry_and_idle_policy = &kKeepAlive;
   info.port = options.port;
   info.iface = options.bind_address == "0.0.0.0" ? nullptr : s.options.bind_address.c_str();
   info.protocols = s.protocols;

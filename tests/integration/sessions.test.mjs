@@ -96,6 +96,26 @@ test('10 followers of the pilot get the pilot\'s frames, rendered once', async (
   [p, lost, ...followers].forEach((c) => c.close());
 });
 
+test('while the camera moves frames come at the interactive quality, then a full-quality still', async () => {
+  const c = await connect(server.wsUrl);
+  // Target a fixed point: frames then change only with the view, not with the moving ROV.
+  const scene = await c.waitText('scene');
+  const target = scene.rov_pose.position;
+  for (let i = 1; i <= 15; ++i) {
+    c.send(view({ seq: i, yaw: 10 * i, target, width: 320, height: 240, quality: 90 }));
+    await new Promise((r) => setTimeout(r, 30));
+  }
+  await c.waitFrame(15, 20000);
+  const during = c.frames.filter((f) => f.header.seq < 15);
+  assert.ok(during.length > 0 && during.every((f) => f.header.quality <= 50),
+    `qualities while moving: ${during.map((f) => f.header.quality).join(',')}`);
+  // Then, still: one more frame of the last view at the quality asked for.
+  const still = await c.waitFor(() => c.frames.find((f) => f.header.seq === 15 && f.header.quality === 90),
+    'the full-quality still', 20000);
+  assert.ok(still.jpeg.length > during.at(-1).jpeg.length, 'the still is the larger JPEG');
+  c.close();
+});
+
 test('a client that stops reading is closed, and the others keep their frame rate', async () => {
   const watcher = await connect(server.wsUrl);
   watcher.send(view({ seq: 1, width: 320, height: 240, max_fps: 20 }));
