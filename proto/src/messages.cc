@@ -299,6 +299,11 @@ std::string SerializeScene(const SceneSummary& s) {
               {"heading_deg", s.rov_heading_deg}}},
             {"clients", s.clients},
             {"tracking_state", s.tracking_state}};
+  if (!s.stats.empty()) {
+    json stats = json::object();
+    for (const auto& [name, value] : s.stats) stats[name] = value;
+    j["stats"] = stats;
+  }
   if (s.altitude_m) {
     j["altitude_m"] = *s.altitude_m;
     j["altitude_source"] = s.altitude_source;

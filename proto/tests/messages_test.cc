@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -96,6 +100,49 @@ TEST(Messages, ParsesEobReferenceChoices) {
   EXPECT_EQ(ErrorOf(R"({"type":"view","mode":"eob","f":3,"back_m":1})").code, "bad_field");
   EXPECT_EQ(ErrorOf(R"({"type":"view","mode":"eob","f":-1})").code, "bad_field");
   EXPECT_EQ(ErrorOf(R"({"type":"view","mode":"eob","opacity":0})").code, "bad_field");
+}
+}  // namespace
+}  // namespace egoexo::proto
+
+namespace egoexo::proto {
+namespace {
+// The example messages in proto/examples (shared with the JavaScript test against the JSON
+// Schemas): every valid client message parses, every invalid one fails with the code its file
+// name gives (NAME.CODE.json).
+std::string ReadAll(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+std::filesystem::path Examples() {
+  const char* source = std::getenv("EGOEXO_SOURCE_DIR");
+  return std::filesystem::path(source ? source : ".") / "proto" / "examples";
+}
+
+TEST(Messages, ValidExamplesParse) {
+  int parsed = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(Examples() / "valid")) {
+    const std::string text = ReadAll(entry.path());
+    const auto type = nlohmann::json::parse(text)["type"].get<std::string>();
+    if (type != "hello" && type != "view" && type != "ping" && type != "playback") continue;
+    const auto r = ParseClientMessage(text, kLimits);
+    EXPECT_TRUE(r.ok()) << entry.path() << ": " << (r.ok() ? "" : r.error().message);
+    ++parsed;
+  }
+  EXPECT_GE(parsed, 8);
+}
+
+TEST(Messages, InvalidExamplesFailWithTheirCode) {
+  int checked = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(Examples() / "invalid")) {
+    const std::string stem = entry.path().stem().string();  // NAME.CODE
+    const std::string code = stem.substr(stem.rfind('.') + 1);
+    const auto r = ParseClientMessage(ReadAll(entry.path()), kLimits);
+    ASSERT_FALSE(r.ok()) << entry.path();
+    EXPECT_EQ(r.error().code, code) << entry.path() << ": " << r.error().message;
+    ++checked;
+  }
+  EXPECT_GE(checked, 8);
 }
 }  // namespace
 }  // namespace egoexo::proto

@@ -96,6 +96,14 @@ int RunServer(const ServerOptions& input_options) {
                   s.encode_us.load() * 1e-6);
     return std::string(text);
   });
+  network.SetStatsSource([&render, &scene] {
+    const auto state = scene.Get();
+    return std::vector<std::pair<std::string, double>>{
+        {"renders", static_cast<double>(render.stats().renders.load())},
+        {"camera_frames",
+         state && state->camera ? static_cast<double>(state->camera->number) : 0.0},
+    };
+  });
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   std::signal(SIGPIPE, SIG_IGN);

@@ -110,6 +110,30 @@ struct WebSocketServer::Impl {
   lws_protocols protocols[2]{};
   lws_http_mount mounts[4]{};
   std::function<std::string()> metrics_source;  // the other stages' lines for /metrics
+  std::function<std::vector<std::pair<std::string, double>>()> stats_source;
+  // Rates for the scene message: totals one second ago, and when.
+  std::vector<std::pair<std::string, double>> rate_base, rates;
+  double rate_base_s = 0;
+
+  void UpdateRates() {
+    const double now = SteadySeconds();
+    if (now - rate_base_s < 1.0) return;
+    std::vector<std::pair<std::string, double>> totals =
+        stats_source ? stats_source() : std::vector<std::pair<std::string, double>>{};
+    totals.emplace_back("frames_sent", static_cast<double>(stats.frames_sent.load()));
+    totals.emplace_back("bytes_sent", static_cast<double>(stats.bytes_sent.load()));
+    rates.clear();
+    if (rate_base.size() == totals.size()) {
+      for (size_t i = 0; i < totals.size(); ++i) {
+        rates.emplace_back(totals[i].first + "_per_s",
+                           (totals[i].second - rate_base[i].second) / (now - rate_base_s));
+      }
+    }
+    rates.emplace_back("clients_dropped_slow",
+                       static_cast<double>(stats.clients_dropped_slow.load()));
+    rate_base = std::move(totals);
+    rate_base_s = now;
+  }
 
   const std::string& TokenFor(proto::Role role) const {
     switch (role) {
@@ -434,6 +458,8 @@ struct WebSocketServer::Impl {
     s.rov_heading_deg = std::atan2(x_body.y(), x_body.x()) * 180.0 / M_PI;
     s.clients = static_cast<int>(wsi_by_session.size());
     s.tracking_state = state->tracking_state;
+    UpdateRates();
+    s.stats = rates;
     if (std::isfinite(state->altitude_m)) {
       s.altitude_m = state->altitude_m;
       s.altitude_source = state->altitude_source;
@@ -607,6 +633,11 @@ void WebSocketServer::Wake() { lws_cancel_service(impl_->context); }
 
 void WebSocketServer::SetMetricsSource(std::function<std::string()> source) {
   impl_->metrics_source = std::move(source);
+}
+
+void WebSocketServer::SetStatsSource(
+    std::function<std::vector<std::pair<std::string, double>>()> source) {
+  impl_->stats_source = std::move(source);
 }
 
 const NetworkStats& WebSocketServer::stats() const { return impl_->stats; }

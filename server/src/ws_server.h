@@ -51,6 +51,9 @@ class WebSocketServer {
   // Lines in the Prometheus text format that /metrics adds after the network's (network thread
   // calls it; it must only read atomics). Set before Run().
   void SetMetricsSource(std::function<std::string()> source);
+  // Counters of the other stages (name, running total) for the scene message's per-second rates
+  // (network thread calls it; it must only read atomics). Set before Run().
+  void SetStatsSource(std::function<std::vector<std::pair<std::string, double>>()> source);
   const NetworkStats& stats() const;
 
  private:

@@ -48,6 +48,11 @@ test('scene messages carry altitude, tracking state and the trajectory as deltas
     have += m.trajectory.points.length;
   }
   assert.ok(have >= 1);
+  // Per-stage rates, once a second of history exists.
+  const withStats = await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.stats &&
+      'camera_frames_per_s' in m.stats), 'scene stats', 20000);
+  assert.ok(withStats.stats.camera_frames_per_s > 5, JSON.stringify(withStats.stats));
+  assert.ok('renders_per_s' in withStats.stats && 'frames_sent_per_s' in withStats.stats);
   c.close();
 });
 

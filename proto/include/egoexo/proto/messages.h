@@ -89,6 +89,8 @@ struct SceneSummary {
   std::optional<double> altitude_m;  // camera above the ground, metres
   std::string altitude_source;       // "simulator" (truth) or "ground" (estimated)
   std::string tracking_state;        // "ground_truth", "tracking", "lost", ...
+  // Per-stage rates (per second, over the last second) and counts: "stats": {name: value}.
+  std::vector<std::pair<std::string, double>> stats;
   int clients = 0;
 };
 std::string SerializeScene(const SceneSummary& scene);
