@@ -50,10 +50,11 @@ struct Connection {
   std::deque<std::string> text_out;
   std::vector<uint8_t> tx;  // reused: LWS_PRE + payload
   uint64_t scene_version_sent = 0;
-  size_t trajectory_sent = 0;
+  size_t trajectory_sent = 0;  // trajectory points this client has (deltas after the first)
   double stalled_since_s = 0;  // steady clock; 0: writing normally
-  bool throttled = false;  // a frame waits because the client is behind  // trajectory points this
-                           // client has (deltas after the first)
+  bool throttled = false;      // a frame waits because the client is behind
+  double bucket = 1e9;         // flood control tokens (clamped to the burst on first use)
+  double bucket_s = 0;         // steady clock of the last refill
   bool scene_pending = false;  // the newest scene JSON is due (latest wins, never queued)
   bool closing = false;
 };
@@ -248,6 +249,21 @@ struct WebSocketServer::Impl {
       }
     }
     if (!lws_is_final_fragment(wsi) || lws_remaining_packet_payload(wsi) > 0) return 0;
+    // A flood gets the session closed: a token bucket of `max_messages_per_s`, with a burst of
+    // twice that (a page dragging its camera sends 60 a second).
+    const double now = SteadySeconds();
+    c->bucket = std::min(2.0 * options.max_messages_per_s,
+                         c->bucket + (now - c->bucket_s) * options.max_messages_per_s);
+    c->bucket_s = now;
+    if (c->bucket < 1.0) {
+      static const char kReason[] = "flood: too many messages";
+      lws_close_reason(wsi, LWS_CLOSE_STATUS_POLICY_VIOLATION,
+                       reinterpret_cast<unsigned char*>(const_cast<char*>(kReason)),
+                       sizeof(kReason) - 1);
+      c->closing = true;
+      return -1;
+    }
+    c->bucket -= 1.0;
     bool ok;
     if (c->rx_too_large) {
       ok = SendError(wsi, c,

@@ -29,6 +29,7 @@ struct NetworkOptions {
   std::string pilot_token, trainer_token, observer_token;
   double max_stall_s = 5.0;           // a client unable to take data this long is closed
   int max_queued_bytes = 512 * 1024;  // no new frame while more than this waits unread
+  double max_messages_per_s = 200;    // sustained rate of client messages; more is a flood
   void Check() const;                 // throws InputError
 };
 

@@ -154,3 +154,26 @@ test('a client that stops reading is closed, and the others keep their frame rat
   assert.ok(after >= 0.8 * alone, `watcher did not recover: ${alone.toFixed(1)} -> ${after.toFixed(1)} fps`);
   watcher.close();
 });
+
+test('a flood of messages closes only the flooder; a burst of views just takes the latest', async () => {
+  const watcher = await connect(server.wsUrl);
+  watcher.send(view({ seq: 1, width: 160, height: 120 }));
+  await watcher.waitFrame(1);
+  // A burst of 300 views (within the burst allowance): answered by a frame for the last one.
+  const burst = await connect(server.wsUrl);
+  for (let i = 1; i <= 300; ++i) burst.send(view({ seq: i, yaw: i, width: 160, height: 120 }));
+  await burst.waitFrame(300, 20000);
+  assert.equal(burst.closed, null);
+  // A flood of 5000 messages: closed as a policy violation.
+  const flooder = await connect(server.wsUrl);
+  for (let i = 0; i < 5000; ++i) flooder.send('{"type":"ping"}');
+  await flooder.waitFor(() => flooder.closed, 'the flooder to be closed', 20000);
+  // 1008 (policy violation) when the close frame gets through; 1006 when the flooder's own
+  // unread messages make the kernel reset the connection first.
+  assert.ok([1006, 1008].includes(flooder.closed.code), `close code ${flooder.closed.code}`);
+  // Nobody else noticed.
+  const n = watcher.frames.length;
+  await watcher.waitFor(() => watcher.frames.length > n + 3, 'the watcher\'s frames', 20000);
+  assert.equal(watcher.closed, null);
+  [watcher, burst].forEach((c) => c.close());
+});
