@@ -177,3 +177,16 @@ test('a flood of messages closes only the flooder; a burst of views just takes t
   assert.equal(watcher.closed, null);
   [watcher, burst].forEach((c) => c.close());
 });
+
+test('after all of that, no session is left behind', async () => {
+  // Every client above closed (or was closed): the server's count returns to zero.
+  const deadline = Date.now() + 20000;
+  let m = await metrics();
+  while (m.egoexo_clients !== 0 && Date.now() < deadline) {
+    await new Promise((r) => setTimeout(r, 250));
+    m = await metrics();
+  }
+  assert.equal(m.egoexo_clients, 0);
+  const health = await (await fetch(server.url + 'healthz')).json();
+  assert.equal(health.clients, 0);
+});
