@@ -1,13 +1,14 @@
 // The EgoExo page: connects to /ws, asks for the orbit view the controls describe, draws each
 // JPEG frame, and shows frame rate, latency, the dive's state, a minimap and an altitude plot.
 // Test hooks live in window.egoexo. Angles in degrees, distances in metres, world z up.
-import { parseFrame, hello, view, ping } from './proto/protocol.js';
+import { parseFrame, hello, view, ping, playback } from './proto/protocol.js';
 import { OrbitControls } from './orbit.js';
 import { bindKeys, renderHelp } from './keys.js';
 import { NONE, num, lakeValue, setText, TrackingClock } from './hud.js';
 import { Minimap } from './minimap.js';
 import { StripPlot } from './plot.js';
 import { listenToCockpit } from './cockpit.js';
+import { Pip } from './pip.js';
 
 const canvas = document.getElementById('view');
 const ctx = canvas.getContext('2d');
@@ -49,8 +50,10 @@ const state = {
   stats: { framesReceived: 0, framesDrawn: 0, lastSeq: 0, lastFrameSeq: 0, errors: [] },
 };
 
+let pip = null;  // the picture-in-picture (below); null until it exists
 const controls = new OrbitControls(canvas, () => {
   if (state.mode === 'orbit') state.dirty = true;
+  if (state.mode === 'ego') pip?.invalidate();  // the inset shows the orbit view
   $('hud-follow').textContent = controls.following ? 'on' : 'off';
 });
 const tracking = new TrackingClock();
@@ -71,12 +74,14 @@ function setMode(mode) {
   $('mode').textContent = { ego: 'camera', eob: `trailing, f = ${state.eobF}`, orbit: 'orbit' }[mode];
   $('eob-control').hidden = mode !== 'eob';
   $('presets').hidden = mode !== 'orbit';
-  for (const b of document.querySelectorAll('#modes button')) {
+  for (const b of document.querySelectorAll('#modes button[data-mode]')) {
     b.setAttribute('aria-pressed', String(b.dataset.mode === mode));
   }
   state.dirty = true;
+  pip?.invalidate();
+  updatePipLabel();
 }
-for (const b of document.querySelectorAll('#modes button')) b.addEventListener('click', () => setMode(b.dataset.mode));
+for (const b of document.querySelectorAll('#modes button[data-mode]')) b.addEventListener('click', () => setMode(b.dataset.mode));
 const eobSlider = $('eob-f');
 eobSlider.value = String(state.eobF);
 $('eob-f-value').textContent = String(state.eobF);
@@ -86,6 +91,45 @@ eobSlider.addEventListener('input', () => {
   $('mode').textContent = `trailing, f = ${state.eobF}`;
   state.dirty = true;
 });
+
+// Picture-in-picture (key P, the PiP button): a second connection of its own (pip.js).
+// Observers need a token only where the server asks for one: the page's token goes along only
+// when the page itself is an observer (a pilot's token is not an observer's).
+const pageRole = params.get('role') ?? 'observer';
+pip = new Pip({
+  box: $('pip-box'),
+  canvas: $('pip'),
+  getMainMode: () => state.mode,
+  controls,
+  token: (pageRole === 'observer' ? params.get('token') : params.get('observer_token')) ?? undefined,
+  quality,
+  onError: (text) => showError(text),
+});
+function updatePipLabel() {
+  $('pip-label').textContent = pip.mode === 'ego' ? 'camera' : 'orbit';
+}
+function togglePip() {
+  pip.toggle();
+  $('pip-toggle').setAttribute('aria-pressed', String(pip.enabled));
+  updatePipLabel();
+}
+$('pip-toggle').addEventListener('click', togglePip);
+
+// Playback (pilot and trainer only; the live demo answers `unsupported`, shown as the toast).
+function sendPlayback(action, fields = {}) {
+  if (state.ws?.readyState !== WebSocket.OPEN || !state.session) return showError('not connected: playback not sent');
+  state.ws.send(playback(action, fields));
+  state.stats.playbackSent = (state.stats.playbackSent ?? 0) + 1;
+}
+for (const b of document.querySelectorAll('#playback button')) {
+  b.addEventListener('click', () => {
+    if (b.dataset.action !== 'seek') return sendPlayback(b.dataset.action);
+    const t = Number($('seek-t').value);
+    if (!Number.isFinite(t) || t < 0) return showError(`seek: not a time: ${$('seek-t').value}`);
+    sendPlayback('seek', { t });
+  });
+}
+$('playback-speed').addEventListener('change', () => sendPlayback('speed', { speed: Number($('playback-speed').value) }));
 
 // The ROV's heading from the latest scene (deg, 0 = east, counter-clockwise), or null.
 const heading = () => {
@@ -130,6 +174,7 @@ bindKeys(window, {
   'mode-orbit': () => setMode('orbit'),
   'mode-ego': () => setMode('ego'),
   'mode-eob': () => setMode('eob'),
+  pip: togglePip,
   'yaw-left': () => controls.orbitBy(5, 0),    // as a drag to the left
   'yaw-right': () => controls.orbitBy(-5, 0),
   'pitch-up': () => controls.orbitBy(0, 5),
@@ -161,7 +206,7 @@ const inCockpit = listenToCockpit(
   });
 for (const row of document.querySelectorAll('#hud tr.cockpit')) row.hidden = !inCockpit;
 
-window.egoexo = { state, controls, stats: state.stats, minimap, plot, onText: (text) => onText(text) };
+window.egoexo = { state, controls, stats: state.stats, minimap, plot, pip, onText: (text) => onText(text) };
 
 function showError(text) {
   const toast = $('toast');
@@ -266,6 +311,7 @@ function onText(text) {
       state.stats.welcomes = (state.stats.welcomes ?? 0) + 1;  // sessions so far (ids restart with the server)
       setText('hud-session', msg.session ?? NONE);
       setText('hud-role', msg.role ?? NONE);
+      $('playback').hidden = !['pilot', 'trainer'].includes(msg.role);
       state.dirty = true;
       break;
     case 'scene':
@@ -363,7 +409,7 @@ function connect() {
   controls.set(v);
   controls.fov = Math.min(120, Math.max(10, numberParam('fov', controls.fov)));
 }
-window.addEventListener('resize', () => { state.dirty = true; });
+window.addEventListener('resize', () => { state.dirty = true; pip.invalidate(); });
 setInterval(() => {
   if (state.ws?.readyState === WebSocket.OPEN) state.ws.send(ping(performance.now()));
   setText('hud-tracking', tracking.text(performance.now()));  // the "lost for N s" clock
@@ -373,6 +419,7 @@ setInterval(() => {
 // Views go out at most once per display frame, and only when the camera changed.
 (function tick() {
   if (state.dirty) sendView();
+  pip.tick();
   requestAnimationFrame(tick);
 })();
 setMode(state.mode);

@@ -1,0 +1,159 @@
+// Picture-in-picture: a small inset with a second view, on a WebSocket of its own (its own
+// hello as an observer named "pip", its own `view` messages and frames; the server renders for
+// each connection separately). While the main view is orbit or trailing the inset shows the
+// ROV's camera (`ego`); while the main view is the camera it shows the orbit view, with the
+// main orbit controls. Closing the inset closes its connection; a lost one reconnects with the
+// same backoff as the main connection (0.5 s doubling to 8 s).
+import { parseFrame, hello, view } from './proto/protocol.js';
+
+export class Pip {
+  // box: the inset's element (shown/hidden); canvas: where frames are drawn;
+  // getMainMode(): the main view's mode; controls: the OrbitControls; token: for the hello
+  // (observers need one only where the server requires it); onError(text): the page's toast.
+  constructor({ box, canvas, getMainMode, controls, token, quality = 80, onError = () => {} }) {
+    this.box = box;
+    this.canvas = canvas;
+    this.ctx = canvas.getContext('2d');
+    this.getMainMode = getMainMode;
+    this.controls = controls;
+    this.token = token;
+    this.quality = quality;
+    this.onError = onError;
+    this.enabled = false;
+    this.ws = null;
+    this.session = null;
+    this.limits = { max_width: 1920, max_height: 1080 };
+    this.reconnectMs = 500;
+    this.retryTimer = null;
+    this.dirty = false;
+    this.sentMode = null;
+    this.pendingFrame = null;
+    this.drawing = false;
+    this.stats = { framesReceived: 0, framesDrawn: 0, lastSeq: 0, drawnSeq: 0, drawnMode: null,
+      welcomes: 0, disconnects: 0, errors: [] };
+    this.seq = 0;
+  }
+
+  // The mode the inset shows for the main view's mode.
+  get mode() { return this.getMainMode() === 'ego' ? 'orbit' : 'ego'; }
+
+  toggle(on = !this.enabled) {
+    if (on === this.enabled) return;
+    this.enabled = on;
+    this.box.hidden = !on;
+    if (on) {
+      this.reconnectMs = 500;
+      this.#connect();
+    } else {
+      clearTimeout(this.retryTimer);
+      this.retryTimer = null;
+      const ws = this.ws;
+      this.ws = null;
+      this.session = null;
+      ws?.close(1000, 'pip closed');
+    }
+  }
+
+  // The main view or its camera changed: the inset may need a new view.
+  invalidate() { this.dirty = true; }
+
+  // Called once per animation frame by the page: sends a view when something changed.
+  tick() {
+    if (!this.enabled || !this.session || this.ws?.readyState !== WebSocket.OPEN) return;
+    if (!this.dirty && this.sentMode === this.mode) return;
+    this.#sendView();
+  }
+
+  #size() {
+    const dpr = Math.min(window.devicePixelRatio || 1, 2);
+    let w = Math.round(this.canvas.clientWidth * dpr);
+    let h = Math.round(this.canvas.clientHeight * dpr);
+    const scale = Math.min(1, this.limits.max_width / w, this.limits.max_height / h);
+    return [Math.max(16, Math.floor(w * scale)), Math.max(16, Math.floor(h * scale))];
+  }
+
+  #sendView() {
+    const mode = this.mode;
+    this.seq = (this.seq + 1) >>> 0;
+    const c = this.controls;
+    const [width, height] = this.#size();
+    this.ws.send(view(mode === 'ego' ? { seq: this.seq, mode: 'ego', max_fps: 15 } : {
+      seq: this.seq, mode: 'orbit', yaw: c.yaw, pitch: c.pitch, distance: c.distance,
+      target: c.target, fov: c.fov, width, height, quality: this.quality, max_fps: 15,
+    }));
+    this.sentMode = mode;
+    this.stats.lastSeq = this.seq;
+    this.dirty = false;
+  }
+
+  #connect() {
+    const url = `${location.protocol === 'https:' ? 'wss' : 'ws'}://${location.host}/ws`;
+    const ws = new WebSocket(url);
+    ws.binaryType = 'arraybuffer';
+    this.ws = ws;
+    ws.onopen = () => {
+      if (this.ws !== ws) return;
+      this.reconnectMs = 500;
+      ws.send(hello('observer', 'pip', this.token));
+    };
+    ws.onmessage = (e) => {
+      if (this.ws !== ws) return;
+      if (typeof e.data === 'string') this.#onText(e.data);
+      else this.#onFrame(e.data);
+    };
+    ws.onclose = () => {
+      if (this.ws !== ws) return;  // closed on purpose (toggle off) or replaced
+      this.session = null;
+      this.stats.disconnects++;
+      this.retryTimer = setTimeout(() => { if (this.enabled && this.ws === ws) this.#connect(); }, this.reconnectMs);
+      this.reconnectMs = Math.min(8000, this.reconnectMs * 2);
+    };
+  }
+
+  #onText(text) {
+    let msg;
+    try { msg = JSON.parse(text); } catch { return this.onError('picture-in-picture: unreadable message'); }
+    if (msg.type === 'welcome') {
+      this.session = msg.session;
+      if (msg.limits) this.limits = msg.limits;
+      this.stats.welcomes++;
+      this.dirty = true;  // this session's first view
+    } else if (msg.type === 'error') {
+      this.stats.errors.push(msg);
+      this.onError(`picture-in-picture: ${msg.message} (${msg.code})`);
+    }
+  }
+
+  #onFrame(data) {
+    let frame;
+    try { frame = parseFrame(data); } catch (e) { return this.onError(`picture-in-picture: bad frame: ${e.message}`); }
+    this.stats.framesReceived++;
+    this.pendingFrame = frame;
+    this.#drawNext();
+  }
+
+  async #drawNext() {
+    if (this.drawing || !this.pendingFrame) return;
+    this.drawing = true;
+    const frame = this.pendingFrame;
+    this.pendingFrame = null;
+    try {
+      const bitmap = await createImageBitmap(new Blob([frame.jpeg], { type: 'image/jpeg' }));
+      if (this.canvas.width !== bitmap.width || this.canvas.height !== bitmap.height) {
+        this.canvas.width = bitmap.width;
+        this.canvas.height = bitmap.height;
+      }
+      this.ctx.drawImage(bitmap, 0, 0);
+      bitmap.close();
+      this.stats.framesDrawn++;
+      this.stats.drawnSeq = frame.header.seq;
+      this.stats.drawnMode = frame.header.mode;
+      this.stats.drawnWelcome = this.stats.welcomes;
+    } catch (e) {
+      this.onError(`picture-in-picture: could not decode a frame: ${e.message}`);
+    } finally {
+      this.drawing = false;
+      if (this.pendingFrame) this.#drawNext();
+    }
+  }
+}
