@@ -2,6 +2,7 @@
 // target when the camera does not follow the ROV. World frame: x east, y north, z up, metres;
 // on the canvas north is up. The view fits the trajectory's bounds with equal scales on x and y.
 // A click picks a world (x, y) point.
+import { beginPanel } from './panel_canvas.js';
 
 const MARGIN_PX = 12;      // kept clear around the fitted bounds
 const MIN_SPAN_M = 4;      // the smallest span shown, so that a hovering ROV is not a blur
@@ -50,17 +51,10 @@ export class Minimap {
   // rov: [x, y, z] or null; headingDeg: the ROV's heading (0 = east, counter-clockwise, as
   // atan2 of its forward axis); target: the fixed orbit target or null.
   draw(rov, headingDeg, target) {
-    const dpr = Math.min(window.devicePixelRatio || 1, 2);
-    const w = this.canvas.clientWidth;
-    const h = this.canvas.clientHeight;
-    if (w === 0 || h === 0) return;  // hidden (compact mode)
-    if (this.canvas.width !== Math.round(w * dpr)) this.canvas.width = Math.round(w * dpr);
-    if (this.canvas.height !== Math.round(h * dpr)) this.canvas.height = Math.round(h * dpr);
     const ctx = this.ctx;
-    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-    ctx.clearRect(0, 0, w, h);
-    ctx.fillStyle = 'rgba(4, 20, 28, 0.72)';
-    ctx.fillRect(0, 0, w, h);
+    const size = beginPanel(this.canvas, ctx);
+    if (!size) return;  // hidden (compact mode)
+    const { w, h } = size;
 
     // Bounds of the trajectory and the ROV (and the target, so that it stays in view).
     let [x0, y0, x1, y1] = [Infinity, Infinity, -Infinity, -Infinity];

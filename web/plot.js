@@ -1,6 +1,7 @@
 // A strip chart of one value over the last `windowS` seconds (the altitude above the seabed,
 // metres). Times are the scene's capture times in seconds, so the chart shows the dive's time
 // base, not the page's.
+import { beginPanel } from './panel_canvas.js';
 
 export class StripPlot {
   constructor(canvas, { windowS = 120, label = '', unit = '' } = {}) {
@@ -22,17 +23,10 @@ export class StripPlot {
   }
 
   draw() {
-    const dpr = Math.min(window.devicePixelRatio || 1, 2);
-    const w = this.canvas.clientWidth;
-    const h = this.canvas.clientHeight;
-    if (w === 0 || h === 0) return;  // hidden (compact mode)
-    if (this.canvas.width !== Math.round(w * dpr)) this.canvas.width = Math.round(w * dpr);
-    if (this.canvas.height !== Math.round(h * dpr)) this.canvas.height = Math.round(h * dpr);
     const ctx = this.ctx;
-    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-    ctx.clearRect(0, 0, w, h);
-    ctx.fillStyle = 'rgba(4, 20, 28, 0.72)';
-    ctx.fillRect(0, 0, w, h);
+    const size = beginPanel(this.canvas, ctx);
+    if (!size) return;  // hidden (compact mode)
+    const { w, h } = size;
     ctx.font = '10px system-ui, sans-serif';
     ctx.fillStyle = 'rgba(223, 233, 238, 0.8)';
     ctx.fillText(`${this.label}, last ${Math.round(this.windowS / 60)} min`, 6, 12);
