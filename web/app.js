@@ -345,6 +345,12 @@ function onScene(msg) {
   tracking.update(msg.tracking_state, performance.now());
   setText('hud-tracking', tracking.text(performance.now()));
   setText('hud-altitude', num(msg.altitude_m, 2, 'm'));
+  // Shown once the server has them (ground fusion, SLAM); until then marked unavailable.
+  const inliers = msg.ground?.metrics?.inlier_fraction;
+  setText('hud-inliers', typeof inliers === 'number' ? `${(100 * inliers).toFixed(1)} %` : 'n/a');
+  $('hud-inliers').classList.toggle('unavailable', typeof inliers !== 'number');
+  setText('hud-mappoints', typeof msg.map_points === 'number' ? String(msg.map_points) : 'n/a');
+  $('hud-mappoints').classList.toggle('unavailable', typeof msg.map_points !== 'number');
   $('hud-altitude').title = msg.altitude_source ? `above the seabed, from: ${msg.altitude_source}` : '';
   if (Number.isFinite(msg.altitude_m) && Number.isFinite(msg.capture_time_ns)) {
     plot.add(msg.capture_time_ns / 1e9, msg.altitude_m);

@@ -7,7 +7,7 @@ export const KEYS = [
   { action: 'mode-orbit', keys: ['1'], label: 'orbit view' },
   { action: 'mode-ego', keys: ['2'], label: "the ROV's camera" },
   { action: 'mode-eob', keys: ['3'], label: 'trailing view (past camera frame)' },
-  { action: 'pip', keys: ['p', 'P'], label: 'picture-in-picture on/off (the camera beside orbit or trailing, orbit beside the camera)', show: 'P' },
+  { action: 'pip', keys: ['4', 'p', 'P'], label: 'picture-in-picture on/off (the camera beside orbit or trailing, orbit beside the camera)', show: '4 / P' },
   { action: 'yaw-left', keys: ['ArrowLeft'], label: 'orbit left 5°', show: '←' },
   { action: 'yaw-right', keys: ['ArrowRight'], label: 'orbit right 5°', show: '→' },
   { action: 'pitch-up', keys: ['ArrowUp'], label: 'look from 5° higher', show: '↑' },

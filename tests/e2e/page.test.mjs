@@ -61,6 +61,9 @@ test('the page loads, streams frames, shows fps and latency, and a drag orbits t
   await page.waitForFunction(() => window.egoexo?.stats.framesDrawn >= 5, null, { timeout: 20000 });
   assert.deepEqual(consoleErrors, []);
   assert.equal(await page.locator('#hud-link').textContent(), 'connected');
+  // What the server cannot give yet (ground fusion, SLAM) is marked unavailable, not faked.
+  assert.equal(await page.locator('#hud-inliers').textContent(), 'n/a');
+  assert.equal(await page.locator('#hud-mappoints').textContent(), 'n/a');
 
   // Frames keep arriving: the HUD's frame rate and latency become numbers.
   await page.waitForFunction(() => Number(document.getElementById('hud-fps').textContent) > 0 &&
