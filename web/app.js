@@ -32,6 +32,7 @@ const quality = Math.min(100, Math.max(1, Math.round(numberParam('quality', 80))
 const state = {
   mode: ['orbit', 'ego', 'eob'].includes(params.get('mode')) ? params.get('mode') : 'orbit',
   eobF: Math.min(100, Math.max(0, Math.round(numberParam('f', 40)))),  // EOB distance: buffered frames back
+  eobUnit: 'frames',  // or 'seconds': the slider then means seconds back (0-30, the view's back_s)
   role: null,             // as the server granted it in welcome
   scene: null,            // the latest scene message
   compact: false,
@@ -71,7 +72,7 @@ function setMode(mode) {
   const button = document.querySelector(`#modes button[data-mode="${mode}"]`);
   if (!button || button.disabled) return;
   state.mode = mode;
-  $('mode').textContent = { ego: 'camera', eob: `trailing, f = ${state.eobF}`, orbit: 'orbit' }[mode];
+  $('mode').textContent = { ego: 'camera', eob: eobLabel(), orbit: 'orbit' }[mode];
   $('eob-control').hidden = mode !== 'eob';
   $('presets').hidden = mode !== 'orbit';
   for (const b of document.querySelectorAll('#modes button[data-mode]')) {
@@ -85,10 +86,23 @@ for (const b of document.querySelectorAll('#modes button[data-mode]')) b.addEven
 const eobSlider = $('eob-f');
 eobSlider.value = String(state.eobF);
 $('eob-f-value').textContent = String(state.eobF);
+function eobLabel() {
+  return state.eobUnit === 'seconds' ? `trailing, ${state.eobF} s back` : `trailing, f = ${state.eobF}`;
+}
 eobSlider.addEventListener('input', () => {
   state.eobF = Number(eobSlider.value);
   $('eob-f-value').textContent = String(state.eobF);
-  $('mode').textContent = `trailing, f = ${state.eobF}`;
+  $('mode').textContent = eobLabel();
+  state.dirty = true;
+});
+// The slider counts buffered frames (the paper's f) or seconds back (0-30 s).
+$('eob-unit').addEventListener('change', () => {
+  state.eobUnit = $('eob-unit').value;
+  eobSlider.max = state.eobUnit === 'seconds' ? '30' : '100';
+  state.eobF = Math.min(state.eobF, Number(eobSlider.max));
+  eobSlider.value = String(state.eobF);
+  $('eob-f-value').textContent = String(state.eobF);
+  $('mode').textContent = eobLabel();
   state.dirty = true;
 });
 
@@ -233,7 +247,8 @@ function sendView() {
   state.sentAt.set(state.seq, performance.now());
   if (state.sentAt.size > 256) state.sentAt.delete(state.sentAt.keys().next().value);
   state.ws.send(view(state.mode === 'ego' ? { seq: state.seq, mode: 'ego', max_fps: 30 }
-    : state.mode === 'eob' ? { seq: state.seq, mode: 'eob', f: state.eobF, quality, max_fps: 30 }
+    : state.mode === 'eob' ? { seq: state.seq, mode: 'eob', quality, max_fps: 30,
+      ...(state.eobUnit === 'seconds' ? { back_s: state.eobF } : { f: state.eobF }) }
     : {
       seq: state.seq, mode: 'orbit', yaw: controls.yaw, pitch: controls.pitch,
       distance: controls.distance, target: controls.target, fov: controls.fov,

@@ -145,6 +145,13 @@ test('keys switch between the orbit view, the ROV camera and the trailing view; 
   const far = await snapshot(page);
   assert.ok(diff(near, far) > 2, `f = 40 and f = 100 look the same (${diff(near, far).toFixed(2)})`);
   await page.screenshot({ path: path.join(outDir, 'trailing.png') });
+  // Seconds instead of frames: the view then asks for back_s.
+  await page.locator('#eob-unit').selectOption('seconds');
+  await page.locator('#eob-f').fill('5');
+  await page.waitForFunction(() => window.egoexo.state.eobUnit === 'seconds' && window.egoexo.state.eobF === 5);
+  seq = await page.evaluate(() => window.egoexo.stats.lastSeq);
+  await drawnFor(seq);
+  assert.match(await page.locator('#mode').textContent(), /5 s back/);
 
   await page.keyboard.press('1');
   await page.waitForFunction(() => document.getElementById('view').width === 800, null, { timeout: 10000 });
