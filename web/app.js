@@ -9,9 +9,9 @@ import { Minimap } from './minimap.js';
 import { StripPlot } from './plot.js';
 import { listenToCockpit } from './cockpit.js';
 import { Pip } from './pip.js';
+import { FramePainter } from './frame_painter.js';
 
 const canvas = document.getElementById('view');
-const ctx = canvas.getContext('2d');
 const $ = (id) => document.getElementById(id);
 
 // URL parameters: mode, role, name, f, yaw, pitch, distance, fov, quality, compact,
@@ -44,14 +44,13 @@ const state = {
   limits: { max_width: 1920, max_height: 1080 },
   session: null,
   reconnectMs: 500,
-  drawing: false,
-  pendingFrame: null,     // newest frame waiting to be drawn (latest wins)
   frameTimes: [],         // arrival times over the last second, for fps
   latencyMs: null,        // view -> first frame answering it, smoothed
   stats: { framesReceived: 0, framesDrawn: 0, lastSeq: 0, lastFrameSeq: 0, errors: [] },
 };
 
 let pip = null;  // the picture-in-picture (below); null until it exists
+const painter = new FramePainter(canvas, state.stats, (text) => showError(text));  // main view
 const controls = new OrbitControls(canvas, () => {
   if (state.mode === 'orbit') state.dirty = true;
   if (state.mode === 'ego') pip?.invalidate();  // the inset shows the orbit view
@@ -279,34 +278,7 @@ function onFrame(data) {
   state.stats.lastFrameSeq = frame.header.seq;
   $('hud-render').textContent = frame.header.renderMs.toFixed(1);
   $('hud-size').textContent = `${frame.header.width}×${frame.header.height}, ${(frame.jpeg.byteLength / 1024).toFixed(0)} KB`;
-  state.pendingFrame = frame;
-  drawNext();
-}
-
-// Decodes and draws the newest frame; frames arriving meanwhile replace each other.
-async function drawNext() {
-  if (state.drawing || !state.pendingFrame) return;
-  state.drawing = true;
-  const frame = state.pendingFrame;
-  state.pendingFrame = null;
-  try {
-    const bitmap = await createImageBitmap(new Blob([frame.jpeg], { type: 'image/jpeg' }));
-    if (canvas.width !== bitmap.width || canvas.height !== bitmap.height) {
-      canvas.width = bitmap.width;
-      canvas.height = bitmap.height;
-    }
-    ctx.drawImage(bitmap, 0, 0);
-    bitmap.close();
-    state.stats.framesDrawn++;
-    state.stats.drawnSeq = frame.header.seq;
-    state.stats.drawnMode = frame.header.mode;  // the mode the server rendered it in
-    state.stats.drawnWelcome = state.stats.welcomes;  // which session's frame
-  } catch (e) {
-    showError(`could not decode a frame: ${e.message}`);
-  } finally {
-    state.drawing = false;
-    if (state.pendingFrame) drawNext();
-  }
+  painter.show(frame);
 }
 
 function onText(text) {

@@ -5,6 +5,7 @@
 // main orbit controls. Closing the inset closes its connection; a lost one reconnects with the
 // same backoff as the main connection (0.5 s doubling to 8 s).
 import { parseFrame, hello, view } from './proto/protocol.js';
+import { FramePainter } from './frame_painter.js';
 
 export class Pip {
   // box: the inset's element (shown/hidden); canvas: where frames are drawn;
@@ -13,7 +14,6 @@ export class Pip {
   constructor({ box, canvas, getMainMode, controls, token, quality = 80, onError = () => {} }) {
     this.box = box;
     this.canvas = canvas;
-    this.ctx = canvas.getContext('2d');
     this.getMainMode = getMainMode;
     this.controls = controls;
     this.token = token;
@@ -27,10 +27,10 @@ export class Pip {
     this.retryTimer = null;
     this.dirty = false;
     this.sentMode = null;
-    this.pendingFrame = null;
-    this.drawing = false;
     this.stats = { framesReceived: 0, framesDrawn: 0, lastSeq: 0, drawnSeq: 0, drawnMode: null,
       welcomes: 0, disconnects: 0, errors: [] };
+    this.painter = new FramePainter(canvas, this.stats,
+      (text) => this.onError(`picture-in-picture: ${text}`));
     this.seq = 0;
   }
 
@@ -128,32 +128,6 @@ export class Pip {
     let frame;
     try { frame = parseFrame(data); } catch (e) { return this.onError(`picture-in-picture: bad frame: ${e.message}`); }
     this.stats.framesReceived++;
-    this.pendingFrame = frame;
-    this.#drawNext();
-  }
-
-  async #drawNext() {
-    if (this.drawing || !this.pendingFrame) return;
-    this.drawing = true;
-    const frame = this.pendingFrame;
-    this.pendingFrame = null;
-    try {
-      const bitmap = await createImageBitmap(new Blob([frame.jpeg], { type: 'image/jpeg' }));
-      if (this.canvas.width !== bitmap.width || this.canvas.height !== bitmap.height) {
-        this.canvas.width = bitmap.width;
-        this.canvas.height = bitmap.height;
-      }
-      this.ctx.drawImage(bitmap, 0, 0);
-      bitmap.close();
-      this.stats.framesDrawn++;
-      this.stats.drawnSeq = frame.header.seq;
-      this.stats.drawnMode = frame.header.mode;
-      this.stats.drawnWelcome = this.stats.welcomes;
-    } catch (e) {
-      this.onError(`picture-in-picture: could not decode a frame: ${e.message}`);
-    } finally {
-      this.drawing = false;
-      if (this.pendingFrame) this.#drawNext();
-    }
+    this.painter.show(frame);
   }
 }
