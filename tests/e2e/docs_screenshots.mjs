@@ -3,15 +3,13 @@
 // Not a test (node --test e2e/ does not run it). PNGs go to $EGOEXO_TEST_OUTPUT/docs, then
 // /usr/bin/convert writes them as JPEG at quality 82.
 import { execFileSync } from 'node:child_process';
-import fs from 'node:fs';
 import path from 'node:path';
 import { startServer, SOURCE_DIR } from '../lib/server.mjs';
-import { launchBrowser } from '../lib/browser.mjs';
+import { launchBrowser, outputDir } from '../lib/browser.mjs';
 
-const outDir = path.join(process.env.EGOEXO_TEST_OUTPUT ?? path.join(SOURCE_DIR, 'test-output'), 'docs');
+const outDir = outputDir('docs');
 const docs = path.join(SOURCE_DIR, 'docs');
 const WAIT = { timeout: 30000 };
-fs.mkdirSync(outDir, { recursive: true });
 const server = await startServer();
 const started = Date.now();
 const browser = await launchBrowser();

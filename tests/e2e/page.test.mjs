@@ -2,16 +2,14 @@
 // drag changes the picture. Screenshots go to $EGOEXO_TEST_OUTPUT/e2e (default test-output/).
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import fs from 'node:fs';
 import path from 'node:path';
-import { startServer, SOURCE_DIR } from '../lib/server.mjs';
-import { launchBrowser } from '../lib/browser.mjs';
+import { startServer } from '../lib/server.mjs';
+import { launchBrowser, outputDir } from '../lib/browser.mjs';
 
-const outDir = path.join(process.env.EGOEXO_TEST_OUTPUT ?? path.join(SOURCE_DIR, 'test-output'), 'e2e');
+const outDir = outputDir('e2e');
 let server;
 let browser;
 before(async () => {
-  fs.mkdirSync(outDir, { recursive: true });
   server = await startServer();
   browser = await launchBrowser();
 });

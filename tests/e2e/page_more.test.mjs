@@ -5,17 +5,15 @@
 // cores shared with the server and the browser; no timing is asserted.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import fs from 'node:fs';
 import path from 'node:path';
-import { startServer, SOURCE_DIR } from '../lib/server.mjs';
-import { launchBrowser } from '../lib/browser.mjs';
+import { startServer } from '../lib/server.mjs';
+import { frameForLatestView, launchBrowser, outputDir } from '../lib/browser.mjs';
 
-const outDir = path.join(process.env.EGOEXO_TEST_OUTPUT ?? path.join(SOURCE_DIR, 'test-output'), 'e2e');
+const outDir = outputDir('e2e');
 const WAIT = { timeout: 20000 };
 let server;
 let browser;
 before(async () => {
-  fs.mkdirSync(outDir, { recursive: true });
   server = await startServer();
   browser = await launchBrowser();
 });
@@ -34,12 +32,6 @@ async function open(query = '', viewport = { width: 960, height: 600 }, url = se
   return page;
 }
 
-// Waits until a frame answering the newest view we sent has been drawn.
-async function frameForLatestView(page) {
-  const seq = await page.evaluate(() => window.egoexo.stats.lastSeq);
-  await page.waitForFunction((s) => window.egoexo.stats.drawnSeq >= s, seq, WAIT);
-  return seq;
-}
 
 // Presses a key that changes the view, then waits for the view it sends and a frame answering it
 // (views go out on the next animation frame, not at the key press).

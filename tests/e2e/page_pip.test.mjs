@@ -4,19 +4,17 @@
 // cores shared with the server and the browser; no timing is asserted.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import fs from 'node:fs';
 import path from 'node:path';
-import { startServer, SOURCE_DIR } from '../lib/server.mjs';
-import { launchBrowser } from '../lib/browser.mjs';
+import { startServer } from '../lib/server.mjs';
+import { frameForLatestView, launchBrowser, outputDir } from '../lib/browser.mjs';
 
-const outDir = path.join(process.env.EGOEXO_TEST_OUTPUT ?? path.join(SOURCE_DIR, 'test-output'), 'e2e');
+const outDir = outputDir('e2e');
 const WAIT = { timeout: 20000 };
 const PILOT_TOKEN = 'pilot-test-token';
 const TRAINER_TOKEN = 'trainer-test-token';
 let server;
 let browser;
 before(async () => {
-  fs.mkdirSync(outDir, { recursive: true });
   // The server reads its tokens from the environment (tests/lib/server.mjs passes ours on).
   process.env.EGOEXO_PILOT_TOKEN = PILOT_TOKEN;
   process.env.EGOEXO_TRAINER_TOKEN = TRAINER_TOKEN;
@@ -40,12 +38,6 @@ async function open(query = '', { viewport = { width: 960, height: 600 }, url = 
   return page;
 }
 
-// Waits until a frame answering the newest view the main connection sent has been drawn.
-async function frameForLatestView(page) {
-  const seq = await page.evaluate(() => window.egoexo.stats.lastSeq);
-  await page.waitForFunction((s) => window.egoexo.stats.drawnSeq >= s, seq, WAIT);
-  return seq;
-}
 
 // The same for the picture-in-picture's own connection, and the mode it was rendered in.
 async function pipFrameForLatestView(page, mode) {
