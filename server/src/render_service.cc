@@ -72,13 +72,14 @@ void RenderService::Loop() {
 }
 
 void RenderService::RenderBatch(const SceneState& scene, const std::vector<RenderJob>& jobs) {
-  renderer_->SetMeshPose(rov_handle_, scene.T_world_body);
   // Identical requests share one render and one JPEG, also across batches of the same scene
   // version (a follower whose last frame was still being sent joins a later batch).
   if (scene.version != cache_version_) {
     orbit_cache_.clear();
     eob_cache_.clear();
     cache_version_ = scene.version;
+    // Once per scene version, not per batch: moving the ROV re-commits Embree's top level.
+    renderer_->SetMeshPose(rov_handle_, scene.T_world_body);
   }
   auto& orbits = orbit_cache_;
   auto& eobs = eob_cache_;
