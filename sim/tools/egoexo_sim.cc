@@ -17,6 +17,7 @@
 #include <string>
 
 #include "egoexo/common/error.h"
+#include "egoexo/common/progress.h"
 #include "egoexo/sim/dive.h"
 #include "egoexo/sim/output.h"
 #include "egoexo/slam/trajectory.h"
@@ -117,16 +118,6 @@ Args Parse(int argc, char** argv) {
   return a;
 }
 
-void Progress(int done, int total, double elapsed_s) {
-  const int width = 30;
-  const int filled = done * width / total;
-  const double fps = elapsed_s > 0 ? done / elapsed_s : 0;
-  const double eta = fps > 0 ? (total - done) / fps : 0;
-  std::fprintf(stderr, "\r[%.*s%*s] %d/%d frames, %.1f fps, %.0f s left ", filled,
-               "##############################", width - filled, "", done, total, fps, eta);
-  if (done == total) std::fputc('\n', stderr);
-}
-
 int Run(const Args& a) {
   if (fs::exists(a.out) && !fs::is_directory(a.out))
     throw InputError("--out '" + a.out + "' is a file");
@@ -164,7 +155,7 @@ int Run(const Args& a) {
     std::snprintf(line, sizeof(line), "%d,%.6f,%.6f\n", k, f.t_s, f.altitude_m);
     csv << line;
     poses.push_back({f.t_s, f.T_world_cam});
-    Progress(k + 1, a.frames,
+    egoexo::PrintProgress(k + 1, a.frames,
              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   }
   egoexo::slam::WriteTumTrajectory((fs::path(a.out) / "groundtruth.txt").string(), poses);

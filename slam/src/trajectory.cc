@@ -48,7 +48,7 @@ void WriteTumTrajectory(const std::string& path, const std::vector<StampedPose>&
   out << "# timestamp tx ty tz qx qy qz qw (T_world_cam, metres or SLAM units)\n";
   char buf[256];
   for (const auto& p : poses) {
-    const Eigen::Quaterniond q(p.T_world_cam.linear());
+    const Eigen::Quaterniond q = Eigen::Quaterniond(p.T_world_cam.linear()).normalized();
     const Eigen::Vector3d& t = p.T_world_cam.translation();
     std::snprintf(buf, sizeof(buf), "%.9f %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", p.t_s, t.x(),
                   t.y(), t.z(), q.x(), q.y(), q.z(), q.w());

@@ -1,0 +1,133 @@
+// Keyframe-based monocular SLAM (ORB-SLAM's design, Mur-Artal et al. T-RO 2015/2017): ORB
+// features on a grid, two-view initialisation (homography or fundamental matrix), tracking with
+// a constant-velocity model against the local map, local mapping with Ceres bundle adjustment in
+// its own thread, relocalisation, and a new map (announced) when relocalisation fails for long.
+//
+// Frames: camera frames are OpenCV (x right, y down, z forward). The SLAM world is the first
+// keyframe's camera frame; the scale is set so that the initial map's median depth is 1 unit.
+// T_world_cam maps camera to world (p_world = T_world_cam p_cam).
+//
+// Threading: Track() must be called from one thread (the tracking thread) at a time; the
+// mapping thread is internal. Snapshots (LatestFrame, Map, Stats) may be read from any thread.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "egoexo/common/transform.h"
+#include "egoexo/slam/calibration.h"
+#include "egoexo/slam/trajectory.h"
+
+namespace egoexo::slam {
+
+struct SlamOptions {
+  // Features (ORB-SLAM: 1000 at 640x480; scaled with the image area, so 2000 at KITTI size).
+  int features = 1000;           // per 640x480 image; scaled by area, clamped to [500, 3000]
+  int pyramid_levels = 8;
+  double scale_factor = 1.2;
+  int fast_threshold = 20;       // FAST threshold; cells that find nothing retry with the min
+  int fast_min_threshold = 7;
+  // Initialisation.
+  int init_min_matches = 100;    // fewer matches to the reference frame: restart from this frame
+  double init_min_parallax_deg = 1.0;
+  int init_min_points = 100;     // map points the initial map must keep after its bundle adjustment
+  // Tracking.
+  int min_tracked_inliers = 30;  // fewer after the local map: the frame is lost
+  int min_reloc_inliers = 50;    // a relocalisation is accepted with at least this many
+  // Keyframes (ORB-SLAM): a new one when tracking sees < 90 % of the reference keyframe's points.
+  double keyframe_tracked_ratio = 0.9;
+  int keyframe_max_interval = 0;     // frames; 0 = the frame rate (one per second at least)
+  // Local mapping.
+  int triangulation_neighbours = 10;  // covisible keyframes to triangulate with (ORB-SLAM: 20)
+  int local_ba_keyframes = 10;        // optimised keyframes in local bundle adjustment
+  int local_ba_iterations = 10;
+  double keyframe_redundancy = 0.9;   // cull a keyframe whose points are this seen by >= 3 others
+  // Relocalisation, then a new map.
+  double lost_new_map_s = 3.0;   // lost this long (seconds of video) after a map: start a new map
+  int reloc_candidates = 8;      // keyframes tried per lost frame (chosen by thumbnail similarity)
+  // Offline processing: wait for the mapping thread after each keyframe so that results do not
+  // depend on machine speed (the tools and tests); live use leaves it off.
+  bool sync_mapping = false;
+  std::string mask_path;         // optional 8-bit image, zero where no features are taken
+
+  void Check() const;  // throws InputError naming the bad value
+};
+
+enum class TrackingState { kInitializing, kTracking, kLost, kRelocalized };
+const char* ToString(TrackingState state);
+
+// One processed frame.
+struct FrameResult {
+  uint64_t frame_index = 0;
+  double t_s = 0;
+  TrackingState state = TrackingState::kInitializing;
+  bool has_pose = false;                       // false while initialising and when lost
+  Isometry3 T_world_cam = Isometry3::Identity();
+  uint32_t map_id = 0;                         // increments when a new map is started
+  bool new_map = false;                        // this frame started map `map_id` (say so)
+  bool keyframe = false;                       // this frame became a keyframe
+  int tracked_points = 0;                      // inlier map points
+  std::vector<uint64_t> point_ids;             // ids of the map points seen (ground candidates)
+  double track_ms = 0;                         // wall time of Track(), this frame
+};
+
+struct MapPointInfo {
+  uint64_t id = 0;
+  Eigen::Vector3d p_world;
+  Eigen::Vector3f colour_rgb;  // 0..1
+  int observations = 0;
+};
+
+struct KeyFrameInfo {
+  uint64_t id = 0;
+  uint64_t frame_index = 0;
+  double t_s = 0;
+  Isometry3 T_world_cam = Isometry3::Identity();
+  std::vector<uint64_t> point_ids;
+};
+
+// The map after the latest keyframe / bundle adjustment (immutable).
+struct MapSnapshot {
+  uint32_t map_id = 0;
+  std::vector<KeyFrameInfo> keyframes;
+  std::vector<MapPointInfo> points;
+};
+
+struct SlamStats {
+  uint64_t frames = 0;
+  uint64_t initializing = 0, tracking = 0, lost = 0, relocalized = 0;
+  uint64_t keyframes_made = 0, keyframes_culled = 0, maps_started = 0;
+  uint64_t local_ba_runs = 0;
+  double median_track_ms = 0;
+};
+
+class SlamSystem {
+ public:
+  // Throws InputError on bad options or a mask that does not fit the calibration.
+  SlamSystem(const Calibration& calibration, const SlamOptions& options);
+  ~SlamSystem();
+  SlamSystem(const SlamSystem&) = delete;
+  SlamSystem& operator=(const SlamSystem&) = delete;
+
+  // Tracks one frame (BGR or grey, the calibration's size; the caller checks). `t_s` seconds.
+  FrameResult Track(const cv::Mat& image, double t_s);
+
+  std::shared_ptr<const MapSnapshot> Map() const;
+  SlamStats Stats() const;
+  // Every frame's pose (with a pose) of the map with the most frames, re-expressed through its
+  // reference keyframe's latest (bundle-adjusted) pose, as ORB-SLAM writes trajectories.
+  std::vector<StampedPose> FinalTrajectory() const;
+  // Finishes pending mapping work (tools call it before writing results).
+  void Flush();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace egoexo::slam

@@ -1,0 +1,187 @@
+#include "bundle_adjustment.h"
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include <cmath>
+#include <map>
+#include <unordered_map>
+
+namespace egoexo::slam::internal {
+namespace {
+
+// Residual of one observation, whitened by the keypoint's scale: (project(T_cw p) - uv) / sigma.
+struct ReprojectionCost {
+  ReprojectionCost(const Eigen::Vector2d& uv, const PinholeIntrinsics& K, double inv_sigma)
+      : u(uv.x()), v(uv.y()), fx(K.fx), fy(K.fy), cx(K.cx), cy(K.cy), w(inv_sigma) {}
+  template <typename T>
+  bool operator()(const T* pose, const T* point, T* residual) const {
+    T p[3];
+    ceres::AngleAxisRotatePoint(pose, point, p);
+    p[0] += pose[3];
+    p[1] += pose[4];
+    p[2] += pose[5];
+    if (p[2] <= T(1e-9)) return false;  // behind the camera: reject the step
+    residual[0] = (T(fx) * p[0] / p[2] + T(cx) - T(u)) * T(w);
+    residual[1] = (T(fy) * p[1] / p[2] + T(cy) - T(v)) * T(w);
+    return true;
+  }
+  double u, v, fx, fy, cx, cy, w;
+};
+
+class AbortCallback : public ceres::IterationCallback {
+ public:
+  explicit AbortCallback(const std::atomic<bool>* abort) : abort_(abort) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
+    return abort_ && abort_->load() ? ceres::SOLVER_TERMINATE_SUCCESSFULLY : ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  const std::atomic<bool>* abort_;
+};
+
+using Pose6 = std::array<double, 6>;  // angle-axis of R_cw, then t_cw
+
+Pose6 ToPose6(const Isometry3& T) {
+  Pose6 x;
+  const Eigen::Matrix3d R = T.linear();
+  ceres::RotationMatrixToAngleAxis(ceres::ColumnMajorAdapter3x3(R.data()), x.data());
+  x[3] = T.translation().x(), x[4] = T.translation().y(), x[5] = T.translation().z();
+  return x;
+}
+
+Isometry3 FromPose6(const Pose6& x) {
+  Eigen::Matrix3d R;
+  ceres::AngleAxisToRotationMatrix(x.data(), ceres::ColumnMajorAdapter3x3(R.data()));
+  Isometry3 T = Isometry3::Identity();
+  T.linear() = R;
+  T.translation() = Eigen::Vector3d(x[3], x[4], x[5]);
+  return T;
+}
+
+}  // namespace
+
+BundleAdjustmentReport BundleAdjust(const PinholeIntrinsics& K, const ScalePyramid& pyramid,
+                                    Map* map, const std::vector<KeyFrame*>& local,
+                                    const BundleAdjustmentOptions& options,
+                                    const std::atomic<bool>* abort) {
+  BundleAdjustmentReport report;
+  std::unordered_map<KeyFrame*, int> kf_index;
+  std::vector<KeyFrame*> kfs;
+  std::vector<bool> kf_fixed;
+  for (KeyFrame* kf : local) {
+    if (kf->bad || kf_index.count(kf)) continue;
+    kf_index[kf] = static_cast<int>(kfs.size());
+    kfs.push_back(kf);
+    kf_fixed.push_back(kf->fixed);
+  }
+  std::unordered_map<MapPoint*, int> point_index;
+  std::vector<MapPointPtr> points;
+  for (KeyFrame* kf : kfs) {
+    for (const MapPointPtr& p : kf->points) {
+      if (p && !p->bad && !point_index.count(p.get())) {
+        point_index[p.get()] = static_cast<int>(points.size());
+        points.push_back(p);
+      }
+    }
+  }
+  // Keyframes outside the window that see these points: fixed (ORB-SLAM).
+  for (const MapPointPtr& p : points) {
+    for (const auto& [kf, index] : p->observations) {
+      (void)index;
+      if (kf->bad || kf_index.count(kf)) continue;
+      kf_index[kf] = static_cast<int>(kfs.size());
+      kfs.push_back(kf);
+      kf_fixed.push_back(true);
+    }
+  }
+  if (points.empty()) return report;
+  std::vector<Pose6> poses(kfs.size());
+  for (size_t i = 0; i < kfs.size(); ++i) poses[i] = ToPose6(kfs[i]->T_cam_world);
+  std::vector<std::array<double, 3>> xyz(points.size());
+  for (size_t i = 0; i < points.size(); ++i) {
+    xyz[i] = {points[i]->p_world.x(), points[i]->p_world.y(), points[i]->p_world.z()};
+  }
+  struct Obs {
+    int kf, point, keypoint;
+  };
+  std::vector<Obs> obs;
+  ceres::Problem::Options problem_options;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  ceres::HuberLoss huber(options.huber_delta);
+  for (size_t pi = 0; pi < points.size(); ++pi) {
+    for (const auto& [kf, index] : points[pi]->observations) {
+      auto it = kf_index.find(kf);
+      if (it == kf_index.end()) continue;
+      const cv::KeyPoint& kp = kf->features->keypoints[index];
+      // Ceres fails outright if the first evaluation is invalid: leave points behind a camera out.
+      if ((kf->T_cam_world * points[pi]->p_world).z() <= 1e-9) continue;
+      const double inv_sigma = 1.0 / pyramid.scale[kp.octave];
+      auto* cost = new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 6, 3>(
+          new ReprojectionCost(kf->features->un[index], K, inv_sigma));
+      problem.AddResidualBlock(cost, &huber, poses[it->second].data(), xyz[pi].data());
+      obs.push_back({it->second, static_cast<int>(pi), index});
+    }
+  }
+  int free_kfs = 0;
+  for (size_t i = 0; i < kfs.size(); ++i) {
+    if (!problem.HasParameterBlock(poses[i].data())) continue;
+    if (kf_fixed[i]) {
+      problem.SetParameterBlockConstant(poses[i].data());
+      ++report.fixed_keyframes;
+    } else {
+      ++free_kfs;
+    }
+  }
+  report.keyframes = free_kfs;
+  report.points = static_cast<int>(points.size());
+  report.residuals = static_cast<int>(obs.size());
+  if (free_kfs == 0 && report.fixed_keyframes == 0) return report;
+
+  ceres::Solver::Options solver;
+  solver.linear_solver_type = ceres::DENSE_SCHUR;
+  solver.max_num_iterations = options.iterations;
+  solver.num_threads = 1;
+  solver.logging_type = ceres::SILENT;
+  solver.minimizer_progress_to_stdout = false;
+  AbortCallback callback(abort);
+  solver.callbacks.push_back(&callback);
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver, &problem, &summary);
+  report.aborted = abort && abort->load();
+  report.initial_rms_px = std::sqrt(2 * summary.initial_cost / std::max<size_t>(1, obs.size()));
+  report.final_rms_px = std::sqrt(2 * summary.final_cost / std::max<size_t>(1, obs.size()));
+
+  // Write back under the lock; remove observations that stayed outliers.
+  std::lock_guard<std::mutex> lock(map->mutex);
+  for (size_t i = 0; i < kfs.size(); ++i) {
+    if (!kf_fixed[i] && !kfs[i]->bad) kfs[i]->T_cam_world = FromPose6(poses[i]);
+  }
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (!points[i]->bad) points[i]->p_world = Eigen::Vector3d(xyz[i][0], xyz[i][1], xyz[i][2]);
+  }
+  for (const Obs& o : obs) {
+    KeyFrame* kf = kfs[o.kf];
+    const MapPointPtr& p = points[o.point];
+    if (kf->bad || p->bad) continue;
+    auto it = p->observations.find(kf);
+    if (it == p->observations.end() || it->second != o.keypoint) continue;
+    const Eigen::Vector3d pc = kf->T_cam_world * p->p_world;
+    const cv::KeyPoint& kp = kf->features->keypoints[o.keypoint];
+    bool outlier = pc.z() <= 0;
+    if (!outlier) {
+      const Eigen::Vector2d uv(K.fx * pc.x() / pc.z() + K.cx, K.fy * pc.y() / pc.z() + K.cy);
+      outlier = (uv - kf->features->un[o.keypoint]).squaredNorm() * pyramid.inv_sigma2[kp.octave] >
+                options.outlier_chi2;
+    }
+    if (outlier) {
+      map->EraseObservation(p, kf);
+      ++report.removed_observations;
+    }
+  }
+  for (const MapPointPtr& p : points) map->UpdatePointStatistics(p.get(), pyramid);
+  return report;
+}
+
+}  // namespace egoexo::slam::internal

@@ -1,0 +1,131 @@
+// The SLAM map's building blocks (internal to slam/): frames, keyframes, map points, the map.
+//
+// Poses are stored as T_cam_world (R_cw, t_cw: p_cam = R_cw p_world + t_cw) because every hot loop
+// projects world points into a camera. Keypoint positions `un` are undistorted pixels of the
+// calibration's pinhole K (the lens model is removed once, at extraction), so every reprojection
+// error below is in pixels of K.
+//
+// Threading: a Map and everything reachable from it is guarded by Map::mutex, except a
+// keyframe's features (keypoints, descriptors, colours), which are immutable once built.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <unordered_set>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include "egoexo/common/camera.h"
+#include "egoexo/common/transform.h"
+
+namespace egoexo::slam::internal {
+
+struct KeyFrame;
+
+// Scale pyramid of the ORB extractor: level i is the image shrunk by scale_factor^i.
+struct ScalePyramid {
+  int levels = 8;
+  double scale_factor = 1.2;
+  std::vector<double> scale;          // scale_factor^i
+  std::vector<double> sigma2;         // scale², the variance of a keypoint's position (px²)
+  std::vector<double> inv_sigma2;
+  static ScalePyramid Make(int levels, double scale_factor);
+};
+
+// Features of one image, in a grid of cells for windowed search.
+struct Features {
+  std::vector<cv::KeyPoint> keypoints;  // distorted pixels, octave = pyramid level
+  std::vector<Eigen::Vector2d> un;      // undistorted pixels (K), same order
+  cv::Mat descriptors;                  // N x 32, CV_8U (ORB)
+  std::vector<cv::Vec3b> colours_bgr;   // image colour at each keypoint
+  // Grid over the undistorted image bounds: cell (cx, cy) holds keypoint indices.
+  double grid_min_u = 0, grid_min_v = 0, grid_cell_px = 1;
+  int grid_cols = 0, grid_rows = 0;
+  std::vector<std::vector<int>> grid;
+  size_t size() const { return keypoints.size(); }
+  // Indices of keypoints within `radius_px` of (u, v) with octave in [min_level, max_level].
+  std::vector<int> InArea(double u, double v, double radius_px, int min_level = -1,
+                          int max_level = -1) const;
+};
+
+struct MapPoint {
+  uint64_t id = 0;
+  Eigen::Vector3d p_world = Eigen::Vector3d::Zero();
+  cv::Mat descriptor;                 // the most distinctive of its observations' descriptors
+  cv::Vec3b colour_bgr{0, 0, 0};
+  std::map<KeyFrame*, int> observations;  // keyframe -> keypoint index
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // mean viewing direction (unit)
+  double min_distance = 0, max_distance = 0;  // scale-invariance range, world units
+  KeyFrame* reference = nullptr;              // keyframe it was created in
+  uint64_t first_keyframe_id = 0;
+  int visible = 1, found = 1;  // tracking counters for the found-ratio culling test
+  bool bad = false;
+  double FoundRatio() const { return static_cast<double>(found) / visible; }
+  int PredictLevel(double distance, const ScalePyramid& pyramid) const;
+};
+using MapPointPtr = std::shared_ptr<MapPoint>;
+
+// A frame being tracked.
+struct Frame {
+  uint64_t id = 0;
+  double t_s = 0;
+  std::shared_ptr<const Features> features;
+  std::vector<MapPointPtr> points;  // per keypoint, nullptr when unmatched
+  std::vector<bool> outlier;
+  Isometry3 T_cam_world = Isometry3::Identity();
+  cv::Mat thumbnail;  // small normalised grey image (relocalisation candidates)
+  Eigen::Vector3d Centre() const { return T_cam_world.inverse().translation(); }
+  void Reset(size_t n) {
+    points.assign(n, nullptr);
+    outlier.assign(n, false);
+  }
+};
+
+struct KeyFrame {
+  uint64_t id = 0;
+  uint64_t frame_id = 0;
+  double t_s = 0;
+  std::shared_ptr<const Features> features;
+  std::vector<MapPointPtr> points;  // per keypoint
+  Isometry3 T_cam_world = Isometry3::Identity();
+  std::map<KeyFrame*, int> connections;  // covisibility weights (shared points)
+  cv::Mat thumbnail;                     // small blurred grey image for relocalisation
+  bool bad = false;
+  bool fixed = false;  // the gauge: the map's first keyframe
+
+  Eigen::Vector3d Centre() const { return T_cam_world.inverse().translation(); }
+  int TrackedPoints(int min_observations) const;
+  std::vector<KeyFrame*> BestCovisible(size_t n, int min_weight = 0) const;
+  double MedianDepth() const;
+};
+
+struct Map {
+  mutable std::mutex mutex;
+  uint32_t map_id = 0;
+  std::vector<std::unique_ptr<KeyFrame>> keyframes;  // all ever made (bad ones kept, emptied)
+  std::unordered_set<MapPointPtr> points;
+  uint64_t next_point_id = 1, next_keyframe_id = 0;
+  KeyFrame* first = nullptr;
+
+  std::vector<KeyFrame*> GoodKeyFrames() const;
+  void AddObservation(const MapPointPtr& point, KeyFrame* kf, int index);
+  void EraseObservation(const MapPointPtr& point, KeyFrame* kf);
+  void SetBad(const MapPointPtr& point);
+  // Merges `from` into `into` (keeps `into`); both must be in the map.
+  void Replace(const MapPointPtr& from, const MapPointPtr& into);
+  void UpdateConnections(KeyFrame* kf);
+  void UpdatePointStatistics(MapPoint* point, const ScalePyramid& pyramid);
+  void SetKeyFrameBad(KeyFrame* kf);
+};
+
+// Number of differing bits of two 256-bit ORB descriptors.
+int DescriptorDistance(const uint8_t* a, const uint8_t* b);
+
+}  // namespace egoexo::slam::internal

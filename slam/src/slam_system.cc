@@ -1,0 +1,724 @@
+#include "egoexo/slam/slam_system.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <deque>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <optional>
+#include <set>
+#include <thread>
+
+#include "bundle_adjustment.h"
+#include "egoexo/common/error.h"
+#include "egoexo/common/snapshot.h"
+#include "geometry.h"
+#include "local_mapper.h"
+#include "map_types.h"
+#include "matcher.h"
+#include "orb_extractor.h"
+
+namespace egoexo::slam {
+
+using namespace internal;  // NOLINT: this file is the internal namespace's only client
+
+const char* ToString(TrackingState state) {
+  switch (state) {
+    case TrackingState::kInitializing: return "initializing";
+    case TrackingState::kTracking: return "tracking";
+    case TrackingState::kLost: return "lost";
+    case TrackingState::kRelocalized: return "relocalized";
+  }
+  return "unknown";
+}
+
+void SlamOptions::Check() const {
+  auto fail = [](const std::string& what) { throw InputError("SLAM option " + what); };
+  if (features < 100 || features > 10000) fail("features must be in [100, 10000]");
+  if (pyramid_levels < 1 || pyramid_levels > 12) fail("pyramid_levels must be in [1, 12]");
+  if (!(scale_factor > 1.0 && scale_factor < 2.0)) fail("scale_factor must be in (1, 2)");
+  if (fast_min_threshold < 1 || fast_threshold < fast_min_threshold)
+    fail("fast thresholds must satisfy 1 <= fast_min_threshold <= fast_threshold");
+  if (init_min_matches < 20) fail("init_min_matches must be >= 20");
+  if (!(init_min_parallax_deg > 0)) fail("init_min_parallax_deg must be > 0");
+  if (init_min_points < 20) fail("init_min_points must be >= 20");
+  if (min_tracked_inliers < 10) fail("min_tracked_inliers must be >= 10");
+  if (min_reloc_inliers < min_tracked_inliers) fail("min_reloc_inliers must be >= min_tracked_inliers");
+  if (!(keyframe_tracked_ratio > 0 && keyframe_tracked_ratio < 1)) fail("keyframe_tracked_ratio must be in (0, 1)");
+  if (keyframe_max_interval < 0) fail("keyframe_max_interval must be >= 0");
+  if (triangulation_neighbours < 1) fail("triangulation_neighbours must be >= 1");
+  if (local_ba_keyframes < 1) fail("local_ba_keyframes must be >= 1");
+  if (local_ba_iterations < 1) fail("local_ba_iterations must be >= 1");
+  if (!(keyframe_redundancy > 0 && keyframe_redundancy <= 1)) fail("keyframe_redundancy must be in (0, 1]");
+  if (!(lost_new_map_s >= 0)) fail("lost_new_map_s must be >= 0");
+  if (reloc_candidates < 1) fail("reloc_candidates must be >= 1");
+}
+
+namespace {
+
+cv::Mat Thumbnail(const cv::Mat& gray) {
+  cv::Mat small, blurred;
+  cv::resize(gray, small, cv::Size(64, 48), 0, 0, cv::INTER_AREA);
+  cv::GaussianBlur(small, blurred, cv::Size(5, 5), 1.5);
+  cv::Mat f;
+  blurred.convertTo(f, CV_32F);
+  cv::Scalar mean, stddev;
+  cv::meanStdDev(f, mean, stddev);
+  f = (f - mean[0]) / std::max(1.0, stddev[0]);  // zero-mean, unit variance: robust to lighting
+  return f;
+}
+
+struct FrameRecord {
+  double t_s = 0;
+  uint32_t map_id = 0;
+  KeyFrame* reference = nullptr;  // nullptr: no pose for this frame
+  Isometry3 T_cam_ref = Isometry3::Identity();
+};
+
+}  // namespace
+
+struct SlamSystem::Impl {
+  Calibration calibration;
+  SlamOptions options;
+  PinholeIntrinsics K;
+  std::unique_ptr<OrbExtractor> extractor;
+  ScalePyramid pyramid;
+  cv::Mat mask;
+  int keyframe_interval = 30;  // frames (the frame rate)
+
+  std::vector<std::shared_ptr<internal::Map>> maps;  // every map started; the last is current
+  std::shared_ptr<internal::Map> map;
+  std::unique_ptr<LocalMapper> mapper;
+
+  // Tracking state: the tracking thread only.
+  TrackingState state = TrackingState::kInitializing;
+  uint64_t frame_count = 0;
+  std::optional<Frame> init_reference;
+  std::vector<Eigen::Vector2d> init_prev_uv;  // where each reference keypoint was last matched
+  Frame last;
+  bool have_last = false;
+  KeyFrame* last_reference = nullptr;    // the last frame's pose follows this keyframe's
+  Isometry3 T_last_ref = Isometry3::Identity();
+  bool velocity_valid = false;
+  Isometry3 velocity = Isometry3::Identity();  // T_cam_world(k) * T_cam_world(k-1)^-1
+  KeyFrame* reference_kf = nullptr;
+  uint64_t last_keyframe_frame = 0;
+  uint64_t last_reloc_frame = 0;
+  double lost_since_t_s = -1;
+  bool announce_new_map = false;
+  std::vector<KeyFrame*> local_keyframes;
+  std::vector<MapPointPtr> local_points;
+  std::vector<FrameRecord> records;
+
+  mutable std::mutex stats_mutex;
+  SlamStats stats;
+  std::vector<double> track_ms;
+  std::shared_ptr<const MapSnapshot> empty_snapshot = std::make_shared<MapSnapshot>();
+
+  Impl(const Calibration& c, const SlamOptions& o) : calibration(c), options(o), K(c.K) {}
+
+  void StartNewMap();
+  bool Initialize(Frame& cur);
+  bool TrackWithMotionModel(Frame& cur);
+  bool TrackReferenceKeyFrame(Frame& cur);
+  bool Relocalize(Frame& cur);
+  int TrackLocalMap(Frame& cur, bool just_relocalized);
+  int OptimizeFramePose(Frame& cur);
+  bool NeedKeyFrame(const Frame& cur, int tracked) const;
+  KeyFrame* MakeKeyFrame(const Frame& frame);
+};
+
+void SlamSystem::Impl::StartNewMap() {
+  map = std::make_shared<internal::Map>();
+  map->map_id = static_cast<uint32_t>(maps.size());
+  maps.push_back(map);
+  init_reference.reset();
+  have_last = false;
+  velocity_valid = false;
+  reference_kf = nullptr;
+  last_reference = nullptr;
+  lost_since_t_s = -1;
+  local_keyframes.clear();
+  local_points.clear();
+  state = TrackingState::kInitializing;
+}
+
+KeyFrame* SlamSystem::Impl::MakeKeyFrame(const Frame& frame) {
+  auto kf = std::make_unique<KeyFrame>();
+  kf->id = map->next_keyframe_id++;
+  kf->frame_id = frame.id;
+  kf->t_s = frame.t_s;
+  kf->features = frame.features;
+  kf->points.assign(frame.points.size(), nullptr);
+  for (size_t i = 0; i < frame.points.size(); ++i) {
+    if (frame.points[i] && !frame.outlier[i] && !frame.points[i]->bad) kf->points[i] = frame.points[i];
+  }
+  kf->T_cam_world = frame.T_cam_world;
+  kf->thumbnail = frame.thumbnail;
+  KeyFrame* raw = kf.get();
+  map->keyframes.push_back(std::move(kf));
+  return raw;
+}
+
+bool SlamSystem::Impl::Initialize(Frame& cur) {
+  const Features& f = *cur.features;
+  auto restart = [&] {
+    init_reference.reset();
+    if (static_cast<int>(f.size()) >= options.init_min_matches) {
+      init_reference = cur;
+      init_prev_uv = f.un;
+    }
+  };
+  if (!init_reference) {
+    restart();
+    return false;
+  }
+  const Features& r = *init_reference->features;
+  // Windowed search around each reference keypoint's last match: consecutive video frames move
+  // little, and the window keeps far more (and more reliable) matches than a global ratio test.
+  const std::vector<int> match12 = SearchForInitialization(r, f, &init_prev_uv, 100.0);
+  std::vector<std::pair<int, int>> matches;
+  for (size_t i = 0; i < match12.size(); ++i) {
+    if (match12[i] >= 0) matches.emplace_back(static_cast<int>(i), match12[i]);
+  }
+  if (static_cast<int>(matches.size()) < options.init_min_matches) {
+    restart();  // too different from the reference: start again from this frame
+    return false;
+  }
+  std::vector<Eigen::Vector2d> uv1, uv2;
+  for (const auto& [i, j] : matches) {
+    uv1.push_back(r.un[i]);
+    uv2.push_back(f.un[j]);
+  }
+  TwoViewOptions two_view;
+  two_view.min_parallax_deg = options.init_min_parallax_deg;
+  const auto result = ReconstructTwoView(K, uv1, uv2, two_view);
+  if (!result) return false;
+  if (std::getenv("EGOEXO_SLAM_DEBUG")) {
+    const Eigen::AngleAxisd aa(result->T_cam2_cam1.linear());
+    const Eigen::Vector3d t = result->T_cam2_cam1.translation();
+    std::fprintf(stderr, "[init] frames %lu-%lu: %s, rotation %.3f deg about (%.3f %.3f %.3f), t (%.3f %.3f %.3f), parallax %.2f\n",
+                 (unsigned long)init_reference->id, (unsigned long)cur.id, result->used_homography ? "H" : "F",
+                 aa.angle() * 180 / M_PI, aa.axis().x(), aa.axis().y(), aa.axis().z(), t.x(), t.y(), t.z(),
+                 result->median_parallax_deg);
+  }
+
+  // The map: keyframe 0 (the reference) at the origin, keyframe 1 at the recovered pose.
+  Frame ref = *init_reference;
+  ref.Reset(r.size());
+  ref.T_cam_world = Isometry3::Identity();
+  cur.Reset(f.size());
+  cur.T_cam_world = result->T_cam2_cam1;
+  KeyFrame *kf0, *kf1;
+  {
+    std::lock_guard<std::mutex> lock(map->mutex);
+    kf0 = MakeKeyFrame(ref);
+    kf1 = MakeKeyFrame(cur);
+    kf0->fixed = true;
+    map->first = kf0;
+    for (size_t m = 0; m < matches.size(); ++m) {
+      if (!result->triangulated[m]) continue;
+      auto p = std::make_shared<MapPoint>();
+      p->id = map->next_point_id++;
+      p->p_world = result->p_cam1[m];
+      p->reference = kf0;
+      p->first_keyframe_id = kf0->id;
+      p->colour_bgr = r.colours_bgr[matches[m].first];
+      map->points.insert(p);
+      map->AddObservation(p, kf0, matches[m].first);
+      map->AddObservation(p, kf1, matches[m].second);
+      map->UpdatePointStatistics(p.get(), pyramid);
+    }
+    map->UpdateConnections(kf0);
+    map->UpdateConnections(kf1);
+  }
+  BundleAdjustmentOptions ba;
+  ba.iterations = 20;
+  BundleAdjust(K, pyramid, map.get(), {kf0, kf1}, ba, nullptr);
+  const double median_depth = kf0->MedianDepth();
+  if (!(median_depth > 0) || kf1->TrackedPoints(1) < options.init_min_points) {
+    // A weak initial map: discard it and wait for a better pair.
+    const uint32_t id = map->map_id;
+    map = std::make_shared<internal::Map>();
+    map->map_id = id;
+    maps.back() = map;
+    init_reference.reset();
+    return false;
+  }
+  // Scale: the first keyframe's median depth is 1 unit (DESIGN.md "Frames and equations").
+  {
+    std::lock_guard<std::mutex> lock(map->mutex);
+    const double s = 1.0 / median_depth;
+    kf1->T_cam_world.translation() *= s;
+    for (const MapPointPtr& p : map->points) p->p_world *= s;
+    for (const MapPointPtr& p : map->points) map->UpdatePointStatistics(p.get(), pyramid);
+  }
+  cur.T_cam_world = kf1->T_cam_world;
+  cur.Reset(f.size());
+  for (size_t i = 0; i < kf1->points.size(); ++i) cur.points[i] = kf1->points[i];
+  // The reference frame now has a pose: keyframe 0.
+  records[ref.id].reference = kf0;
+  records[ref.id].T_cam_ref = Isometry3::Identity();
+  records[ref.id].map_id = map->map_id;
+  reference_kf = kf1;
+  last_keyframe_frame = cur.id;
+  init_reference.reset();
+  mapper->PublishSnapshot(*map);
+  mapper->Push(map, kf1);
+  return true;
+}
+
+int SlamSystem::Impl::OptimizeFramePose(Frame& cur) {
+  std::vector<PoseObservation> obs;
+  std::vector<int> index;
+  const Features& f = *cur.features;
+  for (size_t i = 0; i < cur.points.size(); ++i) {
+    const MapPointPtr& p = cur.points[i];
+    if (!p) continue;
+    if (p->bad) {
+      cur.points[i] = nullptr;
+      continue;
+    }
+    obs.push_back({p->p_world, f.un[i], pyramid.inv_sigma2[f.keypoints[i].octave]});
+    index.push_back(static_cast<int>(i));
+  }
+  std::vector<bool> outlier;
+  const int inliers = OptimizePose(K, obs, PoseOptimizationOptions{}, &cur.T_cam_world, &outlier);
+  for (size_t k = 0; k < index.size(); ++k) cur.outlier[index[k]] = outlier[k];
+  return inliers;
+}
+
+// Drops the outliers of the last pose optimisation from the frame's matches.
+static void DropOutliers(Frame& cur) {
+  for (size_t i = 0; i < cur.points.size(); ++i) {
+    if (cur.outlier[i]) {
+      cur.points[i] = nullptr;
+      cur.outlier[i] = false;
+    }
+  }
+}
+
+bool SlamSystem::Impl::TrackWithMotionModel(Frame& cur) {
+  if (!velocity_valid || !have_last) return false;
+  cur.T_cam_world = velocity * last.T_cam_world;
+  std::vector<ProjectionQuery> queries;
+  const Features& lf = *last.features;
+  for (size_t i = 0; i < last.points.size(); ++i) {
+    const MapPointPtr& p = last.points[i];
+    if (p && !p->bad && !last.outlier[i]) {
+      queries.push_back({p, lf.keypoints[i].octave, lf.keypoints[i].angle});
+    }
+  }
+  cur.Reset(cur.features->size());
+  int n = SearchByProjection(K, pyramid, queries, 15.0, 0.9, true, &cur);
+  if (n < 20) {
+    cur.Reset(cur.features->size());
+    n = SearchByProjection(K, pyramid, queries, 30.0, 0.9, true, &cur);
+  }
+  if (n < 20) return false;
+  const int inliers = OptimizeFramePose(cur);
+  DropOutliers(cur);
+  return inliers >= 10;
+}
+
+bool SlamSystem::Impl::TrackReferenceKeyFrame(Frame& cur) {
+  if (!reference_kf || reference_kf->bad || !have_last) return false;
+  std::vector<int> kp_index;
+  cv::Mat train;
+  for (size_t i = 0; i < reference_kf->points.size(); ++i) {
+    const MapPointPtr& p = reference_kf->points[i];
+    if (p && !p->bad) {
+      kp_index.push_back(static_cast<int>(i));
+      train.push_back(reference_kf->features->descriptors.row(static_cast<int>(i)));
+    }
+  }
+  const auto matches = MatchRatio(cur.features->descriptors, train, 0.7, kDescriptorHigh);
+  if (matches.size() < 15) return false;
+  cur.Reset(cur.features->size());
+  for (const auto& [qi, ti] : matches) cur.points[qi] = reference_kf->points[kp_index[ti]];
+  cur.T_cam_world = last.T_cam_world;
+  const int inliers = OptimizeFramePose(cur);
+  DropOutliers(cur);
+  return inliers >= 10;
+}
+
+bool SlamSystem::Impl::Relocalize(Frame& cur) {
+  std::vector<std::pair<double, KeyFrame*>> candidates;
+  for (KeyFrame* kf : map->GoodKeyFrames()) {
+    if (kf->thumbnail.empty()) continue;
+    candidates.emplace_back(cv::norm(kf->thumbnail, cur.thumbnail, cv::NORM_L2SQR), kf);
+  }
+  std::sort(candidates.begin(), candidates.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  if (candidates.size() > static_cast<size_t>(options.reloc_candidates)) {
+    candidates.resize(options.reloc_candidates);
+  }
+  const Features& f = *cur.features;
+  for (const auto& [score, kf] : candidates) {
+    (void)score;
+    std::vector<int> kp_index;
+    cv::Mat train;
+    for (size_t i = 0; i < kf->points.size(); ++i) {
+      const MapPointPtr& p = kf->points[i];
+      if (p && !p->bad) {
+        kp_index.push_back(static_cast<int>(i));
+        train.push_back(p->descriptor);
+      }
+    }
+    const auto matches = MatchRatio(f.descriptors, train, 0.75, kDescriptorHigh);
+    if (matches.size() < 15) continue;
+    std::vector<cv::Point3d> object;
+    std::vector<cv::Point2d> image;
+    for (const auto& [qi, ti] : matches) {
+      const Eigen::Vector3d& p = kf->points[kp_index[ti]]->p_world;
+      object.emplace_back(p.x(), p.y(), p.z());
+      image.emplace_back(f.un[qi].x(), f.un[qi].y());
+    }
+    const cv::Matx33d cv_k(K.fx, 0, K.cx, 0, K.fy, K.cy, 0, 0, 1);
+    cv::Mat rvec, tvec;
+    std::vector<int> inliers;
+    if (!cv::solvePnPRansac(object, image, cv_k, cv::noArray(), rvec, tvec, false, 300, 4.0, 0.99,
+                            inliers, cv::SOLVEPNP_EPNP) ||
+        inliers.size() < 12) {
+      continue;
+    }
+    cv::Mat R;
+    cv::Rodrigues(rvec, R);
+    Eigen::Matrix3d Re;
+    Eigen::Vector3d te;
+    cv::cv2eigen(R, Re);
+    cv::cv2eigen(tvec, te);
+    cur.Reset(f.size());
+    cur.T_cam_world = Isometry3::Identity();
+    cur.T_cam_world.linear() = Re;
+    cur.T_cam_world.translation() = te;
+    for (int k : inliers) cur.points[matches[k].first] = kf->points[kp_index[matches[k].second]];
+    int good = OptimizeFramePose(cur);
+    DropOutliers(cur);
+    if (good < 10) continue;
+    if (good < options.min_reloc_inliers) {
+      // A guided search in the candidate's neighbourhood for more matches.
+      std::vector<ProjectionQuery> queries;
+      std::set<MapPoint*> have;
+      for (const auto& p : cur.points) {
+        if (p) have.insert(p.get());
+      }
+      std::vector<KeyFrame*> near = kf->BestCovisible(10);
+      near.push_back(kf);
+      for (KeyFrame* n : near) {
+        for (const auto& p : n->points) {
+          if (p && !p->bad && have.insert(p.get()).second) queries.push_back({p});
+        }
+      }
+      SearchByProjection(K, pyramid, queries, 10.0, 0.9, false, &cur);
+      good = OptimizeFramePose(cur);
+      DropOutliers(cur);
+    }
+    if (good >= options.min_reloc_inliers) {
+      reference_kf = kf;
+      return true;
+    }
+  }
+  return false;
+}
+
+int SlamSystem::Impl::TrackLocalMap(Frame& cur, bool just_relocalized) {
+  // Local keyframes: those sharing points with the frame, and their best neighbours.
+  std::map<KeyFrame*, int> counts;
+  for (const auto& p : cur.points) {
+    if (!p || p->bad) continue;
+    for (const auto& [kf, index] : p->observations) {
+      (void)index;
+      ++counts[kf];
+    }
+  }
+  if (counts.empty()) return 0;
+  local_keyframes.clear();
+  std::set<KeyFrame*> in_local;
+  KeyFrame* best = nullptr;
+  int best_count = 0;
+  for (const auto& [kf, n] : counts) {
+    if (kf->bad) continue;
+    if (n > best_count) best_count = n, best = kf;
+    local_keyframes.push_back(kf);
+    in_local.insert(kf);
+  }
+  const size_t direct = local_keyframes.size();
+  for (size_t i = 0; i < direct && local_keyframes.size() < 80; ++i) {
+    for (KeyFrame* n : local_keyframes[i]->BestCovisible(10)) {
+      if (in_local.insert(n).second) local_keyframes.push_back(n);
+    }
+  }
+  if (best) reference_kf = best;
+  // Local points not matched yet, projected into the frame.
+  std::set<MapPoint*> matched;
+  for (const auto& p : cur.points) {
+    if (p) {
+      matched.insert(p.get());
+      ++p->visible;
+    }
+  }
+  std::vector<ProjectionQuery> queries;
+  const Eigen::Vector3d centre = cur.Centre();
+  std::set<MapPoint*> queued;
+  for (KeyFrame* kf : local_keyframes) {
+    for (const auto& p : kf->points) {
+      if (!p || p->bad || matched.count(p.get()) || !queued.insert(p.get()).second) continue;
+      const Eigen::Vector3d pc = cur.T_cam_world * p->p_world;
+      if (pc.z() <= 0) continue;
+      const Eigen::Vector2d uv = K.Project(pc);
+      if (uv.x() < 0 || uv.y() < 0 || uv.x() >= K.width || uv.y() >= K.height) continue;
+      const Eigen::Vector3d po = p->p_world - centre;
+      const double dist = po.norm();
+      if (dist < 0.8 * p->min_distance || dist > 1.2 * p->max_distance) continue;
+      const double view_cos = po.dot(p->normal) / dist;
+      if (view_cos < 0.5) continue;
+      ++p->visible;
+      ProjectionQuery q{p};
+      q.radius_factor = view_cos > 0.998 ? 2.5 : 4.0;
+      queries.push_back(q);
+    }
+  }
+  const int before = static_cast<int>(matched.size());
+  const int found = SearchByProjection(K, pyramid, queries, just_relocalized ? 2.0 : 1.0, 0.8, false, &cur);
+  const int inliers = OptimizeFramePose(cur);
+  static const bool debug = std::getenv("EGOEXO_SLAM_DEBUG") != nullptr;
+  if (debug) {
+    std::fprintf(stderr, "[tracking] frame %lu: local kfs %zu, had %d, queries %zu, found %d, inliers %d\n",
+                 (unsigned long)cur.id, local_keyframes.size(), before, queries.size(), found, inliers);
+  }
+  for (size_t i = 0; i < cur.points.size(); ++i) {
+    if (cur.points[i] && !cur.outlier[i]) ++cur.points[i]->found;
+  }
+  DropOutliers(cur);
+  return inliers;
+}
+
+bool SlamSystem::Impl::NeedKeyFrame(const Frame& cur, int tracked) const {
+  const size_t n_kfs = map->GoodKeyFrames().size();
+  if (cur.id < last_reloc_frame + keyframe_interval && n_kfs > static_cast<size_t>(keyframe_interval)) {
+    return false;
+  }
+  const int min_obs = n_kfs <= 2 ? 2 : 3;
+  const int ref_points = reference_kf ? reference_kf->TrackedPoints(min_obs) : 0;
+  const bool idle = mapper->Idle();
+  const bool c1a = cur.id >= last_keyframe_frame + keyframe_interval;
+  const bool c1b = idle;
+  const bool c2 = tracked < options.keyframe_tracked_ratio * ref_points && tracked > 15;
+  if (!((c1a || c1b) && c2)) return false;
+  if (idle) return true;
+  mapper->InterruptBundleAdjustment();
+  return mapper->QueueSize() < 3;
+}
+
+SlamSystem::SlamSystem(const Calibration& calibration, const SlamOptions& options)
+    : impl_(std::make_unique<Impl>(calibration, options)) {
+  options.Check();
+  Impl& s = *impl_;
+  const int w = calibration.K.width, h = calibration.K.height;
+  if (w <= 0 || h <= 0) throw InputError("calibration '" + calibration.path + "' has no image size");
+  internal::OrbOptions orb;
+  const double area_scale = static_cast<double>(w) * h / (640.0 * 480.0);
+  orb.features = std::clamp(static_cast<int>(std::lround(options.features * area_scale)), 500, 3000);
+  orb.levels = options.pyramid_levels;
+  orb.scale_factor = options.scale_factor;
+  orb.fast_threshold = options.fast_threshold;
+  orb.fast_min_threshold = options.fast_min_threshold;
+  s.extractor = std::make_unique<OrbExtractor>(orb, calibration);
+  s.pyramid = s.extractor->pyramid();
+  if (!options.mask_path.empty()) {
+    s.mask = cv::imread(options.mask_path, cv::IMREAD_GRAYSCALE);
+    if (s.mask.empty()) throw InputError("cannot read mask image '" + options.mask_path + "'");
+    if (s.mask.cols != w || s.mask.rows != h) {
+      throw InputError("mask '" + options.mask_path + "' is " + std::to_string(s.mask.cols) + "x" +
+                       std::to_string(s.mask.rows) + " but the calibration says " +
+                       std::to_string(w) + "x" + std::to_string(h));
+    }
+  }
+  const double fps = calibration.fps > 0 ? calibration.fps : 30.0;
+  s.keyframe_interval = options.keyframe_max_interval > 0 ? options.keyframe_max_interval
+                                                          : std::max(1, static_cast<int>(std::lround(fps)));
+  s.mapper = std::make_unique<LocalMapper>(s.K, s.pyramid, options);
+  s.StartNewMap();
+  s.stats.maps_started = 1;
+}
+
+SlamSystem::~SlamSystem() = default;
+
+FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
+  Impl& s = *impl_;
+  const auto t0 = std::chrono::steady_clock::now();
+  cv::Mat gray, bgr;
+  if (image.channels() == 3) {
+    bgr = image;
+    cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+  } else if (image.channels() == 4) {
+    cv::cvtColor(image, bgr, cv::COLOR_BGRA2BGR);
+    cv::cvtColor(image, gray, cv::COLOR_BGRA2GRAY);
+  } else {
+    gray = image;
+  }
+  Frame cur;
+  cur.id = s.frame_count++;
+  cur.t_s = t_s;
+  cur.features = s.extractor->Extract(gray, bgr, s.mask);
+  cur.thumbnail = Thumbnail(gray);
+  cur.Reset(cur.features->size());
+  s.records.push_back({t_s, s.map->map_id, nullptr, Isometry3::Identity()});
+
+  FrameResult result;
+  result.frame_index = cur.id;
+  result.t_s = t_s;
+  bool ok = false;
+  int tracked = 0;
+  if (s.state == TrackingState::kInitializing) {
+    ok = s.Initialize(cur);
+    if (ok) {
+      tracked = cur.features ? static_cast<int>(std::count_if(cur.points.begin(), cur.points.end(),
+                                                            [](const MapPointPtr& p) { return p != nullptr; }))
+                             : 0;
+      result.new_map = s.announce_new_map;
+      s.announce_new_map = false;
+      s.state = TrackingState::kTracking;
+      result.keyframe = true;
+    }
+    result.state = ok ? TrackingState::kTracking : TrackingState::kInitializing;
+  } else {
+    bool keyframe = false;
+    {
+      std::lock_guard<std::mutex> lock(s.map->mutex);
+      bool relocalized = false;
+      // Bundle adjustment may have moved the map since: the last frame moves with its keyframe
+      // (ORB-SLAM's UpdateLastFrame).
+      if (s.have_last && s.last_reference && !s.last_reference->bad) {
+        s.last.T_cam_world = s.T_last_ref * s.last_reference->T_cam_world;
+      }
+      if (s.state == TrackingState::kLost) {
+        ok = s.Relocalize(cur);
+        relocalized = ok;
+      } else {
+        ok = s.TrackWithMotionModel(cur) || s.TrackReferenceKeyFrame(cur);
+      }
+      if (ok) {
+        tracked = s.TrackLocalMap(cur, relocalized);
+        ok = tracked >= (relocalized ? s.options.min_reloc_inliers : s.options.min_tracked_inliers);
+      }
+      if (ok) {
+        if (relocalized) s.last_reloc_frame = cur.id;
+        s.state = relocalized ? TrackingState::kRelocalized : TrackingState::kTracking;
+        if (s.have_last) {
+          s.velocity = cur.T_cam_world * s.last.T_cam_world.inverse();
+          s.velocity_valid = !relocalized;
+        }
+        s.lost_since_t_s = -1;
+        if (s.NeedKeyFrame(cur, tracked)) {
+          KeyFrame* kf = s.MakeKeyFrame(cur);
+          s.reference_kf = kf;
+          s.last_keyframe_frame = cur.id;
+          s.mapper->Push(s.map, kf);
+          keyframe = true;
+        }
+      } else {
+        if (s.state != TrackingState::kLost) s.lost_since_t_s = t_s;
+        s.state = TrackingState::kLost;
+        s.velocity_valid = false;
+      }
+    }
+    result.state = s.state;
+    result.keyframe = keyframe;
+    if (keyframe && s.options.sync_mapping) s.mapper->WaitIdle();
+    if (!ok) {
+      // A young map lost at once was a bad start; an older one waits for relocalisation.
+      const size_t n_kfs = s.map->GoodKeyFrames().size();
+      if (n_kfs <= 3 || t_s - s.lost_since_t_s > s.options.lost_new_map_s) {
+        s.mapper->WaitIdle();
+        s.StartNewMap();
+        s.announce_new_map = true;
+        std::lock_guard<std::mutex> lock(s.stats_mutex);
+        ++s.stats.maps_started;
+      }
+    }
+  }
+  if (ok) {
+    result.has_pose = true;
+    result.T_world_cam = cur.T_cam_world.inverse();
+    result.tracked_points = tracked;
+    for (const auto& p : cur.points) {
+      if (p) result.point_ids.push_back(p->id);
+    }
+    FrameRecord& rec = s.records.back();
+    rec.map_id = s.map->map_id;
+    rec.reference = s.reference_kf;
+    rec.T_cam_ref = cur.T_cam_world * s.reference_kf->T_cam_world.inverse();
+    s.last = cur;
+    s.have_last = true;
+    s.last_reference = s.reference_kf;
+    s.T_last_ref = rec.T_cam_ref;
+    if (result.keyframe && s.options.sync_mapping) s.mapper->WaitIdle();
+  }
+  result.map_id = s.map->map_id;
+  result.track_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  {
+    std::lock_guard<std::mutex> lock(s.stats_mutex);
+    ++s.stats.frames;
+    switch (result.state) {
+      case TrackingState::kInitializing: ++s.stats.initializing; break;
+      case TrackingState::kTracking: ++s.stats.tracking; break;
+      case TrackingState::kLost: ++s.stats.lost; break;
+      case TrackingState::kRelocalized: ++s.stats.relocalized; break;
+    }
+    if (result.keyframe) ++s.stats.keyframes_made;
+    s.track_ms.push_back(result.track_ms);
+  }
+  return result;
+}
+
+std::shared_ptr<const MapSnapshot> SlamSystem::Map() const {
+  auto snap = impl_->mapper->LatestSnapshot();
+  return snap ? snap : impl_->empty_snapshot;
+}
+
+SlamStats SlamSystem::Stats() const {
+  std::lock_guard<std::mutex> lock(impl_->stats_mutex);
+  SlamStats out = impl_->stats;
+  out.local_ba_runs = impl_->mapper->bundle_adjustments();
+  out.keyframes_culled = impl_->mapper->keyframes_culled();
+  if (!impl_->track_ms.empty()) {
+    std::vector<double> v = impl_->track_ms;
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    out.median_track_ms = v[v.size() / 2];
+  }
+  return out;
+}
+
+void SlamSystem::Flush() { impl_->mapper->WaitIdle(); }
+
+std::vector<StampedPose> SlamSystem::FinalTrajectory() const {
+  const Impl& s = *impl_;
+  s.mapper->WaitIdle();
+  std::map<uint32_t, size_t> frames_per_map;
+  for (const FrameRecord& r : s.records) {
+    if (r.reference) ++frames_per_map[r.map_id];
+  }
+  if (frames_per_map.empty()) return {};
+  const uint32_t best = std::max_element(frames_per_map.begin(), frames_per_map.end(),
+                                         [](const auto& a, const auto& b) { return a.second < b.second; })
+                            ->first;
+  std::lock_guard<std::mutex> lock(s.maps[best]->mutex);
+  std::vector<StampedPose> out;
+  for (const FrameRecord& r : s.records) {
+    if (!r.reference || r.map_id != best) continue;
+    const Isometry3 T_cam_world = r.T_cam_ref * r.reference->T_cam_world;
+    out.push_back({r.t_s, T_cam_world.inverse()});
+  }
+  return out;
+}
+
+}  // namespace egoexo::slam

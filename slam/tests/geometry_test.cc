@@ -1,0 +1,135 @@
+// Pure geometry of the SLAM against ground truth: triangulation, the pose-only optimisation and
+// its analytic Jacobian (checked numerically), and two-view initialisation (H and F cases).
+#include "../src/geometry.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+namespace egoexo::slam::internal {
+namespace {
+
+PinholeIntrinsics TestK() { return PinholeIntrinsics::FromHorizontalFov(80, 640, 480); }
+
+Isometry3 Pose(const Eigen::Vector3d& rotvec, const Eigen::Vector3d& t) {
+  Isometry3 T = Isometry3::Identity();
+  if (rotvec.norm() > 0) T.linear() = Eigen::AngleAxisd(rotvec.norm(), rotvec.normalized()).toRotationMatrix();
+  T.translation() = t;
+  return T;
+}
+
+TEST(Geometry, TriangulateRecoversPoint) {
+  const PinholeIntrinsics K = TestK();
+  const Isometry3 T1 = Isometry3::Identity();
+  const Isometry3 T2 = Pose({0.02, -0.05, 0.01}, {-0.3, 0.02, 0.05});
+  const Eigen::Vector3d p(0.4, -0.2, 3.0);
+  const auto q = Triangulate(K, T1, T2, K.Project(T1 * p), K.Project(T2 * p));
+  ASSERT_TRUE(q.has_value());
+  EXPECT_LT((*q - p).norm(), 1e-9);
+}
+
+TEST(Geometry, PoseJacobianMatchesNumericalDerivative) {
+  const PinholeIntrinsics K = TestK();
+  const Isometry3 T = Pose({0.1, -0.2, 0.05}, {0.3, -0.1, 0.2});
+  const Eigen::Vector3d p(0.5, 0.3, 2.5);
+  const Eigen::Vector2d uv(300, 200);
+  Eigen::Vector2d r;
+  Eigen::Matrix<double, 2, 6> J;
+  ASSERT_TRUE(PoseResidual(K, T, p, uv, &r, &J));
+  for (int k = 0; k < 6; ++k) {
+    Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
+    d[k] = 1e-6;
+    Eigen::Vector2d rp, rm;
+    PoseResidual(K, ExpSE3(d) * T, p, uv, &rp, nullptr);
+    PoseResidual(K, ExpSE3(-d) * T, p, uv, &rm, nullptr);
+    const Eigen::Vector2d numeric = (rp - rm) / 2e-6;
+    EXPECT_LT((numeric - J.col(k)).norm(), 1e-4 * (1 + numeric.norm())) << "column " << k;
+  }
+}
+
+TEST(Geometry, ExpOfSmallRotationIsARotation) {
+  Eigen::Matrix<double, 6, 1> xi;
+  xi << 0.1, 0.2, 0.3, 1e-12, 0, 0;
+  const Isometry3 T = ExpSE3(xi);
+  EXPECT_LT((T.linear() * T.linear().transpose() - Eigen::Matrix3d::Identity()).norm(), 1e-12);
+  EXPECT_LT((T.translation() - xi.head<3>()).norm(), 1e-9);
+}
+
+// Scene points and two views; returns matched pixels with Gaussian noise.
+void MakeScene(bool planar, const Isometry3& T21, double noise_px, std::vector<Eigen::Vector3d>* p1,
+               std::vector<Eigen::Vector2d>* uv1, std::vector<Eigen::Vector2d>* uv2) {
+  const PinholeIntrinsics K = TestK();
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::normal_distribution<double> n(0, noise_px);
+  while (p1->size() < 400) {
+    Eigen::Vector3d p(1.5 * u(rng), 1.0 * u(rng), planar ? 0 : 0.6 * u(rng));
+    p.z() += 2.5 + 0.3 * p.y();  // a tilted floor in front of the camera
+    const Eigen::Vector3d q = T21 * p;
+    if (q.z() <= 0.1) continue;
+    const Eigen::Vector2d a = K.Project(p), b = K.Project(q);
+    if (!K.Contains(a) || !K.Contains(b)) continue;
+    p1->push_back(p);
+    uv1->push_back(a + Eigen::Vector2d(n(rng), n(rng)));
+    uv2->push_back(b + Eigen::Vector2d(n(rng), n(rng)));
+  }
+}
+
+void ExpectTwoView(bool planar) {
+  const Isometry3 T21 = Pose({0.01, 0.08, -0.02}, {-0.25, 0.03, -0.05});
+  std::vector<Eigen::Vector3d> p1;
+  std::vector<Eigen::Vector2d> uv1, uv2;
+  MakeScene(planar, T21, 0.5, &p1, &uv1, &uv2);
+  const char* why = "";
+  const auto r = ReconstructTwoView(TestK(), uv1, uv2, TwoViewOptions{}, &why);
+  ASSERT_TRUE(r.has_value()) << why;
+  EXPECT_EQ(r->used_homography, planar) << "score ratio " << r->score_ratio_h;
+  const double angle = Eigen::AngleAxisd(r->T_cam2_cam1.linear().transpose() * T21.linear()).angle();
+  EXPECT_LT(angle * 180 / M_PI, 0.6);  // before the bundle adjustment that follows it
+  const double cos_t = r->T_cam2_cam1.translation().normalized().dot(T21.translation().normalized());
+  EXPECT_GT(cos_t, 0.995);
+  // Points up to the unknown scale |t|.
+  const double s = T21.translation().norm();
+  double err = 0;
+  int n = 0;
+  for (size_t i = 0; i < p1.size(); ++i) {
+    if (!r->triangulated[i]) continue;
+    err += (r->p_cam1[i] * s - p1[i]).norm() / p1[i].norm();
+    ++n;
+  }
+  EXPECT_GT(n, 300);
+  EXPECT_LT(err / n, 0.06);
+}
+
+TEST(Geometry, TwoViewPlanarSceneTakesHomography) { ExpectTwoView(true); }
+TEST(Geometry, TwoViewGeneralSceneTakesFundamental) { ExpectTwoView(false); }
+
+TEST(Geometry, TwoViewRefusesAStaticCamera) {
+  std::vector<Eigen::Vector3d> p1;
+  std::vector<Eigen::Vector2d> uv1, uv2;
+  MakeScene(false, Pose({0.0, 0.002, 0}, {0.002, 0, 0}), 0.5, &p1, &uv1, &uv2);
+  EXPECT_FALSE(ReconstructTwoView(TestK(), uv1, uv2, TwoViewOptions{}).has_value());
+}
+
+TEST(Geometry, PoseOptimisationConvergesAndRejectsOutliers) {
+  const PinholeIntrinsics K = TestK();
+  const Isometry3 T_true = Pose({0.05, -0.1, 0.02}, {0.2, 0.1, -0.3});
+  std::vector<PoseObservation> obs;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int i = 0; i < 200; ++i) {
+    const Eigen::Vector3d p_cam(u(rng), 0.7 * u(rng), 3 + u(rng));
+    PoseObservation o{T_true.inverse() * p_cam, K.Project(p_cam), 1.0};
+    if (i % 10 == 0) o.uv += Eigen::Vector2d(25, -30);  // 10 % gross outliers
+    obs.push_back(o);
+  }
+  Isometry3 T = Pose({0.08, -0.05, 0.0}, {0.25, 0.05, -0.2});  // a rough guess
+  std::vector<bool> outlier;
+  const int inliers = OptimizePose(K, obs, PoseOptimizationOptions{}, &T, &outlier);
+  EXPECT_EQ(inliers, 180);
+  for (int i = 0; i < 200; ++i) EXPECT_EQ(outlier[i], i % 10 == 0) << i;
+  EXPECT_LT((T.translation() - T_true.translation()).norm(), 1e-6);
+}
+
+}  // namespace
+}  // namespace egoexo::slam::internal

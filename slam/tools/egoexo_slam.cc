@@ -1,0 +1,177 @@
+// egoexo-slam: runs the monocular SLAM over a recorded sequence and writes the trajectory.
+//
+//   egoexo-slam --images DIR|LIST | --video FILE --calib FILE --out traj.txt [options]
+//
+// Output: TUM rows (timestamp tx ty tz qx qy qz qw, T_world_cam, SLAM units) with the input's
+// timestamps, for the frames of the largest map; a per-frame CSV of states on request; a summary.
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <string>
+
+#include "egoexo/common/error.h"
+#include "egoexo/common/progress.h"
+#include "egoexo/slam/calibration.h"
+#include "egoexo/slam/image_source.h"
+#include "egoexo/slam/slam_system.h"
+#include "egoexo/slam/trajectory.h"
+
+namespace {
+
+using namespace egoexo;        // NOLINT
+using namespace egoexo::slam;  // NOLINT
+
+constexpr const char* kUsage = R"(Usage: egoexo-slam (--images DIR|LIST | --video FILE) --calib FILE --out TRAJ [options]
+
+Monocular SLAM over a recorded sequence; writes the camera trajectory in TUM format.
+
+  --images DIR|LIST  a folder of images (sorted by name; t = index / fps) or a TUM-style list
+                     file of "timestamp path" lines such as rgb.txt
+  --video FILE       a video file (mp4, mkv, avi)
+  --calib FILE       ORB-SLAM3 settings (Camera.fx or Camera1.fx style) or EuRoC sensor.yaml
+  --out TRAJ         trajectory output (TUM: t tx ty tz qx qy qz qw, T_world_cam)
+  --fps F            frame rate for a bare folder (default: the calibration's Camera.fps)
+  --mask FILE        8-bit image, zero where no features are taken (burnt-in overlays)
+  --features N       ORB features per 640x480 image (default 1000, scaled by image area)
+  --states FILE      per-frame CSV: index, t_s, state, map_id, tracked points, keyframe, track ms
+  --live             mapping does not hold tracking back (as on a live camera); by default
+                     tracking waits for the mapping thread after each keyframe (reproducible)
+  --max-frames N     stop after N frames
+  --quiet            no progress bar
+)";
+
+struct Args {
+  std::string images, video, calib, out, mask, states;
+  double fps = 0;
+  int features = 1000;
+  long max_frames = -1;
+  bool live = false, quiet = false;
+};
+
+Args Parse(int argc, char** argv) {
+  Args a;
+  auto value = [&](int& i) -> std::string {
+    if (i + 1 >= argc) throw InputError(std::string(argv[i]) + " needs a value (see --help)");
+    return argv[++i];
+  };
+  auto number = [&](int& i) {
+    const std::string flag = argv[i], v = value(i);
+    try {
+      size_t used = 0;
+      const double d = std::stod(v, &used);
+      if (used != v.size()) throw std::invalid_argument(v);
+      return d;
+    } catch (const std::exception&) {
+      throw InputError(flag + " expects a number, got '" + v + "'");
+    }
+  };
+  for (int i = 1; i < argc; ++i) {
+    const std::string flag = argv[i];
+    if (flag == "--help" || flag == "-h") {
+      std::cout << kUsage;
+      std::exit(0);
+    } else if (flag == "--images") a.images = value(i);
+    else if (flag == "--video") a.video = value(i);
+    else if (flag == "--calib") a.calib = value(i);
+    else if (flag == "--out") a.out = value(i);
+    else if (flag == "--mask") a.mask = value(i);
+    else if (flag == "--states") a.states = value(i);
+    else if (flag == "--fps") a.fps = number(i);
+    else if (flag == "--features") a.features = static_cast<int>(number(i));
+    else if (flag == "--max-frames") a.max_frames = static_cast<long>(number(i));
+    else if (flag == "--live") a.live = true;
+    else if (flag == "--quiet") a.quiet = true;
+    else throw InputError("unknown option '" + flag + "' (see --help)");
+  }
+  if (a.images.empty() == a.video.empty()) throw InputError("give one of --images or --video (see --help)");
+  if (a.calib.empty()) throw InputError("--calib FILE is required (see --help)");
+  if (a.out.empty()) throw InputError("--out TRAJ is required (see --help)");
+  if (a.fps < 0) throw InputError("--fps must be > 0");
+  return a;
+}
+
+int Run(const Args& a) {
+  const Calibration calib = LoadCalibration(a.calib);
+  const double fps = a.fps > 0 ? a.fps : calib.fps;
+  ImageSource source = [&] {
+    if (!a.video.empty()) return ImageSource::OpenVideo(a.video, a.fps);
+    return ImageSource::Open(a.images, fps > 0 ? fps : 0);
+  }();
+  SlamOptions options;
+  options.features = a.features;
+  options.mask_path = a.mask;
+  options.sync_mapping = !a.live;
+  SlamSystem slam(calib, options);
+  std::ofstream states;
+  if (!a.states.empty()) {
+    states.open(a.states);
+    if (!states) throw InputError("cannot write --states '" + a.states + "'");
+    states << "index,t_s,state,map_id,tracked_points,keyframe,track_ms\n";
+  }
+  std::fprintf(stderr, "egoexo-slam: %s, %s\n", source.Describe().c_str(), calib.Describe().c_str());
+  const auto start = std::chrono::steady_clock::now();
+  long done = 0, unreadable = 0;
+  const long total = a.max_frames > 0 && (source.size_hint() == 0 || a.max_frames < static_cast<long>(source.size_hint()))
+                         ? a.max_frames
+                         : static_cast<long>(source.size_hint());
+  for (;;) {
+    if (a.max_frames > 0 && done >= a.max_frames) break;
+    Expected<SourceFrame> frame = source.Next();
+    if (!frame) {
+      if (frame.error().code == "end") break;
+      std::fprintf(stderr, "\negoexo-slam: skipping: %s\n", frame.error().message.c_str());
+      ++unreadable;
+      continue;
+    }
+    CheckImageSize(*frame, calib.K.width, calib.K.height, a.calib);
+    const FrameResult r = slam.Track(frame->image_bgr, frame->t_s);
+    ++done;
+    if (states) {
+      states << r.frame_index << ',' << r.t_s << ',' << ToString(r.state) << ',' << r.map_id << ','
+             << r.tracked_points << ',' << (r.keyframe ? 1 : 0) << ',' << r.track_ms << '\n';
+    }
+    if (r.new_map) {
+      std::fprintf(stderr, "\negoexo-slam: frame %lu: tracking was lost for good; map %u started\n",
+                   static_cast<unsigned long>(r.frame_index), r.map_id);
+    }
+    if (!a.quiet) {
+      PrintProgress(done, total,
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+                    ToString(r.state));
+    }
+  }
+  if (!a.quiet && total == 0) std::fputc('\n', stderr);
+  slam.Flush();
+  const std::vector<StampedPose> trajectory = slam.FinalTrajectory();
+  WriteTumTrajectory(a.out, trajectory);
+  const SlamStats s = slam.Stats();
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  auto pct = [&](uint64_t n) { return s.frames ? 100.0 * n / s.frames : 0.0; };
+  std::printf("frames %lu (%ld unreadable skipped) in %.1f s (%.1f fps)\n",
+              static_cast<unsigned long>(s.frames), unreadable, elapsed, elapsed > 0 ? done / elapsed : 0);
+  std::printf("states: initializing %lu (%.1f %%), tracking %lu (%.1f %%), lost %lu (%.1f %%), relocalized %lu\n",
+              static_cast<unsigned long>(s.initializing), pct(s.initializing),
+              static_cast<unsigned long>(s.tracking), pct(s.tracking), static_cast<unsigned long>(s.lost),
+              pct(s.lost), static_cast<unsigned long>(s.relocalized));
+  const uint64_t after_init = s.frames - s.initializing;
+  std::printf("tracked after initialisation: %.1f %%\n",
+              after_init ? 100.0 * (s.tracking + s.relocalized) / after_init : 0.0);
+  std::printf("maps %lu, keyframes made %lu (culled %lu), local BA runs %lu, median track %.1f ms\n",
+              static_cast<unsigned long>(s.maps_started), static_cast<unsigned long>(s.keyframes_made),
+              static_cast<unsigned long>(s.keyframes_culled), static_cast<unsigned long>(s.local_ba_runs),
+              s.median_track_ms);
+  std::printf("wrote %zu poses to %s\n", trajectory.size(), a.out.c_str());
+  return trajectory.empty() ? 3 : 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return Run(Parse(argc, argv));
+  } catch (const egoexo::InputError& e) {
+    std::fprintf(stderr, "egoexo-slam: %s\n", e.what());
+    return 1;
+  }
+}
