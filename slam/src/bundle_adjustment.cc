@@ -1,33 +1,19 @@
 #include "bundle_adjustment.h"
 
+#include "reprojection_cost.h"
+
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <unordered_map>
 
 namespace egoexo::slam::internal {
 namespace {
-
-// Residual of one observation, whitened by the keypoint's scale: (project(T_cw p) - uv) / sigma.
-struct ReprojectionCost {
-  ReprojectionCost(const Eigen::Vector2d& uv, const PinholeIntrinsics& K, double inv_sigma)
-      : u(uv.x()), v(uv.y()), fx(K.fx), fy(K.fy), cx(K.cx), cy(K.cy), w(inv_sigma) {}
-  template <typename T>
-  bool operator()(const T* pose, const T* point, T* residual) const {
-    T p[3];
-    ceres::AngleAxisRotatePoint(pose, point, p);
-    p[0] += pose[3];
-    p[1] += pose[4];
-    p[2] += pose[5];
-    if (p[2] <= T(1e-9)) return false;  // behind the camera: reject the step
-    residual[0] = (T(fx) * p[0] / p[2] + T(cx) - T(u)) * T(w);
-    residual[1] = (T(fy) * p[1] / p[2] + T(cy) - T(v)) * T(w);
-    return true;
-  }
-  double u, v, fx, fy, cx, cy, w;
-};
 
 class AbortCallback : public ceres::IterationCallback {
  public:
@@ -96,6 +82,24 @@ BundleAdjustmentReport BundleAdjust(const PinholeIntrinsics& K, const ScalePyram
     }
   }
   if (points.empty()) return report;
+  // Monocular gauge: one fixed camera leaves the window free to scale about it, and local BA
+  // then drifts in scale without bound. Keep at least two fixed (the oldest local ones when the
+  // window holds nearly the whole map, early on or after heavy keyframe culling).
+  {
+    int fixed = static_cast<int>(std::count(kf_fixed.begin(), kf_fixed.end(), true));
+    std::vector<size_t> order(kfs.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return kfs[a]->id < kfs[b]->id; });
+    const int free_total = static_cast<int>(kfs.size()) - fixed;
+    int can_fix = free_total - 1;
+    for (size_t i : order) {
+      if (fixed >= 2 || can_fix <= 0) break;
+      if (kf_fixed[i]) continue;
+      kf_fixed[i] = true;
+      ++fixed;
+      --can_fix;
+    }
+  }
   std::vector<Pose6> poses(kfs.size());
   for (size_t i = 0; i < kfs.size(); ++i) poses[i] = ToPose6(kfs[i]->T_cam_world);
   std::vector<std::array<double, 3>> xyz(points.size());
@@ -118,9 +122,7 @@ BundleAdjustmentReport BundleAdjust(const PinholeIntrinsics& K, const ScalePyram
       // Ceres fails outright if the first evaluation is invalid: leave points behind a camera out.
       if ((kf->T_cam_world * points[pi]->p_world).z() <= 1e-9) continue;
       const double inv_sigma = 1.0 / pyramid.scale[kp.octave];
-      auto* cost = new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 6, 3>(
-          new ReprojectionCost(kf->features->un[index], K, inv_sigma));
-      problem.AddResidualBlock(cost, &huber, poses[it->second].data(), xyz[pi].data());
+      problem.AddResidualBlock(ReprojectionCost::Create(kf->features->un[index], K, inv_sigma), &huber, poses[it->second].data(), xyz[pi].data());
       obs.push_back({it->second, static_cast<int>(pi), index});
     }
   }
@@ -156,7 +158,15 @@ BundleAdjustmentReport BundleAdjust(const PinholeIntrinsics& K, const ScalePyram
   // Write back under the lock; remove observations that stayed outliers.
   std::lock_guard<std::mutex> lock(map->mutex);
   for (size_t i = 0; i < kfs.size(); ++i) {
-    if (!kf_fixed[i] && !kfs[i]->bad) kfs[i]->T_cam_world = FromPose6(poses[i]);
+    if (!kf_fixed[i] && !kfs[i]->bad) {
+      const Isometry3 T = FromPose6(poses[i]);
+      if (std::getenv("EGOEXO_SLAM_DEBUG")) {
+        std::fprintf(stderr, "  [ba] kf %lu moved %.4f units, %.3f deg\n", (unsigned long)kfs[i]->id,
+                     (T.inverse().translation() - kfs[i]->Centre()).norm(),
+                     Eigen::AngleAxisd(T.linear() * kfs[i]->T_cam_world.linear().transpose()).angle() * 57.3);
+      }
+      kfs[i]->T_cam_world = T;
+    }
   }
   for (size_t i = 0; i < points.size(); ++i) {
     if (!points[i]->bad) points[i]->p_world = Eigen::Vector3d(xyz[i][0], xyz[i][1], xyz[i][2]);

@@ -1,9 +1,14 @@
 #include "geometry.h"
 
+#include "reprojection_cost.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <array>
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 
@@ -186,6 +191,48 @@ int CheckRT(const PinholeIntrinsics& K, const Candidate& c, const std::vector<Ei
   return n_good;
 }
 
+// Two-view bundle adjustment of one candidate motion (camera 1 fixed at the origin, |t| = 1
+// after): every candidate is compared at its best fit, not at the rough decomposition of a
+// noisy H or E, whose error alone can fail the reprojection test on the true motion.
+void RefineCandidate(const PinholeIntrinsics& K, const std::vector<Eigen::Vector2d>& uv1,
+                     const std::vector<Eigen::Vector2d>& uv2, double sigma_px, Candidate* c) {
+  Isometry3 T2 = Isometry3::Identity();
+  T2.linear() = c->R;
+  T2.translation() = c->t;
+  const Eigen::Vector3d O2 = -c->R.transpose() * c->t;
+  double pose[6];
+  const Eigen::Matrix3d R0 = c->R;
+  ceres::RotationMatrixToAngleAxis(ceres::ColumnMajorAdapter3x3(R0.data()), pose);
+  pose[3] = c->t.x(), pose[4] = c->t.y(), pose[5] = c->t.z();
+  std::vector<std::array<double, 3>> points;
+  std::vector<size_t> index;
+  for (size_t i = 0; i < uv1.size(); ++i) {
+    const auto p = Triangulate(K, Isometry3::Identity(), T2, uv1[i], uv2[i]);
+    if (!p || p->z() <= 0 || (T2 * *p).z() <= 0) continue;
+    if ((p->normalized()).dot((*p - O2).normalized()) > 0.99998) continue;
+    points.push_back({p->x(), p->y(), p->z()});
+    index.push_back(i);
+  }
+  if (points.size() < 10) return;
+  ceres::Problem problem;
+  ceres::LossFunction* loss = new ceres::HuberLoss(std::sqrt(5.991));
+  const double w = 1.0 / sigma_px;
+  double zero_pose[6] = {0, 0, 0, 0, 0, 0};
+  for (size_t k = 0; k < points.size(); ++k) {
+    problem.AddResidualBlock(ReprojectionCost::Create(uv1[index[k]], K, w), loss, zero_pose, points[k].data());
+    problem.AddResidualBlock(ReprojectionCost::Create(uv2[index[k]], K, w), loss, pose, points[k].data());
+  }
+  problem.SetParameterBlockConstant(zero_pose);
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::DENSE_SCHUR;
+  options.max_num_iterations = 15;
+  options.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  ceres::AngleAxisToRotationMatrix(pose, ceres::ColumnMajorAdapter3x3(c->R.data()));
+  c->t = Eigen::Vector3d(pose[3], pose[4], pose[5]).normalized();
+}
+
 }  // namespace
 
 std::optional<TwoViewResult> ReconstructTwoView(const PinholeIntrinsics& K,
@@ -255,14 +302,15 @@ std::optional<TwoViewResult> ReconstructTwoView(const PinholeIntrinsics& K,
   result.score_ratio_h = s_h / std::max(1e-9, s_h + s_f);
   result.used_homography = result.score_ratio_h > o.h_ratio_threshold;
   // The score ratio picks the model whose inliers the map must explain (ORB-SLAM). The motion
-  // itself is chosen among the candidates of both models, each triangulating every match that
-  // either model explains: a homography has two mirror solutions that its own (planar) inliers
-  // cannot tell apart, but the points off the plane (rocks, relief) can.
+  // itself is chosen among the candidates of both models, each triangulating every match: a
+  // homography has two mirror solutions that its own (planar) inliers cannot tell apart, but the
+  // points off the plane (rocks, relief) can.
   const std::vector<bool>& model_inlier = result.used_homography ? in_h : in_f;
   const int n_inliers = static_cast<int>(std::count(model_inlier.begin(), model_inlier.end(), true));
   if (n_inliers < o.min_triangulated) return fail("too few model inliers");
-  std::vector<bool> inlier(n);
-  for (size_t i = 0; i < n; ++i) inlier[i] = in_h[i] || in_f[i];
+  // Every match, not only the inliers of a (possibly mirrored) model: the off-plane points are
+  // outliers of the wrong solution's model, and they are the evidence against it.
+  const std::vector<bool> inlier(n, true);
 
   std::vector<Candidate> candidates;
   if (!H.isZero()) {
@@ -300,6 +348,7 @@ std::optional<TwoViewResult> ReconstructTwoView(const PinholeIntrinsics& K,
     if (candidates[i].t.norm() < 1e-12) continue;
     candidates[i].t.normalize();
     candidates[i].R = NearestRotation(candidates[i].R);
+    RefineCandidate(K, uv1, uv2, o.sigma_px, &candidates[i]);
     Scored& sc = scored[i];
     sc.good = CheckRT(K, candidates[i], uv1, uv2, inlier, o.sigma_px, &sc.points, &sc.flags, &sc.parallax);
     if (std::getenv("EGOEXO_SLAM_DEBUG")) {
@@ -311,18 +360,33 @@ std::optional<TwoViewResult> ReconstructTwoView(const PinholeIntrinsics& K,
     if (best < 0 || sc.good > scored[best].good) best = static_cast<int>(i);
   }
   if (best < 0) return fail("no solution in front of both cameras");
-  // Ambiguity: the best distinct motion (not the other model's version of the same one).
-  int second_good = 0;
-  for (size_t i = 0; i < candidates.size(); ++i) {
+  // Ambiguity. A plane seen under translation has two solutions that explain the views equally
+  // well (the homography's mirror pair: the mirror's translation is the true plane normal and it
+  // rotates the camera by about the baseline-over-depth angle). Among near-ties (within the
+  // ambiguity ratio) take the motion that rotates least, if it rotates clearly less (at most half
+  // the next one's rotation, or under 1 degree less): nearby video frames rotate little. Any
+  // other near-tie is refused and the caller waits for more parallax (ORB-SLAM).
+  auto distinct = [&](size_t i, size_t j) {
     const double rot_deg =
-        Eigen::AngleAxisd(candidates[i].R.transpose() * candidates[best].R).angle() * 180 / M_PI;
+        Eigen::AngleAxisd(candidates[i].R.transpose() * candidates[j].R).angle() * 180 / M_PI;
     const double t_deg =
-        std::acos(std::clamp(candidates[i].t.dot(candidates[best].t), -1.0, 1.0)) * 180 / M_PI;
-    if (rot_deg < 1.0 && t_deg < 10.0) continue;
-    second_good = std::max(second_good, scored[i].good);
+        std::acos(std::clamp(candidates[i].t.dot(candidates[j].t), -1.0, 1.0)) * 180 / M_PI;
+    return rot_deg >= 1.0 || t_deg >= 10.0;
+  };
+  auto rotation_deg = [&](size_t i) { return Eigen::AngleAxisd(candidates[i].R).angle() * 180 / M_PI; };
+  std::vector<size_t> ties;
+  for (size_t i = 0; i < candidates.size(); ++i) {
+    if (scored[i].good > o.ambiguity_ratio * scored[best].good) ties.push_back(i);
   }
+  std::sort(ties.begin(), ties.end(), [&](size_t a, size_t b) { return rotation_deg(a) < rotation_deg(b); });
+  const size_t least = ties.front();
+  for (size_t i : ties) {
+    if (!distinct(i, least)) continue;
+    const double r_least = rotation_deg(least), r_other = rotation_deg(i);
+    if (!(r_least <= 0.5 * r_other || r_least + 1.0 <= r_other)) return fail("ambiguous motion");
+  }
+  best = static_cast<int>(least);
   const Scored& chosen = scored[best];
-  if (second_good > o.ambiguity_ratio * chosen.good) return fail("ambiguous motion");
   if (chosen.good < o.min_triangulated) return fail("too few triangulated points");
   if (chosen.good < o.min_good_fraction * n_inliers) return fail("too few inliers triangulate");
   if (chosen.parallax < o.min_parallax_deg) return fail("too little parallax");

@@ -189,17 +189,22 @@ std::vector<std::pair<int, int>> SearchForTriangulation(const PinholeIntrinsics&
     const double norm = l.head<2>().squaredNorm();
     if (norm < 1e-18) continue;
     const uint8_t* d1 = f1.descriptors.ptr<uint8_t>(i);
-    int best = kDescriptorLow + 1, best_j = -1;
+    // Any point on the epipolar line triangulates with no reprojection error, so a wrong match
+    // along it (sand grains, tiles) cannot be caught later: without a vocabulary to narrow the
+    // candidates (ORB-SLAM), a ratio test against the second best along the line does it.
+    int best = 256, second = 256, best_j = -1;
+    const int level1 = f1.keypoints[i].octave;
     for (int j : idx2) {
-      const double num = l.dot(f2.un[j].homogeneous());
       const int level2 = f2.keypoints[j].octave;
+      if (std::abs(level2 - level1) > 1) continue;
+      const double num = l.dot(f2.un[j].homogeneous());
       if (num * num / norm >= 3.84 * pyramid.sigma2[level2]) continue;
-      const int d = DescriptorDistance(d1, f2.descriptors.ptr<uint8_t>(j));
-      if (d >= best) continue;
       if ((f2.un[j] - epipole).squaredNorm() < 100 * pyramid.scale[level2]) continue;
-      best = d, best_j = j;
+      const int d = DescriptorDistance(d1, f2.descriptors.ptr<uint8_t>(j));
+      if (d < best) second = best, best = d, best_j = j;
+      else if (d < second) second = d;
     }
-    if (best_j < 0) continue;
+    if (best_j < 0 || best > kDescriptorLow || best > 0.8 * second) continue;
     if (best < best_d2[best_j]) {
       best_d2[best_j] = best;
       best_for2[best_j] = static_cast<int>(i);

@@ -106,6 +106,8 @@ struct SlamSystem::Impl {
   bool have_last = false;
   KeyFrame* last_reference = nullptr;    // the last frame's pose follows this keyframe's
   Isometry3 T_last_ref = Isometry3::Identity();
+  KeyFrame* prev_reference = nullptr;    // and the frame before it (for the velocity)
+  Isometry3 T_prev_ref = Isometry3::Identity();
   bool velocity_valid = false;
   Isometry3 velocity = Isometry3::Identity();  // T_cam_world(k) * T_cam_world(k-1)^-1
   KeyFrame* reference_kf = nullptr;
@@ -144,6 +146,7 @@ void SlamSystem::Impl::StartNewMap() {
   velocity_valid = false;
   reference_kf = nullptr;
   last_reference = nullptr;
+  prev_reference = nullptr;
   lost_since_t_s = -1;
   local_keyframes.clear();
   local_points.clear();
@@ -306,8 +309,7 @@ static void DropOutliers(Frame& cur) {
 }
 
 bool SlamSystem::Impl::TrackWithMotionModel(Frame& cur) {
-  if (!velocity_valid || !have_last) return false;
-  cur.T_cam_world = velocity * last.T_cam_world;
+  if (!have_last) return false;
   std::vector<ProjectionQuery> queries;
   const Features& lf = *last.features;
   for (size_t i = 0; i < last.points.size(); ++i) {
@@ -316,16 +318,37 @@ bool SlamSystem::Impl::TrackWithMotionModel(Frame& cur) {
       queries.push_back({p, lf.keypoints[i].octave, lf.keypoints[i].angle});
     }
   }
-  cur.Reset(cur.features->size());
-  int n = SearchByProjection(K, pyramid, queries, 15.0, 0.9, true, &cur);
-  if (n < 20) {
-    cur.Reset(cur.features->size());
-    n = SearchByProjection(K, pyramid, queries, 30.0, 0.9, true, &cur);
+  // Two predictions: no motion first, then constant velocity (ORB-SLAM uses only the latter).
+  // On repetitive texture (sand, tiles, road) a slightly wrong extrapolation finds look-alike
+  // matches in its window that confirm it, and the error grows from frame to frame (measured:
+  // 6 % ATE on the synthetic lawnmower dive against 0.25 % without it). A small window around
+  // the last pose does not feed back; the extrapolation is tried only when that explains less
+  // than half of the last frame's points (fast motion).
+  std::vector<Isometry3> predictions{last.T_cam_world};
+  if (velocity_valid) predictions.push_back(velocity * last.T_cam_world);
+  Frame best;
+  int best_inliers = -1;
+  for (const Isometry3& prediction : predictions) {
+    if (best_inliers >= 0.5 * static_cast<double>(queries.size())) break;
+    Frame trial = cur;
+    trial.T_cam_world = prediction;
+    trial.Reset(cur.features->size());
+    int n = SearchByProjection(K, pyramid, queries, 15.0, 0.9, true, &trial);
+    if (n < 20) {
+      trial.Reset(cur.features->size());
+      n = SearchByProjection(K, pyramid, queries, 30.0, 0.9, true, &trial);
+    }
+    if (n < 20) continue;
+    const int inliers = OptimizeFramePose(trial);
+    DropOutliers(trial);
+    if (inliers > best_inliers) {
+      best_inliers = inliers;
+      best = std::move(trial);
+    }
   }
-  if (n < 20) return false;
-  const int inliers = OptimizeFramePose(cur);
-  DropOutliers(cur);
-  return inliers >= 10;
+  if (best_inliers < 10) return false;
+  cur = std::move(best);
+  return true;
 }
 
 bool SlamSystem::Impl::TrackReferenceKeyFrame(Frame& cur) {
@@ -599,6 +622,13 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
       // (ORB-SLAM's UpdateLastFrame).
       if (s.have_last && s.last_reference && !s.last_reference->bad) {
         s.last.T_cam_world = s.T_last_ref * s.last_reference->T_cam_world;
+        // The velocity from the two frames' current poses: a pose that tracking got slightly
+        // wrong and bundle adjustment has since corrected must not be extrapolated, or on
+        // repetitive texture (sand, tiles) the biased window finds look-alike matches that
+        // confirm the error and tracking drifts away.
+        if (s.velocity_valid && s.prev_reference && !s.prev_reference->bad) {
+          s.velocity = s.last.T_cam_world * (s.T_prev_ref * s.prev_reference->T_cam_world).inverse();
+        }
       }
       if (s.state == TrackingState::kLost) {
         ok = s.Relocalize(cur);
@@ -659,6 +689,8 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
     rec.T_cam_ref = cur.T_cam_world * s.reference_kf->T_cam_world.inverse();
     s.last = cur;
     s.have_last = true;
+    s.prev_reference = s.last_reference;
+    s.T_prev_ref = s.T_last_ref;
     s.last_reference = s.reference_kf;
     s.T_last_ref = rec.T_cam_ref;
     if (result.keyframe && s.options.sync_mapping) s.mapper->WaitIdle();

@@ -34,6 +34,7 @@ Monocular SLAM over a recorded sequence; writes the camera trajectory in TUM for
   --fps F            frame rate for a bare folder (default: the calibration's Camera.fps)
   --mask FILE        8-bit image, zero where no features are taken (burnt-in overlays)
   --features N       ORB features per 640x480 image (default 1000, scaled by image area)
+  --live-out TRAJ    also the poses as tracked live, before later bundle adjustment (TUM)
   --states FILE      per-frame CSV: index, t_s, state, map_id, tracked points, keyframe, track ms
   --live             mapping does not hold tracking back (as on a live camera); by default
                      tracking waits for the mapping thread after each keyframe (reproducible)
@@ -42,7 +43,7 @@ Monocular SLAM over a recorded sequence; writes the camera trajectory in TUM for
 )";
 
 struct Args {
-  std::string images, video, calib, out, mask, states;
+  std::string images, video, calib, out, mask, states, live_out;
   double fps = 0;
   int features = 1000;
   long max_frames = -1;
@@ -77,6 +78,7 @@ Args Parse(int argc, char** argv) {
     else if (flag == "--out") a.out = value(i);
     else if (flag == "--mask") a.mask = value(i);
     else if (flag == "--states") a.states = value(i);
+    else if (flag == "--live-out") a.live_out = value(i);
     else if (flag == "--fps") a.fps = number(i);
     else if (flag == "--features") a.features = static_cast<int>(number(i));
     else if (flag == "--max-frames") a.max_frames = static_cast<long>(number(i));
@@ -112,6 +114,7 @@ int Run(const Args& a) {
   std::fprintf(stderr, "egoexo-slam: %s, %s\n", source.Describe().c_str(), calib.Describe().c_str());
   const auto start = std::chrono::steady_clock::now();
   long done = 0, unreadable = 0;
+  std::vector<StampedPose> live;
   const long total = a.max_frames > 0 && (source.size_hint() == 0 || a.max_frames < static_cast<long>(source.size_hint()))
                          ? a.max_frames
                          : static_cast<long>(source.size_hint());
@@ -127,6 +130,7 @@ int Run(const Args& a) {
     CheckImageSize(*frame, calib.K.width, calib.K.height, a.calib);
     const FrameResult r = slam.Track(frame->image_bgr, frame->t_s);
     ++done;
+    if (r.has_pose) live.push_back({r.t_s, r.T_world_cam});
     if (states) {
       states << r.frame_index << ',' << r.t_s << ',' << ToString(r.state) << ',' << r.map_id << ','
              << r.tracked_points << ',' << (r.keyframe ? 1 : 0) << ',' << r.track_ms << '\n';
@@ -145,6 +149,7 @@ int Run(const Args& a) {
   slam.Flush();
   const std::vector<StampedPose> trajectory = slam.FinalTrajectory();
   WriteTumTrajectory(a.out, trajectory);
+  if (!a.live_out.empty()) WriteTumTrajectory(a.live_out, live);
   const SlamStats s = slam.Stats();
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   auto pct = [&](uint64_t n) { return s.frames ? 100.0 * n / s.frames : 0.0; };
