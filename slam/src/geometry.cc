@@ -191,6 +191,35 @@ int CheckRT(const PinholeIntrinsics& K, const Candidate& c, const std::vector<Ei
   return n_good;
 }
 
+// Median image distance (pixels) that remains after the best pure rotation maps the first
+// view's rays onto the second's (Kabsch on unit bearings). A camera that only rotated (or stood
+// still) leaves noise; translation leaves parallax. This is the test that no candidate's own
+// parallax can fake: a static camera's noise admits a "motion" with a degree of parallax.
+double RotationOnlyResidualPx(const PinholeIntrinsics& K, const std::vector<Eigen::Vector2d>& uv1,
+                              const std::vector<Eigen::Vector2d>& uv2) {
+  if (uv1.size() < 3) return 0;
+  Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
+  std::vector<Eigen::Vector3d> b1(uv1.size()), b2(uv1.size());
+  for (size_t i = 0; i < uv1.size(); ++i) {
+    b1[i] = K.Unproject(uv1[i]).normalized();
+    b2[i] = K.Unproject(uv2[i]).normalized();
+    M += b2[i] * b1[i].transpose();
+  }
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) D(2, 2) = -1;
+  const Eigen::Matrix3d R = svd.matrixU() * D * svd.matrixV().transpose();
+  std::vector<double> d;
+  for (size_t i = 0; i < uv1.size(); ++i) {
+    const Eigen::Vector3d r = R * b1[i];
+    if (r.z() <= 1e-6) continue;
+    d.push_back((K.Project(r) - uv2[i]).norm());
+  }
+  if (d.empty()) return 0;
+  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+  return d[d.size() / 2];
+}
+
 // Two-view bundle adjustment of one candidate motion (camera 1 fixed at the origin, |t| = 1
 // after): every candidate is compared at its best fit, not at the rough decomposition of a
 // noisy H or E, whose error alone can fail the reprojection test on the true motion.
@@ -348,8 +377,16 @@ std::optional<TwoViewResult> ReconstructTwoView(const PinholeIntrinsics& K,
     if (candidates[i].t.norm() < 1e-12) continue;
     candidates[i].t.normalize();
     candidates[i].R = NearestRotation(candidates[i].R);
-    RefineCandidate(K, uv1, uv2, o.sigma_px, &candidates[i]);
     Scored& sc = scored[i];
+    sc.good = CheckRT(K, candidates[i], uv1, uv2, inlier, o.sigma_px, &sc.points, &sc.flags, &sc.parallax);
+  }
+  int max_good = 0;
+  for (const Scored& sc : scored) max_good = std::max(max_good, sc.good);
+  for (size_t i = 0; i < candidates.size(); ++i) {
+    Scored& sc = scored[i];
+    // Only plausible candidates are worth a refinement (a few ms each).
+    if (sc.good < 0.5 * max_good || sc.good < 10) continue;
+    RefineCandidate(K, uv1, uv2, o.sigma_px, &candidates[i]);
     sc.good = CheckRT(K, candidates[i], uv1, uv2, inlier, o.sigma_px, &sc.points, &sc.flags, &sc.parallax);
     if (std::getenv("EGOEXO_SLAM_DEBUG")) {
       std::fprintf(stderr, "[init] candidate %zu (%s): good %d, parallax %.2f deg, rot %.2f deg, t (%.2f %.2f %.2f)\n", i,
@@ -390,6 +427,15 @@ std::optional<TwoViewResult> ReconstructTwoView(const PinholeIntrinsics& K,
   if (chosen.good < o.min_triangulated) return fail("too few triangulated points");
   if (chosen.good < o.min_good_fraction * n_inliers) return fail("too few inliers triangulate");
   if (chosen.parallax < o.min_parallax_deg) return fail("too little parallax");
+  {
+    std::vector<Eigen::Vector2d> a1, a2;
+    for (size_t i = 0; i < n; ++i) {
+      if (chosen.flags[i]) a1.push_back(uv1[i]), a2.push_back(uv2[i]);
+    }
+    if (RotationOnlyResidualPx(K, a1, a2) < o.min_translation_parallax_px * o.sigma_px) {
+      return fail("the views differ by a rotation only (static or rotating camera)");
+    }
+  }
   result.T_cam2_cam1.linear() = candidates[best].R;
   result.T_cam2_cam1.translation() = candidates[best].t;
   result.p_cam1 = chosen.points;

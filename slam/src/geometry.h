@@ -56,6 +56,9 @@ struct TwoViewOptions {
   double sigma_px = 1.0;             // keypoint noise at level 0
   double h_ratio_threshold = 0.45;   // take H when S_H / (S_H + S_F) is above (DESIGN.md)
   double min_parallax_deg = 1.0;     // median parallax the map must have
+  // Median image motion left after the best pure rotation, in sigmas: below it the camera
+  // only rotated or stood still, whatever a candidate claims.
+  double min_translation_parallax_px = 3.0;
   int min_triangulated = 50;         // good points the map must have
   double min_good_fraction = 0.9;    // good points / inliers of the chosen model
   double ambiguity_ratio = 0.75;     // second-best solution must have fewer good points than this

@@ -136,7 +136,7 @@ void Map::Replace(const MapPointPtr& from, const MapPointPtr& into) {
 }
 
 void Map::UpdateConnections(KeyFrame* kf) {
-  std::map<KeyFrame*, int> counts;
+  KeyFrameWeights counts;
   for (const auto& p : kf->points) {
     if (!p || p->bad) continue;
     for (const auto& [other, index] : p->observations) {

@@ -29,6 +29,13 @@ namespace egoexo::slam::internal {
 
 struct KeyFrame;
 
+// Keyframes ordered by id, not by address: iteration order must not depend on the heap, or
+// results differ from run to run.
+struct KeyFrameOrder {
+  bool operator()(const KeyFrame* a, const KeyFrame* b) const;
+};
+using KeyFrameWeights = std::map<KeyFrame*, int, KeyFrameOrder>;
+
 // Scale pyramid of the ORB extractor: level i is the image shrunk by scale_factor^i.
 struct ScalePyramid {
   int levels = 8;
@@ -60,7 +67,7 @@ struct MapPoint {
   Eigen::Vector3d p_world = Eigen::Vector3d::Zero();
   cv::Mat descriptor;                 // the most distinctive of its observations' descriptors
   cv::Vec3b colour_bgr{0, 0, 0};
-  std::map<KeyFrame*, int> observations;  // keyframe -> keypoint index
+  KeyFrameWeights observations;  // keyframe -> keypoint index
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // mean viewing direction (unit)
   double min_distance = 0, max_distance = 0;  // scale-invariance range, world units
   KeyFrame* reference = nullptr;              // keyframe it was created in
@@ -95,7 +102,7 @@ struct KeyFrame {
   std::shared_ptr<const Features> features;
   std::vector<MapPointPtr> points;  // per keypoint
   Isometry3 T_cam_world = Isometry3::Identity();
-  std::map<KeyFrame*, int> connections;  // covisibility weights (shared points)
+  KeyFrameWeights connections;  // covisibility weights (shared points)
   cv::Mat thumbnail;                     // small blurred grey image for relocalisation
   bool bad = false;
   bool fixed = false;  // the gauge: the map's first keyframe
@@ -105,6 +112,10 @@ struct KeyFrame {
   std::vector<KeyFrame*> BestCovisible(size_t n, int min_weight = 0) const;
   double MedianDepth() const;
 };
+
+inline bool KeyFrameOrder::operator()(const KeyFrame* a, const KeyFrame* b) const {
+  return a->id < b->id;
+}
 
 struct Map {
   mutable std::mutex mutex;

@@ -202,8 +202,16 @@ bool SlamSystem::Impl::Initialize(Frame& cur) {
   }
   TwoViewOptions two_view;
   two_view.min_parallax_deg = options.init_min_parallax_deg;
-  const auto result = ReconstructTwoView(K, uv1, uv2, two_view);
-  if (!result) return false;
+  if (const char* e = std::getenv("EGOEXO_INIT_SIGMA")) two_view.sigma_px = std::atof(e);
+  const char* why_not = "";
+  const auto result = ReconstructTwoView(K, uv1, uv2, two_view, &why_not);
+  if (!result) {
+    if (std::getenv("EGOEXO_SLAM_DEBUG")) {
+      std::fprintf(stderr, "[init] frames %lu-%lu: %zu matches, %s\n", (unsigned long)init_reference->id,
+                   (unsigned long)cur.id, matches.size(), why_not);
+    }
+    return false;
+  }
   if (std::getenv("EGOEXO_SLAM_DEBUG")) {
     const Eigen::AngleAxisd aa(result->T_cam2_cam1.linear());
     const Eigen::Vector3d t = result->T_cam2_cam1.translation();
@@ -454,7 +462,7 @@ bool SlamSystem::Impl::Relocalize(Frame& cur) {
 
 int SlamSystem::Impl::TrackLocalMap(Frame& cur, bool just_relocalized) {
   // Local keyframes: those sharing points with the frame, and their best neighbours.
-  std::map<KeyFrame*, int> counts;
+  KeyFrameWeights counts;
   for (const auto& p : cur.points) {
     if (!p || p->bad) continue;
     for (const auto& [kf, index] : p->observations) {
