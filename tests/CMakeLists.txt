@@ -5,6 +5,9 @@ target_link_libraries(bench_render PRIVATE egoexo_renderer egoexo_sim embree ben
 add_executable(bench_sim bench/bench_sim.cc)
 target_link_libraries(bench_sim PRIVATE egoexo_sim benchmark::benchmark)
 
+add_executable(bench_slam bench/bench_slam.cc)
+target_link_libraries(bench_slam PRIVATE egoexo_slam egoexo_sim opencv_core opencv_imgproc benchmark::benchmark)
+
 add_executable(bench_buffer bench/bench_buffer.cc)
 target_link_libraries(bench_buffer PRIVATE egoexo_server_lib egoexo_sim benchmark::benchmark)
 
@@ -20,3 +23,19 @@ foreach(name integration/server integration/sessions integration/protocol e2e/pa
 endforeach()
 # A smoke run of the benchmark so that it cannot rot (times are not asserted).
 add_test(NAME bench_render_smoke COMMAND bench_render --benchmark_filter=BM_Render/w:640/h:480/threads:1 --benchmark_min_time=0.01)
+
+# SLAM accuracy against ground truth: synthetic dives and the real sequences in ../shared/data.
+egoexo_test(slam_accuracy_test SOURCES slam/slam_accuracy_test.cc LIBS egoexo_slam egoexo_sim opencv_core opencv_imgproc)
+
+# egoexo-slam's errors name the file and the problem.
+set(EGOEXO_DATA ${PROJECT_SOURCE_DIR}/../shared/data)
+add_test(NAME egoexo_slam_size_mismatch COMMAND egoexo-slam --images ${EGOEXO_DATA}/kitti-odometry-00-f0-90/rgb.txt
+         --calib ${EGOEXO_DATA}/subvo/calibration_estimated.yaml --out ${CMAKE_BINARY_DIR}/test-output/x.txt --quiet)
+set_tests_properties(egoexo_slam_size_mismatch PROPERTIES WILL_FAIL FALSE
+  PASS_REGULAR_EXPRESSION "1241x376 but calibration .*calibration_estimated.yaml says 1280x720")
+add_test(NAME egoexo_slam_missing_calib COMMAND egoexo-slam --images ${EGOEXO_DATA}/kitti-odometry-00-f0-90/rgb.txt
+         --calib ${CMAKE_BINARY_DIR}/no-such-calib.yaml --out ${CMAKE_BINARY_DIR}/test-output/x.txt)
+set_tests_properties(egoexo_slam_missing_calib PROPERTIES PASS_REGULAR_EXPRESSION "no-such-calib.yaml")
+add_test(NAME egoexo_slam_empty_folder COMMAND egoexo-slam --images ${CMAKE_CURRENT_SOURCE_DIR}/slam
+         --fps 10 --calib ${EGOEXO_DATA}/kitti-odometry-00-f0-90/calib.yaml --out ${CMAKE_BINARY_DIR}/test-output/x.txt)
+set_tests_properties(egoexo_slam_empty_folder PROPERTIES PASS_REGULAR_EXPRESSION "tests/slam.* has no .*images")

@@ -237,7 +237,7 @@ void RefineCandidate(const PinholeIntrinsics& K, const std::vector<Eigen::Vector
   std::vector<size_t> index;
   for (size_t i = 0; i < uv1.size(); ++i) {
     const auto p = Triangulate(K, Isometry3::Identity(), T2, uv1[i], uv2[i]);
-    if (!p || p->z() <= 0 || (T2 * *p).z() <= 0) continue;
+    if (!p || p->z() <= 1e-6 || (T2 * *p).z() <= 1e-6) continue;
     if ((p->normalized()).dot((*p - O2).normalized()) > 0.99998) continue;
     points.push_back({p->x(), p->y(), p->z()});
     index.push_back(i);

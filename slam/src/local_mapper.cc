@@ -117,17 +117,17 @@ void LocalMapper::Process(const Item& item) {
   const size_t points1 = map->points.size();
   CreateNewPoints(map, kf);
   const size_t points2 = map->points.size();
-  if (QueueSize() == 0 && !std::getenv("EGOEXO_NO_FUSE")) SearchInNeighbours(map, kf);
+  if (QueueSize() == 0) SearchInNeighbours(map, kf);
   const size_t points3 = map->points.size();
   BundleAdjustmentReport report;
-  if (QueueSize() == 0 && !abort_ba_ && !std::getenv("EGOEXO_NO_BA")) {
+  if (QueueSize() == 0 && !abort_ba_) {
     std::vector<KeyFrame*> local = kf->BestCovisible(options_.local_ba_keyframes - 1);
     local.insert(local.begin(), kf);
     BundleAdjustmentOptions ba;
     ba.iterations = options_.local_ba_iterations;
     report = BundleAdjust(K_, pyramid_, map, local, ba, &abort_ba_);
     ++ba_runs_;
-    if (!std::getenv("EGOEXO_NO_CULLKF")) CullKeyFrames(map, kf);
+    CullKeyFrames(map, kf);
   }
   if (debug) {
     std::fprintf(stderr,

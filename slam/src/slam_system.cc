@@ -202,7 +202,6 @@ bool SlamSystem::Impl::Initialize(Frame& cur) {
   }
   TwoViewOptions two_view;
   two_view.min_parallax_deg = options.init_min_parallax_deg;
-  if (const char* e = std::getenv("EGOEXO_INIT_SIGMA")) two_view.sigma_px = std::atof(e);
   const char* why_not = "";
   const auto result = ReconstructTwoView(K, uv1, uv2, two_view, &why_not);
   if (!result) {

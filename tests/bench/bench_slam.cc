@@ -1,0 +1,75 @@
+// SLAM speed (issue 4): tracking time per 640x480 frame on one core, with local mapping in its
+// own thread (live mode: tracking never waits for mapping), over a synthetic dive rendered
+// beforehand. Reported: the median and p90 of Track() per frame, and the sequence's wall time
+// per frame (whether the pipeline keeps up with 30 fps). Run:
+//   build/bin/bench_slam --benchmark_min_time=1
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <map>
+#include <opencv2/imgproc.hpp>
+
+#include "egoexo/sim/dive.h"
+#include "egoexo/slam/slam_system.h"
+
+namespace {
+
+using namespace egoexo;  // NOLINT
+
+struct Sequence {
+  std::vector<cv::Mat> frames;
+  std::vector<double> t_s;
+  CameraModel camera;
+  double fps = 30;
+};
+
+const Sequence& Dive(const std::string& path) {
+  static std::map<std::string, Sequence> cache;
+  auto it = cache.find(path);
+  if (it != cache.end()) return it->second;
+  sim::DiveOptions o;
+  o.path = path;
+  o.render_threads = 0;
+  sim::DiveSimulator dive(o);
+  Sequence s;
+  s.camera = dive.camera();
+  for (int k = 0; k < 240; ++k) {
+    const sim::DiveFrame f = dive.Render(k);
+    cv::Mat rgb(f.image.height, f.image.width, CV_8UC3, const_cast<uint8_t*>(f.image.rgb.data())), bgr;
+    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+    s.frames.push_back(bgr);
+    s.t_s.push_back(f.t_s);
+  }
+  return cache[path] = std::move(s);
+}
+
+void BM_Track(benchmark::State& state, const std::string& path, bool sync) {
+  const Sequence& seq = Dive(path);
+  std::vector<double> ms;
+  double wall_s = 0;
+  size_t frames = 0;
+  for (auto _ : state) {
+    slam::SlamOptions options;
+    options.sync_mapping = sync;
+    slam::SlamSystem slam(slam::CalibrationFromCameraModel(seq.camera, seq.fps), options);
+    const auto t0 = std::chrono::steady_clock::now();
+    for (size_t k = 0; k < seq.frames.size(); ++k) {
+      ms.push_back(slam.Track(seq.frames[k], seq.t_s[k]).track_ms);
+    }
+    wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    frames += seq.frames.size();
+  }
+  std::sort(ms.begin(), ms.end());
+  state.counters["track_median_ms"] = ms[ms.size() / 2];
+  state.counters["track_p90_ms"] = ms[ms.size() * 9 / 10];
+  state.counters["wall_ms_per_frame"] = 1000 * wall_s / frames;
+}
+
+BENCHMARK_CAPTURE(BM_Track, lawnmower_live, std::string("lawnmower"), false)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Track, cave_live, std::string("cave"), false)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Track, lawnmower_sync, std::string("lawnmower"), true)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,116 @@
+// Monocular SLAM against ground truth (issue 4): synthetic dives (true poses known) and the real
+// sequences in ../shared/data (KITTI road, EuRoC static camera). ATE after Sim(3) alignment.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "egoexo/sim/dive.h"
+#include "egoexo/slam/calibration.h"
+#include "egoexo/slam/evaluation.h"
+#include "egoexo/slam/image_source.h"
+#include "egoexo/slam/slam_system.h"
+
+namespace egoexo::slam {
+namespace {
+
+std::string DataDir() {
+  const char* src = std::getenv("EGOEXO_SOURCE_DIR");
+  const std::string dir = std::string(src ? src : ".") + "/../shared/data";
+  if (!std::filesystem::is_directory(dir)) {
+    ADD_FAILURE() << "test data folder " << dir << " is missing (see ../shared/data/README.md)";
+  }
+  return dir;
+}
+
+struct SlamRun {
+  SlamStats stats;
+  std::vector<StampedPose> estimate, truth;
+  uint64_t maps = 0;
+};
+
+SlamRun RunDive(const std::string& path, uint32_t seed, int frames) {
+  sim::DiveOptions o;
+  o.path = path;
+  o.world.seabed.seed = seed;
+  o.render_threads = 0;
+  sim::DiveSimulator dive(o);
+  SlamOptions options;
+  options.sync_mapping = true;
+  SlamSystem slam(CalibrationFromCameraModel(dive.camera(), o.camera.fps), options);
+  SlamRun run;
+  for (int k = 0; k < frames; ++k) {
+    const sim::DiveFrame f = dive.Render(k);
+    const cv::Mat rgb(f.image.height, f.image.width, CV_8UC3, const_cast<uint8_t*>(f.image.rgb.data()));
+    cv::Mat bgr;
+    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+    slam.Track(bgr, f.t_s);
+    run.truth.push_back({f.t_s, f.T_world_cam});
+  }
+  run.estimate = slam.FinalTrajectory();
+  run.stats = slam.Stats();
+  return run;
+}
+
+void ExpectAccurate(const SlamRun& run, const std::string& what) {
+  const SlamStats& s = run.stats;
+  const double tracked = static_cast<double>(s.tracking + s.relocalized) / (s.frames - s.initializing);
+  const AteResult ate = ComputeAte(run.truth, run.estimate, 0.005, true);
+  std::printf("%s: init %lu frames, tracked %.1f %% after, ATE %.4f m = %.3f %% of %.2f m, maps %lu\n",
+              what.c_str(), static_cast<unsigned long>(s.initializing), 100 * tracked, ate.rmse_m,
+              ate.rmse_percent_of_path(), ate.gt_path_length_m, static_cast<unsigned long>(s.maps_started));
+  EXPECT_LT(s.initializing, 60u) << what;  // initialised within 2 s of video
+  EXPECT_GE(tracked, 0.95) << what;
+  EXPECT_LE(ate.rmse_percent_of_path(), 1.0) << what;
+  EXPECT_EQ(s.maps_started, 1u) << what;
+}
+
+TEST(SlamSynthetic, LawnmowerTwoSeeds) {
+  for (uint32_t seed : {7u, 3u}) ExpectAccurate(RunDive("lawnmower", seed, 240), "lawnmower seed " + std::to_string(seed));
+}
+
+TEST(SlamSynthetic, CaveTwoSeeds) {
+  for (uint32_t seed : {7u, 3u}) ExpectAccurate(RunDive("cave", seed, 240), "cave seed " + std::to_string(seed));
+}
+
+SlamRun RunSequence(const std::string& list_or_dir, const std::string& calib, double fps) {
+  const Calibration c = LoadCalibration(calib);
+  SlamOptions options;
+  options.sync_mapping = true;
+  SlamSystem slam(c, options);
+  ImageSource source = ImageSource::Open(list_or_dir, fps);
+  SlamRun run;
+  for (;;) {
+    Expected<SourceFrame> f = source.Next();
+    if (!f) break;
+    slam.Track(f->image_bgr, f->t_s);
+  }
+  run.estimate = slam.FinalTrajectory();
+  run.stats = slam.Stats();
+  return run;
+}
+
+TEST(SlamReal, KittiRoadUnderOnePercent) {
+  const std::string d = DataDir() + "/kitti-odometry-00-f0-90";
+  SlamRun run = RunSequence(d + "/rgb.txt", d + "/calib.yaml", 0);
+  run.truth = ReadTumTrajectory(d + "/groundtruth.txt");
+  const AteResult ate = ComputeAte(run.truth, run.estimate, 0.02, true);
+  std::printf("KITTI 00 f0-90: %zu of %zu frames with a pose, ATE %.3f m = %.3f %% of %.1f m\n",
+              run.estimate.size(), run.truth.size(), ate.rmse_m, ate.rmse_percent_of_path(),
+              ate.gt_path_length_m);
+  EXPECT_GE(run.estimate.size(), 0.9 * run.truth.size());
+  EXPECT_LE(ate.rmse_percent_of_path(), 1.0);
+}
+
+TEST(SlamReal, EurocStaticCameraMakesNoMap) {
+  const std::string d = DataDir() + "/euroc-v101-micro/cam0";
+  const SlamRun run = RunSequence(d + "/data", d + "/sensor.yaml", 20.0);
+  EXPECT_EQ(run.stats.frames, 95u);
+  EXPECT_EQ(run.stats.initializing, run.stats.frames) << "a map was made from a camera that did not move";
+  EXPECT_TRUE(run.estimate.empty());
+}
+
+}  // namespace
+}  // namespace egoexo::slam
