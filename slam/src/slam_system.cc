@@ -358,17 +358,23 @@ bool SlamSystem::Impl::TrackWithMotionModel(Frame& cur) {
   return true;
 }
 
+// The descriptors of a keyframe's keypoints that have a map point, and their indices.
+static cv::Mat MappedDescriptors(const KeyFrame& kf, std::vector<int>* kp_index) {
+  cv::Mat train;
+  for (size_t i = 0; i < kf.points.size(); ++i) {
+    const MapPointPtr& p = kf.points[i];
+    if (p && !p->bad) {
+      kp_index->push_back(static_cast<int>(i));
+      train.push_back(kf.features->descriptors.row(static_cast<int>(i)));
+    }
+  }
+  return train;
+}
+
 bool SlamSystem::Impl::TrackReferenceKeyFrame(Frame& cur) {
   if (!reference_kf || reference_kf->bad || !have_last) return false;
   std::vector<int> kp_index;
-  cv::Mat train;
-  for (size_t i = 0; i < reference_kf->points.size(); ++i) {
-    const MapPointPtr& p = reference_kf->points[i];
-    if (p && !p->bad) {
-      kp_index.push_back(static_cast<int>(i));
-      train.push_back(reference_kf->features->descriptors.row(static_cast<int>(i)));
-    }
-  }
+  const cv::Mat train = MappedDescriptors(*reference_kf, &kp_index);
   const auto matches = MatchRatio(cur.features->descriptors, train, 0.7, kDescriptorHigh);
   if (matches.size() < 15) return false;
   cur.Reset(cur.features->size());
@@ -394,14 +400,7 @@ bool SlamSystem::Impl::Relocalize(Frame& cur) {
   for (const auto& [score, kf] : candidates) {
     (void)score;
     std::vector<int> kp_index;
-    cv::Mat train;
-    for (size_t i = 0; i < kf->points.size(); ++i) {
-      const MapPointPtr& p = kf->points[i];
-      if (p && !p->bad) {
-        kp_index.push_back(static_cast<int>(i));
-        train.push_back(p->descriptor);
-      }
-    }
+    const cv::Mat train = MappedDescriptors(*kf, &kp_index);
     const auto matches = MatchRatio(f.descriptors, train, 0.75, kDescriptorHigh);
     if (matches.size() < 15) continue;
     std::vector<cv::Point3d> object;
