@@ -325,18 +325,18 @@ bool SlamSystem::Impl::TrackWithMotionModel(Frame& cur) {
       queries.push_back({p, lf.keypoints[i].octave, lf.keypoints[i].angle});
     }
   }
-  // Two predictions: no motion first, then constant velocity (ORB-SLAM uses only the latter).
-  // On repetitive texture (sand, tiles, road) a slightly wrong extrapolation finds look-alike
-  // matches in its window that confirm it, and the error grows from frame to frame (measured:
-  // 6 % ATE on the synthetic lawnmower dive against 0.25 % without it). A small window around
-  // the last pose does not feed back; the extrapolation is tried only when that explains less
-  // than half of the last frame's points (fast motion).
+  // Two predictions: no motion first, constant velocity (ORB-SLAM's only one) when that fails.
+  // On repetitive texture (sand, tiles, road) extrapolating a pose that bundle adjustment later
+  // corrects finds look-alike matches that confirm the extrapolation, and the error grows from
+  // frame to frame: measured 6 % ATE on the synthetic lawnmower dive and 0.36 m on KITTI with the
+  // velocity tried whenever it might help, 0.22 % and 0.15 m this way. The 15 then 30 px windows
+  // around the last pose cover a car at 10 Hz; the velocity takes over beyond that.
   std::vector<Isometry3> predictions{last.T_cam_world};
   if (velocity_valid) predictions.push_back(velocity * last.T_cam_world);
   Frame best;
   int best_inliers = -1;
   for (const Isometry3& prediction : predictions) {
-    if (best_inliers >= 0.5 * static_cast<double>(queries.size())) break;
+    if (best_inliers >= options.min_tracked_inliers) break;
     Frame trial = cur;
     trial.T_cam_world = prediction;
     trial.Reset(cur.features->size());
