@@ -49,6 +49,7 @@ void SlamOptions::Check() const {
   if (init_min_matches < 20) fail("init_min_matches must be >= 20");
   if (!(init_min_parallax_deg > 0)) fail("init_min_parallax_deg must be > 0");
   if (init_min_points < 20) fail("init_min_points must be >= 20");
+  if (!(init_sigma_px >= 0 && init_sigma_px <= 10)) fail("init_sigma_px must be in [0, 10]");
   if (min_tracked_inliers < 10) fail("min_tracked_inliers must be >= 10");
   if (min_reloc_inliers < min_tracked_inliers) fail("min_reloc_inliers must be >= min_tracked_inliers");
   if (!(keyframe_tracked_ratio > 0 && keyframe_tracked_ratio < 1)) fail("keyframe_tracked_ratio must be in (0, 1)");
@@ -58,6 +59,7 @@ void SlamOptions::Check() const {
   if (local_ba_iterations < 1) fail("local_ba_iterations must be >= 1");
   if (!(keyframe_redundancy > 0 && keyframe_redundancy <= 1)) fail("keyframe_redundancy must be in (0, 1]");
   if (!(lost_new_map_s >= 0)) fail("lost_new_map_s must be >= 0");
+  if (lost_new_map_frames < 0) fail("lost_new_map_frames must be >= 0");
   if (reloc_candidates < 1) fail("reloc_candidates must be >= 1");
 }
 
@@ -114,6 +116,7 @@ struct SlamSystem::Impl {
   uint64_t last_keyframe_frame = 0;
   uint64_t last_reloc_frame = 0;
   double lost_since_t_s = -1;
+  uint64_t lost_since_frame = 0;
   bool announce_new_map = false;
   std::vector<KeyFrame*> local_keyframes;
   std::vector<MapPointPtr> local_points;
@@ -184,33 +187,53 @@ bool SlamSystem::Impl::Initialize(Frame& cur) {
     return false;
   }
   const Features& r = *init_reference->features;
-  // Windowed search around each reference keypoint's last match: consecutive video frames move
-  // little, and the window keeps far more (and more reliable) matches than a global ratio test.
+  // First a windowed search around each reference keypoint's last match: consecutive video
+  // frames move little, and the window keeps far more matches than a global ratio test. When
+  // those do not give a reconstruction (sparse frames that move a lot, periodic texture such as
+  // tiles, where the window holds several look-alikes), a global ratio test keeps only the
+  // distinctive features and is tried too.
   const std::vector<int> match12 = SearchForInitialization(r, f, &init_prev_uv, 100.0);
-  std::vector<std::pair<int, int>> matches;
+  std::vector<std::pair<int, int>> windowed;
   for (size_t i = 0; i < match12.size(); ++i) {
-    if (match12[i] >= 0) matches.emplace_back(static_cast<int>(i), match12[i]);
-  }
-  if (static_cast<int>(matches.size()) < options.init_min_matches) {
-    restart();  // too different from the reference: start again from this frame
-    return false;
-  }
-  std::vector<Eigen::Vector2d> uv1, uv2;
-  for (const auto& [i, j] : matches) {
-    uv1.push_back(r.un[i]);
-    uv2.push_back(f.un[j]);
+    if (match12[i] >= 0) windowed.emplace_back(static_cast<int>(i), match12[i]);
   }
   TwoViewOptions two_view;
   two_view.min_parallax_deg = options.init_min_parallax_deg;
-  const char* why_not = "";
-  const auto result = ReconstructTwoView(K, uv1, uv2, two_view, &why_not);
-  if (!result) {
-    if (std::getenv("EGOEXO_SLAM_DEBUG")) {
-      std::fprintf(stderr, "[init] frames %lu-%lu: %zu matches, %s\n", (unsigned long)init_reference->id,
-                   (unsigned long)cur.id, matches.size(), why_not);
+  two_view.sigma_px = options.init_sigma_px > 0 ? options.init_sigma_px
+                                                : std::max(1.0, K.width / 640.0);
+  auto reconstruct = [&](const std::vector<std::pair<int, int>>& m) -> std::optional<TwoViewResult> {
+    if (static_cast<int>(m.size()) < options.init_min_matches) return std::nullopt;
+    std::vector<Eigen::Vector2d> uv1, uv2;
+    for (const auto& [i, j] : m) {
+      uv1.push_back(r.un[i]);
+      uv2.push_back(f.un[j]);
     }
-    return false;
+    const char* why_not = "";
+    auto result = ReconstructTwoView(K, uv1, uv2, two_view, &why_not);
+    if (!result && std::getenv("EGOEXO_SLAM_DEBUG")) {
+      std::fprintf(stderr, "[init] frames %lu-%lu: %zu matches, %s\n", (unsigned long)init_reference->id,
+                   (unsigned long)cur.id, m.size(), why_not);
+    }
+    return result;
+  };
+  std::vector<std::pair<int, int>> matches = windowed;
+  std::optional<TwoViewResult> result = reconstruct(windowed);
+  if (!result) {
+    std::vector<std::pair<int, int>> global = MatchRatio(r.descriptors, f.descriptors, 0.8, 64);
+    std::vector<float> angle_diff;
+    for (const auto& [i, j] : global) angle_diff.push_back(r.keypoints[i].angle - f.keypoints[j].angle);
+    std::vector<size_t> drop = RotationInconsistent(angle_diff);
+    std::sort(drop.rbegin(), drop.rend());
+    for (size_t k : drop) global.erase(global.begin() + static_cast<long>(k));
+    result = reconstruct(global);
+    if (result) {
+      matches = std::move(global);
+    } else if (static_cast<int>(std::max(windowed.size(), global.size())) < options.init_min_matches) {
+      restart();  // too different from the reference: start again from this frame
+      return false;
+    }
   }
+  if (!result) return false;
   if (std::getenv("EGOEXO_SLAM_DEBUG")) {
     const Eigen::AngleAxisd aa(result->T_cam2_cam1.linear());
     const Eigen::Vector3d t = result->T_cam2_cam1.translation();
@@ -662,7 +685,7 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
           keyframe = true;
         }
       } else {
-        if (s.state != TrackingState::kLost) s.lost_since_t_s = t_s;
+        if (s.state != TrackingState::kLost) s.lost_since_t_s = t_s, s.lost_since_frame = cur.id;
         s.state = TrackingState::kLost;
         s.velocity_valid = false;
       }
@@ -673,7 +696,8 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
     if (!ok) {
       // A young map lost at once was a bad start; an older one waits for relocalisation.
       const size_t n_kfs = s.map->GoodKeyFrames().size();
-      if (n_kfs <= 3 || t_s - s.lost_since_t_s > s.options.lost_new_map_s) {
+      if (n_kfs <= 3 || (t_s - s.lost_since_t_s > s.options.lost_new_map_s &&
+                          cur.id - s.lost_since_frame >= static_cast<uint64_t>(s.options.lost_new_map_frames))) {
         s.mapper->WaitIdle();
         s.StartNewMap();
         s.announce_new_map = true;

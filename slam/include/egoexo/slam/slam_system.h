@@ -36,6 +36,7 @@ struct SlamOptions {
   int init_min_matches = 100;    // fewer matches to the reference frame: restart from this frame
   double init_min_parallax_deg = 1.0;
   int init_min_points = 100;     // map points the initial map must keep after its bundle adjustment
+  double init_sigma_px = 0;      // keypoint noise for the H/F tests; 0 = 1 px per 640 px of width
   // Tracking.
   int min_tracked_inliers = 30;  // fewer after the local map: the frame is lost
   int min_reloc_inliers = 50;    // a relocalisation is accepted with at least this many
@@ -49,6 +50,7 @@ struct SlamOptions {
   double keyframe_redundancy = 0.9;   // cull a keyframe whose points are this seen by >= 3 others
   // Relocalisation, then a new map.
   double lost_new_map_s = 3.0;   // lost this long (seconds of video) after a map: start a new map
+  int lost_new_map_frames = 10;  // ... and for at least this many frames (sparse video)
   int reloc_candidates = 8;      // keyframes tried per lost frame (chosen by thumbnail similarity)
   // Offline processing: wait for the mapping thread after each keyframe so that results do not
   // depend on machine speed (the tools and tests); live use leaves it off.
