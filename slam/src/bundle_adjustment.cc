@@ -121,7 +121,7 @@ BundleAdjustmentReport BundleAdjust(const PinholeIntrinsics& K, const ScalePyram
       const cv::KeyPoint& kp = kf->features->keypoints[index];
       // Ceres fails outright if the first evaluation is invalid: leave points behind a camera out.
       if ((kf->T_cam_world * points[pi]->p_world).z() <= 1e-9) continue;
-      const double inv_sigma = 1.0 / pyramid.scale[kp.octave];
+      const double inv_sigma = std::sqrt(pyramid.inv_sigma2[kp.octave]);
       problem.AddResidualBlock(ReprojectionCost::Create(kf->features->un[index], K, inv_sigma), &huber, poses[it->second].data(), xyz[pi].data());
       obs.push_back({it->second, static_cast<int>(pi), index});
     }

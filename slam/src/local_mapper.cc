@@ -1,6 +1,7 @@
 #include "local_mapper.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -111,14 +112,22 @@ void LocalMapper::Process(const Item& item) {
     recent_map_ = map;
   }
   static const bool debug = std::getenv("EGOEXO_SLAM_DEBUG") != nullptr;
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  auto ms_since = [](Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); };
   ProcessNewKeyFrame(map, kf);
   const size_t points0 = map->points.size();
   CullRecentPoints(map, kf);
   const size_t points1 = map->points.size();
+  const auto t_tri = Clock::now();
   CreateNewPoints(map, kf);
+  const double tri_ms = ms_since(t_tri);
   const size_t points2 = map->points.size();
+  const auto t_fuse = Clock::now();
   if (QueueSize() == 0) SearchInNeighbours(map, kf);
+  const double fuse_ms = ms_since(t_fuse);
   const size_t points3 = map->points.size();
+  const auto t_ba = Clock::now();
   BundleAdjustmentReport report;
   if (QueueSize() == 0 && !abort_ba_) {
     std::vector<KeyFrame*> local = kf->BestCovisible(options_.local_ba_keyframes - 1);
@@ -129,7 +138,10 @@ void LocalMapper::Process(const Item& item) {
     ++ba_runs_;
     CullKeyFrames(map, kf);
   }
+  const double ba_ms = ms_since(t_ba);
   if (debug) {
+    std::fprintf(stderr, "[mapping-time] total %.1f ms: triangulation %.1f, fusion %.1f, BA+culling %.1f\n",
+                 ms_since(t0), tri_ms, fuse_ms, ba_ms);
     std::fprintf(stderr,
                  "[mapping] kf %lu (frame %lu): tracked %d, points %zu, culled %zd, new %zd, "
                  "fused -%zd, BA kfs %d+%d fixed, pts %d, rms %.2f->%.2f px, outliers %d, "

@@ -5,15 +5,16 @@
 
 namespace egoexo::slam::internal {
 
-ScalePyramid ScalePyramid::Make(int levels, double scale_factor) {
+ScalePyramid ScalePyramid::Make(int levels, double scale_factor, double noise_px) {
   ScalePyramid p;
   p.levels = levels;
   p.scale_factor = scale_factor;
+  p.noise_px = noise_px;
   for (int i = 0; i < levels; ++i) {
     const double s = std::pow(scale_factor, i);
     p.scale.push_back(s);
-    p.sigma2.push_back(s * s);
-    p.inv_sigma2.push_back(1.0 / (s * s));
+    p.sigma2.push_back(s * s * noise_px * noise_px);
+    p.inv_sigma2.push_back(1.0 / p.sigma2.back());
   }
   return p;
 }

@@ -41,9 +41,14 @@ struct ScalePyramid {
   int levels = 8;
   double scale_factor = 1.2;
   std::vector<double> scale;          // scale_factor^i
-  std::vector<double> sigma2;         // scale², the variance of a keypoint's position (px²)
+  // Keypoint position noise at level 0 (px) and the window scale: 1 at 640 px of image width,
+  // where ORB-SLAM's thresholds were tuned, growing with the width (a calibration's residual
+  // error and the image motion in pixels grow with the resolution too).
+  double noise_px = 1.0;
+  std::vector<double> sigma2;         // (noise_px scale)²: variance of a keypoint's position (px²)
   std::vector<double> inv_sigma2;
-  static ScalePyramid Make(int levels, double scale_factor);
+  double Window(int level) const { return scale[level] * noise_px; }  // px per unit of radius
+  static ScalePyramid Make(int levels, double scale_factor, double noise_px = 1.0);
 };
 
 // Features of one image, in a grid of cells for windowed search.

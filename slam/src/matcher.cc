@@ -63,7 +63,7 @@ int SearchByProjection(const PinholeIntrinsics& K, const ScalePyramid& pyramid,
       min_level = std::max(0, level - 1);
       max_level = level + 1;
     }
-    const double r = radius_px * q.radius_factor * pyramid.scale[level];
+    const double r = radius_px * q.radius_factor * pyramid.Window(level);
     const std::vector<int> cand = f.InArea(uv.x(), uv.y(), r, min_level, max_level);
     if (cand.empty()) continue;
     const uint8_t* d = p.descriptor.ptr<uint8_t>(0);
@@ -239,7 +239,7 @@ int Fuse(const PinholeIntrinsics& K, const ScalePyramid& pyramid, Map* map, KeyF
     if (dist < 0.8 * p->min_distance || dist > 1.2 * p->max_distance) continue;
     if (po.dot(p->normal) < 0.5 * dist) continue;  // viewing angle over 60 degrees
     const int level = p->PredictLevel(dist, pyramid);
-    const double r = radius_px * pyramid.scale[level];
+    const double r = radius_px * pyramid.Window(level);
     const uint8_t* d = p->descriptor.ptr<uint8_t>(0);
     int best = 256, best_i = -1;
     for (int i : f.InArea(uv.x(), uv.y(), r)) {

@@ -49,7 +49,7 @@ void SlamOptions::Check() const {
   if (init_min_matches < 20) fail("init_min_matches must be >= 20");
   if (!(init_min_parallax_deg > 0)) fail("init_min_parallax_deg must be > 0");
   if (init_min_points < 20) fail("init_min_points must be >= 20");
-  if (!(init_sigma_px >= 0 && init_sigma_px <= 10)) fail("init_sigma_px must be in [0, 10]");
+  if (!(keypoint_noise_px >= 0 && keypoint_noise_px <= 10)) fail("keypoint_noise_px must be in [0, 10]");
   if (min_tracked_inliers < 10) fail("min_tracked_inliers must be >= 10");
   if (min_reloc_inliers < min_tracked_inliers) fail("min_reloc_inliers must be >= min_tracked_inliers");
   if (!(keyframe_tracked_ratio > 0 && keyframe_tracked_ratio < 1)) fail("keyframe_tracked_ratio must be in (0, 1)");
@@ -199,8 +199,7 @@ bool SlamSystem::Impl::Initialize(Frame& cur) {
   }
   TwoViewOptions two_view;
   two_view.min_parallax_deg = options.init_min_parallax_deg;
-  two_view.sigma_px = options.init_sigma_px > 0 ? options.init_sigma_px
-                                                : std::max(1.0, K.width / 640.0);
+  two_view.sigma_px = pyramid.noise_px;
   auto reconstruct = [&](const std::vector<std::pair<int, int>>& m) -> std::optional<TwoViewResult> {
     if (static_cast<int>(m.size()) < options.init_min_matches) return std::nullopt;
     std::vector<Eigen::Vector2d> uv1, uv2;
@@ -584,7 +583,9 @@ SlamSystem::SlamSystem(const Calibration& calibration, const SlamOptions& option
   orb.fast_threshold = options.fast_threshold;
   orb.fast_min_threshold = options.fast_min_threshold;
   s.extractor = std::make_unique<OrbExtractor>(orb, calibration);
-  s.pyramid = s.extractor->pyramid();
+  s.pyramid = ScalePyramid::Make(options.pyramid_levels, options.scale_factor,
+                                 options.keypoint_noise_px > 0 ? options.keypoint_noise_px
+                                                               : std::max(1.0, w / 640.0));
   if (!options.mask_path.empty()) {
     s.mask = cv::imread(options.mask_path, cv::IMREAD_GRAYSCALE);
     if (s.mask.empty()) throw InputError("cannot read mask image '" + options.mask_path + "'");

@@ -133,3 +133,4 @@ TEST(Geometry, PoseOptimisationConvergesAndRejectsOutliers) {
 
 }  // namespace
 }  // namespace egoexo::slam::internal
+

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <iostream>
 #include <string>
+#include <thread>
 
 #include "egoexo/common/error.h"
 #include "egoexo/common/progress.h"
@@ -38,6 +39,8 @@ Monocular SLAM over a recorded sequence; writes the camera trajectory in TUM for
   --states FILE      per-frame CSV: index, t_s, state, map_id, tracked points, keyframe, track ms
   --live             mapping does not hold tracking back (as on a live camera); by default
                      tracking waits for the mapping thread after each keyframe (reproducible)
+  --realtime         with --live: frames are given to SLAM at their timestamps, not as fast as
+                     they can be read (what a live camera does)
   --max-frames N     stop after N frames
   --quiet            no progress bar
 )";
@@ -47,7 +50,7 @@ struct Args {
   double fps = 0;
   int features = 1000;
   long max_frames = -1;
-  bool live = false, quiet = false;
+  bool live = false, quiet = false, realtime = false;
 };
 
 Args Parse(int argc, char** argv) {
@@ -83,6 +86,7 @@ Args Parse(int argc, char** argv) {
     else if (flag == "--features") a.features = static_cast<int>(number(i));
     else if (flag == "--max-frames") a.max_frames = static_cast<long>(number(i));
     else if (flag == "--live") a.live = true;
+    else if (flag == "--realtime") a.realtime = true;
     else if (flag == "--quiet") a.quiet = true;
     else throw InputError("unknown option '" + flag + "' (see --help)");
   }
@@ -115,6 +119,7 @@ int Run(const Args& a) {
   const auto start = std::chrono::steady_clock::now();
   long done = 0, unreadable = 0;
   std::vector<StampedPose> live;
+  double first_t_s = -1;
   const long total = a.max_frames > 0 && (source.size_hint() == 0 || a.max_frames < static_cast<long>(source.size_hint()))
                          ? a.max_frames
                          : static_cast<long>(source.size_hint());
@@ -128,6 +133,11 @@ int Run(const Args& a) {
       continue;
     }
     CheckImageSize(*frame, calib.K.width, calib.K.height, a.calib);
+    if (a.realtime) {
+      if (first_t_s < 0) first_t_s = frame->t_s;
+      std::this_thread::sleep_until(start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                std::chrono::duration<double>(frame->t_s - first_t_s)));
+    }
     const FrameResult r = slam.Track(frame->image_bgr, frame->t_s);
     ++done;
     if (r.has_pose) live.push_back({r.t_s, r.T_world_cam});

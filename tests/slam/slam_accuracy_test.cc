@@ -100,8 +100,8 @@ TEST(SlamReal, KittiRoadUnderOnePercent) {
   std::printf("KITTI 00 f0-90: %zu of %zu frames with a pose, ATE %.3f m = %.3f %% of %.1f m\n",
               run.estimate.size(), run.truth.size(), ate.rmse_m, ate.rmse_percent_of_path(),
               ate.gt_path_length_m);
-  EXPECT_GE(run.estimate.size(), 0.9 * run.truth.size());
-  EXPECT_LE(ate.rmse_percent_of_path(), 1.0);
+  EXPECT_GE(run.estimate.size(), 0.95 * run.truth.size());  // DSO: 93 %
+  EXPECT_LE(ate.rmse_percent_of_path(), 0.5);  // the bound is 1 %; DSO gets 0.19 %
 }
 
 TEST(SlamReal, EurocStaticCameraMakesNoMap) {
@@ -110,6 +110,79 @@ TEST(SlamReal, EurocStaticCameraMakesNoMap) {
   EXPECT_EQ(run.stats.frames, 95u);
   EXPECT_EQ(run.stats.initializing, run.stats.frames) << "a map was made from a camera that did not move";
   EXPECT_TRUE(run.estimate.empty());
+}
+
+}  // namespace
+}  // namespace egoexo::slam
+
+namespace egoexo::slam {
+namespace {
+
+// The camera is covered for a second (black frames), then sees the dive again from further on:
+// tracking is lost, then relocalised in the same map, with poses that still agree with the
+// truth. A camera that then shows another place for long starts a new map and says so.
+TEST(SlamSynthetic, RelocalisesAfterLossThenStartsANewMapAnnounced) {
+  sim::DiveOptions o;
+  o.path = "lawnmower";
+  o.render_threads = 0;
+  sim::DiveSimulator dive(o);
+  SlamOptions options;
+  options.sync_mapping = true;
+  SlamSystem slam(CalibrationFromCameraModel(dive.camera(), o.camera.fps), options);
+  auto bgr_of = [](const sim::DiveFrame& f) {
+    const cv::Mat rgb(f.image.height, f.image.width, CV_8UC3, const_cast<uint8_t*>(f.image.rgb.data()));
+    cv::Mat bgr;
+    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+    return bgr;
+  };
+  std::vector<StampedPose> truth, live;
+  double t = 0;
+  const double dt = 1.0 / o.camera.fps;
+  for (int k = 0; k < 120; ++k, t += dt) {  // map the first 4 s
+    const sim::DiveFrame f = dive.Render(k);
+    const FrameResult r = slam.Track(bgr_of(f), t);
+    truth.push_back({t, f.T_world_cam});
+  }
+  ASSERT_EQ(slam.Stats().maps_started, 1u);
+  const cv::Mat black(o.camera.height, o.camera.width, CV_8UC3, cv::Scalar(0, 0, 0));
+  bool lost = false;
+  for (int k = 0; k < 30; ++k, t += dt) lost |= slam.Track(black, t).state == TrackingState::kLost;
+  EXPECT_TRUE(lost);
+  // Back over ground already mapped (frames 60 onwards were seen before the cover).
+  bool relocalized = false;
+  int tracked_after = 0;
+  for (int k = 60; k < 150; ++k, t += dt) {
+    const sim::DiveFrame f = dive.Render(k);
+    const FrameResult r = slam.Track(bgr_of(f), t);
+    relocalized |= r.state == TrackingState::kRelocalized;
+    EXPECT_FALSE(r.new_map) << "frame " << k;
+    if (r.has_pose) ++tracked_after, truth.push_back({t, f.T_world_cam}), live.push_back({t, r.T_world_cam});
+  }
+  EXPECT_TRUE(relocalized);
+  EXPECT_GE(tracked_after, 80);
+  EXPECT_EQ(slam.Stats().maps_started, 1u);
+  // The poses after relocalisation are in the same map: aligned with the truth they still fit.
+  const std::vector<StampedPose> final_trajectory = slam.FinalTrajectory();
+  const AteResult ate = ComputeAte(truth, final_trajectory, 0.005, true);
+  EXPECT_GE(ate.matched, 190u);
+  EXPECT_LE(ate.rmse_percent_of_path(), 1.0) << ate.rmse_m;
+
+  // Now another place (the cave world) for longer than lost_new_map_s and _frames: a new map,
+  // announced on the frame that starts it.
+  sim::DiveOptions other = o;
+  other.path = "cave";
+  other.world.seabed.seed = 11;
+  sim::DiveSimulator elsewhere(other);
+  bool announced = false;
+  uint32_t map_id = 0;
+  for (int k = 0; k < 200 && !announced; ++k, t += dt) {
+    const FrameResult r = slam.Track(bgr_of(elsewhere.Render(k)), t);
+    announced |= r.new_map;
+    map_id = r.map_id;
+  }
+  EXPECT_TRUE(announced);
+  EXPECT_EQ(map_id, 1u);
+  EXPECT_EQ(slam.Stats().maps_started, 2u);
 }
 
 }  // namespace

@@ -32,11 +32,14 @@ struct SlamOptions {
   double scale_factor = 1.2;
   int fast_threshold = 20;       // FAST threshold; cells that find nothing retry with the min
   int fast_min_threshold = 7;
+  // Keypoint noise at level 0 (px), which scales every threshold and search window (ORB-SLAM's
+  // are for 1 px at 640x480). 0 = 1 px per 640 px of image width.
+  double keypoint_noise_px = 0;
   // Initialisation.
   int init_min_matches = 100;    // fewer matches to the reference frame: restart from this frame
   double init_min_parallax_deg = 1.0;
   int init_min_points = 100;     // map points the initial map must keep after its bundle adjustment
-  double init_sigma_px = 0;      // keypoint noise for the H/F tests; 0 = 1 px per 640 px of width
+
   // Tracking.
   int min_tracked_inliers = 30;  // fewer after the local map: the frame is lost
   int min_reloc_inliers = 50;    // a relocalisation is accepted with at least this many
