@@ -538,7 +538,9 @@ int SlamSystem::Impl::TrackLocalMap(Frame& cur, bool just_relocalized) {
     }
   }
   const int before = static_cast<int>(matched.size());
+
   const int found = SearchByProjection(K, pyramid, queries, just_relocalized ? 2.0 : 1.0, 0.8, false, &cur);
+
   const int inliers = OptimizeFramePose(cur);
   static const bool debug = std::getenv("EGOEXO_SLAM_DEBUG") != nullptr;
   if (debug) {
@@ -563,6 +565,11 @@ bool SlamSystem::Impl::NeedKeyFrame(const Frame& cur, int tracked) const {
   const bool c1a = cur.id >= last_keyframe_frame + keyframe_interval;
   const bool c1b = idle;
   const bool c2 = tracked < options.keyframe_tracked_ratio * ref_points && tracked > 15;
+  if (std::getenv("EGOEXO_SLAM_DEBUG")) {
+    std::fprintf(stderr, "[keyframe?] frame %lu: tracked %d, reference kf %lu has %d, idle %d, c1a %d\n",
+                 (unsigned long)cur.id, tracked, reference_kf ? (unsigned long)reference_kf->id : 0ul,
+                 ref_points, idle ? 1 : 0, c1a ? 1 : 0);
+  }
   if (!((c1a || c1b) && c2)) return false;
   if (idle) return true;
   mapper->InterruptBundleAdjustment();
@@ -631,6 +638,9 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
   result.t_s = t_s;
   bool ok = false;
   int tracked = 0;
+  // The frame's pose relative to its reference keyframe, taken under the map lock together with
+  // the tracking that produced it: the mapping thread may move the keyframe right after.
+  Isometry3 T_cam_ref = Isometry3::Identity();  // initialisation: the frame is keyframe 1
   if (s.state == TrackingState::kInitializing) {
     ok = s.Initialize(cur);
     if (ok) {
@@ -678,9 +688,11 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
           s.velocity_valid = !relocalized;
         }
         s.lost_since_t_s = -1;
+        T_cam_ref = cur.T_cam_world * s.reference_kf->T_cam_world.inverse();
         if (s.NeedKeyFrame(cur, tracked)) {
           KeyFrame* kf = s.MakeKeyFrame(cur);
           s.reference_kf = kf;
+          T_cam_ref = Isometry3::Identity();
           s.last_keyframe_frame = cur.id;
           s.mapper->Push(s.map, kf);
           keyframe = true;
@@ -717,7 +729,7 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
     FrameRecord& rec = s.records.back();
     rec.map_id = s.map->map_id;
     rec.reference = s.reference_kf;
-    rec.T_cam_ref = cur.T_cam_world * s.reference_kf->T_cam_world.inverse();
+    rec.T_cam_ref = T_cam_ref;
     s.last = cur;
     s.have_last = true;
     s.prev_reference = s.last_reference;
