@@ -275,6 +275,10 @@ bool SlamSystem::Impl::Initialize(Frame& cur) {
   ba.iterations = 20;
   BundleAdjust(K, pyramid, map.get(), {kf0, kf1}, ba, nullptr);
   const double median_depth = kf0->MedianDepth();
+  if (std::getenv("EGOEXO_SLAM_DEBUG")) {
+    std::fprintf(stderr, "[init] after two-view BA: median depth %.3f, points %d\n", median_depth,
+                 kf1->TrackedPoints(1));
+  }
   if (!(median_depth > 0) || kf1->TrackedPoints(1) < options.init_min_points) {
     // A weak initial map: discard it and wait for a better pair.
     const uint32_t id = map->map_id;

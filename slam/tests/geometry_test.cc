@@ -134,3 +134,62 @@ TEST(Geometry, PoseOptimisationConvergesAndRejectsOutliers) {
 }  // namespace
 }  // namespace egoexo::slam::internal
 
+
+#include "../src/bundle_adjustment.h"
+
+namespace egoexo::slam::internal {
+namespace {
+
+// Local bundle adjustment against ground truth: three keyframes see 300 points; the first two
+// are fixed (the gauge), the third and the points start perturbed and must come back.
+TEST(BundleAdjustment, RecoversPerturbedKeyframeAndPoints) {
+  const PinholeIntrinsics K = TestK();
+  const ScalePyramid pyramid = ScalePyramid::Make(8, 1.2);
+  Map map;
+  std::vector<Isometry3> truth = {Isometry3::Identity(), Pose({0, 0.02, 0}, {-0.2, 0, 0}),
+                                  Pose({0.01, 0.04, 0}, {-0.4, 0.02, 0.03})};
+  auto features = std::make_shared<Features>();
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<Eigen::Vector3d> p_true;
+  for (int i = 0; i < 300; ++i) p_true.push_back({1.5 * u(rng), u(rng), 3 + u(rng)});
+  for (int k = 0; k < 3; ++k) {
+    auto kf = std::make_unique<KeyFrame>();
+    kf->id = k;
+    auto f = std::make_shared<Features>();
+    for (const auto& p : p_true) {
+      const Eigen::Vector2d uv = K.Project(truth[k] * p);
+      cv::KeyPoint kp(static_cast<float>(uv.x()), static_cast<float>(uv.y()), 31);
+      kp.octave = 0;
+      f->keypoints.push_back(kp);
+      f->un.push_back(uv);
+    }
+    f->descriptors = cv::Mat::zeros(300, 32, CV_8U);
+    kf->features = f;
+    kf->points.assign(300, nullptr);
+    kf->T_cam_world = k == 2 ? Pose({0.02, 0.05, -0.01}, {-0.37, 0.05, 0.0}) : truth[k];
+    kf->fixed = k < 2;
+    map.keyframes.push_back(std::move(kf));
+  }
+  for (int i = 0; i < 300; ++i) {
+    auto p = std::make_shared<MapPoint>();
+    p->id = i + 1;
+    p->p_world = p_true[i] + 0.02 * Eigen::Vector3d(u(rng), u(rng), u(rng));
+    map.points.insert(p);
+    for (auto& kf : map.keyframes) map.AddObservation(p, kf.get(), i);
+    map.UpdatePointStatistics(p.get(), pyramid);
+  }
+  BundleAdjustmentOptions options;
+  options.iterations = 20;
+  const auto report = BundleAdjust(K, pyramid, &map, {map.keyframes[2].get()}, options, nullptr);
+  EXPECT_LT(report.final_rms_px, 1e-3);
+  const Isometry3& T = map.keyframes[2]->T_cam_world;
+  EXPECT_LT((T.translation() - truth[2].translation()).norm(), 1e-4);
+  EXPECT_LT(Eigen::AngleAxisd(T.linear() * truth[2].linear().transpose()).angle(), 1e-5);
+  double worst = 0;
+  for (const auto& p : map.points) worst = std::max(worst, (p->p_world - p_true[p->id - 1]).norm());
+  EXPECT_LT(worst, 1e-3);
+}
+
+}  // namespace
+}  // namespace egoexo::slam::internal
