@@ -576,8 +576,10 @@ bool SlamSystem::Impl::NeedKeyFrame(const Frame& cur, int tracked) const {
   }
   if (!((c1a || c1b) && c2)) return false;
   if (idle) return true;
+  // Monocular (ORB-SLAM): while mapping is busy, stop its bundle adjustment and insert the
+  // keyframe at the next frame instead of queueing; a queue would skip BA for every keyframe.
   mapper->InterruptBundleAdjustment();
-  return mapper->QueueSize() < 3;
+  return false;
 }
 
 SlamSystem::SlamSystem(const Calibration& calibration, const SlamOptions& options)
