@@ -39,3 +39,8 @@ set_tests_properties(egoexo_slam_missing_calib PROPERTIES PASS_REGULAR_EXPRESSIO
 add_test(NAME egoexo_slam_empty_folder COMMAND egoexo-slam --images ${CMAKE_CURRENT_SOURCE_DIR}/slam
          --fps 10 --calib ${EGOEXO_DATA}/kitti-odometry-00-f0-90/calib.yaml --out ${CMAKE_BINARY_DIR}/test-output/x.txt)
 set_tests_properties(egoexo_slam_empty_folder PROPERTIES PASS_REGULAR_EXPRESSION "tests/slam.* has no .*images")
+
+# Live mode in real time: alone, since it measures a real-time pipeline on the two cores.
+add_executable(slam_live_test slam/slam_live_test.cc)
+target_link_libraries(slam_live_test PRIVATE egoexo_slam egoexo_sim opencv_core opencv_imgproc GTest::gtest GTest::gtest_main)
+gtest_discover_tests(slam_live_test DISCOVERY_TIMEOUT 60 PROPERTIES RUN_SERIAL TRUE)
