@@ -1,7 +1,5 @@
 #include "bundle_adjustment.h"
 
-#include "reprojection_cost.h"
-
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
@@ -11,6 +9,8 @@
 #include <cstdlib>
 #include <map>
 #include <unordered_map>
+
+#include "reprojection_cost.h"
 
 namespace egoexo::slam::internal {
 namespace {
@@ -89,7 +89,8 @@ BundleAdjustmentReport BundleAdjust(const PinholeIntrinsics& K, const ScalePyram
     int fixed = static_cast<int>(std::count(kf_fixed.begin(), kf_fixed.end(), true));
     std::vector<size_t> order(kfs.size());
     for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-    std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return kfs[a]->id < kfs[b]->id; });
+    std::sort(order.begin(), order.end(),
+              [&](size_t a, size_t b) { return kfs[a]->id < kfs[b]->id; });
     const int free_total = static_cast<int>(kfs.size()) - fixed;
     int can_fix = free_total - 1;
     for (size_t i : order) {
@@ -122,7 +123,8 @@ BundleAdjustmentReport BundleAdjust(const PinholeIntrinsics& K, const ScalePyram
       // Ceres fails outright if the first evaluation is invalid: leave points behind a camera out.
       if ((kf->T_cam_world * points[pi]->p_world).z() <= 1e-9) continue;
       const double inv_sigma = std::sqrt(pyramid.inv_sigma2[kp.octave]);
-      problem.AddResidualBlock(ReprojectionCost::Create(kf->features->un[index], K, inv_sigma), &huber, poses[it->second].data(), xyz[pi].data());
+      problem.AddResidualBlock(ReprojectionCost::Create(kf->features->un[index], K, inv_sigma),
+                               &huber, poses[it->second].data(), xyz[pi].data());
       obs.push_back({it->second, static_cast<int>(pi), index});
     }
   }
@@ -161,9 +163,11 @@ BundleAdjustmentReport BundleAdjust(const PinholeIntrinsics& K, const ScalePyram
     if (!kf_fixed[i] && !kfs[i]->bad) {
       const Isometry3 T = FromPose6(poses[i]);
       if (std::getenv("EGOEXO_SLAM_DEBUG")) {
-        std::fprintf(stderr, "  [ba] kf %lu moved %.4f units, %.3f deg\n", (unsigned long)kfs[i]->id,
-                     (T.inverse().translation() - kfs[i]->Centre()).norm(),
-                     Eigen::AngleAxisd(T.linear() * kfs[i]->T_cam_world.linear().transpose()).angle() * 57.3);
+        std::fprintf(
+            stderr, "  [ba] kf %lu moved %.4f units, %.3f deg\n", (unsigned long)kfs[i]->id,
+            (T.inverse().translation() - kfs[i]->Centre()).norm(),
+            Eigen::AngleAxisd(T.linear() * kfs[i]->T_cam_world.linear().transpose()).angle() *
+                57.3);
       }
       kfs[i]->T_cam_world = T;
     }

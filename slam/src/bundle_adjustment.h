@@ -14,8 +14,8 @@ namespace egoexo::slam::internal {
 
 struct BundleAdjustmentOptions {
   int iterations = 10;
-  double huber_delta = 2.447;     // sqrt(5.991): 95 % of a 2-DoF chi² at 1 sigma
-  double outlier_chi2 = 5.991;    // observations above this are removed afterwards
+  double huber_delta = 2.447;   // sqrt(5.991): 95 % of a 2-DoF chi² at 1 sigma
+  double outlier_chi2 = 5.991;  // observations above this are removed afterwards
 };
 
 struct BundleAdjustmentReport {

@@ -1,18 +1,18 @@
 #include "geometry.h"
 
-#include "reprojection_cost.h"
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
 
+#include <Eigen/Dense>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <array>
-#include <ceres/ceres.h>
-#include <ceres/rotation.h>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 
-#include <Eigen/Dense>
+#include "reprojection_cost.h"
 
 namespace egoexo::slam::internal {
 namespace {
@@ -108,7 +108,8 @@ int OptimizePose(const PinholeIntrinsics& K, const std::vector<PoseObservation>&
         if (!PoseResidual(K, T, obs[i].p_world, obs[i].uv, &r, &J)) continue;
         // Huber weight on the whitened residual.
         const double e = std::sqrt(r.squaredNorm() * obs[i].inv_sigma2);
-        const double w = (e <= options.huber_delta ? 1.0 : options.huber_delta / e) * obs[i].inv_sigma2;
+        const double w =
+            (e <= options.huber_delta ? 1.0 : options.huber_delta / e) * obs[i].inv_sigma2;
         H.noalias() += w * J.transpose() * J;
         b.noalias() -= w * J.transpose() * r;
         ++used;
@@ -172,8 +173,10 @@ int CheckRT(const PinholeIntrinsics& K, const Candidate& c, const std::vector<Ei
     const double cos_parallax = n1.dot(n2);
     const Eigen::Vector3d p2 = c.R * *p + c.t;
     if (p->z() <= 0 || p2.z() <= 0) continue;
-    const Eigen::Vector2d e1 = Eigen::Vector2d(K.fx * p->x() / p->z() + K.cx, K.fy * p->y() / p->z() + K.cy) - uv1[i];
-    const Eigen::Vector2d e2 = Eigen::Vector2d(K.fx * p2.x() / p2.z() + K.cx, K.fy * p2.y() / p2.z() + K.cy) - uv2[i];
+    const Eigen::Vector2d e1 =
+        Eigen::Vector2d(K.fx * p->x() / p->z() + K.cx, K.fy * p->y() / p->z() + K.cy) - uv1[i];
+    const Eigen::Vector2d e2 =
+        Eigen::Vector2d(K.fx * p2.x() / p2.z() + K.cx, K.fy * p2.y() / p2.z() + K.cy) - uv2[i];
     if (e1.squaredNorm() > th2 || e2.squaredNorm() > th2) continue;
     parallax_deg.push_back(std::acos(std::clamp(cos_parallax, -1.0, 1.0)) * 180.0 / M_PI);
     ++n_good;
@@ -248,8 +251,10 @@ void RefineCandidate(const PinholeIntrinsics& K, const std::vector<Eigen::Vector
   const double w = 1.0 / sigma_px;
   double zero_pose[6] = {0, 0, 0, 0, 0, 0};
   for (size_t k = 0; k < points.size(); ++k) {
-    problem.AddResidualBlock(ReprojectionCost::Create(uv1[index[k]], K, w), loss, zero_pose, points[k].data());
-    problem.AddResidualBlock(ReprojectionCost::Create(uv2[index[k]], K, w), loss, pose, points[k].data());
+    problem.AddResidualBlock(ReprojectionCost::Create(uv1[index[k]], K, w), loss, zero_pose,
+                             points[k].data());
+    problem.AddResidualBlock(ReprojectionCost::Create(uv2[index[k]], K, w), loss, pose,
+                             points[k].data());
   }
   problem.SetParameterBlockConstant(zero_pose);
   ceres::Solver::Options options;
@@ -280,7 +285,8 @@ std::optional<TwoViewResult> ReconstructTwoView(const PinholeIntrinsics& K,
     b[i] = cv::Point2f(static_cast<float>(uv2[i].x()), static_cast<float>(uv2[i].y()));
   }
   const double th_h = std::sqrt(5.991) * o.sigma_px, th_f = std::sqrt(3.841) * o.sigma_px;
-  cv::Mat cv_h = cv::findHomography(a, b, cv::RANSAC, th_h, cv::noArray(), o.ransac_iterations * 10, 0.999);
+  cv::Mat cv_h =
+      cv::findHomography(a, b, cv::RANSAC, th_h, cv::noArray(), o.ransac_iterations * 10, 0.999);
   // The calibrated five-point essential matrix is far more accurate than an uncalibrated
   // seven/eight-point F; F = K^-T E K^-1 is what the model selection scores.
   const Eigen::Matrix3d Km = KMatrix(K);
@@ -288,7 +294,8 @@ std::optional<TwoViewResult> ReconstructTwoView(const PinholeIntrinsics& K,
   cv::eigen2cv(Km, cv_k);
   cv::Mat cv_e = cv::findEssentialMat(a, b, cv_k, cv::RANSAC, 0.999, th_f);
   if (cv_h.empty() && cv_e.empty()) return fail("no model");
-  Eigen::Matrix3d H = Eigen::Matrix3d::Zero(), F = Eigen::Matrix3d::Zero(), E = Eigen::Matrix3d::Zero();
+  Eigen::Matrix3d H = Eigen::Matrix3d::Zero(), F = Eigen::Matrix3d::Zero(),
+                  E = Eigen::Matrix3d::Zero();
   if (!cv_h.empty()) cv::cv2eigen(cv_h, H);
   if (cv_e.rows == 3 && cv_e.cols == 3) {  // (several stacked solutions: take the first)
     cv::cv2eigen(cv_e, E);
@@ -304,7 +311,8 @@ std::optional<TwoViewResult> ReconstructTwoView(const PinholeIntrinsics& K,
   const double inv_s2 = 1.0 / (o.sigma_px * o.sigma_px);
   double s_h = 0, s_f = 0;
   std::vector<bool> in_h(n, false), in_f(n, false);
-  const Eigen::Matrix3d Hinv = H.determinant() != 0 ? Eigen::Matrix3d(H.inverse()) : Eigen::Matrix3d::Zero();
+  const Eigen::Matrix3d Hinv =
+      H.determinant() != 0 ? Eigen::Matrix3d(H.inverse()) : Eigen::Matrix3d::Zero();
   for (size_t i = 0; i < n; ++i) {
     const Eigen::Vector3d x1 = uv1[i].homogeneous(), x2 = uv2[i].homogeneous();
     if (!H.isZero()) {
@@ -312,8 +320,14 @@ std::optional<TwoViewResult> ReconstructTwoView(const PinholeIntrinsics& K,
       const double d1 = (h12.hnormalized() - uv2[i]).squaredNorm() * inv_s2;
       const double d2 = (h21.hnormalized() - uv1[i]).squaredNorm() * inv_s2;
       bool in = true;
-      if (d1 > 5.991) in = false; else s_h += 5.991 - d1;
-      if (d2 > 5.991) in = false; else s_h += 5.991 - d2;
+      if (d1 > 5.991)
+        in = false;
+      else
+        s_h += 5.991 - d1;
+      if (d2 > 5.991)
+        in = false;
+      else
+        s_h += 5.991 - d2;
       in_h[i] = in;
     }
     if (!F.isZero()) {
@@ -322,8 +336,14 @@ std::optional<TwoViewResult> ReconstructTwoView(const PinholeIntrinsics& K,
       const double d2 = num2 * num2 / (l2.head<2>().squaredNorm() + 1e-18) * inv_s2;
       const double d1 = num1 * num1 / (l1.head<2>().squaredNorm() + 1e-18) * inv_s2;
       bool in = true;
-      if (d2 > 3.841) in = false; else s_f += 5.991 - d2;
-      if (d1 > 3.841) in = false; else s_f += 5.991 - d1;
+      if (d2 > 3.841)
+        in = false;
+      else
+        s_f += 5.991 - d2;
+      if (d1 > 3.841)
+        in = false;
+      else
+        s_f += 5.991 - d1;
       in_f[i] = in;
     }
   }
@@ -335,7 +355,8 @@ std::optional<TwoViewResult> ReconstructTwoView(const PinholeIntrinsics& K,
   // homography has two mirror solutions that its own (planar) inliers cannot tell apart, but the
   // points off the plane (rocks, relief) can.
   const std::vector<bool>& model_inlier = result.used_homography ? in_h : in_f;
-  const int n_inliers = static_cast<int>(std::count(model_inlier.begin(), model_inlier.end(), true));
+  const int n_inliers =
+      static_cast<int>(std::count(model_inlier.begin(), model_inlier.end(), true));
   if (n_inliers < o.min_triangulated) return fail("too few model inliers");
   // Every match, not only the inliers of a (possibly mirrored) model: the off-plane points are
   // outliers of the wrong solution's model, and they are the evidence against it.
@@ -361,7 +382,8 @@ std::optional<TwoViewResult> ReconstructTwoView(const PinholeIntrinsics& K,
     cv::cv2eigen(R1, r1);
     cv::cv2eigen(R2, r2);
     cv::cv2eigen(t, tt);
-    for (const Candidate& c : {Candidate{r1, tt}, Candidate{r1, -tt}, Candidate{r2, tt}, Candidate{r2, -tt}}) {
+    for (const Candidate& c :
+         {Candidate{r1, tt}, Candidate{r1, -tt}, Candidate{r2, tt}, Candidate{r2, -tt}}) {
       candidates.push_back(c);
     }
   }
@@ -378,7 +400,8 @@ std::optional<TwoViewResult> ReconstructTwoView(const PinholeIntrinsics& K,
     candidates[i].t.normalize();
     candidates[i].R = NearestRotation(candidates[i].R);
     Scored& sc = scored[i];
-    sc.good = CheckRT(K, candidates[i], uv1, uv2, inlier, o.sigma_px, &sc.points, &sc.flags, &sc.parallax);
+    sc.good = CheckRT(K, candidates[i], uv1, uv2, inlier, o.sigma_px, &sc.points, &sc.flags,
+                      &sc.parallax);
   }
   int max_good = 0;
   for (const Scored& sc : scored) max_good = std::max(max_good, sc.good);
@@ -387,12 +410,15 @@ std::optional<TwoViewResult> ReconstructTwoView(const PinholeIntrinsics& K,
     // Only plausible candidates are worth a refinement (a few ms each).
     if (sc.good < 0.5 * max_good || sc.good < 10) continue;
     RefineCandidate(K, uv1, uv2, o.sigma_px, &candidates[i]);
-    sc.good = CheckRT(K, candidates[i], uv1, uv2, inlier, o.sigma_px, &sc.points, &sc.flags, &sc.parallax);
+    sc.good = CheckRT(K, candidates[i], uv1, uv2, inlier, o.sigma_px, &sc.points, &sc.flags,
+                      &sc.parallax);
     if (std::getenv("EGOEXO_SLAM_DEBUG")) {
-      std::fprintf(stderr, "[init] candidate %zu (%s): good %d, parallax %.2f deg, rot %.2f deg, t (%.2f %.2f %.2f)\n", i,
-                   i < candidates.size() - (E.isZero() ? 0 : 4) ? "H" : "E", sc.good, sc.parallax,
-                   Eigen::AngleAxisd(candidates[i].R).angle() * 180 / M_PI, candidates[i].t.x(),
-                   candidates[i].t.y(), candidates[i].t.z());
+      std::fprintf(stderr,
+                   "[init] candidate %zu (%s): good %d, parallax %.2f deg, rot %.2f deg, t (%.2f "
+                   "%.2f %.2f)\n",
+                   i, i < candidates.size() - (E.isZero() ? 0 : 4) ? "H" : "E", sc.good,
+                   sc.parallax, Eigen::AngleAxisd(candidates[i].R).angle() * 180 / M_PI,
+                   candidates[i].t.x(), candidates[i].t.y(), candidates[i].t.z());
     }
     if (best < 0 || sc.good > scored[best].good) best = static_cast<int>(i);
   }
@@ -410,12 +436,15 @@ std::optional<TwoViewResult> ReconstructTwoView(const PinholeIntrinsics& K,
         std::acos(std::clamp(candidates[i].t.dot(candidates[j].t), -1.0, 1.0)) * 180 / M_PI;
     return rot_deg >= 1.0 || t_deg >= 10.0;
   };
-  auto rotation_deg = [&](size_t i) { return Eigen::AngleAxisd(candidates[i].R).angle() * 180 / M_PI; };
+  auto rotation_deg = [&](size_t i) {
+    return Eigen::AngleAxisd(candidates[i].R).angle() * 180 / M_PI;
+  };
   std::vector<size_t> ties;
   for (size_t i = 0; i < candidates.size(); ++i) {
     if (scored[i].good > o.ambiguity_ratio * scored[best].good) ties.push_back(i);
   }
-  std::sort(ties.begin(), ties.end(), [&](size_t a, size_t b) { return rotation_deg(a) < rotation_deg(b); });
+  std::sort(ties.begin(), ties.end(),
+            [&](size_t a, size_t b) { return rotation_deg(a) < rotation_deg(b); });
   const size_t least = ties.front();
   for (size_t i : ties) {
     if (!distinct(i, least)) continue;

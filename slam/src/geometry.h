@@ -4,10 +4,9 @@
 // pixels of the pinhole K; poses are T_cam_world. Any thread may call these.
 #pragma once
 
+#include <Eigen/Core>
 #include <optional>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "egoexo/common/camera.h"
 #include "egoexo/common/transform.h"
@@ -16,22 +15,23 @@ namespace egoexo::slam::internal {
 
 // Linear (DLT) triangulation of one point seen at undistorted pixels uv1, uv2 by cameras with
 // T_cam_world poses T1, T2. Returns p_world (homogeneous w ~ 0 gives nullopt).
-std::optional<Eigen::Vector3d> Triangulate(const PinholeIntrinsics& K, const Isometry3& T1_cam_world,
+std::optional<Eigen::Vector3d> Triangulate(const PinholeIntrinsics& K,
+                                           const Isometry3& T1_cam_world,
                                            const Isometry3& T2_cam_world,
                                            const Eigen::Vector2d& uv1, const Eigen::Vector2d& uv2);
 
 // One 2-D/3-D correspondence for pose-only optimisation.
 struct PoseObservation {
   Eigen::Vector3d p_world;
-  Eigen::Vector2d uv;        // undistorted pixel
-  double inv_sigma2 = 1.0;   // 1 / (pyramid scale)², the keypoint's information
+  Eigen::Vector2d uv;       // undistorted pixel
+  double inv_sigma2 = 1.0;  // 1 / (pyramid scale)², the keypoint's information
 };
 
 struct PoseOptimizationOptions {
   double chi2_threshold = 5.991;  // 2 DoF at 95 %: outliers re-classified each round (ORB-SLAM)
   int rounds = 4;
   int iterations_per_round = 10;
-  double huber_delta = 2.447;     // sqrt(5.991), in whitened pixels
+  double huber_delta = 2.447;  // sqrt(5.991), in whitened pixels
 };
 
 // Gauss-Newton on SE(3) (left perturbation, translation first) with a Huber loss; in each round
@@ -53,22 +53,22 @@ bool PoseResidual(const PinholeIntrinsics& K, const Isometry3& T_cam_world,
 Isometry3 ExpSE3(const Eigen::Matrix<double, 6, 1>& xi);
 
 struct TwoViewOptions {
-  double sigma_px = 1.0;             // keypoint noise at level 0
-  double h_ratio_threshold = 0.45;   // take H when S_H / (S_H + S_F) is above (DESIGN.md)
-  double min_parallax_deg = 1.0;     // median parallax the map must have
+  double sigma_px = 1.0;            // keypoint noise at level 0
+  double h_ratio_threshold = 0.45;  // take H when S_H / (S_H + S_F) is above (DESIGN.md)
+  double min_parallax_deg = 1.0;    // median parallax the map must have
   // Median image motion left after the best pure rotation, in sigmas: below it the camera
   // only rotated or stood still, whatever a candidate claims.
   double min_translation_parallax_px = 3.0;
-  int min_triangulated = 50;         // good points the map must have
-  double min_good_fraction = 0.9;    // good points / inliers of the chosen model
-  double ambiguity_ratio = 0.75;     // second-best solution must have fewer good points than this
+  int min_triangulated = 50;       // good points the map must have
+  double min_good_fraction = 0.9;  // good points / inliers of the chosen model
+  double ambiguity_ratio = 0.75;   // second-best solution must have fewer good points than this
   int ransac_iterations = 200;
 };
 
 struct TwoViewResult {
   Isometry3 T_cam2_cam1 = Isometry3::Identity();  // second camera pose (first at the origin)
-  std::vector<Eigen::Vector3d> p_cam1;              // triangulated points in camera 1
-  std::vector<bool> triangulated;                   // per match
+  std::vector<Eigen::Vector3d> p_cam1;            // triangulated points in camera 1
+  std::vector<bool> triangulated;                 // per match
   bool used_homography = false;
   double score_ratio_h = 0;
   double median_parallax_deg = 0;

@@ -114,7 +114,9 @@ void LocalMapper::Process(const Item& item) {
   static const bool debug = std::getenv("EGOEXO_SLAM_DEBUG") != nullptr;
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
-  auto ms_since = [](Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); };
+  auto ms_since = [](Clock::time_point t) {
+    return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+  };
   ProcessNewKeyFrame(map, kf);
   const size_t points0 = map->points.size();
   CullRecentPoints(map, kf);
@@ -140,7 +142,8 @@ void LocalMapper::Process(const Item& item) {
   }
   const double ba_ms = ms_since(t_ba);
   if (debug) {
-    std::fprintf(stderr, "[mapping-time] total %.1f ms: triangulation %.1f, fusion %.1f, BA+culling %.1f\n",
+    std::fprintf(stderr,
+                 "[mapping-time] total %.1f ms: triangulation %.1f, fusion %.1f, BA+culling %.1f\n",
                  ms_since(t0), tri_ms, fuse_ms, ba_ms);
     std::fprintf(stderr,
                  "[mapping] kf %lu (frame %lu): tracked %d, points %zu, culled %zd, new %zd, "
@@ -227,7 +230,8 @@ void LocalMapper::CreateNewPoints(Map* map, KeyFrame* kf) {
       if (d1 <= 0 || d2 <= 0) continue;
       const double ratio_dist = d2 / d1;
       const double ratio_octave = pyramid_.scale[l1] / pyramid_.scale[l2];
-      if (ratio_dist * ratio_factor < ratio_octave || ratio_dist > ratio_octave * ratio_factor) continue;
+      if (ratio_dist * ratio_factor < ratio_octave || ratio_dist > ratio_octave * ratio_factor)
+        continue;
       made.emplace_back(i1, i2, *p);
     }
     std::lock_guard<std::mutex> lock(map->mutex);

@@ -23,12 +23,14 @@ std::vector<int> Features::InArea(double u, double v, double radius_px, int min_
                                   int max_level) const {
   std::vector<int> out;
   if (grid_cols == 0) return out;
-  const int c0 = std::max(0, static_cast<int>(std::floor((u - radius_px - grid_min_u) / grid_cell_px)));
-  const int c1 =
-      std::min(grid_cols - 1, static_cast<int>(std::floor((u + radius_px - grid_min_u) / grid_cell_px)));
-  const int r0 = std::max(0, static_cast<int>(std::floor((v - radius_px - grid_min_v) / grid_cell_px)));
-  const int r1 =
-      std::min(grid_rows - 1, static_cast<int>(std::floor((v + radius_px - grid_min_v) / grid_cell_px)));
+  const int c0 =
+      std::max(0, static_cast<int>(std::floor((u - radius_px - grid_min_u) / grid_cell_px)));
+  const int c1 = std::min(
+      grid_cols - 1, static_cast<int>(std::floor((u + radius_px - grid_min_u) / grid_cell_px)));
+  const int r0 =
+      std::max(0, static_cast<int>(std::floor((v - radius_px - grid_min_v) / grid_cell_px)));
+  const int r1 = std::min(
+      grid_rows - 1, static_cast<int>(std::floor((v + radius_px - grid_min_v) / grid_cell_px)));
   if (c0 > c1 || r0 > r1) return out;
   const double r2 = radius_px * radius_px;
   for (int r = r0; r <= r1; ++r) {

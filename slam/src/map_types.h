@@ -9,18 +9,17 @@
 // keyframe's features (keypoints, descriptors, colours), which are immutable once built.
 #pragma once
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <atomic>
 #include <cstdint>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <opencv2/core.hpp>
 #include <set>
 #include <unordered_set>
 #include <vector>
-
-#include <Eigen/Core>
-#include <Eigen/Geometry>
-#include <opencv2/core.hpp>
 
 #include "egoexo/common/camera.h"
 #include "egoexo/common/transform.h"
@@ -40,12 +39,12 @@ using KeyFrameWeights = std::map<KeyFrame*, int, KeyFrameOrder>;
 struct ScalePyramid {
   int levels = 8;
   double scale_factor = 1.2;
-  std::vector<double> scale;          // scale_factor^i
+  std::vector<double> scale;  // scale_factor^i
   // Keypoint position noise at level 0 (px) and the window scale: 1 at 640 px of image width,
   // where ORB-SLAM's thresholds were tuned, growing with the width (a calibration's residual
   // error and the image motion in pixels grow with the resolution too).
   double noise_px = 1.0;
-  std::vector<double> sigma2;         // (noise_px scale)²: variance of a keypoint's position (px²)
+  std::vector<double> sigma2;  // (noise_px scale)²: variance of a keypoint's position (px²)
   std::vector<double> inv_sigma2;
   double Window(int level) const { return scale[level] * noise_px; }  // px per unit of radius
   static ScalePyramid Make(int levels, double scale_factor, double noise_px = 1.0);
@@ -70,12 +69,12 @@ struct Features {
 struct MapPoint {
   uint64_t id = 0;
   Eigen::Vector3d p_world = Eigen::Vector3d::Zero();
-  cv::Mat descriptor;                 // the most distinctive of its observations' descriptors
+  cv::Mat descriptor;  // the most distinctive of its observations' descriptors
   cv::Vec3b colour_bgr{0, 0, 0};
-  KeyFrameWeights observations;  // keyframe -> keypoint index
+  KeyFrameWeights observations;                       // keyframe -> keypoint index
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // mean viewing direction (unit)
-  double min_distance = 0, max_distance = 0;  // scale-invariance range, world units
-  KeyFrame* reference = nullptr;              // keyframe it was created in
+  double min_distance = 0, max_distance = 0;          // scale-invariance range, world units
+  KeyFrame* reference = nullptr;                      // keyframe it was created in
   uint64_t first_keyframe_id = 0;
   int visible = 1, found = 1;  // tracking counters for the found-ratio culling test
   bool bad = false;
@@ -108,7 +107,7 @@ struct KeyFrame {
   std::vector<MapPointPtr> points;  // per keypoint
   Isometry3 T_cam_world = Isometry3::Identity();
   KeyFrameWeights connections;  // covisibility weights (shared points)
-  cv::Mat thumbnail;                     // small blurred grey image for relocalisation
+  cv::Mat thumbnail;            // small blurred grey image for relocalisation
   bool bad = false;
   bool fixed = false;  // the gauge: the map's first keyframe
 

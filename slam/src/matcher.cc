@@ -108,8 +108,10 @@ std::vector<std::pair<int, int>> MatchRatio(const cv::Mat& query, const cv::Mat&
     int b = 256, s = 256, bj = -1;
     for (int j = 0; j < train.rows; ++j) {
       const int d = DescriptorDistance(q, train.ptr<uint8_t>(j));
-      if (d < b) s = b, b = d, bj = j;
-      else if (d < s) s = d;
+      if (d < b)
+        s = b, b = d, bj = j;
+      else if (d < s)
+        s = d;
     }
     if (bj < 0 || b > max_distance || b > ratio * s) continue;
     if (b < best_d[bj]) best_d[bj] = b, best_q[bj] = i;
@@ -131,8 +133,10 @@ std::vector<int> SearchForInitialization(const Features& ref, const Features& cu
     int best = 256, second = 256, best_j = -1;
     for (int j : cur.InArea(p.x(), p.y(), radius_px, level, level)) {
       const int dist = DescriptorDistance(d, cur.descriptors.ptr<uint8_t>(j));
-      if (dist < best) second = best, best = dist, best_j = j;
-      else if (dist < second) second = dist;
+      if (dist < best)
+        second = best, best = dist, best_j = j;
+      else if (dist < second)
+        second = dist;
     }
     if (best_j < 0 || best > kDescriptorLow || best >= 0.9 * second) continue;
     if (best >= best_dist_of_cur[best_j]) continue;
@@ -201,8 +205,10 @@ std::vector<std::pair<int, int>> SearchForTriangulation(const PinholeIntrinsics&
       if (num * num / norm >= 3.84 * pyramid.sigma2[level2]) continue;
       if ((f2.un[j] - epipole).squaredNorm() < 100 * pyramid.scale[level2]) continue;
       const int d = DescriptorDistance(d1, f2.descriptors.ptr<uint8_t>(j));
-      if (d < best) second = best, best = d, best_j = j;
-      else if (d < second) second = d;
+      if (d < best)
+        second = best, best = d, best_j = j;
+      else if (d < second)
+        second = d;
     }
     if (best_j < 0 || best > kDescriptorLow || best > 0.8 * second) continue;
     if (best < best_d2[best_j]) {

@@ -4,9 +4,8 @@
 // dominant in-plane rotation. Callers hold the map lock where map data is read.
 #pragma once
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 #include "map_types.h"
 
@@ -25,12 +24,12 @@ std::vector<size_t> RotationInconsistent(const std::vector<float>& angle_diff_de
 struct ProjectionQuery {
   MapPointPtr point;
   int last_level = -1;
-  float last_angle = -1;  // angle of the previous observation (for the rotation check), or -1
+  float last_angle = -1;       // angle of the previous observation (for the rotation check), or -1
   double radius_factor = 1.0;  // wider windows for points seen at a grazing angle
 };
 int SearchByProjection(const PinholeIntrinsics& K, const ScalePyramid& pyramid,
-                       const std::vector<ProjectionQuery>& queries, double radius_px,
-                       double ratio, bool check_rotation, Frame* frame);
+                       const std::vector<ProjectionQuery>& queries, double radius_px, double ratio,
+                       bool check_rotation, Frame* frame);
 
 // Brute-force kNN (k = 2) of `query` rows against `train` rows with the ratio test and a
 // maximum distance; returns (query index, train index) pairs, one per train index.

@@ -10,8 +10,8 @@
 namespace egoexo::slam::internal {
 namespace {
 
-constexpr int kEdgePx = 19;      // no keypoint closer to a level's border (BRIEF patch + blur)
-constexpr int kHalfPatch = 15;   // orientation patch radius (ORB: 31 x 31 patch)
+constexpr int kEdgePx = 19;     // no keypoint closer to a level's border (BRIEF patch + blur)
+constexpr int kHalfPatch = 15;  // orientation patch radius (ORB: 31 x 31 patch)
 
 // Orientation by the intensity centroid of a circular patch (Rublee et al. 2011).
 float IcAngle(const cv::Mat& image, cv::Point2f pt, const std::vector<int>& umax) {
@@ -48,13 +48,14 @@ OrbExtractor::OrbExtractor(const OrbOptions& options, const Calibration& calibra
       pyramid_(ScalePyramid::Make(options.levels, options.scale_factor)) {
   impl_->options = options;
   impl_->calibration = calibration;
-  impl_->orb = cv::ORB::create(options.features, static_cast<float>(options.scale_factor),
-                               options.levels, kEdgePx, 0, 2, cv::ORB::HARRIS_SCORE, 31,
-                               options.fast_threshold);
+  impl_->orb =
+      cv::ORB::create(options.features, static_cast<float>(options.scale_factor), options.levels,
+                      kEdgePx, 0, 2, cv::ORB::HARRIS_SCORE, 31, options.fast_threshold);
   impl_->umax.resize(kHalfPatch + 1);
   const int vmax = cvFloor(kHalfPatch * std::sqrt(2.0) / 2 + 1);
   const int vmin = cvCeil(kHalfPatch * std::sqrt(2.0) / 2);
-  for (int v = 0; v <= vmax; ++v) impl_->umax[v] = cvRound(std::sqrt(kHalfPatch * kHalfPatch - v * v));
+  for (int v = 0; v <= vmax; ++v)
+    impl_->umax[v] = cvRound(std::sqrt(kHalfPatch * kHalfPatch - v * v));
   for (int v = kHalfPatch, v0 = 0; v >= vmin; --v) {
     while (impl_->umax[v0] == impl_->umax[v0 + 1]) ++v0;
     impl_->umax[v] = v0;
@@ -83,8 +84,7 @@ std::shared_ptr<Features> OrbExtractor::Extract(const cv::Mat& gray, const cv::M
   for (int level = 0; level < o.levels; ++level) {
     if (level > 0) {
       const double s = pyramid_.scale[level];
-      cv::resize(gray, level_image,
-                 cv::Size(cvRound(gray.cols / s), cvRound(gray.rows / s)), 0, 0,
+      cv::resize(gray, level_image, cv::Size(cvRound(gray.cols / s), cvRound(gray.rows / s)), 0, 0,
                  cv::INTER_LINEAR);
     }
     const int w = level_image.cols, h = level_image.rows;
@@ -109,8 +109,10 @@ std::shared_ptr<Features> OrbExtractor::Extract(const cv::Mat& gray, const cv::M
     std::vector<bool> cell_strong(tcols * trows, false);
     std::vector<cv::KeyPoint> kept;
     auto cell_index = [&](const cv::KeyPoint& kp, int cols, int rows) {
-      const int c = std::min(cols - 1, static_cast<int>((kp.pt.x - kEdgePx) * cols / (w - 2 * kEdgePx)));
-      const int r = std::min(rows - 1, static_cast<int>((kp.pt.y - kEdgePx) * rows / (h - 2 * kEdgePx)));
+      const int c =
+          std::min(cols - 1, static_cast<int>((kp.pt.x - kEdgePx) * cols / (w - 2 * kEdgePx)));
+      const int r =
+          std::min(rows - 1, static_cast<int>((kp.pt.y - kEdgePx) * rows / (h - 2 * kEdgePx)));
       return r * cols + c;
     };
     for (cv::KeyPoint kp : corners) {
@@ -133,8 +135,9 @@ std::shared_ptr<Features> OrbExtractor::Extract(const cv::Mat& gray, const cv::M
       cells[cell_index(kp, dcols, drows)].push_back(kp);
     }
     for (auto& cell : cells) {
-      std::sort(cell.begin(), cell.end(),
-                [](const cv::KeyPoint& a, const cv::KeyPoint& b) { return a.response > b.response; });
+      std::sort(cell.begin(), cell.end(), [](const cv::KeyPoint& a, const cv::KeyPoint& b) {
+        return a.response > b.response;
+      });
     }
     std::vector<cv::KeyPoint> chosen;
     for (size_t rank = 0; static_cast<int>(chosen.size()) < want; ++rank) {
@@ -143,8 +146,9 @@ std::shared_ptr<Features> OrbExtractor::Extract(const cv::Mat& gray, const cv::M
         if (rank < cell.size()) round.push_back(cell[rank]);
       }
       if (round.empty()) break;
-      std::sort(round.begin(), round.end(),
-                [](const cv::KeyPoint& a, const cv::KeyPoint& b) { return a.response > b.response; });
+      std::sort(round.begin(), round.end(), [](const cv::KeyPoint& a, const cv::KeyPoint& b) {
+        return a.response > b.response;
+      });
       for (const cv::KeyPoint& kp : round) {
         if (static_cast<int>(chosen.size()) >= want) break;
         chosen.push_back(kp);

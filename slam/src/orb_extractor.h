@@ -7,7 +7,6 @@
 #pragma once
 
 #include <memory>
-
 #include <opencv2/core.hpp>
 
 #include "egoexo/slam/calibration.h"
@@ -16,12 +15,12 @@
 namespace egoexo::slam::internal {
 
 struct OrbOptions {
-  int features = 1000;       // per image (ORB-SLAM: 1000 at 640x480, 2000 at KITTI size)
-  int levels = 8;            // pyramid levels
-  double scale_factor = 1.2; // between levels
-  int fast_threshold = 20;   // FAST threshold, intensity levels
+  int features = 1000;         // per image (ORB-SLAM: 1000 at 640x480, 2000 at KITTI size)
+  int levels = 8;              // pyramid levels
+  double scale_factor = 1.2;   // between levels
+  int fast_threshold = 20;     // FAST threshold, intensity levels
   int fast_min_threshold = 7;  // fallback inside cells that found nothing
-  int cell_px = 30;          // grid cell, pixels at each level
+  int cell_px = 30;            // grid cell, pixels at each level
 };
 
 class OrbExtractor {

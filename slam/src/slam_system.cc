@@ -4,14 +4,14 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstdio>
+#include <cstdlib>
 #include <deque>
+#include <map>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <cstdio>
-#include <cstdlib>
-#include <map>
 #include <optional>
 #include <set>
 #include <thread>
@@ -31,10 +31,14 @@ using namespace internal;  // NOLINT: this file is the internal namespace's only
 
 const char* ToString(TrackingState state) {
   switch (state) {
-    case TrackingState::kInitializing: return "initializing";
-    case TrackingState::kTracking: return "tracking";
-    case TrackingState::kLost: return "lost";
-    case TrackingState::kRelocalized: return "relocalized";
+    case TrackingState::kInitializing:
+      return "initializing";
+    case TrackingState::kTracking:
+      return "tracking";
+    case TrackingState::kLost:
+      return "lost";
+    case TrackingState::kRelocalized:
+      return "relocalized";
   }
   return "unknown";
 }
@@ -49,15 +53,19 @@ void SlamOptions::Check() const {
   if (init_min_matches < 20) fail("init_min_matches must be >= 20");
   if (!(init_min_parallax_deg > 0)) fail("init_min_parallax_deg must be > 0");
   if (init_min_points < 20) fail("init_min_points must be >= 20");
-  if (!(keypoint_noise_px >= 0 && keypoint_noise_px <= 10)) fail("keypoint_noise_px must be in [0, 10]");
+  if (!(keypoint_noise_px >= 0 && keypoint_noise_px <= 10))
+    fail("keypoint_noise_px must be in [0, 10]");
   if (min_tracked_inliers < 10) fail("min_tracked_inliers must be >= 10");
-  if (min_reloc_inliers < min_tracked_inliers) fail("min_reloc_inliers must be >= min_tracked_inliers");
-  if (!(keyframe_tracked_ratio > 0 && keyframe_tracked_ratio < 1)) fail("keyframe_tracked_ratio must be in (0, 1)");
+  if (min_reloc_inliers < min_tracked_inliers)
+    fail("min_reloc_inliers must be >= min_tracked_inliers");
+  if (!(keyframe_tracked_ratio > 0 && keyframe_tracked_ratio < 1))
+    fail("keyframe_tracked_ratio must be in (0, 1)");
   if (keyframe_max_interval < 0) fail("keyframe_max_interval must be >= 0");
   if (triangulation_neighbours < 1) fail("triangulation_neighbours must be >= 1");
   if (local_ba_keyframes < 1) fail("local_ba_keyframes must be >= 1");
   if (local_ba_iterations < 1) fail("local_ba_iterations must be >= 1");
-  if (!(keyframe_redundancy > 0 && keyframe_redundancy <= 1)) fail("keyframe_redundancy must be in (0, 1]");
+  if (!(keyframe_redundancy > 0 && keyframe_redundancy <= 1))
+    fail("keyframe_redundancy must be in (0, 1]");
   if (!(lost_new_map_s >= 0)) fail("lost_new_map_s must be >= 0");
   if (lost_new_map_frames < 0) fail("lost_new_map_frames must be >= 0");
   if (reloc_candidates < 1) fail("reloc_candidates must be >= 1");
@@ -106,9 +114,9 @@ struct SlamSystem::Impl {
   std::vector<Eigen::Vector2d> init_prev_uv;  // where each reference keypoint was last matched
   Frame last;
   bool have_last = false;
-  KeyFrame* last_reference = nullptr;    // the last frame's pose follows this keyframe's
+  KeyFrame* last_reference = nullptr;  // the last frame's pose follows this keyframe's
   Isometry3 T_last_ref = Isometry3::Identity();
-  KeyFrame* prev_reference = nullptr;    // and the frame before it (for the velocity)
+  KeyFrame* prev_reference = nullptr;  // and the frame before it (for the velocity)
   Isometry3 T_prev_ref = Isometry3::Identity();
   bool velocity_valid = false;
   Isometry3 velocity = Isometry3::Identity();  // T_cam_world(k) * T_cam_world(k-1)^-1
@@ -164,7 +172,8 @@ KeyFrame* SlamSystem::Impl::MakeKeyFrame(const Frame& frame) {
   kf->features = frame.features;
   kf->points.assign(frame.points.size(), nullptr);
   for (size_t i = 0; i < frame.points.size(); ++i) {
-    if (frame.points[i] && !frame.outlier[i] && !frame.points[i]->bad) kf->points[i] = frame.points[i];
+    if (frame.points[i] && !frame.outlier[i] && !frame.points[i]->bad)
+      kf->points[i] = frame.points[i];
   }
   kf->T_cam_world = frame.T_cam_world;
   kf->thumbnail = frame.thumbnail;
@@ -200,7 +209,8 @@ bool SlamSystem::Impl::Initialize(Frame& cur) {
   TwoViewOptions two_view;
   two_view.min_parallax_deg = options.init_min_parallax_deg;
   two_view.sigma_px = pyramid.noise_px;
-  auto reconstruct = [&](const std::vector<std::pair<int, int>>& m) -> std::optional<TwoViewResult> {
+  auto reconstruct =
+      [&](const std::vector<std::pair<int, int>>& m) -> std::optional<TwoViewResult> {
     if (static_cast<int>(m.size()) < options.init_min_matches) return std::nullopt;
     std::vector<Eigen::Vector2d> uv1, uv2;
     for (const auto& [i, j] : m) {
@@ -210,8 +220,8 @@ bool SlamSystem::Impl::Initialize(Frame& cur) {
     const char* why_not = "";
     auto result = ReconstructTwoView(K, uv1, uv2, two_view, &why_not);
     if (!result && std::getenv("EGOEXO_SLAM_DEBUG")) {
-      std::fprintf(stderr, "[init] frames %lu-%lu: %zu matches, %s\n", (unsigned long)init_reference->id,
-                   (unsigned long)cur.id, m.size(), why_not);
+      std::fprintf(stderr, "[init] frames %lu-%lu: %zu matches, %s\n",
+                   (unsigned long)init_reference->id, (unsigned long)cur.id, m.size(), why_not);
     }
     return result;
   };
@@ -220,14 +230,16 @@ bool SlamSystem::Impl::Initialize(Frame& cur) {
   if (!result) {
     std::vector<std::pair<int, int>> global = MatchRatio(r.descriptors, f.descriptors, 0.8, 64);
     std::vector<float> angle_diff;
-    for (const auto& [i, j] : global) angle_diff.push_back(r.keypoints[i].angle - f.keypoints[j].angle);
+    for (const auto& [i, j] : global)
+      angle_diff.push_back(r.keypoints[i].angle - f.keypoints[j].angle);
     std::vector<size_t> drop = RotationInconsistent(angle_diff);
     std::sort(drop.rbegin(), drop.rend());
     for (size_t k : drop) global.erase(global.begin() + static_cast<long>(k));
     result = reconstruct(global);
     if (result) {
       matches = std::move(global);
-    } else if (static_cast<int>(std::max(windowed.size(), global.size())) < options.init_min_matches) {
+    } else if (static_cast<int>(std::max(windowed.size(), global.size())) <
+               options.init_min_matches) {
       restart();  // too different from the reference: start again from this frame
       return false;
     }
@@ -236,10 +248,12 @@ bool SlamSystem::Impl::Initialize(Frame& cur) {
   if (std::getenv("EGOEXO_SLAM_DEBUG")) {
     const Eigen::AngleAxisd aa(result->T_cam2_cam1.linear());
     const Eigen::Vector3d t = result->T_cam2_cam1.translation();
-    std::fprintf(stderr, "[init] frames %lu-%lu: %s, rotation %.3f deg about (%.3f %.3f %.3f), t (%.3f %.3f %.3f), parallax %.2f\n",
-                 (unsigned long)init_reference->id, (unsigned long)cur.id, result->used_homography ? "H" : "F",
-                 aa.angle() * 180 / M_PI, aa.axis().x(), aa.axis().y(), aa.axis().z(), t.x(), t.y(), t.z(),
-                 result->median_parallax_deg);
+    std::fprintf(stderr,
+                 "[init] frames %lu-%lu: %s, rotation %.3f deg about (%.3f %.3f %.3f), t (%.3f "
+                 "%.3f %.3f), parallax %.2f\n",
+                 (unsigned long)init_reference->id, (unsigned long)cur.id,
+                 result->used_homography ? "H" : "F", aa.angle() * 180 / M_PI, aa.axis().x(),
+                 aa.axis().y(), aa.axis().z(), t.x(), t.y(), t.z(), result->median_parallax_deg);
   }
 
   // The map: keyframe 0 (the reference) at the origin, keyframe 1 at the recovered pose.
@@ -543,13 +557,15 @@ int SlamSystem::Impl::TrackLocalMap(Frame& cur, bool just_relocalized) {
   }
   const int before = static_cast<int>(matched.size());
 
-  const int found = SearchByProjection(K, pyramid, queries, just_relocalized ? 2.0 : 1.0, 0.8, false, &cur);
+  const int found =
+      SearchByProjection(K, pyramid, queries, just_relocalized ? 2.0 : 1.0, 0.8, false, &cur);
 
   const int inliers = OptimizeFramePose(cur);
   static const bool debug = std::getenv("EGOEXO_SLAM_DEBUG") != nullptr;
   if (debug) {
-    std::fprintf(stderr, "[tracking] frame %lu: local kfs %zu, had %d, queries %zu, found %d, inliers %d\n",
-                 (unsigned long)cur.id, local_keyframes.size(), before, queries.size(), found, inliers);
+    std::fprintf(
+        stderr, "[tracking] frame %lu: local kfs %zu, had %d, queries %zu, found %d, inliers %d\n",
+        (unsigned long)cur.id, local_keyframes.size(), before, queries.size(), found, inliers);
   }
   for (size_t i = 0; i < cur.points.size(); ++i) {
     if (cur.points[i] && !cur.outlier[i]) ++cur.points[i]->found;
@@ -560,7 +576,8 @@ int SlamSystem::Impl::TrackLocalMap(Frame& cur, bool just_relocalized) {
 
 bool SlamSystem::Impl::NeedKeyFrame(const Frame& cur, int tracked) const {
   const size_t n_kfs = map->GoodKeyFrames().size();
-  if (cur.id < last_reloc_frame + keyframe_interval && n_kfs > static_cast<size_t>(keyframe_interval)) {
+  if (cur.id < last_reloc_frame + keyframe_interval &&
+      n_kfs > static_cast<size_t>(keyframe_interval)) {
     return false;
   }
   const int min_obs = n_kfs <= 2 ? 2 : 3;
@@ -570,9 +587,10 @@ bool SlamSystem::Impl::NeedKeyFrame(const Frame& cur, int tracked) const {
   const bool c1b = idle;
   const bool c2 = tracked < options.keyframe_tracked_ratio * ref_points && tracked > 15;
   if (std::getenv("EGOEXO_SLAM_DEBUG")) {
-    std::fprintf(stderr, "[keyframe?] frame %lu: tracked %d, reference kf %lu has %d, idle %d, c1a %d\n",
-                 (unsigned long)cur.id, tracked, reference_kf ? (unsigned long)reference_kf->id : 0ul,
-                 ref_points, idle ? 1 : 0, c1a ? 1 : 0);
+    std::fprintf(
+        stderr, "[keyframe?] frame %lu: tracked %d, reference kf %lu has %d, idle %d, c1a %d\n",
+        (unsigned long)cur.id, tracked, reference_kf ? (unsigned long)reference_kf->id : 0ul,
+        ref_points, idle ? 1 : 0, c1a ? 1 : 0);
   }
   if (!((c1a || c1b) && c2)) return false;
   if (idle) return true;
@@ -587,18 +605,20 @@ SlamSystem::SlamSystem(const Calibration& calibration, const SlamOptions& option
   options.Check();
   Impl& s = *impl_;
   const int w = calibration.K.width, h = calibration.K.height;
-  if (w <= 0 || h <= 0) throw InputError("calibration '" + calibration.path + "' has no image size");
+  if (w <= 0 || h <= 0)
+    throw InputError("calibration '" + calibration.path + "' has no image size");
   internal::OrbOptions orb;
   const double area_scale = static_cast<double>(w) * h / (640.0 * 480.0);
-  orb.features = std::clamp(static_cast<int>(std::lround(options.features * area_scale)), 500, 3000);
+  orb.features =
+      std::clamp(static_cast<int>(std::lround(options.features * area_scale)), 500, 3000);
   orb.levels = options.pyramid_levels;
   orb.scale_factor = options.scale_factor;
   orb.fast_threshold = options.fast_threshold;
   orb.fast_min_threshold = options.fast_min_threshold;
   s.extractor = std::make_unique<OrbExtractor>(orb, calibration);
-  s.pyramid = ScalePyramid::Make(options.pyramid_levels, options.scale_factor,
-                                 options.keypoint_noise_px > 0 ? options.keypoint_noise_px
-                                                               : std::max(1.0, w / 640.0));
+  s.pyramid = ScalePyramid::Make(
+      options.pyramid_levels, options.scale_factor,
+      options.keypoint_noise_px > 0 ? options.keypoint_noise_px : std::max(1.0, w / 640.0));
   if (!options.mask_path.empty()) {
     s.mask = cv::imread(options.mask_path, cv::IMREAD_GRAYSCALE);
     if (s.mask.empty()) throw InputError("cannot read mask image '" + options.mask_path + "'");
@@ -609,8 +629,9 @@ SlamSystem::SlamSystem(const Calibration& calibration, const SlamOptions& option
     }
   }
   const double fps = calibration.fps > 0 ? calibration.fps : 30.0;
-  s.keyframe_interval = options.keyframe_max_interval > 0 ? options.keyframe_max_interval
-                                                          : std::max(1, static_cast<int>(std::lround(fps)));
+  s.keyframe_interval = options.keyframe_max_interval > 0
+                            ? options.keyframe_max_interval
+                            : std::max(1, static_cast<int>(std::lround(fps)));
   s.mapper = std::make_unique<LocalMapper>(s.K, s.pyramid, options);
   s.StartNewMap();
   s.stats.maps_started = 1;
@@ -650,9 +671,11 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
   if (s.state == TrackingState::kInitializing) {
     ok = s.Initialize(cur);
     if (ok) {
-      tracked = cur.features ? static_cast<int>(std::count_if(cur.points.begin(), cur.points.end(),
-                                                            [](const MapPointPtr& p) { return p != nullptr; }))
-                             : 0;
+      tracked =
+          cur.features
+              ? static_cast<int>(std::count_if(cur.points.begin(), cur.points.end(),
+                                               [](const MapPointPtr& p) { return p != nullptr; }))
+              : 0;
       result.new_map = s.announce_new_map;
       s.announce_new_map = false;
       s.state = TrackingState::kTracking;
@@ -673,7 +696,8 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
         // repetitive texture (sand, tiles) the biased window finds look-alike matches that
         // confirm the error and tracking drifts away.
         if (s.velocity_valid && s.prev_reference && !s.prev_reference->bad) {
-          s.velocity = s.last.T_cam_world * (s.T_prev_ref * s.prev_reference->T_cam_world).inverse();
+          s.velocity =
+              s.last.T_cam_world * (s.T_prev_ref * s.prev_reference->T_cam_world).inverse();
         }
       }
       if (s.state == TrackingState::kLost) {
@@ -715,8 +739,9 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
     if (!ok) {
       // A young map lost at once was a bad start; an older one waits for relocalisation.
       const size_t n_kfs = s.map->GoodKeyFrames().size();
-      if (n_kfs <= 3 || (t_s - s.lost_since_t_s > s.options.lost_new_map_s &&
-                          cur.id - s.lost_since_frame >= static_cast<uint64_t>(s.options.lost_new_map_frames))) {
+      if (n_kfs <= 3 ||
+          (t_s - s.lost_since_t_s > s.options.lost_new_map_s &&
+           cur.id - s.lost_since_frame >= static_cast<uint64_t>(s.options.lost_new_map_frames))) {
         s.mapper->WaitIdle();
         s.StartNewMap();
         s.announce_new_map = true;
@@ -745,15 +770,24 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
     if (result.keyframe && s.options.sync_mapping) s.mapper->WaitIdle();
   }
   result.map_id = s.map->map_id;
-  result.track_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  result.track_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   {
     std::lock_guard<std::mutex> lock(s.stats_mutex);
     ++s.stats.frames;
     switch (result.state) {
-      case TrackingState::kInitializing: ++s.stats.initializing; break;
-      case TrackingState::kTracking: ++s.stats.tracking; break;
-      case TrackingState::kLost: ++s.stats.lost; break;
-      case TrackingState::kRelocalized: ++s.stats.relocalized; break;
+      case TrackingState::kInitializing:
+        ++s.stats.initializing;
+        break;
+      case TrackingState::kTracking:
+        ++s.stats.tracking;
+        break;
+      case TrackingState::kLost:
+        ++s.stats.lost;
+        break;
+      case TrackingState::kRelocalized:
+        ++s.stats.relocalized;
+        break;
     }
     if (result.keyframe) ++s.stats.keyframes_made;
     s.track_ms.push_back(result.track_ms);
@@ -789,9 +823,10 @@ std::vector<StampedPose> SlamSystem::FinalTrajectory() const {
     if (r.reference) ++frames_per_map[r.map_id];
   }
   if (frames_per_map.empty()) return {};
-  const uint32_t best = std::max_element(frames_per_map.begin(), frames_per_map.end(),
-                                         [](const auto& a, const auto& b) { return a.second < b.second; })
-                            ->first;
+  const uint32_t best =
+      std::max_element(frames_per_map.begin(), frames_per_map.end(),
+                       [](const auto& a, const auto& b) { return a.second < b.second; })
+          ->first;
   std::lock_guard<std::mutex> lock(s.maps[best]->mutex);
   std::vector<StampedPose> out;
   for (const FrameRecord& r : s.records) {

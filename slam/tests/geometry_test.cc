@@ -13,7 +13,8 @@ PinholeIntrinsics TestK() { return PinholeIntrinsics::FromHorizontalFov(80, 640,
 
 Isometry3 Pose(const Eigen::Vector3d& rotvec, const Eigen::Vector3d& t) {
   Isometry3 T = Isometry3::Identity();
-  if (rotvec.norm() > 0) T.linear() = Eigen::AngleAxisd(rotvec.norm(), rotvec.normalized()).toRotationMatrix();
+  if (rotvec.norm() > 0)
+    T.linear() = Eigen::AngleAxisd(rotvec.norm(), rotvec.normalized()).toRotationMatrix();
   T.translation() = t;
   return T;
 }
@@ -84,9 +85,11 @@ void ExpectTwoView(bool planar) {
   const auto r = ReconstructTwoView(TestK(), uv1, uv2, TwoViewOptions{}, &why);
   ASSERT_TRUE(r.has_value()) << why;
   EXPECT_EQ(r->used_homography, planar) << "score ratio " << r->score_ratio_h;
-  const double angle = Eigen::AngleAxisd(r->T_cam2_cam1.linear().transpose() * T21.linear()).angle();
+  const double angle =
+      Eigen::AngleAxisd(r->T_cam2_cam1.linear().transpose() * T21.linear()).angle();
   EXPECT_LT(angle * 180 / M_PI, 0.6);  // before the bundle adjustment that follows it
-  const double cos_t = r->T_cam2_cam1.translation().normalized().dot(T21.translation().normalized());
+  const double cos_t =
+      r->T_cam2_cam1.translation().normalized().dot(T21.translation().normalized());
   EXPECT_GT(cos_t, 0.995);
   // Points up to the unknown scale |t|.
   const double s = T21.translation().norm();
@@ -133,7 +136,6 @@ TEST(Geometry, PoseOptimisationConvergesAndRejectsOutliers) {
 
 }  // namespace
 }  // namespace egoexo::slam::internal
-
 
 #include "../src/bundle_adjustment.h"
 

@@ -23,7 +23,8 @@ namespace {
 using namespace egoexo;        // NOLINT
 using namespace egoexo::slam;  // NOLINT
 
-constexpr const char* kUsage = R"(Usage: egoexo-slam (--images DIR|LIST | --video FILE) --calib FILE --out TRAJ [options]
+constexpr const char* kUsage =
+    R"(Usage: egoexo-slam (--images DIR|LIST | --video FILE) --calib FILE --out TRAJ [options]
 
 Monocular SLAM over a recorded sequence; writes the camera trajectory in TUM format.
 
@@ -75,22 +76,37 @@ Args Parse(int argc, char** argv) {
     if (flag == "--help" || flag == "-h") {
       std::cout << kUsage;
       std::exit(0);
-    } else if (flag == "--images") a.images = value(i);
-    else if (flag == "--video") a.video = value(i);
-    else if (flag == "--calib") a.calib = value(i);
-    else if (flag == "--out") a.out = value(i);
-    else if (flag == "--mask") a.mask = value(i);
-    else if (flag == "--states") a.states = value(i);
-    else if (flag == "--live-out") a.live_out = value(i);
-    else if (flag == "--fps") a.fps = number(i);
-    else if (flag == "--features") a.features = static_cast<int>(number(i));
-    else if (flag == "--max-frames") a.max_frames = static_cast<long>(number(i));
-    else if (flag == "--live") a.live = true;
-    else if (flag == "--realtime") a.realtime = true;
-    else if (flag == "--quiet") a.quiet = true;
-    else throw InputError("unknown option '" + flag + "' (see --help)");
+    } else if (flag == "--images")
+      a.images = value(i);
+    else if (flag == "--video")
+      a.video = value(i);
+    else if (flag == "--calib")
+      a.calib = value(i);
+    else if (flag == "--out")
+      a.out = value(i);
+    else if (flag == "--mask")
+      a.mask = value(i);
+    else if (flag == "--states")
+      a.states = value(i);
+    else if (flag == "--live-out")
+      a.live_out = value(i);
+    else if (flag == "--fps")
+      a.fps = number(i);
+    else if (flag == "--features")
+      a.features = static_cast<int>(number(i));
+    else if (flag == "--max-frames")
+      a.max_frames = static_cast<long>(number(i));
+    else if (flag == "--live")
+      a.live = true;
+    else if (flag == "--realtime")
+      a.realtime = true;
+    else if (flag == "--quiet")
+      a.quiet = true;
+    else
+      throw InputError("unknown option '" + flag + "' (see --help)");
   }
-  if (a.images.empty() == a.video.empty()) throw InputError("give one of --images or --video (see --help)");
+  if (a.images.empty() == a.video.empty())
+    throw InputError("give one of --images or --video (see --help)");
   if (a.calib.empty()) throw InputError("--calib FILE is required (see --help)");
   if (a.out.empty()) throw InputError("--out TRAJ is required (see --help)");
   if (a.fps < 0) throw InputError("--fps must be > 0");
@@ -115,12 +131,14 @@ int Run(const Args& a) {
     if (!states) throw InputError("cannot write --states '" + a.states + "'");
     states << "index,t_s,state,map_id,tracked_points,keyframe,track_ms\n";
   }
-  std::fprintf(stderr, "egoexo-slam: %s, %s\n", source.Describe().c_str(), calib.Describe().c_str());
+  std::fprintf(stderr, "egoexo-slam: %s, %s\n", source.Describe().c_str(),
+               calib.Describe().c_str());
   const auto start = std::chrono::steady_clock::now();
   long done = 0, unreadable = 0;
   std::vector<StampedPose> live;
   double first_t_s = -1;
-  const long total = a.max_frames > 0 && (source.size_hint() == 0 || a.max_frames < static_cast<long>(source.size_hint()))
+  const long total = a.max_frames > 0 && (source.size_hint() == 0 ||
+                                          a.max_frames < static_cast<long>(source.size_hint()))
                          ? a.max_frames
                          : static_cast<long>(source.size_hint());
   for (;;) {
@@ -135,8 +153,9 @@ int Run(const Args& a) {
     CheckImageSize(*frame, calib.K.width, calib.K.height, a.calib);
     if (a.realtime) {
       if (first_t_s < 0) first_t_s = frame->t_s;
-      std::this_thread::sleep_until(start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                                std::chrono::duration<double>(frame->t_s - first_t_s)));
+      std::this_thread::sleep_until(start +
+                                    std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                        std::chrono::duration<double>(frame->t_s - first_t_s)));
     }
     const FrameResult r = slam.Track(frame->image_bgr, frame->t_s);
     ++done;
@@ -161,21 +180,26 @@ int Run(const Args& a) {
   WriteTumTrajectory(a.out, trajectory);
   if (!a.live_out.empty()) WriteTumTrajectory(a.live_out, live);
   const SlamStats s = slam.Stats();
-  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   auto pct = [&](uint64_t n) { return s.frames ? 100.0 * n / s.frames : 0.0; };
   std::printf("frames %lu (%ld unreadable skipped) in %.1f s (%.1f fps)\n",
-              static_cast<unsigned long>(s.frames), unreadable, elapsed, elapsed > 0 ? done / elapsed : 0);
-  std::printf("states: initializing %lu (%.1f %%), tracking %lu (%.1f %%), lost %lu (%.1f %%), relocalized %lu\n",
-              static_cast<unsigned long>(s.initializing), pct(s.initializing),
-              static_cast<unsigned long>(s.tracking), pct(s.tracking), static_cast<unsigned long>(s.lost),
-              pct(s.lost), static_cast<unsigned long>(s.relocalized));
+              static_cast<unsigned long>(s.frames), unreadable, elapsed,
+              elapsed > 0 ? done / elapsed : 0);
+  std::printf(
+      "states: initializing %lu (%.1f %%), tracking %lu (%.1f %%), lost %lu (%.1f %%), relocalized "
+      "%lu\n",
+      static_cast<unsigned long>(s.initializing), pct(s.initializing),
+      static_cast<unsigned long>(s.tracking), pct(s.tracking), static_cast<unsigned long>(s.lost),
+      pct(s.lost), static_cast<unsigned long>(s.relocalized));
   const uint64_t after_init = s.frames - s.initializing;
   std::printf("tracked after initialisation: %.1f %%\n",
               after_init ? 100.0 * (s.tracking + s.relocalized) / after_init : 0.0);
-  std::printf("maps %lu, keyframes made %lu (culled %lu), local BA runs %lu, median track %.1f ms\n",
-              static_cast<unsigned long>(s.maps_started), static_cast<unsigned long>(s.keyframes_made),
-              static_cast<unsigned long>(s.keyframes_culled), static_cast<unsigned long>(s.local_ba_runs),
-              s.median_track_ms);
+  std::printf(
+      "maps %lu, keyframes made %lu (culled %lu), local BA runs %lu, median track %.1f ms\n",
+      static_cast<unsigned long>(s.maps_started), static_cast<unsigned long>(s.keyframes_made),
+      static_cast<unsigned long>(s.keyframes_culled), static_cast<unsigned long>(s.local_ba_runs),
+      s.median_track_ms);
   std::printf("wrote %zu poses to %s\n", trajectory.size(), a.out.c_str());
   return trajectory.empty() ? 3 : 0;
 }

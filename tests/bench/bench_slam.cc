@@ -36,7 +36,8 @@ const Sequence& Dive(const std::string& path) {
   s.camera = dive.camera();
   for (int k = 0; k < 240; ++k) {
     const sim::DiveFrame f = dive.Render(k);
-    cv::Mat rgb(f.image.height, f.image.width, CV_8UC3, const_cast<uint8_t*>(f.image.rgb.data())), bgr;
+    cv::Mat rgb(f.image.height, f.image.width, CV_8UC3, const_cast<uint8_t*>(f.image.rgb.data())),
+        bgr;
     cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
     s.frames.push_back(bgr);
     s.t_s.push_back(f.t_s);
@@ -66,9 +67,11 @@ void BM_Track(benchmark::State& state, const std::string& path, bool sync) {
   state.counters["wall_ms_per_frame"] = 1000 * wall_s / frames;
 }
 
-BENCHMARK_CAPTURE(BM_Track, lawnmower_live, std::string("lawnmower"), false)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Track, lawnmower_live, std::string("lawnmower"), false)
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Track, cave_live, std::string("cave"), false)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_Track, lawnmower_sync, std::string("lawnmower"), true)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Track, lawnmower_sync, std::string("lawnmower"), true)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

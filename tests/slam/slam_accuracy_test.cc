@@ -43,7 +43,8 @@ SlamRun RunDive(const std::string& path, uint32_t seed, int frames) {
   SlamRun run;
   for (int k = 0; k < frames; ++k) {
     const sim::DiveFrame f = dive.Render(k);
-    const cv::Mat rgb(f.image.height, f.image.width, CV_8UC3, const_cast<uint8_t*>(f.image.rgb.data()));
+    const cv::Mat rgb(f.image.height, f.image.width, CV_8UC3,
+                      const_cast<uint8_t*>(f.image.rgb.data()));
     cv::Mat bgr;
     cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
     slam.Track(bgr, f.t_s);
@@ -56,11 +57,13 @@ SlamRun RunDive(const std::string& path, uint32_t seed, int frames) {
 
 void ExpectAccurate(const SlamRun& run, const std::string& what) {
   const SlamStats& s = run.stats;
-  const double tracked = static_cast<double>(s.tracking + s.relocalized) / (s.frames - s.initializing);
+  const double tracked =
+      static_cast<double>(s.tracking + s.relocalized) / (s.frames - s.initializing);
   const AteResult ate = ComputeAte(run.truth, run.estimate, 0.005, true);
-  std::printf("%s: init %lu frames, tracked %.1f %% after, ATE %.4f m = %.3f %% of %.2f m, maps %lu\n",
-              what.c_str(), static_cast<unsigned long>(s.initializing), 100 * tracked, ate.rmse_m,
-              ate.rmse_percent_of_path(), ate.gt_path_length_m, static_cast<unsigned long>(s.maps_started));
+  std::printf(
+      "%s: init %lu frames, tracked %.1f %% after, ATE %.4f m = %.3f %% of %.2f m, maps %lu\n",
+      what.c_str(), static_cast<unsigned long>(s.initializing), 100 * tracked, ate.rmse_m,
+      ate.rmse_percent_of_path(), ate.gt_path_length_m, static_cast<unsigned long>(s.maps_started));
   EXPECT_LT(s.initializing, 60u) << what;  // initialised within 2 s of video
   EXPECT_GE(tracked, 0.95) << what;
   EXPECT_LE(ate.rmse_percent_of_path(), 1.0) << what;
@@ -68,11 +71,13 @@ void ExpectAccurate(const SlamRun& run, const std::string& what) {
 }
 
 TEST(SlamSynthetic, LawnmowerTwoSeeds) {
-  for (uint32_t seed : {7u, 3u}) ExpectAccurate(RunDive("lawnmower", seed, 240), "lawnmower seed " + std::to_string(seed));
+  for (uint32_t seed : {7u, 3u})
+    ExpectAccurate(RunDive("lawnmower", seed, 240), "lawnmower seed " + std::to_string(seed));
 }
 
 TEST(SlamSynthetic, CaveTwoSeeds) {
-  for (uint32_t seed : {7u, 3u}) ExpectAccurate(RunDive("cave", seed, 240), "cave seed " + std::to_string(seed));
+  for (uint32_t seed : {7u, 3u})
+    ExpectAccurate(RunDive("cave", seed, 240), "cave seed " + std::to_string(seed));
 }
 
 SlamRun RunSequence(const std::string& list_or_dir, const std::string& calib, double fps) {
@@ -108,7 +113,8 @@ TEST(SlamReal, EurocStaticCameraMakesNoMap) {
   const std::string d = DataDir() + "/euroc-v101-micro/cam0";
   const SlamRun run = RunSequence(d + "/data", d + "/sensor.yaml", 20.0);
   EXPECT_EQ(run.stats.frames, 95u);
-  EXPECT_EQ(run.stats.initializing, run.stats.frames) << "a map was made from a camera that did not move";
+  EXPECT_EQ(run.stats.initializing, run.stats.frames)
+      << "a map was made from a camera that did not move";
   EXPECT_TRUE(run.estimate.empty());
 }
 
@@ -130,7 +136,8 @@ TEST(SlamSynthetic, RelocalisesAfterLossThenStartsANewMapAnnounced) {
   options.sync_mapping = true;
   SlamSystem slam(CalibrationFromCameraModel(dive.camera(), o.camera.fps), options);
   auto bgr_of = [](const sim::DiveFrame& f) {
-    const cv::Mat rgb(f.image.height, f.image.width, CV_8UC3, const_cast<uint8_t*>(f.image.rgb.data()));
+    const cv::Mat rgb(f.image.height, f.image.width, CV_8UC3,
+                      const_cast<uint8_t*>(f.image.rgb.data()));
     cv::Mat bgr;
     cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
     return bgr;
@@ -156,7 +163,8 @@ TEST(SlamSynthetic, RelocalisesAfterLossThenStartsANewMapAnnounced) {
     const FrameResult r = slam.Track(bgr_of(f), t);
     relocalized |= r.state == TrackingState::kRelocalized;
     EXPECT_FALSE(r.new_map) << "frame " << k;
-    if (r.has_pose) ++tracked_after, truth.push_back({t, f.T_world_cam}), live.push_back({t, r.T_world_cam});
+    if (r.has_pose)
+      ++tracked_after, truth.push_back({t, f.T_world_cam}), live.push_back({t, r.T_world_cam});
   }
   EXPECT_TRUE(relocalized);
   EXPECT_GE(tracked_after, 80);

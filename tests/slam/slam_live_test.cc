@@ -26,7 +26,8 @@ TEST(SlamLive, FifteenFramesPerSecondWithMappingInParallel) {
   std::vector<StampedPose> truth;
   for (int k = 0; k < 150; ++k) {  // rendered first: the renderer must not compete with SLAM
     const sim::DiveFrame f = dive.Render(k);
-    const cv::Mat rgb(f.image.height, f.image.width, CV_8UC3, const_cast<uint8_t*>(f.image.rgb.data()));
+    const cv::Mat rgb(f.image.height, f.image.width, CV_8UC3,
+                      const_cast<uint8_t*>(f.image.rgb.data()));
     cv::Mat bgr;
     cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
     frames.push_back(bgr);
@@ -38,17 +39,20 @@ TEST(SlamLive, FifteenFramesPerSecondWithMappingInParallel) {
   const auto start = std::chrono::steady_clock::now();
   std::vector<double> track_ms;
   for (size_t k = 0; k < frames.size(); ++k) {
-    std::this_thread::sleep_until(start + std::chrono::microseconds(static_cast<int64_t>(truth[k].t_s * 1e6)));
+    std::this_thread::sleep_until(
+        start + std::chrono::microseconds(static_cast<int64_t>(truth[k].t_s * 1e6)));
     track_ms.push_back(slam.Track(frames[k], truth[k].t_s).track_ms);
   }
   slam.Flush();
   const SlamStats s = slam.Stats();
   const AteResult ate = ComputeAte(truth, slam.FinalTrajectory(), 0.005, true);
   std::sort(track_ms.begin(), track_ms.end());
-  std::printf("live 15 fps: tracked %lu of %lu, ATE %.4f m = %.3f %% of %.2f m, median track %.1f ms, BA runs %lu\n",
-              static_cast<unsigned long>(s.tracking + s.relocalized), static_cast<unsigned long>(s.frames),
-              ate.rmse_m, ate.rmse_percent_of_path(), ate.gt_path_length_m, track_ms[track_ms.size() / 2],
-              static_cast<unsigned long>(s.local_ba_runs));
+  std::printf(
+      "live 15 fps: tracked %lu of %lu, ATE %.4f m = %.3f %% of %.2f m, median track %.1f ms, BA "
+      "runs %lu\n",
+      static_cast<unsigned long>(s.tracking + s.relocalized), static_cast<unsigned long>(s.frames),
+      ate.rmse_m, ate.rmse_percent_of_path(), ate.gt_path_length_m, track_ms[track_ms.size() / 2],
+      static_cast<unsigned long>(s.local_ba_runs));
   EXPECT_GE(static_cast<double>(s.tracking + s.relocalized) / (s.frames - s.initializing), 0.95);
   EXPECT_LE(ate.rmse_percent_of_path(), 1.0);
   EXPECT_EQ(s.maps_started, 1u);

@@ -11,13 +11,12 @@
 // mapping thread is internal. Snapshots (LatestFrame, Map, Stats) may be read from any thread.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <memory>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
-#include <opencv2/core.hpp>
 
 #include "egoexo/common/transform.h"
 #include "egoexo/slam/calibration.h"
@@ -27,30 +26,30 @@ namespace egoexo::slam {
 
 struct SlamOptions {
   // Features (ORB-SLAM: 1000 at 640x480; scaled with the image area, so 2000 at KITTI size).
-  int features = 1000;           // per 640x480 image; scaled by area, clamped to [500, 3000]
+  int features = 1000;  // per 640x480 image; scaled by area, clamped to [500, 3000]
   int pyramid_levels = 8;
   double scale_factor = 1.2;
-  int fast_threshold = 20;       // FAST threshold; cells that find nothing retry with the min
+  int fast_threshold = 20;  // FAST threshold; cells that find nothing retry with the min
   int fast_min_threshold = 7;
   // Keypoint noise at level 0 (px), which scales every threshold and search window (ORB-SLAM's
   // are for 1 px at 640x480). 0 = 1 px per 640 px of image width.
   double keypoint_noise_px = 0;
   // Initialisation.
-  int init_min_matches = 100;    // fewer matches to the reference frame: restart from this frame
+  int init_min_matches = 100;  // fewer matches to the reference frame: restart from this frame
   double init_min_parallax_deg = 1.0;
-  int init_min_points = 100;     // map points the initial map must keep after its bundle adjustment
+  int init_min_points = 100;  // map points the initial map must keep after its bundle adjustment
 
   // Tracking.
   int min_tracked_inliers = 30;  // fewer after the local map: the frame is lost
   int min_reloc_inliers = 50;    // a relocalisation is accepted with at least this many
   // Keyframes (ORB-SLAM): a new one when tracking sees < 90 % of the reference keyframe's points.
   double keyframe_tracked_ratio = 0.9;
-  int keyframe_max_interval = 0;     // frames; 0 = the frame rate (one per second at least)
+  int keyframe_max_interval = 0;  // frames; 0 = the frame rate (one per second at least)
   // Local mapping.
   int triangulation_neighbours = 10;  // covisible keyframes to triangulate with (ORB-SLAM: 20)
   int local_ba_keyframes = 10;        // optimised keyframes in local bundle adjustment
   int local_ba_iterations = 10;
-  double keyframe_redundancy = 0.9;   // cull a keyframe whose points are this seen by >= 3 others
+  double keyframe_redundancy = 0.9;  // cull a keyframe whose points are this seen by >= 3 others
   // Relocalisation, then a new map.
   double lost_new_map_s = 3.0;   // lost this long (seconds of video) after a map: start a new map
   int lost_new_map_frames = 10;  // ... and for at least this many frames (sparse video)
@@ -58,7 +57,7 @@ struct SlamOptions {
   // Offline processing: wait for the mapping thread after each keyframe so that results do not
   // depend on machine speed (the tools and tests); live use leaves it off.
   bool sync_mapping = false;
-  std::string mask_path;         // optional 8-bit image, zero where no features are taken
+  std::string mask_path;  // optional 8-bit image, zero where no features are taken
 
   void Check() const;  // throws InputError naming the bad value
 };
@@ -71,14 +70,14 @@ struct FrameResult {
   uint64_t frame_index = 0;
   double t_s = 0;
   TrackingState state = TrackingState::kInitializing;
-  bool has_pose = false;                       // false while initialising and when lost
+  bool has_pose = false;  // false while initialising and when lost
   Isometry3 T_world_cam = Isometry3::Identity();
-  uint32_t map_id = 0;                         // increments when a new map is started
-  bool new_map = false;                        // this frame started map `map_id` (say so)
-  bool keyframe = false;                       // this frame became a keyframe
-  int tracked_points = 0;                      // inlier map points
-  std::vector<uint64_t> point_ids;             // ids of the map points seen (ground candidates)
-  double track_ms = 0;                         // wall time of Track(), this frame
+  uint32_t map_id = 0;              // increments when a new map is started
+  bool new_map = false;             // this frame started map `map_id` (say so)
+  bool keyframe = false;            // this frame became a keyframe
+  int tracked_points = 0;           // inlier map points
+  std::vector<uint64_t> point_ids;  // ids of the map points seen (ground candidates)
+  double track_ms = 0;              // wall time of Track(), this frame
 };
 
 struct MapPointInfo {
