@@ -6,3 +6,7 @@ add_executable(egoexo-sim tools/egoexo_sim.cc)
 target_link_libraries(egoexo-sim PRIVATE egoexo_sim egoexo_slam opencv_core opencv_imgproc opencv_imgcodecs)
 
 egoexo_test(sim_test SOURCES tests/seabed_test.cc tests/dive_test.cc tests/eob_test.cc LIBS egoexo_sim opencv_core)
+
+# EOB reprojection error with SLAM poses against f (issue 5; docs/EOB_REPROJECTION.md).
+add_executable(egoexo-eob-eval tools/egoexo_eob_eval.cc)
+target_link_libraries(egoexo-eob-eval PRIVATE egoexo_sim egoexo_slam opencv_core opencv_imgproc)

@@ -44,3 +44,7 @@ set_tests_properties(egoexo_slam_empty_folder PROPERTIES PASS_REGULAR_EXPRESSION
 add_executable(slam_live_test slam/slam_live_test.cc)
 target_link_libraries(slam_live_test PRIVATE egoexo_slam egoexo_sim opencv_core opencv_imgproc GTest::gtest GTest::gtest_main)
 gtest_discover_tests(slam_live_test DISCOVERY_TIMEOUT 60 PROPERTIES RUN_SERIAL TRUE)
+
+# The EOB reprojection evaluation runs (a short dive; the full one is in docs/EOB_REPROJECTION.md).
+add_test(NAME egoexo_eob_eval_smoke COMMAND egoexo-eob-eval --frames 90 --out ${CMAKE_BINARY_DIR}/test-output/eob.csv)
+set_tests_properties(egoexo_eob_eval_smoke PROPERTIES PASS_REGULAR_EXPRESSION "\\| 20 \\| [1-9][0-9]* \\|")
