@@ -48,3 +48,5 @@ gtest_discover_tests(slam_live_test DISCOVERY_TIMEOUT 60 PROPERTIES RUN_SERIAL T
 # The EOB reprojection evaluation runs (a short dive; the full one is in docs/EOB_REPROJECTION.md).
 add_test(NAME egoexo_eob_eval_smoke COMMAND egoexo-eob-eval --frames 90 --out ${CMAKE_BINARY_DIR}/test-output/eob.csv)
 set_tests_properties(egoexo_eob_eval_smoke PROPERTIES PASS_REGULAR_EXPRESSION "\\| 20 \\| [1-9][0-9]* \\|")
+add_test(NAME egoexo_slam_unreadable_frame COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/slam/unreadable_frame.sh
+         $<TARGET_FILE:egoexo-slam> ${EGOEXO_DATA}/kitti-odometry-00-f0-90 ${CMAKE_BINARY_DIR}/test-output/unreadable)
