@@ -308,6 +308,15 @@ std::string SerializeScene(const SceneSummary& s) {
     j["altitude_m"] = *s.altitude_m;
     j["altitude_source"] = s.altitude_source;
   }
+  if (s.slam) {
+    j["slam"] = {{"state", s.slam->state},
+                 {"map_id", s.slam->map_id},
+                 {"keyframes", s.slam->keyframes},
+                 {"map_points", s.slam->map_points},
+                 {"tracked_points", s.slam->tracked_points},
+                 {"track_ms", s.slam->track_ms}};
+    j["map_points"] = s.slam->map_points;
+  }
   return j.dump();
 }
 

@@ -1,11 +1,14 @@
 #include "demo_dive.h"
 
 #include <chrono>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 #include <string>
 
 #include "egoexo/common/error.h"
 #include "egoexo/common/time.h"
 #include "egoexo/renderer/jpeg.h"
+#include "egoexo/slam/slam_system.h"
 
 namespace egoexo::server {
 
@@ -26,7 +29,15 @@ void DemoOptions::Check() const {
 }
 
 DemoDive::DemoDive(const DemoOptions& options, Snapshot<SceneState>* scene, WakeSignal* wake)
-    : options_(options), sim_((options.Check(), options.dive)), scene_(scene), wake_(wake) {}
+    : options_(options), sim_((options.Check(), options.dive)), scene_(scene), wake_(wake) {
+  if (options_.slam) {
+    // Live mode: mapping in its own thread never holds the camera back.
+    slam::SlamOptions slam_options;
+    slam_options.sync_mapping = false;
+    slam_ = std::make_unique<slam::SlamSystem>(
+        slam::CalibrationFromCameraModel(sim_.camera(), options_.dive.camera.fps), slam_options);
+  }
+}
 
 DemoDive::~DemoDive() {
   stop_ = true;
@@ -72,10 +83,31 @@ void DemoDive::PoseLoop() {
       std::lock_guard<std::mutex> lock(camera_mutex_);
       state->camera = camera_;
       state->history = history_;
+      state->slam = slam_status_;
     }
     scene_->Publish(std::move(state));
     wake_->Notify();
   }
+}
+
+void DemoDive::Track(const sim::DiveFrame& f) {
+  const cv::Mat rgb(f.image.height, f.image.width, CV_8UC3,
+                    const_cast<uint8_t*>(f.image.rgb.data()));
+  cv::Mat bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  const slam::FrameResult r = slam_->Track(bgr, f.t_s);
+  const std::shared_ptr<const slam::MapSnapshot> map = slam_->Map();
+  auto status = std::make_shared<SlamStatus>();
+  status->state = slam::ToString(r.state);
+  status->map_id = r.map_id;
+  if (map && map->map_id == r.map_id) {
+    status->keyframes = static_cast<int>(map->keyframes.size());
+    status->map_points = static_cast<int>(map->points.size());
+  }
+  status->tracked_points = r.tracked_points;
+  status->track_ms = r.track_ms;
+  std::lock_guard<std::mutex> lock(camera_mutex_);
+  slam_status_ = std::move(status);
 }
 
 void DemoDive::CameraLoop() {
@@ -114,6 +146,7 @@ void DemoDive::CameraLoop() {
       camera_ = std::move(shared);
       history_ = std::move(history);
     }
+    if (slam_) Track(f);
     ++index;
     std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(
                                               std::chrono::duration<double>(index / fps)));

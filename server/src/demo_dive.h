@@ -13,6 +13,10 @@
 #include "egoexo/sim/dive.h"
 #include "scene_state.h"
 
+namespace egoexo::slam {
+class SlamSystem;
+}
+
 namespace egoexo::server {
 
 struct DemoOptions {
@@ -20,6 +24,7 @@ struct DemoOptions {
   double pose_hz = 30.0;       // scene snapshots per second
   int camera_quality = 85;     // JPEG quality of the camera frames
   FrameHistoryOptions buffer;  // the EOB buffer of past camera frames
+  bool slam = false;           // --slam: run the monocular SLAM on the camera frames
   DemoOptions();               // the demo's defaults: 15 fps camera, one render thread
   void Check() const;          // throws InputError
 };
@@ -37,14 +42,17 @@ class DemoDive {
  private:
   void PoseLoop();
   void CameraLoop();
+  void Track(const sim::DiveFrame& frame);  // camera thread: SLAM on one frame
 
   DemoOptions options_;
   sim::DiveSimulator sim_;  // used by the camera thread only (it owns a renderer)
   Snapshot<SceneState>* scene_;
   WakeSignal* wake_;
   std::mutex camera_mutex_;
-  std::shared_ptr<const CameraFrame> camera_;    // newest camera frame, guarded by camera_mutex_
-  std::shared_ptr<const FrameHistory> history_;  // the EOB buffer, guarded by camera_mutex_
+  std::shared_ptr<const CameraFrame> camera_;      // newest camera frame, guarded by camera_mutex_
+  std::shared_ptr<const FrameHistory> history_;    // the EOB buffer, guarded by camera_mutex_
+  std::unique_ptr<slam::SlamSystem> slam_;         // camera thread only (null without --slam)
+  std::shared_ptr<const SlamStatus> slam_status_;  // guarded by camera_mutex_
   std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory_;  // pose thread only
   std::atomic<bool> stop_{false};
   std::thread pose_thread_, camera_thread_;

@@ -47,6 +47,8 @@ Input:
   --seed N               seed of the synthetic world (default 7)
   --path NAME            the ROV's path: lawnmower (default), cave, hover, dive
   --camera-fps N         frame rate of the ROV's synthetic camera (default 15)
+  --slam                 run the monocular SLAM on the camera frames and report its state and
+                         map in the scene (the views still use the dive's true poses)
 
 Network:
   --bind ADDR            IPv4 address to listen on (default 127.0.0.1; 0.0.0.0 = all)
@@ -102,6 +104,8 @@ ServerOptions ParseCommandLine(int argc, char** argv) {
       o.demo_options.dive.world.seabed.seed = ParseInt(flag, value(), 0, 1 << 30);
     else if (flag == "--path")
       o.demo_options.dive.path = value();
+    else if (flag == "--slam")
+      o.demo_options.slam = true;
     else if (flag == "--camera-fps")
       o.demo_options.dive.camera.fps = ParseInt(flag, value(), 1, 60);
     else if (flag == "--config")

@@ -15,6 +15,18 @@
 
 namespace egoexo::server {
 
+// The monocular SLAM run on the camera frames (`--slam`): its state and map, for the page.
+// (Its poses are not yet what the views are drawn from: without the ground plane (issue 6) the
+// map has no metric scale, so the demo still draws the simulator's true poses.)
+struct SlamStatus {
+  const char* state = "initializing";  // slam::ToString(TrackingState)
+  uint32_t map_id = 0;
+  int keyframes = 0;
+  int map_points = 0;
+  int tracked_points = 0;  // in the latest frame
+  double track_ms = 0;     // the latest frame's tracking time
+};
+
 struct SceneState {
   uint64_t version = 0;          // increases by one per published state
   uint64_t capture_time_ns = 0;  // wall clock (Unix ns) at which this state was true
@@ -24,9 +36,10 @@ struct SceneState {
   std::shared_ptr<const FrameHistory> history;     // the EOB buffer (null before the first)
   // The ROV's path so far (world, metres), a point per 0.1 m travelled; shared, append-only.
   std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory;
-  double altitude_m = NAN;           // camera centre above the ground (NaN: unknown)
-  const char* altitude_source = "";  // "simulator" (ground truth), later "ground" (estimated)
-  const char* tracking_state = "";   // "tracking", "lost", ... (the demo: "ground_truth")
+  double altitude_m = NAN;                 // camera centre above the ground (NaN: unknown)
+  const char* altitude_source = "";        // "simulator" (ground truth), later "ground" (estimated)
+  const char* tracking_state = "";         // "tracking", "lost", ... (the demo: "ground_truth")
+  std::shared_ptr<const SlamStatus> slam;  // null unless SLAM runs
 };
 
 }  // namespace egoexo::server

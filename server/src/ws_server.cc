@@ -480,6 +480,11 @@ struct WebSocketServer::Impl {
       s.altitude_m = state->altitude_m;
       s.altitude_source = state->altitude_source;
     }
+    if (state->slam) {
+      const SlamStatus& slam = *state->slam;
+      s.slam = proto::SceneSummary::Slam{slam.state, slam.map_id, slam.keyframes,
+                                         slam.map_points, slam.tracked_points, slam.track_ms};
+    }
     scene_json = proto::SerializeScene(s);
     scene_trajectory = state->trajectory;
     scene_json_version = state->version;

@@ -89,6 +89,15 @@ struct SceneSummary {
   std::optional<double> altitude_m;  // camera above the ground, metres
   std::string altitude_source;       // "simulator" (truth) or "ground" (estimated)
   std::string tracking_state;        // "ground_truth", "tracking", "lost", ...
+  // The monocular SLAM's own state when it runs: "slam": {state, map_id, keyframes, map_points,
+  // tracked_points, track_ms}, and "map_points" at the top level for the HUD.
+  struct Slam {
+    std::string state;
+    uint32_t map_id = 0;
+    int keyframes = 0, map_points = 0, tracked_points = 0;
+    double track_ms = 0;
+  };
+  std::optional<Slam> slam;
   // Per-stage rates (per second, over the last second) and counts: "stats": {name: value}.
   std::vector<std::pair<std::string, double>> stats;
   int clients = 0;
