@@ -366,11 +366,10 @@ bool SlamSystem::Impl::TrackWithMotionModel(Frame& cur) {
     }
   }
   // Two predictions: no motion first, constant velocity (ORB-SLAM's only one) when that fails.
-  // On repetitive texture (sand, tiles, road) extrapolating a pose that bundle adjustment later
-  // corrects finds look-alike matches that confirm the extrapolation, and the error grows from
-  // frame to frame: measured 6 % ATE on the synthetic lawnmower dive and 0.36 m on KITTI with the
-  // velocity tried whenever it might help, 0.22 % and 0.15 m this way. The 15 then 30 px windows
-  // around the last pose cover a car at 10 Hz; the velocity takes over beyond that.
+  // On repetitive texture (sand, tiles, road) a slightly wrong extrapolation finds look-alike
+  // matches in its window that confirm it. Measured (450-frame dives, KITTI 00 0-90), velocity
+  // first / no motion first: lawnmower 0.23 / 0.22 %, cave 1.0 / 0.15 %, KITTI 0.155 / 0.159 m.
+  // The 15 then 30 px windows around the last pose cover a car at 10 Hz.
   std::vector<Isometry3> predictions{last.T_cam_world};
   if (velocity_valid) predictions.push_back(velocity * last.T_cam_world);
   Frame best;
