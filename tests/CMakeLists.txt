@@ -50,3 +50,6 @@ add_test(NAME egoexo_eob_eval_smoke COMMAND egoexo-eob-eval --frames 90 --out ${
 set_tests_properties(egoexo_eob_eval_smoke PROPERTIES PASS_REGULAR_EXPRESSION "\\| 20 \\| [1-9][0-9]* \\|")
 add_test(NAME egoexo_slam_unreadable_frame COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/slam/unreadable_frame.sh
          $<TARGET_FILE:egoexo-slam> ${EGOEXO_DATA}/kitti-odometry-00-f0-90 ${CMAKE_BINARY_DIR}/test-output/unreadable)
+add_test(NAME egoexo_slam_folder_needs_fps COMMAND egoexo-slam --images ${EGOEXO_DATA}/euroc-v101-micro/cam0/data
+         --calib ${CMAKE_CURRENT_SOURCE_DIR}/slam/calib_without_fps.yaml --out ${CMAKE_BINARY_DIR}/test-output/x.txt)
+set_tests_properties(egoexo_slam_folder_needs_fps PROPERTIES PASS_REGULAR_EXPRESSION "give --fps F, or Camera.fps")

@@ -6,6 +6,7 @@
 // timestamps, for the frames of the largest map; a per-frame CSV of states on request; a summary.
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <string>
@@ -118,6 +119,11 @@ int Run(const Args& a) {
   const double fps = a.fps > 0 ? a.fps : calib.fps;
   ImageSource source = [&] {
     if (!a.video.empty()) return ImageSource::OpenVideo(a.video, a.fps);
+    if (std::filesystem::is_directory(a.images) && !(fps > 0)) {
+      throw InputError("'" + a.images +
+                       "' is a folder of images: its timestamps need a frame rate; " +
+                       "give --fps F, or Camera.fps in '" + a.calib + "'");
+    }
     return ImageSource::Open(a.images, fps > 0 ? fps : 0);
   }();
   SlamOptions options;
