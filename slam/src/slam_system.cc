@@ -441,6 +441,11 @@ bool SlamSystem::Impl::Relocalize(Frame& cur) {
     std::vector<int> kp_index;
     const cv::Mat train = MappedDescriptors(*kf, &kp_index);
     const auto matches = MatchRatio(f.descriptors, train, 0.75, kDescriptorHigh);
+    if (std::getenv("EGOEXO_SLAM_DEBUG")) {
+      std::fprintf(stderr, "[reloc] frame %lu: keyframe %lu (frame %lu): %zu matches\n",
+                   (unsigned long)cur.id, (unsigned long)kf->id, (unsigned long)kf->frame_id,
+                   matches.size());
+    }
     if (matches.size() < 15) continue;
     std::vector<cv::Point3d> object;
     std::vector<cv::Point2d> image;
@@ -452,11 +457,14 @@ bool SlamSystem::Impl::Relocalize(Frame& cur) {
     const cv::Matx33d cv_k(K.fx, 0, K.cx, 0, K.fy, K.cy, 0, 0, 1);
     cv::Mat rvec, tvec;
     std::vector<int> inliers;
-    if (!cv::solvePnPRansac(object, image, cv_k, cv::noArray(), rvec, tvec, false, 300, 4.0, 0.99,
-                            inliers, cv::SOLVEPNP_EPNP) ||
-        inliers.size() < 12) {
-      continue;
+    const bool solved =
+        cv::solvePnPRansac(object, image, cv_k, cv::noArray(), rvec, tvec, false, 300,
+                           4.0 * pyramid.noise_px, 0.99, inliers, cv::SOLVEPNP_EPNP);
+    if (std::getenv("EGOEXO_SLAM_DEBUG")) {
+      std::fprintf(stderr, "[reloc]   PnP %s, %zu inliers\n", solved ? "solved" : "failed",
+                   inliers.size());
     }
+    if (!solved || inliers.size() < 12) continue;
     cv::Mat R;
     cv::Rodrigues(rvec, R);
     Eigen::Matrix3d Re;
@@ -470,6 +478,10 @@ bool SlamSystem::Impl::Relocalize(Frame& cur) {
     for (int k : inliers) cur.points[matches[k].first] = kf->points[kp_index[matches[k].second]];
     int good = OptimizeFramePose(cur);
     DropOutliers(cur);
+    if (std::getenv("EGOEXO_SLAM_DEBUG")) {
+      std::fprintf(stderr, "[reloc]   PnP inliers %zu, after pose optimisation %d\n",
+                   inliers.size(), good);
+    }
     if (good < 10) continue;
     if (good < options.min_reloc_inliers) {
       // A guided search in the candidate's neighbourhood for more matches.
@@ -489,6 +501,8 @@ bool SlamSystem::Impl::Relocalize(Frame& cur) {
       good = OptimizeFramePose(cur);
       DropOutliers(cur);
     }
+    if (std::getenv("EGOEXO_SLAM_DEBUG"))
+      std::fprintf(stderr, "[reloc]   after guided search %d\n", good);
     if (good >= options.min_reloc_inliers) {
       reference_kf = kf;
       return true;
