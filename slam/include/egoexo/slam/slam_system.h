@@ -1,14 +1,16 @@
 // Keyframe-based monocular SLAM (ORB-SLAM's design, Mur-Artal et al. T-RO 2015/2017): ORB
-// features on a grid, two-view initialisation (homography or fundamental matrix), tracking with
-// a constant-velocity model against the local map, local mapping with Ceres bundle adjustment in
-// its own thread, relocalisation, and a new map (announced) when relocalisation fails for long.
+// features on a grid, two-view initialisation (homography or fundamental matrix), tracking
+// against the local map (predicted from the last pose, or by constant velocity when that fails),
+// local mapping with Ceres bundle adjustment in its own thread, relocalisation, and a new map
+// (announced) when relocalisation fails for long. Method and measurements: docs/SLAM.md.
 //
 // Frames: camera frames are OpenCV (x right, y down, z forward). The SLAM world is the first
 // keyframe's camera frame; the scale is set so that the initial map's median depth is 1 unit.
 // T_world_cam maps camera to world (p_world = T_world_cam p_cam).
 //
 // Threading: Track() must be called from one thread (the tracking thread) at a time; the
-// mapping thread is internal. Snapshots (LatestFrame, Map, Stats) may be read from any thread.
+// mapping thread is internal. Map() and Stats() may be called from any thread; Flush() and
+// FinalTrajectory() wait for the mapping thread to finish its queue.
 #pragma once
 
 #include <Eigen/Core>
@@ -25,7 +27,8 @@
 namespace egoexo::slam {
 
 struct SlamOptions {
-  // Features (ORB-SLAM: 1000 at 640x480; scaled with the image area, so 2000 at KITTI size).
+  // Features (ORB-SLAM: 1000 at 640x480, 2000 at KITTI size; here scaled with the image area: 1519
+  // at KITTI's 1241x376).
   int features = 1000;  // per 640x480 image; scaled by area, clamped to [500, 3000]
   int pyramid_levels = 8;
   double scale_factor = 1.2;
