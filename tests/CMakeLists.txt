@@ -6,7 +6,7 @@ add_executable(bench_sim bench/bench_sim.cc)
 target_link_libraries(bench_sim PRIVATE egoexo_sim benchmark::benchmark)
 
 add_executable(bench_slam bench/bench_slam.cc)
-target_link_libraries(bench_slam PRIVATE egoexo_slam egoexo_sim opencv_core opencv_imgproc benchmark::benchmark)
+target_link_libraries(bench_slam PRIVATE egoexo_slam egoexo_sim benchmark::benchmark)
 
 add_executable(bench_buffer bench/bench_buffer.cc)
 target_link_libraries(bench_buffer PRIVATE egoexo_server_lib egoexo_sim benchmark::benchmark)
@@ -25,7 +25,7 @@ endforeach()
 add_test(NAME bench_render_smoke COMMAND bench_render --benchmark_filter=BM_Render/w:640/h:480/threads:1 --benchmark_min_time=0.01)
 
 # SLAM accuracy against ground truth: synthetic dives and the real sequences in ../shared/data.
-egoexo_test(slam_accuracy_test SOURCES slam/slam_accuracy_test.cc LIBS egoexo_slam egoexo_sim opencv_core opencv_imgproc)
+egoexo_test(slam_accuracy_test SOURCES slam/slam_accuracy_test.cc LIBS egoexo_slam egoexo_sim)
 
 # egoexo-slam's errors name the file and the problem.
 set(EGOEXO_DATA ${PROJECT_SOURCE_DIR}/../shared/data)
@@ -42,7 +42,7 @@ set_tests_properties(egoexo_slam_empty_folder PROPERTIES PASS_REGULAR_EXPRESSION
 
 # Live mode in real time: alone, since it measures a real-time pipeline on the two cores.
 add_executable(slam_live_test slam/slam_live_test.cc)
-target_link_libraries(slam_live_test PRIVATE egoexo_slam egoexo_sim opencv_core opencv_imgproc GTest::gtest GTest::gtest_main)
+target_link_libraries(slam_live_test PRIVATE egoexo_slam egoexo_sim GTest::gtest GTest::gtest_main)
 gtest_discover_tests(slam_live_test DISCOVERY_TIMEOUT 60 PROPERTIES RUN_SERIAL TRUE)
 
 # The EOB reprojection evaluation runs (a short dive; the full one is in docs/EOB_REPROJECTION.md).

@@ -2,12 +2,12 @@
 
 #include <chrono>
 #include <opencv2/core.hpp>
-#include <opencv2/imgproc.hpp>
 #include <string>
 
 #include "egoexo/common/error.h"
 #include "egoexo/common/time.h"
 #include "egoexo/renderer/jpeg.h"
+#include "egoexo/sim/output.h"
 #include "egoexo/slam/slam_system.h"
 
 namespace egoexo::server {
@@ -91,10 +91,7 @@ void DemoDive::PoseLoop() {
 }
 
 void DemoDive::Track(const sim::DiveFrame& f) {
-  const cv::Mat rgb(f.image.height, f.image.width, CV_8UC3,
-                    const_cast<uint8_t*>(f.image.rgb.data()));
-  cv::Mat bgr;
-  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  const cv::Mat bgr = sim::ToBgr(f.image);
   const slam::FrameResult r = slam_->Track(bgr, f.t_s);
   const std::shared_ptr<const slam::MapSnapshot> map = slam_->Map();
   auto status = std::make_shared<SlamStatus>();

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <fstream>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "egoexo/common/error.h"
 
@@ -63,6 +64,13 @@ HeightMap ReadHeightMap(const std::string& path) {
   map.cols = heights.cols;
   map.heights.assign(heights.begin<float>(), heights.end<float>());
   return map;
+}
+
+cv::Mat ToBgr(const ImageRgb8& image) {
+  const cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<uint8_t*>(image.rgb.data()));
+  cv::Mat bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  return bgr;
 }
 
 double HeightMap::At(double x, double y) const {

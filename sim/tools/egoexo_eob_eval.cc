@@ -11,15 +11,16 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
-#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
 #include "egoexo/common/error.h"
+#include "egoexo/common/parse.h"
 #include "egoexo/common/progress.h"
 #include "egoexo/renderer/eob.h"
 #include "egoexo/renderer/procedural_rov.h"
 #include "egoexo/sim/dive.h"
+#include "egoexo/sim/output.h"
 #include "egoexo/slam/evaluation.h"
 #include "egoexo/slam/slam_system.h"
 
@@ -53,16 +54,7 @@ Args Parse(int argc, char** argv) {
       if (i + 1 >= argc) throw InputError(flag + " needs a value (see --help)");
       return argv[++i];
     };
-    auto number = [&]() {
-      const std::string v = value();
-      try {
-        size_t used = 0;
-        const double d = std::stod(v, &used);
-        if (used == v.size()) return d;
-      } catch (const std::exception&) {
-      }
-      throw InputError(flag + " expects a number, got '" + v + "'");
-    };
+    auto number = [&]() { return ParseNumber(flag, value()); };
     if (flag == "--help" || flag == "-h") {
       std::fputs(kUsage, stdout);
       std::exit(0);
@@ -120,10 +112,7 @@ int Run(const Args& a) {
   const auto start = std::chrono::steady_clock::now();
   for (int k = 0; k < a.frames; ++k) {
     const sim::DiveFrame f = dive.Render(k);
-    const cv::Mat rgb(f.image.height, f.image.width, CV_8UC3,
-                      const_cast<uint8_t*>(f.image.rgb.data()));
-    cv::Mat bgr;
-    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+    const cv::Mat bgr = sim::ToBgr(f.image);
     const slam::FrameResult r = slam.Track(bgr, f.t_s);
     truth.push_back({f.t_s, f.T_world_cam});
     live.push_back({f.t_s, r.T_world_cam});

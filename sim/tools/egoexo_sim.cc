@@ -13,10 +13,10 @@
 #include <fstream>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <string>
 
 #include "egoexo/common/error.h"
+#include "egoexo/common/parse.h"
 #include "egoexo/common/progress.h"
 #include "egoexo/sim/dive.h"
 #include "egoexo/sim/output.h"
@@ -24,6 +24,7 @@
 
 namespace fs = std::filesystem;
 using egoexo::InputError;
+using egoexo::ParseNumber;
 
 namespace {
 
@@ -43,14 +44,6 @@ Renders the ROV camera's view of a synthetic dive, with its ground truth.
   --threads N          render threads (default 0 = all cores)
   --overwrite          write into a non-empty DIR
 )";
-
-double ParseNumber(const std::string& flag, const char* text) {
-  char* end = nullptr;
-  const double v = std::strtod(text, &end);
-  if (!*text || *end || !std::isfinite(v))
-    throw InputError(flag + " expects a number, got '" + text + "'");
-  return v;
-}
 
 struct Args {
   egoexo::sim::DiveOptions dive;
@@ -143,10 +136,7 @@ int Run(const Args& a) {
     const egoexo::sim::DiveFrame f = sim.Render(k);
     char name[32];
     std::snprintf(name, sizeof(name), "frames/%06d.png", k);
-    cv::Mat rgb_mat(f.image.height, f.image.width, CV_8UC3,
-                    const_cast<uint8_t*>(f.image.rgb.data()));
-    cv::Mat bgr;
-    cv::cvtColor(rgb_mat, bgr, cv::COLOR_RGB2BGR);
+    const cv::Mat bgr = egoexo::sim::ToBgr(f.image);
     const std::string path = (fs::path(a.out) / name).string();
     if (!cv::imwrite(path, bgr, png_params)) throw InputError("cannot write '" + path + "'");
     char line[128];
@@ -155,8 +145,9 @@ int Run(const Args& a) {
     std::snprintf(line, sizeof(line), "%d,%.6f,%.6f\n", k, f.t_s, f.altitude_m);
     csv << line;
     poses.push_back({f.t_s, f.T_world_cam});
-    egoexo::PrintProgress(k + 1, a.frames,
-             std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    egoexo::PrintProgress(
+        k + 1, a.frames,
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   }
   egoexo::slam::WriteTumTrajectory((fs::path(a.out) / "groundtruth.txt").string(), poses);
   if (!rgb || !csv) throw InputError("error writing into '" + a.out + "'");

@@ -162,7 +162,7 @@ BundleAdjustmentReport BundleAdjust(const PinholeIntrinsics& K, const ScalePyram
   for (size_t i = 0; i < kfs.size(); ++i) {
     if (!kf_fixed[i] && !kfs[i]->bad) {
       const Isometry3 T = FromPose6(poses[i]);
-      if (std::getenv("EGOEXO_SLAM_DEBUG")) {
+      if (DebugLog()) {
         std::fprintf(
             stderr, "  [ba] kf %lu moved %.4f units, %.3f deg\n", (unsigned long)kfs[i]->id,
             (T.inverse().translation() - kfs[i]->Centre()).norm(),

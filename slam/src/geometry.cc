@@ -12,6 +12,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 
+#include "map_types.h"
 #include "reprojection_cost.h"
 
 namespace egoexo::slam::internal {
@@ -412,7 +413,7 @@ std::optional<TwoViewResult> ReconstructTwoView(const PinholeIntrinsics& K,
     RefineCandidate(K, uv1, uv2, o.sigma_px, &candidates[i]);
     sc.good = CheckRT(K, candidates[i], uv1, uv2, inlier, o.sigma_px, &sc.points, &sc.flags,
                       &sc.parallax);
-    if (std::getenv("EGOEXO_SLAM_DEBUG")) {
+    if (DebugLog()) {
       std::fprintf(stderr,
                    "[init] candidate %zu (%s): good %d, parallax %.2f deg, rot %.2f deg, t (%.2f "
                    "%.2f %.2f)\n",

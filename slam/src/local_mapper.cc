@@ -111,7 +111,7 @@ void LocalMapper::Process(const Item& item) {
     recent_points_.clear();
     recent_map_ = map;
   }
-  static const bool debug = std::getenv("EGOEXO_SLAM_DEBUG") != nullptr;
+  const bool debug = DebugLog();
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
   auto ms_since = [](Clock::time_point t) {

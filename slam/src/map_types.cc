@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 
 namespace egoexo::slam::internal {
 
@@ -90,6 +91,13 @@ std::vector<KeyFrame*> Map::GoodKeyFrames() const {
     if (!kf->bad) out.push_back(kf.get());
   }
   return out;
+}
+
+KeyFrame* Map::AddKeyFrame(std::unique_ptr<KeyFrame> kf) {
+  KeyFrame* raw = kf.get();
+  keyframes.push_back(std::move(kf));
+  ++good_keyframes;
+  return raw;
 }
 
 void Map::AddObservation(const MapPointPtr& point, KeyFrame* kf, int index) {
@@ -214,9 +222,15 @@ void Map::SetKeyFrameBad(KeyFrame* kf) {
     if (MapPointPtr p = kf->points[i]) EraseObservation(p, kf);
   }
   kf->bad = true;
+  --good_keyframes;
   // Keep the pose (frames were tracked relative to it) but release the features.
   kf->points.clear();
   kf->thumbnail.release();
+}
+
+bool DebugLog() {
+  static const bool enabled = std::getenv("EGOEXO_SLAM_DEBUG") != nullptr;
+  return enabled;
 }
 
 int DescriptorDistance(const uint8_t* a, const uint8_t* b) {

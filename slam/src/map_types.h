@@ -77,6 +77,9 @@ struct MapPoint {
   KeyFrame* reference = nullptr;                      // keyframe it was created in
   uint64_t first_keyframe_id = 0;
   int visible = 1, found = 1;  // tracking counters for the found-ratio culling test
+  // The frame whose local-map search last took this point (tracking thread, under the lock):
+  // marks it matched or queued without a per-frame set.
+  uint64_t local_map_frame = UINT64_MAX;
   bool bad = false;
   double FoundRatio() const { return static_cast<double>(found) / visible; }
   int PredictLevel(double distance, const ScalePyramid& pyramid) const;
@@ -91,7 +94,7 @@ struct Frame {
   std::vector<MapPointPtr> points;  // per keypoint, nullptr when unmatched
   std::vector<bool> outlier;
   Isometry3 T_cam_world = Isometry3::Identity();
-  cv::Mat thumbnail;  // small normalised grey image (relocalisation candidates)
+  cv::Mat gray;  // the image (8-bit grey): thumbnails are made from it when needed
   Eigen::Vector3d Centre() const { return T_cam_world.inverse().translation(); }
   void Reset(size_t n) {
     points.assign(n, nullptr);
@@ -128,8 +131,10 @@ struct Map {
   std::unordered_set<MapPointPtr> points;
   uint64_t next_point_id = 1, next_keyframe_id = 0;
   KeyFrame* first = nullptr;
+  size_t good_keyframes = 0;  // keyframes not culled (kept, not counted per frame)
 
   std::vector<KeyFrame*> GoodKeyFrames() const;
+  KeyFrame* AddKeyFrame(std::unique_ptr<KeyFrame> kf);
   void AddObservation(const MapPointPtr& point, KeyFrame* kf, int index);
   void EraseObservation(const MapPointPtr& point, KeyFrame* kf);
   void SetBad(const MapPointPtr& point);
@@ -139,6 +144,9 @@ struct Map {
   void UpdatePointStatistics(MapPoint* point, const ScalePyramid& pyramid);
   void SetKeyFrameBad(KeyFrame* kf);
 };
+
+// Whether EGOEXO_SLAM_DEBUG is set: per-frame internals on stderr (read once, not per frame).
+bool DebugLog();
 
 // Number of differing bits of two 256-bit ORB descriptors.
 int DescriptorDistance(const uint8_t* a, const uint8_t* b);

@@ -31,7 +31,6 @@ class OrbExtractor {
   // CV_8U) is zero where no features may be taken.
   std::shared_ptr<Features> Extract(const cv::Mat& gray, const cv::Mat& bgr,
                                     const cv::Mat& mask) const;
-  const ScalePyramid& pyramid() const { return pyramid_; }
 
  private:
   struct Impl;

@@ -176,10 +176,8 @@ KeyFrame* SlamSystem::Impl::MakeKeyFrame(const Frame& frame) {
       kf->points[i] = frame.points[i];
   }
   kf->T_cam_world = frame.T_cam_world;
-  kf->thumbnail = frame.thumbnail;
-  KeyFrame* raw = kf.get();
-  map->keyframes.push_back(std::move(kf));
-  return raw;
+  kf->thumbnail = Thumbnail(frame.gray);
+  return map->AddKeyFrame(std::move(kf));
 }
 
 bool SlamSystem::Impl::Initialize(Frame& cur) {
@@ -219,7 +217,7 @@ bool SlamSystem::Impl::Initialize(Frame& cur) {
     }
     const char* why_not = "";
     auto result = ReconstructTwoView(K, uv1, uv2, two_view, &why_not);
-    if (!result && std::getenv("EGOEXO_SLAM_DEBUG")) {
+    if (!result && DebugLog()) {
       std::fprintf(stderr, "[init] frames %lu-%lu: %zu matches, %s\n",
                    (unsigned long)init_reference->id, (unsigned long)cur.id, m.size(), why_not);
     }
@@ -245,7 +243,7 @@ bool SlamSystem::Impl::Initialize(Frame& cur) {
     }
   }
   if (!result) return false;
-  if (std::getenv("EGOEXO_SLAM_DEBUG")) {
+  if (DebugLog()) {
     const Eigen::AngleAxisd aa(result->T_cam2_cam1.linear());
     const Eigen::Vector3d t = result->T_cam2_cam1.translation();
     std::fprintf(stderr,
@@ -289,7 +287,7 @@ bool SlamSystem::Impl::Initialize(Frame& cur) {
   ba.iterations = 20;
   BundleAdjust(K, pyramid, map.get(), {kf0, kf1}, ba, nullptr);
   const double median_depth = kf0->MedianDepth();
-  if (std::getenv("EGOEXO_SLAM_DEBUG")) {
+  if (DebugLog()) {
     std::fprintf(stderr, "[init] after two-view BA: median depth %.3f, points %d\n", median_depth,
                  kf1->TrackedPoints(1));
   }
@@ -425,10 +423,11 @@ bool SlamSystem::Impl::TrackReferenceKeyFrame(Frame& cur) {
 }
 
 bool SlamSystem::Impl::Relocalize(Frame& cur) {
+  const cv::Mat thumbnail = Thumbnail(cur.gray);
   std::vector<std::pair<double, KeyFrame*>> candidates;
   for (KeyFrame* kf : map->GoodKeyFrames()) {
     if (kf->thumbnail.empty()) continue;
-    candidates.emplace_back(cv::norm(kf->thumbnail, cur.thumbnail, cv::NORM_L2SQR), kf);
+    candidates.emplace_back(cv::norm(kf->thumbnail, thumbnail, cv::NORM_L2SQR), kf);
   }
   std::sort(candidates.begin(), candidates.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
@@ -441,7 +440,7 @@ bool SlamSystem::Impl::Relocalize(Frame& cur) {
     std::vector<int> kp_index;
     const cv::Mat train = MappedDescriptors(*kf, &kp_index);
     const auto matches = MatchRatio(f.descriptors, train, 0.75, kDescriptorHigh);
-    if (std::getenv("EGOEXO_SLAM_DEBUG")) {
+    if (DebugLog()) {
       std::fprintf(stderr, "[reloc] frame %lu: keyframe %lu (frame %lu): %zu matches\n",
                    (unsigned long)cur.id, (unsigned long)kf->id, (unsigned long)kf->frame_id,
                    matches.size());
@@ -460,7 +459,7 @@ bool SlamSystem::Impl::Relocalize(Frame& cur) {
     const bool solved =
         cv::solvePnPRansac(object, image, cv_k, cv::noArray(), rvec, tvec, false, 300,
                            4.0 * pyramid.noise_px, 0.99, inliers, cv::SOLVEPNP_EPNP);
-    if (std::getenv("EGOEXO_SLAM_DEBUG")) {
+    if (DebugLog()) {
       std::fprintf(stderr, "[reloc]   PnP %s, %zu inliers\n", solved ? "solved" : "failed",
                    inliers.size());
     }
@@ -478,7 +477,7 @@ bool SlamSystem::Impl::Relocalize(Frame& cur) {
     for (int k : inliers) cur.points[matches[k].first] = kf->points[kp_index[matches[k].second]];
     int good = OptimizeFramePose(cur);
     DropOutliers(cur);
-    if (std::getenv("EGOEXO_SLAM_DEBUG")) {
+    if (DebugLog()) {
       std::fprintf(stderr, "[reloc]   PnP inliers %zu, after pose optimisation %d\n",
                    inliers.size(), good);
     }
@@ -501,8 +500,7 @@ bool SlamSystem::Impl::Relocalize(Frame& cur) {
       good = OptimizeFramePose(cur);
       DropOutliers(cur);
     }
-    if (std::getenv("EGOEXO_SLAM_DEBUG"))
-      std::fprintf(stderr, "[reloc]   after guided search %d\n", good);
+    if (DebugLog()) std::fprintf(stderr, "[reloc]   after guided search %d\n", good);
     if (good >= options.min_reloc_inliers) {
       reference_kf = kf;
       return true;
@@ -540,19 +538,20 @@ int SlamSystem::Impl::TrackLocalMap(Frame& cur, bool just_relocalized) {
   }
   if (best) reference_kf = best;
   // Local points not matched yet, projected into the frame.
-  std::set<MapPoint*> matched;
+  int before = 0;
   for (const auto& p : cur.points) {
     if (p) {
-      matched.insert(p.get());
+      p->local_map_frame = cur.id;
       ++p->visible;
+      ++before;
     }
   }
   std::vector<ProjectionQuery> queries;
   const Eigen::Vector3d centre = cur.Centre();
-  std::set<MapPoint*> queued;
   for (KeyFrame* kf : local_keyframes) {
     for (const auto& p : kf->points) {
-      if (!p || p->bad || matched.count(p.get()) || !queued.insert(p.get()).second) continue;
+      if (!p || p->bad || p->local_map_frame == cur.id) continue;
+      p->local_map_frame = cur.id;
       const Eigen::Vector3d pc = cur.T_cam_world * p->p_world;
       if (pc.z() <= 0) continue;
       const Eigen::Vector2d uv = K.Project(pc);
@@ -568,13 +567,12 @@ int SlamSystem::Impl::TrackLocalMap(Frame& cur, bool just_relocalized) {
       queries.push_back(q);
     }
   }
-  const int before = static_cast<int>(matched.size());
 
   const int found =
       SearchByProjection(K, pyramid, queries, just_relocalized ? 2.0 : 1.0, 0.8, false, &cur);
 
   const int inliers = OptimizeFramePose(cur);
-  static const bool debug = std::getenv("EGOEXO_SLAM_DEBUG") != nullptr;
+  const bool debug = DebugLog();
   if (debug) {
     std::fprintf(
         stderr, "[tracking] frame %lu: local kfs %zu, had %d, queries %zu, found %d, inliers %d\n",
@@ -588,7 +586,7 @@ int SlamSystem::Impl::TrackLocalMap(Frame& cur, bool just_relocalized) {
 }
 
 bool SlamSystem::Impl::NeedKeyFrame(const Frame& cur, int tracked) const {
-  const size_t n_kfs = map->GoodKeyFrames().size();
+  const size_t n_kfs = map->good_keyframes;
   if (cur.id < last_reloc_frame + keyframe_interval &&
       n_kfs > static_cast<size_t>(keyframe_interval)) {
     return false;
@@ -599,7 +597,7 @@ bool SlamSystem::Impl::NeedKeyFrame(const Frame& cur, int tracked) const {
   const bool c1a = cur.id >= last_keyframe_frame + keyframe_interval;
   const bool c1b = idle;
   const bool c2 = tracked < options.keyframe_tracked_ratio * ref_points && tracked > 15;
-  if (std::getenv("EGOEXO_SLAM_DEBUG")) {
+  if (DebugLog()) {
     std::fprintf(
         stderr, "[keyframe?] frame %lu: tracked %d, reference kf %lu has %d, idle %d, c1a %d\n",
         (unsigned long)cur.id, tracked, reference_kf ? (unsigned long)reference_kf->id : 0ul,
@@ -669,7 +667,7 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
   cur.id = s.frame_count++;
   cur.t_s = t_s;
   cur.features = s.extractor->Extract(gray, bgr, s.mask);
-  cur.thumbnail = Thumbnail(gray);
+  cur.gray = gray;
   cur.Reset(cur.features->size());
   s.records.push_back({t_s, s.map->map_id, nullptr, Isometry3::Identity()});
 
@@ -748,10 +746,14 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
     }
     result.state = s.state;
     result.keyframe = keyframe;
+    size_t n_kfs = 0;
+    {
+      std::lock_guard<std::mutex> lock(s.map->mutex);
+      n_kfs = s.map->good_keyframes;
+    }
     if (keyframe && s.options.sync_mapping) s.mapper->WaitIdle();
     if (!ok) {
       // A young map lost at once was a bad start; an older one waits for relocalisation.
-      const size_t n_kfs = s.map->GoodKeyFrames().size();
       if (n_kfs <= 3 ||
           (t_s - s.lost_since_t_s > s.options.lost_new_map_s &&
            cur.id - s.lost_since_frame >= static_cast<uint64_t>(s.options.lost_new_map_frames))) {

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "egoexo/common/error.h"
+#include "egoexo/common/parse.h"
 #include "egoexo/common/progress.h"
 #include "egoexo/slam/calibration.h"
 #include "egoexo/slam/image_source.h"
@@ -62,15 +63,8 @@ Args Parse(int argc, char** argv) {
     return argv[++i];
   };
   auto number = [&](int& i) {
-    const std::string flag = argv[i], v = value(i);
-    try {
-      size_t used = 0;
-      const double d = std::stod(v, &used);
-      if (used != v.size()) throw std::invalid_argument(v);
-      return d;
-    } catch (const std::exception&) {
-      throw InputError(flag + " expects a number, got '" + v + "'");
-    }
+    const std::string flag = argv[i];
+    return ParseNumber(flag, value(i));
   };
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];

@@ -8,9 +8,9 @@
 #include <algorithm>
 #include <chrono>
 #include <map>
-#include <opencv2/imgproc.hpp>
 
 #include "egoexo/sim/dive.h"
+#include "egoexo/sim/output.h"
 #include "egoexo/slam/slam_system.h"
 
 namespace {
@@ -36,10 +36,7 @@ const Sequence& Dive(const std::string& path) {
   s.camera = dive.camera();
   for (int k = 0; k < 240; ++k) {
     const sim::DiveFrame f = dive.Render(k);
-    cv::Mat rgb(f.image.height, f.image.width, CV_8UC3, const_cast<uint8_t*>(f.image.rgb.data())),
-        bgr;
-    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-    s.frames.push_back(bgr);
+    s.frames.push_back(sim::ToBgr(f.image));
     s.t_s.push_back(f.t_s);
   }
   return cache[path] = std::move(s);

@@ -6,7 +6,7 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import path from 'node:path';
-import { startServer } from '../lib/server.mjs';
+import { startServer, restartServerOnPort } from '../lib/server.mjs';
 import { frameForLatestView, launchBrowser, outputDir } from '../lib/browser.mjs';
 
 const outDir = outputDir('e2e');
@@ -387,16 +387,7 @@ test('a lost connection shows a countdown banner; the reconnected page gets its 
   assert.match(await page.locator('#banner').textContent(), /^connection lost — retrying (in \d+ s|now)$/);
   await page.screenshot({ path: path.join(outDir, 'reconnect-banner.png') });
 
-  // The port may linger briefly after the old process exits: try a few times.
-  for (let attempt = 0; ; ++attempt) {
-    try {
-      own = await startServer(['--demo', '--port', String(port)]);
-      break;
-    } catch (e) {
-      if (attempt >= 5) throw e;
-      await new Promise((r) => setTimeout(r, 1000));
-    }
-  }
+  own = await restartServerOnPort(port);
   try {
     // Backoff is at most 8 s; give it two rounds.
     // A frame of the new session answering the view sent after its welcome.

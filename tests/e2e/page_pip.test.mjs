@@ -5,7 +5,7 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import path from 'node:path';
-import { startServer } from '../lib/server.mjs';
+import { startServer, restartServerOnPort } from '../lib/server.mjs';
 import { frameForLatestView, launchBrowser, outputDir } from '../lib/browser.mjs';
 
 const outDir = outputDir('e2e');
@@ -136,15 +136,7 @@ test('PiP reconnects after the server restarts, like the main view', async () =>
 
   await own.stop();
   await page.waitForFunction(() => window.egoexo.pip.stats.disconnects >= 1 && !window.egoexo.pip.session, null, WAIT);
-  for (let attempt = 0; ; ++attempt) {  // the port may linger briefly
-    try {
-      own = await startServer(['--demo', '--port', String(port)]);
-      break;
-    } catch (e) {
-      if (attempt >= 5) throw e;
-      await new Promise((r) => setTimeout(r, 1000));
-    }
-  }
+  own = await restartServerOnPort(port);
   try {
     // Backoff is at most 8 s; give it two rounds. Both connections get new sessions and frames.
     await page.waitForFunction((w) => window.egoexo.pip.stats.welcomes > w[1] &&

@@ -65,3 +65,16 @@ export function stopProcess(proc) {
     proc.kill('SIGTERM');
   });
 }
+
+// Starts a demo server on `port` again after one there stopped: the port may linger briefly after
+// the old process exits, so it tries a few times.
+export async function restartServerOnPort(port, attempts = 6) {
+  for (let attempt = 0; ; ++attempt) {
+    try {
+      return await startServer(['--demo', '--port', String(port)]);
+    } catch (e) {
+      if (attempt + 1 >= attempts) throw e;
+      await new Promise((r) => setTimeout(r, 1000));
+    }
+  }
+}

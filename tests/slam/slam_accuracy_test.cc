@@ -5,9 +5,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <opencv2/core.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "egoexo/sim/dive.h"
+#include "egoexo/sim/output.h"
 #include "egoexo/slam/calibration.h"
 #include "egoexo/slam/evaluation.h"
 #include "egoexo/slam/image_source.h"
@@ -43,10 +43,7 @@ SlamRun RunDive(const std::string& path, uint32_t seed, int frames) {
   SlamRun run;
   for (int k = 0; k < frames; ++k) {
     const sim::DiveFrame f = dive.Render(k);
-    const cv::Mat rgb(f.image.height, f.image.width, CV_8UC3,
-                      const_cast<uint8_t*>(f.image.rgb.data()));
-    cv::Mat bgr;
-    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+    const cv::Mat bgr = sim::ToBgr(f.image);
     slam.Track(bgr, f.t_s);
     run.truth.push_back({f.t_s, f.T_world_cam});
   }
@@ -135,19 +132,12 @@ TEST(SlamSynthetic, RelocalisesAfterLossThenStartsANewMapAnnounced) {
   SlamOptions options;
   options.sync_mapping = true;
   SlamSystem slam(CalibrationFromCameraModel(dive.camera(), o.camera.fps), options);
-  auto bgr_of = [](const sim::DiveFrame& f) {
-    const cv::Mat rgb(f.image.height, f.image.width, CV_8UC3,
-                      const_cast<uint8_t*>(f.image.rgb.data()));
-    cv::Mat bgr;
-    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-    return bgr;
-  };
   std::vector<StampedPose> truth, live;
   double t = 0;
   const double dt = 1.0 / o.camera.fps;
   for (int k = 0; k < 120; ++k, t += dt) {  // map the first 4 s
     const sim::DiveFrame f = dive.Render(k);
-    const FrameResult r = slam.Track(bgr_of(f), t);
+    const FrameResult r = slam.Track(sim::ToBgr(f.image), t);
     truth.push_back({t, f.T_world_cam});
   }
   ASSERT_EQ(slam.Stats().maps_started, 1u);
@@ -160,7 +150,7 @@ TEST(SlamSynthetic, RelocalisesAfterLossThenStartsANewMapAnnounced) {
   int tracked_after = 0;
   for (int k = 60; k < 150; ++k, t += dt) {
     const sim::DiveFrame f = dive.Render(k);
-    const FrameResult r = slam.Track(bgr_of(f), t);
+    const FrameResult r = slam.Track(sim::ToBgr(f.image), t);
     relocalized |= r.state == TrackingState::kRelocalized;
     EXPECT_FALSE(r.new_map) << "frame " << k;
     if (r.has_pose)
@@ -184,7 +174,7 @@ TEST(SlamSynthetic, RelocalisesAfterLossThenStartsANewMapAnnounced) {
   bool announced = false;
   uint32_t map_id = 0;
   for (int k = 0; k < 200 && !announced; ++k, t += dt) {
-    const FrameResult r = slam.Track(bgr_of(elsewhere.Render(k)), t);
+    const FrameResult r = slam.Track(sim::ToBgr(elsewhere.Render(k).image), t);
     announced |= r.new_map;
     map_id = r.map_id;
   }

@@ -6,10 +6,10 @@
 
 #include <algorithm>
 #include <chrono>
-#include <opencv2/imgproc.hpp>
 #include <thread>
 
 #include "egoexo/sim/dive.h"
+#include "egoexo/sim/output.h"
 #include "egoexo/slam/evaluation.h"
 #include "egoexo/slam/slam_system.h"
 
@@ -26,10 +26,7 @@ TEST(SlamLive, FifteenFramesPerSecondWithMappingInParallel) {
   std::vector<StampedPose> truth;
   for (int k = 0; k < 150; ++k) {  // rendered first: the renderer must not compete with SLAM
     const sim::DiveFrame f = dive.Render(k);
-    const cv::Mat rgb(f.image.height, f.image.width, CV_8UC3,
-                      const_cast<uint8_t*>(f.image.rgb.data()));
-    cv::Mat bgr;
-    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+    const cv::Mat bgr = sim::ToBgr(f.image);
     frames.push_back(bgr);
     truth.push_back({f.t_s, f.T_world_cam});
   }

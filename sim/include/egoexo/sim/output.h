@@ -2,10 +2,12 @@
 // Each throws InputError naming the file if it cannot be written.
 #pragma once
 
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
 
 #include "egoexo/common/camera.h"
+#include "egoexo/renderer/image.h"
 #include "egoexo/sim/seabed.h"
 
 namespace egoexo::sim {
@@ -26,5 +28,9 @@ struct HeightMap {
   double At(double x_m, double y_m) const;
 };
 HeightMap ReadHeightMap(const std::string& path);
+
+// A rendered frame as OpenCV's 8-bit BGR image (a copy): what image files, video and the SLAM
+// take.
+cv::Mat ToBgr(const ImageRgb8& image);
 
 }  // namespace egoexo::sim
