@@ -1,0 +1,10 @@
+# The EgoExo++ ground surface: horizon prior, RANSAC plane, textured 2.5D patches, fused tiles,
+# metrics (docs/GROUND.md).
+add_library(egoexo_ground src/ground_options.cc src/plane.cc src/patch.cc src/ground_map.cc
+  src/ground_fusion.cc)
+target_include_directories(egoexo_ground PUBLIC include)
+target_link_libraries(egoexo_ground PUBLIC egoexo_common egoexo_renderer opencv_core
+  PRIVATE opencv_imgproc)
+
+egoexo_test(ground_test SOURCES tests/plane_test.cc tests/patch_test.cc tests/ground_map_test.cc
+  LIBS egoexo_ground opencv_core)

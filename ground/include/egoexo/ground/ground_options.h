@@ -1,0 +1,57 @@
+// Every tunable of the ground pipeline (DESIGN.md "Frames and equations", "Ground fusion: beyond
+// the paper"). Defaults are the paper's ("Implementation Details": tau = 0.10, 2000 iterations,
+// >= 50 inliers, stop at 80 %, normal within 60 deg of camera up, band 0.20, grid 0.01, at most
+// 20000 triangles per frame). Lengths are in WORLD UNITS (`_u`): metres with true poses, SLAM units
+// (initial median depth = 1) with monocular SLAM, as in the paper.
+#pragma once
+
+#include <cstdint>
+
+namespace egoexo::ground {
+
+struct CandidateOptions {
+  // Points must lie this far below the orientation-adjusted horizon (degrees of elevation; 0 =
+  // anywhere on the ground side). The paper's "bottom band".
+  double horizon_margin_deg = 0.0;
+  double min_depth_u = 1e-3;  // in front of the camera (z_cam above this)
+  int min_observations = 2;   // map points seen by fewer keyframes are too young to trust
+  void Check() const;
+};
+
+struct PlaneOptions {
+  double inlier_threshold_u = 0.10;  // RANSAC tau (point-to-plane distance)
+  int max_iterations = 2000;
+  int min_inliers = 50;
+  double stop_inlier_ratio = 0.80;     // early stop once this fraction of candidates is explained
+  double max_normal_angle_deg = 60.0;  // the normal stays within this of the camera's up (-y)
+  double ground_band_u = 0.20;         // after the fit: points within this of the plane are ground
+  uint64_t seed = 1;                   // RANSAC sampling (deterministic)
+  void Check() const;
+};
+
+struct PatchOptions {
+  double cell_u = 0.01;       // height-grid spacing in the plane frame
+  int max_triangles = 20000;  // per frame; the grid is coarsened to stay under it
+  void Check() const;
+};
+
+struct FusionOptions {
+  double cell_u = 0.04;     // fused height-cell spacing in the ground frame
+  int texels_per_cell = 2;  // colour resolution: texels per cell side (0.02 u texels)
+  int tile_cells = 32;      // cells per tile side (a tile is the unit of renderer rebuilds)
+  // A cell whose height samples disagree by more than this (weighted standard deviation) is a
+  // hole: never drawn wrong.
+  double hole_std_u = 0.05;
+  int min_samples = 1;  // patches that must cover a cell before it is drawn
+  void Check() const;
+};
+
+struct GroundOptions {
+  CandidateOptions candidates;
+  PlaneOptions plane;
+  PatchOptions patch;
+  FusionOptions fusion;
+  void Check() const;  // throws InputError naming the bad value
+};
+
+}  // namespace egoexo::ground

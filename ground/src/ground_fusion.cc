@@ -1,0 +1,199 @@
+#include "egoexo/ground/ground_fusion.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <numeric>
+
+namespace egoexo::ground {
+
+GroundFusion::GroundFusion(const GroundOptions& options, ProjectFn project, ImageSize image)
+    : options_((options.Check(), options)),
+      project_(std::move(project)),
+      image_(image),
+      map_(options.fusion),
+      snapshot_(std::make_shared<GroundSnapshot>()) {}
+
+double GroundFusion::AltitudeAt(const Eigen::Vector3d& camera_world) const {
+  if (map_.has_frame()) {
+    const Eigen::Vector3d c_g = map_.T_world_ground().inverse() * camera_world;
+    if (const auto z = map_.HeightAt(c_g.x(), c_g.y())) return c_g.z() - *z;
+  }
+  if (last_success_index_ < 0) return NAN;
+  return history_[last_success_index_].plane.SignedDistance(camera_world);
+}
+
+FrameMetrics GroundFusion::Process(const GroundInput& input) {
+  const auto start = std::chrono::steady_clock::now();
+  FrameMetrics m;
+  m.frame_index = input.frame_index;
+  m.t_s = input.t_s;
+  m.points = static_cast<int>(input.points.size());
+  const Isometry3& T_world_cam = input.T_world_cam;
+  const Isometry3 T_cam_world = T_world_cam.inverse();
+  const Eigen::Vector3d c = T_world_cam.translation();
+  // Before any plane, world up is the first keyframe's camera -y (DESIGN.md).
+  if (!have_up_) {
+    up_world_ = CameraUpWorld(T_world_cam);
+    have_up_ = true;
+  }
+
+  // (i) Candidates: seen by enough keyframes, in front, inside the image, and on the ground side
+  // of the orientation-adjusted horizon.
+  std::vector<Eigen::Vector3d> candidates;
+  std::vector<uint64_t> candidate_ids;
+  for (const GroundPoint& p : input.points) {
+    if (p.observations < options_.candidates.min_observations) continue;
+    const Eigen::Vector3d p_cam = T_cam_world * p.p_world;
+    if (p_cam.z() < options_.candidates.min_depth_u) continue;
+    if (!image_.Contains(project_(p_cam))) continue;
+    if (ElevationDeg(T_world_cam, up_world_, p.p_world) >= -options_.candidates.horizon_margin_deg)
+      continue;
+    candidates.push_back(p.p_world);
+    candidate_ids.push_back(p.id);
+  }
+  m.candidates = static_cast<int>(candidates.size());
+
+  // (ii) The plane, with the camera's up as the normal prior.
+  PlaneOptions plane_options = options_.plane;
+  plane_options.seed = options_.plane.seed + input.frame_index;
+  const std::optional<PlaneFit> fit =
+      FitGroundPlane(candidates, CameraUpWorld(T_world_cam), plane_options);
+  std::vector<Eigen::Vector3d> ground;
+  if (fit) {
+    const Plane& plane = fit->plane;
+    m.plane = plane;
+    m.inliers = static_cast<int>(fit->inliers.size());
+    m.inlier_fraction = fit->inlier_fraction;
+    m.rmse_u = fit->rmse_u;
+    m.altitude_u = plane.SignedDistance(c);
+    // Labels: within the band and below the camera (along the plane normal).
+    for (size_t i = 0; i < candidates.size(); ++i) {
+      const double dist = plane.SignedDistance(candidates[i]);
+      if (std::abs(dist) < options_.plane.ground_band_u && plane.n.dot(candidates[i] - c) < 0) {
+        ground.push_back(candidates[i]);
+        m.ground_ids.push_back(candidate_ids[i]);
+      }
+    }
+    m.ground_points = static_cast<int>(ground.size());
+    // A plane the camera is not above is no ground to draw (a ceiling seen from below).
+    m.success = m.altitude_u > 0;
+    if (m.success && last_success_index_ >= 0) {
+      const FrameMetrics& prev = history_[last_success_index_];
+      m.normal_drift_deg = AngleDeg(plane.n, prev.plane.n);
+      m.altitude_drift_u = std::abs(m.altitude_u - prev.altitude_u);
+    }
+  }
+
+  // (iii, iv) The patch, fused into the tiles.
+  std::vector<TileKey> changed;
+  if (m.success) {
+    if (!map_.has_frame()) {
+      // The ground frame: z along the first plane's normal, origin under the camera, x along
+      // the camera's forward direction on the plane.
+      Eigen::Vector3d x = T_world_cam.linear().col(2);
+      x -= x.dot(m.plane.n) * m.plane.n;
+      if (x.norm() < 1e-6) x = m.plane.n.unitOrthogonal();
+      x.normalize();
+      Isometry3 T_world_ground = Isometry3::Identity();
+      T_world_ground.linear().col(0) = x;
+      T_world_ground.linear().col(1) = m.plane.n.cross(x);
+      T_world_ground.linear().col(2) = m.plane.n;
+      T_world_ground.translation() = c - m.plane.SignedDistance(c) * m.plane.n;
+      map_.SetFrame(T_world_ground);
+      up_world_ = m.plane.n;
+    }
+    if (const auto patch =
+            BuildPatch(m.plane, T_world_cam, ground, project_, image_, options_.patch)) {
+      m.patch_triangles = static_cast<int>(patch->triangles.size());
+      const IntegrateStats s = map_.Integrate(*patch, input.image_bgr, T_world_cam, project_);
+      m.cells_updated = s.cells_updated;
+      changed = map_.TakeChangedTiles();
+    }
+  }
+  m.tiles_changed = static_cast<int>(changed.size());
+  m.ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+
+  history_.push_back(m);
+  if (m.success) last_success_index_ = static_cast<int>(history_.size()) - 1;
+
+  // A new snapshot: unchanged tiles shared, changed ones rebuilt.
+  auto next = std::make_shared<GroundSnapshot>(*snapshot_);
+  if (!changed.empty()) ++next->version;
+  next->T_world_ground = map_.T_world_ground();
+  for (const TileKey& key : changed) {
+    std::shared_ptr<const Mesh> mesh = map_.BuildTileMesh(key);
+    if (mesh) {
+      next->tiles[key.Packed()] = GroundTileMesh{++revision_, std::move(mesh)};
+    } else {
+      next->tiles.erase(key.Packed());
+    }
+  }
+  next->triangles = 0;
+  for (const auto& [k, t] : next->tiles) next->triangles += t.mesh->num_triangles();
+  next->last = m;
+  next->last.ground_ids.clear();  // the snapshot keeps the numbers only
+  next->summary = Summarize(history_);
+  next->memory_bytes = map_.memory_bytes();
+  snapshot_ = std::move(next);
+  // The time includes the tile rebuilds: what the ground thread spends per keyframe.
+  m.ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  history_.back().ms = m.ms;
+  return m;
+}
+
+MetricsSummary Summarize(const std::vector<FrameMetrics>& frames) {
+  MetricsSummary s;
+  s.frames = static_cast<int>(frames.size());
+  if (frames.empty()) return s;
+  const auto mean_of = [&](auto field) {
+    double sum = 0;
+    int n = 0;
+    for (const FrameMetrics& f : frames) {
+      const double v = field(f);
+      if (f.success && std::isfinite(v)) {
+        sum += v;
+        ++n;
+      }
+    }
+    return n > 0 ? sum / n : NAN;
+  };
+  int ok = 0;
+  for (const FrameMetrics& f : frames) ok += f.success;
+  s.success_rate = static_cast<double>(ok) / frames.size();
+  s.inlier_fraction = mean_of([](const FrameMetrics& f) { return f.inlier_fraction; });
+  s.rmse_u = mean_of([](const FrameMetrics& f) { return f.rmse_u; });
+  s.normal_drift_deg = mean_of([](const FrameMetrics& f) { return f.normal_drift_deg; });
+  s.altitude_drift_u = mean_of([](const FrameMetrics& f) { return f.altitude_drift_u; });
+  const double mean_alt = mean_of([](const FrameMetrics& f) { return f.altitude_u; });
+  s.altitude_std_u = std::sqrt(mean_of([&](const FrameMetrics& f) {
+    return (f.altitude_u - mean_alt) * (f.altitude_u - mean_alt);
+  }));
+  std::vector<double> ms;
+  for (const FrameMetrics& f : frames) ms.push_back(f.ms);
+  std::nth_element(ms.begin(), ms.begin() + ms.size() / 2, ms.end());
+  s.median_ms = ms[ms.size() / 2];
+  return s;
+}
+
+std::string MetricsCsvHeader() {
+  return "frame,t_s,points,candidates,success,inliers,inlier_fraction,rmse_u,normal_drift_deg,"
+         "altitude_u,altitude_drift_u,ground_points,patch_triangles,cells_updated,tiles_changed,"
+         "ms,n_x,n_y,n_z,d\n";
+}
+
+std::string MetricsCsvRow(const FrameMetrics& m) {
+  char line[512];
+  std::snprintf(
+      line, sizeof(line),
+      "%llu,%.6f,%d,%d,%d,%d,%.6f,%.6f,%.4f,%.6f,%.6f,%d,%d,%d,%d,%.3f,%.6f,%.6f,%.6f,%.6f\n",
+      static_cast<unsigned long long>(m.frame_index), m.t_s, m.points, m.candidates,
+      m.success ? 1 : 0, m.inliers, m.inlier_fraction, m.rmse_u, m.normal_drift_deg, m.altitude_u,
+      m.altitude_drift_u, m.ground_points, m.patch_triangles, m.cells_updated, m.tiles_changed,
+      m.ms, m.plane.n.x(), m.plane.n.y(), m.plane.n.z(), m.plane.d);
+  return line;
+}
+
+}  // namespace egoexo::ground

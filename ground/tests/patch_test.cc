@@ -1,0 +1,66 @@
+#include "egoexo/ground/patch.h"
+
+#include <gtest/gtest.h>
+
+#include "test_scene.h"
+
+namespace egoexo::ground {
+namespace {
+
+using namespace testing;
+
+const Plane kFloor{Eigen::Vector3d::UnitZ(), 0.0};
+
+TEST(BuildPatch, LinearTerrainIsInterpolatedExactlyInsideTheHull) {
+  const Isometry3 T = TestCamera();
+  // A gentle slope along y: linear, so linear interpolation reproduces it exactly.
+  const auto height = [](double, double y) { return 0.05 * y; };
+  const auto points = VisibleSurfacePoints(T, 400, height);
+  PatchOptions options;
+  const auto patch = BuildPatch(kFloor, T, points, TestProject(), TestImage(), options);
+  ASSERT_TRUE(patch);
+  EXPECT_GT(patch->triangles.size(), 1000u);
+  EXPECT_LE(static_cast<int>(patch->triangles.size()), options.max_triangles);
+  const Isometry3 T_cam_world = T.inverse();
+  Eigen::Vector2d lo(1e9, 1e9), hi(-1e9, -1e9);
+  for (const auto& p : points) {
+    lo = lo.cwiseMin(p.head<2>());
+    hi = hi.cwiseMax(p.head<2>());
+  }
+  for (const Eigen::Vector3i& t : patch->triangles) {
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3d q = patch->VertexWorld(t[k]);
+      EXPECT_NEAR(q.z(), height(q.x(), q.y()), 1e-5);
+      EXPECT_TRUE(q.x() >= lo.x() - 1e-9 && q.x() <= hi.x() + 1e-9);  // inside the hull's box
+      const Eigen::Vector3d p_cam = T_cam_world * q;
+      ASSERT_GT(p_cam.z(), 0);
+      EXPECT_TRUE(TestImage().Contains(TestProject()(p_cam)));
+    }
+  }
+  // The anchor is the camera's foot on the plane; the basis is orthonormal with n up.
+  EXPECT_NEAR((patch->x0_world - Eigen::Vector3d(0, 0, 0)).norm(), 0, 1e-9);
+  EXPECT_NEAR(patch->e_u.dot(patch->e_v), 0, 1e-12);
+  EXPECT_NEAR(patch->e_u.cross(patch->e_v).dot(patch->n), 1, 1e-12);
+}
+
+TEST(BuildPatch, RespectsTheTriangleCapByCoarsening) {
+  const Isometry3 T = TestCamera();
+  const auto points = VisibleSurfacePoints(T, 300, [](double, double) { return 0.0; });
+  PatchOptions options;
+  options.max_triangles = 500;
+  const auto patch = BuildPatch(kFloor, T, points, TestProject(), TestImage(), options);
+  ASSERT_TRUE(patch);
+  EXPECT_LE(patch->triangles.size(), 500u);
+  EXPECT_GT(patch->cell_u, options.cell_u);
+}
+
+TEST(BuildPatch, NeedsPointsThatSpanAnArea) {
+  const Isometry3 T = TestCamera();
+  std::vector<Eigen::Vector3d> line;
+  for (int i = 0; i < 50; ++i) line.emplace_back(1.0 + 0.02 * i, 0, 0);
+  EXPECT_FALSE(BuildPatch(kFloor, T, line, TestProject(), TestImage(), PatchOptions{}));
+  EXPECT_FALSE(BuildPatch(kFloor, T, {}, TestProject(), TestImage(), PatchOptions{}));
+}
+
+}  // namespace
+}  // namespace egoexo::ground
