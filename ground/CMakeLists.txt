@@ -8,3 +8,6 @@ target_link_libraries(egoexo_ground PUBLIC egoexo_common egoexo_renderer opencv_
 
 egoexo_test(ground_test SOURCES tests/plane_test.cc tests/patch_test.cc tests/ground_map_test.cc
   LIBS egoexo_ground opencv_core)
+
+add_executable(egoexo-ground tools/egoexo_ground.cc)
+target_link_libraries(egoexo-ground PRIVATE egoexo_ground egoexo_sim egoexo_slam)

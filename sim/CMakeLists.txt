@@ -1,4 +1,5 @@
-add_library(egoexo_sim src/noise.cc src/seabed.cc src/world.cc src/path.cc src/dive.cc src/output.cc)
+add_library(egoexo_sim src/noise.cc src/seabed.cc src/world.cc src/path.cc src/dive.cc src/output.cc
+  src/true_points.cc)
 target_include_directories(egoexo_sim PUBLIC include)
 target_link_libraries(egoexo_sim PUBLIC egoexo_renderer opencv_core PRIVATE TBB::tbb opencv_imgproc)
 

@@ -149,13 +149,24 @@ IntegrateStats GroundMap::Integrate(const GroundPatch& patch, const cv::Mat& ima
   const int64_t nt = n * tpc;
   std::unordered_set<TileKey, TileKeyHash> touched;
   // Marks the tile of lattice point (ix, iy) (tile side `side` points) and the neighbours whose
-  // seam (the first `seam` rows/columns) it lies in.
-  const auto mark = [&](int64_t ix, int64_t iy, int64_t side, int64_t seam) {
+  // seam (the first `seam` rows/columns) it lies in. Neighbouring points mostly repeat the last
+  // answer, so it is remembered.
+  struct Last {
+    TileKey key;
+    int flags = -1;
+    Tile* tile = nullptr;  // unordered_map nodes stay put when others are inserted
+  } last_cell, last_texel;
+  const auto mark = [&](int64_t ix, int64_t iy, int64_t side, int64_t seam, Last* last) {
     const TileKey key{static_cast<int32_t>(FloorDiv(ix, side)),
                       static_cast<int32_t>(FloorDiv(iy, side))};
+    const bool left = ix - key.tx * side < seam, below = iy - key.ty * side < seam;
+    const int flags = left | (below << 1);
+    if (last->flags == flags && last->key == key) return key;
+    last->key = key;
+    last->flags = flags;
+    last->tile = &TileAt(key);
     touched.insert(key);
     MarkChanged(key);
-    const bool left = ix - key.tx * side < seam, below = iy - key.ty * side < seam;
     if (left) MarkChanged({key.tx - 1, key.ty});
     if (below) MarkChanged({key.tx, key.ty - 1});
     if (left && below) MarkChanged({key.tx - 1, key.ty - 1});
@@ -168,8 +179,9 @@ IntegrateStats GroundMap::Integrate(const GroundPatch& patch, const cv::Mat& ima
     cells.Raster(g[t[0]], g[t[1]], g[t[2]], [&](int64_t ix, int64_t iy, const Eigen::Vector3d& p) {
       const float w = weight_of(T_world_ground_ * p);
       if (!(w > 0)) return;
-      const TileKey key = mark(ix, iy, n, 1);
-      Cell& c = TileAt(key).cells[static_cast<size_t>((iy - key.ty * n) * n + (ix - key.tx * n))];
+      const TileKey key = mark(ix, iy, n, 1, &last_cell);
+      Cell& c =
+          last_cell.tile->cells[static_cast<size_t>((iy - key.ty * n) * n + (ix - key.tx * n))];
       const float z = static_cast<float>(p.z());
       const float w_new = c.weight + w;
       const float delta = z - c.mean;
@@ -190,9 +202,9 @@ IntegrateStats GroundMap::Integrate(const GroundPatch& patch, const cv::Mat& ima
       }
       const float w = weight_of(p_world);
       if (!(w > 0)) return;
-      const TileKey key = mark(ix, iy, nt, tpc);
-      Texel& x =
-          TileAt(key).texels[static_cast<size_t>((iy - key.ty * nt) * nt + (ix - key.tx * nt))];
+      const TileKey key = mark(ix, iy, nt, tpc, &last_texel);
+      Texel& x = last_texel.tile
+                     ->texels[static_cast<size_t>((iy - key.ty * nt) * nt + (ix - key.tx * nt))];
       const Eigen::Vector3f rgb = SampleBgr(image_bgr, uv);
       const float w_new = x.weight + w;
       for (int k = 0; k < 3; ++k) x.rgb[k] += (rgb[k] - x.rgb[k]) * w / w_new;

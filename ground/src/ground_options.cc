@@ -35,6 +35,7 @@ void PlaneOptions::Check() const {
 void PatchOptions::Check() const {
   Require(cell_u > 0, "patch.cell_u must be > 0");
   Require(max_triangles >= 2, "patch.max_triangles must be >= 2");
+  Require(max_range_altitudes >= 0, "patch.max_range_altitudes must be >= 0");
 }
 
 void FusionOptions::Check() const {

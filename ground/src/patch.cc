@@ -28,12 +28,16 @@ std::optional<GroundPatch> BuildPatch(const Plane& plane, const Isometry3& T_wor
   std::vector<Eigen::Vector3d> local;
   local.reserve(ground_points_world.size());
   Eigen::Vector2d lo(1e300, 1e300), hi(-1e300, -1e300);
+  const double altitude = plane.SignedDistance(c);
+  const double max_range = options.max_range_altitudes * altitude;
   for (const Eigen::Vector3d& p : ground_points_world) {
     const Eigen::Vector3d q = p - patch.x0_world;
+    if (max_range > 0 && (q - q.dot(plane.n) * plane.n).norm() > max_range) continue;
     local.emplace_back(q.dot(patch.e_u), q.dot(patch.e_v), q.dot(plane.n));
     lo = lo.cwiseMin(local.back().head<2>());
     hi = hi.cwiseMax(local.back().head<2>());
   }
+  if (local.size() < 3) return std::nullopt;
   const Eigen::Vector2d extent = hi - lo;
   if (extent.minCoeff() <= 0) return std::nullopt;
   // The cap: two triangles per grid cell over the bounding box, at most max_triangles.

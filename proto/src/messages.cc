@@ -317,6 +317,32 @@ std::string SerializeScene(const SceneSummary& s) {
                  {"track_ms", s.slam->track_ms}};
     j["map_points"] = s.slam->map_points;
   }
+  if (s.ground) {
+    // NaN (undefined: no plane yet, no previous plane) goes out as null.
+    const auto number = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+    const auto& m = s.ground->metrics;
+    const auto& u = s.ground->summary;
+    j["ground"] = {{"keyframes", s.ground->keyframes},
+                   {"tiles", s.ground->tiles},
+                   {"triangles", s.ground->triangles},
+                   {"memory_mb", s.ground->memory_mb},
+                   {"metrics",
+                    {{"success", m.success},
+                     {"inlier_fraction", number(m.inlier_fraction)},
+                     {"rmse", number(m.rmse)},
+                     {"normal_drift_deg", number(m.normal_drift_deg)},
+                     {"altitude", number(m.altitude)},
+                     {"altitude_drift", number(m.altitude_drift)},
+                     {"candidates", m.candidates},
+                     {"ms", m.ms}}},
+                   {"summary",
+                    {{"success_rate", number(u.success_rate)},
+                     {"inlier_fraction", number(u.inlier_fraction)},
+                     {"rmse", number(u.rmse)},
+                     {"normal_drift_deg", number(u.normal_drift_deg)},
+                     {"altitude_drift", number(u.altitude_drift)},
+                     {"median_ms", number(u.median_ms)}}}};
+  }
   return j.dump();
 }
 

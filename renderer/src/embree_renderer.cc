@@ -55,6 +55,7 @@ struct Instance {
   std::vector<Eigen::Vector3f> face_normals;  // mesh frame, used when the mesh has no normals
   bool visible = true;
   bool movable = false;  // an instance (else: world-space geometry in top)
+  bool removed = false;  // a free slot (RemoveMesh)
   // The packet shader takes meshes with vertex normals and one non-emissive material.
   bool packet_shadable = false;
 };
@@ -148,11 +149,19 @@ class EmbreeRenderer final : public Renderer {
       inst.geom_id = rtcAttachGeometry(top_, instance);
       rtcReleaseGeometry(instance);
     }
-    const int handle = static_cast<int>(instances_.size());
+    int handle = static_cast<int>(instances_.size());
+    if (!free_handles_.empty()) {
+      handle = free_handles_.back();
+      free_handles_.pop_back();
+    }
     if (geom_to_instance_.size() <= inst.geom_id) geom_to_instance_.resize(inst.geom_id + 1, -1);
     geom_to_instance_[inst.geom_id] = handle;
     const bool movable = inst.movable;
-    instances_.push_back(std::move(inst));
+    if (handle == static_cast<int>(instances_.size())) {
+      instances_.push_back(std::move(inst));
+    } else {
+      instances_[handle] = std::move(inst);
+    }
     if (movable) SetMeshPose(handle, T_world_mesh);
     return handle;
   }
@@ -160,12 +169,28 @@ class EmbreeRenderer final : public Renderer {
   void SetMeshPose(int handle, const Isometry3& T_world_mesh) override {
     EGOEXO_CHECK(handle >= 0 && static_cast<size_t>(handle) < instances_.size());
     Instance& inst = instances_[handle];
-    EGOEXO_CHECK(inst.movable);  // static meshes are baked into the world
+    EGOEXO_CHECK(inst.movable && !inst.removed);  // static meshes are baked into the world
     const Eigen::Matrix<float, 3, 4> m = T_world_mesh.matrix().topRows<3>().cast<float>();
     RTCGeometry geom = rtcGetGeometry(top_, inst.geom_id);
     rtcSetGeometryTransform(geom, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, m.data());
     rtcCommitGeometry(geom);
     inst.R_world_mesh = m.leftCols<3>();
+    dirty_ = true;
+  }
+
+  void RemoveMesh(int handle) override {
+    EGOEXO_CHECK(handle >= 0 && static_cast<size_t>(handle) < instances_.size());
+    Instance& inst = instances_[handle];
+    EGOEXO_CHECK(!inst.removed);
+    rtcDetachGeometry(top_, inst.geom_id);
+    geom_to_instance_[inst.geom_id] = -1;
+    if (inst.scene) rtcReleaseScene(inst.scene);
+    // The slot stays (packet scenes are indexed by handle) with an empty mesh until reused.
+    static const auto kEmpty = std::make_shared<const Mesh>();
+    inst = Instance{};
+    inst.mesh = kEmpty;
+    inst.removed = true;
+    free_handles_.push_back(handle);
     dirty_ = true;
   }
 
@@ -553,6 +578,7 @@ class EmbreeRenderer final : public Renderer {
   RTCScene top_ = nullptr;
   std::vector<Instance> instances_;
   std::vector<int> geom_to_instance_;
+  std::vector<int> free_handles_;  // removed slots, reused by AddMesh
   Shading shading_;
   Transmission transmission_;
   Eigen::Vector3f light_dir_ = Eigen::Vector3f::UnitZ();      // normalised, per Render()

@@ -119,6 +119,33 @@ TEST(EmbreeRenderer, HiddenMeshesAreNotDrawn) {
   EXPECT_NE(shown.rgb, empty.rgb);
   EXPECT_EQ(hidden.rgb, empty.rgb);
 }
+
+// Ground tiles come and go: removed meshes vanish, their slots are reused, others stay.
+TEST(EmbreeRenderer, RemovedMeshesVanishAndTheirHandlesAreReused) {
+  auto renderer = CreateEmbreeRenderer({});
+  const RenderCamera cam = CameraLookingAt({0, -4, 0}, {0, 0, 0});
+  ImageRgb8 empty, both, one, again;
+  renderer->Render(cam, &empty);
+  const auto box = std::make_shared<const Mesh>(MakeBox({0.5f, 0.5f, 0.5f}, {}));
+  Isometry3 left = Isometry3::Identity(), right = Isometry3::Identity();
+  left.translation().x() = -0.6;
+  right.translation().x() = 0.6;
+  const int a = renderer->AddMesh(box, left, Renderer::Motion::kMovable);
+  const int b = renderer->AddMesh(box, right, Renderer::Motion::kStatic);
+  renderer->Render(cam, &both);
+  renderer->RemoveMesh(a);
+  renderer->Render(cam, &one);
+  EXPECT_NE(one.rgb, both.rgb);
+  EXPECT_NE(one.rgb, empty.rgb);  // b is still there
+  const int c = renderer->AddMesh(box, left, Renderer::Motion::kMovable);
+  EXPECT_EQ(c, a);
+  renderer->Render(cam, &again);
+  EXPECT_EQ(again.rgb, both.rgb);
+  renderer->RemoveMesh(b);
+  renderer->RemoveMesh(c);
+  renderer->Render(cam, &again);
+  EXPECT_EQ(again.rgb, empty.rgb);
+}
 }  // namespace
 }  // namespace egoexo
 

@@ -8,6 +8,7 @@
 #include "egoexo/common/time.h"
 #include "egoexo/renderer/jpeg.h"
 #include "egoexo/sim/output.h"
+#include "egoexo/sim/true_points.h"
 #include "egoexo/slam/slam_system.h"
 
 namespace egoexo::server {
@@ -26,6 +27,8 @@ void DemoOptions::Check() const {
   }
   if (camera_quality < 1 || camera_quality > 100) throw InputError("camera JPEG quality: 1-100");
   buffer.Check();
+  ground_options.Check();
+  if (!(ground_every_s > 0)) throw InputError("ground keyframe interval must be > 0 s");
 }
 
 DemoDive::DemoDive(const DemoOptions& options, Snapshot<SceneState>* scene, WakeSignal* wake)
@@ -37,17 +40,37 @@ DemoDive::DemoDive(const DemoOptions& options, Snapshot<SceneState>* scene, Wake
     slam_ = std::make_unique<slam::SlamSystem>(
         slam::CalibrationFromCameraModel(sim_.camera(), options_.dive.camera.fps), slam_options);
   }
+  if (options_.ground) {
+    const CameraModel camera = sim_.camera();
+    ground_ = std::make_unique<ground::GroundFusion>(
+        options_.ground_options,
+        [camera](const Eigen::Vector3d& p_cam) { return camera.Project(p_cam); },
+        ground::ImageSize{camera.K.width, camera.K.height});
+  }
 }
 
 DemoDive::~DemoDive() {
   stop_ = true;
+  ground_queue_.Close();
   if (pose_thread_.joinable()) pose_thread_.join();
   if (camera_thread_.joinable()) camera_thread_.join();
+  if (ground_thread_.joinable()) ground_thread_.join();
 }
 
 void DemoDive::Start() {
   pose_thread_ = std::thread([this] { PoseLoop(); });
   camera_thread_ = std::thread([this] { CameraLoop(); });
+  if (ground_) ground_thread_ = std::thread([this] { GroundLoop(); });
+}
+
+void DemoDive::GroundLoop() {
+  while (!stop_) {
+    std::optional<ground::GroundInput> input = ground_queue_.Pop(std::chrono::milliseconds(200));
+    if (!input) continue;
+    ground_->Process(*input);
+    std::lock_guard<std::mutex> lock(camera_mutex_);
+    ground_snapshot_ = ground_->Snapshot();
+  }
 }
 
 void DemoDive::PoseLoop() {
@@ -66,8 +89,6 @@ void DemoDive::PoseLoop() {
     // Ground truth from the simulator: the pose is known exactly, and so is the altitude.
     state->tracking_state = "ground_truth";
     const Eigen::Vector3d c = (state->T_world_body * sim_.T_body_cam()).translation();
-    state->altitude_m = c.z() - sim_.world().seabed().HeightAt(c.x(), c.y());
-    state->altitude_source = "simulator";
     const Eigen::Vector3d p = state->T_world_body.translation();
     const auto moved = [&](const std::array<double, 3>& q) {
       return (Eigen::Vector3d(q[0], q[1], q[2]) - p).norm();
@@ -84,6 +105,15 @@ void DemoDive::PoseLoop() {
       state->camera = camera_;
       state->history = history_;
       state->slam = slam_status_;
+      state->ground = ground_snapshot_;
+    }
+    // Altitude above the latest ground plane (Eq. 10) once there is one, else the truth.
+    if (state->ground && state->ground->last.success) {
+      state->altitude_m = state->ground->last.plane.SignedDistance(c);
+      state->altitude_source = "ground";
+    } else {
+      state->altitude_m = c.z() - sim_.world().seabed().HeightAt(c.x(), c.y());
+      state->altitude_source = "simulator";
     }
     scene_->Publish(std::move(state));
     wake_->Notify();
@@ -113,6 +143,7 @@ void DemoDive::CameraLoop() {
   const double fps = options_.dive.camera.fps;
   JpegCodec jpeg;
   int index = 0;
+  double next_ground_s = 0;
   while (!stop_) {
     // Render the frame whose exposure time is now; when rendering falls behind, skip frames
     // (a live camera does not wait either).
@@ -144,6 +175,19 @@ void DemoDive::CameraLoop() {
       history_ = std::move(history);
     }
     if (slam_) Track(f);
+    if (ground_ && f.t_s >= next_ground_s) {
+      // A ground keyframe: true points where corners are (the simulator's renderer: this thread).
+      next_ground_s = f.t_s + options_.ground_every_s;
+      ground::GroundInput input;
+      input.frame_index = static_cast<uint64_t>(index);
+      input.t_s = f.t_s;
+      input.image_bgr = sim::ToBgr(f.image);
+      input.T_world_cam = f.T_world_cam;
+      uint64_t id = 0;
+      for (const sim::TruePoint& p : sim::DetectTruePoints(sim_, f))
+        input.points.push_back({id++, p.p_world, 99});
+      ground_queue_.Push(std::move(input));
+    }
     ++index;
     std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(
                                               std::chrono::duration<double>(index / fps)));

@@ -1,6 +1,8 @@
-// The `--demo` scene source: the synthetic dive (sim/dive.h) on two threads. The pose thread
+// The `--demo` scene source: the synthetic dive (sim/dive.h) on three threads. The pose thread
 // publishes the ROV's pose as SceneState snapshots at `pose_hz`; the camera thread renders what
-// the ROV's camera sees at `camera.fps`, JPEG-encodes it once, and the next snapshot carries it.
+// the ROV's camera sees at `camera.fps`, JPEG-encodes it once, and the next snapshot carries it;
+// every `ground_every_s` it hands a ground keyframe (a bounded drop-oldest queue) to the ground
+// thread, which fuses it and publishes the tiles that the orbit view draws.
 #pragma once
 
 #include <atomic>
@@ -8,8 +10,10 @@
 #include <mutex>
 #include <thread>
 
+#include "egoexo/common/bounded_queue.h"
 #include "egoexo/common/snapshot.h"
 #include "egoexo/common/wake_signal.h"
+#include "egoexo/ground/ground_fusion.h"
 #include "egoexo/sim/dive.h"
 #include "scene_state.h"
 
@@ -25,8 +29,13 @@ struct DemoOptions {
   int camera_quality = 85;     // JPEG quality of the camera frames
   FrameHistoryOptions buffer;  // the EOB buffer of past camera frames
   bool slam = false;           // --slam: run the monocular SLAM on the camera frames
-  DemoOptions();               // the demo's defaults: 15 fps camera, one render thread
-  void Check() const;          // throws InputError
+  // The ground (EgoExo++): a keyframe this often (seconds of dive time), from the true pose and
+  // true points at the corners detected in the frame (a perfect SLAM's map; docs/GROUND.md).
+  bool ground = true;
+  double ground_every_s = 0.5;
+  ground::GroundOptions ground_options;  // the paper's parameters, in metres here
+  DemoOptions();                         // the demo's defaults: 15 fps camera, one render thread
+  void Check() const;                    // throws InputError
 };
 
 class DemoDive {
@@ -42,6 +51,7 @@ class DemoDive {
  private:
   void PoseLoop();
   void CameraLoop();
+  void GroundLoop();
   void Track(const sim::DiveFrame& frame);  // camera thread: SLAM on one frame
 
   DemoOptions options_;
@@ -54,8 +64,11 @@ class DemoDive {
   std::unique_ptr<slam::SlamSystem> slam_;         // camera thread only (null without --slam)
   std::shared_ptr<const SlamStatus> slam_status_;  // guarded by camera_mutex_
   std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory_;  // pose thread only
+  BoundedQueue<ground::GroundInput> ground_queue_{2};                     // camera -> ground thread
+  std::unique_ptr<ground::GroundFusion> ground_;                          // ground thread only
+  std::shared_ptr<const ground::GroundSnapshot> ground_snapshot_;  // guarded by camera_mutex_
   std::atomic<bool> stop_{false};
-  std::thread pose_thread_, camera_thread_;
+  std::thread pose_thread_, camera_thread_, ground_thread_;
 };
 
 }  // namespace egoexo::server

@@ -80,6 +80,7 @@ void RenderService::RenderBatch(const SceneState& scene, const std::vector<Rende
     cache_version_ = scene.version;
     // Once per scene version, not per batch: moving the ROV re-commits Embree's top level.
     renderer_->SetMeshPose(rov_handle_, scene.T_world_body);
+    SyncScene(scene);
   }
   auto& orbits = orbit_cache_;
   auto& eobs = eob_cache_;
@@ -114,6 +115,47 @@ void RenderService::RenderBatch(const SceneState& scene, const std::vector<Rende
     }
     sessions_->Deliver(job.session_id, std::move(frame), v.seq, job.view_received_ns);
     stats_.frames++;
+  }
+}
+
+void RenderService::SyncScene(const SceneState& scene) {
+  // Ground: only tiles whose revision changed are replaced (each is its own instance, so adding
+  // or removing one rebuilds only the small top level).
+  if (scene.ground && scene.ground->version != ground_version_) {
+    ground_version_ = scene.ground->version;
+    const auto& tiles = scene.ground->tiles;
+    for (auto it = tile_handles_.begin(); it != tile_handles_.end();) {
+      const auto now = tiles.find(it->first);
+      if (now == tiles.end() || now->second.revision != it->second.first) {
+        renderer_->RemoveMesh(it->second.second);
+        it = tile_handles_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    for (const auto& [key, tile] : tiles) {
+      if (tile_handles_.count(key)) continue;
+      const int handle =
+          renderer_->AddMesh(tile.mesh, scene.ground->T_world_ground, Renderer::Motion::kMovable);
+      tile_handles_[key] = {tile.revision, handle};
+    }
+  }
+  // The trajectory, rebuilt every half metre travelled (points come every 0.1 m).
+  if (scene.trajectory && scene.trajectory->size() >= 2 &&
+      scene.trajectory->size() >= trajectory_points_ + 5) {
+    trajectory_points_ = scene.trajectory->size();
+    std::vector<Eigen::Vector3f> points;
+    points.reserve(trajectory_points_);
+    for (const auto& p : *scene.trajectory)
+      points.emplace_back(static_cast<float>(p[0]), static_cast<float>(p[1]),
+                          static_cast<float>(p[2]));
+    Material line;
+    line.albedo = {1.0f, 0.55f, 0.1f};
+    line.emission = 0.9f;  // self-lit: visible in the dark water
+    if (trajectory_handle_ >= 0) renderer_->RemoveMesh(trajectory_handle_);
+    trajectory_handle_ =
+        renderer_->AddMesh(std::make_shared<const Mesh>(MakeTube(points, 0.015f, 6, line)),
+                           Isometry3::Identity(), Renderer::Motion::kMovable);
   }
 }
 

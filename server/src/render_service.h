@@ -43,6 +43,8 @@ class RenderService {
 
  private:
   void Loop();
+  // Once per scene version: the ground tiles that changed and the trajectory line.
+  void SyncScene(const SceneState& scene);
   void RenderBatch(const SceneState& scene, const std::vector<RenderJob>& jobs);
   std::shared_ptr<const EncodedFrame> RenderEob(const SceneState& scene, const CameraFrame& ref,
                                                 const proto::View& v);
@@ -63,6 +65,11 @@ class RenderService {
   std::map<OrbitKey, std::shared_ptr<const EncodedFrame>> orbit_cache_;
   std::map<EobKey, std::shared_ptr<const EncodedFrame>> eob_cache_;
   uint64_t cache_version_ = 0;
+  // Ground tiles in the renderer: tile key -> (revision, mesh handle).
+  std::map<int64_t, std::pair<uint64_t, int>> tile_handles_;
+  uint64_t ground_version_ = 0;
+  int trajectory_handle_ = -1;  // the travelled path as a thin tube (-1: none yet)
+  size_t trajectory_points_ = 0;
   SessionTable* sessions_;
   const Snapshot<SceneState>* scene_;
   WakeSignal* wake_;

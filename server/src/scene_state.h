@@ -10,6 +10,7 @@
 
 #include "camera_frame.h"
 #include "egoexo/common/transform.h"
+#include "egoexo/ground/ground_fusion.h"
 #include "encoded_frame.h"
 #include "frame_history.h"
 
@@ -37,9 +38,12 @@ struct SceneState {
   // The ROV's path so far (world, metres), a point per 0.1 m travelled; shared, append-only.
   std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory;
   double altitude_m = NAN;                 // camera centre above the ground (NaN: unknown)
-  const char* altitude_source = "";        // "simulator" (ground truth), later "ground" (estimated)
+  const char* altitude_source = "";        // "ground" (estimated), else "simulator" (truth)
   const char* tracking_state = "";         // "tracking", "lost", ... (the demo: "ground_truth")
   std::shared_ptr<const SlamStatus> slam;  // null unless SLAM runs
+  // The fused ground (tiles for the orbit view, the latest keyframe's metrics); null before the
+  // first ground keyframe.
+  std::shared_ptr<const ground::GroundSnapshot> ground;
 };
 
 }  // namespace egoexo::server

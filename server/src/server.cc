@@ -48,7 +48,7 @@ int RunServer(const ServerOptions& input_options) {
   // Network thread (this one) owns every socket. Bound first, so a port in use fails at once.
   WebSocketServer network(options.network, &sessions, &scene);
 
-  // Scene source: the synthetic dive (SLAM and ground fusion join here in later stages).
+  // Scene source: the synthetic dive, its SLAM (--slam) and its ground fusion.
   std::fprintf(stderr, "building the synthetic dive (seed %u, path %s)...\n",
                options.demo_options.dive.world.seabed.seed, options.demo_options.dive.path.c_str());
   DemoDive dive(options.demo_options, &scene, &render_wake);
@@ -59,10 +59,10 @@ int RunServer(const ServerOptions& input_options) {
           ? MakeProceduralRov().mesh
           : std::make_shared<const Mesh>(LoadMeshFile(options.rov_model, options.rov_file));
 
-  // Renderer: the static world once, the ROV as a moving instance.
+  // Renderer of the orbit views: the ROV as a moving instance; the render thread adds the fused
+  // ground tiles and the trajectory as they come (what the pilot orbits is the reconstruction,
+  // never the simulator's own world).
   auto renderer = CreateEmbreeRenderer(options.renderer);
-  for (const auto& mesh : dive.world().meshes())
-    renderer->AddMesh(mesh, Isometry3::Identity(), Renderer::Motion::kStatic);
   const int rov = renderer->AddMesh(rov_mesh, Isometry3::Identity(), Renderer::Motion::kMovable);
 
   // EOB views: the ROV drawn into the buffered past camera frames, by its own small tracer.

@@ -482,8 +482,22 @@ struct WebSocketServer::Impl {
     }
     if (state->slam) {
       const SlamStatus& slam = *state->slam;
-      s.slam = proto::SceneSummary::Slam{slam.state, slam.map_id, slam.keyframes,
+      s.slam = proto::SceneSummary::Slam{slam.state,      slam.map_id,         slam.keyframes,
                                          slam.map_points, slam.tracked_points, slam.track_ms};
+    }
+    if (state->ground) {
+      const ground::GroundSnapshot& g = *state->ground;
+      proto::SceneSummary::Ground out;
+      out.keyframes = g.summary.frames;
+      out.tiles = static_cast<int>(g.tiles.size());
+      out.triangles = g.triangles;
+      out.memory_mb = g.memory_bytes / 1048576.0;
+      out.metrics = {
+          g.last.success,    g.last.inlier_fraction,  g.last.rmse_u,     g.last.normal_drift_deg,
+          g.last.altitude_u, g.last.altitude_drift_u, g.last.candidates, g.last.ms};
+      out.summary = {g.summary.success_rate,     g.summary.inlier_fraction,  g.summary.rmse_u,
+                     g.summary.normal_drift_deg, g.summary.altitude_drift_u, g.summary.median_ms};
+      s.ground = out;
     }
     scene_json = proto::SerializeScene(s);
     scene_trajectory = state->trajectory;

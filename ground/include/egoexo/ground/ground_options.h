@@ -32,6 +32,10 @@ struct PlaneOptions {
 struct PatchOptions {
   double cell_u = 0.01;       // height-grid spacing in the plane frame
   int max_triangles = 20000;  // per frame; the grid is coarsened to stay under it
+  // Ground points farther from the camera's foot than this many altitudes are left out of the
+  // patch (not of the plane fit): beyond it the floor is seen at under ~14 deg, its texture is
+  // smeared and its heights rest on few points. Not in the paper (0 = no limit).
+  double max_range_altitudes = 4.0;
   void Check() const;
 };
 

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -98,6 +99,28 @@ struct SceneSummary {
     double track_ms = 0;
   };
   std::optional<Slam> slam;
+  // The fused ground (EgoExo++): "ground": {keyframes, tiles, triangles, memory_mb, "metrics":
+  // the latest keyframe's (the paper's Eqs. 7-10; null where undefined), "summary": means over
+  // the keyframes so far (its Tables 1 and 3)}. Lengths in world units (metres in the demo).
+  struct GroundMetrics {
+    bool success = false;
+    double inlier_fraction = NAN, rmse = NAN, normal_drift_deg = NAN, altitude = NAN,
+           altitude_drift = NAN;
+    int candidates = 0;
+    double ms = 0;
+  };
+  struct GroundSummary {
+    double success_rate = NAN, inlier_fraction = NAN, rmse = NAN, normal_drift_deg = NAN,
+           altitude_drift = NAN, median_ms = NAN;
+  };
+  struct Ground {
+    int keyframes = 0, tiles = 0;
+    uint64_t triangles = 0;
+    double memory_mb = 0;
+    GroundMetrics metrics;
+    GroundSummary summary;
+  };
+  std::optional<Ground> ground;
   // Per-stage rates (per second, over the last second) and counts: "stats": {name: value}.
   std::vector<std::pair<std::string, double>> stats;
   int clients = 0;

@@ -70,6 +70,9 @@ class Renderer {
                       Motion motion) = 0;
   // Moves a movable mesh (cheap: movable meshes are Embree instances).
   virtual void SetMeshPose(int handle, const Isometry3& T_world_mesh) = 0;
+  // Removes a mesh; its handle may be given to a later AddMesh. Cheap for movable meshes (an
+  // instance leaves the top level); a static one makes the next render rebuild the world BVH.
+  virtual void RemoveMesh(int handle) = 0;
   // Hidden meshes are skipped by rays (cheap: no rebuild).
   virtual void SetMeshVisible(int handle, bool visible) = 0;
   virtual void SetShading(const Shading& shading) = 0;

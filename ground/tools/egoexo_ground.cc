@@ -1,0 +1,404 @@
+// egoexo-ground: the EgoExo++ ground pipeline over a dive, keyframe by keyframe, with the
+// paper's metrics (Eqs. 7-10) per keyframe as CSV and summarised like its Tables 1 and 3.
+//
+//   egoexo-ground --sim lawnmower|cave [--poses truth|slam] [--flat] --out DIR
+//   egoexo-ground --images DIR|LIST --calib FILE --out DIR          (real video: SLAM poses)
+//
+// On a synthetic dive it also checks the result against the simulator's ground truth: plane
+// normals against the true vertical, the fused height against the true seabed, and ground labels
+// on points that are not on the floor (cave walls, the ceiling).
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <unordered_map>
+
+#include "egoexo/common/error.h"
+#include "egoexo/common/parse.h"
+#include "egoexo/common/progress.h"
+#include "egoexo/ground/ground_fusion.h"
+#include "egoexo/ground/plane.h"
+#include "egoexo/sim/dive.h"
+#include "egoexo/sim/output.h"
+#include "egoexo/sim/true_points.h"
+#include "egoexo/slam/calibration.h"
+#include "egoexo/slam/evaluation.h"
+#include "egoexo/slam/image_source.h"
+#include "egoexo/slam/slam_system.h"
+
+namespace {
+
+using namespace egoexo;  // NOLINT
+
+constexpr const char* kUsage =
+    R"(Usage: egoexo-ground (--sim PATH | --images DIR|LIST --calib FILE) --out DIR [options]
+
+The EgoExo++ ground surface over a dive: per-keyframe plane, patch and fusion, with the paper's
+metrics. Writes DIR/metrics.csv (one row per keyframe), DIR/summary.json and DIR/ground.ply
+(the fused cells, coloured; holes left out).
+
+  --sim PATH         synthetic dive: lawnmower, cave, hover, dive
+  --poses truth|slam synthetic poses and points: the simulator's (true points at detected
+                     corners), or our monocular SLAM's (default truth)
+  --flat             synthetic seabed without relief, ripples or rocks
+  --seed N           world seed (default 7)
+  --frames K         frames (default 450)
+  --fps F            camera frame rate (default 15)
+  --every N          truth poses: a keyframe every N frames (default 5)
+  --images DIR|LIST  real frames (SLAM poses), with --calib FILE (ORB-SLAM3 settings)
+  --out DIR          output folder (created)
+  --quiet            no progress bar
+)";
+
+struct Args {
+  std::string sim_path, poses = "truth", images, calib, out;
+  bool flat = false, quiet = false;
+  uint32_t seed = 7;
+  int frames = 450, every = 5;
+  double fps = 15;
+};
+
+Args Parse(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string flag = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) throw InputError(flag + " needs a value (see --help)");
+      return argv[++i];
+    };
+    auto number = [&]() { return ParseNumber(flag, value()); };
+    if (flag == "--help" || flag == "-h") {
+      std::fputs(kUsage, stdout);
+      std::exit(0);
+    } else if (flag == "--sim") {
+      a.sim_path = value();
+    } else if (flag == "--poses") {
+      a.poses = value();
+    } else if (flag == "--flat") {
+      a.flat = true;
+    } else if (flag == "--seed") {
+      a.seed = static_cast<uint32_t>(number());
+    } else if (flag == "--frames") {
+      a.frames = static_cast<int>(number());
+    } else if (flag == "--fps") {
+      a.fps = number();
+    } else if (flag == "--every") {
+      a.every = static_cast<int>(number());
+    } else if (flag == "--images") {
+      a.images = value();
+    } else if (flag == "--calib") {
+      a.calib = value();
+    } else if (flag == "--out") {
+      a.out = value();
+    } else if (flag == "--quiet") {
+      a.quiet = true;
+    } else {
+      throw InputError("unknown option '" + flag + "' (see --help)");
+    }
+  }
+  if (a.sim_path.empty() == a.images.empty())
+    throw InputError("give either --sim PATH or --images DIR|LIST (see --help)");
+  if (!a.images.empty() && a.calib.empty()) throw InputError("--images needs --calib FILE");
+  if (a.poses != "truth" && a.poses != "slam") throw InputError("--poses must be truth or slam");
+  if (!a.images.empty()) a.poses = "slam";
+  if (a.out.empty()) throw InputError("--out DIR is required");
+  if (a.frames < 10) throw InputError("--frames must be >= 10");
+  if (a.every < 1) throw InputError("--every must be >= 1");
+  if (!(a.fps > 0)) throw InputError("--fps must be > 0");
+  return a;
+}
+
+// The SLAM keyframe just made, as ground input (its bundle-adjusted pose and its points).
+std::optional<ground::GroundInput> KeyframeInput(const slam::SlamSystem& slam,
+                                                 const slam::FrameResult& r, const cv::Mat& bgr) {
+  const auto map = slam.Map();
+  if (!map || map->map_id != r.map_id) return std::nullopt;
+  const slam::KeyFrameInfo* kf = nullptr;
+  for (const auto& k : map->keyframes) {
+    if (k.frame_index == r.frame_index) kf = &k;
+  }
+  if (!kf) return std::nullopt;  // culled at once
+  std::unordered_map<uint64_t, const slam::MapPointInfo*> by_id;
+  for (const auto& p : map->points) by_id[p.id] = &p;
+  ground::GroundInput in;
+  in.frame_index = r.frame_index;
+  in.t_s = r.t_s;
+  in.image_bgr = bgr;
+  in.T_world_cam = kf->T_world_cam;
+  for (uint64_t id : kf->point_ids) {
+    if (const auto it = by_id.find(id); it != by_id.end())
+      in.points.push_back({id, it->second->p_world, it->second->observations});
+  }
+  return in;
+}
+
+// A labelled ground point this far above the true floor is on a wall or the ceiling: the pipe
+// (0.24 m) and the rocks (in the height map) are below it, the walls rise from the floor.
+constexpr double kOffFloorM = 0.3;
+
+// What the truth says about a synthetic run (metres, degrees).
+struct TruthCheck {
+  double mean_normal_error_deg = NAN, max_normal_error_deg = NAN;
+  double height_rmse_m = NAN, mean_altitude_m = NAN;
+  size_t drawn_cells = 0, hole_cells = 0;  // drawn: on the bare floor
+  size_t object_cells = 0;                 // drawn over the pipe or the guideline
+  double object_rmse_m = NAN;
+  size_t ground_labels = 0, off_floor_labels = 0;  // labelled points > kOffFloorM above the floor
+  double ate_m = NAN, scale = 1;
+};
+
+void WritePly(const std::string& path, const ground::GroundMap& map) {
+  std::vector<ground::GroundMap::CellView> cells;
+  for (const auto& c : map.Cells()) {
+    if (c.drawn) cells.push_back(c);
+  }
+  std::ofstream f(path);
+  f << "ply\nformat ascii 1.0\ncomment egoexo-ground fused cells (world frame, world units)\n"
+    << "element vertex " << cells.size()
+    << "\nproperty float x\nproperty float y\nproperty float z\nproperty float std\nend_header\n";
+  for (const auto& c : cells) {
+    const Eigen::Vector3d p = map.T_world_ground() * Eigen::Vector3d(c.x_g, c.y_g, c.z_g);
+    f << p.x() << ' ' << p.y() << ' ' << p.z() << ' ' << c.std_u << '\n';
+  }
+  if (!f) throw InputError("cannot write " + path);
+}
+
+int Run(const Args& a) {
+  std::filesystem::create_directories(a.out);
+  std::ofstream csv(a.out + "/metrics.csv");
+  if (!csv) throw InputError("cannot write " + a.out + "/metrics.csv");
+  csv << ground::MetricsCsvHeader();
+  ground::GroundOptions options;
+  std::unique_ptr<sim::DiveSimulator> dive;
+  std::unique_ptr<slam::SlamSystem> slam_system;
+  std::optional<slam::ImageSource> source;
+  slam::Calibration calib;
+  if (!a.sim_path.empty()) {
+    sim::DiveOptions o;
+    o.path = a.sim_path;
+    o.world.seabed.seed = a.seed;
+    o.camera.fps = a.fps;
+    o.render_threads = 0;
+    if (a.flat) {
+      o.world.seabed.relief_m = 0;
+      o.world.seabed.ripple_m = 0;
+      o.world.seabed.num_rocks = 0;
+      o.world.pipeline = false;
+    }
+    o.Check();
+    dive = std::make_unique<sim::DiveSimulator>(o);
+    calib = slam::CalibrationFromCameraModel(dive->camera(), a.fps);
+  } else {
+    calib = slam::LoadCalibration(a.calib);
+    source = slam::ImageSource::Open(a.images, calib.fps);
+  }
+  if (a.poses == "slam") {
+    slam::SlamOptions so;
+    so.sync_mapping = true;
+    slam_system = std::make_unique<slam::SlamSystem>(calib, so);
+  }
+  ground::GroundFusion fusion(
+      options, [&calib](const Eigen::Vector3d& p_cam) { return calib.Project(p_cam); },
+      ground::ImageSize{calib.K.width, calib.K.height});
+
+  std::vector<slam::StampedPose> truth;
+  std::unordered_map<uint64_t, Eigen::Vector3d> true_points;  // truth mode: id -> position
+  uint64_t next_id = 0;
+  const size_t total = dive ? a.frames : source->size_hint();
+  const auto start = std::chrono::steady_clock::now();
+  for (int k = 0;; ++k) {
+    cv::Mat bgr;
+    double t_s = 0;
+    std::optional<sim::DiveFrame> frame;
+    if (dive) {
+      if (k >= a.frames) break;
+      frame = dive->Render(k);
+      bgr = sim::ToBgr(frame->image);
+      t_s = frame->t_s;
+      truth.push_back({t_s, frame->T_world_cam});
+    } else {
+      auto next = source->Next();
+      if (!next) {
+        if (next.error().code == "end") break;
+        std::fprintf(stderr, "\n%s: skipped\n", next.error().message.c_str());
+        continue;
+      }
+      slam::CheckImageSize(next.value(), calib.K.width, calib.K.height, calib.path);
+      bgr = next.value().image_bgr;
+      t_s = next.value().t_s;
+    }
+    std::optional<ground::GroundInput> input;
+    std::string state = "truth";
+    if (slam_system) {
+      const slam::FrameResult r = slam_system->Track(bgr, t_s);
+      state = slam::ToString(r.state);
+      if (r.keyframe) input = KeyframeInput(*slam_system, r, bgr);
+    } else if (k % a.every == 0) {
+      ground::GroundInput in;
+      in.frame_index = k;
+      in.t_s = t_s;
+      in.image_bgr = bgr;
+      in.T_world_cam = frame->T_world_cam;
+      for (const sim::TruePoint& p : sim::DetectTruePoints(*dive, *frame)) {
+        // A perfect map point is seen by every keyframe that sees it: enough observations.
+        in.points.push_back({next_id, p.p_world, 99});
+        true_points[next_id++] = p.p_world;
+      }
+      input = std::move(in);
+    }
+    if (input) {
+      csv << ground::MetricsCsvRow(fusion.Process(*input));
+    }
+    if (!a.quiet) {
+      PrintProgress(k + 1, total,
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+                    state);
+    }
+  }
+  csv.flush();
+  if (!csv) throw InputError("cannot write " + a.out + "/metrics.csv");
+  WritePly(a.out + "/ground.ply", fusion.map());
+
+  const ground::MetricsSummary s = ground::Summarize(fusion.history());
+  TruthCheck check;
+  if (dive) {
+    // SLAM: into the true world by the Sim(3) that best aligns the trajectory.
+    slam::Sim3 to_true;
+    std::unordered_map<uint64_t, Eigen::Vector3d> slam_by_id;  // the final map's points
+    if (slam_system) {
+      const auto est = slam_system->FinalTrajectory();
+      if (est.size() >= 3) {
+        const slam::AteResult ate = slam::ComputeAte(truth, est, 0.5 / a.fps, true);
+        to_true = ate.alignment;
+        check.ate_m = ate.rmse_m;
+        check.scale = to_true.scale;
+      }
+      if (const auto map = slam_system->Map())
+        for (const auto& p : map->points) slam_by_id[p.id] = p.p_world;
+    }
+    const sim::Seabed& seabed = dive->world().seabed();
+    // The true surface under (x, y): the first hit of a ray down from just above `z_from` (the
+    // seabed with its rocks, and the pipe and the guideline lying on it).
+    const auto true_height = [&](double x, double y, double z_from) {
+      const Eigen::Vector3f origin(float(x), float(y), float(z_from + 0.5));
+      const auto t = dive->renderer().Intersect(origin, -Eigen::Vector3f::UnitZ());
+      return t ? z_from + 0.5 - *t : seabed.HeightAt(x, y);
+    };
+    // Each plane against the true floor's own least-squares plane under the points it labelled.
+    const auto position_of = [&](uint64_t id) -> std::optional<Eigen::Vector3d> {
+      if (!slam_system) return true_points.at(id);
+      if (const auto it = slam_by_id.find(id); it != slam_by_id.end())
+        return to_true.Apply(it->second);
+      return std::nullopt;
+    };
+    double sum_n = 0, max_n = 0, sum_alt = 0;
+    int n_ok = 0;
+    for (const auto& m : fusion.history()) {
+      if (!m.success) continue;
+      std::vector<Eigen::Vector3d> floor;
+      for (uint64_t id : m.ground_ids) {
+        if (const auto p = position_of(id)) {
+          floor.emplace_back(p->x(), p->y(), seabed.HeightAt(p->x(), p->y()));
+          ++check.ground_labels;
+          check.off_floor_labels += p->z() - floor.back().z() > kOffFloorM;
+        }
+      }
+      if (floor.size() < 3) continue;
+      std::vector<int> all(floor.size());
+      for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+      const ground::Plane true_plane =
+          ground::FitPlaneLeastSquares(floor, all, Eigen::Vector3d::UnitZ());
+      const double e = ground::AngleDeg(to_true.R * m.plane.n, true_plane.n);
+      sum_n += e;
+      max_n = std::max(max_n, e);
+      sum_alt += m.altitude_u * to_true.scale;
+      ++n_ok;
+    }
+    if (n_ok > 0) {
+      check.mean_normal_error_deg = sum_n / n_ok;
+      check.max_normal_error_deg = max_n;
+      check.mean_altitude_m = sum_alt / n_ok;
+    }
+    // Against the true height map where the floor is bare; cells on the pipe or the guideline
+    // (objects on the floor, not in the height map) are counted apart, against what they show.
+    double sum_sq = 0, sum_sq_objects = 0;
+    for (const auto& c : fusion.map().Cells()) {
+      if (!c.drawn) {
+        ++check.hole_cells;
+        continue;
+      }
+      const Eigen::Vector3d p =
+          to_true.Apply(fusion.map().T_world_ground() * Eigen::Vector3d(c.x_g, c.y_g, c.z_g));
+      const double floor = seabed.HeightAt(p.x(), p.y());
+      const double surface = true_height(p.x(), p.y(), p.z());
+      if (surface - floor > 0.01) {
+        sum_sq_objects += std::pow(p.z() - surface, 2);
+        ++check.object_cells;
+      } else {
+        sum_sq += std::pow(p.z() - floor, 2);
+        ++check.drawn_cells;
+      }
+    }
+    if (check.drawn_cells > 0) check.height_rmse_m = std::sqrt(sum_sq / check.drawn_cells);
+    if (check.object_cells > 0)
+      check.object_rmse_m = std::sqrt(sum_sq_objects / check.object_cells);
+  }
+
+  std::printf(
+      "\n%d keyframes (%s poses): success %.1f %%, inlier fraction %.1f %%, plane RMSE %.4f, "
+      "normal drift %.2f deg, altitude drift %.4f (altitude std %.4f), %.1f ms median per "
+      "keyframe\n  paper, indoor (Table 1): inliers 99.4 %%, RMSE 0.005, normal drift 4.67 deg, "
+      "altitude drift 0.058; caves (Table 3): success 85.8-97.2 %%\n"
+      "  fused: %zu tiles, %zu triangles, %.1f MB\n",
+      s.frames, a.poses.c_str(), 100 * s.success_rate, 100 * s.inlier_fraction, s.rmse_u,
+      s.normal_drift_deg, s.altitude_drift_u, s.altitude_std_u, s.median_ms,
+      fusion.map().num_tiles(), fusion.Snapshot()->triangles,
+      fusion.map().memory_bytes() / 1048576.0);
+  if (dive) {
+    std::printf(
+        "  truth: normal error (against the true floor under the labelled points) mean %.2f / max "
+        "%.2f deg; fused height RMSE %.4f m = %.2f %% of "
+        "the %.2f m altitude over %zu floor cells (%zu cells over the pipe, the line or a wall "
+        "foot, against that surface: %.4f m), %zu "
+        "holes; %zu of %zu ground labels > 0.3 m above the floor (walls, ceiling)%s\n",
+        check.mean_normal_error_deg, check.max_normal_error_deg, check.height_rmse_m,
+        100 * check.height_rmse_m / check.mean_altitude_m, check.mean_altitude_m, check.drawn_cells,
+        check.object_cells, check.object_rmse_m, check.hole_cells, check.off_floor_labels,
+        check.ground_labels,
+        slam_system ? (" (SLAM ATE " + std::to_string(check.ate_m) + " m)").c_str() : "");
+  }
+  std::ofstream json(a.out + "/summary.json");
+  json << "{\n  \"keyframes\": " << s.frames << ",\n  \"poses\": \"" << a.poses
+       << "\",\n  \"success_rate\": " << s.success_rate
+       << ",\n  \"inlier_fraction\": " << s.inlier_fraction << ",\n  \"rmse_u\": " << s.rmse_u
+       << ",\n  \"normal_drift_deg\": " << s.normal_drift_deg
+       << ",\n  \"altitude_drift_u\": " << s.altitude_drift_u
+       << ",\n  \"altitude_std_u\": " << s.altitude_std_u << ",\n  \"median_ms\": " << s.median_ms
+       << ",\n  \"tiles\": " << fusion.map().num_tiles()
+       << ",\n  \"memory_bytes\": " << fusion.map().memory_bytes();
+  if (dive) {
+    json << ",\n  \"truth\": {\"mean_normal_error_deg\": " << check.mean_normal_error_deg
+         << ", \"max_normal_error_deg\": " << check.max_normal_error_deg
+         << ", \"height_rmse_m\": " << check.height_rmse_m
+         << ", \"mean_altitude_m\": " << check.mean_altitude_m
+         << ", \"object_cells\": " << check.object_cells
+         << ", \"object_rmse_m\": " << check.object_rmse_m
+         << ", \"drawn_cells\": " << check.drawn_cells << ", \"hole_cells\": " << check.hole_cells
+         << ", \"ground_labels\": " << check.ground_labels
+         << ", \"off_floor_labels\": " << check.off_floor_labels << "}";
+  }
+  json << "\n}\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return Run(Parse(argc, argv));
+  } catch (const egoexo::InputError& e) {
+    std::fprintf(stderr, "egoexo-ground: %s\n", e.what());
+    return 2;
+  }
+}
