@@ -10,4 +10,4 @@ egoexo_test(ground_test SOURCES tests/plane_test.cc tests/patch_test.cc tests/gr
   LIBS egoexo_ground opencv_core)
 
 add_executable(egoexo-ground tools/egoexo_ground.cc)
-target_link_libraries(egoexo-ground PRIVATE egoexo_ground egoexo_sim egoexo_slam)
+target_link_libraries(egoexo-ground PRIVATE egoexo_ground egoexo_sim egoexo_slam nlohmann_json::nlohmann_json)

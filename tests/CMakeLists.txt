@@ -8,6 +8,9 @@ target_link_libraries(bench_sim PRIVATE egoexo_sim benchmark::benchmark)
 add_executable(bench_slam bench/bench_slam.cc)
 target_link_libraries(bench_slam PRIVATE egoexo_slam egoexo_sim benchmark::benchmark)
 
+add_executable(bench_ground bench/bench_ground.cc)
+target_link_libraries(bench_ground PRIVATE egoexo_ground egoexo_slam egoexo_sim benchmark::benchmark)
+
 add_executable(bench_buffer bench/bench_buffer.cc)
 target_link_libraries(bench_buffer PRIVATE egoexo_server_lib egoexo_sim benchmark::benchmark)
 
@@ -53,3 +56,10 @@ add_test(NAME egoexo_slam_unreadable_frame COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR
 add_test(NAME egoexo_slam_folder_needs_fps COMMAND egoexo-slam --images ${EGOEXO_DATA}/euroc-v101-micro/cam0/data
          --calib ${CMAKE_CURRENT_SOURCE_DIR}/slam/calib_without_fps.yaml --out ${CMAKE_BINARY_DIR}/test-output/x.txt)
 set_tests_properties(egoexo_slam_folder_needs_fps PROPERTIES PASS_REGULAR_EXPRESSION "give --fps F, or Camera.fps")
+
+# The ground pipeline against the synthetic ground truth, through egoexo-ground (issue 6).
+add_test(NAME node_ground_tool
+         COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/ground/ground_tool.test.mjs)
+set_tests_properties(node_ground_tool PROPERTIES
+  ENVIRONMENT "EGOEXO_GROUND=$<TARGET_FILE:egoexo-ground>;EGOEXO_TEST_OUTPUT=${CMAKE_BINARY_DIR}/test-output"
+  TIMEOUT 300)

@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <nlohmann/json.hpp>
 #include <unordered_map>
 
 #include "egoexo/common/error.h"
@@ -368,27 +369,35 @@ int Run(const Args& a) {
         check.ground_labels,
         slam_system ? (" (SLAM ATE " + std::to_string(check.ate_m) + " m)").c_str() : "");
   }
-  std::ofstream json(a.out + "/summary.json");
-  json << "{\n  \"keyframes\": " << s.frames << ",\n  \"poses\": \"" << a.poses
-       << "\",\n  \"success_rate\": " << s.success_rate
-       << ",\n  \"inlier_fraction\": " << s.inlier_fraction << ",\n  \"rmse_u\": " << s.rmse_u
-       << ",\n  \"normal_drift_deg\": " << s.normal_drift_deg
-       << ",\n  \"altitude_drift_u\": " << s.altitude_drift_u
-       << ",\n  \"altitude_std_u\": " << s.altitude_std_u << ",\n  \"median_ms\": " << s.median_ms
-       << ",\n  \"tiles\": " << fusion.map().num_tiles()
-       << ",\n  \"memory_bytes\": " << fusion.map().memory_bytes();
+  // NaN (undefined) goes out as null.
+  const auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+  nlohmann::json j = {{"keyframes", s.frames},
+                      {"poses", a.poses},
+                      {"success_rate", number(s.success_rate)},
+                      {"inlier_fraction", number(s.inlier_fraction)},
+                      {"rmse_u", number(s.rmse_u)},
+                      {"normal_drift_deg", number(s.normal_drift_deg)},
+                      {"altitude_drift_u", number(s.altitude_drift_u)},
+                      {"altitude_std_u", number(s.altitude_std_u)},
+                      {"median_ms", number(s.median_ms)},
+                      {"tiles", fusion.map().num_tiles()},
+                      {"memory_bytes", fusion.map().memory_bytes()}};
   if (dive) {
-    json << ",\n  \"truth\": {\"mean_normal_error_deg\": " << check.mean_normal_error_deg
-         << ", \"max_normal_error_deg\": " << check.max_normal_error_deg
-         << ", \"height_rmse_m\": " << check.height_rmse_m
-         << ", \"mean_altitude_m\": " << check.mean_altitude_m
-         << ", \"object_cells\": " << check.object_cells
-         << ", \"object_rmse_m\": " << check.object_rmse_m
-         << ", \"drawn_cells\": " << check.drawn_cells << ", \"hole_cells\": " << check.hole_cells
-         << ", \"ground_labels\": " << check.ground_labels
-         << ", \"off_floor_labels\": " << check.off_floor_labels << "}";
+    j["truth"] = {{"mean_normal_error_deg", number(check.mean_normal_error_deg)},
+                  {"max_normal_error_deg", number(check.max_normal_error_deg)},
+                  {"height_rmse_m", number(check.height_rmse_m)},
+                  {"mean_altitude_m", number(check.mean_altitude_m)},
+                  {"object_cells", check.object_cells},
+                  {"object_rmse_m", number(check.object_rmse_m)},
+                  {"drawn_cells", check.drawn_cells},
+                  {"hole_cells", check.hole_cells},
+                  {"ground_labels", check.ground_labels},
+                  {"off_floor_labels", check.off_floor_labels},
+                  {"slam_ate_m", number(check.ate_m)}};
   }
-  json << "\n}\n";
+  std::ofstream json(a.out + "/summary.json");
+  json << j.dump(2) << "\n";
+  if (!json) throw InputError("cannot write " + a.out + "/summary.json");
   return 0;
 }
 

@@ -1,0 +1,141 @@
+// Ground speed (issue 6): the ground update per keyframe (candidates, RANSAC plane, patch,
+// fusion and the rebuild of the changed tiles), against the RANSAC plane fit alone (the paper's
+// part, the baseline in the same process); and SLAM + ground together over a synthetic dive, as
+// the scene update rate (frames per second, the paper's Table 5). Run:
+//   build/bin/bench_ground --benchmark_min_time=1
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <map>
+
+#include "egoexo/ground/ground_fusion.h"
+#include "egoexo/sim/dive.h"
+#include "egoexo/sim/output.h"
+#include "egoexo/sim/true_points.h"
+#include "egoexo/slam/slam_system.h"
+
+namespace {
+
+using namespace egoexo;  // NOLINT
+
+struct Dive {
+  CameraModel camera;
+  std::vector<ground::GroundInput> keyframes;  // true poses and points, every 5th frame
+  std::vector<cv::Mat> frames;                 // every frame (for SLAM)
+  std::vector<double> t_s;
+};
+
+const Dive& MakeDive() {
+  static Dive dive = [] {
+    sim::DiveOptions o;
+    o.render_threads = 0;
+    o.camera.fps = 15;
+    sim::DiveSimulator sim(o);
+    Dive d;
+    d.camera = sim.camera();
+    for (int k = 0; k < 240; ++k) {
+      const sim::DiveFrame f = sim.Render(k);
+      d.frames.push_back(sim::ToBgr(f.image));
+      d.t_s.push_back(f.t_s);
+      if (k % 5 != 0) continue;
+      ground::GroundInput in;
+      in.frame_index = k;
+      in.t_s = f.t_s;
+      in.image_bgr = d.frames.back();
+      in.T_world_cam = f.T_world_cam;
+      uint64_t id = 0;
+      for (const auto& p : sim::DetectTruePoints(sim, f)) in.points.push_back({id++, p.p_world, 99});
+      d.keyframes.push_back(std::move(in));
+    }
+    return d;
+  }();
+  return dive;
+}
+
+ground::ProjectFn Projector(const CameraModel& camera) {
+  return [camera](const Eigen::Vector3d& p_cam) { return camera.Project(p_cam); };
+}
+
+double Percentile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v[static_cast<size_t>(q * (v.size() - 1))];
+}
+
+void BM_GroundUpdate(benchmark::State& state) {
+  const Dive& d = MakeDive();
+  std::vector<double> ms;
+  for (auto _ : state) {
+    ground::GroundFusion fusion(ground::GroundOptions{}, Projector(d.camera),
+                                {d.camera.K.width, d.camera.K.height});
+    for (const auto& in : d.keyframes) ms.push_back(fusion.Process(in).ms);
+  }
+  state.counters["median_ms"] = Percentile(ms, 0.5);
+  state.counters["p90_ms"] = Percentile(ms, 0.9);
+  state.counters["keyframes"] = static_cast<double>(d.keyframes.size());
+}
+BENCHMARK(BM_GroundUpdate)->Unit(benchmark::kMillisecond);
+
+// The baseline: RANSAC over the same keyframes' points (all of them as candidates).
+void BM_PlaneFitOnly(benchmark::State& state) {
+  const Dive& d = MakeDive();
+  std::vector<double> ms;
+  for (auto _ : state) {
+    for (const auto& in : d.keyframes) {
+      std::vector<Eigen::Vector3d> pts;
+      for (const auto& p : in.points) pts.push_back(p.p_world);
+      const auto t0 = std::chrono::steady_clock::now();
+      auto fit = ground::FitGroundPlane(pts, ground::CameraUpWorld(in.T_world_cam),
+                                        ground::PlaneOptions{});
+      benchmark::DoNotOptimize(fit);
+      ms.push_back(
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    }
+  }
+  state.counters["median_ms"] = Percentile(ms, 0.5);
+}
+BENCHMARK(BM_PlaneFitOnly)->Unit(benchmark::kMillisecond);
+
+// SLAM (live: mapping in its thread) and the ground on every SLAM keyframe, in one thread as the
+// tools run them: frames per second of scene update over the 240-frame dive.
+void BM_SlamPlusGround(benchmark::State& state) {
+  const Dive& d = MakeDive();
+  double wall_s = 0, ground_s = 0;
+  size_t frames = 0, keyframes = 0;
+  for (auto _ : state) {
+    slam::SlamOptions options;
+    options.sync_mapping = false;
+    slam::SlamSystem slam(slam::CalibrationFromCameraModel(d.camera, 15), options);
+    ground::GroundFusion fusion(ground::GroundOptions{}, Projector(d.camera),
+                                {d.camera.K.width, d.camera.K.height});
+    const auto t0 = std::chrono::steady_clock::now();
+    for (size_t k = 0; k < d.frames.size(); ++k) {
+      const slam::FrameResult r = slam.Track(d.frames[k], d.t_s[k]);
+      if (!r.keyframe) continue;
+      const auto map = slam.Map();
+      if (!map) continue;
+      ground::GroundInput in;
+      in.frame_index = r.frame_index;
+      in.image_bgr = d.frames[k];
+      in.T_world_cam = r.T_world_cam;
+      std::map<uint64_t, const slam::MapPointInfo*> by_id;
+      for (const auto& p : map->points) by_id[p.id] = &p;
+      for (uint64_t id : r.point_ids) {
+        if (auto it = by_id.find(id); it != by_id.end())
+          in.points.push_back({id, it->second->p_world, it->second->observations});
+      }
+      ground_s += fusion.Process(in).ms * 1e-3;
+      ++keyframes;
+    }
+    wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    frames += d.frames.size();
+  }
+  state.counters["scene_update_fps"] = frames / wall_s;
+  state.counters["ground_ms_per_keyframe"] = keyframes ? 1e3 * ground_s / keyframes : 0;
+  state.counters["keyframes_per_frame"] = static_cast<double>(keyframes) / frames;
+}
+BENCHMARK(BM_SlamPlusGround)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+}  // namespace
+
+BENCHMARK_MAIN();

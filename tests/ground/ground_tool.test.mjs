@@ -1,0 +1,59 @@
+// The ground pipeline against the synthetic dive's ground truth (issue 6), through the real tool:
+// `egoexo-ground --sim ... --poses truth` writes summary.json, whose truth checks are asserted here
+// (the goals of the issue: flat seabed normal error < 1 deg and inliers > 95 %; uneven seabed
+// fused height RMSE < 2 % of the altitude; cave walls never labelled ground; holes reported).
+import test from 'node:test';
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import path from 'node:path';
+import { execFileSync, spawnSync } from 'node:child_process';
+
+const BIN = process.env.EGOEXO_GROUND ?? path.resolve('build/bin/egoexo-ground');
+const OUT = process.env.EGOEXO_TEST_OUTPUT ?? '/tmp';
+
+function run(name, args) {
+  const out = path.join(OUT, `ground-${name}`);
+  execFileSync(BIN, [...args, '--frames', '240', '--out', out, '--quiet'], { stdio: ['ignore', 'pipe', 'inherit'] });
+  const summary = JSON.parse(fs.readFileSync(path.join(out, 'summary.json'), 'utf8'));
+  const csv = fs.readFileSync(path.join(out, 'metrics.csv'), 'utf8').trim().split('\n');
+  assert.equal(csv.length - 1, summary.keyframes, 'one CSV row per keyframe');
+  assert.ok(fs.statSync(path.join(out, 'ground.ply')).size > 1000, 'the fused cells are written');
+  return summary;
+}
+
+test('flat seabed, true poses: plane normals within 1 deg, inliers above 95 %', () => {
+  const s = run('flat', ['--sim', 'lawnmower', '--flat']);
+  assert.ok(s.keyframes >= 40, `keyframes ${s.keyframes}`);
+  assert.equal(s.success_rate, 1);
+  assert.ok(s.inlier_fraction > 0.95, `inliers ${s.inlier_fraction}`);
+  assert.ok(s.truth.max_normal_error_deg < 1, `normal error ${s.truth.max_normal_error_deg} deg`);
+  assert.ok(s.median_ms < 1000);  // sanity only: times are measured by bench_ground, not asserted
+});
+
+test('uneven seabed, true poses: fused height RMSE under 2 % of the altitude', () => {
+  const s = run('uneven', ['--sim', 'lawnmower']);
+  assert.ok(s.success_rate > 0.95, `success ${s.success_rate}`);
+  const percent = (100 * s.truth.height_rmse_m) / s.truth.mean_altitude_m;
+  assert.ok(percent < 2, `height RMSE ${s.truth.height_rmse_m} m = ${percent.toFixed(2)} % of the altitude`);
+  assert.ok(s.truth.drawn_cells > 10000, `drawn cells ${s.truth.drawn_cells}`);
+  assert.ok(s.truth.mean_normal_error_deg < 1, `normal error ${s.truth.mean_normal_error_deg}`);
+});
+
+test('cave, true poses: walls and ceiling never labelled ground', () => {
+  const s = run('cave', ['--sim', 'cave']);
+  assert.ok(s.success_rate > 0.9, `success ${s.success_rate}`);
+  assert.ok(s.truth.ground_labels > 5000, `labels ${s.truth.ground_labels}`);
+  assert.equal(s.truth.off_floor_labels, 0, 'points on the walls or ceiling labelled ground');
+  const percent = (100 * s.truth.height_rmse_m) / s.truth.mean_altitude_m;
+  assert.ok(percent < 2, `height RMSE ${percent.toFixed(2)} % of the altitude`);
+});
+
+test('bad input: a clear message naming the problem', () => {
+  const missing = spawnSync(BIN, ['--images', '/nonexistent/rgb.txt', '--calib', '/nonexistent/calib.yaml', '--out', path.join(OUT, 'ground-bad')], { encoding: 'utf8' });
+  assert.equal(missing.status, 2);
+  assert.match(missing.stderr, /calib\.yaml/);
+  const neither = spawnSync(BIN, ['--out', path.join(OUT, 'ground-bad')], { encoding: 'utf8' });
+  assert.match(neither.stderr, /either --sim PATH or --images/);
+  const unknown = spawnSync(BIN, ['--sim', 'lawnmower', '--out', path.join(OUT, 'ground-bad'), '--bogus'], { encoding: 'utf8' });
+  assert.match(unknown.stderr, /unknown option '--bogus'/);
+});
