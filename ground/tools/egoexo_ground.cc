@@ -7,6 +7,7 @@
 // On a synthetic dive it also checks the result against the simulator's ground truth: plane
 // normals against the true vertical, the fused height against the true seabed, and ground labels
 // on points that are not on the floor (cave walls, the ceiling).
+#include <Eigen/SVD>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -149,6 +150,38 @@ struct TruthCheck {
   double ate_m = NAN, scale = 1;
 };
 
+// Sim(3) from SLAM to the truth whose rotation comes from the camera orientations (the chordal
+// mean of R_gt R_est^T), then scale and translation by least squares on the positions. A
+// position-only (Umeyama) alignment leaves the roll about a nearly straight path free, which
+// would tilt every plane; the orientations fix it.
+slam::Sim3 AlignWithOrientations(const std::vector<slam::StampedPose>& gt,
+                                 const std::vector<slam::StampedPose>& est, double max_dt_s) {
+  const auto pairs = slam::AssociateByTime(gt, est, max_dt_s);
+  Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d mean_gt = Eigen::Vector3d::Zero(), mean_est = Eigen::Vector3d::Zero();
+  for (const auto& [g, e] : pairs) {
+    sum += gt[g].T_world_cam.linear() * est[e].T_world_cam.linear().transpose();
+    mean_gt += gt[g].T_world_cam.translation();
+    mean_est += est[e].T_world_cam.translation();
+  }
+  mean_gt /= pairs.size();
+  mean_est /= pairs.size();
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(sum, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) D(2, 2) = -1;
+  slam::Sim3 s;
+  s.R = svd.matrixU() * D * svd.matrixV().transpose();
+  double num = 0, den = 0;
+  for (const auto& [g, e] : pairs) {
+    const Eigen::Vector3d q = s.R * (est[e].T_world_cam.translation() - mean_est);
+    num += q.dot(gt[g].T_world_cam.translation() - mean_gt);
+    den += q.squaredNorm();
+  }
+  s.scale = den > 0 ? num / den : 1;
+  s.t = mean_gt - s.scale * (s.R * mean_est);
+  return s;
+}
+
 void WritePly(const std::string& path, const ground::GroundMap& map) {
   std::vector<ground::GroundMap::CellView> cells;
   for (const auto& c : map.Cells()) {
@@ -271,8 +304,8 @@ int Run(const Args& a) {
       const auto est = slam_system->FinalTrajectory();
       if (est.size() >= 3) {
         const slam::AteResult ate = slam::ComputeAte(truth, est, 0.5 / a.fps, true);
-        to_true = ate.alignment;
         check.ate_m = ate.rmse_m;
+        to_true = AlignWithOrientations(truth, est, 0.5 / a.fps);
         check.scale = to_true.scale;
       }
       if (const auto map = slam_system->Map())

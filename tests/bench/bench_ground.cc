@@ -10,6 +10,9 @@
 #include <map>
 
 #include "egoexo/ground/ground_fusion.h"
+#include "egoexo/renderer/eob.h"
+#include "egoexo/renderer/jpeg.h"
+#include "egoexo/renderer/procedural_rov.h"
 #include "egoexo/sim/dive.h"
 #include "egoexo/sim/output.h"
 #include "egoexo/sim/true_points.h"
@@ -24,6 +27,8 @@ struct Dive {
   std::vector<ground::GroundInput> keyframes;  // true poses and points, every 5th frame
   std::vector<cv::Mat> frames;                 // every frame (for SLAM)
   std::vector<double> t_s;
+  std::vector<Isometry3> T_world_cam, T_world_body;  // truth, every frame
+  ImageRgb8 past;                                    // a camera frame to draw the ROV into
 };
 
 const Dive& MakeDive() {
@@ -38,6 +43,9 @@ const Dive& MakeDive() {
       const sim::DiveFrame f = sim.Render(k);
       d.frames.push_back(sim::ToBgr(f.image));
       d.t_s.push_back(f.t_s);
+      d.T_world_cam.push_back(f.T_world_cam);
+      d.T_world_body.push_back(f.T_world_body);
+      if (k == 0) d.past = f.image;
       if (k % 5 != 0) continue;
       ground::GroundInput in;
       in.frame_index = k;
@@ -96,8 +104,9 @@ void BM_PlaneFitOnly(benchmark::State& state) {
 }
 BENCHMARK(BM_PlaneFitOnly)->Unit(benchmark::kMillisecond);
 
-// SLAM (live: mapping in its thread) and the ground on every SLAM keyframe, in one thread as the
-// tools run them: frames per second of scene update over the 240-frame dive.
+// SLAM (live: mapping in its thread), the EgoExo view (the ROV drawn into the frame 30 back and
+// JPEG-encoded, one per frame) and the ground on every SLAM keyframe, in one thread: frames per
+// second of scene update over the 240-frame dive (the paper's Table 5).
 void BM_SlamPlusGround(benchmark::State& state) {
   const Dive& d = MakeDive();
   double wall_s = 0, ground_s = 0;
@@ -108,9 +117,18 @@ void BM_SlamPlusGround(benchmark::State& state) {
     slam::SlamSystem slam(slam::CalibrationFromCameraModel(d.camera, 15), options);
     ground::GroundFusion fusion(ground::GroundOptions{}, Projector(d.camera),
                                 {d.camera.K.width, d.camera.K.height});
+    RendererOptions render_options;
+    render_options.num_threads = 1;
+    EobCompositor eob(MakeProceduralRov().mesh, render_options);
+    JpegCodec jpeg;
+    ImageRgb8 composite;
+    std::vector<uint8_t> bytes;
     const auto t0 = std::chrono::steady_clock::now();
     for (size_t k = 0; k < d.frames.size(); ++k) {
       const slam::FrameResult r = slam.Track(d.frames[k], d.t_s[k]);
+      const size_t back = k >= 30 ? k - 30 : 0;
+      eob.Compose(d.past, d.camera, d.T_world_cam[back], d.T_world_body[k], 1.0f, &composite);
+      jpeg.Encode(composite, 85, &bytes);
       if (!r.keyframe) continue;
       const auto map = slam.Map();
       if (!map) continue;
