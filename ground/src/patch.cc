@@ -6,6 +6,45 @@
 #include <opencv2/imgproc.hpp>
 
 namespace egoexo::ground {
+namespace {
+
+double Median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+// Points (u, v, h) without those whose h departs from their neighbours' median by more than
+// `outlier_mads` robust standard deviations (PatchOptions).
+std::vector<Eigen::Vector3d> DropHeightOutliers(const std::vector<Eigen::Vector3d>& local,
+                                                const PatchOptions& options) {
+  const size_t n = local.size();
+  const size_t k = std::min<size_t>(options.outlier_neighbours, n > 0 ? n - 1 : 0);
+  if (k < 2) return local;
+  std::vector<double> residual(n);
+  std::vector<std::pair<double, size_t>> by_distance(n);
+  std::vector<double> heights;
+  for (size_t i = 0; i < n; ++i) {
+    for (size_t j = 0; j < n; ++j)
+      by_distance[j] = {(local[j].head<2>() - local[i].head<2>()).squaredNorm(), j};
+    // The k nearest others (index 0 after sorting is the point itself).
+    std::partial_sort(by_distance.begin(), by_distance.begin() + k + 1, by_distance.end());
+    heights.clear();
+    for (size_t m = 1; m <= k; ++m) heights.push_back(local[by_distance[m].second].z());
+    residual[i] = local[i].z() - Median(heights);
+  }
+  std::vector<double> abs_residual(n);
+  for (size_t i = 0; i < n; ++i) abs_residual[i] = std::abs(residual[i]);
+  const double sigma = 1.4826 * Median(abs_residual);
+  if (!(sigma > 0)) return local;
+  std::vector<Eigen::Vector3d> kept;
+  kept.reserve(n);
+  for (size_t i = 0; i < n; ++i) {
+    if (std::abs(residual[i]) <= options.outlier_mads * sigma) kept.push_back(local[i]);
+  }
+  return kept;
+}
+
+}  // namespace
 
 std::optional<GroundPatch> BuildPatch(const Plane& plane, const Isometry3& T_world_cam,
                                       const std::vector<Eigen::Vector3d>& ground_points_world,
@@ -37,7 +76,14 @@ std::optional<GroundPatch> BuildPatch(const Plane& plane, const Isometry3& T_wor
     lo = lo.cwiseMin(local.back().head<2>());
     hi = hi.cwiseMax(local.back().head<2>());
   }
+  if (options.outlier_mads > 0) local = DropHeightOutliers(local, options);
   if (local.size() < 3) return std::nullopt;
+  lo = Eigen::Vector2d(1e300, 1e300);
+  hi = -lo;
+  for (const Eigen::Vector3d& q : local) {
+    lo = lo.cwiseMin(q.head<2>());
+    hi = hi.cwiseMax(q.head<2>());
+  }
   const Eigen::Vector2d extent = hi - lo;
   if (extent.minCoeff() <= 0) return std::nullopt;
   // The cap: two triangles per grid cell over the bounding box, at most max_triangles.

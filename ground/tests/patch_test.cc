@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include "egoexo/common/error.h"
 #include "test_scene.h"
 
 namespace egoexo::ground {
@@ -52,6 +53,47 @@ TEST(BuildPatch, RespectsTheTriangleCapByCoarsening) {
   ASSERT_TRUE(patch);
   EXPECT_LE(patch->triangles.size(), 500u);
   EXPECT_GT(patch->cell_u, options.cell_u);
+}
+
+TEST(BuildPatch, TheOptionalOutlierFilterRemovesASpike) {
+  const Isometry3 T = TestCamera();
+  auto points = VisibleSurfacePoints(T, 400, [](double, double) { return 0.0; });
+  // Small noise everywhere (a robust scale to measure against), one badly triangulated point.
+  for (size_t i = 0; i < points.size(); ++i) points[i].z() = 0.002 * ((i * 7919) % 11 - 5.0) / 5;
+  points[200].z() = 0.15;
+  PatchOptions options;
+  const auto max_height = [&](const GroundPatch& p) {
+    float m = 0;
+    for (const auto& t : p.triangles)
+      for (int k = 0; k < 3; ++k) m = std::max(m, p.h[t[k]]);
+    return m;
+  };
+  const auto kept = BuildPatch(kFloor, T, points, TestProject(), TestImage(), options);
+  ASSERT_TRUE(kept);
+  EXPECT_GT(max_height(*kept), 0.1f);  // off by default: the spike is interpolated (the paper)
+  options.outlier_mads = 3;
+  const auto filtered = BuildPatch(kFloor, T, points, TestProject(), TestImage(), options);
+  ASSERT_TRUE(filtered);
+  EXPECT_LT(max_height(*filtered), 0.01f);
+}
+
+TEST(GroundOptions, SetByNameWithClearErrors) {
+  GroundOptions o;
+  SetOption(&o, "plane.inlier_threshold_u", "0.05");
+  SetOption(&o, "fusion.tile_cells", "16");
+  EXPECT_DOUBLE_EQ(o.plane.inlier_threshold_u, 0.05);
+  EXPECT_EQ(o.fusion.tile_cells, 16);
+  EXPECT_THROW(SetOption(&o, "plane.tau", "1"), InputError);
+  try {
+    SetOption(&o, "plane.tau", "1");
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("plane.inlier_threshold_u"), std::string::npos);
+  }
+  EXPECT_THROW(SetOption(&o, "fusion.tile_cells", "3.5"), InputError);
+  EXPECT_THROW(SetOption(&o, "fusion.cell_u", "wide"), InputError);
+  o.fusion.cell_u = -1;
+  EXPECT_THROW(o.Check(), InputError);
+  EXPECT_EQ(OptionNames().size(), 19u);
 }
 
 TEST(BuildPatch, NeedsPointsThatSpanAnArea) {

@@ -12,8 +12,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <string>
 #include <nlohmann/json.hpp>
+#include <string>
 #include <unordered_map>
 
 #include "egoexo/common/error.h"
@@ -50,6 +50,8 @@ metrics. Writes DIR/metrics.csv (one row per keyframe), DIR/summary.json and DIR
   --every N          truth poses: a keyframe every N frames (default 5)
   --images DIR|LIST  real frames (SLAM poses), with --calib FILE (ORB-SLAM3 settings)
   --out DIR          output folder (created)
+  --set NAME=VALUE   a ground option (repeatable), e.g. plane.inlier_threshold_u=0.05;
+                     names: ground/include/egoexo/ground/ground_options.h
   --quiet            no progress bar
 )";
 
@@ -59,6 +61,7 @@ struct Args {
   uint32_t seed = 7;
   int frames = 450, every = 5;
   double fps = 15;
+  ground::GroundOptions options;
 };
 
 Args Parse(int argc, char** argv) {
@@ -93,6 +96,11 @@ Args Parse(int argc, char** argv) {
       a.calib = value();
     } else if (flag == "--out") {
       a.out = value();
+    } else if (flag == "--set") {
+      const std::string kv = value();
+      const size_t eq = kv.find('=');
+      if (eq == std::string::npos) throw InputError("--set expects NAME=VALUE, got '" + kv + "'");
+      ground::SetOption(&a.options, kv.substr(0, eq), kv.substr(eq + 1));
     } else if (flag == "--quiet") {
       a.quiet = true;
     } else {
@@ -108,6 +116,7 @@ Args Parse(int argc, char** argv) {
   if (a.frames < 10) throw InputError("--frames must be >= 10");
   if (a.every < 1) throw InputError("--every must be >= 1");
   if (!(a.fps > 0)) throw InputError("--fps must be > 0");
+  a.options.Check();
   return a;
 }
 
@@ -203,7 +212,7 @@ int Run(const Args& a) {
   std::ofstream csv(a.out + "/metrics.csv");
   if (!csv) throw InputError("cannot write " + a.out + "/metrics.csv");
   csv << ground::MetricsCsvHeader();
-  ground::GroundOptions options;
+  const ground::GroundOptions& options = a.options;
   std::unique_ptr<sim::DiveSimulator> dive;
   std::unique_ptr<slam::SlamSystem> slam_system;
   std::optional<slam::ImageSource> source;
@@ -403,7 +412,9 @@ int Run(const Args& a) {
         slam_system ? (" (SLAM ATE " + std::to_string(check.ate_m) + " m)").c_str() : "");
   }
   // NaN (undefined) goes out as null.
-  const auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+  const auto number = [](double v) {
+    return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json();
+  };
   nlohmann::json j = {{"keyframes", s.frames},
                       {"poses", a.poses},
                       {"success_rate", number(s.success_rate)},

@@ -44,7 +44,7 @@ void ApplyConfigFile(const std::string& path, ServerOptions* o) {
   json root = json::parse(in, nullptr, /*allow_exceptions=*/false, /*ignore_comments=*/true);
   if (root.is_discarded()) throw InputError(path + ": not valid JSON");
   if (!root.is_object()) throw InputError(path + ": must be a JSON object");
-  RejectUnknown(root, {"rov", "buffer"}, "", path);
+  RejectUnknown(root, {"rov", "buffer", "ground"}, "", path);
   if (root.contains("rov")) {
     const json& rov = root["rov"];
     if (!rov.is_object()) throw InputError(path + ": 'rov' must be an object");
@@ -90,6 +90,23 @@ void ApplyConfigFile(const std::string& path, ServerOptions* o) {
       buffer.min_translation = Number(b["min_translation"], "buffer.min_translation", path);
     if (b.contains("min_rotation_deg"))
       buffer.min_rotation_deg = Number(b["min_rotation_deg"], "buffer.min_rotation_deg", path);
+  }
+  if (root.contains("ground")) {
+    // {"every_s": 0.5, "plane.inlier_threshold_u": 0.1, ...}: the names of ground::SetOption.
+    const json& g = root["ground"];
+    if (!g.is_object()) throw InputError(path + ": 'ground' must be an object");
+    for (const auto& [key, value] : g.items()) {
+      if (key == "every_s") {
+        o->demo_options.ground_every_s = Number(value, "ground.every_s", path);
+        continue;
+      }
+      if (!value.is_number()) throw InputError(path + ": 'ground." + key + "' must be a number");
+      try {
+        ground::SetOption(&o->demo_options.ground_options, key, value.dump());
+      } catch (const InputError& e) {
+        throw InputError(path + ": " + e.what());
+      }
+    }
   }
 }
 

@@ -12,7 +12,9 @@
 //       "camera_position_m": [0.225, 0, 0.02],  // camera centre in the body frame
 //       "camera_tilt_down_deg": 20         // camera pitched down in its mount
 //     },
-//     "buffer": {"frames": 100, "min_translation": 0.001, "min_rotation_deg": 0.1}
+//     "buffer": {"frames": 100, "min_translation": 0.001, "min_rotation_deg": 0.1},
+//     "ground": {"every_s": 0.5,                // a ground keyframe this often (dive time)
+//                "plane.inlier_threshold_u": 0.1}  // any ground::SetOption name (metres here)
 //   }
 #pragma once
 

@@ -70,7 +70,8 @@ TEST(ConfigFile, SetsTheVehicleAndBufferAndFlagsOverrideIt) {
     // comments are allowed
     "rov": {"model": "egoexo_model.obj", "scale": 0.5, "rotate_deg": [90, 0, 0],
             "camera_position_m": [0.2, 0, 0.05], "camera_tilt_down_deg": 10},
-    "buffer": {"frames": 200}
+    "buffer": {"frames": 200},
+    "ground": {"every_s": 0.25, "plane.inlier_threshold_u": 0.05, "fusion.tile_cells": 16}
   })");
   const ServerOptions o = Parse({"--config", config, "--rov-scale", "2"});
   EXPECT_EQ(o.rov_model, model);            // relative to the config file
@@ -79,6 +80,9 @@ TEST(ConfigFile, SetsTheVehicleAndBufferAndFlagsOverrideIt) {
   EXPECT_DOUBLE_EQ(o.demo_options.dive.camera.tilt_down_deg, 10.0);
   EXPECT_DOUBLE_EQ(o.demo_options.dive.camera.position_body_m.z(), 0.05);
   EXPECT_EQ(o.demo_options.buffer.capacity, 200u);
+  EXPECT_DOUBLE_EQ(o.demo_options.ground_every_s, 0.25);
+  EXPECT_DOUBLE_EQ(o.demo_options.ground_options.plane.inlier_threshold_u, 0.05);
+  EXPECT_EQ(o.demo_options.ground_options.fusion.tile_cells, 16);
 }
 
 TEST(ConfigFile, UnknownKeysAndBadValuesAreReported) {
@@ -86,6 +90,11 @@ TEST(ConfigFile, UnknownKeysAndBadValuesAreReported) {
   EXPECT_NE(ErrorOf({"--config", typo}).find("unknown key 'rov.scael'"), std::string::npos);
   const std::string bad = WriteTemp("egoexo_bad.json", R"({"buffer": {"frames": -3}})");
   EXPECT_NE(ErrorOf({"--config", bad}).find("buffer.frames"), std::string::npos);
+  const std::string ground = WriteTemp("egoexo_ground.json", R"({"ground": {"plane.tau": 0.1}})");
+  EXPECT_NE(ErrorOf({"--config", ground}).find("unknown ground option 'plane.tau'"),
+            std::string::npos);
+  const std::string range = WriteTemp("egoexo_range.json", R"({"ground": {"fusion.cell_u": -1}})");
+  EXPECT_NE(ErrorOf({"--config", range}).find("fusion.cell_u must be > 0"), std::string::npos);
   const std::string broken = WriteTemp("egoexo_broken.json", "{");
   EXPECT_NE(ErrorOf({"--config", broken}).find("not valid JSON"), std::string::npos);
   EXPECT_NE(ErrorOf({"--config", "/no/such.json"}).find("cannot open"), std::string::npos);

@@ -6,6 +6,8 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
+#include <vector>
 
 namespace egoexo::ground {
 
@@ -36,6 +38,13 @@ struct PatchOptions {
   // patch (not of the plane fit): beyond it the floor is seen at under ~14 deg, its texture is
   // smeared and its heights rest on few points. Not in the paper (0 = no limit).
   double max_range_altitudes = 4.0;
+  // Points whose height departs from the median of their `outlier_neighbours` nearest
+  // neighbours (in the plane) by more than `outlier_mads` robust standard deviations (1.4826
+  // MAD over the patch) are left out: linear interpolation passes through every point, so one
+  // badly triangulated point would raise a spike. Not in the paper; off by default, because it
+  // also flattens objects on the floor such as a pipe (docs/GROUND.md has both measurements).
+  double outlier_mads = 0.0;
+  int outlier_neighbours = 8;
   void Check() const;
 };
 
@@ -57,5 +66,12 @@ struct GroundOptions {
   FusionOptions fusion;
   void Check() const;  // throws InputError naming the bad value
 };
+
+// Sets one option by its dotted name ("plane.inlier_threshold_u", "fusion.cell_u", ...; the
+// fields above) from text. Throws InputError for an unknown name (listing the known ones) or a
+// value that is not a number. Check() afterwards validates ranges.
+void SetOption(GroundOptions* options, const std::string& name, const std::string& value);
+// Every name SetOption knows, in declaration order.
+std::vector<std::string> OptionNames();
 
 }  // namespace egoexo::ground
