@@ -14,7 +14,7 @@ import { FramePainter } from './frame_painter.js';
 const canvas = document.getElementById('view');
 const $ = (id) => document.getElementById(id);
 
-// URL parameters: mode, role, name, f, yaw, pitch, distance, fov, quality, compact,
+// URL parameters: mode, role, name, f, yaw, pitch, distance, fov, quality, compact, points,
 // depthVar, headingVar. A malformed number is reported and ignored, not turned into NaN.
 const params = new URLSearchParams(location.search);
 const badParams = [];
@@ -33,6 +33,7 @@ const state = {
   mode: ['orbit', 'ego', 'eob'].includes(params.get('mode')) ? params.get('mode') : 'orbit',
   eobF: Math.min(100, Math.max(0, Math.round(numberParam('f', 40)))),  // EOB distance: buffered frames back
   eobUnit: 'frames',  // or 'seconds': the slider then means seconds back (0-30, the view's back_s)
+  points: params.get('points') === '1',  // orbit view: draw the sparse map points (M)
   role: null,             // as the server granted it in welcome
   scene: null,            // the latest scene message
   compact: false,
@@ -181,6 +182,14 @@ function toggleFollow() {
   controls.set({ target: rov });
 }
 
+// M: the sparse map points in the orbit view on/off.
+function togglePoints() {
+  state.points = !state.points;
+  $('hud-points').textContent = state.points ? 'on' : 'off';
+  state.dirty = true;
+}
+$('hud-points').textContent = state.points ? 'on' : 'off';
+
 const helpOverlay = $('help-overlay');
 renderHelp(helpOverlay);
 bindKeys(window, {
@@ -196,6 +205,7 @@ bindKeys(window, {
   'zoom-out': () => controls.zoom(1.2),
   reset: resetCamera,
   follow: toggleFollow,
+  points: togglePoints,
   help: () => { helpOverlay.hidden = !helpOverlay.hidden; },
   close: () => { helpOverlay.hidden = true; },
 });
@@ -251,7 +261,7 @@ function sendView() {
     : {
       seq: state.seq, mode: 'orbit', yaw: controls.yaw, pitch: controls.pitch,
       distance: controls.distance, target: controls.target, fov: controls.fov,
-      width, height, quality, max_fps: 30,
+      width, height, quality, max_fps: 30, points: state.points,
     }));
   state.stats.lastSeq = state.seq;
   state.dirty = false;

@@ -16,6 +16,7 @@ export const KEYS = [
   { action: 'zoom-in', keys: ['+', '='], label: 'zoom in', show: '+' },
   { action: 'zoom-out', keys: ['-', '_'], label: 'zoom out', show: '−' },
   { action: 'reset', keys: ['r', 'R'], label: 'reset the orbit camera (behind the ROV, pitch 25°, 3 m)', show: 'R' },
+  { action: 'points', keys: ['m', 'M'], label: 'map points in the orbit view on/off', show: 'M' },
   { action: 'follow', keys: ['f', 'F'], label: 'follow the ROV on/off (off: orbit the point where it is now)', show: 'F' },
   { action: 'help', keys: ['?'], label: 'this help' },
   { action: 'close', keys: ['Escape'], label: 'close this help', show: 'Esc' },

@@ -4,8 +4,49 @@
 #include <chrono>
 #include <cstdio>
 #include <numeric>
+#include <unordered_set>
 
 namespace egoexo::ground {
+namespace {
+
+constexpr size_t kMaxShownPoints = 4000;  // drawn map points (8 triangles each)
+constexpr size_t kShownKeyframes = 8;     // the latest keyframes' points are drawn
+
+// Small self-lit octahedra at `points` (world), ground points green, the others red.
+std::shared_ptr<const Mesh> PointsMesh(
+    const std::vector<std::vector<std::pair<Eigen::Vector3f, bool>>>& keyframes, float radius) {
+  size_t total = 0;
+  for (const auto& k : keyframes) total += k.size();
+  if (total == 0) return nullptr;
+  const size_t stride = (total + kMaxShownPoints - 1) / kMaxShownPoints;
+  auto mesh = std::make_shared<Mesh>();
+  Material ground, other;
+  ground.albedo = {0.35f, 0.95f, 0.45f};
+  other.albedo = {0.95f, 0.35f, 0.3f};
+  ground.emission = other.emission = 0.8f;
+  mesh->materials = {ground, other};
+  const Eigen::Vector3f axes[6] = {Eigen::Vector3f::UnitX(), -Eigen::Vector3f::UnitX(),
+                                   Eigen::Vector3f::UnitY(), -Eigen::Vector3f::UnitY(),
+                                   Eigen::Vector3f::UnitZ(), -Eigen::Vector3f::UnitZ()};
+  // Faces as (x-sign, y-sign, z-sign) corners: +x,+y,+z ... counter-clockwise from outside.
+  const int faces[8][3] = {{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4},
+                           {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}};
+  size_t index = 0;
+  for (const auto& k : keyframes) {
+    for (const auto& [p, is_ground] : k) {
+      if (index++ % stride != 0) continue;
+      const int base = static_cast<int>(mesh->positions.size());
+      for (const Eigen::Vector3f& a : axes) mesh->positions.push_back(p + radius * a);
+      for (const auto& f : faces) {
+        mesh->triangles.emplace_back(base + f[0], base + f[1], base + f[2]);
+        mesh->material_ids.push_back(is_ground ? 0 : 1);
+      }
+    }
+  }
+  return mesh;
+}
+
+}  // namespace
 
 GroundFusion::GroundFusion(const GroundOptions& options, ProjectFn project, ImageSize image)
     : options_((options.Check(), options)),
@@ -120,7 +161,7 @@ FrameMetrics GroundFusion::Process(const GroundInput& input) {
 
   // A new snapshot: unchanged tiles shared, changed ones rebuilt.
   auto next = std::make_shared<GroundSnapshot>(*snapshot_);
-  if (!changed.empty()) ++next->version;
+  ++next->version;  // tiles, metrics or points changed
   next->T_world_ground = map_.T_world_ground();
   for (const TileKey& key : changed) {
     std::shared_ptr<const Mesh> mesh = map_.BuildTileMesh(key);
@@ -135,6 +176,21 @@ FrameMetrics GroundFusion::Process(const GroundInput& input) {
   next->last = m;
   next->last.ground_ids.clear();  // the snapshot keeps the numbers only
   next->summary = Summarize(history_);
+  // The points this keyframe saw, for the orbit view's optional map points.
+  {
+    std::unordered_set<uint64_t> is_ground(m.ground_ids.begin(), m.ground_ids.end());
+    std::vector<std::pair<Eigen::Vector3f, bool>> seen;
+    seen.reserve(input.points.size());
+    for (const GroundPoint& p : input.points)
+      seen.emplace_back(p.p_world.cast<float>(), is_ground.count(p.id) > 0);
+    recent_points_.push_back(std::move(seen));
+    if (recent_points_.size() > kShownKeyframes) recent_points_.erase(recent_points_.begin());
+    // A point's size follows the scene's scale: 1.2 % of the altitude (metres or SLAM units).
+    const double altitude = std::isfinite(m.altitude_u) ? m.altitude_u : 1.0;
+    next->points_mesh = PointsMesh(recent_points_, static_cast<float>(0.012 * altitude));
+    next->points = 0;
+    for (const auto& k : recent_points_) next->points += k.size();
+  }
   next->memory_bytes = map_.memory_bytes();
   snapshot_ = std::move(next);
   // The time includes the tile rebuilds: what the ground thread spends per keyframe.

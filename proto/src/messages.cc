@@ -90,9 +90,10 @@ Expected<ClientMessage> ParseHello(const json& msg) {
 }
 
 Expected<ClientMessage> ParseView(const json& msg, const ViewLimits& limits) {
-  if (auto e = RejectUnknownKeys(msg, {"type", "seq", "mode", "yaw", "pitch", "distance", "target",
-                                       "fov", "width", "height", "quality", "max_fps", "f",
-                                       "back_s", "back_m", "opacity", "session", "rov"})) {
+  if (auto e =
+          RejectUnknownKeys(msg, {"type", "seq", "mode", "yaw", "pitch", "distance", "target",
+                                  "fov", "width", "height", "quality", "max_fps", "f", "back_s",
+                                  "back_m", "opacity", "session", "rov", "points"})) {
     return *e;
   }
   View v;
@@ -142,6 +143,10 @@ Expected<ClientMessage> ParseView(const json& msg, const ViewLimits& limits) {
   if (const auto it = msg.find("rov"); it != msg.end()) {
     if (!it->is_boolean()) return BadField("'rov' must be true or false");
     v.show_rov = it->get<bool>();
+  }
+  if (const auto it = msg.find("points"); it != msg.end()) {
+    if (!it->is_boolean()) return BadField("'points' must be true or false");
+    v.show_points = it->get<bool>();
   }
   int64_t f = 0;
   if (msg.contains("f")) {

@@ -104,10 +104,11 @@ void RenderService::RenderBatch(const SceneState& scene, const std::vector<Rende
       const Eigen::Vector3d& eye = camera.T_world_cam.translation();
       const Eigen::Vector3d z = camera.T_world_cam.linear().col(2);
       auto& slot = orbits[OrbitKey{eye.x(), eye.y(), eye.z(), z.x(), z.y(), z.z(), v.fov_deg,
-                                   v.width, v.height, v.quality, v.show_rov}];
+                                   v.width, v.height, v.quality, v.show_rov, v.show_points}];
       if (!slot) {
         const double t0 = SteadySeconds();
         renderer_->SetMeshVisible(rov_handle_, v.show_rov);
+        if (points_handle_ >= 0) renderer_->SetMeshVisible(points_handle_, v.show_points);
         renderer_->Render(camera, &image_);
         slot = Encode(scene, v, SteadySeconds() - t0);
       }
@@ -138,6 +139,12 @@ void RenderService::SyncScene(const SceneState& scene) {
       const int handle =
           renderer_->AddMesh(tile.mesh, scene.ground->T_world_ground, Renderer::Motion::kMovable);
       tile_handles_[key] = {tile.revision, handle};
+    }
+    if (points_handle_ >= 0) renderer_->RemoveMesh(points_handle_);
+    points_handle_ = -1;
+    if (scene.ground->points_mesh) {
+      points_handle_ = renderer_->AddMesh(scene.ground->points_mesh, Isometry3::Identity(),
+                                          Renderer::Motion::kMovable);
     }
   }
   // The trajectory, rebuilt every half metre travelled (points come every 0.1 m).

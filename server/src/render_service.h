@@ -60,7 +60,7 @@ class RenderService {
   std::deque<std::pair<uint64_t, ImageRgb8>> decoded_;  // recent past frames, by number
   // Frames of the current scene version, keyed on everything that changes them.
   using OrbitKey =
-      std::tuple<double, double, double, double, double, double, double, int, int, int, bool>;
+      std::tuple<double, double, double, double, double, double, double, int, int, int, bool, bool>;
   using EobKey = std::tuple<uint64_t, int, double>;  // reference frame, quality, opacity
   std::map<OrbitKey, std::shared_ptr<const EncodedFrame>> orbit_cache_;
   std::map<EobKey, std::shared_ptr<const EncodedFrame>> eob_cache_;
@@ -69,6 +69,7 @@ class RenderService {
   std::map<int64_t, std::pair<uint64_t, int>> tile_handles_;
   uint64_t ground_version_ = 0;
   int trajectory_handle_ = -1;  // the travelled path as a thin tube (-1: none yet)
+  int points_handle_ = -1;      // the sparse map points (-1: none yet)
   size_t trajectory_points_ = 0;
   SessionTable* sessions_;
   const Snapshot<SceneState>* scene_;

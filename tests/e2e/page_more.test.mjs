@@ -85,6 +85,16 @@ test('keys orbit, zoom, reset and toggle follow; each change gets a frame; ? ope
   assert.equal((await camera(page)).target, null);
   assert.equal(await page.locator('#hud-follow').textContent(), 'on');
 
+  // M: map points on, a new view answered, off again.
+  seqBefore = await page.evaluate(() => window.egoexo.stats.lastSeq);
+  await page.keyboard.press('m');
+  assert.equal(await page.locator('#hud-points').textContent(), 'on');
+  assert.equal(await page.evaluate(() => window.egoexo.state.points), true);
+  await page.waitForFunction((q) => window.egoexo.stats.lastSeq > q, seqBefore, WAIT);
+  await frameForLatestView(page);
+  await page.keyboard.press('M');
+  assert.equal(await page.locator('#hud-points').textContent(), 'off');
+
   // R: behind the ROV, pitch 25, 3 m, following.
   await page.keyboard.press('ArrowUp');
   await page.keyboard.press('f');

@@ -59,6 +59,14 @@ test('the scene reports the fused ground, and the orbit view draws it where the 
     assert.ok(greyStd(seen, centre) > 3, `no texture on the fused ground: std ${greyStd(seen, centre).toFixed(2)}`);
     assert.ok(greyStd(unseen, centre) < 2, `texture where nothing was seen: std ${greyStd(unseen, centre).toFixed(2)}`);
 
+    // Map points on request: the same view with "points" shows them (green and red dots).
+    c.send(JSON.stringify({ ...base, seq: 3, target: ahead, pitch: 40, yaw: 200 }));
+    const plain = decodeJpeg((await c.waitFrame(3, 10000)).jpeg);
+    c.send(JSON.stringify({ ...base, seq: 4, target: ahead, pitch: 40, yaw: 200, points: true }));
+    const dotted = decodeJpeg((await c.waitFrame(4, 10000)).jpeg);
+    const dPoints = meanAbsDiff(plain, dotted);
+    assert.ok(dPoints > 0.5, `map points not drawn: diff ${dPoints.toFixed(3)}`);
+
     // The ground grows as the dive goes on: later scenes have more keyframes and tiles.
     const later = await c.waitFor(
       () => c.texts.find((m) => m.type === 'scene' && m.ground && m.ground.keyframes >= scene.ground.keyframes + 4),

@@ -163,6 +163,7 @@ test('bad input gets an error and the session goes on; other clients are not dis
     [JSON.stringify({ type: 'view', mode: 'orbit', width: 'wide' }), 'bad_field'],
     [JSON.stringify({ type: 'view', mode: 'orbit', width: 100000 }), 'bad_field'],
     [JSON.stringify({ type: 'view', mode: 'orbit', yaw: null }), 'bad_field'],
+    [JSON.stringify({ type: 'view', mode: 'orbit', points: 'yes' }), 'bad_field'],
     [JSON.stringify({ type: 'view', mode: 'orbit', target: [1, 2, 'x'] }), 'bad_field'],
     [JSON.stringify({ type: 'view', mode: 'follow', session: '424242' }), 'not_found'],
     [JSON.stringify({ type: 'playback', action: 'rewind' }), 'bad_field'],

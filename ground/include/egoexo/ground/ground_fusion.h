@@ -84,13 +84,17 @@ struct GroundTileMesh {
   std::shared_ptr<const Mesh> mesh;  // ground frame
 };
 struct GroundSnapshot {
-  uint64_t version = 0;  // increases with every Process() that changed tiles
+  uint64_t version = 0;  // increases with every Process()
   Isometry3 T_world_ground = Isometry3::Identity();
   std::map<int64_t, GroundTileMesh> tiles;  // by TileKey::Packed()
   FrameMetrics last;                        // the latest keyframe's metrics
   MetricsSummary summary;                   // over every keyframe so far
   size_t memory_bytes = 0;                  // of the fused map
   size_t triangles = 0;                     // over every tile mesh
+  // The sparse map points of the latest keyframes (at most `kMaxShownPoints`), each a small
+  // octahedron, ground points tinted: what the orbit view draws on request. World frame.
+  std::shared_ptr<const Mesh> points_mesh;
+  size_t points = 0;
 };
 
 class GroundFusion {
@@ -119,6 +123,8 @@ class GroundFusion {
   int last_success_index_ = -1;  // into history_
   std::shared_ptr<const GroundSnapshot> snapshot_;
   uint64_t revision_ = 0;
+  // Recent keyframes' points (world) and whether each was labelled ground, oldest first.
+  std::vector<std::vector<std::pair<Eigen::Vector3f, bool>>> recent_points_;
 };
 
 }  // namespace egoexo::ground

@@ -49,8 +49,9 @@ struct View {
   double fov_deg = 60.0;                              // "fov": vertical field of view, [10, 120]
   int width = 640, height = 480;                      // pixels, [16, limits]
   int quality = 80;                                   // JPEG quality, [1, 100]
-  int max_fps = 30;      // frames per second this client wants, [1, limits]
-  bool show_rov = true;  // "rov": draw the vehicle model
+  int max_fps = 30;          // frames per second this client wants, [1, limits]
+  bool show_rov = true;      // "rov": draw the vehicle model
+  bool show_points = false;  // "points": draw the sparse map points (orbit views)
   // eob: the past frame to draw the ROV into, by one of (default f = 30):
   std::optional<int> f;                       // "f": buffered frames back, [0, 10000]
   std::optional<double> back_s;               // "back_s": seconds back, [0, 3600]
