@@ -70,6 +70,20 @@ FrameMetrics GroundFusion::Process(const GroundInput& input) {
   m.frame_index = input.frame_index;
   m.t_s = input.t_s;
   m.points = static_cast<int>(input.points.size());
+  m.map_id = input.map_id;
+  if (have_map_id_ && input.map_id != map_id_) {
+    // Another SLAM map: another world frame. Nothing fused so far applies to it.
+    map_ = GroundMap(options_.fusion);
+    have_up_ = false;
+    last_success_index_ = -1;
+    recent_points_.clear();
+    auto cleared = std::make_shared<GroundSnapshot>(*snapshot_);
+    cleared->tiles.clear();
+    snapshot_ = std::move(cleared);
+    m.new_map = true;
+  }
+  have_map_id_ = true;
+  map_id_ = input.map_id;
   const Isometry3& T_world_cam = input.T_world_cam;
   const Isometry3 T_cam_world = T_world_cam.inverse();
   const Eigen::Vector3d c = T_world_cam.translation();
@@ -235,7 +249,8 @@ MetricsSummary Summarize(const std::vector<FrameMetrics>& frames) {
 }
 
 std::string MetricsCsvHeader() {
-  return "frame,t_s,points,candidates,success,inliers,inlier_fraction,rmse_u,normal_drift_deg,"
+  return "frame,t_s,map_id,points,candidates,success,inliers,inlier_fraction,rmse_u,normal_drift_"
+         "deg,"
          "altitude_u,altitude_drift_u,ground_points,patch_triangles,cells_updated,tiles_changed,"
          "ms,n_x,n_y,n_z,d\n";
 }
@@ -244,8 +259,8 @@ std::string MetricsCsvRow(const FrameMetrics& m) {
   char line[512];
   std::snprintf(
       line, sizeof(line),
-      "%llu,%.6f,%d,%d,%d,%d,%.6f,%.6f,%.4f,%.6f,%.6f,%d,%d,%d,%d,%.3f,%.6f,%.6f,%.6f,%.6f\n",
-      static_cast<unsigned long long>(m.frame_index), m.t_s, m.points, m.candidates,
+      "%llu,%.6f,%u,%d,%d,%d,%d,%.6f,%.6f,%.4f,%.6f,%.6f,%d,%d,%d,%d,%.3f,%.6f,%.6f,%.6f,%.6f\n",
+      static_cast<unsigned long long>(m.frame_index), m.t_s, m.map_id, m.points, m.candidates,
       m.success ? 1 : 0, m.inliers, m.inlier_fraction, m.rmse_u, m.normal_drift_deg, m.altitude_u,
       m.altitude_drift_u, m.ground_points, m.patch_triangles, m.cells_updated, m.tiles_changed,
       m.ms, m.plane.n.x(), m.plane.n.y(), m.plane.n.z(), m.plane.d);

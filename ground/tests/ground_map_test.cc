@@ -132,5 +132,36 @@ TEST(GroundFusion, FlatFloorFromTruePointsGivesThePlaneAltitudeAndMetrics) {
   EXPECT_NE(MetricsCsvRow(metrics[0]).find(",1,"), std::string::npos);
 }
 
+// A new SLAM map is a new world frame: the ground starts again there (and only there).
+TEST(GroundFusion, ANewSlamMapRestartsTheGround) {
+  GroundFusion fusion(GroundOptions{}, TestProject(), TestImage());
+  const auto input = [](uint32_t map_id, const Isometry3& T_world_map, uint64_t index) {
+    GroundInput in;
+    in.frame_index = index;
+    in.map_id = map_id;
+    in.image_bgr = Uniform(40, 80, 120);
+    const Isometry3 T = TestCamera(0.3 * index, 0);
+    in.T_world_cam = T_world_map * T;  // the same scene expressed in this map's frame
+    uint64_t id = 0;
+    for (const auto& p : VisibleSurfacePoints(T, 300, [](double, double) { return 0.0; }))
+      in.points.push_back({id++, T_world_map * p, 3});
+    return in;
+  };
+  ASSERT_TRUE(fusion.Process(input(0, Isometry3::Identity(), 0)).success);
+  ASSERT_TRUE(fusion.Process(input(0, Isometry3::Identity(), 1)).success);
+  const size_t tiles0 = fusion.Snapshot()->tiles.size();
+  // Map 1 is rotated 90 deg about x: its "up" is world -y. Without the restart, its points would
+  // all lie off the old horizon and no plane would be found.
+  Isometry3 R = Isometry3::Identity();
+  R.linear() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const FrameMetrics m = fusion.Process(input(1, R, 2));
+  EXPECT_TRUE(m.new_map);
+  ASSERT_TRUE(m.success);
+  EXPECT_LT(AngleDeg(m.plane.n, R.linear() * Eigen::Vector3d::UnitZ()), 0.1);
+  EXPECT_TRUE(std::isnan(m.normal_drift_deg));  // no previous plane in this map
+  EXPECT_LE(fusion.Snapshot()->tiles.size(), tiles0);  // map 0's tiles are gone
+  EXPECT_EQ(fusion.history().size(), 3u);              // the metrics are kept
+}
+
 }  // namespace
 }  // namespace egoexo::ground

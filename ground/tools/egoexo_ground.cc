@@ -134,6 +134,7 @@ std::optional<ground::GroundInput> KeyframeInput(const slam::SlamSystem& slam,
   for (const auto& p : map->points) by_id[p.id] = &p;
   ground::GroundInput in;
   in.frame_index = r.frame_index;
+  in.map_id = r.map_id;
   in.t_s = r.t_s;
   in.image_bgr = bgr;
   in.T_world_cam = kf->T_world_cam;

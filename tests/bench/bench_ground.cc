@@ -53,7 +53,8 @@ const Dive& MakeDive() {
       in.image_bgr = d.frames.back();
       in.T_world_cam = f.T_world_cam;
       uint64_t id = 0;
-      for (const auto& p : sim::DetectTruePoints(sim, f)) in.points.push_back({id++, p.p_world, 99});
+      for (const auto& p : sim::DetectTruePoints(sim, f))
+        in.points.push_back({id++, p.p_world, 99});
       d.keyframes.push_back(std::move(in));
     }
     return d;
@@ -134,6 +135,7 @@ void BM_SlamPlusGround(benchmark::State& state) {
       if (!map) continue;
       ground::GroundInput in;
       in.frame_index = r.frame_index;
+      in.map_id = r.map_id;
       in.image_bgr = d.frames[k];
       in.T_world_cam = r.T_world_cam;
       std::map<uint64_t, const slam::MapPointInfo*> by_id;

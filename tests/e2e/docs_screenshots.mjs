@@ -32,17 +32,18 @@ async function shot(name, query, { settle = 3000, before } = {}) {
 }
 
 try {
-  await shot('orbit', '');  // follow mode, the default camera
   await shot('camera', '?mode=ego');
-  await shot('pip', '', {
+  // The rest once the buffer is full and the fused ground has grown: at least 8 s of dive (the
+  // trailing view at f = 100), with margin.
+  await new Promise((r) => setTimeout(r, Math.max(0, 14000 - (Date.now() - started))));
+  await shot('orbit', '?pitch=35&distance=5');  // follow mode, above and behind the ROV
+  await shot('trailing', '?mode=eob&f=100');
+  await shot('pip', '?pitch=35&distance=5', {
     before: async (page) => {
       await page.keyboard.press('p');
       await page.waitForFunction(() => window.egoexo.pip.stats.framesDrawn >= 3, null, WAIT);
     },
   });
-  // The trailing view at f = 100 once the buffer is full: at least 8 s of dive, with margin.
-  await new Promise((r) => setTimeout(r, Math.max(0, 12000 - (Date.now() - started))));
-  await shot('trailing', '?mode=eob&f=100');
 } finally {
   await browser.close();
   await server.stop();

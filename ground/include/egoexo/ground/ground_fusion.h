@@ -32,6 +32,9 @@ struct GroundPoint {
 // One keyframe: its image (8-bit BGR), pose and the map points it sees.
 struct GroundInput {
   uint64_t frame_index = 0;
+  // The SLAM map the pose and points belong to: a new map is a new world frame, so the ground
+  // starts again (its tiles are dropped, its metrics history kept).
+  uint32_t map_id = 0;
   double t_s = 0;
   cv::Mat image_bgr;
   Isometry3 T_world_cam = Isometry3::Identity();
@@ -52,7 +55,9 @@ struct FrameMetrics {
   double normal_drift_deg = NAN;  // Eq. 9, against the previous successful frame
   double altitude_u = NAN;        // Eq. 10: n·c + d
   double altitude_drift_u = NAN;  // |h_i - h_{i-1}| against the previous successful frame
-  int ground_points = 0;          // labelled ground (within the band, below the camera)
+  uint32_t map_id = 0;
+  bool new_map = false;   // the ground was restarted for a new SLAM map at this keyframe
+  int ground_points = 0;  // labelled ground (within the band, below the camera)
   int patch_triangles = 0;
   int cells_updated = 0;
   int tiles_changed = 0;
@@ -120,7 +125,9 @@ class GroundFusion {
   bool have_up_ = false;
   Eigen::Vector3d up_world_ = Eigen::Vector3d::UnitZ();
   std::vector<FrameMetrics> history_;
-  int last_success_index_ = -1;  // into history_
+  int last_success_index_ = -1;  // into history_ (of the current map)
+  bool have_map_id_ = false;
+  uint32_t map_id_ = 0;
   std::shared_ptr<const GroundSnapshot> snapshot_;
   uint64_t revision_ = 0;
   // Recent keyframes' points (world) and whether each was labelled ground, oldest first.
