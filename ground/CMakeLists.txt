@@ -6,8 +6,12 @@ target_include_directories(egoexo_ground PUBLIC include)
 target_link_libraries(egoexo_ground PUBLIC egoexo_common egoexo_renderer opencv_core
   PRIVATE opencv_imgproc)
 
+# SLAM keyframes as ground input (the tool and the server).
+add_library(egoexo_ground_slam src/slam_input.cc)
+target_link_libraries(egoexo_ground_slam PUBLIC egoexo_ground egoexo_slam)
+
 egoexo_test(ground_test SOURCES tests/plane_test.cc tests/patch_test.cc tests/ground_map_test.cc
   LIBS egoexo_ground opencv_core)
 
 add_executable(egoexo-ground tools/egoexo_ground.cc)
-target_link_libraries(egoexo-ground PRIVATE egoexo_ground egoexo_sim egoexo_slam nlohmann_json::nlohmann_json)
+target_link_libraries(egoexo-ground PRIVATE egoexo_ground_slam egoexo_sim nlohmann_json::nlohmann_json)

@@ -21,6 +21,7 @@
 #include "egoexo/common/progress.h"
 #include "egoexo/ground/ground_fusion.h"
 #include "egoexo/ground/plane.h"
+#include "egoexo/ground/slam_input.h"
 #include "egoexo/sim/dive.h"
 #include "egoexo/sim/output.h"
 #include "egoexo/sim/true_points.h"
@@ -118,31 +119,6 @@ Args Parse(int argc, char** argv) {
   if (!(a.fps > 0)) throw InputError("--fps must be > 0");
   a.options.Check();
   return a;
-}
-
-// The SLAM keyframe just made, as ground input (its bundle-adjusted pose and its points).
-std::optional<ground::GroundInput> KeyframeInput(const slam::SlamSystem& slam,
-                                                 const slam::FrameResult& r, const cv::Mat& bgr) {
-  const auto map = slam.Map();
-  if (!map || map->map_id != r.map_id) return std::nullopt;
-  const slam::KeyFrameInfo* kf = nullptr;
-  for (const auto& k : map->keyframes) {
-    if (k.frame_index == r.frame_index) kf = &k;
-  }
-  if (!kf) return std::nullopt;  // culled at once
-  std::unordered_map<uint64_t, const slam::MapPointInfo*> by_id;
-  for (const auto& p : map->points) by_id[p.id] = &p;
-  ground::GroundInput in;
-  in.frame_index = r.frame_index;
-  in.map_id = r.map_id;
-  in.t_s = r.t_s;
-  in.image_bgr = bgr;
-  in.T_world_cam = kf->T_world_cam;
-  for (uint64_t id : kf->point_ids) {
-    if (const auto it = by_id.find(id); it != by_id.end())
-      in.points.push_back({id, it->second->p_world, it->second->observations});
-  }
-  return in;
 }
 
 // A labelled ground point this far above the true floor is on a wall or the ceiling: the pipe
@@ -277,7 +253,7 @@ int Run(const Args& a) {
     if (slam_system) {
       const slam::FrameResult r = slam_system->Track(bgr, t_s);
       state = slam::ToString(r.state);
-      if (r.keyframe) input = KeyframeInput(*slam_system, r, bgr);
+      if (r.keyframe) input = ground::KeyframeInput(slam_system->Map().get(), r, bgr);
     } else if (k % a.every == 0) {
       ground::GroundInput in;
       in.frame_index = k;

@@ -42,7 +42,7 @@ DemoDive::DemoDive(const DemoOptions& options, Snapshot<SceneState>* scene, Wake
   }
   if (options_.ground) {
     const CameraModel camera = sim_.camera();
-    ground_ = std::make_unique<ground::GroundFusion>(
+    ground_ = std::make_unique<GroundWorker>(
         options_.ground_options,
         [camera](const Eigen::Vector3d& p_cam) { return camera.Project(p_cam); },
         ground::ImageSize{camera.K.width, camera.K.height});
@@ -51,26 +51,15 @@ DemoDive::DemoDive(const DemoOptions& options, Snapshot<SceneState>* scene, Wake
 
 DemoDive::~DemoDive() {
   stop_ = true;
-  ground_queue_.Close();
   if (pose_thread_.joinable()) pose_thread_.join();
   if (camera_thread_.joinable()) camera_thread_.join();
-  if (ground_thread_.joinable()) ground_thread_.join();
+  ground_.reset();  // joins the ground thread
 }
 
 void DemoDive::Start() {
   pose_thread_ = std::thread([this] { PoseLoop(); });
   camera_thread_ = std::thread([this] { CameraLoop(); });
-  if (ground_) ground_thread_ = std::thread([this] { GroundLoop(); });
-}
-
-void DemoDive::GroundLoop() {
-  while (!stop_) {
-    std::optional<ground::GroundInput> input = ground_queue_.Pop(std::chrono::milliseconds(200));
-    if (!input) continue;
-    ground_->Process(*input);
-    std::lock_guard<std::mutex> lock(camera_mutex_);
-    ground_snapshot_ = ground_->Snapshot();
-  }
+  if (ground_) ground_->Start();
 }
 
 void DemoDive::PoseLoop() {
@@ -105,8 +94,8 @@ void DemoDive::PoseLoop() {
       state->camera = camera_;
       state->history = history_;
       state->slam = slam_status_;
-      state->ground = ground_snapshot_;
     }
+    if (ground_) state->ground = ground_->Snapshot();
     // Altitude above the latest ground plane (Eq. 10) once there is one, else the truth.
     if (state->ground && state->ground->last.success) {
       state->altitude_m = state->ground->last.plane.SignedDistance(c);
@@ -186,7 +175,7 @@ void DemoDive::CameraLoop() {
       uint64_t id = 0;
       for (const sim::TruePoint& p : sim::DetectTruePoints(sim_, f))
         input.points.push_back({id++, p.p_world, 99});
-      ground_queue_.Push(std::move(input));
+      ground_->Push(std::move(input));
     }
     ++index;
     std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(

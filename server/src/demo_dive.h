@@ -15,6 +15,7 @@
 #include "egoexo/common/wake_signal.h"
 #include "egoexo/ground/ground_fusion.h"
 #include "egoexo/sim/dive.h"
+#include "ground_worker.h"
 #include "scene_state.h"
 
 namespace egoexo::slam {
@@ -51,7 +52,6 @@ class DemoDive {
  private:
   void PoseLoop();
   void CameraLoop();
-  void GroundLoop();
   void Track(const sim::DiveFrame& frame);  // camera thread: SLAM on one frame
 
   DemoOptions options_;
@@ -64,11 +64,9 @@ class DemoDive {
   std::unique_ptr<slam::SlamSystem> slam_;         // camera thread only (null without --slam)
   std::shared_ptr<const SlamStatus> slam_status_;  // guarded by camera_mutex_
   std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory_;  // pose thread only
-  BoundedQueue<ground::GroundInput> ground_queue_{2};                     // camera -> ground thread
-  std::unique_ptr<ground::GroundFusion> ground_;                          // ground thread only
-  std::shared_ptr<const ground::GroundSnapshot> ground_snapshot_;  // guarded by camera_mutex_
+  std::unique_ptr<GroundWorker> ground_;                                  // null without ground
   std::atomic<bool> stop_{false};
-  std::thread pose_thread_, camera_thread_, ground_thread_;
+  std::thread pose_thread_, camera_thread_;
 };
 
 }  // namespace egoexo::server

@@ -49,6 +49,15 @@ Input:
   --camera-fps N         frame rate of the ROV's synthetic camera (default 15)
   --slam                 run the monocular SLAM on the camera frames and report its state and
                          map in the scene (the views still use the dive's true poses)
+  --images DIR|LIST      a recorded dive: an image folder (sorted by name; timestamps from
+                         --fps or the calibration's Camera.fps) or a TUM list "t path" (rgb.txt)
+  --video FILE           a recorded dive as a video file (mp4, mkv, avi)
+  --calib FILE           the camera's calibration (ORB-SLAM3 settings; pinhole radial-tangential)
+  --fps F                frame rate of an image folder, or to override a video's
+  --poses FILE           poses from an external SLAM (TUM trajectory, T_world_cam) instead of
+                         ours (no ground then: it needs map points)
+  --realtime             feed the frames at their timestamps (default: as fast as SLAM tracks)
+  --map-scale M          metres per SLAM unit (monocular SLAM has no scale; default 1)
 
 Network:
   --bind ADDR            IPv4 address to listen on (default 127.0.0.1; 0.0.0.0 = all)
@@ -75,6 +84,7 @@ void ServerOptions::Check() const {
   network.Check();
   renderer.Check();
   demo_options.Check();
+  input.Check();
   rov_file.Check();
   if (!rov_model.empty() && !std::filesystem::is_regular_file(rov_model)) {
     throw InputError("--rov-model '" + rov_model + "' does not exist");
@@ -108,6 +118,20 @@ ServerOptions ParseCommandLine(int argc, char** argv) {
       o.demo_options.slam = true;
     else if (flag == "--camera-fps")
       o.demo_options.dive.camera.fps = ParseInt(flag, value(), 1, 60);
+    else if (flag == "--images")
+      o.input.images = value();
+    else if (flag == "--video")
+      o.input.video = value();
+    else if (flag == "--calib")
+      o.input.calib = value();
+    else if (flag == "--fps")
+      o.input.fps = ParseDouble(flag, value());
+    else if (flag == "--poses")
+      o.input.poses = value();
+    else if (flag == "--realtime")
+      o.input.realtime = true;
+    else if (flag == "--map-scale")
+      o.input.map_scale_m = ParseDouble(flag, value());
     else if (flag == "--config")
       value();  // applied before the other flags, so that they override it
     else if (flag == "--rov-model")
@@ -134,6 +158,9 @@ ServerOptions ParseCommandLine(int argc, char** argv) {
       std::filesystem::path(o.network.web_root) / ".." / "proto";
   if (std::filesystem::is_directory(installed / "js"))
     o.network.proto_root = (installed / "js").string();
+  o.demo = o.input.empty();
+  if (o.input.empty() && (!o.input.calib.empty() || !o.input.poses.empty() || o.input.realtime))
+    throw InputError("--calib, --poses and --realtime need an input: --images or --video");
   if (!o.show_help) o.Check();
   return o;
 }

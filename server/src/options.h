@@ -6,12 +6,14 @@
 #include "demo_dive.h"
 #include "egoexo/renderer/mesh_file.h"
 #include "egoexo/renderer/renderer.h"
+#include "input_dive.h"
 #include "ws_server.h"
 
 namespace egoexo::server {
 
 struct ServerOptions {
-  bool demo = true;          // --demo: the embedded synthetic dive (the only input so far)
+  bool demo = true;          // --demo: the embedded synthetic dive (unless an input is given)
+  InputOptions input;        // --images / --video, --calib, --fps, --poses, --realtime, ...
   NetworkOptions network;    // --bind, --port, --web-root, --max-clients
   RendererOptions renderer;  // --render-threads
   DemoOptions demo_options;  // --seed, --path, --camera-fps

@@ -48,10 +48,21 @@ int RunServer(const ServerOptions& input_options) {
   // Network thread (this one) owns every socket. Bound first, so a port in use fails at once.
   WebSocketServer network(options.network, &sessions, &scene);
 
-  // Scene source: the synthetic dive, its SLAM (--slam) and its ground fusion.
-  std::fprintf(stderr, "building the synthetic dive (seed %u, path %s)...\n",
-               options.demo_options.dive.world.seabed.seed, options.demo_options.dive.path.c_str());
-  DemoDive dive(options.demo_options, &scene, &render_wake);
+  // Scene source: a recorded dive (its frames, SLAM and ground), or the synthetic one.
+  std::unique_ptr<DemoDive> demo;
+  std::unique_ptr<InputDive> input;
+  CameraModel camera;
+  if (options.demo) {
+    std::fprintf(stderr, "building the synthetic dive (seed %u, path %s)...\n",
+                 options.demo_options.dive.world.seabed.seed,
+                 options.demo_options.dive.path.c_str());
+    demo = std::make_unique<DemoDive>(options.demo_options, &scene, &render_wake);
+    camera = demo->camera();
+  } else {
+    input = std::make_unique<InputDive>(options.input, options.demo_options, &scene, &render_wake);
+    std::fprintf(stderr, "input: %s\n", input->Describe().c_str());
+    camera = input->camera();
+  }
 
   // The vehicle: a mesh file, or the procedural BlueROV2-like model.
   std::shared_ptr<const Mesh> rov_mesh =
@@ -73,7 +84,7 @@ int RunServer(const ServerOptions& input_options) {
       options.renderer);
 
   // The render thread wakes the network thread when frames are ready.
-  RenderService render(std::move(renderer), rov, std::move(eob), dive.camera(), &sessions, &scene,
+  RenderService render(std::move(renderer), rov, std::move(eob), camera, &sessions, &scene,
                        &render_wake, [&network] { network.Wake(); });
 
   network.SetMetricsSource([&render] {
@@ -107,9 +118,11 @@ int RunServer(const ServerOptions& input_options) {
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   std::signal(SIGPIPE, SIG_IGN);
-  dive.Start();
+  if (demo) demo->Start();
+  if (input) input->Start();
   render.Start();
-  std::printf("egoexo-server: serving the demo dive at http://%s:%d/\n",
+  std::printf("egoexo-server: serving the %s at http://%s:%d/\n",
+              demo ? "demo dive" : "recorded dive",
               options.network.bind_address == "0.0.0.0" ? "localhost"
                                                         : options.network.bind_address.c_str(),
               network.port());

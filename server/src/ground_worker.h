@@ -1,0 +1,40 @@
+// The ground thread of a scene source (DESIGN.md data flow: mapping -> ground fusion): takes
+// keyframes through a bounded drop-oldest queue (a slow fusion never holds the camera back;
+// dropped keyframes are counted), fuses them, and keeps the latest GroundSnapshot.
+//
+// Threading: Push() and Snapshot() from any thread; the fusion runs on the worker's own thread.
+#pragma once
+
+#include <atomic>
+#include <memory>
+#include <mutex>
+#include <thread>
+
+#include "egoexo/common/bounded_queue.h"
+#include "egoexo/ground/ground_fusion.h"
+
+namespace egoexo::server {
+
+class GroundWorker {
+ public:
+  GroundWorker(const ground::GroundOptions& options, ground::ProjectFn project,
+               ground::ImageSize image);
+  ~GroundWorker();  // stops and joins the thread
+
+  void Start();
+  void Push(ground::GroundInput input);  // drops the oldest waiting keyframe when full
+  std::shared_ptr<const ground::GroundSnapshot> Snapshot() const;  // null before the first
+  uint64_t dropped() const { return queue_.dropped(); }
+
+ private:
+  void Loop();
+
+  ground::GroundFusion fusion_;  // the worker thread only
+  BoundedQueue<ground::GroundInput> queue_{2};
+  mutable std::mutex mutex_;
+  std::shared_ptr<const ground::GroundSnapshot> snapshot_;  // guarded by mutex_
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+}  // namespace egoexo::server

@@ -1,0 +1,246 @@
+#include "input_dive.h"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <opencv2/imgproc.hpp>
+
+#include "egoexo/common/error.h"
+#include "egoexo/common/time.h"
+#include "egoexo/ground/slam_input.h"
+#include "egoexo/renderer/jpeg.h"
+#include "egoexo/renderer/procedural_rov.h"
+#include "egoexo/slam/external_poses.h"
+#include "egoexo/slam/image_source.h"
+#include "egoexo/slam/slam_system.h"
+
+namespace egoexo::server {
+namespace {
+
+// Scene axes in SLAM (OpenCV camera) axes: x forward (camera z), y left (camera -x), z up
+// (camera -y).
+Eigen::Matrix3d R_scene_slam() {
+  Eigen::Matrix3d R;
+  R << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  return R;
+}
+
+ImageRgb8 ToRgb(const cv::Mat& bgr) {
+  ImageRgb8 out(bgr.cols, bgr.rows);
+  cv::Mat view(bgr.rows, bgr.cols, CV_8UC3, out.rgb.data());
+  cv::cvtColor(bgr, view, cv::COLOR_BGR2RGB);
+  return out;
+}
+
+}  // namespace
+
+void InputOptions::Check() const {
+  if (!images.empty() && !video.empty()) throw InputError("give --images or --video, not both");
+  if (empty()) return;
+  if (calib.empty()) throw InputError("--images and --video need --calib FILE");
+  if (!(fps >= 0)) throw InputError("--fps must be >= 0");
+  if (!(map_scale_m > 0) || !std::isfinite(map_scale_m))
+    throw InputError("--map-scale must be > 0 (metres per SLAM unit)");
+}
+
+InputDive::InputDive(const InputOptions& options, const DemoOptions& common,
+                     Snapshot<SceneState>* scene, WakeSignal* wake)
+    : options_((options.Check(), options)), common_(common), scene_(scene), wake_(wake) {
+  calib_ = slam::LoadCalibration(options_.calib);
+  if (calib_.model != slam::LensModel::kPinholeRadTan) {
+    throw InputError("calibration '" + options_.calib +
+                     "' is a fisheye (KannalaBrandt8) model: the server's views need a pinhole "
+                     "(radial-tangential) calibration for now");
+  }
+  T_body_cam_ =
+      NoseCameraMount(common_.dive.camera.position_body_m, common_.dive.camera.tilt_down_deg);
+  const std::string spec = options_.video.empty() ? options_.images : options_.video;
+  if (!std::filesystem::exists(spec)) throw InputError("input '" + spec + "' does not exist");
+  source_ = std::make_unique<slam::ImageSource>(
+      options_.video.empty()
+          ? slam::ImageSource::Open(spec, options_.fps ? options_.fps : calib_.fps)
+          : slam::ImageSource::OpenVideo(spec, options_.fps));
+  if (!options_.poses.empty()) {
+    external_ = std::make_unique<slam::ExternalPoses>(slam::ExternalPoses::Load(options_.poses));
+  } else {
+    slam::SlamOptions slam_options;
+    // Live sources must not wait for mapping; a file processed as fast as possible may, and
+    // then its result does not depend on the machine's speed.
+    slam_options.sync_mapping = !options_.realtime;
+    slam_ = std::make_unique<slam::SlamSystem>(calib_, slam_options);
+    if (common_.ground) {
+      const CameraModel model = camera();
+      ground_ = std::make_unique<GroundWorker>(
+          common_.ground_options,
+          [model](const Eigen::Vector3d& p_cam) { return model.Project(p_cam); },
+          ground::ImageSize{calib_.K.width, calib_.K.height});
+    }
+  }
+}
+
+InputDive::~InputDive() {
+  stop_ = true;
+  if (thread_.joinable()) thread_.join();
+  ground_.reset();
+}
+
+void InputDive::Start() {
+  if (ground_) ground_->Start();
+  thread_ = std::thread([this] { Loop(); });
+}
+
+CameraModel InputDive::camera() const {
+  CameraModel m;
+  m.K = calib_.K;
+  const auto& d = calib_.distortion;
+  if (d.size() >= 4) m.distortion = {d[0], d[1], d[2], d[3], d.size() >= 5 ? d[4] : 0.0};
+  return m;
+}
+
+std::string InputDive::Describe() const {
+  return source_->Describe() + ", calibration " + calib_.Describe() +
+         (external_ ? ", poses " + options_.poses : ", our monocular SLAM") +
+         (options_.realtime ? ", in real time" : ", as fast as it tracks");
+}
+
+void InputDive::Publish(const char* tracking_state) {
+  auto state = std::make_shared<SceneState>();
+  state->version = ++version_;
+  state->capture_time_ns = WallClockNs();
+  state->dive_time_s = std::isfinite(first_t_s_) ? t_s_ - first_t_s_ : 0;
+  state->T_world_body = T_world_body_;
+  state->camera = camera_frame_;
+  state->history = history_;
+  state->trajectory = trajectory_;
+  state->tracking_state = tracking_state;
+  state->slam = slam_status_;
+  if (ground_) state->ground = ground_->Snapshot();
+  if (state->ground && state->ground->last.success && state->ground->last.map_id == map_id_) {
+    const Eigen::Vector3d c = (T_world_body_ * T_body_cam_).translation();
+    state->altitude_m = state->ground->last.plane.SignedDistance(c);
+    state->altitude_source = "ground";
+  }
+  scene_->Publish(std::move(state));
+  wake_->Notify();
+}
+
+void InputDive::Loop() {
+  using Clock = std::chrono::steady_clock;
+  const auto start = Clock::now();
+  JpegCodec jpeg;
+  const Eigen::Matrix3d R = R_scene_slam();
+  const double s = options_.map_scale_m;
+  // SLAM world -> scene (rotation and scale); poses stay rigid in metres.
+  const auto to_scene = [&](const Isometry3& T_slam_cam) {
+    Isometry3 T = Isometry3::Identity();
+    T.linear() = R * T_slam_cam.linear();
+    T.translation() = s * (R * T_slam_cam.translation());
+    return T;
+  };
+  uint64_t unreadable = 0;
+  while (!stop_) {
+    auto next = source_->Next();
+    if (!next) {
+      if (next.error().code == "end") {
+        std::fprintf(stderr, "egoexo-server: end of the input (%s)\n", source_->Describe().c_str());
+        Publish("ended");
+        return;
+      }
+      ++unreadable;
+      std::fprintf(stderr, "egoexo-server: %s (skipped; %llu so far)\n",
+                   next.error().message.c_str(), static_cast<unsigned long long>(unreadable));
+      continue;
+    }
+    slam::SourceFrame& frame = next.value();
+    try {
+      slam::CheckImageSize(frame, calib_.K.width, calib_.K.height, calib_.path);
+    } catch (const InputError& e) {
+      // A calibration for another camera gives silently wrong poses: stop the input, not the
+      // server.
+      std::fprintf(stderr, "egoexo-server: %s; the input is stopped\n", e.what());
+      Publish("input_error");
+      return;
+    }
+    if (!std::isfinite(first_t_s_)) first_t_s_ = frame.t_s;
+    t_s_ = frame.t_s;
+    if (options_.realtime) {
+      std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(
+                                                std::chrono::duration<double>(t_s_ - first_t_s_)));
+    }
+    // Pose: ours or the external SLAM's.
+    const char* state = "no_pose";
+    std::optional<Isometry3> T_slam_cam;
+    std::optional<slam::FrameResult> result;
+    if (slam_) {
+      result = slam_->Track(frame.image_bgr, frame.t_s);
+      state = slam::ToString(result->state);
+      if (result->has_pose) T_slam_cam = result->T_world_cam;
+      if (result->map_id != map_id_) {
+        // Another map, another world frame: what was buffered in the old one does not apply.
+        map_id_ = result->map_id;
+        history_.reset();
+        trajectory_.reset();
+        std::fprintf(stderr, "egoexo-server: SLAM started map %u at t = %.2f s\n", map_id_,
+                     frame.t_s);
+      }
+      auto status = std::make_shared<SlamStatus>();
+      status->state = state;
+      status->map_id = result->map_id;
+      const auto map = slam_->Map();
+      if (map && map->map_id == result->map_id) {
+        status->keyframes = static_cast<int>(map->keyframes.size());
+        status->map_points = static_cast<int>(map->points.size());
+      }
+      status->tracked_points = result->tracked_points;
+      status->track_ms = result->track_ms;
+      slam_status_ = std::move(status);
+      if (ground_ && result->keyframe) {
+        if (auto input = ground::KeyframeInput(map.get(), *result, frame.image_bgr)) {
+          input->T_world_cam = to_scene(input->T_world_cam);
+          for (auto& p : input->points) p.p_world = s * (R * p.p_world);
+          ground_->Push(std::move(*input));
+        }
+      }
+    } else {
+      T_slam_cam = external_->PoseAt(frame.t_s, 0.5 / std::max(1.0, calib_.fps));
+      state = T_slam_cam ? "external" : "no_pose";
+    }
+    has_pose_ = T_slam_cam.has_value();
+    const Isometry3 T_world_cam = has_pose_ ? to_scene(*T_slam_cam) : Isometry3::Identity();
+    if (has_pose_) T_world_body_ = T_world_cam * T_body_cam_.inverse();
+
+    auto encoded = std::make_shared<EncodedFrame>();
+    const double t0 = SteadySeconds();
+    jpeg.Encode(ToRgb(frame.image_bgr), common_.camera_quality, &encoded->jpeg);
+    encoded->width = frame.image_bgr.cols;
+    encoded->height = frame.image_bgr.rows;
+    encoded->quality = common_.camera_quality;
+    encoded->encode_ms = static_cast<float>((SteadySeconds() - t0) * 1e3);
+    encoded->capture_time_ns = WallClockNs();
+    encoded->mode = proto::ViewMode::kEgo;
+    auto camera_frame = std::make_shared<CameraFrame>();
+    camera_frame->number = static_cast<uint64_t>(frame.index) + 1;
+    camera_frame->t_s = frame.t_s;
+    camera_frame->pose_valid = has_pose_;
+    camera_frame->T_world_cam = T_world_cam;
+    camera_frame->jpeg = std::move(encoded);
+    camera_frame_ = camera_frame;
+    if (has_pose_) {
+      history_ = FrameHistory::Admit(history_, camera_frame_, common_.buffer);
+      const Eigen::Vector3d p = T_world_body_.translation();
+      if (!trajectory_ ||
+          (Eigen::Vector3d(trajectory_->back()[0], trajectory_->back()[1], trajectory_->back()[2]) -
+           p)
+                  .norm() >= 0.1) {
+        auto grown = trajectory_
+                         ? std::make_shared<std::vector<std::array<double, 3>>>(*trajectory_)
+                         : std::make_shared<std::vector<std::array<double, 3>>>();
+        grown->push_back({p.x(), p.y(), p.z()});
+        trajectory_ = std::move(grown);
+      }
+    }
+    Publish(state);
+  }
+}
+
+}  // namespace egoexo::server

@@ -1,0 +1,89 @@
+// The scene source for a real dive (issue 9): frames from a video file or an image folder/list
+// (slam::ImageSource), tracked by our monocular SLAM, or posed by an external SLAM's TUM
+// trajectory (--poses); the camera's own JPEG frames, the EOB buffer, the ground from the SLAM
+// keyframes, all published as SceneState snapshots, one per frame, on one ingest thread (plus
+// SLAM's mapping thread and the ground thread).
+//
+// The scene frame: the SLAM world (the map's first keyframe camera, OpenCV axes) turned so that
+// z points up (camera -y) and x forward, times `map_scale_m` metres per SLAM unit. A new SLAM map
+// is a new world frame: the buffer, the trajectory and the ground start again with it.
+//
+// Threading: construct and Start() from one thread; the rest runs on the source's threads.
+// Nothing thrown on those threads escapes them: a bad frame or a calibration that does not fit
+// stops the input with a message (stderr and the scene's tracking state); the server serves on.
+#pragma once
+
+#include <atomic>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "demo_dive.h"
+#include "egoexo/common/snapshot.h"
+#include "egoexo/common/wake_signal.h"
+#include "egoexo/slam/calibration.h"
+#include "ground_worker.h"
+#include "scene_state.h"
+
+namespace egoexo::slam {
+class SlamSystem;
+class ImageSource;
+class ExternalPoses;
+}  // namespace egoexo::slam
+
+namespace egoexo::server {
+
+struct InputOptions {
+  std::string images;        // --images DIR|LIST (a folder needs a frame rate: --fps or calib)
+  std::string video;         // --video FILE
+  std::string calib;         // --calib FILE (ORB-SLAM3 settings or EuRoC sensor.yaml); required
+  double fps = 0;            // --fps: frame rate of a bare folder, or to override a video's
+  std::string poses;         // --poses TUM: poses from an external SLAM instead of ours
+  bool realtime = false;     // --realtime: frames at their timestamps (else as fast as SLAM runs)
+  double map_scale_m = 1.0;  // --map-scale: metres per SLAM unit (monocular SLAM has no scale)
+  bool empty() const { return images.empty() && video.empty(); }
+  void Check() const;  // throws InputError
+};
+
+class InputDive {
+ public:
+  // Opens the calibration, the frames and the poses (throws InputError naming what is wrong).
+  // `common` gives the camera mount, the buffer, the JPEG quality and the ground options.
+  InputDive(const InputOptions& options, const DemoOptions& common, Snapshot<SceneState>* scene,
+            WakeSignal* wake);
+  ~InputDive();
+
+  void Start();
+  CameraModel camera() const;  // the calibration's, for the EOB views
+  std::string Describe() const;
+
+ private:
+  void Loop();
+  void Publish(const char* tracking_state);
+
+  InputOptions options_;
+  DemoOptions common_;
+  slam::Calibration calib_;
+  Isometry3 T_body_cam_;
+  std::unique_ptr<slam::ImageSource> source_;
+  std::unique_ptr<slam::ExternalPoses> external_;
+  std::unique_ptr<slam::SlamSystem> slam_;
+  std::unique_ptr<GroundWorker> ground_;
+  Snapshot<SceneState>* scene_;
+  WakeSignal* wake_;
+  // Ingest thread only:
+  uint64_t version_ = 0;
+  double first_t_s_ = NAN;
+  double t_s_ = 0;
+  bool has_pose_ = false;
+  uint32_t map_id_ = 0;
+  Isometry3 T_world_body_ = Isometry3::Identity();
+  std::shared_ptr<const CameraFrame> camera_frame_;
+  std::shared_ptr<const FrameHistory> history_;
+  std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory_;
+  std::shared_ptr<const SlamStatus> slam_status_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+}  // namespace egoexo::server

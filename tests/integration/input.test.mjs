@@ -1,0 +1,81 @@
+// A recorded dive as the server's input (issue 9): a synthetic dive written to disk by
+// egoexo-sim (frames, calibration) is served with `--images LIST --calib FILE`: our SLAM tracks
+// it, the scene reports it, and every view works (a real server, a real WebSocket client). Bad
+// input gets a clear message; a calibration for another camera stops the input, not the server.
+import test from 'node:test';
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import path from 'node:path';
+import { execFileSync } from 'node:child_process';
+import Ajv from 'ajv';
+import { startServer, runServer, SOURCE_DIR } from '../lib/server.mjs';
+import { connect, decodeJpeg } from '../lib/client.mjs';
+
+const SIM = process.env.EGOEXO_SIM ?? path.join(SOURCE_DIR, 'build', 'bin', 'egoexo-sim');
+const OUT = process.env.EGOEXO_TEST_OUTPUT ?? '/tmp';
+const DATA = path.join(SOURCE_DIR, '..', 'shared', 'data');
+const schema = JSON.parse(fs.readFileSync(path.join(SOURCE_DIR, 'proto', 'schema', 'scene.schema.json'), 'utf8'));
+const validateScene = new Ajv({ allErrors: true, strict: false }).compile(schema);
+
+const dive = path.join(OUT, 'input-dive');
+test.before(() => {
+  execFileSync(SIM, ['--path', 'lawnmower', '--frames', '150', '--out', dive], { stdio: 'ignore' });
+});
+
+test('a recorded image list is tracked by our SLAM and served in every view', async () => {
+  const server = await startServer(['--port', '0', '--images', path.join(dive, 'rgb.txt'), '--calib', path.join(dive, 'calib.yaml')]);
+  try {
+    const c = await connect(server.wsUrl);
+    const tracking = await c.waitFor(
+      () => c.texts.find((m) => m.type === 'scene' && m.tracking_state === 'tracking' && m.slam?.map_points > 100),
+      'a scene with SLAM tracking', 30000);
+    assert.ok(validateScene(tracking), JSON.stringify(validateScene.errors));
+    // The camera's own frames at the calibration's size; the orbit and trailing views render.
+    c.send(JSON.stringify({ type: 'view', seq: 1, mode: 'ego' }));
+    const ego = decodeJpeg((await c.waitFrame(1, 10000)).jpeg);
+    assert.deepEqual([ego.width, ego.height], [640, 480]);
+    c.send(JSON.stringify({ type: 'view', seq: 2, mode: 'orbit', width: 320, height: 240, pitch: 40, distance: 2 }));
+    assert.equal(decodeJpeg((await c.waitFrame(2, 10000)).jpeg).width, 320);
+    c.send(JSON.stringify({ type: 'view', seq: 3, mode: 'eob', f: 10 }));
+    assert.equal(decodeJpeg((await c.waitFrame(3, 10000)).jpeg).width, 640);
+    // The whole file is processed; the ground was fused from the SLAM keyframes on the way.
+    const ended = await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.tracking_state === 'ended'), 'the end of the input', 60000);
+    assert.ok(ended.ground && ended.ground.tiles > 0, `ground ${JSON.stringify(ended.ground)}`);
+    assert.ok(ended.ground.summary.success_rate > 0.8, `ground success ${ended.ground.summary.success_rate}`);
+    assert.equal(ended.altitude_source, 'ground');
+    assert.equal(ended.slam.map_id, 0, 'one map over the whole dive');
+    // The ROV moved along the dive (SLAM units: the median depth of the first map is 1).
+    const scenes = c.texts.filter((m) => m.type === 'scene' && m.tracking_state === 'tracking');
+    const a = scenes[0].rov_pose.position, b = ended.rov_pose.position;
+    assert.ok(Math.hypot(b[0] - a[0], b[1] - a[1], b[2] - a[2]) > 0.5, `moved ${a} -> ${b}`);
+    c.close();
+  } finally {
+    await server.stop();
+  }
+});
+
+test('a calibration for another camera stops the input, not the server', async () => {
+  const server = await startServer(['--port', '0', '--images', path.join(dive, 'rgb.txt'), '--calib', path.join(DATA, 'subvo', 'calibration_estimated.yaml')]);
+  try {
+    const c = await connect(server.wsUrl);
+    await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.tracking_state === 'input_error'), 'input_error', 15000);
+    await c.waitFor(() => /640x480 but calibration .*calibration_estimated.yaml says 1280x720/.test(server.stderr()), 'the message', 5000);
+    const health = await (await fetch(`${server.url}healthz`)).json();
+    assert.equal(health.status, 'ok');
+    c.close();
+  } finally {
+    await server.stop();
+  }
+});
+
+test('bad start-up input names the problem', async () => {
+  const missing = await runServer(['--port', '0', '--images', path.join(dive, 'rgb.txt'), '--calib', '/no/such/calib.yaml']);
+  assert.equal(missing.code, 2);
+  assert.match(missing.stderr, /\/no\/such\/calib\.yaml/);
+  const noCalib = await runServer(['--port', '0', '--images', path.join(dive, 'rgb.txt')]);
+  assert.match(noCalib.stderr, /need --calib FILE/);
+  const noInput = await runServer(['--port', '0', '--calib', path.join(dive, 'calib.yaml')]);
+  assert.match(noInput.stderr, /need an input: --images or --video/);
+  const noFile = await runServer(['--port', '0', '--video', '/no/such/dive.mp4', '--calib', path.join(dive, 'calib.yaml')]);
+  assert.match(noFile.stderr, /\/no\/such\/dive\.mp4' does not exist/);
+});
