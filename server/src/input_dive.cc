@@ -119,6 +119,16 @@ void InputDive::Publish(const char* tracking_state) {
     const Eigen::Vector3d c = (T_world_body_ * T_body_cam_).translation();
     state->altitude_m = state->ground->last.plane.SignedDistance(c);
     state->altitude_source = "ground";
+    if (!told_scale_) {
+      // Monocular SLAM has no scale of its own: say what the first plane implies, once.
+      told_scale_ = true;
+      std::fprintf(stderr,
+                   "egoexo-server: first ground plane: the camera is %.3f m above it at "
+                   "--map-scale %g (metres per SLAM unit); if it flies at H m, pass "
+                   "--map-scale %g*H so that the ROV is drawn at its size\n",
+                   state->altitude_m, options_.map_scale_m,
+                   options_.map_scale_m / state->altitude_m);
+    }
   }
   scene_->Publish(std::move(state));
   wake_->Notify();

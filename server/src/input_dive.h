@@ -82,6 +82,7 @@ class InputDive {
   std::shared_ptr<const FrameHistory> history_;
   std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory_;
   std::shared_ptr<const SlamStatus> slam_status_;
+  bool told_scale_ = false;
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };
