@@ -4,7 +4,7 @@ target_include_directories(egoexo_sim PUBLIC include)
 target_link_libraries(egoexo_sim PUBLIC egoexo_renderer opencv_core PRIVATE TBB::tbb opencv_imgproc)
 
 add_executable(egoexo-sim tools/egoexo_sim.cc)
-target_link_libraries(egoexo-sim PRIVATE egoexo_sim egoexo_slam opencv_imgcodecs)
+target_link_libraries(egoexo-sim PRIVATE egoexo_sim egoexo_slam opencv_imgcodecs opencv_videoio)
 
 egoexo_test(sim_test SOURCES tests/seabed_test.cc tests/dive_test.cc tests/eob_test.cc LIBS egoexo_sim opencv_core)
 

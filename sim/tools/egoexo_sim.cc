@@ -13,6 +13,7 @@
 #include <fstream>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 #include <string>
 
 #include "egoexo/common/error.h"
@@ -43,6 +44,8 @@ Renders the ROV camera's view of a synthetic dive, with its ground truth.
   --no-lamps --no-water --no-vignetting --no-noise   switch off parts of the image formation
   --threads N          render threads (default 0 = all cores)
   --overwrite          write into a non-empty DIR
+  --video FILE         also write the frames as a video (Motion JPEG in .avi, OpenCV's own
+                       writer; quality 100), at the frame rate
 )";
 
 struct Args {
@@ -50,6 +53,7 @@ struct Args {
   std::string out;
   int frames = 300;
   bool overwrite = false;
+  std::string video;
 };
 
 Args Parse(int argc, char** argv) {
@@ -102,6 +106,8 @@ Args Parse(int argc, char** argv) {
       a.dive.render_threads = static_cast<int>(ParseNumber(flag, value()));
     else if (flag == "--overwrite")
       a.overwrite = true;
+    else if (flag == "--video")
+      a.video = value();
     else
       throw InputError("unknown option '" + flag + "' (see --help)");
   }
@@ -132,6 +138,13 @@ int Run(const Args& a) {
   std::vector<egoexo::slam::StampedPose> poses;
   const auto start = std::chrono::steady_clock::now();
   std::vector<int> png_params{cv::IMWRITE_PNG_COMPRESSION, 1};
+  cv::VideoWriter video;
+  if (!a.video.empty()) {
+    video.open(a.video, cv::CAP_OPENCV_MJPEG, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'),
+               a.dive.camera.fps, cv::Size(a.dive.camera.width, a.dive.camera.height));
+    if (!video.isOpened()) throw InputError("cannot write the video '" + a.video + "'");
+    video.set(cv::VIDEOWRITER_PROP_QUALITY, 100);
+  }
   for (int k = 0; k < a.frames; ++k) {
     const egoexo::sim::DiveFrame f = sim.Render(k);
     char name[32];
@@ -139,6 +152,7 @@ int Run(const Args& a) {
     const cv::Mat bgr = egoexo::sim::ToBgr(f.image);
     const std::string path = (fs::path(a.out) / name).string();
     if (!cv::imwrite(path, bgr, png_params)) throw InputError("cannot write '" + path + "'");
+    if (video.isOpened()) video.write(bgr);
     char line[128];
     std::snprintf(line, sizeof(line), "%.6f %s\n", f.t_s, name);
     rgb << line;

@@ -18,8 +18,38 @@ const schema = JSON.parse(fs.readFileSync(path.join(SOURCE_DIR, 'proto', 'schema
 const validateScene = new Ajv({ allErrors: true, strict: false }).compile(schema);
 
 const dive = path.join(OUT, 'input-dive');
+const video = path.join(dive, 'dive.avi');
+const BIN = path.dirname(SIM);
 test.before(() => {
-  execFileSync(SIM, ['--path', 'lawnmower', '--frames', '150', '--out', dive], { stdio: 'ignore' });
+  fs.rmSync(dive, { recursive: true, force: true });
+  execFileSync(SIM, ['--path', 'lawnmower', '--frames', '150', '--out', dive, '--video', video], { stdio: 'ignore' });
+});
+
+// ATE (percent of the path) of egoexo-slam on `args`, against the dive's ground truth.
+function atePercent(name, args) {
+  const traj = path.join(OUT, `input-${name}.txt`);
+  execFileSync(path.join(BIN, 'egoexo-slam'), [...args, '--calib', path.join(dive, 'calib.yaml'), '--out', traj, '--quiet'], { stdio: 'ignore' });
+  const out = execFileSync(path.join(BIN, 'egoexo-eval'), ['ate', path.join(dive, 'groundtruth.txt'), traj, '--json'], { encoding: 'utf8' });
+  return JSON.parse(out).rmse_percent_of_path;
+}
+
+test('a video written with OpenCV (Motion JPEG) tracks like its frames', async () => {
+  const frames = atePercent('frames', ['--images', path.join(dive, 'rgb.txt')]);
+  const fromVideo = atePercent('video', ['--video', video]);
+  // Compression costs a little (q100 MJPEG: 0.55 % against 0.37 % on 240 frames); both are
+  // well inside the SLAM goal of 1 % of the path.
+  assert.ok(frames < 1, `frames: ATE ${frames} % of the path`);
+  assert.ok(fromVideo < 1, `video: ATE ${fromVideo} % of the path`);
+  assert.ok(fromVideo < frames + 0.5, `video ${fromVideo} % against frames ${frames} %`);
+  // And the server serves it.
+  const server = await startServer(['--port', '0', '--video', video, '--calib', path.join(dive, 'calib.yaml')]);
+  try {
+    const c = await connect(server.wsUrl);
+    await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.tracking_state === 'tracking'), 'tracking the video', 30000);
+    c.close();
+  } finally {
+    await server.stop();
+  }
 });
 
 test('a recorded image list is tracked by our SLAM and served in every view', async () => {
