@@ -348,6 +348,12 @@ std::string SerializeScene(const SceneSummary& s) {
                      {"altitude_drift", number(u.altitude_drift)},
                      {"median_ms", number(u.median_ms)}}}};
   }
+  if (s.playback) {
+    j["playback"] = {{"playing", s.playback->playing},
+                     {"speed", s.playback->speed},
+                     {"t_s", s.playback->t_s},
+                     {"duration_s", s.playback->duration_s}};
+  }
   return j.dump();
 }
 

@@ -104,6 +104,7 @@ void DemoDive::PoseLoop() {
       state->altitude_m = c.z() - sim_.world().seabed().HeightAt(c.x(), c.y());
       state->altitude_source = "simulator";
     }
+    if (observer_) observer_(state);
     scene_->Publish(std::move(state));
     wake_->Notify();
   }

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <atomic>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <thread>
@@ -46,6 +47,11 @@ class DemoDive {
   ~DemoDive();  // stops the threads
 
   void Start();
+  // Called with every published state (the recorder), on the publishing thread; set before
+  // Start().
+  void SetObserver(std::function<void(const std::shared_ptr<const SceneState>&)> observer) {
+    observer_ = std::move(observer);
+  }
   const sim::World& world() const { return sim_.world(); }
   CameraModel camera() const { return sim_.camera(); }  // of the camera frames
 
@@ -65,6 +71,7 @@ class DemoDive {
   std::shared_ptr<const SlamStatus> slam_status_;  // guarded by camera_mutex_
   std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory_;  // pose thread only
   std::unique_ptr<GroundWorker> ground_;                                  // null without ground
+  std::function<void(const std::shared_ptr<const SceneState>&)> observer_;
   std::atomic<bool> stop_{false};
   std::thread pose_thread_, camera_thread_;
 };

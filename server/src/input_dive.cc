@@ -130,6 +130,7 @@ void InputDive::Publish(const char* tracking_state) {
                    options_.map_scale_m / state->altitude_m);
     }
   }
+  if (observer_) observer_(state);
   scene_->Publish(std::move(state));
   wake_->Notify();
 }

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <atomic>
+#include <functional>
 #include <memory>
 #include <string>
 #include <thread>
@@ -54,6 +55,11 @@ class InputDive {
   ~InputDive();
 
   void Start();
+  // Called with every published state (the recorder), on the publishing thread; set before
+  // Start().
+  void SetObserver(std::function<void(const std::shared_ptr<const SceneState>&)> observer) {
+    observer_ = std::move(observer);
+  }
   CameraModel camera() const;  // the calibration's, for the EOB views
   std::string Describe() const;
 
@@ -83,6 +89,7 @@ class InputDive {
   std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory_;
   std::shared_ptr<const SlamStatus> slam_status_;
   bool told_scale_ = false;
+  std::function<void(const std::shared_ptr<const SceneState>&)> observer_;
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };

@@ -58,6 +58,9 @@ Input:
                          ours (no ground then: it needs map points)
   --realtime             feed the frames at their timestamps (default: as fast as SLAM tracks)
   --map-scale M          metres per SLAM unit (monocular SLAM has no scale; default 1)
+  --record DIR           keep the dive as it is served: camera JPEGs, poses, states, ground
+                         (DIR must be new or empty; formats in server/src/recording.h)
+  --replay DIR           serve a recorded dive; pilots and trainers play, pause, seek, set speed
 
 Network:
   --bind ADDR            IPv4 address to listen on (default 127.0.0.1; 0.0.0.0 = all)
@@ -132,6 +135,10 @@ ServerOptions ParseCommandLine(int argc, char** argv) {
       o.input.realtime = true;
     else if (flag == "--map-scale")
       o.input.map_scale_m = ParseDouble(flag, value());
+    else if (flag == "--record")
+      o.record_dir = value();
+    else if (flag == "--replay")
+      o.replay_dir = value();
     else if (flag == "--config")
       value();  // applied before the other flags, so that they override it
     else if (flag == "--rov-model")
@@ -158,7 +165,11 @@ ServerOptions ParseCommandLine(int argc, char** argv) {
       std::filesystem::path(o.network.web_root) / ".." / "proto";
   if (std::filesystem::is_directory(installed / "js"))
     o.network.proto_root = (installed / "js").string();
-  o.demo = o.input.empty();
+  o.demo = o.input.empty() && o.replay_dir.empty();
+  if (!o.replay_dir.empty() && !o.input.empty())
+    throw InputError("--replay serves a recording: no --images or --video with it");
+  if (!o.replay_dir.empty() && !o.record_dir.empty())
+    throw InputError("--record keeps a live or file dive, not a replay");
   if (o.input.empty() && (!o.input.calib.empty() || !o.input.poses.empty() || o.input.realtime))
     throw InputError("--calib, --poses and --realtime need an input: --images or --video");
   if (!o.show_help) o.Check();

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "camera_frame.h"
@@ -28,6 +29,14 @@ struct SlamStatus {
   double track_ms = 0;     // the latest frame's tracking time
 };
 
+// The dive clock of a replayed recording (--replay): what every client sees.
+struct PlaybackStatus {
+  bool playing = false;
+  double speed = 1;
+  double t_s = 0;         // dive time, seconds from the recording's first frame
+  double duration_s = 0;  // of the recording
+};
+
 struct SceneState {
   uint64_t version = 0;          // increases by one per published state
   uint64_t capture_time_ns = 0;  // wall clock (Unix ns) at which this state was true
@@ -44,6 +53,7 @@ struct SceneState {
   // The fused ground (tiles for the orbit view, the latest keyframe's metrics); null before the
   // first ground keyframe.
   std::shared_ptr<const ground::GroundSnapshot> ground;
+  std::optional<PlaybackStatus> playback;  // replays only
 };
 
 }  // namespace egoexo::server

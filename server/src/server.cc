@@ -8,7 +8,9 @@
 
 #include "egoexo/renderer/mesh_file.h"
 #include "egoexo/renderer/procedural_rov.h"
+#include "recording.h"
 #include "render_service.h"
+#include "replay_dive.h"
 
 namespace egoexo::server {
 namespace {
@@ -51,17 +53,40 @@ int RunServer(const ServerOptions& input_options) {
   // Scene source: a recorded dive (its frames, SLAM and ground), or the synthetic one.
   std::unique_ptr<DemoDive> demo;
   std::unique_ptr<InputDive> input;
+  std::unique_ptr<ReplayDive> replay;
   CameraModel camera;
-  if (options.demo) {
+  std::string source;
+  if (!options.replay_dir.empty()) {
+    replay = std::make_unique<ReplayDive>(options.replay_dir, options.demo_options, &scene,
+                                          &render_wake);
+    source = replay->Describe();
+    camera = replay->camera();
+    network.SetPlaybackHandler(
+        [&replay](const proto::Playback& request) { return replay->Control(request); });
+  } else if (options.demo) {
     std::fprintf(stderr, "building the synthetic dive (seed %u, path %s)...\n",
                  options.demo_options.dive.world.seabed.seed,
                  options.demo_options.dive.path.c_str());
     demo = std::make_unique<DemoDive>(options.demo_options, &scene, &render_wake);
     camera = demo->camera();
+    source = "the synthetic demo dive";
   } else {
     input = std::make_unique<InputDive>(options.input, options.demo_options, &scene, &render_wake);
-    std::fprintf(stderr, "input: %s\n", input->Describe().c_str());
+    source = input->Describe();
     camera = input->camera();
+  }
+  std::fprintf(stderr, "input: %s\n", source.c_str());
+  // Recording: every published state goes to the writer thread (a bounded queue).
+  std::unique_ptr<Recorder> recorder;
+  if (!options.record_dir.empty()) {
+    recorder = std::make_unique<Recorder>(options.record_dir, source, camera);
+    const auto observer = [&recorder](const std::shared_ptr<const SceneState>& state) {
+      recorder->Submit(state);
+    };
+    if (demo) demo->SetObserver(observer);
+    if (input) input->SetObserver(observer);
+    recorder->Start();
+    std::fprintf(stderr, "recording into %s\n", options.record_dir.c_str());
   }
 
   // The vehicle: a mesh file, or the procedural BlueROV2-like model.
@@ -120,9 +145,12 @@ int RunServer(const ServerOptions& input_options) {
   std::signal(SIGPIPE, SIG_IGN);
   if (demo) demo->Start();
   if (input) input->Start();
+  if (replay) replay->Start();
   render.Start();
   std::printf("egoexo-server: serving the %s at http://%s:%d/\n",
-              demo ? "demo dive" : "recorded dive",
+              demo     ? "demo dive"
+              : replay ? "replayed dive"
+                       : "recorded dive",
               options.network.bind_address == "0.0.0.0" ? "localhost"
                                                         : options.network.bind_address.c_str(),
               network.port());
@@ -135,6 +163,14 @@ int RunServer(const ServerOptions& input_options) {
               trainer_generated ? " (generated; set EGOEXO_TRAINER_TOKEN to choose)" : "");
   std::fflush(stdout);
   network.Run(g_stop);
+  // The sources first (they feed the recorder), then the recorder (it writes what is queued).
+  demo.reset();
+  input.reset();
+  replay.reset();
+  if (recorder) {
+    recorder.reset();
+    std::fprintf(stderr, "egoexo-server: recording in %s closed\n", options.record_dir.c_str());
+  }
   std::fprintf(stderr, "egoexo-server: stopping (%llu frames sent)\n",
                static_cast<unsigned long long>(network.stats().frames_sent.load()));
   return 0;

@@ -112,6 +112,7 @@ struct WebSocketServer::Impl {
   lws_http_mount mounts[4]{};
   std::function<std::string()> metrics_source;  // the other stages' lines for /metrics
   std::function<std::vector<std::pair<std::string, double>>()> stats_source;
+  std::function<std::optional<Error>(const proto::Playback&)> playback_handler;
   // Rates for the scene message: totals one second ago, and when.
   std::vector<std::pair<std::string, double>> rate_base, rates;
   double rate_base_s = 0;
@@ -309,10 +310,14 @@ struct WebSocketServer::Impl {
       if (c->role == proto::Role::kObserver) {
         return SendError(wsi, c, {"not_allowed", "only a pilot or a trainer may control playback"});
       }
-      return SendError(wsi, c,
-                       {"unsupported",
-                        "this dive is live: playback controls recorded "
-                        "dives (--replay, not available in this version)"});
+      if (!playback_handler) {
+        return SendError(
+            wsi, c,
+            {"unsupported", "this dive is live: playback controls recorded dives (--replay DIR)"});
+      }
+      if (const auto error = playback_handler(std::get<proto::Playback>(msg)))
+        return SendError(wsi, c, *error);
+      return true;
     }
     const auto& view = std::get<proto::View>(msg);
     if (view.mode == proto::ViewMode::kFollow &&
@@ -484,6 +489,10 @@ struct WebSocketServer::Impl {
       const SlamStatus& slam = *state->slam;
       s.slam = proto::SceneSummary::Slam{slam.state,      slam.map_id,         slam.keyframes,
                                          slam.map_points, slam.tracked_points, slam.track_ms};
+    }
+    if (state->playback) {
+      s.playback = proto::SceneSummary::Playback{state->playback->playing, state->playback->speed,
+                                                 state->playback->t_s, state->playback->duration_s};
     }
     if (state->ground) {
       const ground::GroundSnapshot& g = *state->ground;
@@ -668,6 +677,11 @@ void WebSocketServer::Wake() { lws_cancel_service(impl_->context); }
 
 void WebSocketServer::SetMetricsSource(std::function<std::string()> source) {
   impl_->metrics_source = std::move(source);
+}
+
+void WebSocketServer::SetPlaybackHandler(
+    std::function<std::optional<Error>(const proto::Playback&)> handler) {
+  impl_->playback_handler = std::move(handler);
 }
 
 void WebSocketServer::SetStatsSource(

@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 
+#include "egoexo/common/error.h"
 #include "egoexo/common/snapshot.h"
 #include "egoexo/proto/messages.h"
 #include "scene_state.h"
@@ -54,6 +55,9 @@ class WebSocketServer {
   void SetMetricsSource(std::function<std::string()> source);
   // Counters of the other stages (name, running total) for the scene message's per-second rates
   // (network thread calls it; it must only read atomics). Set before Run().
+  // Playback requests of pilots and trainers (network thread; it must not block). Without one,
+  // they are answered `unsupported` (a live dive). Set before Run().
+  void SetPlaybackHandler(std::function<std::optional<Error>(const proto::Playback&)> handler);
   void SetStatsSource(std::function<std::vector<std::pair<std::string, double>>()> source);
   const NetworkStats& stats() const;
 

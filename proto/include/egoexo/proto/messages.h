@@ -122,6 +122,12 @@ struct SceneSummary {
     GroundSummary summary;
   };
   std::optional<Ground> ground;
+  // A replayed recording's clock: "playback": {playing, speed, t_s, duration_s}.
+  struct Playback {
+    bool playing = false;
+    double speed = 1, t_s = 0, duration_s = 0;
+  };
+  std::optional<Playback> playback;
   // Per-stage rates (per second, over the last second) and counts: "stats": {name: value}.
   std::vector<std::pair<std::string, double>> stats;
   int clients = 0;

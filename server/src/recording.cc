@@ -1,0 +1,350 @@
+#include "recording.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+
+#include "egoexo/common/error.h"
+
+namespace egoexo::server {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+void AppendPose(std::string* line, const Isometry3& T) {
+  const Eigen::Quaterniond q(T.linear());
+  char buf[256];
+  std::snprintf(buf, sizeof(buf), ",%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", T.translation().x(),
+                T.translation().y(), T.translation().z(), q.x(), q.y(), q.z(), q.w());
+  *line += buf;
+}
+
+// Writes `path` through a temporary file and a rename: a reader never sees half a file.
+template <typename F>
+bool WriteAtomically(const fs::path& path, F&& write) {
+  const fs::path tmp = path.string() + ".tmp";
+  if (!write(tmp)) return false;
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  return !ec;
+}
+
+// A tile: its mesh in the world frame (x y z u v, triangles) and its texture.
+bool WriteTile(const fs::path& dir, int64_t key, const Mesh& mesh, const Isometry3& T_world_mesh) {
+  const std::string stem = std::to_string(static_cast<int32_t>(key >> 32)) + "_" +
+                           std::to_string(static_cast<int32_t>(key & 0xffffffff));
+  const bool ply_ok = WriteAtomically(dir / (stem + ".ply"), [&](const fs::path& p) {
+    std::ofstream f(p);
+    f << "ply\nformat ascii 1.0\ncomment egoexo ground tile (world frame), texture " << stem
+      << ".png\nelement vertex " << mesh.positions.size()
+      << "\nproperty float x\nproperty float y\nproperty float z\nproperty float u\nproperty "
+         "float v\nelement face "
+      << mesh.triangles.size() << "\nproperty list uchar int vertex_indices\nend_header\n";
+    for (size_t i = 0; i < mesh.positions.size(); ++i) {
+      const Eigen::Vector3d q = T_world_mesh * mesh.positions[i].cast<double>();
+      f << q.x() << ' ' << q.y() << ' ' << q.z() << ' ' << mesh.uvs[i].x() << ' ' << mesh.uvs[i].y()
+        << '\n';
+    }
+    for (const auto& t : mesh.triangles) f << "3 " << t[0] << ' ' << t[1] << ' ' << t[2] << '\n';
+    return static_cast<bool>(f);
+  });
+  if (!ply_ok || !mesh.texture) return ply_ok;
+  cv::Mat rgb(mesh.texture->height, mesh.texture->width, CV_8UC3,
+              const_cast<uint8_t*>(mesh.texture->rgb.data()));
+  cv::Mat bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  // imwrite picks the format by the extension, so the temporary file keeps ".png".
+  const fs::path tmp = dir / ("." + stem + ".tmp.png");
+  std::error_code ec;
+  if (!cv::imwrite(tmp.string(), bgr)) return false;
+  fs::rename(tmp, dir / (stem + ".png"), ec);
+  return !ec;
+}
+
+}  // namespace
+
+Recorder::Recorder(const std::string& dir, const std::string& source, const CameraModel& camera)
+    : dir_(dir) {
+  if (fs::exists(dir) && (!fs::is_directory(dir) || !fs::is_empty(dir))) {
+    throw InputError("--record '" + dir +
+                     "' exists and is not an empty folder (nothing already "
+                     "recorded is overwritten)");
+  }
+  std::error_code ec;
+  fs::create_directories(fs::path(dir) / "frames", ec);
+  fs::create_directories(fs::path(dir) / "ground", ec);
+  if (ec) throw InputError("cannot create '" + dir + "': " + ec.message());
+  const auto& K = camera.K;
+  const auto& d = camera.distortion;
+  const json meta = {{"format", "egoexo-recording"},
+                     {"version", kRecordingVersion},
+                     {"source", source},
+                     {"created_unix_s", static_cast<int64_t>(std::time(nullptr))},
+                     {"camera",
+                      {{"fx", K.fx},
+                       {"fy", K.fy},
+                       {"cx", K.cx},
+                       {"cy", K.cy},
+                       {"width", K.width},
+                       {"height", K.height},
+                       {"k1", d.k1},
+                       {"k2", d.k2},
+                       {"p1", d.p1},
+                       {"p2", d.p2},
+                       {"k3", d.k3}}}};
+  std::ofstream(fs::path(dir) / "meta.json") << meta.dump(2) << "\n";
+  frames_csv_ = std::fopen((fs::path(dir) / "frames.csv").c_str(), "w");
+  trajectory_ = std::fopen((fs::path(dir) / "trajectory.txt").c_str(), "w");
+  ground_csv_ = std::fopen((fs::path(dir) / "ground.csv").c_str(), "w");
+  if (!frames_csv_ || !trajectory_ || !ground_csv_)
+    throw InputError("cannot write into '" + dir + "'");
+  std::fputs(
+      "number,t_s,pose_valid,tracking_state,file,cam_tx,cam_ty,cam_tz,cam_qx,cam_qy,"
+      "cam_qz,cam_qw,body_tx,body_ty,body_tz,body_qx,body_qy,body_qz,body_qw\n",
+      frames_csv_);
+  std::fputs("# timestamp tx ty tz qx qy qz qw (T_world_cam)\n", trajectory_);
+  std::fputs(ground::MetricsCsvHeader().c_str(), ground_csv_);
+  std::fflush(nullptr);
+}
+
+Recorder::~Recorder() {
+  stop_ = true;
+  queue_.Close();
+  if (thread_.joinable()) thread_.join();
+  for (FILE* f : {frames_csv_, trajectory_, ground_csv_}) {
+    if (f) std::fclose(f);
+  }
+}
+
+void Recorder::Start() {
+  thread_ = std::thread([this] { Loop(); });
+}
+
+void Recorder::Submit(std::shared_ptr<const SceneState> state) { queue_.Push(std::move(state)); }
+
+void Recorder::Loop() {
+  // Until stopped, and then until the queue is drained (Pop returns nothing once closed+empty).
+  while (true) {
+    auto state = queue_.Pop(std::chrono::milliseconds(100));
+    if (!state) {
+      if (stop_) return;
+      continue;
+    }
+    Write(**state);
+  }
+}
+
+void Recorder::Write(const SceneState& s) {
+  const fs::path dir(dir_);
+  if (s.camera && s.camera->number > last_number_ && s.camera->jpeg) {
+    const CameraFrame& f = *s.camera;
+    last_number_ = f.number;
+    char name[32];
+    std::snprintf(name, sizeof(name), "frames/%08llu.jpg",
+                  static_cast<unsigned long long>(f.number));
+    {
+      std::ofstream out(dir / name, std::ios::binary);
+      out.write(reinterpret_cast<const char*>(f.jpeg->jpeg.data()),
+                static_cast<std::streamsize>(f.jpeg->jpeg.size()));
+      if (!out) {
+        std::fprintf(stderr, "egoexo-server: recording: cannot write %s\n", name);
+        return;
+      }
+    }
+    char head[160];
+    std::snprintf(head, sizeof(head), "%llu,%.6f,%d,%s,%s",
+                  static_cast<unsigned long long>(f.number), f.t_s, f.pose_valid ? 1 : 0,
+                  s.tracking_state, name);
+    std::string line = head;
+    AppendPose(&line, f.T_world_cam);
+    AppendPose(&line, s.T_world_body);
+    line += '\n';
+    std::fputs(line.c_str(), frames_csv_);
+    std::fflush(frames_csv_);  // a crash loses no complete line
+    if (f.pose_valid) {
+      const Eigen::Quaterniond q(f.T_world_cam.linear());
+      const Eigen::Vector3d t = f.T_world_cam.translation();
+      std::fprintf(trajectory_, "%.6f %.9g %.9g %.9g %.9g %.9g %.9g %.9g\n", f.t_s, t.x(), t.y(),
+                   t.z(), q.x(), q.y(), q.z(), q.w());
+      std::fflush(trajectory_);
+    }
+    ++frames_written_;
+  }
+  if (s.ground && s.ground->version != ground_version_) {
+    ground_version_ = s.ground->version;
+    std::fputs(ground::MetricsCsvRow(s.ground->last).c_str(), ground_csv_);
+    std::fflush(ground_csv_);
+    for (const auto& [key, tile] : s.ground->tiles) {
+      auto it = std::find_if(tile_revisions_.begin(), tile_revisions_.end(),
+                             [&](const auto& kv) { return kv.first == key; });
+      if (it != tile_revisions_.end() && it->second == tile.revision) continue;
+      if (!WriteTile(dir / "ground", key, *tile.mesh, s.ground->T_world_ground)) {
+        std::fprintf(stderr, "egoexo-server: recording: cannot write ground tile\n");
+        continue;
+      }
+      if (it == tile_revisions_.end())
+        tile_revisions_.emplace_back(key, tile.revision);
+      else
+        it->second = tile.revision;
+    }
+  }
+}
+
+namespace {
+
+std::vector<std::string> Split(const std::string& line) {
+  std::vector<std::string> out;
+  std::stringstream ss(line);
+  std::string item;
+  while (std::getline(ss, item, ',')) out.push_back(item);
+  return out;
+}
+
+Isometry3 PoseFrom(const std::vector<std::string>& v, size_t at) {
+  Isometry3 T = Isometry3::Identity();
+  T.translation() = Eigen::Vector3d(std::stod(v[at]), std::stod(v[at + 1]), std::stod(v[at + 2]));
+  Eigen::Quaterniond q(std::stod(v[at + 6]), std::stod(v[at + 3]), std::stod(v[at + 4]),
+                       std::stod(v[at + 5]));
+  T.linear() = q.normalized().toRotationMatrix();
+  return T;
+}
+
+std::shared_ptr<const Mesh> ReadTile(const fs::path& ply) {
+  std::ifstream f(ply);
+  std::string word;
+  size_t nv = 0, nf = 0;
+  std::string line;
+  while (std::getline(f, line)) {
+    std::istringstream ls(line);
+    ls >> word;
+    if (word == "element") {
+      std::string what;
+      size_t n;
+      ls >> what >> n;
+      (what == "vertex" ? nv : nf) = n;
+    }
+    if (word == "end_header") break;
+  }
+  auto mesh = std::make_shared<Mesh>();
+  for (size_t i = 0; i < nv; ++i) {
+    float x, y, z, u, v;
+    if (!(f >> x >> y >> z >> u >> v)) return nullptr;
+    mesh->positions.emplace_back(x, y, z);
+    mesh->uvs.emplace_back(u, v);
+  }
+  for (size_t i = 0; i < nf; ++i) {
+    int n, a, b, c;
+    if (!(f >> n >> a >> b >> c) || n != 3) return nullptr;
+    if (a < 0 || b < 0 || c < 0 || size_t(a) >= nv || size_t(b) >= nv || size_t(c) >= nv)
+      return nullptr;
+    mesh->triangles.emplace_back(a, b, c);
+  }
+  fs::path png = ply;
+  png.replace_extension(".png");
+  const cv::Mat bgr = cv::imread(png.string(), cv::IMREAD_COLOR);
+  if (!bgr.empty()) {
+    auto tex = std::make_shared<Texture>();
+    tex->width = bgr.cols;
+    tex->height = bgr.rows;
+    tex->rgb.resize(static_cast<size_t>(bgr.cols) * bgr.rows * 3);
+    cv::Mat rgb(bgr.rows, bgr.cols, CV_8UC3, tex->rgb.data());
+    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+    mesh->texture = std::move(tex);
+    Material m;
+    m.albedo = Eigen::Vector3f::Ones();
+    m.textured = true;
+    mesh->materials = {m};
+  }
+  mesh->ComputeVertexNormals();
+  return mesh;
+}
+
+}  // namespace
+
+Recording ReadRecording(const std::string& dir_text) {
+  const fs::path dir(dir_text);
+  Recording r;
+  r.dir = dir_text;
+  const fs::path meta_path = dir / "meta.json";
+  std::ifstream meta_in(meta_path);
+  if (!meta_in) throw InputError("'" + dir_text + "' is not a recording: no meta.json");
+  const json meta = json::parse(meta_in, nullptr, false);
+  if (meta.is_discarded() || !meta.is_object() || meta.value("format", "") != "egoexo-recording")
+    throw InputError(meta_path.string() + " is not an egoexo recording");
+  const int version = meta.value("version", -1);
+  if (version != kRecordingVersion) {
+    throw InputError(meta_path.string() + " is a recording of format version " +
+                     std::to_string(version) + "; this server reads version " +
+                     std::to_string(kRecordingVersion));
+  }
+  r.source = meta.value("source", "");
+  try {
+    const json& c = meta.at("camera");
+    r.camera.K.fx = c.at("fx");
+    r.camera.K.fy = c.at("fy");
+    r.camera.K.cx = c.at("cx");
+    r.camera.K.cy = c.at("cy");
+    r.camera.K.width = c.at("width");
+    r.camera.K.height = c.at("height");
+    r.camera.distortion = {c.at("k1"), c.at("k2"), c.at("p1"), c.at("p2"), c.at("k3")};
+  } catch (const json::exception& e) {
+    throw InputError(meta_path.string() + ": camera: " + e.what());
+  }
+  std::ifstream csv(dir / "frames.csv");
+  if (!csv) throw InputError("'" + dir_text + "' has no frames.csv");
+  std::string line;
+  std::getline(csv, line);  // header
+  std::vector<std::string> lines;
+  while (std::getline(csv, line)) lines.push_back(line);
+  // A recording cut off mid-line: a last line without its newline may be incomplete.
+  csv.clear();
+  for (size_t i = 0; i < lines.size(); ++i) {
+    const auto v = Split(lines[i]);
+    const bool last = i + 1 == lines.size();
+    try {
+      if (v.size() != 19) throw std::invalid_argument("fields");
+      RecordedFrame f;
+      f.number = std::stoull(v[0]);
+      f.t_s = std::stod(v[1]);
+      f.pose_valid = v[2] == "1";
+      f.tracking_state = v[3];
+      f.file = v[4];
+      f.T_world_cam = PoseFrom(v, 5);
+      f.T_world_body = PoseFrom(v, 12);
+      if (!fs::exists(dir / f.file)) throw std::invalid_argument("missing " + f.file);
+      if (!r.frames.empty() && f.t_s < r.frames.back().t_s) throw std::invalid_argument("time");
+      r.frames.push_back(std::move(f));
+    } catch (const std::exception& e) {
+      if (last) {
+        ++r.truncated_lines;
+        break;
+      }
+      throw InputError((dir / "frames.csv").string() + " line " + std::to_string(i + 2) +
+                       " is malformed (" + e.what() + ")");
+    }
+  }
+  if (r.frames.empty()) throw InputError("'" + dir_text + "' holds no frames");
+  auto ground = std::make_shared<ground::GroundSnapshot>();
+  ground->version = 1;
+  std::error_code ec;
+  int64_t index = 0;
+  for (const auto& entry : fs::directory_iterator(dir / "ground", ec)) {
+    if (entry.path().extension() != ".ply") continue;
+    if (auto mesh = ReadTile(entry.path())) {
+      ground->triangles += mesh->num_triangles();
+      ground->tiles[index++] = ground::GroundTileMesh{1, std::move(mesh)};
+    }
+  }
+  if (!ground->tiles.empty()) r.ground = std::move(ground);
+  return r;
+}
+
+}  // namespace egoexo::server

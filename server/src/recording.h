@@ -1,0 +1,89 @@
+// Recorded dives (issue 9): the format, the writer (--record DIR) and the reader (--replay DIR).
+//
+// DIR/meta.json    {"format": "egoexo-recording", "version": 1, "source": ..., "camera": {fx, fy,
+//                  cx, cy, width, height, k1, k2, p1, p2, k3}, "created_unix_s": ...}
+// DIR/frames.csv   one line per camera frame, appended and flushed as it comes:
+//                  number,t_s,pose_valid,tracking_state,file,
+//                  cam_tx,cam_ty,cam_tz,cam_qx,cam_qy,cam_qz,cam_qw,   (T_world_cam)
+//                  body_tx,body_ty,body_tz,body_qx,body_qy,body_qz,body_qw  (T_world_body)
+// DIR/frames/NNNNNNNN.jpg  the camera's own JPEG, written before its line
+// DIR/trajectory.txt  TUM (t tx ty tz qx qy qz qw) of T_world_cam, frames with a pose
+// DIR/ground.csv   the ground metrics per ground keyframe (ground::MetricsCsvRow)
+// DIR/ground/TX_TY.ply + TX_TY.png  each fused tile's mesh (world frame) and texture, rewritten
+//                  (atomically) when the tile changes
+//
+// World frame and units as the scene's (z up; metres, or SLAM units times --map-scale). A crash
+// loses at most the frames not yet written: each line is flushed, so a recording cut off by
+// SIGKILL replays up to its last complete line.
+//
+// Threading: Recorder::Submit from any thread (a bounded queue; the writer thread does the I/O).
+#pragma once
+
+#include <atomic>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "egoexo/common/bounded_queue.h"
+#include "egoexo/common/camera.h"
+#include "scene_state.h"
+
+namespace egoexo::server {
+
+constexpr int kRecordingVersion = 1;
+
+class Recorder {
+ public:
+  // Creates DIR (it must be empty or new) and writes meta.json. Throws InputError.
+  Recorder(const std::string& dir, const std::string& source, const CameraModel& camera);
+  ~Recorder();  // writes what is queued, then stops
+
+  void Start();
+  // A scene state to keep: its camera frame (once per frame number) and its ground.
+  void Submit(std::shared_ptr<const SceneState> state);
+  uint64_t frames_written() const { return frames_written_; }
+  uint64_t dropped() const { return queue_.dropped(); }
+
+ private:
+  void Loop();
+  void Write(const SceneState& state);
+
+  std::string dir_;
+  BoundedQueue<std::shared_ptr<const SceneState>> queue_{512};
+  FILE* frames_csv_ = nullptr;
+  FILE* trajectory_ = nullptr;
+  FILE* ground_csv_ = nullptr;
+  uint64_t last_number_ = 0;
+  uint64_t ground_version_ = 0;
+  std::vector<std::pair<int64_t, uint64_t>> tile_revisions_;  // written tiles
+  std::atomic<uint64_t> frames_written_{0};
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+// One recorded camera frame.
+struct RecordedFrame {
+  uint64_t number = 0;
+  double t_s = 0;
+  bool pose_valid = false;
+  std::string tracking_state;
+  std::string file;  // relative to the recording
+  Isometry3 T_world_cam = Isometry3::Identity();
+  Isometry3 T_world_body = Isometry3::Identity();
+};
+
+struct Recording {
+  std::string dir;
+  std::string source;
+  CameraModel camera;
+  std::vector<RecordedFrame> frames;                     // in time order
+  std::shared_ptr<const ground::GroundSnapshot> ground;  // the last state of every tile
+  size_t truncated_lines = 0;  // an incomplete last line (a recording cut off) is left out
+};
+
+// Reads DIR. Throws InputError naming the file and the problem (no meta.json, another format
+// or version, no frames, a malformed line before the last).
+Recording ReadRecording(const std::string& dir);
+
+}  // namespace egoexo::server

@@ -1,0 +1,173 @@
+#include "replay_dive.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
+#include "egoexo/common/time.h"
+
+namespace egoexo::server {
+
+ReplayDive::ReplayDive(const std::string& dir, const DemoOptions& common,
+                       Snapshot<SceneState>* scene, WakeSignal* wake)
+    : recording_(ReadRecording(dir)), common_(common), scene_(scene), wake_(wake) {
+  duration_s_ = recording_.frames.back().t_s - recording_.frames.front().t_s;
+  // The path as the live source made it: a point per 0.1 m travelled.
+  for (size_t i = 0; i < recording_.frames.size(); ++i) {
+    const RecordedFrame& f = recording_.frames[i];
+    if (!f.pose_valid) continue;
+    const Eigen::Vector3d p = f.T_world_body.translation();
+    if (path_.empty() ||
+        (Eigen::Vector3d(path_.back().second[0], path_.back().second[1], path_.back().second[2]) -
+         p)
+                .norm() >= 0.1) {
+      path_.push_back({i, {p.x(), p.y(), p.z()}});
+    }
+  }
+  if (recording_.truncated_lines > 0) {
+    std::fprintf(stderr,
+                 "egoexo-server: %s ends in an incomplete line (a recording cut off): replaying "
+                 "its %zu complete frames\n",
+                 dir.c_str(), recording_.frames.size());
+  }
+}
+
+ReplayDive::~ReplayDive() {
+  stop_ = true;
+  if (thread_.joinable()) thread_.join();
+}
+
+void ReplayDive::Start() {
+  thread_ = std::thread([this] { Loop(); });
+}
+
+std::string ReplayDive::Describe() const {
+  char text[256];
+  std::snprintf(text, sizeof(text), "recording %s (%zu frames, %.1f s, %zu ground tiles; from %s)",
+                recording_.dir.c_str(), recording_.frames.size(), duration_s_,
+                recording_.ground ? recording_.ground->tiles.size() : size_t{0},
+                recording_.source.c_str());
+  return text;
+}
+
+std::optional<Error> ReplayDive::Control(const proto::Playback& request) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  switch (request.action) {
+    case proto::Playback::Action::kPlay:
+      if (t_s_ >= duration_s_) t_s_ = 0;  // play at the end starts again
+      playing_ = true;
+      break;
+    case proto::Playback::Action::kPause:
+      playing_ = false;
+      break;
+    case proto::Playback::Action::kSeek:
+      if (!request.t_s || *request.t_s > duration_s_ + 1e-9) {
+        char text[160];
+        std::snprintf(text, sizeof(text), "seek to %.3f s: the recording lasts %.3f s",
+                      request.t_s.value_or(-1), duration_s_);
+        return Error{"bad_field", text};
+      }
+      t_s_ = *request.t_s;
+      break;
+    case proto::Playback::Action::kSpeed:
+      if (request.speed) speed_ = *request.speed;
+      break;
+  }
+  return std::nullopt;
+}
+
+size_t ReplayDive::FrameAt(double dive_time_s) const {
+  const double t = recording_.frames.front().t_s + dive_time_s + 1e-9;
+  const auto it = std::upper_bound(recording_.frames.begin(), recording_.frames.end(), t,
+                                   [](double v, const RecordedFrame& f) { return v < f.t_s; });
+  return it == recording_.frames.begin() ? 0
+                                         : static_cast<size_t>(it - recording_.frames.begin() - 1);
+}
+
+std::shared_ptr<const CameraFrame> ReplayDive::LoadFrame(size_t index) const {
+  const RecordedFrame& r = recording_.frames[index];
+  auto encoded = std::make_shared<EncodedFrame>();
+  std::ifstream in(std::filesystem::path(recording_.dir) / r.file, std::ios::binary);
+  encoded->jpeg.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  encoded->width = recording_.camera.K.width;
+  encoded->height = recording_.camera.K.height;
+  encoded->quality = common_.camera_quality;
+  encoded->capture_time_ns = WallClockNs();
+  encoded->mode = proto::ViewMode::kEgo;
+  auto frame = std::make_shared<CameraFrame>();
+  frame->number = r.number;
+  frame->t_s = r.t_s;
+  frame->pose_valid = r.pose_valid;
+  frame->T_world_cam = r.T_world_cam;
+  frame->jpeg = std::move(encoded);
+  return frame;
+}
+
+void ReplayDive::Loop() {
+  using Clock = std::chrono::steady_clock;
+  const auto period = std::chrono::duration<double>(1.0 / 30.0);
+  uint64_t version = 0;
+  size_t shown = SIZE_MAX;
+  std::shared_ptr<const CameraFrame> camera;
+  std::shared_ptr<const FrameHistory> history;
+  std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory;
+  auto last = Clock::now();
+  while (!stop_) {
+    std::this_thread::sleep_until(last + std::chrono::duration_cast<Clock::duration>(period));
+    const auto now = Clock::now();
+    const double dt = std::chrono::duration<double>(now - last).count();
+    last = now;
+    bool playing;
+    double speed, t;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (playing_) t_s_ = std::min(duration_s_, t_s_ + dt * speed_);
+      if (t_s_ >= duration_s_) playing_ = false;  // the end: paused there
+      playing = playing_;
+      speed = speed_;
+      t = t_s_;
+    }
+    const size_t index = FrameAt(t);
+    if (index != shown) {
+      // The buffer: admitted frame by frame when playing on, rebuilt after a jump (seek).
+      const bool next = shown != SIZE_MAX && index == shown + 1;
+      if (!next) {
+        history.reset();
+        const size_t from =
+            index > 4 * common_.buffer.capacity ? index - 4 * common_.buffer.capacity : 0;
+        for (size_t i = from; i < index; ++i) {
+          if (recording_.frames[i].pose_valid)
+            history = FrameHistory::Admit(history, LoadFrame(i), common_.buffer);
+        }
+      }
+      camera = LoadFrame(index);
+      history = FrameHistory::Admit(history, camera, common_.buffer);
+      auto points = std::make_shared<std::vector<std::array<double, 3>>>();
+      for (const auto& [i, p] : path_) {
+        if (i > index) break;
+        points->push_back(p);
+      }
+      trajectory = std::move(points);
+      shown = index;
+    }
+    const RecordedFrame& f = recording_.frames[index];
+    auto state = std::make_shared<SceneState>();
+    state->version = ++version;
+    state->capture_time_ns = WallClockNs();
+    state->dive_time_s = t;
+    state->T_world_body = f.T_world_body;
+    state->camera = camera;
+    state->history = history;
+    state->trajectory = trajectory;
+    state->tracking_state = f.tracking_state.c_str();
+    state->ground = recording_.ground;
+    state->playback = PlaybackStatus{playing, speed, t, duration_s_};
+    scene_->Publish(std::move(state));
+    wake_->Notify();
+  }
+}
+
+}  // namespace egoexo::server

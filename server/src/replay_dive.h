@@ -1,0 +1,60 @@
+// The scene source for a recorded dive (--replay DIR, issue 9): plays the recording's camera
+// frames, poses and tracking states on a dive clock that a pilot or trainer controls (play,
+// pause, seek, speed); every client sees the same dive time. The EOB buffer is rebuilt from the
+// recorded frames before the current one; the ground is the recording's final fused tiles.
+//
+// Threading: Control() from the network thread; the clock runs on the source's own thread.
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "demo_dive.h"
+#include "egoexo/common/error.h"
+#include "egoexo/common/snapshot.h"
+#include "egoexo/common/wake_signal.h"
+#include "egoexo/proto/messages.h"
+#include "recording.h"
+#include "scene_state.h"
+
+namespace egoexo::server {
+
+class ReplayDive {
+ public:
+  // Reads the recording (throws InputError naming what is wrong).
+  ReplayDive(const std::string& dir, const DemoOptions& common, Snapshot<SceneState>* scene,
+             WakeSignal* wake);
+  ~ReplayDive();
+
+  void Start();
+  CameraModel camera() const { return recording_.camera; }
+  std::string Describe() const;
+  // A playback request (network thread): applied at the next clock tick. An error for a seek
+  // outside the recording.
+  std::optional<Error> Control(const proto::Playback& request);
+
+ private:
+  void Loop();
+  size_t FrameAt(double dive_time_s) const;  // the last frame at or before that time
+  std::shared_ptr<const CameraFrame> LoadFrame(size_t index) const;
+
+  Recording recording_;
+  DemoOptions common_;
+  Snapshot<SceneState>* scene_;
+  WakeSignal* wake_;
+  double duration_s_ = 0;
+  std::vector<std::pair<size_t, std::array<double, 3>>> path_;  // frame index, ROV position
+  std::mutex mutex_;                                            // guards the clock below
+  bool playing_ = true;
+  double speed_ = 1.0;
+  double t_s_ = 0;  // dive time (seconds since the first frame)
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+}  // namespace egoexo::server

@@ -1,0 +1,156 @@
+// Recording and replay (issue 9): a dive served from files is recorded (--record), then replayed
+// (--replay) with the same poses; a pilot seeks and lands on the right frame; a recording cut
+// off by SIGKILL replays what it had written; bad recordings get clear messages (a real server,
+// real WebSocket clients).
+import test from 'node:test';
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import path from 'node:path';
+import { execFileSync } from 'node:child_process';
+import Ajv from 'ajv';
+import { startServer, runServer, SOURCE_DIR } from '../lib/server.mjs';
+import { Client, connect, decodeJpeg } from '../lib/client.mjs';
+
+const SIM = process.env.EGOEXO_SIM ?? path.join(SOURCE_DIR, 'build', 'bin', 'egoexo-sim');
+const OUT = process.env.EGOEXO_TEST_OUTPUT ?? '/tmp';
+const PILOT_TOKEN = 'record-test-pilot';
+const schema = JSON.parse(fs.readFileSync(path.join(SOURCE_DIR, 'proto', 'schema', 'scene.schema.json'), 'utf8'));
+const validateScene = new Ajv({ allErrors: true, strict: false }).compile(schema);
+
+const dive = path.join(OUT, 'record-dive');
+const rec = path.join(OUT, 'record-rec');
+test.before(() => {
+  process.env.EGOEXO_PILOT_TOKEN = PILOT_TOKEN;
+  fs.rmSync(dive, { recursive: true, force: true });
+  fs.rmSync(rec, { recursive: true, force: true });
+  execFileSync(SIM, ['--path', 'lawnmower', '--frames', '120', '--out', dive], { stdio: 'ignore' });
+});
+
+// frames.csv rows as objects (numbers parsed).
+function readFrames(dir) {
+  const [header, ...rows] = fs.readFileSync(path.join(dir, 'frames.csv'), 'utf8').trim().split('\n');
+  const keys = header.split(',');
+  return rows.map((r) => Object.fromEntries(r.split(',').map((v, i) => [keys[i], Number.isNaN(Number(v)) ? v : Number(v)])));
+}
+
+async function pilot(url) {
+  const c = new Client(url);
+  await c.open();
+  c.send(JSON.stringify({ type: 'hello', role: 'pilot', name: 'test', token: PILOT_TOKEN }));
+  await c.waitText('welcome');
+  return c;
+}
+
+test('record a dive, replay it: same poses, seeks land on the right frame', async () => {
+  const live = await startServer(['--port', '0', '--images', path.join(dive, 'rgb.txt'), '--calib', path.join(dive, 'calib.yaml'), '--record', rec]);
+  try {
+    const c = await connect(live.wsUrl);
+    await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.tracking_state === 'ended'), 'the end of the input', 60000);
+    c.close();
+  } finally {
+    await live.stop();
+  }
+  const meta = JSON.parse(fs.readFileSync(path.join(rec, 'meta.json'), 'utf8'));
+  assert.equal(meta.format, 'egoexo-recording');
+  assert.equal(meta.version, 1);
+  assert.equal(meta.camera.width, 640);
+  const frames = readFrames(rec);
+  assert.equal(frames.length, 120, 'every frame recorded');
+  for (const f of frames) assert.ok(fs.existsSync(path.join(rec, f.file)), f.file);
+  assert.ok(fs.readdirSync(path.join(rec, 'ground')).some((n) => n.endsWith('.ply')), 'ground tiles recorded');
+  const tracked = frames.filter((f) => f.pose_valid === 1);
+  assert.ok(tracked.length > 100, `${tracked.length} frames with a pose`);
+
+  const replay = await startServer(['--port', '0', '--replay', rec]);
+  try {
+    const p = await pilot(replay.wsUrl);
+    const first = await p.waitText('scene', { timeoutMs: 10000 });
+    assert.ok(first.playback && first.playback.duration_s > 3, JSON.stringify(first.playback));
+    assert.ok(validateScene(first), JSON.stringify(validateScene.errors));
+    // Pause, seek to frame 80: the scene shows that frame's recorded pose, the camera view its
+    // recorded JPEG (byte for byte).
+    const target = tracked.find((f) => f.number === 80) ?? tracked.at(-20);
+    const t = target.t_s - frames[0].t_s;
+    p.send(JSON.stringify({ type: 'playback', action: 'pause' }));
+    p.send(JSON.stringify({ type: 'playback', action: 'seek', t }));
+    const at = await p.waitFor(() => p.texts.find((m) => m.type === 'scene' && m.playback && !m.playback.playing && Math.abs(m.playback.t_s - t) < 1e-6), 'the seek', 10000);
+    const pos = at.rov_pose.position;
+    assert.ok(Math.hypot(pos[0] - target.body_tx, pos[1] - target.body_ty, pos[2] - target.body_tz) < 1e-6,
+      `replayed ${pos} recorded ${[target.body_tx, target.body_ty, target.body_tz]}`);
+    p.send(JSON.stringify({ type: 'view', seq: 1, mode: 'ego' }));
+    const ego = await p.waitFrame(1, 10000);
+    assert.ok(Buffer.from(ego.jpeg).equals(fs.readFileSync(path.join(rec, target.file))), 'the seeked frame is the recorded one');
+    // The orbit and trailing views render on the replayed scene too.
+    p.send(JSON.stringify({ type: 'view', seq: 2, mode: 'eob', f: 20 }));
+    assert.equal(decodeJpeg((await p.waitFrame(2, 10000)).jpeg).width, 640);
+    p.send(JSON.stringify({ type: 'view', seq: 3, mode: 'orbit', width: 320, height: 240 }));
+    assert.equal(decodeJpeg((await p.waitFrame(3, 10000)).jpeg).width, 320);
+    // Every client sees the same dive time: an observer joining now sees the paused time.
+    const o = await connect(replay.wsUrl);
+    const seen = await o.waitFor(() => o.texts.find((m) => m.type === 'scene' && m.playback), 'a scene', 5000);
+    assert.ok(Math.abs(seen.playback.t_s - t) < 1e-6);
+    // Observers may not control it; a seek past the end is refused with a reason.
+    o.send(JSON.stringify({ type: 'playback', action: 'play' }));
+    const denied = await o.waitText('error', { timeoutMs: 5000 });
+    assert.equal(denied.code, 'not_allowed');
+    p.send(JSON.stringify({ type: 'playback', action: 'seek', t: 1e6 }));
+    const refused = await p.waitText('error', { timeoutMs: 5000 });
+    assert.match(refused.message, /the recording lasts/);
+    // Play at 4x: dive time runs four times as fast as the wall clock.
+    p.send(JSON.stringify({ type: 'playback', action: 'seek', t: 0 }));
+    p.send(JSON.stringify({ type: 'playback', action: 'speed', speed: 4 }));
+    p.send(JSON.stringify({ type: 'playback', action: 'play' }));
+    const a = await p.waitFor(() => p.texts.find((m) => m.type === 'scene' && m.playback?.playing && m.playback.speed === 4), 'playing at 4x', 5000);
+    const wall0 = Date.now();
+    const b = await p.waitFor(() => p.texts.find((m) => m.type === 'scene' && m.playback?.playing && m.playback.t_s > a.playback.t_s + 1.5), 'time passing', 5000);
+    const rate = (b.playback.t_s - a.playback.t_s) / ((Date.now() - wall0) / 1000);
+    assert.ok(rate > 2.5 && rate < 6, `dive seconds per wall second ${rate}`);
+    p.close();
+    o.close();
+  } finally {
+    await replay.stop();
+  }
+});
+
+test('a recording cut off by SIGKILL replays what it had written', async () => {
+  const killed = path.join(OUT, 'record-killed');
+  fs.rmSync(killed, { recursive: true, force: true });
+  const live = await startServer(['--demo', '--port', '0', '--record', killed]);
+  const csv = path.join(killed, 'frames.csv');
+  const lines = () => (fs.existsSync(csv) ? fs.readFileSync(csv, 'utf8').split('\n').length : 0);
+  const deadline = Date.now() + 20000;
+  while (lines() < 40 && Date.now() < deadline) await new Promise((r) => setTimeout(r, 100));
+  const onDisk = readFrames(killed).length;
+  live.proc.kill('SIGKILL');
+  await new Promise((r) => live.proc.once('exit', r));
+  assert.ok(onDisk >= 30, `${onDisk} frames before the kill`);
+  const replay = await startServer(['--port', '0', '--replay', killed]);
+  try {
+    const c = await connect(replay.wsUrl);
+    const scene = await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.playback), 'a replayed scene', 10000);
+    // Everything that was on disk before the kill is replayed (the camera runs at 15 fps).
+    assert.ok(scene.playback.duration_s >= (onDisk - 2) / 15, `duration ${scene.playback.duration_s} s for ${onDisk} frames`);
+    c.close();
+  } finally {
+    await replay.stop();
+  }
+});
+
+test('bad recordings and record folders get clear messages', async () => {
+  const empty = path.join(OUT, 'record-empty');
+  fs.rmSync(empty, { recursive: true, force: true });
+  fs.mkdirSync(empty);
+  const none = await runServer(['--port', '0', '--replay', empty]);
+  assert.equal(none.code, 2);
+  assert.match(none.stderr, /is not a recording: no meta\.json/);
+  const future = path.join(OUT, 'record-future');
+  fs.rmSync(future, { recursive: true, force: true });
+  fs.cpSync(rec, future, { recursive: true });
+  const meta = JSON.parse(fs.readFileSync(path.join(future, 'meta.json'), 'utf8'));
+  fs.writeFileSync(path.join(future, 'meta.json'), JSON.stringify({ ...meta, version: 2 }));
+  const other = await runServer(['--port', '0', '--replay', future]);
+  assert.match(other.stderr, /format version 2; this server reads version 1/);
+  const full = await runServer(['--demo', '--port', '0', '--record', rec]);
+  assert.equal(full.code, 2);
+  assert.match(full.stderr, /exists and is not an empty folder/);
+});
