@@ -9,11 +9,15 @@ cd "$(dirname "$0")/.."
 packages=(build-essential cmake ninja-build pkg-config
   libembree-dev libeigen3-dev libopencv-dev libceres-dev libwebsockets-dev libturbojpeg0-dev
   nlohmann-json3-dev libassimp-dev libegl-dev libgles-dev libtbb-dev
-  libgtest-dev libgmock-dev libbenchmark-dev)
+  libgtest-dev libgmock-dev libbenchmark-dev
+  # Live video over the network (--gst, --bluerov2: H.264 over RTP/UDP through OpenCV's GStreamer).
+  gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-libav)
 with_tests=0
 [[ "${1:-}" == "--test" ]] && with_tests=1
 if (( with_tests )); then
   packages+=(chromium)
+  # The live-stream test sends H.264 over RTP with gst-launch-1.0 (x264enc is in -ugly).
+  packages+=(gstreamer1.0-tools gstreamer1.0-plugins-ugly)
   command -v node >/dev/null || packages+=(nodejs npm)
 fi
 

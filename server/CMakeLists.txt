@@ -1,11 +1,11 @@
 add_library(egoexo_server_lib STATIC
-  src/session_table.cc src/frame_history.cc src/demo_dive.cc src/ground_worker.cc src/input_dive.cc src/recording.cc src/replay_dive.cc src/render_service.cc src/ws_server.cc src/options.cc src/config_file.cc
+  src/session_table.cc src/frame_history.cc src/demo_dive.cc src/ground_worker.cc src/input_dive.cc src/recording.cc src/replay_dive.cc src/live_capture.cc src/render_service.cc src/ws_server.cc src/options.cc src/config_file.cc
   src/server.cc)
 target_include_directories(egoexo_server_lib PUBLIC src)
 target_compile_definitions(egoexo_server_lib PRIVATE EGOEXO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(egoexo_server_lib
   PUBLIC egoexo_proto egoexo_renderer egoexo_sim egoexo_slam egoexo_ground egoexo_ground_slam
-  PRIVATE PkgConfig::LWS nlohmann_json::nlohmann_json opencv_imgcodecs opencv_imgproc)
+  PRIVATE PkgConfig::LWS nlohmann_json::nlohmann_json opencv_imgcodecs opencv_imgproc opencv_videoio)
 
 add_executable(egoexo-server src/main.cc)
 target_link_libraries(egoexo-server PRIVATE egoexo_server_lib)

@@ -35,9 +35,11 @@ ImageRgb8 ToRgb(const cv::Mat& bgr) {
 }  // namespace
 
 void InputOptions::Check() const {
-  if (!images.empty() && !video.empty()) throw InputError("give --images or --video, not both");
+  const int sources = !images.empty() + !video.empty() + !gst.empty() + (camera_index >= 0);
+  if (sources > 1)
+    throw InputError("give one input: --images, --video, --gst/--bluerov2 or --camera");
   if (empty()) return;
-  if (calib.empty()) throw InputError("--images and --video need --calib FILE");
+  if (calib.empty()) throw InputError("--images, --video, --gst and --camera need --calib FILE");
   if (!(fps >= 0)) throw InputError("--fps must be >= 0");
   if (!(map_scale_m > 0) || !std::isfinite(map_scale_m))
     throw InputError("--map-scale must be > 0 (metres per SLAM unit)");
@@ -54,19 +56,25 @@ InputDive::InputDive(const InputOptions& options, const DemoOptions& common,
   }
   T_body_cam_ =
       NoseCameraMount(common_.dive.camera.position_body_m, common_.dive.camera.tilt_down_deg);
-  const std::string spec = options_.video.empty() ? options_.images : options_.video;
-  if (!std::filesystem::exists(spec)) throw InputError("input '" + spec + "' does not exist");
-  source_ = std::make_unique<slam::ImageSource>(
-      options_.video.empty()
-          ? slam::ImageSource::Open(spec, options_.fps ? options_.fps : calib_.fps)
-          : slam::ImageSource::OpenVideo(spec, options_.fps));
+  if (!options_.gst.empty()) {
+    live_ = LiveCapture::OpenPipeline(options_.gst);
+  } else if (options_.camera_index >= 0) {
+    live_ = LiveCapture::OpenCamera(options_.camera_index);
+  } else {
+    const std::string spec = options_.video.empty() ? options_.images : options_.video;
+    if (!std::filesystem::exists(spec)) throw InputError("input '" + spec + "' does not exist");
+    source_ = std::make_unique<slam::ImageSource>(
+        options_.video.empty()
+            ? slam::ImageSource::Open(spec, options_.fps ? options_.fps : calib_.fps)
+            : slam::ImageSource::OpenVideo(spec, options_.fps));
+  }
   if (!options_.poses.empty()) {
     external_ = std::make_unique<slam::ExternalPoses>(slam::ExternalPoses::Load(options_.poses));
   } else {
     slam::SlamOptions slam_options;
     // Live sources must not wait for mapping; a file processed as fast as possible may, and
     // then its result does not depend on the machine's speed.
-    slam_options.sync_mapping = !options_.realtime;
+    slam_options.sync_mapping = !options_.realtime && !options_.live();
     slam_ = std::make_unique<slam::SlamSystem>(calib_, slam_options);
     if (common_.ground) {
       const CameraModel model = camera();
@@ -98,9 +106,11 @@ CameraModel InputDive::camera() const {
 }
 
 std::string InputDive::Describe() const {
-  return source_->Describe() + ", calibration " + calib_.Describe() +
-         (external_ ? ", poses " + options_.poses : ", our monocular SLAM") +
-         (options_.realtime ? ", in real time" : ", as fast as it tracks");
+  return (live_ ? live_->description() : source_->Describe()) + ", calibration " +
+         calib_.Describe() + (external_ ? ", poses " + options_.poses : ", our monocular SLAM") +
+         (live_               ? ", live (frames SLAM has no time for are dropped)"
+          : options_.realtime ? ", in real time"
+                              : ", as fast as it tracks");
 }
 
 void InputDive::Publish(const char* tracking_state) {
@@ -136,20 +146,26 @@ void InputDive::Publish(const char* tracking_state) {
 }
 
 void InputDive::Loop() {
-  using Clock = std::chrono::steady_clock;
-  const auto start = Clock::now();
-  JpegCodec jpeg;
-  const Eigen::Matrix3d R = R_scene_slam();
-  const double s = options_.map_scale_m;
-  // SLAM world -> scene (rotation and scale); poses stay rigid in metres.
-  const auto to_scene = [&](const Isometry3& T_slam_cam) {
-    Isometry3 T = Isometry3::Identity();
-    T.linear() = R * T_slam_cam.linear();
-    T.translation() = s * (R * T_slam_cam.translation());
-    return T;
-  };
+  start_ = std::chrono::steady_clock::now();
   uint64_t unreadable = 0;
+  bool signal = true;
   while (!stop_) {
+    if (live_) {
+      std::optional<slam::SourceFrame> f = live_->Next(std::chrono::milliseconds(1000));
+      if (!f) {
+        // Nothing for a second: the stream stopped (or has not started). Say so, wait on.
+        if (signal)
+          std::fprintf(stderr, "egoexo-server: no frames from the %s\n",
+                       live_->description().c_str());
+        signal = false;
+        Publish("no_signal");
+        continue;
+      }
+      if (!signal) std::fprintf(stderr, "egoexo-server: frames again\n");
+      signal = true;
+      if (!ProcessFrame(*f)) return;
+      continue;
+    }
     auto next = source_->Next();
     if (!next) {
       if (next.error().code == "end") {
@@ -162,96 +178,109 @@ void InputDive::Loop() {
                    next.error().message.c_str(), static_cast<unsigned long long>(unreadable));
       continue;
     }
-    slam::SourceFrame& frame = next.value();
-    try {
-      slam::CheckImageSize(frame, calib_.K.width, calib_.K.height, calib_.path);
-    } catch (const InputError& e) {
-      // A calibration for another camera gives silently wrong poses: stop the input, not the
-      // server.
-      std::fprintf(stderr, "egoexo-server: %s; the input is stopped\n", e.what());
-      Publish("input_error");
-      return;
-    }
-    if (!std::isfinite(first_t_s_)) first_t_s_ = frame.t_s;
-    t_s_ = frame.t_s;
-    if (options_.realtime) {
-      std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(
-                                                std::chrono::duration<double>(t_s_ - first_t_s_)));
-    }
-    // Pose: ours or the external SLAM's.
-    const char* state = "no_pose";
-    std::optional<Isometry3> T_slam_cam;
-    std::optional<slam::FrameResult> result;
-    if (slam_) {
-      result = slam_->Track(frame.image_bgr, frame.t_s);
-      state = slam::ToString(result->state);
-      if (result->has_pose) T_slam_cam = result->T_world_cam;
-      if (result->map_id != map_id_) {
-        // Another map, another world frame: what was buffered in the old one does not apply.
-        map_id_ = result->map_id;
-        history_.reset();
-        trajectory_.reset();
-        std::fprintf(stderr, "egoexo-server: SLAM started map %u at t = %.2f s\n", map_id_,
-                     frame.t_s);
-      }
-      auto status = std::make_shared<SlamStatus>();
-      status->state = state;
-      status->map_id = result->map_id;
-      const auto map = slam_->Map();
-      if (map && map->map_id == result->map_id) {
-        status->keyframes = static_cast<int>(map->keyframes.size());
-        status->map_points = static_cast<int>(map->points.size());
-      }
-      status->tracked_points = result->tracked_points;
-      status->track_ms = result->track_ms;
-      slam_status_ = std::move(status);
-      if (ground_ && result->keyframe) {
-        if (auto input = ground::KeyframeInput(map.get(), *result, frame.image_bgr)) {
-          input->T_world_cam = to_scene(input->T_world_cam);
-          for (auto& p : input->points) p.p_world = s * (R * p.p_world);
-          ground_->Push(std::move(*input));
-        }
-      }
-    } else {
-      T_slam_cam = external_->PoseAt(frame.t_s, 0.5 / std::max(1.0, calib_.fps));
-      state = T_slam_cam ? "external" : "no_pose";
-    }
-    has_pose_ = T_slam_cam.has_value();
-    const Isometry3 T_world_cam = has_pose_ ? to_scene(*T_slam_cam) : Isometry3::Identity();
-    if (has_pose_) T_world_body_ = T_world_cam * T_body_cam_.inverse();
-
-    auto encoded = std::make_shared<EncodedFrame>();
-    const double t0 = SteadySeconds();
-    jpeg.Encode(ToRgb(frame.image_bgr), common_.camera_quality, &encoded->jpeg);
-    encoded->width = frame.image_bgr.cols;
-    encoded->height = frame.image_bgr.rows;
-    encoded->quality = common_.camera_quality;
-    encoded->encode_ms = static_cast<float>((SteadySeconds() - t0) * 1e3);
-    encoded->capture_time_ns = WallClockNs();
-    encoded->mode = proto::ViewMode::kEgo;
-    auto camera_frame = std::make_shared<CameraFrame>();
-    camera_frame->number = static_cast<uint64_t>(frame.index) + 1;
-    camera_frame->t_s = frame.t_s;
-    camera_frame->pose_valid = has_pose_;
-    camera_frame->T_world_cam = T_world_cam;
-    camera_frame->jpeg = std::move(encoded);
-    camera_frame_ = camera_frame;
-    if (has_pose_) {
-      history_ = FrameHistory::Admit(history_, camera_frame_, common_.buffer);
-      const Eigen::Vector3d p = T_world_body_.translation();
-      if (!trajectory_ ||
-          (Eigen::Vector3d(trajectory_->back()[0], trajectory_->back()[1], trajectory_->back()[2]) -
-           p)
-                  .norm() >= 0.1) {
-        auto grown = trajectory_
-                         ? std::make_shared<std::vector<std::array<double, 3>>>(*trajectory_)
-                         : std::make_shared<std::vector<std::array<double, 3>>>();
-        grown->push_back({p.x(), p.y(), p.z()});
-        trajectory_ = std::move(grown);
-      }
-    }
-    Publish(state);
+    if (!ProcessFrame(next.value())) return;
   }
+}
+
+bool InputDive::ProcessFrame(slam::SourceFrame& frame) {
+  using Clock = std::chrono::steady_clock;
+  const Eigen::Matrix3d R = R_scene_slam();
+  const double s = options_.map_scale_m;
+  // SLAM world -> scene (rotation and scale); poses stay rigid in metres.
+  const auto to_scene = [&](const Isometry3& T_slam_cam) {
+    Isometry3 T = Isometry3::Identity();
+    T.linear() = R * T_slam_cam.linear();
+    T.translation() = s * (R * T_slam_cam.translation());
+    return T;
+  };
+  try {
+    slam::CheckImageSize(frame, calib_.K.width, calib_.K.height, calib_.path);
+  } catch (const InputError& e) {
+    // A calibration for another camera gives silently wrong poses: stop the input, not the
+    // server.
+    std::fprintf(stderr, "egoexo-server: %s; the input is stopped\n", e.what());
+    Publish("input_error");
+    return false;
+  }
+  if (!std::isfinite(first_t_s_)) first_t_s_ = frame.t_s;
+  t_s_ = frame.t_s;
+  if (options_.realtime) {
+    std::this_thread::sleep_until(start_ + std::chrono::duration_cast<Clock::duration>(
+                                               std::chrono::duration<double>(t_s_ - first_t_s_)));
+  }
+  // Pose: ours or the external SLAM's.
+  const char* state = "no_pose";
+  std::optional<Isometry3> T_slam_cam;
+  std::optional<slam::FrameResult> result;
+  if (slam_) {
+    result = slam_->Track(frame.image_bgr, frame.t_s);
+    state = slam::ToString(result->state);
+    if (result->has_pose) T_slam_cam = result->T_world_cam;
+    if (result->map_id != map_id_) {
+      // Another map, another world frame: what was buffered in the old one does not apply.
+      map_id_ = result->map_id;
+      history_.reset();
+      trajectory_.reset();
+      std::fprintf(stderr, "egoexo-server: SLAM started map %u at t = %.2f s\n", map_id_,
+                   frame.t_s);
+    }
+    auto status = std::make_shared<SlamStatus>();
+    status->state = state;
+    status->map_id = result->map_id;
+    const auto map = slam_->Map();
+    if (map && map->map_id == result->map_id) {
+      status->keyframes = static_cast<int>(map->keyframes.size());
+      status->map_points = static_cast<int>(map->points.size());
+    }
+    status->tracked_points = result->tracked_points;
+    status->track_ms = result->track_ms;
+    slam_status_ = std::move(status);
+    if (ground_ && result->keyframe) {
+      if (auto input = ground::KeyframeInput(map.get(), *result, frame.image_bgr)) {
+        input->T_world_cam = to_scene(input->T_world_cam);
+        for (auto& p : input->points) p.p_world = s * (R * p.p_world);
+        ground_->Push(std::move(*input));
+      }
+    }
+  } else {
+    T_slam_cam = external_->PoseAt(frame.t_s, 0.5 / std::max(1.0, calib_.fps));
+    state = T_slam_cam ? "external" : "no_pose";
+  }
+  has_pose_ = T_slam_cam.has_value();
+  const Isometry3 T_world_cam = has_pose_ ? to_scene(*T_slam_cam) : Isometry3::Identity();
+  if (has_pose_) T_world_body_ = T_world_cam * T_body_cam_.inverse();
+
+  auto encoded = std::make_shared<EncodedFrame>();
+  const double t0 = SteadySeconds();
+  jpeg_.Encode(ToRgb(frame.image_bgr), common_.camera_quality, &encoded->jpeg);
+  encoded->width = frame.image_bgr.cols;
+  encoded->height = frame.image_bgr.rows;
+  encoded->quality = common_.camera_quality;
+  encoded->encode_ms = static_cast<float>((SteadySeconds() - t0) * 1e3);
+  encoded->capture_time_ns = WallClockNs();
+  encoded->mode = proto::ViewMode::kEgo;
+  auto camera_frame = std::make_shared<CameraFrame>();
+  camera_frame->number = static_cast<uint64_t>(frame.index) + 1;
+  camera_frame->t_s = frame.t_s;
+  camera_frame->pose_valid = has_pose_;
+  camera_frame->T_world_cam = T_world_cam;
+  camera_frame->jpeg = std::move(encoded);
+  camera_frame_ = camera_frame;
+  if (has_pose_) {
+    history_ = FrameHistory::Admit(history_, camera_frame_, common_.buffer);
+    const Eigen::Vector3d p = T_world_body_.translation();
+    if (!trajectory_ ||
+        (Eigen::Vector3d(trajectory_->back()[0], trajectory_->back()[1], trajectory_->back()[2]) -
+         p)
+                .norm() >= 0.1) {
+      auto grown = trajectory_ ? std::make_shared<std::vector<std::array<double, 3>>>(*trajectory_)
+                               : std::make_shared<std::vector<std::array<double, 3>>>();
+      grown->push_back({p.x(), p.y(), p.z()});
+      trajectory_ = std::move(grown);
+    }
+  }
+  Publish(state);
+  return true;
 }
 
 }  // namespace egoexo::server

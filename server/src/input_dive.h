@@ -14,6 +14,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <functional>
 #include <memory>
 #include <string>
@@ -22,13 +23,15 @@
 #include "demo_dive.h"
 #include "egoexo/common/snapshot.h"
 #include "egoexo/common/wake_signal.h"
+#include "egoexo/renderer/jpeg.h"
 #include "egoexo/slam/calibration.h"
+#include "egoexo/slam/image_source.h"
 #include "ground_worker.h"
+#include "live_capture.h"
 #include "scene_state.h"
 
 namespace egoexo::slam {
 class SlamSystem;
-class ImageSource;
 class ExternalPoses;
 }  // namespace egoexo::slam
 
@@ -37,12 +40,15 @@ namespace egoexo::server {
 struct InputOptions {
   std::string images;        // --images DIR|LIST (a folder needs a frame rate: --fps or calib)
   std::string video;         // --video FILE
+  std::string gst;           // --gst PIPELINE (live; --bluerov2 fills in the BlueROV2's)
+  int camera_index = -1;     // --camera N (live, V4L2)
   std::string calib;         // --calib FILE (ORB-SLAM3 settings or EuRoC sensor.yaml); required
   double fps = 0;            // --fps: frame rate of a bare folder, or to override a video's
   std::string poses;         // --poses TUM: poses from an external SLAM instead of ours
   bool realtime = false;     // --realtime: frames at their timestamps (else as fast as SLAM runs)
   double map_scale_m = 1.0;  // --map-scale: metres per SLAM unit (monocular SLAM has no scale)
-  bool empty() const { return images.empty() && video.empty(); }
+  bool live() const { return !gst.empty() || camera_index >= 0; }
+  bool empty() const { return images.empty() && video.empty() && !live(); }
   void Check() const;  // throws InputError
 };
 
@@ -62,22 +68,29 @@ class InputDive {
   }
   CameraModel camera() const;  // the calibration's, for the EOB views
   std::string Describe() const;
+  // The live stream (received and dropped counters; atomics), or null for files.
+  const LiveCapture* live() const { return live_.get(); }
 
  private:
   void Loop();
+  // Tracks, buffers and publishes one frame; false when the input must stop (wrong size).
+  bool ProcessFrame(slam::SourceFrame& frame);
   void Publish(const char* tracking_state);
 
   InputOptions options_;
   DemoOptions common_;
   slam::Calibration calib_;
   Isometry3 T_body_cam_;
-  std::unique_ptr<slam::ImageSource> source_;
+  std::unique_ptr<slam::ImageSource> source_;  // files
+  std::unique_ptr<LiveCapture> live_;          // or a live stream
   std::unique_ptr<slam::ExternalPoses> external_;
   std::unique_ptr<slam::SlamSystem> slam_;
   std::unique_ptr<GroundWorker> ground_;
   Snapshot<SceneState>* scene_;
   WakeSignal* wake_;
   // Ingest thread only:
+  std::chrono::steady_clock::time_point start_;  // when the first frame was read
+  JpegCodec jpeg_;
   uint64_t version_ = 0;
   double first_t_s_ = NAN;
   double t_s_ = 0;

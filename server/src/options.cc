@@ -52,6 +52,9 @@ Input:
   --images DIR|LIST      a recorded dive: an image folder (sorted by name; timestamps from
                          --fps or the calibration's Camera.fps) or a TUM list "t path" (rgb.txt)
   --video FILE           a recorded dive as a video file (mp4, mkv, avi)
+  --gst PIPELINE         a live GStreamer pipeline ending in an appsink
+  --bluerov2             the live stream of a BlueROV2: H.264 over RTP on UDP port 5600
+  --camera N             a live V4L2 camera (/dev/videoN)
   --calib FILE           the camera's calibration (ORB-SLAM3 settings; pinhole radial-tangential)
   --fps F                frame rate of an image folder, or to override a video's
   --poses FILE           poses from an external SLAM (TUM trajectory, T_world_cam) instead of
@@ -125,6 +128,12 @@ ServerOptions ParseCommandLine(int argc, char** argv) {
       o.input.images = value();
     else if (flag == "--video")
       o.input.video = value();
+    else if (flag == "--gst")
+      o.input.gst = value();
+    else if (flag == "--bluerov2")
+      o.input.gst = BlueRov2Pipeline(5600);
+    else if (flag == "--camera")
+      o.input.camera_index = ParseInt(flag, value(), 0, 63);
     else if (flag == "--calib")
       o.input.calib = value();
     else if (flag == "--fps")
@@ -171,7 +180,9 @@ ServerOptions ParseCommandLine(int argc, char** argv) {
   if (!o.replay_dir.empty() && !o.record_dir.empty())
     throw InputError("--record keeps a live or file dive, not a replay");
   if (o.input.empty() && (!o.input.calib.empty() || !o.input.poses.empty() || o.input.realtime))
-    throw InputError("--calib, --poses and --realtime need an input: --images or --video");
+    throw InputError(
+        "--calib, --poses and --realtime need an input: --images, --video, --gst, --bluerov2 or "
+        "--camera");
   if (!o.show_help) o.Check();
   return o;
 }

@@ -132,13 +132,19 @@ int RunServer(const ServerOptions& input_options) {
                   s.encode_us.load() * 1e-6);
     return std::string(text);
   });
-  network.SetStatsSource([&render, &scene] {
+  network.SetStatsSource([&render, &scene, &input] {
     const auto state = scene.Get();
-    return std::vector<std::pair<std::string, double>>{
+    std::vector<std::pair<std::string, double>> stats{
         {"renders", static_cast<double>(render.stats().renders.load())},
         {"camera_frames",
          state && state->camera ? static_cast<double>(state->camera->number) : 0.0},
     };
+    // A live stream: frames that came, and those SLAM had no time for (dropped, newest wins).
+    if (input && input->live()) {
+      stats.emplace_back("input_frames", static_cast<double>(input->live()->received()));
+      stats.emplace_back("input_dropped", static_cast<double>(input->live()->dropped()));
+    }
+    return stats;
   });
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
@@ -148,9 +154,10 @@ int RunServer(const ServerOptions& input_options) {
   if (replay) replay->Start();
   render.Start();
   std::printf("egoexo-server: serving the %s at http://%s:%d/\n",
-              demo     ? "demo dive"
-              : replay ? "replayed dive"
-                       : "recorded dive",
+              demo                   ? "demo dive"
+              : replay               ? "replayed dive"
+              : options.input.live() ? "live dive"
+                                     : "recorded dive",
               options.network.bind_address == "0.0.0.0" ? "localhost"
                                                         : options.network.bind_address.c_str(),
               network.port());

@@ -105,7 +105,7 @@ test('bad start-up input names the problem', async () => {
   const noCalib = await runServer(['--port', '0', '--images', path.join(dive, 'rgb.txt')]);
   assert.match(noCalib.stderr, /need --calib FILE/);
   const noInput = await runServer(['--port', '0', '--calib', path.join(dive, 'calib.yaml')]);
-  assert.match(noInput.stderr, /need an input: --images or --video/);
+  assert.match(noInput.stderr, /need an input: --images, --video, --gst, --bluerov2 or --camera/);
   const noFile = await runServer(['--port', '0', '--video', '/no/such/dive.mp4', '--calib', path.join(dive, 'calib.yaml')]);
   assert.match(noFile.stderr, /\/no\/such\/dive\.mp4' does not exist/);
 });

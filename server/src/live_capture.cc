@@ -1,0 +1,117 @@
+#include "live_capture.h"
+
+#include <condition_variable>
+#include <cstdio>
+#include <mutex>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+#include <thread>
+
+namespace egoexo::server {
+
+struct LiveCapture::Shared {
+  std::string pipeline;  // or
+  int camera_index = -1;
+  std::string description;
+  std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+  std::mutex mutex;
+  std::condition_variable cv;
+  std::optional<slam::SourceFrame> pending;  // guarded by mutex
+  std::atomic<uint64_t> received{0}, dropped{0};
+  std::atomic<bool> stop{false};
+};
+
+namespace {
+
+void CaptureLoop(const std::shared_ptr<LiveCapture::Shared>& s);
+
+}  // namespace
+
+std::string BlueRov2Pipeline(int port) {
+  return "udpsrc port=" + std::to_string(port) +
+         " caps=\"application/x-rtp,media=video,clock-rate=90000,encoding-name=H264\" ! "
+         "rtph264depay ! avdec_h264 ! videoconvert ! video/x-raw,format=BGR ! "
+         "appsink drop=true max-buffers=1 sync=false";
+}
+
+std::unique_ptr<LiveCapture> LiveCapture::OpenPipeline(const std::string& pipeline) {
+  return std::unique_ptr<LiveCapture>(new LiveCapture(pipeline, -1, "stream " + pipeline));
+}
+
+std::unique_ptr<LiveCapture> LiveCapture::OpenCamera(int index) {
+  return std::unique_ptr<LiveCapture>(
+      new LiveCapture("", index, "camera /dev/video" + std::to_string(index)));
+}
+
+LiveCapture::LiveCapture(std::string pipeline, int camera_index, std::string description)
+    : description_(description), shared_(std::make_shared<Shared>()) {
+  shared_->pipeline = std::move(pipeline);
+  shared_->camera_index = camera_index;
+  shared_->description = std::move(description);
+  std::thread([s = shared_] { CaptureLoop(s); }).detach();
+}
+
+LiveCapture::~LiveCapture() { shared_->stop = true; }
+
+uint64_t LiveCapture::received() const { return shared_->received; }
+uint64_t LiveCapture::dropped() const { return shared_->dropped; }
+
+std::optional<slam::SourceFrame> LiveCapture::Next(std::chrono::milliseconds timeout) {
+  std::unique_lock<std::mutex> lock(shared_->mutex);
+  shared_->cv.wait_for(lock, timeout, [&] { return shared_->pending.has_value(); });
+  if (!shared_->pending) return std::nullopt;
+  std::optional<slam::SourceFrame> out = std::move(shared_->pending);
+  shared_->pending.reset();
+  return out;
+}
+
+namespace {
+
+void CaptureLoop(const std::shared_ptr<LiveCapture::Shared>& s) {
+  cv::VideoCapture capture;
+  bool said_failure = false;
+  cv::Mat image;
+  while (!s->stop) {
+    if (!capture.isOpened()) {
+      const bool ok = s->camera_index >= 0 ? capture.open(s->camera_index, cv::CAP_V4L2)
+                                           : capture.open(s->pipeline, cv::CAP_GSTREAMER);
+      if (!ok) {
+        if (!said_failure) {
+          std::fprintf(stderr,
+                       "egoexo-server: cannot open the %s (for a pipeline: does it end in an "
+                       "appsink, are its plugins installed? gst-inspect-1.0); retrying\n",
+                       s->description.c_str());
+        }
+        said_failure = true;
+        std::this_thread::sleep_for(std::chrono::seconds(1));
+        continue;
+      }
+      said_failure = false;
+    }
+    if (!capture.read(image) || image.empty()) {
+      // The stream ended (an end of stream for GStreamer): reopen it, it may come back.
+      capture.release();
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+      continue;
+    }
+    slam::SourceFrame frame;
+    frame.index = static_cast<int>(s->received++);
+    frame.t_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - s->start).count();
+    if (image.channels() == 1) {
+      cv::cvtColor(image, frame.image_bgr, cv::COLOR_GRAY2BGR);
+    } else {
+      frame.image_bgr = image.clone();
+    }
+    frame.name = s->description + "#" + std::to_string(frame.index);
+    {
+      std::lock_guard<std::mutex> lock(s->mutex);
+      if (s->pending) ++s->dropped;  // SLAM had no time for it: the newest wins
+      s->pending = std::move(frame);
+    }
+    s->cv.notify_one();
+  }
+}
+
+}  // namespace
+
+}  // namespace egoexo::server
