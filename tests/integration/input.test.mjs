@@ -98,6 +98,47 @@ test('a calibration for another camera stops the input, not the server', async (
   }
 });
 
+test('real data: the SUBVO pool sequence runs as --images with its calibration, in every view', async () => {
+  const subvo = path.join(DATA, 'subvo');
+  const server = await startServer(['--port', '0', '--images', path.join(subvo, 'rgb.txt'), '--calib', path.join(subvo, 'calibration_estimated.yaml')]);
+  try {
+    const c = await connect(server.wsUrl);
+    await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.tracking_state === 'tracking'), 'SLAM tracking SUBVO', 60000);
+    c.send(JSON.stringify({ type: 'view', seq: 1, mode: 'ego' }));
+    const ego = decodeJpeg((await c.waitFrame(1, 10000)).jpeg);
+    assert.deepEqual([ego.width, ego.height], [1280, 720]);
+    c.send(JSON.stringify({ type: 'view', seq: 2, mode: 'eob', f: 5 }));
+    assert.equal(decodeJpeg((await c.waitFrame(2, 10000)).jpeg).width, 1280);
+    c.send(JSON.stringify({ type: 'view', seq: 3, mode: 'orbit', width: 320, height: 240 }));
+    assert.equal(decodeJpeg((await c.waitFrame(3, 10000)).jpeg).width, 320);
+    c.close();
+  } finally {
+    await server.stop();
+  }
+});
+
+test('a truncated video plays up to where it was cut; a file that is no video is refused', async () => {
+  const cut = path.join(OUT, 'input-truncated.avi');
+  const bytes = fs.readFileSync(video);
+  fs.writeFileSync(cut, bytes.subarray(0, Math.floor(bytes.length / 3)));
+  const server = await startServer(['--port', '0', '--video', cut, '--calib', path.join(dive, 'calib.yaml')]);
+  try {
+    const c = await connect(server.wsUrl);
+    const ended = await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.tracking_state === 'ended'), 'the end of the cut video', 60000);
+    assert.ok(ended.stats === undefined || typeof ended.stats === 'object');
+    const health = await (await fetch(`${server.url}healthz`)).json();
+    assert.equal(health.status, 'ok');
+    c.close();
+  } finally {
+    await server.stop();
+  }
+  const garbage = path.join(OUT, 'input-garbage.mp4');
+  fs.writeFileSync(garbage, Buffer.alloc(50000, 7));
+  const refused = await runServer(['--port', '0', '--video', garbage, '--calib', path.join(dive, 'calib.yaml')]);
+  assert.equal(refused.code, 2);
+  assert.match(refused.stderr, /cannot open video .*input-garbage\.mp4/);
+});
+
 test('bad start-up input names the problem', async () => {
   const missing = await runServer(['--port', '0', '--images', path.join(dive, 'rgb.txt'), '--calib', '/no/such/calib.yaml']);
   assert.equal(missing.code, 2);
