@@ -124,6 +124,7 @@ void InputDive::Publish(const char* tracking_state) {
   state->trajectory = trajectory_;
   state->tracking_state = tracking_state;
   state->slam = slam_status_;
+  state->map = map_;
   if (ground_) state->ground = ground_->Snapshot();
   if (state->ground && state->ground->last.success && state->ground->last.map_id == map_id_) {
     const Eigen::Vector3d c = (T_world_body_ * T_body_cam_).translation();
@@ -235,6 +236,16 @@ bool InputDive::ProcessFrame(slam::SourceFrame& frame) {
     status->tracked_points = result->tracked_points;
     status->track_ms = result->track_ms;
     slam_status_ = std::move(status);
+    if (result->keyframe && map && map->map_id == result->map_id) {
+      auto scene_map = std::make_shared<SceneMap>();
+      scene_map->map_id = map->map_id;
+      for (const auto& k : map->keyframes)
+        scene_map->keyframes.emplace_back(k.t_s, to_scene(k.T_world_cam));
+      scene_map->points.reserve(map->points.size());
+      for (const auto& p : map->points)
+        scene_map->points.push_back({s * (R * p.p_world), p.colour_rgb, p.observations});
+      map_ = std::move(scene_map);
+    }
     if (ground_ && result->keyframe) {
       if (auto input = ground::KeyframeInput(map.get(), *result, frame.image_bgr)) {
         input->T_world_cam = to_scene(input->T_world_cam);

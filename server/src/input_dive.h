@@ -101,6 +101,7 @@ class InputDive {
   std::shared_ptr<const FrameHistory> history_;
   std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory_;
   std::shared_ptr<const SlamStatus> slam_status_;
+  std::shared_ptr<const SceneMap> map_;  // refreshed at each keyframe
   bool told_scale_ = false;
   std::function<void(const std::shared_ptr<const SceneState>&)> observer_;
   std::atomic<bool> stop_{false};

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "egoexo/common/error.h"
+#include "egoexo/common/time.h"
 
 namespace egoexo::server {
 namespace fs = std::filesystem;
@@ -135,8 +136,9 @@ void Recorder::Loop() {
   while (true) {
     auto state = queue_.Pop(std::chrono::milliseconds(100));
     if (!state) {
-      if (stop_) return;
-      continue;
+      if (!stop_) continue;
+      if (map_pending_) WriteMap(*map_pending_);  // the final map
+      return;
     }
     Write(**state);
   }
@@ -178,6 +180,15 @@ void Recorder::Write(const SceneState& s) {
     }
     ++frames_written_;
   }
+  // The SLAM map: at most every 2 s (it is rewritten whole); the last one when the writer stops.
+  if (s.map && s.map.get() != map_written_) map_pending_ = s.map;
+  const double now_s = SteadySeconds();
+  if (map_pending_ && now_s - map_written_s_ >= 2.0) {
+    WriteMap(*map_pending_);
+    map_written_ = map_pending_.get();
+    map_pending_.reset();
+    map_written_s_ = now_s;
+  }
   if (s.ground && s.ground->version != ground_version_) {
     ground_version_ = s.ground->version;
     std::fputs(ground::MetricsCsvRow(s.ground->last).c_str(), ground_csv_);
@@ -196,6 +207,39 @@ void Recorder::Write(const SceneState& s) {
         it->second = tile.revision;
     }
   }
+}
+
+void Recorder::WriteMap(const SceneMap& map) {
+  const fs::path dir(dir_);
+  const bool ok =
+      WriteAtomically(dir / "keyframes.txt",
+                      [&](const fs::path& p) {
+                        std::ofstream f(p);
+                        f << "# SLAM map " << map.map_id
+                          << ": keyframes, timestamp tx ty tz qx qy qz qw (T_world_cam)\n";
+                        for (const auto& [t, T] : map.keyframes) {
+                          const Eigen::Quaterniond q(T.linear());
+                          f << t << ' ' << T.translation().x() << ' ' << T.translation().y() << ' '
+                            << T.translation().z() << ' ' << q.x() << ' ' << q.y() << ' ' << q.z()
+                            << ' ' << q.w() << '\n';
+                        }
+                        return static_cast<bool>(f);
+                      }) &&
+      WriteAtomically(dir / "map.ply", [&](const fs::path& p) {
+        std::ofstream f(p);
+        f << "ply\nformat ascii 1.0\ncomment egoexo SLAM map " << map.map_id
+          << " (world frame)\nelement vertex " << map.points.size()
+          << "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\n"
+             "property uchar green\nproperty uchar blue\nproperty int observations\nend_header\n";
+        for (const auto& q : map.points) {
+          const Eigen::Vector3i c =
+              (q.colour_rgb.cwiseMax(0.0f).cwiseMin(1.0f) * 255.0f).array().round().cast<int>();
+          f << q.p_world.x() << ' ' << q.p_world.y() << ' ' << q.p_world.z() << ' ' << c.x() << ' '
+            << c.y() << ' ' << c.z() << ' ' << q.observations << '\n';
+        }
+        return static_cast<bool>(f);
+      });
+  if (!ok) std::fprintf(stderr, "egoexo-server: recording: cannot write the SLAM map\n");
 }
 
 namespace {

@@ -11,6 +11,9 @@
 // DIR/ground.csv   the ground metrics per ground keyframe (ground::MetricsCsvRow)
 // DIR/ground/TX_TY.ply + TX_TY.png  each fused tile's mesh (world frame) and texture, rewritten
 //                  (atomically) when the tile changes
+// DIR/keyframes.txt  TUM of the SLAM keyframes' (bundle-adjusted) T_world_cam, and
+// DIR/map.ply      the SLAM map points (x y z, red green blue, observations), both rewritten
+//                  (atomically) at most every 2 s while the map changes
 //
 // World frame and units as the scene's (z up; metres, or SLAM units times --map-scale). A crash
 // loses at most the frames not yet written: each line is flushed, so a recording cut off by
@@ -56,6 +59,10 @@ class Recorder {
   FILE* ground_csv_ = nullptr;
   uint64_t last_number_ = 0;
   uint64_t ground_version_ = 0;
+  const SceneMap* map_written_ = nullptr;  // the last map written (identity only)
+  std::shared_ptr<const SceneMap> map_pending_;
+  double map_written_s_ = -1e9;
+  void WriteMap(const SceneMap& map);
   std::vector<std::pair<int64_t, uint64_t>> tile_revisions_;  // written tiles
   std::atomic<uint64_t> frames_written_{0};
   std::atomic<bool> stop_{false};

@@ -29,6 +29,18 @@ struct SlamStatus {
   double track_ms = 0;     // the latest frame's tracking time
 };
 
+// The SLAM map in the scene frame (the recorder keeps it): keyframe poses and map points.
+struct SceneMap {
+  uint32_t map_id = 0;
+  std::vector<std::pair<double, Isometry3>> keyframes;  // (t_s, T_world_cam)
+  struct Point {
+    Eigen::Vector3d p_world;
+    Eigen::Vector3f colour_rgb;  // 0..1
+    int observations = 0;
+  };
+  std::vector<Point> points;
+};
+
 // The dive clock of a replayed recording (--replay): what every client sees.
 struct PlaybackStatus {
   bool playing = false;
@@ -54,6 +66,7 @@ struct SceneState {
   // first ground keyframe.
   std::shared_ptr<const ground::GroundSnapshot> ground;
   std::optional<PlaybackStatus> playback;  // replays only
+  std::shared_ptr<const SceneMap> map;     // our SLAM's map (file and live inputs)
 };
 
 }  // namespace egoexo::server

@@ -58,6 +58,13 @@ test('record a dive, replay it: same poses, seeks land on the right frame', asyn
   assert.equal(frames.length, 120, 'every frame recorded');
   for (const f of frames) assert.ok(fs.existsSync(path.join(rec, f.file)), f.file);
   assert.ok(fs.readdirSync(path.join(rec, 'ground')).some((n) => n.endsWith('.ply')), 'ground tiles recorded');
+  // The SLAM map: its keyframes (TUM) and points (PLY with colour and observations).
+  const keyframes = fs.readFileSync(path.join(rec, 'keyframes.txt'), 'utf8').trim().split('\n').filter((l) => !l.startsWith('#'));
+  assert.ok(keyframes.length >= 5, `${keyframes.length} keyframes`);
+  const ply = fs.readFileSync(path.join(rec, 'map.ply'), 'utf8');
+  const points = Number(ply.match(/element vertex (\d+)/)[1]);
+  assert.ok(points > 200, `${points} map points`);
+  assert.match(ply, /property int observations/);
   const tracked = frames.filter((f) => f.pose_valid === 1);
   assert.ok(tracked.length > 100, `${tracked.length} frames with a pose`);
 
