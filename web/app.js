@@ -339,6 +339,9 @@ function onScene(msg) {
   }
   for (const b of document.querySelectorAll('#presets button')) b.disabled = heading() === null;
   setText('hud-clients', Number.isFinite(msg.clients) ? String(msg.clients) : NONE);
+  // A replayed recording's clock, the same for every client; "live" otherwise.
+  const pb = msg.playback;
+  setText('playback-time', pb ? `${pb.playing ? '▶' : '❚❚'} ${pb.t_s.toFixed(1)} / ${pb.duration_s.toFixed(1)} s` : 'live');
   tracking.update(msg.tracking_state, performance.now());
   setText('hud-tracking', tracking.text(performance.now()));
   setText('hud-altitude', num(msg.altitude_m, 2, 'm'));
