@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
@@ -109,7 +110,8 @@ Recorder::Recorder(const std::string& dir, const std::string& source, const Came
     throw InputError("cannot write into '" + dir + "'");
   std::fputs(
       "number,t_s,pose_valid,tracking_state,file,cam_tx,cam_ty,cam_tz,cam_qx,cam_qy,"
-      "cam_qz,cam_qw,body_tx,body_ty,body_tz,body_qx,body_qy,body_qz,body_qw\n",
+      "cam_qz,cam_qw,body_tx,body_ty,body_tz,body_qx,body_qy,body_qz,body_qw,altitude_m,"
+      "altitude_source\n",
       frames_csv_);
   std::fputs("# timestamp tx ty tz qx qy qz qw (T_world_cam)\n", trajectory_);
   std::fputs(ground::MetricsCsvHeader().c_str(), ground_csv_);
@@ -168,6 +170,13 @@ void Recorder::Write(const SceneState& s) {
     std::string line = head;
     AppendPose(&line, f.T_world_cam);
     AppendPose(&line, s.T_world_body);
+    if (std::isfinite(s.altitude_m)) {
+      char alt[64];
+      std::snprintf(alt, sizeof(alt), ",%.6f,%s", s.altitude_m, s.altitude_source);
+      line += alt;
+    } else {
+      line += ",,";
+    }
     line += '\n';
     std::fputs(line.c_str(), frames_csv_);
     std::fflush(frames_csv_);  // a crash loses no complete line
@@ -244,11 +253,15 @@ void Recorder::WriteMap(const SceneMap& map) {
 
 namespace {
 
+// Comma-separated fields, empty ones included ("a,,b," gives four).
 std::vector<std::string> Split(const std::string& line) {
-  std::vector<std::string> out;
-  std::stringstream ss(line);
-  std::string item;
-  while (std::getline(ss, item, ',')) out.push_back(item);
+  std::vector<std::string> out(1);
+  for (char c : line) {
+    if (c == ',')
+      out.emplace_back();
+    else
+      out.back() += c;
+  }
   return out;
 }
 
@@ -354,7 +367,7 @@ Recording ReadRecording(const std::string& dir_text) {
     const auto v = Split(lines[i]);
     const bool last = i + 1 == lines.size();
     try {
-      if (v.size() != 19) throw std::invalid_argument("fields");
+      if (v.size() != 21) throw std::invalid_argument("fields");
       RecordedFrame f;
       f.number = std::stoull(v[0]);
       f.t_s = std::stod(v[1]);
@@ -363,6 +376,10 @@ Recording ReadRecording(const std::string& dir_text) {
       f.file = v[4];
       f.T_world_cam = PoseFrom(v, 5);
       f.T_world_body = PoseFrom(v, 12);
+      if (!v[19].empty()) {
+        f.altitude_m = std::stod(v[19]);
+        f.altitude_source = v[20];
+      }
       if (!fs::exists(dir / f.file)) throw std::invalid_argument("missing " + f.file);
       if (!r.frames.empty() && f.t_s < r.frames.back().t_s) throw std::invalid_argument("time");
       r.frames.push_back(std::move(f));

@@ -5,7 +5,8 @@
 // DIR/frames.csv   one line per camera frame, appended and flushed as it comes:
 //                  number,t_s,pose_valid,tracking_state,file,
 //                  cam_tx,cam_ty,cam_tz,cam_qx,cam_qy,cam_qz,cam_qw,   (T_world_cam)
-//                  body_tx,body_ty,body_tz,body_qx,body_qy,body_qz,body_qw  (T_world_body)
+//                  body_tx,body_ty,body_tz,body_qx,body_qy,body_qz,body_qw,  (T_world_body)
+//                  altitude_m,altitude_source   (empty when unknown)
 // DIR/frames/NNNNNNNN.jpg  the camera's own JPEG, written before its line
 // DIR/trajectory.txt  TUM (t tx ty tz qx qy qz qw) of T_world_cam, frames with a pose
 // DIR/ground.csv   the ground metrics per ground keyframe (ground::MetricsCsvRow)
@@ -78,6 +79,8 @@ struct RecordedFrame {
   std::string file;  // relative to the recording
   Isometry3 T_world_cam = Isometry3::Identity();
   Isometry3 T_world_body = Isometry3::Identity();
+  double altitude_m = NAN;  // NaN: unknown
+  std::string altitude_source;
 };
 
 struct Recording {

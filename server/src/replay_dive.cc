@@ -163,6 +163,8 @@ void ReplayDive::Loop() {
     state->history = history;
     state->trajectory = trajectory;
     state->tracking_state = f.tracking_state.c_str();
+    state->altitude_m = f.altitude_m;
+    state->altitude_source = f.altitude_source.c_str();
     state->ground = recording_.ground;
     state->playback = PlaybackStatus{playing, speed, t, duration_s_};
     scene_->Publish(std::move(state));

@@ -84,6 +84,11 @@ test('record a dive, replay it: same poses, seeks land on the right frame', asyn
     const pos = at.rov_pose.position;
     assert.ok(Math.hypot(pos[0] - target.body_tx, pos[1] - target.body_ty, pos[2] - target.body_tz) < 1e-6,
       `replayed ${pos} recorded ${[target.body_tx, target.body_ty, target.body_tz]}`);
+    if (typeof target.altitude_m === 'number') {
+      assert.ok(Math.abs(at.altitude_m - target.altitude_m) < 1e-5, `altitude ${at.altitude_m} recorded ${target.altitude_m}`);
+      assert.equal(at.altitude_source, target.altitude_source);
+    }
+    assert.ok(frames.some((f) => typeof f.altitude_m === 'number'), 'altitudes recorded');
     p.send(JSON.stringify({ type: 'view', seq: 1, mode: 'ego' }));
     const ego = await p.waitFrame(1, 10000);
     assert.ok(Buffer.from(ego.jpeg).equals(fs.readFileSync(path.join(rec, target.file))), 'the seeked frame is the recorded one');
