@@ -41,11 +41,9 @@ DemoDive::DemoDive(const DemoOptions& options, Snapshot<SceneState>* scene, Wake
         slam::CalibrationFromCameraModel(sim_.camera(), options_.dive.camera.fps), slam_options);
   }
   if (options_.ground) {
-    const CameraModel camera = sim_.camera();
-    ground_ = std::make_unique<GroundWorker>(
-        options_.ground_options,
-        [camera](const Eigen::Vector3d& p_cam) { return camera.Project(p_cam); },
-        ground::ImageSize{camera.K.width, camera.K.height});
+    ground_ =
+        std::make_unique<GroundWorker>(options_.ground_options, ground::ProjectorOf(sim_.camera()),
+                                       ground::ImageSizeOf(sim_.camera()));
   }
 }
 

@@ -77,11 +77,8 @@ InputDive::InputDive(const InputOptions& options, const DemoOptions& common,
     slam_options.sync_mapping = !options_.realtime && !options_.live();
     slam_ = std::make_unique<slam::SlamSystem>(calib_, slam_options);
     if (common_.ground) {
-      const CameraModel model = camera();
       ground_ = std::make_unique<GroundWorker>(
-          common_.ground_options,
-          [model](const Eigen::Vector3d& p_cam) { return model.Project(p_cam); },
-          ground::ImageSize{calib_.K.width, calib_.K.height});
+          common_.ground_options, ground::ProjectorOf(camera()), ground::ImageSizeOf(camera()));
     }
   }
 }

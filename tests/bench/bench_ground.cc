@@ -10,6 +10,7 @@
 #include <map>
 
 #include "egoexo/ground/ground_fusion.h"
+#include "egoexo/ground/slam_input.h"
 #include "egoexo/renderer/eob.h"
 #include "egoexo/renderer/jpeg.h"
 #include "egoexo/renderer/procedural_rov.h"
@@ -62,10 +63,6 @@ const Dive& MakeDive() {
   return dive;
 }
 
-ground::ProjectFn Projector(const CameraModel& camera) {
-  return [camera](const Eigen::Vector3d& p_cam) { return camera.Project(p_cam); };
-}
-
 double Percentile(std::vector<double> v, double q) {
   std::sort(v.begin(), v.end());
   return v.empty() ? 0 : v[static_cast<size_t>(q * (v.size() - 1))];
@@ -75,8 +72,8 @@ void BM_GroundUpdate(benchmark::State& state) {
   const Dive& d = MakeDive();
   std::vector<double> ms;
   for (auto _ : state) {
-    ground::GroundFusion fusion(ground::GroundOptions{}, Projector(d.camera),
-                                {d.camera.K.width, d.camera.K.height});
+    ground::GroundFusion fusion(ground::GroundOptions{}, ground::ProjectorOf(d.camera),
+                                ground::ImageSizeOf(d.camera));
     for (const auto& in : d.keyframes) ms.push_back(fusion.Process(in).ms);
   }
   state.counters["median_ms"] = Percentile(ms, 0.5);
@@ -116,8 +113,8 @@ void BM_SlamPlusGround(benchmark::State& state) {
     slam::SlamOptions options;
     options.sync_mapping = false;
     slam::SlamSystem slam(slam::CalibrationFromCameraModel(d.camera, 15), options);
-    ground::GroundFusion fusion(ground::GroundOptions{}, Projector(d.camera),
-                                {d.camera.K.width, d.camera.K.height});
+    ground::GroundFusion fusion(ground::GroundOptions{}, ground::ProjectorOf(d.camera),
+                                ground::ImageSizeOf(d.camera));
     RendererOptions render_options;
     render_options.num_threads = 1;
     EobCompositor eob(MakeProceduralRov().mesh, render_options);
@@ -131,20 +128,9 @@ void BM_SlamPlusGround(benchmark::State& state) {
       eob.Compose(d.past, d.camera, d.T_world_cam[back], d.T_world_body[k], 1.0f, &composite);
       jpeg.Encode(composite, 85, &bytes);
       if (!r.keyframe) continue;
-      const auto map = slam.Map();
-      if (!map) continue;
-      ground::GroundInput in;
-      in.frame_index = r.frame_index;
-      in.map_id = r.map_id;
-      in.image_bgr = d.frames[k];
-      in.T_world_cam = r.T_world_cam;
-      std::map<uint64_t, const slam::MapPointInfo*> by_id;
-      for (const auto& p : map->points) by_id[p.id] = &p;
-      for (uint64_t id : r.point_ids) {
-        if (auto it = by_id.find(id); it != by_id.end())
-          in.points.push_back({id, it->second->p_world, it->second->observations});
-      }
-      ground_s += fusion.Process(in).ms * 1e-3;
+      const auto in = ground::KeyframeInput(slam.Map().get(), r, d.frames[k]);
+      if (!in) continue;
+      ground_s += fusion.Process(*in).ms * 1e-3;
       ++keyframes;
     }
     wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -24,6 +24,14 @@ struct ImageSize {
   }
 };
 
+// The projection and image size of a pinhole camera with radial-tangential distortion.
+inline ProjectFn ProjectorOf(const CameraModel& camera) {
+  return [camera](const Eigen::Vector3d& p_cam) { return camera.Project(p_cam); };
+}
+inline ImageSize ImageSizeOf(const CameraModel& camera) {
+  return {camera.K.width, camera.K.height};
+}
+
 struct GroundPatch {
   // The local plane frame: anchor x0 (the camera centre's foot on the plane) and the orthonormal
   // basis {e_u, e_v, n}; a point is x0 + u e_u + v e_v + h n.

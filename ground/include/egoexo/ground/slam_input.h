@@ -10,7 +10,9 @@
 
 namespace egoexo::ground {
 
-// Nothing when the keyframe is not (or no longer) in the snapshot of its map.
+// The keyframe's bundle-adjusted pose and points when the snapshot holds it (offline SLAM), else
+// the frame's own pose and tracked points (live SLAM, before its mapping thread inserted it).
+// Nothing without a pose or a snapshot of the frame's map.
 std::optional<GroundInput> KeyframeInput(const slam::MapSnapshot* map, const slam::FrameResult& r,
                                          const cv::Mat& image_bgr);
 
