@@ -171,6 +171,8 @@ FrameMetrics GroundFusion::Process(const GroundInput& input) {
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
 
   history_.push_back(m);
+  history_.back().ground_ids.clear();  // the caller gets them; the history keeps numbers only
+  history_.back().ground_ids.shrink_to_fit();
   if (m.success) last_success_index_ = static_cast<int>(history_.size()) - 1;
 
   // A new snapshot: unchanged tiles shared, changed ones rebuilt.
@@ -187,9 +189,7 @@ FrameMetrics GroundFusion::Process(const GroundInput& input) {
   }
   next->triangles = 0;
   for (const auto& [k, t] : next->tiles) next->triangles += t.mesh->num_triangles();
-  next->last = m;
-  next->last.ground_ids.clear();  // the snapshot keeps the numbers only
-  next->summary = Summarize(history_);
+
   // The points this keyframe saw, for the orbit view's optional map points.
   {
     std::unordered_set<uint64_t> is_ground(m.ground_ids.begin(), m.ground_ids.end());
@@ -199,18 +199,22 @@ FrameMetrics GroundFusion::Process(const GroundInput& input) {
       seen.emplace_back(p.p_world.cast<float>(), is_ground.count(p.id) > 0);
     recent_points_.push_back(std::move(seen));
     if (recent_points_.size() > kShownKeyframes) recent_points_.erase(recent_points_.begin());
-    // A point's size follows the scene's scale: 1.2 % of the altitude (metres or SLAM units).
-    const double altitude = std::isfinite(m.altitude_u) ? m.altitude_u : 1.0;
+    // A point's size follows the scene's scale: 1.2 % of the altitude (metres or SLAM units) of
+    // the latest successful plane (a failed one may lie above the camera).
+    const double altitude =
+        last_success_index_ >= 0 ? history_[last_success_index_].altitude_u : 1.0;
     next->points_mesh = PointsMesh(recent_points_, static_cast<float>(0.012 * altitude));
     next->points = 0;
     for (const auto& k : recent_points_) next->points += k.size();
   }
   next->memory_bytes = map_.memory_bytes();
-  snapshot_ = std::move(next);
   // The time includes the tile rebuilds: what the ground thread spends per keyframe.
   m.ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   history_.back().ms = m.ms;
+  next->last = history_.back();
+  next->summary = Summarize(history_);
+  snapshot_ = std::move(next);
   return m;
 }
 

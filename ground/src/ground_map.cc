@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "egoexo/common/check.h"
 
@@ -156,20 +157,25 @@ IntegrateStats GroundMap::Integrate(const GroundPatch& patch, const cv::Mat& ima
     int flags = -1;
     Tile* tile = nullptr;  // unordered_map nodes stay put when others are inserted
   } last_cell, last_texel;
-  const auto mark = [&](int64_t ix, int64_t iy, int64_t side, int64_t seam, Last* last) {
+  // `far` rows/columns at the high side matter to the neighbours there too (the vertex normals
+  // are central differences across the seam).
+  const auto mark = [&](int64_t ix, int64_t iy, int64_t side, int64_t seam, int64_t far,
+                        Last* last) {
     const TileKey key{static_cast<int32_t>(FloorDiv(ix, side)),
                       static_cast<int32_t>(FloorDiv(iy, side))};
-    const bool left = ix - key.tx * side < seam, below = iy - key.ty * side < seam;
-    const int flags = left | (below << 1);
+    const int64_t lx = ix - key.tx * side, ly = iy - key.ty * side;
+    const int dx = lx < seam ? -1 : (lx >= side - far ? 1 : 0);
+    const int dy = ly < seam ? -1 : (ly >= side - far ? 1 : 0);
+    const int flags = (dx + 1) | ((dy + 1) << 2);
     if (last->flags == flags && last->key == key) return key;
     last->key = key;
     last->flags = flags;
     last->tile = &TileAt(key);
     touched.insert(key);
     MarkChanged(key);
-    if (left) MarkChanged({key.tx - 1, key.ty});
-    if (below) MarkChanged({key.tx, key.ty - 1});
-    if (left && below) MarkChanged({key.tx - 1, key.ty - 1});
+    if (dx) MarkChanged({key.tx + dx, key.ty});
+    if (dy) MarkChanged({key.tx, key.ty + dy});
+    if (dx && dy) MarkChanged({key.tx + dx, key.ty + dy});
     return key;
   };
 
@@ -179,7 +185,7 @@ IntegrateStats GroundMap::Integrate(const GroundPatch& patch, const cv::Mat& ima
     cells.Raster(g[t[0]], g[t[1]], g[t[2]], [&](int64_t ix, int64_t iy, const Eigen::Vector3d& p) {
       const float w = weight_of(T_world_ground_ * p);
       if (!(w > 0)) return;
-      const TileKey key = mark(ix, iy, n, 1, &last_cell);
+      const TileKey key = mark(ix, iy, n, 2, 1, &last_cell);
       Cell& c =
           last_cell.tile->cells[static_cast<size_t>((iy - key.ty * n) * n + (ix - key.tx * n))];
       const float z = static_cast<float>(p.z());
@@ -202,7 +208,7 @@ IntegrateStats GroundMap::Integrate(const GroundPatch& patch, const cv::Mat& ima
       }
       const float w = weight_of(p_world);
       if (!(w > 0)) return;
-      const TileKey key = mark(ix, iy, nt, tpc, &last_texel);
+      const TileKey key = mark(ix, iy, nt, tpc, 0, &last_texel);
       Texel& x = last_texel.tile
                      ->texels[static_cast<size_t>((iy - key.ty * nt) * nt + (ix - key.tx * nt))];
       const Eigen::Vector3f rgb = SampleBgr(image_bgr, uv);
@@ -336,7 +342,31 @@ std::shared_ptr<const Mesh> GroundMap::BuildTileMesh(const TileKey& key) const {
   material.albedo = Eigen::Vector3f::Ones();
   material.textured = true;
   mesh->materials = {material};
-  mesh->ComputeVertexNormals();
+  // Normals from the fused height field by central differences, across tile borders, so that
+  // both tiles at a seam shade it alike (a per-mesh average would crease every border).
+  mesh->normals.resize(mesh->positions.size());
+  const auto height = [&](int64_t cx, int64_t cy) -> std::optional<float> {
+    const Cell* c = CellAt(cx, cy);
+    if (!c || !Drawn(*c)) return std::nullopt;
+    return c->mean;
+  };
+  for (int j = 0; j <= n; ++j) {
+    for (int i = 0; i <= n; ++i) {
+      const int v = index[j * (n + 1) + i];
+      if (v < 0) continue;
+      const int64_t cx = int64_t(key.tx) * n + i, cy = int64_t(key.ty) * n + j;
+      const float z = mesh->positions[v].z();
+      const auto slope = [&](std::optional<float> lo, std::optional<float> hi) {
+        if (lo && hi) return (*hi - *lo) / static_cast<float>(2 * s);
+        if (hi) return (*hi - z) / static_cast<float>(s);
+        if (lo) return (z - *lo) / static_cast<float>(s);
+        return 0.0f;
+      };
+      const float gx = slope(height(cx - 1, cy), height(cx + 1, cy));
+      const float gy = slope(height(cx, cy - 1), height(cx, cy + 1));
+      mesh->normals[v] = Eigen::Vector3f(-gx, -gy, 1.0f).normalized();
+    }
+  }
   return mesh;
 }
 

@@ -38,6 +38,7 @@ void PatchOptions::Check() const {
   Require(cell_u > 0, "patch.cell_u must be > 0");
   Require(max_triangles >= 2, "patch.max_triangles must be >= 2");
   Require(max_range_altitudes >= 0, "patch.max_range_altitudes must be >= 0");
+  Require(max_range_u >= 0, "patch.max_range_u must be >= 0");
   Require(outlier_mads >= 0, "patch.outlier_mads must be >= 0");
   Require(outlier_neighbours >= 2 && outlier_neighbours <= 64,
           "patch.outlier_neighbours must be 2-64");
@@ -45,7 +46,9 @@ void PatchOptions::Check() const {
 
 void FusionOptions::Check() const {
   Require(cell_u > 0, "fusion.cell_u must be > 0");
-  Require(texels_per_cell >= 1 && texels_per_cell <= 16, "fusion.texels_per_cell must be 1-16");
+  // Even: a tile's texture starts half a cell (a whole number of texels) into its first cell.
+  Require(texels_per_cell >= 2 && texels_per_cell <= 16 && texels_per_cell % 2 == 0,
+          "fusion.texels_per_cell must be even, 2-16");
   Require(tile_cells >= 2 && tile_cells <= 256, "fusion.tile_cells must be 2-256");
   Require(hole_std_u > 0, "fusion.hole_std_u must be > 0");
   Require(min_samples >= 1, "fusion.min_samples must be >= 1");
@@ -67,6 +70,7 @@ void ForEachField(GroundOptions* o, F&& f) {
   f("patch.cell_u", &o->patch.cell_u);
   f("patch.max_triangles", &o->patch.max_triangles);
   f("patch.max_range_altitudes", &o->patch.max_range_altitudes);
+  f("patch.max_range_u", &o->patch.max_range_u);
   f("patch.outlier_mads", &o->patch.outlier_mads);
   f("patch.outlier_neighbours", &o->patch.outlier_neighbours);
   f("fusion.cell_u", &o->fusion.cell_u);

@@ -68,7 +68,9 @@ std::optional<GroundPatch> BuildPatch(const Plane& plane, const Isometry3& T_wor
   local.reserve(ground_points_world.size());
   Eigen::Vector2d lo(1e300, 1e300), hi(-1e300, -1e300);
   const double altitude = plane.SignedDistance(c);
-  const double max_range = options.max_range_altitudes * altitude;
+  double max_range = options.max_range_altitudes * altitude;
+  if (options.max_range_u > 0)
+    max_range = max_range > 0 ? std::min(max_range, options.max_range_u) : options.max_range_u;
   for (const Eigen::Vector3d& p : ground_points_world) {
     const Eigen::Vector3d q = p - patch.x0_world;
     if (max_range > 0 && (q - q.dot(plane.n) * plane.n).norm() > max_range) continue;

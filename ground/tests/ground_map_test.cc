@@ -158,7 +158,7 @@ TEST(GroundFusion, ANewSlamMapRestartsTheGround) {
   EXPECT_TRUE(m.new_map);
   ASSERT_TRUE(m.success);
   EXPECT_LT(AngleDeg(m.plane.n, R.linear() * Eigen::Vector3d::UnitZ()), 0.1);
-  EXPECT_TRUE(std::isnan(m.normal_drift_deg));  // no previous plane in this map
+  EXPECT_TRUE(std::isnan(m.normal_drift_deg));         // no previous plane in this map
   EXPECT_LE(fusion.Snapshot()->tiles.size(), tiles0);  // map 0's tiles are gone
   EXPECT_EQ(fusion.history().size(), 3u);              // the metrics are kept
 }

@@ -93,7 +93,10 @@ TEST(GroundOptions, SetByNameWithClearErrors) {
   EXPECT_THROW(SetOption(&o, "fusion.cell_u", "wide"), InputError);
   o.fusion.cell_u = -1;
   EXPECT_THROW(o.Check(), InputError);
-  EXPECT_EQ(OptionNames().size(), 19u);
+  EXPECT_EQ(OptionNames().size(), 20u);
+  o.fusion.cell_u = 0.04;
+  o.fusion.texels_per_cell = 3;  // odd: the texture would start between texels
+  EXPECT_THROW(o.Check(), InputError);
 }
 
 TEST(BuildPatch, NeedsPointsThatSpanAnArea) {

@@ -225,6 +225,7 @@ int Run(const Args& a) {
   std::vector<slam::StampedPose> truth;
   std::unordered_map<uint64_t, Eigen::Vector3d> true_points;  // truth mode: id -> position
   uint64_t next_id = 0;
+  std::vector<ground::FrameMetrics> metrics;  // per keyframe, as Process returned them
   const size_t total = dive ? a.frames : source->size_hint();
   const auto start = std::chrono::steady_clock::now();
   for (int k = 0;; ++k) {
@@ -268,7 +269,8 @@ int Run(const Args& a) {
       input = std::move(in);
     }
     if (input) {
-      csv << ground::MetricsCsvRow(fusion.Process(*input));
+      metrics.push_back(fusion.Process(*input));  // with its ground labels
+      csv << ground::MetricsCsvRow(metrics.back());
     }
     if (!a.quiet) {
       PrintProgress(k + 1, total,
@@ -314,7 +316,7 @@ int Run(const Args& a) {
     };
     double sum_n = 0, max_n = 0, sum_alt = 0;
     int n_ok = 0;
-    for (const auto& m : fusion.history()) {
+    for (const auto& m : metrics) {
       if (!m.success) continue;
       std::vector<Eigen::Vector3d> floor;
       for (uint64_t id : m.ground_ids) {

@@ -38,6 +38,9 @@ struct PatchOptions {
   // patch (not of the plane fit): beyond it the floor is seen at under ~14 deg, its texture is
   // smeared and its heights rest on few points. Not in the paper (0 = no limit).
   double max_range_altitudes = 4.0;
+  // And never farther than this (world units; 0 = no limit): bounds the work per keyframe when
+  // the camera flies high (texels and tiles grow with the patch's area).
+  double max_range_u = 6.0;
   // Points whose height departs from the median of their `outlier_neighbours` nearest
   // neighbours (in the plane) by more than `outlier_mads` robust standard deviations (1.4826
   // MAD over the patch) are left out: linear interpolation passes through every point, so one
@@ -50,7 +53,7 @@ struct PatchOptions {
 
 struct FusionOptions {
   double cell_u = 0.04;     // fused height-cell spacing in the ground frame
-  int texels_per_cell = 2;  // colour resolution: texels per cell side (0.02 u texels)
+  int texels_per_cell = 2;  // colour resolution: texels per cell side, even (0.02 u texels)
   int tile_cells = 32;      // cells per tile side (a tile is the unit of renderer rebuilds)
   // A cell whose height samples disagree by more than this (weighted standard deviation) is a
   // hole: never drawn wrong.
