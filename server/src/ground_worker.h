@@ -22,7 +22,11 @@ class GroundWorker {
   ~GroundWorker();  // stops and joins the thread
 
   void Start();
-  void Push(ground::GroundInput input);  // drops the oldest waiting keyframe when full
+  // Drops the oldest waiting keyframe when full; with `wait`, waits for room instead (file
+  // input processed as fast as possible: no keyframe lost, results independent of speed).
+  void Push(ground::GroundInput input, bool wait = false);
+  // Waits until every pushed keyframe is fused (at the end of a file).
+  void Flush();
   std::shared_ptr<const ground::GroundSnapshot> Snapshot() const;  // null before the first
   uint64_t dropped() const { return queue_.dropped(); }
 
@@ -33,6 +37,7 @@ class GroundWorker {
   BoundedQueue<ground::GroundInput> queue_{2};
   mutable std::mutex mutex_;
   std::shared_ptr<const ground::GroundSnapshot> snapshot_;  // guarded by mutex_
+  std::atomic<int> in_flight_{0};                           // pushed, not yet fused
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };

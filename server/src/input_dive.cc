@@ -161,13 +161,14 @@ void InputDive::Loop() {
       }
       if (!signal) std::fprintf(stderr, "egoexo-server: frames again\n");
       signal = true;
-      if (!ProcessFrame(*f)) return;
+      if (!ProcessGuarded(*f)) return;
       continue;
     }
     auto next = source_->Next();
     if (!next) {
       if (next.error().code == "end") {
         std::fprintf(stderr, "egoexo-server: end of the input (%s)\n", source_->Describe().c_str());
+        if (ground_) ground_->Flush();  // the last keyframes' ground, in the last scene
         Publish("ended");
         return;
       }
@@ -176,7 +177,18 @@ void InputDive::Loop() {
                    next.error().message.c_str(), static_cast<unsigned long long>(unreadable));
       continue;
     }
-    if (!ProcessFrame(next.value())) return;
+    if (!ProcessGuarded(next.value())) return;
+  }
+}
+
+bool InputDive::ProcessGuarded(slam::SourceFrame& frame) {
+  // No exception leaves the ingest thread: a frame that throws (OpenCV, SLAM, memory) is skipped
+  // and named, and the input goes on.
+  try {
+    return ProcessFrame(frame);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "egoexo-server: frame %s skipped: %s\n", frame.name.c_str(), e.what());
+    return true;
   }
 }
 
@@ -247,7 +259,7 @@ bool InputDive::ProcessFrame(slam::SourceFrame& frame) {
       if (auto input = ground::KeyframeInput(map.get(), *result, frame.image_bgr)) {
         input->T_world_cam = to_scene(input->T_world_cam);
         for (auto& p : input->points) p.p_world = s * (R * p.p_world);
-        ground_->Push(std::move(*input));
+        ground_->Push(std::move(*input), /*wait=*/!options_.realtime && !options_.live());
       }
     }
   } else {

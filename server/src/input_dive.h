@@ -75,6 +75,7 @@ class InputDive {
   void Loop();
   // Tracks, buffers and publishes one frame; false when the input must stop (wrong size).
   bool ProcessFrame(slam::SourceFrame& frame);
+  bool ProcessGuarded(slam::SourceFrame& frame);  // ProcessFrame, exceptions caught and named
   void Publish(const char* tracking_state);
 
   InputOptions options_;

@@ -19,6 +19,7 @@ struct LiveCapture::Shared {
   std::optional<slam::SourceFrame> pending;  // guarded by mutex
   std::atomic<uint64_t> received{0}, dropped{0};
   std::atomic<bool> stop{false};
+  std::atomic<bool> exited{false};  // set by the capture thread as it ends
 };
 
 namespace {
@@ -51,7 +52,13 @@ LiveCapture::LiveCapture(std::string pipeline, int camera_index, std::string des
   std::thread([s = shared_] { CaptureLoop(s); }).detach();
 }
 
-LiveCapture::~LiveCapture() { shared_->stop = true; }
+LiveCapture::~LiveCapture() {
+  shared_->stop = true;
+  // A thread in a read of a live stream returns within a frame; one waiting on a silent stream
+  // may not return at all, and is left to the process's exit (it holds only `shared_`).
+  for (int i = 0; i < 100 && !shared_->exited; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+}
 
 uint64_t LiveCapture::received() const { return shared_->received; }
 uint64_t LiveCapture::dropped() const { return shared_->dropped; }
@@ -67,49 +74,66 @@ std::optional<slam::SourceFrame> LiveCapture::Next(std::chrono::milliseconds tim
 
 namespace {
 
+void CaptureStep(LiveCapture::Shared* s, cv::VideoCapture& capture, bool* said_failure,
+                 cv::Mat& image);
+
 void CaptureLoop(const std::shared_ptr<LiveCapture::Shared>& s) {
   cv::VideoCapture capture;
   bool said_failure = false;
   cv::Mat image;
   while (!s->stop) {
-    if (!capture.isOpened()) {
-      const bool ok = s->camera_index >= 0 ? capture.open(s->camera_index, cv::CAP_V4L2)
-                                           : capture.open(s->pipeline, cv::CAP_GSTREAMER);
-      if (!ok) {
-        if (!said_failure) {
-          std::fprintf(stderr,
-                       "egoexo-server: cannot open the %s (for a pipeline: does it end in an "
-                       "appsink, are its plugins installed? gst-inspect-1.0); retrying\n",
-                       s->description.c_str());
-        }
-        said_failure = true;
-        std::this_thread::sleep_for(std::chrono::seconds(1));
-        continue;
-      }
-      said_failure = false;
-    }
-    if (!capture.read(image) || image.empty()) {
-      // The stream ended (an end of stream for GStreamer): reopen it, it may come back.
+    try {
+      CaptureStep(s.get(), capture, &said_failure, image);
+    } catch (const std::exception& e) {
+      // An OpenCV or GStreamer failure must not take the server down: reopen and go on.
+      std::fprintf(stderr, "egoexo-server: %s: %s; reopening\n", s->description.c_str(), e.what());
       capture.release();
-      std::this_thread::sleep_for(std::chrono::milliseconds(200));
-      continue;
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
     }
-    slam::SourceFrame frame;
-    frame.index = static_cast<int>(s->received++);
-    frame.t_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - s->start).count();
-    if (image.channels() == 1) {
-      cv::cvtColor(image, frame.image_bgr, cv::COLOR_GRAY2BGR);
-    } else {
-      frame.image_bgr = image.clone();
-    }
-    frame.name = s->description + "#" + std::to_string(frame.index);
-    {
-      std::lock_guard<std::mutex> lock(s->mutex);
-      if (s->pending) ++s->dropped;  // SLAM had no time for it: the newest wins
-      s->pending = std::move(frame);
-    }
-    s->cv.notify_one();
   }
+  s->exited = true;
+}
+
+// One step: open the source if it is not, else read one frame and hand it over.
+void CaptureStep(LiveCapture::Shared* s, cv::VideoCapture& capture, bool* said_failure,
+                 cv::Mat& image) {
+  if (!capture.isOpened()) {
+    const bool ok = s->camera_index >= 0 ? capture.open(s->camera_index, cv::CAP_V4L2)
+                                         : capture.open(s->pipeline, cv::CAP_GSTREAMER);
+    if (!ok) {
+      if (!*said_failure) {
+        std::fprintf(stderr,
+                     "egoexo-server: cannot open the %s (for a pipeline: does it end in an "
+                     "appsink, are its plugins installed? gst-inspect-1.0); retrying\n",
+                     s->description.c_str());
+      }
+      *said_failure = true;
+      std::this_thread::sleep_for(std::chrono::seconds(1));
+      return;
+    }
+    *said_failure = false;
+  }
+  if (!capture.read(image) || image.empty()) {
+    // The stream ended (an end of stream for GStreamer): reopen it, it may come back.
+    capture.release();
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    return;
+  }
+  slam::SourceFrame frame;
+  frame.index = static_cast<int>(s->received++);
+  frame.t_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - s->start).count();
+  if (image.channels() == 1) {
+    cv::cvtColor(image, frame.image_bgr, cv::COLOR_GRAY2BGR);
+  } else {
+    frame.image_bgr = image.clone();
+  }
+  frame.name = s->description + "#" + std::to_string(frame.index);
+  {
+    std::lock_guard<std::mutex> lock(s->mutex);
+    if (s->pending) ++s->dropped;  // SLAM had no time for it: the newest wins
+    s->pending = std::move(frame);
+  }
+  s->cv.notify_one();
 }
 
 }  // namespace

@@ -75,7 +75,9 @@ bool WriteTile(const fs::path& dir, int64_t key, const Mesh& mesh, const Isometr
 
 Recorder::Recorder(const std::string& dir, const std::string& source, const CameraModel& camera)
     : dir_(dir) {
-  if (fs::exists(dir) && (!fs::is_directory(dir) || !fs::is_empty(dir))) {
+  std::error_code exists_ec;
+  if (fs::exists(dir, exists_ec) &&
+      (!fs::is_directory(dir, exists_ec) || !fs::is_empty(dir, exists_ec) || exists_ec)) {
     throw InputError("--record '" + dir +
                      "' exists and is not an empty folder (nothing already "
                      "recorded is overwritten)");
@@ -111,7 +113,7 @@ Recorder::Recorder(const std::string& dir, const std::string& source, const Came
   std::fputs(
       "number,t_s,pose_valid,tracking_state,file,cam_tx,cam_ty,cam_tz,cam_qx,cam_qy,"
       "cam_qz,cam_qw,body_tx,body_ty,body_tz,body_qx,body_qy,body_qz,body_qw,altitude_m,"
-      "altitude_source\n",
+      "altitude_source,map_id\n",
       frames_csv_);
   std::fputs("# timestamp tx ty tz qx qy qz qw (T_world_cam)\n", trajectory_);
   std::fputs(ground::MetricsCsvHeader().c_str(), ground_csv_);
@@ -122,6 +124,12 @@ Recorder::~Recorder() {
   stop_ = true;
   queue_.Close();
   if (thread_.joinable()) thread_.join();
+  if (queue_.dropped() > 0) {
+    std::fprintf(stderr,
+                 "egoexo-server: recording: %llu scene states were dropped (the disk did not "
+                 "keep up)\n",
+                 static_cast<unsigned long long>(queue_.dropped()));
+  }
   for (FILE* f : {frames_csv_, trajectory_, ground_csv_}) {
     if (f) std::fclose(f);
   }
@@ -131,7 +139,18 @@ void Recorder::Start() {
   thread_ = std::thread([this] { Loop(); });
 }
 
-void Recorder::Submit(std::shared_ptr<const SceneState> state) { queue_.Push(std::move(state)); }
+void Recorder::Submit(std::shared_ptr<const SceneState> state) {
+  const uint64_t number = state->camera ? state->camera->number : 0;
+  const uint64_t ground = state->ground ? state->ground->version : 0;
+  if (number == submitted_number_ && ground == submitted_ground_ &&
+      state->map.get() == submitted_map_) {
+    return;  // nothing new to keep (the pointer compare is safe: the state holds the map)
+  }
+  submitted_number_ = number;
+  submitted_ground_ = ground;
+  submitted_map_ = state->map.get();
+  queue_.Push(std::move(state));
+}
 
 void Recorder::Loop() {
   // Until stopped, and then until the queue is drained (Pop returns nothing once closed+empty).
@@ -142,59 +161,70 @@ void Recorder::Loop() {
       if (map_pending_) WriteMap(*map_pending_);  // the final map
       return;
     }
-    Write(**state);
+    try {
+      Write(**state);
+    } catch (const std::exception& e) {  // no exception leaves the writer thread
+      std::fprintf(stderr, "egoexo-server: recording: %s\n", e.what());
+    }
   }
 }
 
-void Recorder::Write(const SceneState& s) {
+void Recorder::WriteFrame(const SceneState& s) {
   const fs::path dir(dir_);
-  if (s.camera && s.camera->number > last_number_ && s.camera->jpeg) {
-    const CameraFrame& f = *s.camera;
-    last_number_ = f.number;
-    char name[32];
-    std::snprintf(name, sizeof(name), "frames/%08llu.jpg",
-                  static_cast<unsigned long long>(f.number));
-    {
-      std::ofstream out(dir / name, std::ios::binary);
-      out.write(reinterpret_cast<const char*>(f.jpeg->jpeg.data()),
-                static_cast<std::streamsize>(f.jpeg->jpeg.size()));
-      if (!out) {
-        std::fprintf(stderr, "egoexo-server: recording: cannot write %s\n", name);
-        return;
-      }
+  const CameraFrame& f = *s.camera;
+  char name[32];
+  std::snprintf(name, sizeof(name), "frames/%08llu.jpg", static_cast<unsigned long long>(f.number));
+  {
+    std::ofstream out(dir / name, std::ios::binary);
+    out.write(reinterpret_cast<const char*>(f.jpeg->jpeg.data()),
+              static_cast<std::streamsize>(f.jpeg->jpeg.size()));
+    if (!out) {
+      // No line for a frame whose JPEG is not on disk (a replay must find every file); the
+      // map and the ground are still kept.
+      std::fprintf(stderr, "egoexo-server: recording: cannot write %s (disk full?)\n", name);
+      return;
     }
-    char head[160];
-    std::snprintf(head, sizeof(head), "%llu,%.6f,%d,%s,%s",
-                  static_cast<unsigned long long>(f.number), f.t_s, f.pose_valid ? 1 : 0,
-                  s.tracking_state, name);
-    std::string line = head;
-    AppendPose(&line, f.T_world_cam);
-    AppendPose(&line, s.T_world_body);
-    if (std::isfinite(s.altitude_m)) {
-      char alt[64];
-      std::snprintf(alt, sizeof(alt), ",%.6f,%s", s.altitude_m, s.altitude_source);
-      line += alt;
-    } else {
-      line += ",,";
-    }
-    line += '\n';
-    std::fputs(line.c_str(), frames_csv_);
-    std::fflush(frames_csv_);  // a crash loses no complete line
-    if (f.pose_valid) {
-      const Eigen::Quaterniond q(f.T_world_cam.linear());
-      const Eigen::Vector3d t = f.T_world_cam.translation();
-      std::fprintf(trajectory_, "%.6f %.9g %.9g %.9g %.9g %.9g %.9g %.9g\n", f.t_s, t.x(), t.y(),
-                   t.z(), q.x(), q.y(), q.z(), q.w());
-      std::fflush(trajectory_);
-    }
-    ++frames_written_;
   }
+  char head[160];
+  std::snprintf(head, sizeof(head), "%llu,%.6f,%d,%s,%s", static_cast<unsigned long long>(f.number),
+                f.t_s, f.pose_valid ? 1 : 0, s.tracking_state, name);
+  std::string line = head;
+  AppendPose(&line, f.T_world_cam);
+  AppendPose(&line, s.T_world_body);
+  if (std::isfinite(s.altitude_m)) {
+    char alt[64];
+    std::snprintf(alt, sizeof(alt), ",%.6f,%s", s.altitude_m, s.altitude_source);
+    line += alt;
+  } else {
+    line += ",,";
+  }
+  line += ',';
+  line += std::to_string(s.slam ? s.slam->map_id : 0u);
+  line += '\n';
+  std::fputs(line.c_str(), frames_csv_);
+  std::fflush(frames_csv_);  // a crash loses no complete line
+  if (f.pose_valid) {
+    const Eigen::Quaterniond q(f.T_world_cam.linear());
+    const Eigen::Vector3d t = f.T_world_cam.translation();
+    std::fprintf(trajectory_, "%.6f %.9g %.9g %.9g %.9g %.9g %.9g %.9g\n", f.t_s, t.x(), t.y(),
+                 t.z(), q.x(), q.y(), q.z(), q.w());
+    std::fflush(trajectory_);
+  }
+  ++frames_written_;
+}
+
+void Recorder::Write(const SceneState& s) {
+  if (s.camera && s.camera->number > last_number_ && s.camera->jpeg) {
+    last_number_ = s.camera->number;
+    WriteFrame(s);
+  }
+  const fs::path dir(dir_);
   // The SLAM map: at most every 2 s (it is rewritten whole); the last one when the writer stops.
-  if (s.map && s.map.get() != map_written_) map_pending_ = s.map;
+  if (s.map && s.map != map_written_) map_pending_ = s.map;
   const double now_s = SteadySeconds();
   if (map_pending_ && now_s - map_written_s_ >= 2.0) {
     WriteMap(*map_pending_);
-    map_written_ = map_pending_.get();
+    map_written_ = map_pending_;
     map_pending_.reset();
     map_written_s_ = now_s;
   }
@@ -202,6 +232,19 @@ void Recorder::Write(const SceneState& s) {
     ground_version_ = s.ground->version;
     std::fputs(ground::MetricsCsvRow(s.ground->last).c_str(), ground_csv_);
     std::fflush(ground_csv_);
+    // Tiles that left the snapshot (a new SLAM map dropped them) leave the recording too.
+    for (auto it = tile_revisions_.begin(); it != tile_revisions_.end();) {
+      if (s.ground->tiles.count(it->first)) {
+        ++it;
+        continue;
+      }
+      const std::string stem = std::to_string(static_cast<int32_t>(it->first >> 32)) + "_" +
+                               std::to_string(static_cast<int32_t>(it->first & 0xffffffff));
+      std::error_code ec;
+      fs::remove(dir / "ground" / (stem + ".ply"), ec);
+      fs::remove(dir / "ground" / (stem + ".png"), ec);
+      it = tile_revisions_.erase(it);
+    }
     for (const auto& [key, tile] : s.ground->tiles) {
       auto it = std::find_if(tile_revisions_.begin(), tile_revisions_.end(),
                              [&](const auto& kv) { return kv.first == key; });
@@ -334,15 +377,20 @@ Recording ReadRecording(const std::string& dir_text) {
   std::ifstream meta_in(meta_path);
   if (!meta_in) throw InputError("'" + dir_text + "' is not a recording: no meta.json");
   const json meta = json::parse(meta_in, nullptr, false);
-  if (meta.is_discarded() || !meta.is_object() || meta.value("format", "") != "egoexo-recording")
+  if (meta.is_discarded() || !meta.is_object() || !meta.contains("format") ||
+      !meta["format"].is_string() || meta["format"] != "egoexo-recording")
     throw InputError(meta_path.string() + " is not an egoexo recording");
-  const int version = meta.value("version", -1);
+  if (!meta.contains("version") || !meta["version"].is_number_integer())
+    throw InputError(meta_path.string() + " has no integer 'version'");
+  const int version = meta["version"].get<int>();
   if (version != kRecordingVersion) {
     throw InputError(meta_path.string() + " is a recording of format version " +
                      std::to_string(version) + "; this server reads version " +
                      std::to_string(kRecordingVersion));
   }
-  r.source = meta.value("source", "");
+  r.source = meta.contains("source") && meta["source"].is_string()
+                 ? meta["source"].get<std::string>()
+                 : "";
   try {
     const json& c = meta.at("camera");
     r.camera.K.fx = c.at("fx");
@@ -367,7 +415,7 @@ Recording ReadRecording(const std::string& dir_text) {
     const auto v = Split(lines[i]);
     const bool last = i + 1 == lines.size();
     try {
-      if (v.size() != 21) throw std::invalid_argument("fields");
+      if (v.size() != 22) throw std::invalid_argument("fields");
       RecordedFrame f;
       f.number = std::stoull(v[0]);
       f.t_s = std::stod(v[1]);
@@ -380,6 +428,7 @@ Recording ReadRecording(const std::string& dir_text) {
         f.altitude_m = std::stod(v[19]);
         f.altitude_source = v[20];
       }
+      f.map_id = static_cast<uint32_t>(std::stoul(v[21]));
       if (!fs::exists(dir / f.file)) throw std::invalid_argument("missing " + f.file);
       if (!r.frames.empty() && f.t_s < r.frames.back().t_s) throw std::invalid_argument("time");
       r.frames.push_back(std::move(f));

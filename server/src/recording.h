@@ -6,7 +6,8 @@
 //                  number,t_s,pose_valid,tracking_state,file,
 //                  cam_tx,cam_ty,cam_tz,cam_qx,cam_qy,cam_qz,cam_qw,   (T_world_cam)
 //                  body_tx,body_ty,body_tz,body_qx,body_qy,body_qz,body_qw,  (T_world_body)
-//                  altitude_m,altitude_source   (empty when unknown)
+//                  altitude_m,altitude_source,   (empty when unknown)
+//                  map_id   (our SLAM's map: a new map is a new world frame)
 // DIR/frames/NNNNNNNN.jpg  the camera's own JPEG, written before its line
 // DIR/trajectory.txt  TUM (t tx ty tz qx qy qz qw) of T_world_cam, frames with a pose
 // DIR/ground.csv   the ground metrics per ground keyframe (ground::MetricsCsvRow)
@@ -44,7 +45,9 @@ class Recorder {
   ~Recorder();  // writes what is queued, then stops
 
   void Start();
-  // A scene state to keep: its camera frame (once per frame number) and its ground.
+  // A scene state to keep: its camera frame (once per frame number), its map and its ground.
+  // States that bring none of those new are not queued (the demo publishes 30 poses a second).
+  // From one publishing thread (each scene source has one).
   void Submit(std::shared_ptr<const SceneState> state);
   uint64_t frames_written() const { return frames_written_; }
   uint64_t dropped() const { return queue_.dropped(); }
@@ -52,15 +55,19 @@ class Recorder {
  private:
   void Loop();
   void Write(const SceneState& state);
+  void WriteFrame(const SceneState& state);  // the camera frame: JPEG, then its lines
 
   std::string dir_;
   BoundedQueue<std::shared_ptr<const SceneState>> queue_{512};
+  // What Submit last let through (the publishing thread only).
+  uint64_t submitted_number_ = 0, submitted_ground_ = 0;
+  const SceneMap* submitted_map_ = nullptr;
   FILE* frames_csv_ = nullptr;
   FILE* trajectory_ = nullptr;
   FILE* ground_csv_ = nullptr;
   uint64_t last_number_ = 0;
   uint64_t ground_version_ = 0;
-  const SceneMap* map_written_ = nullptr;  // the last map written (identity only)
+  std::shared_ptr<const SceneMap> map_written_;  // the last map written
   std::shared_ptr<const SceneMap> map_pending_;
   double map_written_s_ = -1e9;
   void WriteMap(const SceneMap& map);
@@ -81,6 +88,7 @@ struct RecordedFrame {
   Isometry3 T_world_body = Isometry3::Identity();
   double altitude_m = NAN;  // NaN: unknown
   std::string altitude_source;
+  uint32_t map_id = 0;
 };
 
 struct Recording {

@@ -6,10 +6,23 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <set>
 
 #include "egoexo/common/time.h"
 
 namespace egoexo::server {
+namespace {
+
+// SceneState names states with `const char*` that must outlive any snapshot: the recorded
+// names are kept for the process's life (a handful of distinct strings).
+const char* Intern(const std::string& text) {
+  static std::mutex mutex;
+  static std::set<std::string> names;
+  std::lock_guard<std::mutex> lock(mutex);
+  return names.insert(text).first->c_str();
+}
+
+}  // namespace
 
 ReplayDive::ReplayDive(const std::string& dir, const DemoOptions& common,
                        Snapshot<SceneState>* scene, WakeSignal* wake)
@@ -20,7 +33,8 @@ ReplayDive::ReplayDive(const std::string& dir, const DemoOptions& common,
     const RecordedFrame& f = recording_.frames[i];
     if (!f.pose_valid) continue;
     const Eigen::Vector3d p = f.T_world_body.translation();
-    if (path_.empty() ||
+    const bool new_map = !path_.empty() && recording_.frames[path_.back().first].map_id != f.map_id;
+    if (path_.empty() || new_map ||
         (Eigen::Vector3d(path_.back().second[0], path_.back().second[1], path_.back().second[2]) -
          p)
                 .norm() >= 0.1) {
@@ -79,6 +93,12 @@ std::optional<Error> ReplayDive::Control(const proto::Playback& request) {
   return std::nullopt;
 }
 
+size_t ReplayDive::MapStart(size_t index) const {
+  const uint32_t map = recording_.frames[index].map_id;
+  while (index > 0 && recording_.frames[index - 1].map_id == map) --index;
+  return index;
+}
+
 size_t ReplayDive::FrameAt(double dive_time_s) const {
   const double t = recording_.frames.front().t_s + dive_time_s + 1e-9;
   const auto it = std::upper_bound(recording_.frames.begin(), recording_.frames.end(), t,
@@ -132,23 +152,28 @@ void ReplayDive::Loop() {
     }
     const size_t index = FrameAt(t);
     if (index != shown) {
-      // The buffer: admitted frame by frame when playing on, rebuilt after a jump (seek).
-      const bool next = shown != SIZE_MAX && index == shown + 1;
-      if (!next) {
+      // The buffer, within the current SLAM map (another map is another world frame): frame by
+      // frame when playing on (several per tick at high speed), rebuilt after a seek back or a
+      // long jump.
+      const size_t map_start = MapStart(index);
+      const size_t window = 4 * common_.buffer.capacity;
+      size_t from = index > window ? index - window : 0;
+      if (shown != SIZE_MAX && index > shown && index - shown <= window && shown >= map_start) {
+        from = shown + 1;  // playing on: admit what came since
+      } else {
         history.reset();
-        const size_t from =
-            index > 4 * common_.buffer.capacity ? index - 4 * common_.buffer.capacity : 0;
-        for (size_t i = from; i < index; ++i) {
-          if (recording_.frames[i].pose_valid)
-            history = FrameHistory::Admit(history, LoadFrame(i), common_.buffer);
-        }
+      }
+      from = std::max(from, map_start);
+      for (size_t i = from; i < index; ++i) {
+        if (recording_.frames[i].pose_valid)
+          history = FrameHistory::Admit(history, LoadFrame(i), common_.buffer);
       }
       camera = LoadFrame(index);
       history = FrameHistory::Admit(history, camera, common_.buffer);
       auto points = std::make_shared<std::vector<std::array<double, 3>>>();
       for (const auto& [i, p] : path_) {
         if (i > index) break;
-        points->push_back(p);
+        if (i >= map_start) points->push_back(p);
       }
       trajectory = std::move(points);
       shown = index;
@@ -162,9 +187,9 @@ void ReplayDive::Loop() {
     state->camera = camera;
     state->history = history;
     state->trajectory = trajectory;
-    state->tracking_state = f.tracking_state.c_str();
+    state->tracking_state = Intern(f.tracking_state);
     state->altitude_m = f.altitude_m;
-    state->altitude_source = f.altitude_source.c_str();
+    state->altitude_source = Intern(f.altitude_source);
     state->ground = recording_.ground;
     state->playback = PlaybackStatus{playing, speed, t, duration_s_};
     scene_->Publish(std::move(state));

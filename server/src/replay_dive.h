@@ -49,7 +49,8 @@ class ReplayDive {
   WakeSignal* wake_;
   double duration_s_ = 0;
   std::vector<std::pair<size_t, std::array<double, 3>>> path_;  // frame index, ROV position
-  std::mutex mutex_;                                            // guards the clock below
+  size_t MapStart(size_t index) const;  // the first frame of the SLAM map of frame `index`
+  std::mutex mutex_;                    // guards the clock below
   bool playing_ = true;
   double speed_ = 1.0;
   double t_s_ = 0;  // dive time (seconds since the first frame)

@@ -51,6 +51,8 @@ int RunServer(const ServerOptions& input_options) {
   WebSocketServer network(options.network, &sessions, &scene);
 
   // Scene source: a recorded dive (its frames, SLAM and ground), or the synthetic one.
+  // Declared before the sources: they feed it, so it must outlive them (also when unwinding).
+  std::unique_ptr<Recorder> recorder;
   std::unique_ptr<DemoDive> demo;
   std::unique_ptr<InputDive> input;
   std::unique_ptr<ReplayDive> replay;
@@ -77,7 +79,6 @@ int RunServer(const ServerOptions& input_options) {
   }
   std::fprintf(stderr, "input: %s\n", source.c_str());
   // Recording: every published state goes to the writer thread (a bounded queue).
-  std::unique_ptr<Recorder> recorder;
   if (!options.record_dir.empty()) {
     recorder = std::make_unique<Recorder>(options.record_dir, source, camera);
     const auto observer = [&recorder](const std::shared_ptr<const SceneState>& state) {

@@ -55,7 +55,7 @@ test('the pilot pauses and seeks a replay; every page shows that dive time', asy
   assert.match(await pilot.locator('#playback-time').textContent(), /^❚❚ 1\.0 \/ /);
   await frameForLatestView(pilot);
   // An observer sees the same paused dive time, and has no controls.
-  const observer = await open('?mode=ego');
+  const observer = await open('');  // orbit: rendered for every scene version, paused or not
   await observer.waitForFunction(() => Math.abs(window.egoexo.state.scene?.playback?.t_s - 1) < 1e-6, null, WAIT);
   assert.equal(await observer.locator('#playback').isVisible(), false);
   await pilot.screenshot({ path: path.join(outDir, 'replay-pilot.png') });
