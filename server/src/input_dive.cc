@@ -45,6 +45,23 @@ void InputOptions::Check() const {
     throw InputError("--map-scale must be > 0 (metres per SLAM unit)");
 }
 
+// A folder's timestamps: --fps if given, else the names when they are timestamps, else the
+// calibration's Camera.fps (and a message naming all three when none applies).
+slam::ImageSource InputDive::OpenFiles(const std::string& spec) const {
+  if (!options_.video.empty()) return slam::ImageSource::OpenVideo(spec, options_.fps);
+  if (!std::filesystem::is_directory(spec) || options_.fps > 0)
+    return slam::ImageSource::Open(spec, options_.fps);
+  try {
+    return slam::ImageSource::OpenFolder(spec, 0);
+  } catch (const InputError& e) {
+    if (!(calib_.fps > 0)) {
+      throw InputError(std::string(e.what()) + ": give --fps F, or Camera.fps in '" +
+                       options_.calib + "'");
+    }
+    return slam::ImageSource::OpenFolder(spec, calib_.fps);
+  }
+}
+
 InputDive::InputDive(const InputOptions& options, const DemoOptions& common,
                      Snapshot<SceneState>* scene, WakeSignal* wake)
     : options_((options.Check(), options)), common_(common), scene_(scene), wake_(wake) {
@@ -63,10 +80,7 @@ InputDive::InputDive(const InputOptions& options, const DemoOptions& common,
   } else {
     const std::string spec = options_.video.empty() ? options_.images : options_.video;
     if (!std::filesystem::exists(spec)) throw InputError("input '" + spec + "' does not exist");
-    source_ = std::make_unique<slam::ImageSource>(
-        options_.video.empty()
-            ? slam::ImageSource::Open(spec, options_.fps ? options_.fps : calib_.fps)
-            : slam::ImageSource::OpenVideo(spec, options_.fps));
+    source_ = std::make_unique<slam::ImageSource>(OpenFiles(spec));
   }
   if (!options_.poses.empty()) {
     external_ = std::make_unique<slam::ExternalPoses>(slam::ExternalPoses::Load(options_.poses));

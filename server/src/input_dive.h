@@ -72,6 +72,7 @@ class InputDive {
   const LiveCapture* live() const { return live_.get(); }
 
  private:
+  slam::ImageSource OpenFiles(const std::string& spec) const;
   void Loop();
   // Tracks, buffers and publishes one frame; false when the input must stop (wrong size).
   bool ProcessFrame(slam::SourceFrame& frame);

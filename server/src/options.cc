@@ -50,7 +50,8 @@ Input:
   --slam                 run the monocular SLAM on the camera frames and report its state and
                          map in the scene (the views still use the dive's true poses)
   --images DIR|LIST      a recorded dive: an image folder (sorted by name; timestamps from
-                         --fps or the calibration's Camera.fps) or a TUM list "t path" (rgb.txt)
+                         --fps, the names (EuRoC) or the calibration's Camera.fps) or a TUM
+                         list "t path" (rgb.txt)
   --video FILE           a recorded dive as a video file (mp4, mkv, avi)
   --gst PIPELINE         a live GStreamer pipeline ending in an appsink
   --bluerov2             the live stream of a BlueROV2: H.264 over RTP on UDP port 5600

@@ -111,7 +111,7 @@ ImageSource ImageSource::OpenList(const std::string& list_path) {
 ImageSource ImageSource::OpenFolder(const std::string& dir, double fps) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw InputError("image folder '" + dir + "' does not exist");
-  if (!(fps > 0) || !std::isfinite(fps)) {
+  if (fps < 0 || !std::isfinite(fps)) {
     throw InputError("image folder '" + dir + "' needs a frame rate > 0 (got " + FormatFps(fps) +
                      ")");
   }
@@ -129,7 +129,28 @@ ImageSource ImageSource::OpenFolder(const std::string& dir, double fps) {
     throw InputError("image folder '" + dir + "' has no .png/.jpg/.jpeg/.bmp/.tif images");
   }
   std::sort(impl->files.begin(), impl->files.end());
-  for (size_t i = 0; i < impl->files.size(); ++i) impl->times_s.push_back(i / fps);
+  if (fps > 0) {
+    for (size_t i = 0; i < impl->files.size(); ++i) impl->times_s.push_back(i / fps);
+    return ImageSource(std::move(impl));
+  }
+  // No frame rate: the names must be the timestamps (EuRoC's nanoseconds, or seconds), all of
+  // them numbers, increasing in name order.
+  for (const std::string& file : impl->files) {
+    const std::string stem = fs::path(file).stem().string();
+    char* end = nullptr;
+    const double v = std::strtod(stem.c_str(), &end);
+    if (stem.empty() || *end != '\0' || !std::isfinite(v) ||
+        (!impl->times_s.empty() && !(v > impl->times_s.back()))) {
+      throw InputError("image folder '" + dir +
+                       "' needs a frame rate > 0, or image names that "
+                       "are increasing timestamps ('" +
+                       fs::path(file).filename().string() + "' is not)");
+    }
+    impl->times_s.push_back(v);
+  }
+  // Nanoseconds since the epoch are > 1e12 (after 1970 + 16 min); seconds are not.
+  if (impl->times_s.front() > 1e12)
+    for (double& t : impl->times_s) t *= 1e-9;
   return ImageSource(std::move(impl));
 }
 
@@ -266,7 +287,7 @@ std::string ImageSource::Describe() const {
       return "image list '" + s.path + "' (" + std::to_string(s.files.size()) + " frames)";
     case Impl::Kind::kFolder:
       return "image folder '" + s.path + "' (" + std::to_string(s.files.size()) + " frames, " +
-             FormatFps(s.fps) + " fps)";
+             (s.fps > 0 ? FormatFps(s.fps) + " fps)" : "timestamps from the names)");
     case Impl::Kind::kVideo:
       return "video '" + s.path + "' (" +
              (s.frame_count ? std::to_string(s.frame_count) + " frames, " : "") + FormatFps(s.fps) +

@@ -149,6 +149,23 @@ TEST(ImageSource, CorruptImageIsUnreadableFrameAndTheNextStillComes) {
   EXPECT_EQ(source.Next().error().code, "end");
 }
 
+TEST(ImageSource, FolderWithoutAFrameRateTakesItsTimestampsFromTheNames) {
+  const fs::path dir = TempDir("named");
+  Write(dir / "1403636579813555456.png", TestImage(1));  // EuRoC: nanoseconds
+  Write(dir / "1403636579763555584.png", TestImage(0));
+  ImageSource source = ImageSource::OpenFolder(dir.string(), 0);
+  EXPECT_NE(source.Describe().find("timestamps from the names"), std::string::npos);
+  auto a = source.Next();
+  auto b = source.Next();
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_NEAR(a->t_s, 1403636579.763555584, 1e-6);
+  EXPECT_NEAR(b->t_s - a->t_s, 0.05, 1e-6);
+  const fs::path seconds = TempDir("named_s");
+  Write(seconds / "12.5.png", TestImage(0));
+  Write(seconds / "13.0.png", TestImage(1));
+  EXPECT_NEAR(ImageSource::OpenFolder(seconds.string(), 0).Next()->t_s, 12.5, 1e-12);
+}
+
 TEST(ImageSource, FolderProblemsThrowNamingThePath) {
   const fs::path dir = TempDir("empty");
   std::ofstream(dir / "readme.md") << "no images here\n";

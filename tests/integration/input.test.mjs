@@ -139,6 +139,22 @@ test('a truncated video plays up to where it was cut; a file that is no video is
   assert.match(refused.stderr, /cannot open video .*input-garbage\.mp4/);
 });
 
+test('an image folder named by timestamps (EuRoC) needs no frame rate; a static camera makes no map', async () => {
+  const euroc = path.join(DATA, 'euroc-v101-micro');
+  const server = await startServer(['--port', '0', '--images', path.join(euroc, 'cam0', 'data'), '--calib', path.join(SOURCE_DIR, 'tests', 'slam', 'calib_without_fps.yaml')]);
+  try {
+    assert.match(server.stderr(), /timestamps from the names/);
+    const c = await connect(server.wsUrl);
+    const ended = await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.tracking_state === 'ended'), 'the end of the folder', 60000);
+    assert.equal(ended.slam.state, 'initializing', 'a static camera must not initialise a map');
+    c.send(JSON.stringify({ type: 'view', seq: 1, mode: 'ego' }));
+    assert.deepEqual(Object.values((({ width, height }) => ({ width, height }))(decodeJpeg((await c.waitFrame(1, 10000)).jpeg))), [752, 480]);
+    c.close();
+  } finally {
+    await server.stop();
+  }
+});
+
 test('bad start-up input names the problem', async () => {
   const missing = await runServer(['--port', '0', '--images', path.join(dive, 'rgb.txt'), '--calib', '/no/such/calib.yaml']);
   assert.equal(missing.code, 2);

@@ -28,7 +28,8 @@ class ImageSource {
   // Every listed file must exist.
   static ImageSource OpenList(const std::string& list_path);
   // The .png/.jpg/.jpeg/.bmp/.tif/.tiff files of `dir` (any case), sorted by file name
-  // (byte-wise, so zero-padded numbers sort right); t_s = index / fps, fps > 0.
+  // (byte-wise, so zero-padded numbers sort right); t_s = index / fps for fps > 0; fps = 0: the
+  // names are the timestamps (seconds, or nanoseconds as EuRoC's), else InputError.
   static ImageSource OpenFolder(const std::string& dir, double fps);
   // A video file (anything cv::VideoCapture opens). t_s is the stream's timestamp when it is
   // sane (finite, increasing), else index / fps; `fps_override` > 0 replaces the file's rate and
