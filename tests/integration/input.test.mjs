@@ -98,6 +98,33 @@ test('a calibration for another camera stops the input, not the server', async (
   }
 });
 
+test('--poses: an external SLAM\'s TUM trajectory poses the frames instead of ours', async () => {
+  // Our own SLAM's trajectory stands in for ORB-SLAM3's (same convention: the first camera's
+  // frame as the world); written by the video test above, or here.
+  const traj = path.join(OUT, 'input-frames.txt');
+  if (!fs.existsSync(traj)) atePercent('frames', ['--images', path.join(dive, 'rgb.txt')]);
+  const tum = fs.readFileSync(traj, 'utf8').trim().split('\n').filter((l) => !l.startsWith('#'));
+  const server = await startServer(['--port', '0', '--images', path.join(dive, 'rgb.txt'), '--calib', path.join(dive, 'calib.yaml'), '--poses', traj]);
+  try {
+    const c = await connect(server.wsUrl);
+    const ended = await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.tracking_state === 'ended'), 'the end', 60000);
+    const states = new Set(c.texts.filter((m) => m.type === 'scene').map((m) => m.tracking_state));
+    assert.ok(states.has('external'), `states ${[...states]}`);
+    assert.equal(ended.slam, undefined, 'our SLAM did not run');
+    // The last pose is the trajectory's last one, turned into the z-up scene frame (x = camera
+    // z, y = -camera x, z = -camera y), at --map-scale 1.
+    const [, tx, ty, tz] = tum.at(-1).split(/\s+/).map(Number);
+    c.send(JSON.stringify({ type: 'view', seq: 1, mode: 'eob', f: 5 }));
+    assert.equal(decodeJpeg((await c.waitFrame(1, 10000)).jpeg).width, 640);
+    const body = ended.rov_pose.position;
+    // The body sits a few cm behind the camera (the mount): within 0.3 units of the camera.
+    assert.ok(Math.hypot(body[0] - tz, body[1] + tx, body[2] + ty) < 0.3, `body ${body}, camera ${[tz, -tx, -ty]}`);
+    c.close();
+  } finally {
+    await server.stop();
+  }
+});
+
 test('real data: the SUBVO pool sequence runs as --images with its calibration, in every view', async () => {
   const subvo = path.join(DATA, 'subvo');
   const server = await startServer(['--port', '0', '--images', path.join(subvo, 'rgb.txt'), '--calib', path.join(subvo, 'calibration_estimated.yaml')]);
