@@ -7,6 +7,7 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -108,7 +109,8 @@ Recorder::Recorder(const std::string& dir, const std::string& source, const Came
   frames_csv_ = std::fopen((fs::path(dir) / "frames.csv").c_str(), "w");
   trajectory_ = std::fopen((fs::path(dir) / "trajectory.txt").c_str(), "w");
   ground_csv_ = std::fopen((fs::path(dir) / "ground.csv").c_str(), "w");
-  if (!frames_csv_ || !trajectory_ || !ground_csv_)
+  appear_csv_ = std::fopen((fs::path(dir) / "ground" / "appear.csv").c_str(), "w");
+  if (!frames_csv_ || !trajectory_ || !ground_csv_ || !appear_csv_)
     throw InputError("cannot write into '" + dir + "'");
   std::fputs(
       "number,t_s,pose_valid,tracking_state,file,cam_tx,cam_ty,cam_tz,cam_qx,cam_qy,"
@@ -130,7 +132,7 @@ Recorder::~Recorder() {
                  "keep up)\n",
                  static_cast<unsigned long long>(queue_.dropped()));
   }
-  for (FILE* f : {frames_csv_, trajectory_, ground_csv_}) {
+  for (FILE* f : {frames_csv_, trajectory_, ground_csv_, appear_csv_}) {
     if (f) std::fclose(f);
   }
 }
@@ -253,9 +255,12 @@ void Recorder::Write(const SceneState& s) {
         std::fprintf(stderr, "egoexo-server: recording: cannot write ground tile\n");
         continue;
       }
-      if (it == tile_revisions_.end())
+      if (it == tile_revisions_.end()) {
         tile_revisions_.emplace_back(key, tile.revision);
-      else
+        std::fprintf(appear_csv_, "%.6f,%d,%d\n", s.camera ? s.camera->t_s : 0.0,
+                     static_cast<int32_t>(key >> 32), static_cast<int32_t>(key & 0xffffffff));
+        std::fflush(appear_csv_);
+      } else
         it->second = tile.revision;
     }
   }
@@ -445,14 +450,34 @@ Recording ReadRecording(const std::string& dir_text) {
   auto ground = std::make_shared<ground::GroundSnapshot>();
   ground->version = 1;
   std::error_code ec;
+  // When each tile appeared (tiles missing from the list appear at the start).
+  std::map<std::string, double> appear_s;
+  {
+    std::ifstream appear(dir / "ground" / "appear.csv");
+    std::string row;
+    while (std::getline(appear, row)) {
+      const auto v = Split(row);
+      if (v.size() != 3) continue;  // an incomplete last line
+      try {
+        appear_s.emplace(v[1] + "_" + v[2], std::stod(v[0]));
+      } catch (const std::exception&) {
+      }
+    }
+  }
   int64_t index = 0;
   for (const auto& entry : fs::directory_iterator(dir / "ground", ec)) {
     if (entry.path().extension() != ".ply") continue;
     if (auto mesh = ReadTile(entry.path())) {
       ground->triangles += mesh->num_triangles();
-      ground->tiles[index++] = ground::GroundTileMesh{1, std::move(mesh)};
+      const auto it = appear_s.find(entry.path().stem().string());
+      const double t = it != appear_s.end() ? it->second : -INFINITY;
+      ground::GroundTileMesh tile{static_cast<uint64_t>(index) + 1, mesh};
+      r.ground_by_time.emplace_back(t, tile);
+      ground->tiles[index++] = std::move(tile);
     }
   }
+  std::stable_sort(r.ground_by_time.begin(), r.ground_by_time.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
   if (!ground->tiles.empty()) r.ground = std::move(ground);
   return r;
 }

@@ -13,6 +13,8 @@
 // DIR/ground.csv   the ground metrics per ground keyframe (ground::MetricsCsvRow)
 // DIR/ground/TX_TY.ply + TX_TY.png  each fused tile's mesh (world frame) and texture, rewritten
 //                  (atomically) when the tile changes
+// DIR/ground/appear.csv  "t_s,tx,ty": the frame time at which each tile first appeared (a replay
+//                  shows the ground growing as it did)
 // DIR/keyframes.txt  TUM of the SLAM keyframes' (bundle-adjusted) T_world_cam, and
 // DIR/map.ply      the SLAM map points (x y z, red green blue, observations), both rewritten
 //                  (atomically) at most every 2 s while the map changes
@@ -65,6 +67,7 @@ class Recorder {
   FILE* frames_csv_ = nullptr;
   FILE* trajectory_ = nullptr;
   FILE* ground_csv_ = nullptr;
+  FILE* appear_csv_ = nullptr;
   uint64_t last_number_ = 0;
   uint64_t ground_version_ = 0;
   std::shared_ptr<const SceneMap> map_written_;  // the last map written
@@ -97,6 +100,8 @@ struct Recording {
   CameraModel camera;
   std::vector<RecordedFrame> frames;                     // in time order
   std::shared_ptr<const ground::GroundSnapshot> ground;  // the last state of every tile
+  // The same tiles with the frame time at which each first appeared, in that order.
+  std::vector<std::pair<double, ground::GroundTileMesh>> ground_by_time;
   size_t truncated_lines = 0;  // an incomplete last line (a recording cut off) is left out
 };
 

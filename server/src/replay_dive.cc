@@ -134,6 +134,9 @@ void ReplayDive::Loop() {
   std::shared_ptr<const CameraFrame> camera;
   std::shared_ptr<const FrameHistory> history;
   std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory;
+  std::shared_ptr<const ground::GroundSnapshot> ground;
+  size_t ground_tiles = 0;
+  uint64_t ground_version = 0;
   auto last = Clock::now();
   while (!stop_) {
     std::this_thread::sleep_until(last + std::chrono::duration_cast<Clock::duration>(period));
@@ -190,7 +193,23 @@ void ReplayDive::Loop() {
     state->tracking_state = Intern(f.tracking_state);
     state->altitude_m = f.altitude_m;
     state->altitude_source = Intern(f.altitude_source);
-    state->ground = recording_.ground;
+    // The ground as it had grown by this frame (each tile from its first appearance on).
+    size_t tiles = 0;
+    while (tiles < recording_.ground_by_time.size() &&
+           recording_.ground_by_time[tiles].first <= f.t_s + 1e-9) {
+      ++tiles;
+    }
+    if (!ground || tiles != ground_tiles) {
+      auto g = std::make_shared<ground::GroundSnapshot>();
+      g->version = ++ground_version;
+      for (size_t i = 0; i < tiles; ++i) {
+        g->tiles[static_cast<int64_t>(i)] = recording_.ground_by_time[i].second;
+        g->triangles += recording_.ground_by_time[i].second.mesh->num_triangles();
+      }
+      ground = std::move(g);
+      ground_tiles = tiles;
+    }
+    state->ground = ground;
     state->playback = PlaybackStatus{playing, speed, t, duration_s_};
     scene_->Publish(std::move(state));
     wake_->Notify();

@@ -1,7 +1,8 @@
 // The scene source for a recorded dive (--replay DIR, issue 9): plays the recording's camera
 // frames, poses and tracking states on a dive clock that a pilot or trainer controls (play,
 // pause, seek, speed); every client sees the same dive time. The EOB buffer is rebuilt from the
-// recorded frames before the current one; the ground is the recording's final fused tiles.
+// recorded frames before the current one; the ground shows the recording's fused tiles, each from
+// the frame time it first appeared (with its final content).
 //
 // Threading: Control() from the network thread; the clock runs on the source's own thread.
 #pragma once

@@ -101,6 +101,15 @@ test('record a dive, replay it: same poses, seeks land on the right frame', asyn
     const o = await connect(replay.wsUrl);
     const seen = await o.waitFor(() => o.texts.find((m) => m.type === 'scene' && m.playback), 'a scene', 5000);
     assert.ok(Math.abs(seen.playback.t_s - t) < 1e-6);
+    // The ground grows in the replay as it did live: fewer tiles early than at the end.
+    p.send(JSON.stringify({ type: 'playback', action: 'seek', t: 0 }));
+    const early = await p.waitFor(() => p.texts.find((m) => m.type === 'scene' && m.playback && m.playback.t_s === 0 && !m.playback.playing), 'the start', 10000);
+    const duration = early.playback.duration_s;
+    p.send(JSON.stringify({ type: 'playback', action: 'seek', t: duration }));
+    const late = await p.waitFor(() => p.texts.find((m) => m.type === 'scene' && m.playback && Math.abs(m.playback.t_s - duration) < 1e-9), 'the end', 10000);
+    const tilesEarly = early.ground?.tiles ?? 0;
+    assert.ok(late.ground.tiles > tilesEarly, `tiles at the start ${tilesEarly}, at the end ${late.ground.tiles}`);
+    assert.equal(late.ground.tiles, fs.readdirSync(path.join(rec, 'ground')).filter((n) => n.endsWith('.ply')).length);
     // Observers may not control it; a seek past the end is refused with a reason.
     o.send(JSON.stringify({ type: 'playback', action: 'play' }));
     const denied = await o.waitText('error', { timeoutMs: 5000 });
