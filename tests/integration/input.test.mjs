@@ -182,6 +182,25 @@ test('an image folder named by timestamps (EuRoC) needs no frame rate; a static 
   }
 });
 
+test('--realtime feeds the frames at their timestamps', async () => {
+  // The 150-frame dive lasts 5 s at 30 fps: paced, its end cannot come sooner (a functional
+  // property of pacing, not a speed measurement).
+  const server = await startServer(['--port', '0', '--images', path.join(dive, 'rgb.txt'), '--calib', path.join(dive, 'calib.yaml'), '--realtime']);
+  try {
+    const c = await connect(server.wsUrl);
+    const first = await c.waitText('scene', { timeoutMs: 10000 });
+    const start = Date.now();
+    await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.tracking_state === 'ended'), 'the end', 30000);
+    const lines = fs.readFileSync(path.join(dive, 'rgb.txt'), 'utf8').trim().split('\n').filter((l) => !l.startsWith('#'));
+    const span = Number(lines.at(-1).split(' ')[0]) - Number(lines[0].split(' ')[0]);
+    assert.ok(first.version >= 1);
+    assert.ok((Date.now() - start) / 1000 > span - 1.0, `ended after ${(Date.now() - start) / 1000} s of a ${span} s dive`);
+    c.close();
+  } finally {
+    await server.stop();
+  }
+});
+
 test('bad start-up input names the problem', async () => {
   const missing = await runServer(['--port', '0', '--images', path.join(dive, 'rgb.txt'), '--calib', '/no/such/calib.yaml']);
   assert.equal(missing.code, 2);
