@@ -79,6 +79,7 @@ FrameMetrics GroundFusion::Process(const GroundInput& input) {
     recent_points_.clear();
     auto cleared = std::make_shared<GroundSnapshot>(*snapshot_);
     cleared->tiles.clear();
+    cleared->triangles = 0;
     snapshot_ = std::move(cleared);
     m.new_map = true;
   }
@@ -179,16 +180,18 @@ FrameMetrics GroundFusion::Process(const GroundInput& input) {
   auto next = std::make_shared<GroundSnapshot>(*snapshot_);
   ++next->version;  // tiles, metrics or points changed
   next->T_world_ground = map_.T_world_ground();
+  // The triangle count follows the replaced tiles (not a sum over the whole map per keyframe).
   for (const TileKey& key : changed) {
     std::shared_ptr<const Mesh> mesh = map_.BuildTileMesh(key);
+    if (const auto old = next->tiles.find(key.Packed()); old != next->tiles.end())
+      next->triangles -= old->second.mesh->num_triangles();
     if (mesh) {
+      next->triangles += mesh->num_triangles();
       next->tiles[key.Packed()] = GroundTileMesh{++revision_, std::move(mesh)};
     } else {
       next->tiles.erase(key.Packed());
     }
   }
-  next->triangles = 0;
-  for (const auto& [k, t] : next->tiles) next->triangles += t.mesh->num_triangles();
 
   // The points this keyframe saw, for the orbit view's optional map points.
   {

@@ -108,8 +108,7 @@ void DemoDive::PoseLoop() {
   }
 }
 
-void DemoDive::Track(const sim::DiveFrame& f) {
-  const cv::Mat bgr = sim::ToBgr(f.image);
+void DemoDive::Track(const sim::DiveFrame& f, const cv::Mat& bgr) {
   const slam::FrameResult r = slam_->Track(bgr, f.t_s);
   const std::shared_ptr<const slam::MapSnapshot> map = slam_->Map();
   auto status = std::make_shared<SlamStatus>();
@@ -162,14 +161,17 @@ void DemoDive::CameraLoop() {
       camera_ = std::move(shared);
       history_ = std::move(history);
     }
-    if (slam_) Track(f);
-    if (ground_ && f.t_s >= next_ground_s) {
+    const bool ground_keyframe = ground_ && f.t_s >= next_ground_s;
+    // One BGR copy of the frame for whoever needs it (SLAM every frame, the ground sometimes).
+    const cv::Mat bgr = slam_ || ground_keyframe ? sim::ToBgr(f.image) : cv::Mat();
+    if (slam_) Track(f, bgr);
+    if (ground_keyframe) {
       // A ground keyframe: true points where corners are (the simulator's renderer: this thread).
       next_ground_s = f.t_s + options_.ground_every_s;
       ground::GroundInput input;
       input.frame_index = static_cast<uint64_t>(index);
       input.t_s = f.t_s;
-      input.image_bgr = sim::ToBgr(f.image);
+      input.image_bgr = bgr;
       input.T_world_cam = f.T_world_cam;
       uint64_t id = 0;
       for (const sim::TruePoint& p : sim::DetectTruePoints(sim_, f))

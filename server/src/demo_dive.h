@@ -9,6 +9,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <opencv2/core.hpp>
 #include <thread>
 
 #include "egoexo/common/bounded_queue.h"
@@ -58,7 +59,8 @@ class DemoDive {
  private:
   void PoseLoop();
   void CameraLoop();
-  void Track(const sim::DiveFrame& frame);  // camera thread: SLAM on one frame
+  // Camera thread: SLAM on one frame (`bgr`: the frame as 8-bit BGR).
+  void Track(const sim::DiveFrame& frame, const cv::Mat& bgr);
 
   DemoOptions options_;
   sim::DiveSimulator sim_;  // used by the camera thread only (it owns a renderer)

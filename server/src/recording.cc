@@ -248,20 +248,18 @@ void Recorder::Write(const SceneState& s) {
       it = tile_revisions_.erase(it);
     }
     for (const auto& [key, tile] : s.ground->tiles) {
-      auto it = std::find_if(tile_revisions_.begin(), tile_revisions_.end(),
-                             [&](const auto& kv) { return kv.first == key; });
+      const auto it = tile_revisions_.find(key);
       if (it != tile_revisions_.end() && it->second == tile.revision) continue;
       if (!WriteTile(dir / "ground", key, *tile.mesh, s.ground->T_world_ground)) {
         std::fprintf(stderr, "egoexo-server: recording: cannot write ground tile\n");
         continue;
       }
       if (it == tile_revisions_.end()) {
-        tile_revisions_.emplace_back(key, tile.revision);
         std::fprintf(appear_csv_, "%.6f,%d,%d\n", s.camera ? s.camera->t_s : 0.0,
                      static_cast<int32_t>(key >> 32), static_cast<int32_t>(key & 0xffffffff));
         std::fflush(appear_csv_);
-      } else
-        it->second = tile.revision;
+      }
+      tile_revisions_[key] = tile.revision;
     }
   }
 }

@@ -27,6 +27,7 @@
 #pragma once
 
 #include <atomic>
+#include <map>
 #include <memory>
 #include <string>
 #include <thread>
@@ -74,7 +75,7 @@ class Recorder {
   std::shared_ptr<const SceneMap> map_pending_;
   double map_written_s_ = -1e9;
   void WriteMap(const SceneMap& map);
-  std::vector<std::pair<int64_t, uint64_t>> tile_revisions_;  // written tiles
+  std::map<int64_t, uint64_t> tile_revisions_;  // written tiles: key -> revision
   std::atomic<uint64_t> frames_written_{0};
   std::atomic<bool> stop_{false};
   std::thread thread_;

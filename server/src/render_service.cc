@@ -108,7 +108,7 @@ void RenderService::RenderBatch(const SceneState& scene, const std::vector<Rende
       if (!slot) {
         const double t0 = SteadySeconds();
         renderer_->SetMeshVisible(rov_handle_, v.show_rov);
-        if (points_handle_ >= 0) renderer_->SetMeshVisible(points_handle_, v.show_points);
+        ShowPoints(scene, v.show_points);
         renderer_->Render(camera, &image_);
         slot = Encode(scene, v, SteadySeconds() - t0);
       }
@@ -117,6 +117,18 @@ void RenderService::RenderBatch(const SceneState& scene, const std::vector<Rende
     sessions_->Deliver(job.session_id, std::move(frame), v.seq, job.view_received_ns);
     stats_.frames++;
   }
+}
+
+void RenderService::ShowPoints(const SceneState& scene, bool show) {
+  // The map points change with every ground keyframe but are drawn only on request: the mesh
+  // is brought into the renderer (a BVH build) when a view asks for it, not per keyframe.
+  const std::shared_ptr<const Mesh> wanted = scene.ground ? scene.ground->points_mesh : nullptr;
+  if (show && wanted && wanted != points_mesh_) {
+    if (points_handle_ >= 0) renderer_->RemoveMesh(points_handle_);
+    points_handle_ = renderer_->AddMesh(wanted, Isometry3::Identity(), Renderer::Motion::kMovable);
+    points_mesh_ = wanted;
+  }
+  if (points_handle_ >= 0) renderer_->SetMeshVisible(points_handle_, show);
 }
 
 void RenderService::SyncScene(const SceneState& scene) {
@@ -139,12 +151,6 @@ void RenderService::SyncScene(const SceneState& scene) {
       const int handle =
           renderer_->AddMesh(tile.mesh, scene.ground->T_world_ground, Renderer::Motion::kMovable);
       tile_handles_[key] = {tile.revision, handle};
-    }
-    if (points_handle_ >= 0) renderer_->RemoveMesh(points_handle_);
-    points_handle_ = -1;
-    if (scene.ground->points_mesh) {
-      points_handle_ = renderer_->AddMesh(scene.ground->points_mesh, Isometry3::Identity(),
-                                          Renderer::Motion::kMovable);
     }
   }
   // The trajectory, rebuilt every half metre travelled (points come every 0.1 m).

@@ -45,6 +45,7 @@ class RenderService {
   void Loop();
   // Once per scene version: the ground tiles that changed and the trajectory line.
   void SyncScene(const SceneState& scene);
+  void ShowPoints(const SceneState& scene, bool show);  // before an orbit render
   void RenderBatch(const SceneState& scene, const std::vector<RenderJob>& jobs);
   std::shared_ptr<const EncodedFrame> RenderEob(const SceneState& scene, const CameraFrame& ref,
                                                 const proto::View& v);
@@ -68,8 +69,9 @@ class RenderService {
   // Ground tiles in the renderer: tile key -> (revision, mesh handle).
   std::map<int64_t, std::pair<uint64_t, int>> tile_handles_;
   uint64_t ground_version_ = 0;
-  int trajectory_handle_ = -1;  // the travelled path as a thin tube (-1: none yet)
-  int points_handle_ = -1;      // the sparse map points (-1: none yet)
+  int trajectory_handle_ = -1;               // the travelled path as a thin tube (-1: none yet)
+  int points_handle_ = -1;                   // the sparse map points (-1: none yet)
+  std::shared_ptr<const Mesh> points_mesh_;  // the one points_handle_ holds
   size_t trajectory_points_ = 0;
   SessionTable* sessions_;
   const Snapshot<SceneState>* scene_;

@@ -134,6 +134,7 @@ void ReplayDive::Loop() {
   std::shared_ptr<const CameraFrame> camera;
   std::shared_ptr<const FrameHistory> history;
   std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory;
+  std::pair<size_t, size_t> trajectory_span;  // of path_, in `trajectory`
   std::shared_ptr<const ground::GroundSnapshot> ground;
   size_t ground_tiles = 0;
   uint64_t ground_version = 0;
@@ -173,12 +174,18 @@ void ReplayDive::Loop() {
       }
       camera = LoadFrame(index);
       history = FrameHistory::Admit(history, camera, common_.buffer);
-      auto points = std::make_shared<std::vector<std::array<double, 3>>>();
-      for (const auto& [i, p] : path_) {
-        if (i > index) break;
-        if (i >= map_start) points->push_back(p);
+      // The path points of this map up to this frame: [first, last) of path_ (by frame index).
+      const auto by_frame = [](const auto& entry, size_t i) { return entry.first < i; };
+      const auto first = std::lower_bound(path_.begin(), path_.end(), map_start, by_frame);
+      const auto last = std::lower_bound(path_.begin(), path_.end(), index + 1, by_frame);
+      const std::pair<size_t, size_t> span(first - path_.begin(),
+                                           std::max(first, last) - path_.begin());
+      if (!trajectory || span != trajectory_span) {  // most frames add no point (0.1 m apart)
+        auto points = std::make_shared<std::vector<std::array<double, 3>>>();
+        for (auto it = first; it < last; ++it) points->push_back(it->second);
+        trajectory = std::move(points);
+        trajectory_span = span;
       }
-      trajectory = std::move(points);
       shown = index;
     }
     const RecordedFrame& f = recording_.frames[index];

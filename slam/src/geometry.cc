@@ -298,11 +298,7 @@ std::optional<TwoViewResult> ReconstructTwoView(const PinholeIntrinsics& K,
   Eigen::Matrix3d H = Eigen::Matrix3d::Zero(), F = Eigen::Matrix3d::Zero(),
                   E = Eigen::Matrix3d::Zero();
   if (!cv_h.empty()) cv::cv2eigen(cv_h, H);
-  if (cv_e.rows == 3 && cv_e.cols == 3) {  // (several stacked solutions: take the first)
-    cv::cv2eigen(cv_e, E);
-    const Eigen::Matrix3d Kinv = Km.inverse();
-    F = Kinv.transpose() * E * Kinv;
-  } else if (cv_e.rows > 3 && cv_e.cols == 3) {
+  if (cv_e.rows >= 3 && cv_e.cols == 3) {  // (several stacked solutions: take the first)
     cv::cv2eigen(cv_e.rowRange(0, 3), E);
     const Eigen::Matrix3d Kinv = Km.inverse();
     F = Kinv.transpose() * E * Kinv;
@@ -310,6 +306,13 @@ std::optional<TwoViewResult> ReconstructTwoView(const PinholeIntrinsics& K,
 
   // ORB-SLAM's scores: sum of max(0, 5.99 - d²/σ²) over both transfer errors.
   const double inv_s2 = 1.0 / (o.sigma_px * o.sigma_px);
+  // A transfer error d (in sigma^2 units) is an inlier under the model's chi2 `gate` and then
+  // scores 5.991 - d (one scale for both models, as ORB-SLAM).
+  const auto Gate = [](double d, double gate, double* score) {
+    if (d > gate) return false;
+    *score += 5.991 - d;
+    return true;
+  };
   double s_h = 0, s_f = 0;
   std::vector<bool> in_h(n, false), in_f(n, false);
   const Eigen::Matrix3d Hinv =
@@ -320,32 +323,16 @@ std::optional<TwoViewResult> ReconstructTwoView(const PinholeIntrinsics& K,
       const Eigen::Vector3d h12 = H * x1, h21 = Hinv * x2;
       const double d1 = (h12.hnormalized() - uv2[i]).squaredNorm() * inv_s2;
       const double d2 = (h21.hnormalized() - uv1[i]).squaredNorm() * inv_s2;
-      bool in = true;
-      if (d1 > 5.991)
-        in = false;
-      else
-        s_h += 5.991 - d1;
-      if (d2 > 5.991)
-        in = false;
-      else
-        s_h += 5.991 - d2;
-      in_h[i] = in;
+      const bool in1 = Gate(d1, 5.991, &s_h), in2 = Gate(d2, 5.991, &s_h);
+      in_h[i] = in1 && in2;
     }
     if (!F.isZero()) {
       const Eigen::Vector3d l2 = F * x1, l1 = F.transpose() * x2;
       const double num2 = x2.dot(l2), num1 = x1.dot(l1);
       const double d2 = num2 * num2 / (l2.head<2>().squaredNorm() + 1e-18) * inv_s2;
       const double d1 = num1 * num1 / (l1.head<2>().squaredNorm() + 1e-18) * inv_s2;
-      bool in = true;
-      if (d2 > 3.841)
-        in = false;
-      else
-        s_f += 5.991 - d2;
-      if (d1 > 3.841)
-        in = false;
-      else
-        s_f += 5.991 - d1;
-      in_f[i] = in;
+      const bool in2 = Gate(d2, 3.841, &s_f), in1 = Gate(d1, 3.841, &s_f);
+      in_f[i] = in1 && in2;
     }
   }
   TwoViewResult result;
