@@ -21,6 +21,10 @@
 namespace egoexo {
 
 void RendererOptions::Check() const {
+  if (egl_platform != "auto" && egl_platform != "device" && egl_platform != "surfaceless") {
+    throw InputError("EGL platform must be auto, device or surfaceless, got '" + egl_platform +
+                     "'");
+  }
   if (num_threads < 0 || num_threads > 256) {
     throw InputError("renderer threads must be within [0, 256] (0 = all), got " +
                      std::to_string(num_threads));
@@ -213,6 +217,10 @@ class EmbreeRenderer final : public Renderer {
   }
 
   std::string name() const override { return "embree"; }
+  std::string device() const override {
+    return "Embree " + std::to_string(RTC_VERSION_MAJOR) + "." + std::to_string(RTC_VERSION_MINOR) +
+           " ray tracing, " + std::to_string(arena_.max_concurrency()) + " CPU threads";
+  }
 
   std::optional<float> Intersect(const Eigen::Vector3f& origin_world,
                                  const Eigen::Vector3f& dir_world) override {
@@ -391,7 +399,9 @@ class EmbreeRenderer final : public Renderer {
       if (n > counts_best) counts_best = n, best = h;
     }
     bool done[16] = {};
-    if (options_.packet_shading && best >= 0 && counts_best >= 4) {
+    // The packet shader carries at most kMaxPacketSpots lamps; more go the scalar way.
+    if (options_.packet_shading && best >= 0 && counts_best >= 4 &&
+        spots_.size() <= static_cast<size_t>(render_internal::kMaxPacketSpots)) {
       int first = 0;
       while (handle_of[first] != best) ++first;
       for (int i = 0; i < 16; ++i) {

@@ -20,7 +20,7 @@ Eigen::Vector3d PaperEq1(const Isometry3& T_world_cam_r, const Isometry3& T_worl
 }
 
 EobCompositor::EobCompositor(std::shared_ptr<const Mesh> model_body, const RendererOptions& options)
-    : renderer_(CreateEmbreeRenderer(options)) {
+    : renderer_(CreateRenderer(options)) {
   model_ =
       renderer_->AddMesh(std::move(model_body), Isometry3::Identity(), Renderer::Motion::kMovable);
   Shading shading;  // clear water: the model must stand out in a dark past frame

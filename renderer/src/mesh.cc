@@ -227,4 +227,34 @@ Mesh MakeTube(const std::vector<Eigen::Vector3f>& points, float radius_m, int se
   return m;
 }
 
+Mesh MakeHeightField(int cells_x, int cells_y, float cell_m,
+                     const std::function<float(float x_m, float y_m)>& height_m,
+                     std::shared_ptr<const Texture> texture, const Material& material) {
+  EGOEXO_CHECK(cells_x > 0 && cells_y > 0 && cell_m > 0);
+  Mesh m;
+  m.materials = {material};
+  m.materials[0].textured = texture != nullptr;
+  m.texture = std::move(texture);
+  const int nx = cells_x + 1, ny = cells_y + 1;
+  m.positions.reserve(static_cast<size_t>(nx) * ny);
+  m.uvs.reserve(m.positions.capacity());
+  for (int j = 0; j < ny; ++j) {
+    for (int i = 0; i < nx; ++i) {
+      const float x = (i - 0.5f * cells_x) * cell_m, y = (j - 0.5f * cells_y) * cell_m;
+      m.positions.emplace_back(x, y, height_m(x, y));
+      m.uvs.emplace_back(static_cast<float>(i) / cells_x, static_cast<float>(j) / cells_y);
+    }
+  }
+  m.triangles.reserve(2 * static_cast<size_t>(cells_x) * cells_y);
+  for (int j = 0; j < cells_y; ++j) {
+    for (int i = 0; i < cells_x; ++i) {
+      const int a = j * nx + i, b = a + 1, c = a + nx, d = c + 1;
+      m.triangles.emplace_back(a, b, d);  // counter-clockwise seen from above (+z)
+      m.triangles.emplace_back(a, d, c);
+    }
+  }
+  m.ComputeVertexNormals();
+  return m;
+}
+
 }  // namespace egoexo

@@ -52,15 +52,16 @@ inline float Clamp01(float x) { return std::min(1.0f, std::max(0.0f, x)); }
 
 }  // namespace
 
-MipChain BuildMipChain(const Mesh& mesh) {
-  MipChain chain;
-  Texture level = *mesh.texture;
-  AppendLevel(level, &chain);
-  while (level.width > 1 || level.height > 1) {
-    level = HalfSize(level);
-    AppendLevel(level, &chain);
+std::vector<Texture> BuildMipLevels(const Texture& texture) {
+  std::vector<Texture> levels{texture};
+  while (levels.back().width > 1 || levels.back().height > 1) {
+    levels.push_back(HalfSize(levels.back()));
   }
-  // Texels per metre: ratio of edge lengths in texels and in space, over a sample of edges.
+  return levels;
+}
+
+float TexelsPerMetre(const Mesh& mesh) {
+  if (!mesh.texture || mesh.uvs.size() != mesh.positions.size()) return 0.0f;
   double world = 0, texels = 0;
   const size_t step = std::max<size_t>(1, mesh.triangles.size() / 1000);
   for (size_t t = 0; t < mesh.triangles.size(); t += step) {
@@ -70,7 +71,13 @@ MipChain BuildMipChain(const Mesh& mesh) {
                   .cwiseProduct(Eigen::Vector2f(mesh.texture->width, mesh.texture->height))
                   .norm();
   }
-  chain.texels_per_m = world > 0 ? static_cast<float>(texels / world) : 0.0f;
+  return world > 0 ? static_cast<float>(texels / world) : 0.0f;
+}
+
+MipChain BuildMipChain(const Mesh& mesh) {
+  MipChain chain;
+  for (const Texture& level : BuildMipLevels(*mesh.texture)) AppendLevel(level, &chain);
+  chain.texels_per_m = TexelsPerMetre(mesh);
   return chain;
 }
 

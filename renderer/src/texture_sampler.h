@@ -31,6 +31,14 @@ struct MipChain {
 // Builds the chain of `mesh.texture` (the mesh needs uvs to measure texels per metre).
 MipChain BuildMipChain(const Mesh& mesh);
 
+// The box-filtered levels of `texture`, level 0 first, down to 1x1 (each level max(1, n / 2) on a
+// side, as OpenGL's mip chain). Both backends sample these, so their textures agree.
+std::vector<Texture> BuildMipLevels(const Texture& texture);
+
+// Level-0 texels per metre on the mesh's surface: the mean ratio of edge lengths in texels and in
+// space over a sample of edges (0 without a texture or uvs). Sets the mip level of a footprint.
+float TexelsPerMetre(const Mesh& mesh);
+
 // floor(log2(x)) for x >= 1 from the float's exponent bits, 0 below 1 (no libm call).
 int FloorLog2(float x);
 

@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -52,5 +53,12 @@ Mesh SamplePointCloud(const Mesh& mesh, int count, float radius_m, uint64_t seed
 
 Mesh MakeTube(const std::vector<Eigen::Vector3f>& points, float radius_m, int segments,
               const Material& material);
+
+// A terrain of `cells_x` x `cells_y` square cells of `cell_m` metres (2 triangles each), centred
+// on the origin, z = height_m(x, y); uvs span [0, 1] over it, vertex normals; textured with
+// `texture` when given (the material then has `textured`). Benchmarks and backend tests use it.
+Mesh MakeHeightField(int cells_x, int cells_y, float cell_m,
+                     const std::function<float(float x_m, float y_m)>& height_m,
+                     std::shared_ptr<const Texture> texture, const Material& material);
 
 }  // namespace egoexo

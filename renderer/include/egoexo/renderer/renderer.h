@@ -1,7 +1,12 @@
 // The renderer interface: draws meshes placed in a z-up world from a pinhole camera.
 //
-// Threading: a Renderer is used by ONE thread at a time (the render thread). Render() itself
-// spreads tiles over the renderer's own worker threads (`RendererOptions::num_threads`).
+// Two backends (docs/BENCHMARKS.md "Render backends" compares them): Embree ray tracing on the
+// CPU, and OpenGL ES 3 through a headless EGL context (a GPU's EGL device, or Mesa's llvmpipe on
+// the CPU). They draw the same images (tests/integration/backends_test.cc).
+//
+// Threading: a Renderer is used by ONE thread at a time (any thread, but never two at once).
+// Render() itself spreads the work over the backend's own threads (`RendererOptions::
+// num_threads`: Embree's tiles, or llvmpipe's rasterizer threads).
 #pragma once
 
 #include <Eigen/Core>
@@ -18,8 +23,18 @@
 
 namespace egoexo {
 
+enum class RendererBackend { kEmbree, kEgl };
+// "embree" / "egl"; none for another name.
+std::optional<RendererBackend> ParseRendererBackend(const std::string& name);
+
 struct RendererOptions {
-  int num_threads = 0;         // worker threads for tiles; 0 = all hardware threads
+  RendererBackend backend = RendererBackend::kEmbree;  // CreateRenderer's choice (--renderer)
+  // EGL: "auto" (a GPU's EGL device if any, else Mesa's surfaceless platform), "device",
+  // "surfaceless".
+  std::string egl_platform = "auto";
+  // Worker threads; 0 = all hardware threads. Embree: tiles in parallel. EGL on llvmpipe: its
+  // rasterizer threads (LP_NUM_THREADS, fixed by the process's first EGL renderer).
+  int num_threads = 0;
   int tile_px = 16;            // square tiles of this many pixels are the unit of parallel work
   bool packet_shading = true;  // shade 16-ray packets together where they hit one mesh (faster;
                                // off: every pixel by the scalar shader, the reference)
@@ -91,10 +106,32 @@ class Renderer {
   virtual void RenderOver(const RenderCamera& camera, const ImageRgb8& background, float opacity,
                           ImageRgb8* out) = 0;
 
-  virtual std::string name() const = 0;
+  // Pipelined Render(): Submit() starts drawing the view and may return before it is done; the
+  // next Collect() returns it. In between, the caller may do other work (encode the previous
+  // image) or Submit() one more view: at most two are pending, collected in order. Scene changes
+  // made after a Submit() do not alter that view. Embree renders in Submit() itself.
+  virtual void Submit(const RenderCamera& camera);
+  virtual void Collect(ImageRgb8* out);
+
+  virtual std::string name() const = 0;    // "embree" or "egl"
+  virtual std::string device() const = 0;  // what draws, e.g. "llvmpipe (LLVM 15.0.6, 256 bits)"
+
+ private:
+  std::vector<ImageRgb8> submitted_;  // the default Submit()'s images, oldest first
 };
 
 // Embree 3 ray tracer. Throws InputError if Embree cannot start.
 std::unique_ptr<Renderer> CreateEmbreeRenderer(const RendererOptions& options);
+
+// OpenGL ES 3 rasterizer in a headless EGL context of its own (`platform` as
+// RendererOptions::egl_platform). Throws InputError naming what is missing (no EGL, no
+// surfaceless platform, no GLES 3 context, a shader that does not compile).
+std::unique_ptr<Renderer> CreateEglRenderer(const RendererOptions& options,
+                                            const std::string& platform = "auto");
+
+// The backend `options.backend` names. If EGL cannot start, the Embree backend instead, with the
+// reason in `*fallback_reason` (when given); it throws only if Embree cannot start either.
+std::unique_ptr<Renderer> CreateRenderer(const RendererOptions& options,
+                                         std::string* fallback_reason = nullptr);
 
 }  // namespace egoexo

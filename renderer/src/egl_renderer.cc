@@ -1,0 +1,594 @@
+// EGL/OpenGL ES 3 backend: the Embree backend's scene and image formation drawn by rasterization
+// into an offscreen framebuffer (egl_context.h: a GPU's EGL device or Mesa's llvmpipe), read back
+// through pixel buffer objects. One GL context per renderer, current only inside its calls.
+//
+// Each mesh is uploaded once (AddMesh: interleaved position/normal/uv, triangles grouped by
+// material, its texture with the same mip levels as Embree's); moving, hiding and removing are
+// cheap. Render(): the water (or RenderOver's background) as a full-screen pass, the meshes with
+// the depth test, then glReadPixels into a pixel buffer object. Submit() returns once the draw is
+// queued; Collect() maps the buffer when the frame is done, so the caller encodes the previous
+// frame meanwhile (two buffers alternate).
+#include <GLES3/gl3.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "egl_context.h"
+#include "egoexo/common/error.h"
+#include "egoexo/renderer/renderer.h"
+#include "gl_shaders.h"
+#include "texture_sampler.h"
+
+namespace egoexo {
+namespace {
+
+using render_internal::EglContext;
+using render_internal::kMaxGlSpots;
+
+constexpr float kNearM = 0.01f;       // near plane of renders (metres)
+constexpr float kPickNearM = 0.001f;  // near plane of Intersect()
+
+GLuint CompileShader(GLenum type, const char* source, const char* what) {
+  const GLuint shader = glCreateShader(type);
+  glShaderSource(shader, 1, &source, nullptr);
+  glCompileShader(shader);
+  GLint ok = 0;
+  glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
+  if (!ok) {
+    char log[2048] = {};
+    glGetShaderInfoLog(shader, sizeof(log), nullptr, log);
+    glDeleteShader(shader);
+    throw InputError(std::string("EGL backend: the ") + what + " shader does not compile: " + log);
+  }
+  return shader;
+}
+
+GLuint LinkProgram(const char* vertex, const char* fragment, const char* what) {
+  const GLuint vs = CompileShader(GL_VERTEX_SHADER, vertex, what);
+  const GLuint fs = CompileShader(GL_FRAGMENT_SHADER, fragment, what);
+  const GLuint program = glCreateProgram();
+  glAttachShader(program, vs);
+  glAttachShader(program, fs);
+  glLinkProgram(program);
+  glDeleteShader(vs);
+  glDeleteShader(fs);
+  GLint ok = 0;
+  glGetProgramiv(program, GL_LINK_STATUS, &ok);
+  if (!ok) {
+    char log[2048] = {};
+    glGetProgramInfoLog(program, sizeof(log), nullptr, log);
+    glDeleteProgram(program);
+    throw InputError(std::string("EGL backend: the ") + what + " program does not link: " + log);
+  }
+  return program;
+}
+
+// Column-major 4x4 floats of a rigid transform (composed in double, so camera-relative
+// coordinates keep their precision far from the world origin).
+std::array<float, 16> ToGl(const Isometry3& T) {
+  std::array<float, 16> m;
+  const Eigen::Matrix4f f = T.matrix().cast<float>();
+  std::memcpy(m.data(), f.data(), sizeof(m));
+  return m;
+}
+
+std::array<float, 9> ToGl(const Eigen::Matrix3d& R) {
+  std::array<float, 9> m;
+  const Eigen::Matrix3f f = R.cast<float>();
+  std::memcpy(m.data(), f.data(), sizeof(m));
+  return m;
+}
+
+struct GlMesh {
+  std::shared_ptr<const Mesh> mesh;
+  GLuint vao = 0, vertex_buffer = 0, index_buffer = 0, texture = 0;
+  struct Range {
+    GLsizei first = 0, count = 0;  // indices
+    uint16_t material = 0;
+  };
+  std::vector<Range> ranges;  // triangles of one material each
+  Isometry3 T_world_mesh = Isometry3::Identity();
+  float texels_per_m = 0;
+  int last_level = 0;
+  bool has_normals = false;
+  bool movable = false;
+  bool visible = true;
+  bool removed = false;
+};
+
+class EglRenderer final : public Renderer {
+ public:
+  EglRenderer(const RendererOptions& options, const std::string& platform)
+      : context_(render_internal::EglContextOptions{platform, options.num_threads}) {
+    options.Check();
+    if (platform != "auto" && platform != "device" && platform != "surfaceless") {
+      throw InputError("EGL platform must be auto, device or surfaceless, got '" + platform + "'");
+    }
+    EglContext::Current current(&context_);
+    mesh_program_ = LinkProgram(render_internal::kMeshVertexShader,
+                                render_internal::kMeshFragmentShader, "mesh");
+    pick_program_ = LinkProgram(render_internal::kMeshVertexShader,
+                                render_internal::kPickFragmentShader, "pick");
+    background_program_ = LinkProgram(render_internal::kBackgroundVertexShader,
+                                      render_internal::kBackgroundFragmentShader, "background");
+    glGenVertexArrays(1, &empty_vao_);
+    glGenTextures(1, &background_texture_);
+    glGenBuffers(2, pbo_.data());
+    if (glGetError() != GL_NO_ERROR) throw InputError("EGL backend: GL set-up failed");
+  }
+
+  ~EglRenderer() override {
+    EglContext::Current current(&context_);
+    for (GlMesh& m : meshes_) Release(&m);
+    glDeleteProgram(mesh_program_);
+    glDeleteProgram(pick_program_);
+    glDeleteProgram(background_program_);
+    glDeleteVertexArrays(1, &empty_vao_);
+    glDeleteTextures(1, &background_texture_);
+    glDeleteBuffers(2, pbo_.data());
+    DeleteTarget(&target_);
+    DeleteTarget(&pick_target_);
+  }
+
+  std::string name() const override { return "egl"; }
+  std::string device() const override { return context_.description(); }
+
+  int AddMesh(std::shared_ptr<const Mesh> mesh, const Isometry3& T_world_mesh,
+              Motion motion) override {
+    EGOEXO_CHECK(mesh != nullptr);
+    EglContext::Current current(&context_);
+    GlMesh m;
+    m.mesh = mesh;
+    m.movable = motion == Motion::kMovable;
+    m.T_world_mesh = T_world_mesh;
+    m.has_normals = mesh->normals.size() == mesh->positions.size();
+    // Interleaved vertices: position, normal, uv (32 bytes).
+    const size_t n = mesh->positions.size();
+    const bool has_uvs = mesh->uvs.size() == n;
+    std::vector<float> vertices(n * 8, 0.0f);
+    for (size_t i = 0; i < n; ++i) {
+      float* v = &vertices[8 * i];
+      for (int k = 0; k < 3; ++k) v[k] = mesh->positions[i][k];
+      if (m.has_normals) {
+        for (int k = 0; k < 3; ++k) v[3 + k] = mesh->normals[i][k];
+      }
+      if (has_uvs) {
+        v[6] = mesh->uvs[i].x();
+        v[7] = mesh->uvs[i].y();
+      }
+    }
+    // Triangles grouped by material (a counting sort): one draw call per material.
+    const size_t num_materials = mesh->materials.size();
+    std::vector<GLsizei> per_material(num_materials + 1, 0);
+    auto material_of = [&](size_t t) -> uint16_t {
+      return mesh->material_ids.empty() ? 0 : mesh->material_ids[t];
+    };
+    for (size_t t = 0; t < mesh->triangles.size(); ++t) {
+      EGOEXO_CHECK(material_of(t) < num_materials);
+      ++per_material[material_of(t) + 1];
+    }
+    for (size_t k = 1; k <= num_materials; ++k) per_material[k] += per_material[k - 1];
+    std::vector<uint32_t> indices(mesh->triangles.size() * 3);
+    std::vector<GLsizei> next(per_material.begin(), per_material.end() - 1);
+    for (size_t t = 0; t < mesh->triangles.size(); ++t) {
+      const GLsizei slot = next[material_of(t)]++;
+      for (int k = 0; k < 3; ++k) {
+        const int vi = mesh->triangles[t][k];
+        EGOEXO_CHECK(vi >= 0 && static_cast<size_t>(vi) < n);
+        indices[3 * slot + k] = static_cast<uint32_t>(vi);
+      }
+    }
+    for (size_t k = 0; k < num_materials; ++k) {
+      const GLsizei count = per_material[k + 1] - per_material[k];
+      if (count > 0) m.ranges.push_back({3 * per_material[k], 3 * count, uint16_t(k)});
+    }
+    glGenVertexArrays(1, &m.vao);
+    glBindVertexArray(m.vao);
+    glGenBuffers(1, &m.vertex_buffer);
+    glBindBuffer(GL_ARRAY_BUFFER, m.vertex_buffer);
+    glBufferData(GL_ARRAY_BUFFER, vertices.size() * sizeof(float), vertices.data(), GL_STATIC_DRAW);
+    glGenBuffers(1, &m.index_buffer);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, m.index_buffer);
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, indices.size() * sizeof(uint32_t), indices.data(),
+                 GL_STATIC_DRAW);
+    for (int a = 0; a < 3; ++a) glEnableVertexAttribArray(a);
+    const GLsizei stride = 8 * sizeof(float);
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, stride, nullptr);
+    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, stride,
+                          reinterpret_cast<const void*>(3 * sizeof(float)));
+    glVertexAttribPointer(2, 2, GL_FLOAT, GL_FALSE, stride,
+                          reinterpret_cast<const void*>(6 * sizeof(float)));
+    glBindVertexArray(0);
+    if (mesh->texture && has_uvs && !mesh->triangles.empty()) UploadTexture(*mesh, &m);
+    ReportGlError("AddMesh");
+
+    int handle = static_cast<int>(meshes_.size());
+    if (!free_handles_.empty()) {
+      handle = free_handles_.back();
+      free_handles_.pop_back();
+      meshes_[handle] = std::move(m);
+    } else {
+      meshes_.push_back(std::move(m));
+    }
+    return handle;
+  }
+
+  void SetMeshPose(int handle, const Isometry3& T_world_mesh) override {
+    GlMesh& m = At(handle);
+    EGOEXO_CHECK(m.movable);  // as Embree: static meshes are placed once
+    m.T_world_mesh = T_world_mesh;
+  }
+
+  void RemoveMesh(int handle) override {
+    GlMesh& m = At(handle);
+    EglContext::Current current(&context_);
+    Release(&m);
+    m = GlMesh{};
+    m.removed = true;
+    free_handles_.push_back(handle);
+  }
+
+  void SetMeshVisible(int handle, bool visible) override { At(handle).visible = visible; }
+
+  void SetShading(const Shading& shading) override { shading_ = shading; }
+
+  std::optional<float> Intersect(const Eigen::Vector3f& origin_world,
+                                 const Eigen::Vector3f& dir_world) override {
+    // A one-pixel render along the ray whose fragment writes its distance (kPickFragmentShader).
+    EglContext::Current current(&context_);
+    const Eigen::Vector3d z = dir_world.cast<double>().normalized();
+    const Eigen::Vector3d helper =
+        std::abs(z.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+    const Eigen::Vector3d x = helper.cross(z).normalized();
+    RenderCamera camera;
+    camera.T_world_cam.linear() << x, z.cross(x), z;
+    camera.T_world_cam.translation() = origin_world.cast<double>();
+    camera.K.fx = camera.K.fy = 1e6;  // the pixel is a 1-microradian cone around the ray
+    camera.K.cx = camera.K.cy = 0;
+    camera.K.width = camera.K.height = 1;
+    EnsureTarget(1, 1, GL_R32UI, &pick_target_);
+    glBindFramebuffer(GL_FRAMEBUFFER, pick_target_.fbo);
+    glViewport(0, 0, 1, 1);
+    const GLuint miss[4] = {0xFFFFFFFFu, 0, 0, 0};
+    glClearBufferuiv(GL_COLOR, 0, miss);
+    glClearDepthf(1.0f);
+    glClear(GL_DEPTH_BUFFER_BIT);
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+    glDepthMask(GL_TRUE);
+    glUseProgram(pick_program_);
+    SetCameraUniforms(pick_program_, camera, kPickNearM);
+    DrawMeshes(pick_program_, camera, /*shade=*/false);
+    GLuint bits[4] = {};
+    glReadPixels(0, 0, 1, 1, GL_RGBA_INTEGER, GL_UNSIGNED_INT, bits);
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    ReportGlError("Intersect");
+    if (bits[0] == 0xFFFFFFFFu) return std::nullopt;
+    float distance_m;
+    std::memcpy(&distance_m, &bits[0], sizeof(distance_m));
+    return distance_m;
+  }
+
+  void Render(const RenderCamera& camera, ImageRgb8* out) override {
+    Submit(camera);
+    Collect(out);
+  }
+
+  void RenderOver(const RenderCamera& camera, const ImageRgb8& background, float opacity,
+                  ImageRgb8* out) override {
+    EGOEXO_CHECK(background.width == camera.K.width && background.height == camera.K.height);
+    EGOEXO_CHECK(&background != out);
+    SubmitImpl(camera, &background, std::clamp(opacity, 0.0f, 1.0f));
+    Collect(out);
+  }
+
+  void Submit(const RenderCamera& camera) override { SubmitImpl(camera, nullptr, 1.0f); }
+
+  void Collect(ImageRgb8* out) override {
+    EGOEXO_CHECK(pending_ > 0);  // a Submit() first
+    EglContext::Current current(&context_);
+    const int index = (next_pbo_ + 2 - pending_) % 2;
+    --pending_;
+    const int width = pbo_size_[index][0], height = pbo_size_[index][1];
+    out->Resize(width, height);
+    glBindBuffer(GL_PIXEL_PACK_BUFFER, pbo_[index]);
+    // Mapping waits for this frame only (the other buffer's may still be drawing).
+    const auto* rgba = static_cast<const uint8_t*>(glMapBufferRange(
+        GL_PIXEL_PACK_BUFFER, 0, static_cast<GLsizeiptr>(width) * height * 4, GL_MAP_READ_BIT));
+    if (rgba) {
+      const size_t pixels = static_cast<size_t>(width) * height;
+      uint8_t* dst = out->rgb.data();
+      for (size_t i = 0; i < pixels; ++i) {
+        dst[3 * i] = rgba[4 * i];
+        dst[3 * i + 1] = rgba[4 * i + 1];
+        dst[3 * i + 2] = rgba[4 * i + 2];
+      }
+      glUnmapBuffer(GL_PIXEL_PACK_BUFFER);
+    } else {
+      std::fill(out->rgb.begin(), out->rgb.end(), 0);
+    }
+    glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
+    ReportGlError("Collect");
+  }
+
+ private:
+  struct Target {
+    GLuint fbo = 0, color = 0, depth = 0;
+    int width = 0, height = 0;
+  };
+
+  GlMesh& At(int handle) {
+    EGOEXO_CHECK(handle >= 0 && static_cast<size_t>(handle) < meshes_.size());
+    EGOEXO_CHECK(!meshes_[handle].removed);
+    return meshes_[handle];
+  }
+
+  static void Release(GlMesh* m) {
+    if (m->vao) glDeleteVertexArrays(1, &m->vao);
+    if (m->vertex_buffer) glDeleteBuffers(1, &m->vertex_buffer);
+    if (m->index_buffer) glDeleteBuffers(1, &m->index_buffer);
+    if (m->texture) glDeleteTextures(1, &m->texture);
+  }
+
+  static void DeleteTarget(Target* t) {
+    if (t->fbo) glDeleteFramebuffers(1, &t->fbo);
+    if (t->color) glDeleteRenderbuffers(1, &t->color);
+    if (t->depth) glDeleteRenderbuffers(1, &t->depth);
+    *t = Target{};
+  }
+
+  // GL errors at run time are reported (once per place), never thrown across the render thread.
+  void ReportGlError(const char* where) {
+    const GLenum e = glGetError();
+    if (e == GL_NO_ERROR) return;
+    if (reported_.insert(where).second) {
+      std::fprintf(stderr, "egoexo: EGL backend: GL error 0x%x in %s\n", e, where);
+    }
+  }
+
+  void UploadTexture(const Mesh& mesh, GlMesh* m) {
+    const std::vector<Texture> levels = render_internal::BuildMipLevels(*mesh.texture);
+    m->texels_per_m = render_internal::TexelsPerMetre(mesh);
+    m->last_level = static_cast<int>(levels.size()) - 1;
+    glGenTextures(1, &m->texture);
+    glBindTexture(GL_TEXTURE_2D, m->texture);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    for (size_t l = 0; l < levels.size(); ++l) {
+      glTexImage2D(GL_TEXTURE_2D, static_cast<GLint>(l), GL_RGB8, levels[l].width, levels[l].height,
+                   0, GL_RGB, GL_UNSIGNED_BYTE, levels[l].rgb.data());
+    }
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, m->last_level);
+    // Bilinear inside the level the shader picks (textureLod), as the Embree sampler.
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_NEAREST);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+    glBindTexture(GL_TEXTURE_2D, 0);
+  }
+
+  void EnsureTarget(int width, int height, GLenum color_format, Target* t) {
+    if (t->fbo && t->width == width && t->height == height) return;
+    DeleteTarget(t);
+    glGenFramebuffers(1, &t->fbo);
+    glGenRenderbuffers(1, &t->color);
+    glGenRenderbuffers(1, &t->depth);
+    glBindRenderbuffer(GL_RENDERBUFFER, t->color);
+    glRenderbufferStorage(GL_RENDERBUFFER, color_format, width, height);
+    glBindRenderbuffer(GL_RENDERBUFFER, t->depth);
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, width, height);
+    glBindFramebuffer(GL_FRAMEBUFFER, t->fbo);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, t->color);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, t->depth);
+    EGOEXO_CHECK(glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE);
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    t->width = width;
+    t->height = height;
+  }
+
+  GLint Loc(GLuint program, const char* name) const { return glGetUniformLocation(program, name); }
+
+  // The uniforms every mesh program shares: projection and distortion.
+  void SetCameraUniforms(GLuint program, const RenderCamera& camera, float near_m) {
+    const PinholeIntrinsics& K = camera.K;
+    glUniform4f(Loc(program, "u_proj"), static_cast<float>(2 * K.fx / K.width),
+                static_cast<float>(2 * K.fy / K.height),
+                static_cast<float>(2 * (K.cx + 0.5) / K.width - 1),
+                static_cast<float>(2 * (K.cy + 0.5) / K.height - 1));
+    glUniform1f(Loc(program, "u_near_m"), near_m);
+    const RadTanDistortion& d = camera.distortion;
+    glUniform1i(Loc(program, "u_distort"), d.IsZero() ? 0 : 1);
+    glUniform3f(Loc(program, "u_k"), float(d.k1), float(d.k2), float(d.k3));
+    glUniform2f(Loc(program, "u_p"), float(d.p1), float(d.p2));
+  }
+
+  void SetShadingUniforms(const RenderCamera& camera, const ImageRgb8* background, float opacity) {
+    const GLuint p = mesh_program_;
+    const auto R_world_cam = ToGl(camera.T_world_cam.linear());
+    glUniformMatrix3fv(Loc(p, "u_R_world_cam"), 1, GL_FALSE, R_world_cam.data());
+    const Eigen::Vector3f light = shading_.light_dir_world.normalized();
+    glUniform3f(Loc(p, "u_light_dir"), light.x(), light.y(), light.z());
+    const Eigen::Vector3f& w = shading_.water_rgb;
+    glUniform3f(Loc(p, "u_water"), w.x(), w.y(), w.z());
+    glUniform1f(Loc(p, "u_ambient"), shading_.ambient);
+    glUniform1f(Loc(p, "u_diffuse"), shading_.diffuse);
+    glUniform1f(Loc(p, "u_headlight"), shading_.headlight);
+    const float beta = shading_.beta_per_m;
+    glUniform1f(Loc(p, "u_beta_per_m"), beta);
+    // As render_internal::Transmission: nothing is left past 0.1 % of the light.
+    glUniform1f(Loc(p, "u_transmission_max_m"), std::log(1000.0f) / std::max(beta, 1e-4f));
+    glUniform1f(Loc(p, "u_max_distance_m"), std::isfinite(shading_.max_distance_m)
+                                                ? shading_.max_distance_m
+                                                : std::numeric_limits<float>::max());
+    glUniform1f(Loc(p, "u_metres_per_pixel_per_m"),
+                static_cast<float>(1.0 / std::max(camera.K.fx, camera.K.fy)));
+    const int spots = std::min<int>(static_cast<int>(shading_.spots.size()), kMaxGlSpots);
+    glUniform1i(Loc(p, "u_num_spots"), spots);
+    for (int i = 0; i < spots; ++i) {
+      const SpotLight& s = shading_.spots[i];
+      char name[32];  // uniform array elements ("u_spot_axis[2]")
+      auto element = [&](const char* array) {
+        std::snprintf(name, sizeof(name), "%s[%d]", array, i);
+        return Loc(p, name);
+      };
+      const Eigen::Vector3f axis = s.direction_world.normalized();
+      const float cos_outer = std::cos(s.outer_deg * static_cast<float>(M_PI) / 180.0f);
+      const float cos_inner = std::cos(s.inner_deg * static_cast<float>(M_PI) / 180.0f);
+      glUniform3f(element("u_spot_position"), s.position_world.x(), s.position_world.y(),
+                  s.position_world.z());
+      glUniform3f(element("u_spot_axis"), axis.x(), axis.y(), axis.z());
+      glUniform3f(element("u_spot_params"), cos_outer,
+                  1.0f / std::max(cos_inner - cos_outer, 1e-4f), s.intensity);
+    }
+    glUniform1i(Loc(p, "u_over"), background ? 1 : 0);
+    glUniform1f(Loc(p, "u_opacity"), opacity);
+    glUniform1i(Loc(p, "u_texture"), 0);
+    glUniform1i(Loc(p, "u_background"), 1);
+  }
+
+  // Draws every visible mesh with `program` (the shading uniforms already set).
+  void DrawMeshes(GLuint program, const RenderCamera& camera, bool shade) {
+    const Isometry3 T_cam_world = camera.T_world_cam.inverse();
+    const GLint loc_cam_mesh = Loc(program, "u_T_cam_mesh");
+    const GLint loc_world_mesh = Loc(program, "u_T_world_mesh");
+    const GLint loc_R = Loc(program, "u_R_world_mesh");
+    const GLint loc_normals = Loc(program, "u_has_normals");
+    const GLint loc_albedo = Loc(program, "u_albedo");
+    const GLint loc_emission = Loc(program, "u_emission");
+    const GLint loc_textured = Loc(program, "u_textured");
+    const GLint loc_tpm = Loc(program, "u_texels_per_m");
+    const GLint loc_last = Loc(program, "u_last_level");
+    glActiveTexture(GL_TEXTURE0);
+    for (const GlMesh& m : meshes_) {
+      if (m.removed || !m.visible || m.ranges.empty()) continue;
+      const auto cam_mesh = ToGl(T_cam_world * m.T_world_mesh);
+      const auto world_mesh = ToGl(m.T_world_mesh);
+      glUniformMatrix4fv(loc_cam_mesh, 1, GL_FALSE, cam_mesh.data());
+      glUniformMatrix4fv(loc_world_mesh, 1, GL_FALSE, world_mesh.data());
+      if (shade) {
+        const auto R = ToGl(m.T_world_mesh.linear());
+        glUniformMatrix3fv(loc_R, 1, GL_FALSE, R.data());
+        glUniform1i(loc_normals, m.has_normals ? 1 : 0);
+        glUniform1f(loc_tpm, m.texels_per_m);
+        glUniform1f(loc_last, static_cast<float>(m.last_level));
+        glBindTexture(GL_TEXTURE_2D, m.texture);
+      }
+      glBindVertexArray(m.vao);
+      for (const GlMesh::Range& r : m.ranges) {
+        if (shade) {
+          const Material& mat = m.mesh->materials[r.material];
+          glUniform3f(loc_albedo, mat.albedo.x(), mat.albedo.y(), mat.albedo.z());
+          glUniform1f(loc_emission, mat.emission);
+          glUniform1i(loc_textured, mat.textured && m.texture ? 1 : 0);
+        }
+        glDrawElements(GL_TRIANGLES, r.count, GL_UNSIGNED_INT,
+                       reinterpret_cast<const void*>(static_cast<uintptr_t>(r.first) * 4));
+      }
+    }
+    glBindVertexArray(0);
+  }
+
+  void SubmitImpl(const RenderCamera& camera, const ImageRgb8* background, float opacity) {
+    EGOEXO_CHECK(pending_ < 2);  // Collect() the older frame first
+    EglContext::Current current(&context_);
+    const PinholeIntrinsics& K = camera.K;
+    EGOEXO_CHECK(K.width > 0 && K.height > 0);
+    EnsureTarget(K.width, K.height, GL_RGBA8, &target_);
+    glBindFramebuffer(GL_FRAMEBUFFER, target_.fbo);
+    glViewport(0, 0, K.width, K.height);
+    glClearDepthf(1.0f);
+    glClear(GL_DEPTH_BUFFER_BIT);
+
+    // 1. Background: the water along each pixel's ray, or the given image.
+    glDisable(GL_DEPTH_TEST);
+    glDepthMask(GL_FALSE);
+    glUseProgram(background_program_);
+    const GLuint b = background_program_;
+    glActiveTexture(GL_TEXTURE1);
+    glBindTexture(GL_TEXTURE_2D, background_texture_);
+    if (background) {
+      glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+      if (background_size_[0] != K.width || background_size_[1] != K.height) {
+        glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, K.width, K.height, 0, GL_RGB, GL_UNSIGNED_BYTE,
+                     background->rgb.data());
+        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+        background_size_ = {K.width, K.height};
+      } else {
+        glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, K.width, K.height, GL_RGB, GL_UNSIGNED_BYTE,
+                        background->rgb.data());
+      }
+    }
+    glUniform1i(Loc(b, "u_over"), background ? 1 : 0);
+    glUniform1i(Loc(b, "u_background"), 1);
+    const auto R_world_cam = ToGl(camera.T_world_cam.linear());
+    glUniformMatrix3fv(Loc(b, "u_R_world_cam"), 1, GL_FALSE, R_world_cam.data());
+    glUniform4f(Loc(b, "u_K"), float(K.fx), float(K.fy), float(K.cx), float(K.cy));
+    const RadTanDistortion& d = camera.distortion;
+    glUniform1i(Loc(b, "u_distort"), d.IsZero() ? 0 : 1);
+    glUniform3f(Loc(b, "u_k"), float(d.k1), float(d.k2), float(d.k3));
+    glUniform2f(Loc(b, "u_p"), float(d.p1), float(d.p2));
+    const Eigen::Vector3f& w = shading_.water_rgb;
+    glUniform3f(Loc(b, "u_water"), w.x(), w.y(), w.z());
+    glBindVertexArray(empty_vao_);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+
+    // 2. The meshes, depth tested.
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+    glDepthMask(GL_TRUE);
+    glUseProgram(mesh_program_);
+    SetCameraUniforms(mesh_program_, camera, kNearM);
+    SetShadingUniforms(camera, background, opacity);
+    DrawMeshes(mesh_program_, camera, /*shade=*/true);
+
+    // 3. Read back into this frame's pixel buffer; Collect() maps it.
+    const int index = next_pbo_;
+    next_pbo_ = (next_pbo_ + 1) % 2;
+    ++pending_;
+    glBindBuffer(GL_PIXEL_PACK_BUFFER, pbo_[index]);
+    const GLsizeiptr bytes = static_cast<GLsizeiptr>(K.width) * K.height * 4;
+    if (pbo_bytes_[index] != bytes) {
+      glBufferData(GL_PIXEL_PACK_BUFFER, bytes, nullptr, GL_STREAM_READ);
+      pbo_bytes_[index] = bytes;
+    }
+    pbo_size_[index] = {K.width, K.height};
+    glPixelStorei(GL_PACK_ALIGNMENT, 4);
+    glReadPixels(0, 0, K.width, K.height, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+    glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    glFlush();  // start the work now; Collect() waits for it
+    ReportGlError("Render");
+  }
+
+  EglContext context_;
+  GLuint mesh_program_ = 0, pick_program_ = 0, background_program_ = 0;
+  GLuint empty_vao_ = 0;
+  GLuint background_texture_ = 0;
+  std::array<int, 2> background_size_{0, 0};
+  Target target_, pick_target_;
+  std::array<GLuint, 2> pbo_{0, 0};
+  std::array<GLsizeiptr, 2> pbo_bytes_{0, 0};
+  std::array<std::array<int, 2>, 2> pbo_size_{};
+  int next_pbo_ = 0;  // the buffer the next Submit() reads into
+  int pending_ = 0;   // submitted, not yet collected
+  std::vector<GlMesh> meshes_;
+  std::vector<int> free_handles_;
+  Shading shading_;
+  std::set<std::string> reported_;
+};
+
+}  // namespace
+
+std::unique_ptr<Renderer> CreateEglRenderer(const RendererOptions& options,
+                                            const std::string& platform) {
+  return std::make_unique<EglRenderer>(options, platform);
+}
+
+}  // namespace egoexo

@@ -1,0 +1,189 @@
+#include "gl_shaders.h"
+
+namespace egoexo::render_internal {
+
+// Pixel centres: OpenCV puts pixel (u, v)'s centre at (u, v); GL rasterises window pixel (i, j)
+// at (i + 0.5, j + 0.5). So u -> ndc x = 2 (u + 0.5) / W - 1 (u_proj.z holds 2 (cx + 0.5) / W - 1).
+// Image row v is GL window row v (y is not flipped; faces are two-sided, so winding is free) and
+// glReadPixels returns rows top-down in image order. Depth: an infinite far plane,
+// z_clip = z - 2 near, w = z.
+const char* const kMeshVertexShader = R"(#version 300 es
+layout(location = 0) in vec3 a_position;  // mesh frame, metres
+layout(location = 1) in vec3 a_normal;    // mesh frame (zero when the mesh has none)
+layout(location = 2) in vec2 a_uv;
+uniform mat4 u_T_cam_mesh;
+uniform mat4 u_T_world_mesh;
+uniform vec4 u_proj;     // 2 fx / W, 2 fy / H, 2 (cx + 0.5) / W - 1, 2 (cy + 0.5) / H - 1
+uniform float u_near_m;
+uniform bool u_distort;
+uniform vec3 u_k;        // k1, k2, k3
+uniform vec2 u_p;        // p1, p2
+out vec3 v_p_cam;
+out vec3 v_p_world;
+out vec3 v_n_mesh;
+out vec2 v_uv;
+void main() {
+  vec3 p_cam = (u_T_cam_mesh * vec4(a_position, 1.0)).xyz;
+  v_p_cam = p_cam;
+  v_p_world = (u_T_world_mesh * vec4(a_position, 1.0)).xyz;
+  v_n_mesh = a_normal;
+  v_uv = a_uv;
+  vec2 xy = p_cam.xy;
+  if (u_distort && p_cam.z > 1e-6) {
+    vec2 n = p_cam.xy / p_cam.z;
+    float r2 = dot(n, n);
+    float radial = 1.0 + r2 * (u_k.x + r2 * (u_k.y + r2 * u_k.z));
+    vec2 d = vec2(n.x * radial + 2.0 * u_p.x * n.x * n.y + u_p.y * (r2 + 2.0 * n.x * n.x),
+                  n.y * radial + u_p.x * (r2 + 2.0 * n.y * n.y) + 2.0 * u_p.y * n.x * n.y);
+    xy = d * p_cam.z;
+  }
+  gl_Position = vec4(u_proj.x * xy.x + u_proj.z * p_cam.z, u_proj.y * xy.y + u_proj.w * p_cam.z,
+                     p_cam.z - 2.0 * u_near_m, p_cam.z);
+}
+)";
+
+// The Embree backend's Shade(), term by term: two-sided normal, ambient + downwelling Lambert +
+// headlight + lamps (smooth cone, inverse square, attenuated), albedo times the texture at the
+// mip level of the pixel's footprint (bilinear in that level), then the water:
+// I = J e^(-beta d) + B (1 - e^(-beta d)) with B = water (0.75 + 0.35 dir_z).
+const char* const kMeshFragmentShader = R"(#version 300 es
+precision highp float;
+precision highp int;
+in vec3 v_p_cam;
+in vec3 v_p_world;
+in vec3 v_n_mesh;
+in vec2 v_uv;
+uniform mat3 u_R_world_cam;
+uniform mat3 u_R_world_mesh;
+uniform bool u_has_normals;
+uniform vec3 u_albedo;
+uniform float u_emission;
+uniform bool u_textured;
+uniform sampler2D u_texture;
+uniform float u_texels_per_m;
+uniform float u_last_level;
+uniform float u_metres_per_pixel_per_m;
+uniform vec3 u_light_dir;  // normalised
+uniform vec3 u_water;
+uniform float u_ambient;
+uniform float u_diffuse;
+uniform float u_headlight;
+uniform float u_beta_per_m;
+uniform float u_transmission_max_m;  // e^(-beta d) is taken as 0 beyond (Transmission)
+uniform float u_max_distance_m;      // rays stop here: nothing drawn beyond
+uniform int u_num_spots;
+uniform vec3 u_spot_position[8];
+uniform vec3 u_spot_axis[8];
+uniform vec3 u_spot_params[8];  // cos_outer, 1 / (cos_inner - cos_outer), intensity
+uniform bool u_over;            // RenderOver: blend with the background image
+uniform sampler2D u_background;
+uniform float u_opacity;
+out vec4 o_color;
+void main() {
+  float distance_m = length(v_p_cam);
+  if (!(distance_m < u_max_distance_m)) discard;
+  vec3 dir = u_R_world_cam * (v_p_cam / distance_m);
+  vec3 albedo = u_albedo;
+  if (u_textured) {
+    float footprint = distance_m * u_metres_per_pixel_per_m * u_texels_per_m;
+    float level = footprint >= 1.0 ? min(floor(log2(footprint)), u_last_level) : 0.0;
+    albedo *= textureLod(u_texture, clamp(v_uv, 0.0, 1.0), level).rgb;
+  }
+  vec3 color;
+  if (u_emission > 0.0) {
+    color = albedo * u_emission;
+  } else {
+    vec3 n = u_has_normals ? u_R_world_mesh * v_n_mesh : cross(dFdx(v_p_world), dFdy(v_p_world));
+    n = normalize(n);
+    if (dot(n, dir) > 0.0) n = -n;
+    float light = u_ambient + u_diffuse * max(0.0, dot(n, u_light_dir)) +
+                  u_headlight * max(0.0, -dot(n, dir));
+    for (int i = 0; i < u_num_spots; ++i) {
+      vec3 l = u_spot_position[i] - v_p_world;
+      float d2 = max(dot(l, l), 1e-4);
+      float inv_d = inversesqrt(d2);
+      l *= inv_d;
+      float cos_axis = -dot(l, u_spot_axis[i]);
+      if (cos_axis <= u_spot_params[i].x) continue;
+      float t = min(1.0, (cos_axis - u_spot_params[i].x) * u_spot_params[i].y);
+      float cone = t * t * (3.0 - 2.0 * t);
+      float lamp_d = d2 * inv_d;
+      float lamp_t = lamp_d < u_transmission_max_m ? exp(-u_beta_per_m * lamp_d) : 0.0;
+      light += u_spot_params[i].z * cone * max(0.0, dot(n, l)) * inv_d * inv_d * lamp_t;
+    }
+    color = albedo * light;
+  }
+  float transmission = distance_m < u_transmission_max_m ? exp(-u_beta_per_m * distance_m) : 0.0;
+  vec3 rgb = transmission * color + (1.0 - transmission) * u_water * (0.75 + 0.35 * dir.z);
+  rgb = clamp(rgb, 0.0, 1.0);
+  if (u_over) {
+    vec3 bg = texelFetch(u_background, ivec2(gl_FragCoord.xy), 0).rgb;
+    rgb = u_opacity * rgb + (1.0 - u_opacity) * bg;
+  }
+  o_color = vec4(rgb, 1.0);
+}
+)";
+
+const char* const kPickFragmentShader = R"(#version 300 es
+precision highp float;
+in vec3 v_p_cam;
+in vec3 v_p_world;
+in vec3 v_n_mesh;
+in vec2 v_uv;
+out uint o_distance_bits;
+void main() { o_distance_bits = floatBitsToUint(length(v_p_cam)); }
+)";
+
+// One triangle covering the viewport, from gl_VertexID (no vertex buffer).
+const char* const kBackgroundVertexShader = R"(#version 300 es
+void main() {
+  vec2 p = vec2(float((gl_VertexID << 1) & 2), float(gl_VertexID & 2));
+  gl_Position = vec4(p * 2.0 - 1.0, 1.0, 1.0);
+}
+)";
+
+// The water seen along each pixel's ray (the ray through the undistorted point, found by Newton's
+// method on the distortion as CameraModel::Unproject does), or the background image.
+const char* const kBackgroundFragmentShader = R"(#version 300 es
+precision highp float;
+uniform bool u_over;
+uniform sampler2D u_background;
+uniform mat3 u_R_world_cam;
+uniform vec4 u_K;  // fx, fy, cx, cy
+uniform bool u_distort;
+uniform vec3 u_k;
+uniform vec2 u_p;
+uniform vec3 u_water;
+out vec4 o_color;
+vec2 Distort(vec2 n) {
+  float r2 = dot(n, n);
+  float radial = 1.0 + r2 * (u_k.x + r2 * (u_k.y + r2 * u_k.z));
+  return vec2(n.x * radial + 2.0 * u_p.x * n.x * n.y + u_p.y * (r2 + 2.0 * n.x * n.x),
+              n.y * radial + u_p.x * (r2 + 2.0 * n.y * n.y) + 2.0 * u_p.y * n.x * n.y);
+}
+void main() {
+  if (u_over) {
+    o_color = vec4(texelFetch(u_background, ivec2(gl_FragCoord.xy), 0).rgb, 1.0);
+    return;
+  }
+  vec2 uv = gl_FragCoord.xy - 0.5;  // OpenCV pixel coordinates
+  vec2 xd = (uv - u_K.zw) / u_K.xy;
+  vec2 x = xd;
+  if (u_distort) {
+    for (int i = 0; i < 20; ++i) {
+      float r2 = dot(x, x);
+      float radial = 1.0 + r2 * (u_k.x + r2 * (u_k.y + r2 * u_k.z));
+      float dradial = u_k.x + r2 * (2.0 * u_k.y + 3.0 * u_k.z * r2);
+      mat2 J = mat2(radial + 2.0 * x.x * x.x * dradial + 2.0 * u_p.x * x.y + 6.0 * u_p.y * x.x,
+                    2.0 * x.x * x.y * dradial + 2.0 * u_p.x * x.x + 2.0 * u_p.y * x.y,
+                    2.0 * x.x * x.y * dradial + 2.0 * u_p.x * x.x + 2.0 * u_p.y * x.y,
+                    radial + 2.0 * x.y * x.y * dradial + 6.0 * u_p.x * x.y + 2.0 * u_p.y * x.x);
+      x -= inverse(J) * (Distort(x) - xd);
+    }
+  }
+  vec3 dir = normalize(u_R_world_cam * vec3(x, 1.0));
+  o_color = vec4(clamp(u_water * (0.75 + 0.35 * dir.z), 0.0, 1.0), 1.0);
+}
+)";
+
+}  // namespace egoexo::render_internal
