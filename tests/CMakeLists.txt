@@ -16,7 +16,7 @@ target_link_libraries(bench_buffer PRIVATE egoexo_server_lib egoexo_sim benchmar
 
 find_program(NODE_EXECUTABLE node REQUIRED)
 # Each Node test file is one ctest test; they start their own egoexo-server on a free port.
-foreach(name integration/server integration/sessions integration/protocol integration/slam integration/ground integration/input integration/record integration/live e2e/page e2e/page_more e2e/page_pip e2e/page_replay)
+foreach(name integration/server integration/sessions integration/protocol integration/slam integration/ground integration/input integration/record integration/backends integration/live e2e/page e2e/page_more e2e/page_pip e2e/page_replay)
   string(REPLACE "/" "_" test_name "${name}")
   add_test(NAME node_${test_name}
            COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/${name}.test.mjs)

@@ -24,6 +24,7 @@
 #include "egoexo/common/error.h"
 #include "egoexo/renderer/renderer.h"
 #include "gl_shaders.h"
+#include "ray_table.h"
 #include "texture_sampler.h"
 
 namespace egoexo {
@@ -118,6 +119,11 @@ class EglRenderer final : public Renderer {
                                 render_internal::kPickFragmentShader, "pick");
     background_program_ = LinkProgram(render_internal::kBackgroundVertexShader,
                                       render_internal::kBackgroundFragmentShader, "background");
+    remap_program_ = LinkProgram(render_internal::kBackgroundVertexShader,
+                                 render_internal::kRemapFragmentShader, "remap");
+    GLint max_renderbuffer = 0;
+    glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &max_renderbuffer);
+    max_size_ = std::min(4096, std::max(256, max_renderbuffer));
     glGenVertexArrays(1, &empty_vao_);
     glGenTextures(1, &background_texture_);
     glGenBuffers(2, pbo_.data());
@@ -130,6 +136,9 @@ class EglRenderer final : public Renderer {
     glDeleteProgram(mesh_program_);
     glDeleteProgram(pick_program_);
     glDeleteProgram(background_program_);
+    glDeleteProgram(remap_program_);
+    if (ray_texture_) glDeleteTextures(1, &ray_texture_);
+    DeleteTarget(&pinhole_target_);
     glDeleteVertexArrays(1, &empty_vao_);
     glDeleteTextures(1, &background_texture_);
     glDeleteBuffers(2, pbo_.data());
@@ -259,10 +268,10 @@ class EglRenderer final : public Renderer {
     const GLuint miss[4] = {0xFFFFFFFFu, 0, 0, 0};
     glClearBufferuiv(GL_COLOR, 0, miss);
     glClearDepthf(1.0f);
+    glDepthMask(GL_TRUE);  // before the clear: glClear leaves a masked depth buffer alone
     glClear(GL_DEPTH_BUFFER_BIT);
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_LESS);
-    glDepthMask(GL_TRUE);
     glUseProgram(pick_program_);
     SetCameraUniforms(pick_program_, camera, kPickNearM);
     DrawMeshes(pick_program_, camera, /*shade=*/false);
@@ -339,7 +348,7 @@ class EglRenderer final : public Renderer {
 
   static void DeleteTarget(Target* t) {
     if (t->fbo) glDeleteFramebuffers(1, &t->fbo);
-    if (t->color) glDeleteRenderbuffers(1, &t->color);
+    if (t->color) glDeleteTextures(1, &t->color);
     if (t->depth) glDeleteRenderbuffers(1, &t->depth);
     *t = Target{};
   }
@@ -373,18 +382,25 @@ class EglRenderer final : public Renderer {
     glBindTexture(GL_TEXTURE_2D, 0);
   }
 
+  // A framebuffer with a colour texture (sampled by the remap pass) and a float depth buffer.
   void EnsureTarget(int width, int height, GLenum color_format, Target* t) {
     if (t->fbo && t->width == width && t->height == height) return;
     DeleteTarget(t);
     glGenFramebuffers(1, &t->fbo);
-    glGenRenderbuffers(1, &t->color);
+    glGenTextures(1, &t->color);
     glGenRenderbuffers(1, &t->depth);
-    glBindRenderbuffer(GL_RENDERBUFFER, t->color);
-    glRenderbufferStorage(GL_RENDERBUFFER, color_format, width, height);
+    glBindTexture(GL_TEXTURE_2D, t->color);
+    glTexStorage2D(GL_TEXTURE_2D, 1, color_format, width, height);
+    const GLint filter = color_format == GL_RGBA8 ? GL_LINEAR : GL_NEAREST;
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, filter);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, filter);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+    glBindTexture(GL_TEXTURE_2D, 0);
     glBindRenderbuffer(GL_RENDERBUFFER, t->depth);
     glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, width, height);
     glBindFramebuffer(GL_FRAMEBUFFER, t->fbo);
-    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, t->color);
+    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, t->color, 0);
     glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, t->depth);
     EGOEXO_CHECK(glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE);
     glBindFramebuffer(GL_FRAMEBUFFER, 0);
@@ -394,7 +410,7 @@ class EglRenderer final : public Renderer {
 
   GLint Loc(GLuint program, const char* name) const { return glGetUniformLocation(program, name); }
 
-  // The uniforms every mesh program shares: projection and distortion.
+  // The projection every mesh program shares (an ideal pinhole).
   void SetCameraUniforms(GLuint program, const RenderCamera& camera, float near_m) {
     const PinholeIntrinsics& K = camera.K;
     glUniform4f(Loc(program, "u_proj"), static_cast<float>(2 * K.fx / K.width),
@@ -402,10 +418,6 @@ class EglRenderer final : public Renderer {
                 static_cast<float>(2 * (K.cx + 0.5) / K.width - 1),
                 static_cast<float>(2 * (K.cy + 0.5) / K.height - 1));
     glUniform1f(Loc(program, "u_near_m"), near_m);
-    const RadTanDistortion& d = camera.distortion;
-    glUniform1i(Loc(program, "u_distort"), d.IsZero() ? 0 : 1);
-    glUniform3f(Loc(program, "u_k"), float(d.k1), float(d.k2), float(d.k3));
-    glUniform2f(Loc(program, "u_p"), float(d.p1), float(d.p2));
   }
 
   void SetShadingUniforms(const RenderCamera& camera, const ImageRgb8* background, float opacity) {
@@ -494,61 +506,150 @@ class EglRenderer final : public Renderer {
     glBindVertexArray(0);
   }
 
+  void UploadBackground(const ImageRgb8& background) {
+    glActiveTexture(GL_TEXTURE1);
+    glBindTexture(GL_TEXTURE_2D, background_texture_);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    if (background_size_[0] != background.width || background_size_[1] != background.height) {
+      glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, background.width, background.height, 0, GL_RGB,
+                   GL_UNSIGNED_BYTE, background.rgb.data());
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+      background_size_ = {background.width, background.height};
+    } else {
+      glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, background.width, background.height, GL_RGB,
+                      GL_UNSIGNED_BYTE, background.rgb.data());
+    }
+  }
+
+  // Draws `view` (a pinhole) into `target`: first the water (`water`), the background image
+  // (`background`, RenderOver's, blended with the meshes at `opacity`) or nothing (transparent),
+  // then the meshes lit as seen by `shading_camera` (its focal length sets the texture levels).
+  void DrawPinhole(const RenderCamera& view, const RenderCamera& shading_camera, bool water,
+                   const ImageRgb8* background, float opacity, Target* target) {
+    glBindFramebuffer(GL_FRAMEBUFFER, target->fbo);
+    glViewport(0, 0, target->width, target->height);
+    glClearColor(0, 0, 0, 0);
+    glClearDepthf(1.0f);
+    glDepthMask(GL_TRUE);  // glClear leaves a masked depth buffer alone
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+    if (background) {  // unit 1 for the background and mesh programs
+      glActiveTexture(GL_TEXTURE1);
+      glBindTexture(GL_TEXTURE_2D, background_texture_);
+    }
+    if (water || background) {
+      glDisable(GL_DEPTH_TEST);
+      glDepthMask(GL_FALSE);
+      const GLuint b = background_program_;
+      glUseProgram(b);
+      glUniform1i(Loc(b, "u_over"), background ? 1 : 0);
+      glUniform1i(Loc(b, "u_background"), 1);
+      const auto R_world_cam = ToGl(view.T_world_cam.linear());
+      glUniformMatrix3fv(Loc(b, "u_R_world_cam"), 1, GL_FALSE, R_world_cam.data());
+      const PinholeIntrinsics& K = view.K;
+      glUniform4f(Loc(b, "u_K"), float(K.fx), float(K.fy), float(K.cx), float(K.cy));
+      const Eigen::Vector3f& w = shading_.water_rgb;
+      glUniform3f(Loc(b, "u_water"), w.x(), w.y(), w.z());
+      glBindVertexArray(empty_vao_);
+      glDrawArrays(GL_TRIANGLES, 0, 3);
+    }
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+    glDepthMask(GL_TRUE);
+    glUseProgram(mesh_program_);
+    SetCameraUniforms(mesh_program_, view, kNearM);
+    SetShadingUniforms(shading_camera, background, opacity);
+    DrawMeshes(mesh_program_, view, /*shade=*/true);
+  }
+
+  // The pinhole camera (same pose) whose image covers every valid ray of the distorted `camera`,
+  // at twice its focal length where the size allows (bilinear remapping then blurs little).
+  RenderCamera PinholeCover(const RenderCamera& camera) const {
+    const Eigen::Vector2f lo = rays_.min_xy, hi = rays_.max_xy;
+    const double extent_x = std::max(1e-3f, hi.x() - lo.x()) * camera.K.fx;
+    const double extent_y = std::max(1e-3f, hi.y() - lo.y()) * camera.K.fy;
+    const double scale = std::min({2.0, (max_size_ - 4) / extent_x, (max_size_ - 4) / extent_y});
+    RenderCamera pinhole;
+    pinhole.T_world_cam = camera.T_world_cam;
+    pinhole.K.fx = camera.K.fx * scale;
+    pinhole.K.fy = camera.K.fy * scale;
+    pinhole.K.cx = -lo.x() * pinhole.K.fx + 1.5;  // a pixel and a half of margin
+    pinhole.K.cy = -lo.y() * pinhole.K.fy + 1.5;
+    pinhole.K.width = static_cast<int>(std::ceil(extent_x * scale)) + 4;
+    pinhole.K.height = static_cast<int>(std::ceil(extent_y * scale)) + 4;
+    return pinhole;
+  }
+
+  void UploadRays() {
+    const PinholeIntrinsics& K = rays_.K;
+    std::vector<float> texels(static_cast<size_t>(K.width) * K.height * 3);
+    for (size_t i = 0; i < rays_.rays.size(); ++i) {
+      const Eigen::Vector3f& r = rays_.rays[i];
+      texels[3 * i] = rays_.valid[i] ? r.x() / r.z() : 0.0f;
+      texels[3 * i + 1] = rays_.valid[i] ? r.y() / r.z() : 0.0f;
+      texels[3 * i + 2] = rays_.valid[i] ? 1.0f : 0.0f;
+    }
+    if (!ray_texture_) glGenTextures(1, &ray_texture_);
+    glActiveTexture(GL_TEXTURE2);
+    glBindTexture(GL_TEXTURE_2D, ray_texture_);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB32F, K.width, K.height, 0, GL_RGB, GL_FLOAT,
+                 texels.data());
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    ray_texture_K_ = K;
+    ray_texture_d_ = rays_.distortion;
+  }
+
   void SubmitImpl(const RenderCamera& camera, const ImageRgb8* background, float opacity) {
     EGOEXO_CHECK(pending_ < 2);  // Collect() the older frame first
     EglContext::Current current(&context_);
     const PinholeIntrinsics& K = camera.K;
     EGOEXO_CHECK(K.width > 0 && K.height > 0);
+    if (background) UploadBackground(*background);
     EnsureTarget(K.width, K.height, GL_RGBA8, &target_);
-    glBindFramebuffer(GL_FRAMEBUFFER, target_.fbo);
-    glViewport(0, 0, K.width, K.height);
-    glClearDepthf(1.0f);
-    glClear(GL_DEPTH_BUFFER_BIT);
-
-    // 1. Background: the water along each pixel's ray, or the given image.
-    glDisable(GL_DEPTH_TEST);
-    glDepthMask(GL_FALSE);
-    glUseProgram(background_program_);
-    const GLuint b = background_program_;
-    glActiveTexture(GL_TEXTURE1);
-    glBindTexture(GL_TEXTURE_2D, background_texture_);
-    if (background) {
-      glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-      if (background_size_[0] != K.width || background_size_[1] != K.height) {
-        glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, K.width, K.height, 0, GL_RGB, GL_UNSIGNED_BYTE,
-                     background->rgb.data());
-        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-        background_size_ = {K.width, K.height};
-      } else {
-        glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, K.width, K.height, GL_RGB, GL_UNSIGNED_BYTE,
-                        background->rgb.data());
-      }
+    if (camera.distortion.IsZero()) {
+      DrawPinhole(camera, camera, !background, background, opacity, &target_);
+    } else {
+      // A distorted camera: its rays are not a projective image, so draw the pinhole image that
+      // covers them (meshes over the water, or over nothing for RenderOver), then look each
+      // pixel's ray up in it (the same rays the Embree backend traces).
+      rays_.Update(K, camera.distortion);
+      if (!ray_texture_ || !rays_.Matches(ray_texture_K_, ray_texture_d_)) UploadRays();
+      const RenderCamera pinhole = PinholeCover(camera);
+      EnsureTarget(pinhole.K.width, pinhole.K.height, GL_RGBA8, &pinhole_target_);
+      DrawPinhole(pinhole, camera, !background, nullptr, 1.0f, &pinhole_target_);
+      glBindFramebuffer(GL_FRAMEBUFFER, target_.fbo);
+      glViewport(0, 0, K.width, K.height);
+      glDisable(GL_DEPTH_TEST);
+      glDepthMask(GL_FALSE);
+      const GLuint r = remap_program_;
+      glUseProgram(r);
+      glActiveTexture(GL_TEXTURE1);
+      glBindTexture(GL_TEXTURE_2D, background_texture_);
+      glActiveTexture(GL_TEXTURE2);
+      glBindTexture(GL_TEXTURE_2D, ray_texture_);
+      glActiveTexture(GL_TEXTURE3);
+      glBindTexture(GL_TEXTURE_2D, pinhole_target_.color);
+      glUniform1i(Loc(r, "u_background"), 1);
+      glUniform1i(Loc(r, "u_rays"), 2);
+      glUniform1i(Loc(r, "u_pinhole"), 3);
+      glUniform4f(Loc(r, "u_K_pinhole"), float(pinhole.K.fx), float(pinhole.K.fy),
+                  float(pinhole.K.cx), float(pinhole.K.cy));
+      glUniform2f(Loc(r, "u_pinhole_size"), float(pinhole.K.width), float(pinhole.K.height));
+      glUniform1i(Loc(r, "u_over"), background ? 1 : 0);
+      glUniform1f(Loc(r, "u_opacity"), opacity);
+      const Eigen::Vector3f axis = camera.T_world_cam.linear().col(2).cast<float>();
+      const Eigen::Vector3f no_ray =
+          (shading_.water_rgb * (0.75f + 0.35f * axis.z())).cwiseMax(0.0f).cwiseMin(1.0f);
+      glUniform3f(Loc(r, "u_no_ray"), no_ray.x(), no_ray.y(), no_ray.z());
+      glBindVertexArray(empty_vao_);
+      glDrawArrays(GL_TRIANGLES, 0, 3);
+      glBindTexture(GL_TEXTURE_2D, 0);
     }
-    glUniform1i(Loc(b, "u_over"), background ? 1 : 0);
-    glUniform1i(Loc(b, "u_background"), 1);
-    const auto R_world_cam = ToGl(camera.T_world_cam.linear());
-    glUniformMatrix3fv(Loc(b, "u_R_world_cam"), 1, GL_FALSE, R_world_cam.data());
-    glUniform4f(Loc(b, "u_K"), float(K.fx), float(K.fy), float(K.cx), float(K.cy));
-    const RadTanDistortion& d = camera.distortion;
-    glUniform1i(Loc(b, "u_distort"), d.IsZero() ? 0 : 1);
-    glUniform3f(Loc(b, "u_k"), float(d.k1), float(d.k2), float(d.k3));
-    glUniform2f(Loc(b, "u_p"), float(d.p1), float(d.p2));
-    const Eigen::Vector3f& w = shading_.water_rgb;
-    glUniform3f(Loc(b, "u_water"), w.x(), w.y(), w.z());
-    glBindVertexArray(empty_vao_);
-    glDrawArrays(GL_TRIANGLES, 0, 3);
 
-    // 2. The meshes, depth tested.
-    glEnable(GL_DEPTH_TEST);
-    glDepthFunc(GL_LESS);
-    glDepthMask(GL_TRUE);
-    glUseProgram(mesh_program_);
-    SetCameraUniforms(mesh_program_, camera, kNearM);
-    SetShadingUniforms(camera, background, opacity);
-    DrawMeshes(mesh_program_, camera, /*shade=*/true);
-
-    // 3. Read back into this frame's pixel buffer; Collect() maps it.
+    // Read back into this frame's pixel buffer; Collect() maps it.
+    glBindFramebuffer(GL_FRAMEBUFFER, target_.fbo);
     const int index = next_pbo_;
     next_pbo_ = (next_pbo_ + 1) % 2;
     ++pending_;
@@ -572,7 +673,13 @@ class EglRenderer final : public Renderer {
   GLuint empty_vao_ = 0;
   GLuint background_texture_ = 0;
   std::array<int, 2> background_size_{0, 0};
-  Target target_, pick_target_;
+  Target target_, pick_target_, pinhole_target_;
+  GLuint remap_program_ = 0;
+  GLuint ray_texture_ = 0;  // rays_ as RGB32F
+  PinholeIntrinsics ray_texture_K_;
+  RadTanDistortion ray_texture_d_;
+  render_internal::RayTable rays_;  // of the last distorted camera
+  double max_size_ = 4096;          // largest framebuffer side used
   std::array<GLuint, 2> pbo_{0, 0};
   std::array<GLsizeiptr, 2> pbo_bytes_{0, 0};
   std::array<std::array<int, 2>, 2> pbo_size_{};

@@ -16,6 +16,7 @@
 #include "egoexo/common/error.h"
 #include "egoexo/renderer/renderer.h"
 #include "packet_shader.h"
+#include "ray_table.h"
 #include "texture_sampler.h"
 
 namespace egoexo {
@@ -286,7 +287,7 @@ class EmbreeRenderer final : public Renderer {
     const Eigen::Matrix3f R = camera.T_world_cam.linear().cast<float>();
     R_world_cam_ = R;
     use_ray_table_ = !camera.distortion.IsZero();
-    if (use_ray_table_) UpdateRayTable(camera);
+    if (use_ray_table_) ray_table_.Update(camera.K, camera.distortion);
     ray_dir_dx_ = R.col(0) * static_cast<float>(1.0 / K.fx);
     ray_dir_dy_ = R.col(1) * static_cast<float>(1.0 / K.fy);
     ray_dir_origin_ =
@@ -330,8 +331,12 @@ class EmbreeRenderer final : public Renderer {
           for (int i = 0; i < 16; ++i) {
             const int x = std::min(px + (i & 3), K.width - 1),
                       y = std::min(py + (i >> 2), K.height - 1);
-            const Eigen::Vector3f d =
-                R_world_cam_ * ray_table_[static_cast<size_t>(y) * K.width + x];
+            const size_t at = static_cast<size_t>(y) * K.width + x;
+            if (valid[i] && !ray_table_.valid[at]) {
+              valid[i] = 0;  // a pixel outside the calibrated field: sees nothing
+              PutNoRay(x, y, out);
+            }
+            const Eigen::Vector3f d = R_world_cam_ * ray_table_.rays[at];
             packet.ray.dir_x[i] = d.x();
             packet.ray.dir_y[i] = d.y();
             packet.ray.dir_z[i] = d.z();
@@ -430,6 +435,17 @@ class EmbreeRenderer final : public Renderer {
     }
   }
 
+  // A pixel with no ray (outside a distorted camera's field): the background image, or the water
+  // along the optical axis.
+  void PutNoRay(int x, int y, ImageRgb8* out) const {
+    if (background_) {
+      std::memcpy(out->Pixel(x, y), background_->Pixel(x, y), 3);
+      return;
+    }
+    const Eigen::Vector3f c = Background(R_world_cam_.col(2));
+    Put(x, y, c[0], c[1], c[2], false, out);
+  }
+
   // Writes a shaded pixel, or, over a background, blends hits into it and keeps it for misses.
   void Put(int x, int y, float r, float g, float b, bool hit, ImageRgb8* out) const {
     uint8_t* p = out->Pixel(x, y);
@@ -510,26 +526,6 @@ class EmbreeRenderer final : public Renderer {
     return sum;
   }
 
-  void UpdateRayTable(const RenderCamera& camera) {
-    const auto& K = camera.K;
-    const auto& d = camera.distortion;
-    if (ray_table_.size() == static_cast<size_t>(K.width) * K.height && table_K_.fx == K.fx &&
-        table_K_.fy == K.fy && table_K_.cx == K.cx && table_K_.cy == K.cy &&
-        table_K_.width == K.width && table_d_.k1 == d.k1 && table_d_.k2 == d.k2 &&
-        table_d_.p1 == d.p1 && table_d_.p2 == d.p2 && table_d_.k3 == d.k3) {
-      return;
-    }
-    const CameraModel model{K, d};
-    ray_table_.resize(static_cast<size_t>(K.width) * K.height);
-    for (int y = 0; y < K.height; ++y) {
-      for (int x = 0; x < K.width; ++x) {
-        ray_table_[static_cast<size_t>(y) * K.width + x] = model.Unproject({x, y}).cast<float>();
-      }
-    }
-    table_K_ = K;
-    table_d_ = d;
-  }
-
   Eigen::Vector3f Background(const Eigen::Vector3f& dir_world) const {
     // Brighter toward the surface, darker toward the depths.
     return shading_.water_rgb * (0.75f + 0.35f * dir_world.z());
@@ -597,9 +593,7 @@ class EmbreeRenderer final : public Renderer {
   Eigen::Matrix3f R_world_cam_ = Eigen::Matrix3f::Identity();
   Eigen::Vector3f camera_origin_ = Eigen::Vector3f::Zero();
   bool use_ray_table_ = false;
-  std::vector<Eigen::Vector3f> ray_table_;  // camera-frame rays (z = 1) of a distorted camera
-  PinholeIntrinsics table_K_;
-  RadTanDistortion table_d_;
+  render_internal::RayTable ray_table_;  // the rays of a distorted camera
   struct SpotCache {
     Eigen::Vector3f position, axis;
     float cos_outer, inv_edge, intensity;

@@ -15,9 +15,6 @@ uniform mat4 u_T_cam_mesh;
 uniform mat4 u_T_world_mesh;
 uniform vec4 u_proj;     // 2 fx / W, 2 fy / H, 2 (cx + 0.5) / W - 1, 2 (cy + 0.5) / H - 1
 uniform float u_near_m;
-uniform bool u_distort;
-uniform vec3 u_k;        // k1, k2, k3
-uniform vec2 u_p;        // p1, p2
 out vec3 v_p_cam;
 out vec3 v_p_world;
 out vec3 v_n_mesh;
@@ -28,16 +25,8 @@ void main() {
   v_p_world = (u_T_world_mesh * vec4(a_position, 1.0)).xyz;
   v_n_mesh = a_normal;
   v_uv = a_uv;
-  vec2 xy = p_cam.xy;
-  if (u_distort && p_cam.z > 1e-6) {
-    vec2 n = p_cam.xy / p_cam.z;
-    float r2 = dot(n, n);
-    float radial = 1.0 + r2 * (u_k.x + r2 * (u_k.y + r2 * u_k.z));
-    vec2 d = vec2(n.x * radial + 2.0 * u_p.x * n.x * n.y + u_p.y * (r2 + 2.0 * n.x * n.x),
-                  n.y * radial + u_p.x * (r2 + 2.0 * n.y * n.y) + 2.0 * u_p.y * n.x * n.y);
-    xy = d * p_cam.z;
-  }
-  gl_Position = vec4(u_proj.x * xy.x + u_proj.z * p_cam.z, u_proj.y * xy.y + u_proj.w * p_cam.z,
+  gl_Position = vec4(u_proj.x * p_cam.x + u_proj.z * p_cam.z,
+                     u_proj.y * p_cam.y + u_proj.w * p_cam.z,
                      p_cam.z - 2.0 * u_near_m, p_cam.z);
 }
 )";
@@ -142,47 +131,51 @@ void main() {
 }
 )";
 
-// The water seen along each pixel's ray (the ray through the undistorted point, found by Newton's
-// method on the distortion as CameraModel::Unproject does), or the background image.
+// The water seen along each pixel's ray, or the background image.
 const char* const kBackgroundFragmentShader = R"(#version 300 es
 precision highp float;
 uniform bool u_over;
 uniform sampler2D u_background;
 uniform mat3 u_R_world_cam;
 uniform vec4 u_K;  // fx, fy, cx, cy
-uniform bool u_distort;
-uniform vec3 u_k;
-uniform vec2 u_p;
 uniform vec3 u_water;
 out vec4 o_color;
-vec2 Distort(vec2 n) {
-  float r2 = dot(n, n);
-  float radial = 1.0 + r2 * (u_k.x + r2 * (u_k.y + r2 * u_k.z));
-  return vec2(n.x * radial + 2.0 * u_p.x * n.x * n.y + u_p.y * (r2 + 2.0 * n.x * n.x),
-              n.y * radial + u_p.x * (r2 + 2.0 * n.y * n.y) + 2.0 * u_p.y * n.x * n.y);
-}
 void main() {
   if (u_over) {
     o_color = vec4(texelFetch(u_background, ivec2(gl_FragCoord.xy), 0).rgb, 1.0);
     return;
   }
   vec2 uv = gl_FragCoord.xy - 0.5;  // OpenCV pixel coordinates
-  vec2 xd = (uv - u_K.zw) / u_K.xy;
-  vec2 x = xd;
-  if (u_distort) {
-    for (int i = 0; i < 20; ++i) {
-      float r2 = dot(x, x);
-      float radial = 1.0 + r2 * (u_k.x + r2 * (u_k.y + r2 * u_k.z));
-      float dradial = u_k.x + r2 * (2.0 * u_k.y + 3.0 * u_k.z * r2);
-      mat2 J = mat2(radial + 2.0 * x.x * x.x * dradial + 2.0 * u_p.x * x.y + 6.0 * u_p.y * x.x,
-                    2.0 * x.x * x.y * dradial + 2.0 * u_p.x * x.x + 2.0 * u_p.y * x.y,
-                    2.0 * x.x * x.y * dradial + 2.0 * u_p.x * x.x + 2.0 * u_p.y * x.y,
-                    radial + 2.0 * x.y * x.y * dradial + 6.0 * u_p.x * x.y + 2.0 * u_p.y * x.x);
-      x -= inverse(J) * (Distort(x) - xd);
-    }
-  }
-  vec3 dir = normalize(u_R_world_cam * vec3(x, 1.0));
+  vec3 dir = normalize(u_R_world_cam * vec3((uv - u_K.zw) / u_K.xy, 1.0));
   o_color = vec4(clamp(u_water * (0.75 + 0.35 * dir.z), 0.0, 1.0), 1.0);
+}
+)";
+
+// The pinhole render holds premultiplied colour (alpha: coverage; with the water drawn, alpha is
+// 1 everywhere). Pixels without a ray show the background image, or the water on the axis.
+const char* const kRemapFragmentShader = R"(#version 300 es
+precision highp float;
+uniform highp sampler2D u_rays;  // RGB32F: x / z, y / z, valid
+uniform sampler2D u_pinhole;
+uniform vec4 u_K_pinhole;        // fx, fy, cx, cy of the pinhole render
+uniform vec2 u_pinhole_size;
+uniform bool u_over;
+uniform sampler2D u_background;
+uniform float u_opacity;
+uniform vec3 u_no_ray;           // the water along the optical axis
+out vec4 o_color;
+void main() {
+  ivec2 p = ivec2(gl_FragCoord.xy);
+  vec3 ray = texelFetch(u_rays, p, 0).xyz;
+  vec3 bg = u_over ? texelFetch(u_background, p, 0).rgb : u_no_ray;
+  if (ray.z == 0.0) {
+    o_color = vec4(bg, 1.0);
+    return;
+  }
+  vec2 uv = u_K_pinhole.xy * ray.xy + u_K_pinhole.zw;  // OpenCV pixel of the pinhole render
+  vec4 s = texture(u_pinhole, (uv + 0.5) / u_pinhole_size);
+  vec3 rgb = u_over ? u_opacity * s.rgb + (1.0 - u_opacity * s.a) * bg : s.rgb;
+  o_color = vec4(rgb, 1.0);
 }
 )";
 

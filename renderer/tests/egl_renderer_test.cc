@@ -288,6 +288,49 @@ TEST(EglRenderer, EobCompositeWithDistortionAgreesWithEmbree) {
   }
 }
 
+TEST(EglRenderer, DistortedCloseUpAgreesWithEmbree) {
+  // The model fills the frame of a strongly distorted camera: long edges curve, some triangles
+  // cross the camera plane, and the corners lie beyond the distortion's fold (no ray there).
+  const RovModel rov = MakeProceduralRov();
+  CameraModel camera;
+  camera.K = PinholeIntrinsics::FromHorizontalFov(80, 640, 480);
+  camera.distortion.k1 = -0.28;
+  const ImageRgb8 past(640, 480);
+  RendererOptions egl_options;
+  egl_options.backend = RendererBackend::kEgl;
+  EobCompositor embree(rov.mesh, {}), egl(rov.mesh, egl_options);
+  for (double back_m : {0.3, 0.5}) {
+    const Isometry3 T_world_cam_r =
+        LookAt({-back_m, 0.0, 0.02}, {1, 0, 0}, Eigen::Vector3d::UnitZ());
+    ImageRgb8 ie, ig;
+    embree.Compose(past, camera, T_world_cam_r, Isometry3::Identity(), 1.0f, &ie);
+    egl.Compose(past, camera, T_world_cam_r, Isometry3::Identity(), 1.0f, &ig);
+    ExpectAgree(ie, ig, back_m == 0.3 ? "EOB close-up 0.3 m" : "EOB close-up 0.5 m");
+  }
+}
+
+TEST(EglRenderer, RepeatedRendersAreIdentical) {
+  // Nothing left over from one frame changes the next (depth, bindings, pixel buffers).
+  for (const bool distorted : {false, true}) {
+    RendererOptions options;
+    options.backend = RendererBackend::kEgl;
+    auto egl = CreateRenderer(options);
+    OrbitScene s;
+    s.Populate(egl.get());
+    RenderCamera cam = OrbitCamera(320, 240);
+    if (distorted) cam.distortion.k1 = -0.2;
+    const ImageRgb8 background(320, 240);
+    ImageRgb8 a, b, c, d;
+    egl->Render(cam, &a);
+    egl->RenderOver(cam, background, 0.7f, &b);
+    egl->Render(cam, &c);
+    egl->RenderOver(cam, background, 0.7f, &d);
+    EXPECT_EQ(a.rgb, c.rgb) << distorted;
+    EXPECT_EQ(b.rgb, d.rgb) << distorted;
+    EXPECT_NE(a.rgb, b.rgb) << distorted;
+  }
+}
+
 TEST(EglRenderer, IntersectAgreesWithEmbree) {
   auto embree = CreateEmbreeRenderer({});
   auto egl = Egl();

@@ -81,7 +81,13 @@ Vehicle:
                          (see server/src/config_file.h)
 
 Rendering:
-  --render-threads N     threads that render tiles (default 0 = all cores)
+  --renderer NAME        embree (ray tracing on the CPU, the default) or egl (OpenGL ES through a
+                         headless EGL context: a GPU's driver if there is one, else Mesa's
+                         llvmpipe on the CPU; falls back to embree, saying why, if EGL fails)
+  --egl-platform P       auto (a GPU's EGL device if any, else surfaceless), device or
+                         surfaceless (default auto)
+  --render-threads N     render threads (default 0 = all cores): Embree's tiles, or llvmpipe's
+                         rasterizer threads
 
   --help                 this text
 )";
@@ -165,6 +171,13 @@ ServerOptions ParseCommandLine(int argc, char** argv) {
       o.network.web_root = value();
     else if (flag == "--max-clients")
       o.network.max_clients = ParseInt(flag, value(), 1, 10000);
+    else if (flag == "--renderer") {
+      const std::string name = value();
+      const auto backend = ParseRendererBackend(name);
+      if (!backend) throw InputError("--renderer must be embree or egl, got '" + name + "'");
+      o.renderer.backend = *backend;
+    } else if (flag == "--egl-platform")
+      o.renderer.egl_platform = value();
     else if (flag == "--render-threads")
       o.renderer.num_threads = ParseInt(flag, value(), 0, 256);
     else

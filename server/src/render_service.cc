@@ -154,10 +154,13 @@ void RenderService::SyncScene(const SceneState& scene) {
     }
   }
   // The trajectory, rebuilt every half metre travelled (points come every 0.1 m).
-  // A shorter path is another one (a replay seeking back, a new SLAM map): redraw it at once.
+  // A shorter path is another one (a replay seeking back, a new SLAM map): redraw it at once. A
+  // paused replay shows its path exactly (what it shows must not depend on the frames before).
+  const bool paused = scene.playback && !scene.playback->playing;
   if (scene.trajectory && scene.trajectory->size() >= 2 &&
       (scene.trajectory->size() >= trajectory_points_ + 5 ||
-       scene.trajectory->size() < trajectory_points_)) {
+       scene.trajectory->size() < trajectory_points_ ||
+       (paused && scene.trajectory->size() != trajectory_points_))) {
     trajectory_points_ = scene.trajectory->size();
     std::vector<Eigen::Vector3f> points;
     points.reserve(trajectory_points_);

@@ -85,6 +85,7 @@ std::optional<Error> ReplayDive::Control(const proto::Playback& request) {
         return Error{"bad_field", text};
       }
       t_s_ = *request.t_s;
+      seeked_ = true;
       break;
     case proto::Playback::Action::kSpeed:
       if (request.speed) speed_ = *request.speed;
@@ -144,10 +145,12 @@ void ReplayDive::Loop() {
     const auto now = Clock::now();
     const double dt = std::chrono::duration<double>(now - last).count();
     last = now;
-    bool playing;
+    bool playing, seeked;
     double speed, t;
     {
       std::lock_guard<std::mutex> lock(mutex_);
+      seeked = seeked_;
+      seeked_ = false;
       if (playing_) t_s_ = std::min(duration_s_, t_s_ + dt * speed_);
       if (t_s_ >= duration_s_) playing_ = false;  // the end: paused there
       playing = playing_;
@@ -155,14 +158,15 @@ void ReplayDive::Loop() {
       t = t_s_;
     }
     const size_t index = FrameAt(t);
-    if (index != shown) {
+    if (index != shown || seeked) {
       // The buffer, within the current SLAM map (another map is another world frame): frame by
-      // frame when playing on (several per tick at high speed), rebuilt after a seek back or a
-      // long jump.
+      // frame when playing on (several per tick at high speed), rebuilt after a seek or a long
+      // jump (so that a seek lands on the same buffer whatever was shown before).
       const size_t map_start = MapStart(index);
       const size_t window = 4 * common_.buffer.capacity;
       size_t from = index > window ? index - window : 0;
-      if (shown != SIZE_MAX && index > shown && index - shown <= window && shown >= map_start) {
+      if (!seeked && shown != SIZE_MAX && index > shown && index - shown <= window &&
+          shown >= map_start) {
         from = shown + 1;  // playing on: admit what came since
       } else {
         history.reset();

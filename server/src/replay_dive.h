@@ -53,6 +53,7 @@ class ReplayDive {
   size_t MapStart(size_t index) const;  // the first frame of the SLAM map of frame `index`
   std::mutex mutex_;                    // guards the clock below
   bool playing_ = true;
+  bool seeked_ = false;  // a seek since the last tick: rebuild the buffer from scratch
   double speed_ = 1.0;
   double t_s_ = 0;  // dive time (seconds since the first frame)
   std::atomic<bool> stop_{false};

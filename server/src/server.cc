@@ -15,12 +15,18 @@
 namespace egoexo::server {
 namespace {
 
+// A Prometheus label value: backslash, quote and newline escaped.
+std::string PrometheusEscape(const std::string& value) {
+  std::string out;
+  for (char c : value) {
+    if (c == '\\' || c == '"') out += '\\';
+    out += c == '\n' ? ' ' : c;
+  }
+  return out;
+}
+
 std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop = true; }
-
-}  // namespace
-
-namespace {
 
 // A token from the environment, or a fresh random one (printed at start so the pilot can use it).
 std::string TokenFromEnvOrRandom(const char* variable, bool* generated) {
@@ -99,23 +105,36 @@ int RunServer(const ServerOptions& input_options) {
   // Renderer of the orbit views: the ROV as a moving instance; the render thread adds the fused
   // ground tiles and the trajectory as they come (what the pilot orbits is the reconstruction,
   // never the simulator's own world).
-  auto renderer = CreateEmbreeRenderer(options.renderer);
+  // --renderer egl falls back to Embree, with the reason, if EGL cannot start.
+  RendererOptions renderer_options = options.renderer;
+  std::string fallback_reason;
+  auto renderer = CreateRenderer(renderer_options, &fallback_reason);
+  if (!fallback_reason.empty()) {
+    std::fprintf(stderr,
+                 "egoexo-server: the EGL backend cannot start (%s); rendering with Embree\n",
+                 fallback_reason.c_str());
+    renderer_options.backend = RendererBackend::kEmbree;
+  }
+  std::fprintf(stderr, "renderer: %s (%s)\n", renderer->name().c_str(), renderer->device().c_str());
+  const std::string renderer_labels = "backend=\"" + renderer->name() + "\",device=\"" +
+                                      PrometheusEscape(renderer->device()) + "\"";
   const int rov = renderer->AddMesh(rov_mesh, Isometry3::Identity(), Renderer::Motion::kMovable);
 
-  // EOB views: the ROV drawn into the buffered past camera frames, by its own small tracer.
+  // EOB views: the ROV drawn into the buffered past camera frames, by its own small renderer
+  // (same backend as the orbit views).
   auto eob = std::make_unique<EobCompositor>(
       options.rov_points > 0
           ? std::make_shared<const Mesh>(SamplePointCloud(*rov_mesh, options.rov_points, 0.004f))
           : rov_mesh,
-      options.renderer);
+      renderer_options);
 
   // The render thread wakes the network thread when frames are ready.
   RenderService render(std::move(renderer), rov, std::move(eob), camera, &sessions, &scene,
                        &render_wake, [&network] { network.Wake(); });
 
-  network.SetMetricsSource([&render] {
+  network.SetMetricsSource([&render, renderer_labels] {
     const RenderStats& s = render.stats();
-    char text[1024];
+    char text[2048];
     std::snprintf(text, sizeof(text),
                   "# HELP egoexo_renders_total Distinct images rendered (shared by identical "
                   "views).\n# TYPE egoexo_renders_total counter\negoexo_renders_total %llu\n"
@@ -127,10 +146,10 @@ int RunServer(const ServerOptions& input_options) {
                   "# HELP egoexo_encode_seconds_total Time spent JPEG-encoding.\n"
                   "# TYPE egoexo_encode_seconds_total counter\negoexo_encode_seconds_total %.6f\n"
                   "# HELP egoexo_renderer_info The render backend.\n"
-                  "# TYPE egoexo_renderer_info gauge\negoexo_renderer_info{backend=\"embree\"} 1\n",
+                  "# TYPE egoexo_renderer_info gauge\negoexo_renderer_info{%s} 1\n",
                   static_cast<unsigned long long>(s.renders.load()),
                   static_cast<unsigned long long>(s.frames.load()), s.render_us.load() * 1e-6,
-                  s.encode_us.load() * 1e-6);
+                  s.encode_us.load() * 1e-6, renderer_labels.c_str());
     return std::string(text);
   });
   network.SetStatsSource([&render, &scene, &input] {
