@@ -8,7 +8,9 @@ cd "$(dirname "$0")/.."
 
 packages=(build-essential cmake ninja-build pkg-config
   libembree-dev libeigen3-dev libopencv-dev libceres-dev libwebsockets-dev libturbojpeg0-dev
-  nlohmann-json3-dev libassimp-dev libegl-dev libgles-dev libtbb-dev
+  nlohmann-json3-dev libassimp-dev libtbb-dev
+  # The EGL render backend: headless EGL, OpenGL ES 3, and Mesa's drivers (llvmpipe without a GPU).
+  libegl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri
   libgtest-dev libgmock-dev libbenchmark-dev
   # Live video over the network (--gst, --bluerov2: H.264 over RTP/UDP through OpenCV's GStreamer).
   gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-libav)

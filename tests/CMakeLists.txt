@@ -2,6 +2,9 @@
 add_executable(bench_render bench/bench_render.cc)
 target_link_libraries(bench_render PRIVATE egoexo_renderer egoexo_sim embree benchmark::benchmark)
 
+add_executable(bench_backends bench/bench_backends.cc)
+target_link_libraries(bench_backends PRIVATE egoexo_renderer benchmark::benchmark)
+
 add_executable(bench_sim bench/bench_sim.cc)
 target_link_libraries(bench_sim PRIVATE egoexo_sim benchmark::benchmark)
 
@@ -26,6 +29,7 @@ foreach(name integration/server integration/sessions integration/protocol integr
 endforeach()
 # A smoke run of the benchmark so that it cannot rot (times are not asserted).
 add_test(NAME bench_render_smoke COMMAND bench_render --benchmark_filter=BM_Render/w:640/h:480/threads:1 --benchmark_min_time=0.01)
+add_test(NAME bench_backends_smoke COMMAND bench_backends --threads 1 --benchmark_filter=BM_Orbit/egl:./tris:50000/w:640 --benchmark_min_time=0.01)
 
 # SLAM accuracy against ground truth: synthetic dives and the real sequences in ../shared/data.
 egoexo_test(slam_accuracy_test SOURCES slam/slam_accuracy_test.cc LIBS egoexo_slam egoexo_sim)

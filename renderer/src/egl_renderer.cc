@@ -36,9 +36,11 @@ using render_internal::kMaxGlSpots;
 constexpr float kNearM = 0.01f;       // near plane of renders (metres)
 constexpr float kPickNearM = 0.001f;  // near plane of Intersect()
 
-GLuint CompileShader(GLenum type, const char* source, const char* what) {
+// `source` after "#version 300 es" and `defines` (gl_shaders.h).
+GLuint CompileShader(GLenum type, const char* source, const char* defines, const char* what) {
   const GLuint shader = glCreateShader(type);
-  glShaderSource(shader, 1, &source, nullptr);
+  const char* parts[3] = {"#version 300 es\n", defines, source};
+  glShaderSource(shader, 3, parts, nullptr);
   glCompileShader(shader);
   GLint ok = 0;
   glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
@@ -51,9 +53,10 @@ GLuint CompileShader(GLenum type, const char* source, const char* what) {
   return shader;
 }
 
-GLuint LinkProgram(const char* vertex, const char* fragment, const char* what) {
-  const GLuint vs = CompileShader(GL_VERTEX_SHADER, vertex, what);
-  const GLuint fs = CompileShader(GL_FRAGMENT_SHADER, fragment, what);
+GLuint LinkProgram(const char* vertex, const char* fragment, const char* what,
+                   const char* defines = "") {
+  const GLuint vs = CompileShader(GL_VERTEX_SHADER, vertex, defines, what);
+  const GLuint fs = CompileShader(GL_FRAGMENT_SHADER, fragment, defines, what);
   const GLuint program = glCreateProgram();
   glAttachShader(program, vs);
   glAttachShader(program, fs);
@@ -115,6 +118,9 @@ class EglRenderer final : public Renderer {
     EglContext::Current current(&context_);
     mesh_program_ = LinkProgram(render_internal::kMeshVertexShader,
                                 render_internal::kMeshFragmentShader, "mesh");
+    mesh_program_clipped_ =
+        LinkProgram(render_internal::kMeshVertexShader, render_internal::kMeshFragmentShader,
+                    "mesh (max distance)", "#define MAX_DISTANCE\n");
     pick_program_ = LinkProgram(render_internal::kMeshVertexShader,
                                 render_internal::kPickFragmentShader, "pick");
     background_program_ = LinkProgram(render_internal::kBackgroundVertexShader,
@@ -134,6 +140,7 @@ class EglRenderer final : public Renderer {
     EglContext::Current current(&context_);
     for (GlMesh& m : meshes_) Release(&m);
     glDeleteProgram(mesh_program_);
+    glDeleteProgram(mesh_program_clipped_);
     glDeleteProgram(pick_program_);
     glDeleteProgram(background_program_);
     glDeleteProgram(remap_program_);
@@ -142,7 +149,7 @@ class EglRenderer final : public Renderer {
     glDeleteVertexArrays(1, &empty_vao_);
     glDeleteTextures(1, &background_texture_);
     glDeleteBuffers(2, pbo_.data());
-    DeleteTarget(&target_);
+    for (Target& t : targets_) DeleteTarget(&t);
     DeleteTarget(&pick_target_);
   }
 
@@ -420,12 +427,19 @@ class EglRenderer final : public Renderer {
     glUniform1f(Loc(program, "u_near_m"), near_m);
   }
 
-  void SetShadingUniforms(const RenderCamera& camera, const ImageRgb8* background, float opacity) {
-    const GLuint p = mesh_program_;
-    const auto R_world_cam = ToGl(camera.T_world_cam.linear());
-    glUniformMatrix3fv(Loc(p, "u_R_world_cam"), 1, GL_FALSE, R_world_cam.data());
-    const Eigen::Vector3f light = shading_.light_dir_world.normalized();
-    glUniform3f(Loc(p, "u_light_dir"), light.x(), light.y(), light.z());
+  // The program that shades meshes under the current Shading.
+  GLuint MeshProgram() const {
+    return std::isfinite(shading_.max_distance_m) ? mesh_program_clipped_ : mesh_program_;
+  }
+
+  // Light, lamps and the world's up in the frame of `camera` (the shader works in it).
+  void SetShadingUniforms(GLuint p, const RenderCamera& camera, const ImageRgb8* background,
+                          float opacity) {
+    const Eigen::Matrix3f R_cam_world = camera.T_world_cam.linear().transpose().cast<float>();
+    const Eigen::Vector3f light = R_cam_world * shading_.light_dir_world.normalized();
+    glUniform3f(Loc(p, "u_light_cam"), light.x(), light.y(), light.z());
+    const Eigen::Vector3f up = R_cam_world.col(2);
+    glUniform3f(Loc(p, "u_up_cam"), up.x(), up.y(), up.z());
     const Eigen::Vector3f& w = shading_.water_rgb;
     glUniform3f(Loc(p, "u_water"), w.x(), w.y(), w.z());
     glUniform1f(Loc(p, "u_ambient"), shading_.ambient);
@@ -435,11 +449,10 @@ class EglRenderer final : public Renderer {
     glUniform1f(Loc(p, "u_beta_per_m"), beta);
     // As render_internal::Transmission: nothing is left past 0.1 % of the light.
     glUniform1f(Loc(p, "u_transmission_max_m"), std::log(1000.0f) / std::max(beta, 1e-4f));
-    glUniform1f(Loc(p, "u_max_distance_m"), std::isfinite(shading_.max_distance_m)
-                                                ? shading_.max_distance_m
-                                                : std::numeric_limits<float>::max());
+    glUniform1f(Loc(p, "u_max_distance_m"), shading_.max_distance_m);
     glUniform1f(Loc(p, "u_metres_per_pixel_per_m"),
                 static_cast<float>(1.0 / std::max(camera.K.fx, camera.K.fy)));
+    const Isometry3 T_cam_world = camera.T_world_cam.inverse();
     const int spots = std::min<int>(static_cast<int>(shading_.spots.size()), kMaxGlSpots);
     glUniform1i(Loc(p, "u_num_spots"), spots);
     for (int i = 0; i < spots; ++i) {
@@ -449,11 +462,12 @@ class EglRenderer final : public Renderer {
         std::snprintf(name, sizeof(name), "%s[%d]", array, i);
         return Loc(p, name);
       };
-      const Eigen::Vector3f axis = s.direction_world.normalized();
+      const Eigen::Vector3f position =
+          (T_cam_world * s.position_world.cast<double>()).cast<float>();
+      const Eigen::Vector3f axis = R_cam_world * s.direction_world.normalized();
       const float cos_outer = std::cos(s.outer_deg * static_cast<float>(M_PI) / 180.0f);
       const float cos_inner = std::cos(s.inner_deg * static_cast<float>(M_PI) / 180.0f);
-      glUniform3f(element("u_spot_position"), s.position_world.x(), s.position_world.y(),
-                  s.position_world.z());
+      glUniform3f(element("u_spot_position"), position.x(), position.y(), position.z());
       glUniform3f(element("u_spot_axis"), axis.x(), axis.y(), axis.z());
       glUniform3f(element("u_spot_params"), cos_outer,
                   1.0f / std::max(cos_inner - cos_outer, 1e-4f), s.intensity);
@@ -468,8 +482,6 @@ class EglRenderer final : public Renderer {
   void DrawMeshes(GLuint program, const RenderCamera& camera, bool shade) {
     const Isometry3 T_cam_world = camera.T_world_cam.inverse();
     const GLint loc_cam_mesh = Loc(program, "u_T_cam_mesh");
-    const GLint loc_world_mesh = Loc(program, "u_T_world_mesh");
-    const GLint loc_R = Loc(program, "u_R_world_mesh");
     const GLint loc_normals = Loc(program, "u_has_normals");
     const GLint loc_albedo = Loc(program, "u_albedo");
     const GLint loc_emission = Loc(program, "u_emission");
@@ -480,12 +492,8 @@ class EglRenderer final : public Renderer {
     for (const GlMesh& m : meshes_) {
       if (m.removed || !m.visible || m.ranges.empty()) continue;
       const auto cam_mesh = ToGl(T_cam_world * m.T_world_mesh);
-      const auto world_mesh = ToGl(m.T_world_mesh);
       glUniformMatrix4fv(loc_cam_mesh, 1, GL_FALSE, cam_mesh.data());
-      glUniformMatrix4fv(loc_world_mesh, 1, GL_FALSE, world_mesh.data());
       if (shade) {
-        const auto R = ToGl(m.T_world_mesh.linear());
-        glUniformMatrix3fv(loc_R, 1, GL_FALSE, R.data());
         glUniform1i(loc_normals, m.has_normals ? 1 : 0);
         glUniform1f(loc_tpm, m.texels_per_m);
         glUniform1f(loc_last, static_cast<float>(m.last_level));
@@ -556,10 +564,11 @@ class EglRenderer final : public Renderer {
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_LESS);
     glDepthMask(GL_TRUE);
-    glUseProgram(mesh_program_);
-    SetCameraUniforms(mesh_program_, view, kNearM);
-    SetShadingUniforms(shading_camera, background, opacity);
-    DrawMeshes(mesh_program_, view, /*shade=*/true);
+    const GLuint program = MeshProgram();
+    glUseProgram(program);
+    SetCameraUniforms(program, view, kNearM);
+    SetShadingUniforms(program, shading_camera, background, opacity);
+    DrawMeshes(program, view, /*shade=*/true);
   }
 
   // The pinhole camera (same pose) whose image covers every valid ray of the distorted `camera`,
@@ -607,9 +616,13 @@ class EglRenderer final : public Renderer {
     const PinholeIntrinsics& K = camera.K;
     EGOEXO_CHECK(K.width > 0 && K.height > 0);
     if (background) UploadBackground(*background);
-    EnsureTarget(K.width, K.height, GL_RGBA8, &target_);
+    // Two frames in flight draw into two framebuffers: the second never waits for the first's
+    // read-back.
+    current_target_ = next_pbo_;
+    Target& target = targets_[current_target_];
+    EnsureTarget(K.width, K.height, GL_RGBA8, &target);
     if (camera.distortion.IsZero()) {
-      DrawPinhole(camera, camera, !background, background, opacity, &target_);
+      DrawPinhole(camera, camera, !background, background, opacity, &target);
     } else {
       // A distorted camera: its rays are not a projective image, so draw the pinhole image that
       // covers them (meshes over the water, or over nothing for RenderOver), then look each
@@ -619,7 +632,7 @@ class EglRenderer final : public Renderer {
       const RenderCamera pinhole = PinholeCover(camera);
       EnsureTarget(pinhole.K.width, pinhole.K.height, GL_RGBA8, &pinhole_target_);
       DrawPinhole(pinhole, camera, !background, nullptr, 1.0f, &pinhole_target_);
-      glBindFramebuffer(GL_FRAMEBUFFER, target_.fbo);
+      glBindFramebuffer(GL_FRAMEBUFFER, target.fbo);
       glViewport(0, 0, K.width, K.height);
       glDisable(GL_DEPTH_TEST);
       glDepthMask(GL_FALSE);
@@ -648,32 +661,45 @@ class EglRenderer final : public Renderer {
       glBindTexture(GL_TEXTURE_2D, 0);
     }
 
-    // Read back into this frame's pixel buffer; Collect() maps it.
-    glBindFramebuffer(GL_FRAMEBUFFER, target_.fbo);
+    // The frame's read-back into its pixel buffer object: a GPU copies while the caller goes on
+    // (Collect() maps it). llvmpipe copies here, once its threads have drawn the frame; reading
+    // in Collect() instead measured slower on 2 cores (docs/BENCHMARKS.md).
     const int index = next_pbo_;
     next_pbo_ = (next_pbo_ + 1) % 2;
     ++pending_;
-    glBindBuffer(GL_PIXEL_PACK_BUFFER, pbo_[index]);
-    const GLsizeiptr bytes = static_cast<GLsizeiptr>(K.width) * K.height * 4;
-    if (pbo_bytes_[index] != bytes) {
-      glBufferData(GL_PIXEL_PACK_BUFFER, bytes, nullptr, GL_STREAM_READ);
-      pbo_bytes_[index] = bytes;
-    }
     pbo_size_[index] = {K.width, K.height};
-    glPixelStorei(GL_PACK_ALIGNMENT, 4);
-    glReadPixels(0, 0, K.width, K.height, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
-    glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
+    pbo_target_[index] = current_target_;
+    ReadInto(index);
     glBindFramebuffer(GL_FRAMEBUFFER, 0);
     glFlush();  // start the work now; Collect() waits for it
     ReportGlError("Render");
   }
 
+  // glReadPixels of frame `index` into its pixel buffer object.
+  void ReadInto(int index) {
+    const int width = pbo_size_[index][0], height = pbo_size_[index][1];
+    glBindFramebuffer(GL_FRAMEBUFFER, targets_[pbo_target_[index]].fbo);
+    glBindBuffer(GL_PIXEL_PACK_BUFFER, pbo_[index]);
+    const GLsizeiptr bytes = static_cast<GLsizeiptr>(width) * height * 4;
+    if (pbo_bytes_[index] != bytes) {
+      glBufferData(GL_PIXEL_PACK_BUFFER, bytes, nullptr, GL_STREAM_READ);
+      pbo_bytes_[index] = bytes;
+    }
+    glPixelStorei(GL_PACK_ALIGNMENT, 4);
+    glReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+    glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
+  }
+
   EglContext context_;
   GLuint mesh_program_ = 0, pick_program_ = 0, background_program_ = 0;
+  GLuint mesh_program_clipped_ = 0;  // with Shading::max_distance_m
   GLuint empty_vao_ = 0;
   GLuint background_texture_ = 0;
   std::array<int, 2> background_size_{0, 0};
-  Target target_, pick_target_, pinhole_target_;
+  std::array<Target, 2> targets_;  // alternate between frames in flight
+  int current_target_ = 0;
+  std::array<int, 2> pbo_target_{0, 0};  // the target each pending frame was drawn into
+  Target pick_target_, pinhole_target_;
   GLuint remap_program_ = 0;
   GLuint ray_texture_ = 0;  // rays_ as RGB32F
   PinholeIntrinsics ray_texture_K_;

@@ -2,48 +2,46 @@
 
 namespace egoexo::render_internal {
 
+// Each source goes after "#version 300 es" and the program's defines (LinkProgram).
+//
 // Pixel centres: OpenCV puts pixel (u, v)'s centre at (u, v); GL rasterises window pixel (i, j)
 // at (i + 0.5, j + 0.5). So u -> ndc x = 2 (u + 0.5) / W - 1 (u_proj.z holds 2 (cx + 0.5) / W - 1).
 // Image row v is GL window row v (y is not flipped; faces are two-sided, so winding is free) and
 // glReadPixels returns rows top-down in image order. Depth: an infinite far plane,
 // z_clip = z - 2 near, w = z.
-const char* const kMeshVertexShader = R"(#version 300 es
+const char* const kMeshVertexShader = R"(
 layout(location = 0) in vec3 a_position;  // mesh frame, metres
 layout(location = 1) in vec3 a_normal;    // mesh frame (zero when the mesh has none)
 layout(location = 2) in vec2 a_uv;
 uniform mat4 u_T_cam_mesh;
-uniform mat4 u_T_world_mesh;
 uniform vec4 u_proj;     // 2 fx / W, 2 fy / H, 2 (cx + 0.5) / W - 1, 2 (cy + 0.5) / H - 1
 uniform float u_near_m;
 out vec3 v_p_cam;
-out vec3 v_p_world;
-out vec3 v_n_mesh;
+out vec3 v_n_cam;
 out vec2 v_uv;
 void main() {
   vec3 p_cam = (u_T_cam_mesh * vec4(a_position, 1.0)).xyz;
   v_p_cam = p_cam;
-  v_p_world = (u_T_world_mesh * vec4(a_position, 1.0)).xyz;
-  v_n_mesh = a_normal;
+  v_n_cam = mat3(u_T_cam_mesh) * a_normal;
   v_uv = a_uv;
   gl_Position = vec4(u_proj.x * p_cam.x + u_proj.z * p_cam.z,
-                     u_proj.y * p_cam.y + u_proj.w * p_cam.z,
-                     p_cam.z - 2.0 * u_near_m, p_cam.z);
+                     u_proj.y * p_cam.y + u_proj.w * p_cam.z, p_cam.z - 2.0 * u_near_m, p_cam.z);
 }
 )";
 
-// The Embree backend's Shade(), term by term: two-sided normal, ambient + downwelling Lambert +
-// headlight + lamps (smooth cone, inverse square, attenuated), albedo times the texture at the
-// mip level of the pixel's footprint (bilinear in that level), then the water:
-// I = J e^(-beta d) + B (1 - e^(-beta d)) with B = water (0.75 + 0.35 dir_z).
-const char* const kMeshFragmentShader = R"(#version 300 es
+// The Embree backend's Shade(), term by term, in the camera frame (the light, the lamps and the
+// world's up turned into it on the CPU: one transform per vertex, none per fragment): two-sided
+// normal, ambient + downwelling Lambert + headlight + lamps (smooth cone, inverse square,
+// attenuated), albedo times the texture at the mip level of the pixel's footprint (bilinear in
+// that level), then the water: I = J e^(-beta d) + B (1 - e^(-beta d)), B = water (0.75 + 0.35
+// dir_z). MAX_DISTANCE (a finite Shading::max_distance_m) adds a discard, which costs llvmpipe its
+// early depth test: only that variant has it.
+const char* const kMeshFragmentShader = R"(
 precision highp float;
 precision highp int;
 in vec3 v_p_cam;
-in vec3 v_p_world;
-in vec3 v_n_mesh;
+in vec3 v_n_cam;
 in vec2 v_uv;
-uniform mat3 u_R_world_cam;
-uniform mat3 u_R_world_mesh;
 uniform bool u_has_normals;
 uniform vec3 u_albedo;
 uniform float u_emission;
@@ -52,7 +50,8 @@ uniform sampler2D u_texture;
 uniform float u_texels_per_m;
 uniform float u_last_level;
 uniform float u_metres_per_pixel_per_m;
-uniform vec3 u_light_dir;  // normalised
+uniform vec3 u_light_cam;  // toward the downwelling light, normalised
+uniform vec3 u_up_cam;     // the world's +z
 uniform vec3 u_water;
 uniform float u_ambient;
 uniform float u_diffuse;
@@ -61,7 +60,7 @@ uniform float u_beta_per_m;
 uniform float u_transmission_max_m;  // e^(-beta d) is taken as 0 beyond (Transmission)
 uniform float u_max_distance_m;      // rays stop here: nothing drawn beyond
 uniform int u_num_spots;
-uniform vec3 u_spot_position[8];
+uniform vec3 u_spot_position[8];  // camera frame
 uniform vec3 u_spot_axis[8];
 uniform vec3 u_spot_params[8];  // cos_outer, 1 / (cos_inner - cos_outer), intensity
 uniform bool u_over;            // RenderOver: blend with the background image
@@ -70,8 +69,10 @@ uniform float u_opacity;
 out vec4 o_color;
 void main() {
   float distance_m = length(v_p_cam);
+#ifdef MAX_DISTANCE
   if (!(distance_m < u_max_distance_m)) discard;
-  vec3 dir = u_R_world_cam * (v_p_cam / distance_m);
+#endif
+  vec3 dir = v_p_cam / distance_m;
   vec3 albedo = u_albedo;
   if (u_textured) {
     float footprint = distance_m * u_metres_per_pixel_per_m * u_texels_per_m;
@@ -82,13 +83,13 @@ void main() {
   if (u_emission > 0.0) {
     color = albedo * u_emission;
   } else {
-    vec3 n = u_has_normals ? u_R_world_mesh * v_n_mesh : cross(dFdx(v_p_world), dFdy(v_p_world));
+    vec3 n = u_has_normals ? v_n_cam : cross(dFdx(v_p_cam), dFdy(v_p_cam));
     n = normalize(n);
     if (dot(n, dir) > 0.0) n = -n;
-    float light = u_ambient + u_diffuse * max(0.0, dot(n, u_light_dir)) +
+    float light = u_ambient + u_diffuse * max(0.0, dot(n, u_light_cam)) +
                   u_headlight * max(0.0, -dot(n, dir));
     for (int i = 0; i < u_num_spots; ++i) {
-      vec3 l = u_spot_position[i] - v_p_world;
+      vec3 l = u_spot_position[i] - v_p_cam;
       float d2 = max(dot(l, l), 1e-4);
       float inv_d = inversesqrt(d2);
       l *= inv_d;
@@ -103,7 +104,8 @@ void main() {
     color = albedo * light;
   }
   float transmission = distance_m < u_transmission_max_m ? exp(-u_beta_per_m * distance_m) : 0.0;
-  vec3 rgb = transmission * color + (1.0 - transmission) * u_water * (0.75 + 0.35 * dir.z);
+  vec3 rgb =
+      transmission * color + (1.0 - transmission) * u_water * (0.75 + 0.35 * dot(dir, u_up_cam));
   rgb = clamp(rgb, 0.0, 1.0);
   if (u_over) {
     vec3 bg = texelFetch(u_background, ivec2(gl_FragCoord.xy), 0).rgb;
@@ -113,18 +115,17 @@ void main() {
 }
 )";
 
-const char* const kPickFragmentShader = R"(#version 300 es
+const char* const kPickFragmentShader = R"(
 precision highp float;
 in vec3 v_p_cam;
-in vec3 v_p_world;
-in vec3 v_n_mesh;
+in vec3 v_n_cam;
 in vec2 v_uv;
 out uint o_distance_bits;
 void main() { o_distance_bits = floatBitsToUint(length(v_p_cam)); }
 )";
 
 // One triangle covering the viewport, from gl_VertexID (no vertex buffer).
-const char* const kBackgroundVertexShader = R"(#version 300 es
+const char* const kBackgroundVertexShader = R"(
 void main() {
   vec2 p = vec2(float((gl_VertexID << 1) & 2), float(gl_VertexID & 2));
   gl_Position = vec4(p * 2.0 - 1.0, 1.0, 1.0);
@@ -132,7 +133,7 @@ void main() {
 )";
 
 // The water seen along each pixel's ray, or the background image.
-const char* const kBackgroundFragmentShader = R"(#version 300 es
+const char* const kBackgroundFragmentShader = R"(
 precision highp float;
 uniform bool u_over;
 uniform sampler2D u_background;
@@ -153,7 +154,7 @@ void main() {
 
 // The pinhole render holds premultiplied colour (alpha: coverage; with the water drawn, alpha is
 // 1 everywhere). Pixels without a ray show the background image, or the water on the axis.
-const char* const kRemapFragmentShader = R"(#version 300 es
+const char* const kRemapFragmentShader = R"(
 precision highp float;
 uniform highp sampler2D u_rays;  // RGB32F: x / z, y / z, valid
 uniform sampler2D u_pinhole;

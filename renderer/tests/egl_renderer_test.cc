@@ -212,6 +212,14 @@ TEST(EglRenderer, FarAndGrazingTextureLevelsAgree) {
   embree->Render(cam, &ie);
   egl->Render(cam, &ig);
   ExpectAgree(ie, ig, "grazing terrain");
+  // Rays that stop at 5 m: the far terrain is water in both.
+  murky.max_distance_m = 5.0f;
+  for (Renderer* r : {embree.get(), egl.get()}) r->SetShading(murky);
+  ImageRgb8 ce, cg;
+  embree->Render(cam, &ce);
+  egl->Render(cam, &cg);
+  ExpectAgree(ce, cg, "grazing terrain, 5 m rays");
+  EXPECT_NE(ce.rgb, ie.rgb);
 }
 
 TEST(EglRenderer, SceneUpdatesShowInBothBackends) {
