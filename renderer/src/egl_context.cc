@@ -158,10 +158,7 @@ EglContext::EglContext(const EglContextOptions& options) : impl_(std::make_uniqu
       const auto* s = reinterpret_cast<const char*>(glGetString(name));
       return std::string(s ? s : "?");
     };
-    const std::string renderer = str(GL_RENDERER);
-    software_ = renderer.find("llvmpipe") != std::string::npos ||
-                renderer.find("softpipe") != std::string::npos;
-    description_ = "EGL " + platform_used + ": " + renderer + " (" + str(GL_VERSION) + ")";
+    description_ = "EGL " + platform_used + ": " + str(GL_RENDERER) + " (" + str(GL_VERSION) + ")";
   }
 }
 

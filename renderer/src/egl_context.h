@@ -33,7 +33,6 @@ class EglContext {
   // "EGL <platform>: <GL_RENDERER> (<GL_VERSION>)", e.g. "EGL surfaceless: llvmpipe (LLVM
   // 15.0.6, 256 bits) (OpenGL ES 3.2 Mesa 22.3.6)".
   const std::string& description() const { return description_; }
-  bool software() const { return software_; }  // llvmpipe / softpipe
 
   class Current {
    public:
@@ -51,7 +50,6 @@ class EglContext {
   struct Impl;
   std::unique_ptr<Impl> impl_;
   std::string description_;
-  bool software_ = false;
 };
 
 }  // namespace egoexo::render_internal

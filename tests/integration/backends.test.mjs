@@ -9,7 +9,7 @@ import fs from 'node:fs';
 import path from 'node:path';
 import { execFileSync } from 'node:child_process';
 import { startServer, runServer } from '../lib/server.mjs';
-import { Client, decodeJpeg } from '../lib/client.mjs';
+import { Client, decodeJpeg, connectPilot } from '../lib/client.mjs';
 
 const SIM = process.env.EGOEXO_SIM;
 const OUT = process.env.EGOEXO_TEST_OUTPUT ?? '/tmp';
@@ -41,13 +41,7 @@ test.before(async () => {
   await record(recTrue, ['--poses', path.join(dive, 'groundtruth.txt')]);
 });
 
-async function pilot(url) {
-  const c = new Client(url);
-  await c.open();
-  c.send(JSON.stringify({ type: 'hello', role: 'pilot', name: 'test', token: PILOT_TOKEN }));
-  await c.waitText('welcome');
-  return c;
-}
+const pilot = (url) => connectPilot(url, PILOT_TOKEN);
 
 async function rendererInfo(server) {
   const text = await (await fetch(server.url + 'metrics')).text();

@@ -9,7 +9,7 @@ import path from 'node:path';
 import { execFileSync } from 'node:child_process';
 import Ajv from 'ajv';
 import { startServer, runServer, SOURCE_DIR } from '../lib/server.mjs';
-import { Client, connect, decodeJpeg } from '../lib/client.mjs';
+import { Client, connect, decodeJpeg, connectPilot } from '../lib/client.mjs';
 
 const SIM = process.env.EGOEXO_SIM ?? path.join(SOURCE_DIR, 'build', 'bin', 'egoexo-sim');
 const OUT = process.env.EGOEXO_TEST_OUTPUT ?? '/tmp';
@@ -33,13 +33,7 @@ function readFrames(dir) {
   return rows.map((r) => Object.fromEntries(r.split(',').map((v, i) => [keys[i], Number.isNaN(Number(v)) ? v : Number(v)])));
 }
 
-async function pilot(url) {
-  const c = new Client(url);
-  await c.open();
-  c.send(JSON.stringify({ type: 'hello', role: 'pilot', name: 'test', token: PILOT_TOKEN }));
-  await c.waitText('welcome');
-  return c;
-}
+const pilot = (url) => connectPilot(url, PILOT_TOKEN);
 
 test('record a dive, replay it: same poses, seeks land on the right frame', async () => {
   const live = await startServer(['--port', '0', '--images', path.join(dive, 'rgb.txt'), '--calib', path.join(dive, 'calib.yaml'), '--record', rec]);

@@ -95,3 +95,12 @@ export async function connect(url, role = 'observer') {
   await c.waitText('welcome');
   return c;
 }
+
+// A pilot session: the token is the server's EGOEXO_PILOT_TOKEN.
+export async function connectPilot(url, token) {
+  const c = new Client(url);
+  await c.open();
+  c.send(JSON.stringify({ type: 'hello', role: 'pilot', name: 'test', token }));
+  await c.waitText('welcome');
+  return c;
+}

@@ -2,7 +2,8 @@
 //
 // Two backends (docs/BENCHMARKS.md "Render backends" compares them): Embree ray tracing on the
 // CPU, and OpenGL ES 3 through a headless EGL context (a GPU's EGL device, or Mesa's llvmpipe on
-// the CPU). They draw the same images (tests/integration/backends_test.cc).
+// the CPU). They draw the same images (renderer/tests/egl_renderer_test.cc,
+// tests/integration/backends.test.mjs).
 //
 // Threading: a Renderer is used by ONE thread at a time (any thread, but never two at once).
 // Render() itself spreads the work over the backend's own threads (`RendererOptions::
@@ -83,7 +84,7 @@ class Renderer {
   // Adds a mesh placed by T_world_mesh and returns its handle. The mesh is shared, not copied.
   virtual int AddMesh(std::shared_ptr<const Mesh> mesh, const Isometry3& T_world_mesh,
                       Motion motion) = 0;
-  // Moves a movable mesh (cheap: movable meshes are Embree instances).
+  // Moves a movable mesh (cheap: an Embree instance's transform, a GL uniform).
   virtual void SetMeshPose(int handle, const Isometry3& T_world_mesh) = 0;
   // Removes a mesh; its handle may be given to a later AddMesh. Cheap for movable meshes (an
   // instance leaves the top level); a static one makes the next render rebuild the world BVH.
