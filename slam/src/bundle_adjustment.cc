@@ -52,6 +52,9 @@ BundleAdjustmentReport BundleAdjust(const PinholeIntrinsics& K, const ScalePyram
                                     const BundleAdjustmentOptions& options,
                                     const std::atomic<bool>* abort) {
   BundleAdjustmentReport report;
+  // The problem is read from the map under its lock (tracking adds keyframes, observations and
+  // covisibility meanwhile); the solve runs without it; the result is written back under it.
+  std::unique_lock<std::mutex> read_lock(map->mutex);
   std::unordered_map<KeyFrame*, int> kf_index;
   std::vector<KeyFrame*> kfs;
   std::vector<bool> kf_fixed;
@@ -142,6 +145,8 @@ BundleAdjustmentReport BundleAdjust(const PinholeIntrinsics& K, const ScalePyram
   report.points = static_cast<int>(points.size());
   report.residuals = static_cast<int>(obs.size());
   if (free_kfs == 0 && report.fixed_keyframes == 0) return report;
+
+  read_lock.unlock();
 
   ceres::Solver::Options solver;
   solver.linear_solver_type = ceres::DENSE_SCHUR;

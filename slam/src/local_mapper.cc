@@ -52,6 +52,12 @@ void LocalMapper::WaitIdle() {
   idle_cv_.wait(lock, [&] { return (queue_.empty() && !busy_) || stop_; });
 }
 
+bool LocalMapper::WaitIdleFor(double timeout_s) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  return idle_cv_.wait_for(lock, std::chrono::duration<double>(timeout_s),
+                           [&] { return (queue_.empty() && !busy_) || stop_; });
+}
+
 void LocalMapper::Run() {
   for (;;) {
     Item item;
@@ -131,8 +137,14 @@ void LocalMapper::Process(const Item& item) {
   const size_t points3 = map->points.size();
   const auto t_ba = Clock::now();
   BundleAdjustmentReport report;
+  bool ba_ran = false;
   if (QueueSize() == 0 && !abort_ba_) {
-    std::vector<KeyFrame*> local = kf->BestCovisible(options_.local_ba_keyframes - 1);
+    ba_ran = true;
+    std::vector<KeyFrame*> local;
+    {
+      std::lock_guard<std::mutex> lock(map->mutex);  // tracking updates covisibility
+      local = kf->BestCovisible(options_.local_ba_keyframes - 1);
+    }
     local.insert(local.begin(), kf);
     BundleAdjustmentOptions ba;
     ba.iterations = options_.local_ba_iterations;
@@ -148,11 +160,12 @@ void LocalMapper::Process(const Item& item) {
     std::fprintf(stderr,
                  "[mapping] kf %lu (frame %lu): tracked %d, points %zu, culled %zd, new %zd, "
                  "fused -%zd, BA kfs %d+%d fixed, pts %d, rms %.2f->%.2f px, outliers %d, "
-                 "neighbours %zu\n",
+                 "neighbours %zu%s\n",
                  (unsigned long)kf->id, (unsigned long)kf->frame_id, kf->TrackedPoints(1),
                  map->points.size(), points0 - points1, points2 - points1, points2 - points3,
                  report.keyframes, report.fixed_keyframes, report.points, report.initial_rms_px,
-                 report.final_rms_px, report.removed_observations, kf->connections.size());
+                 report.final_rms_px, report.removed_observations, kf->connections.size(),
+                 report.aborted ? ", aborted" : (ba_ran ? "" : ", no BA"));
   }
   PublishSnapshot(*map);
 }

@@ -32,6 +32,8 @@ class LocalMapper {
   size_t QueueSize() const;
   void InterruptBundleAdjustment() { abort_ba_ = true; }
   void WaitIdle();
+  // As WaitIdle(), for at most `timeout_s`; true if mapping is idle.
+  bool WaitIdleFor(double timeout_s);
   // Publishes a snapshot of `map` now (after initialisation, before the thread has run).
   void PublishSnapshot(const Map& map);
 

@@ -211,8 +211,31 @@ void Map::UpdatePointStatistics(MapPoint* point, const ScalePyramid& pyramid) {
   point->descriptor = cv::Mat(1, 32, CV_8U, const_cast<uint8_t*>(descs[best])).clone();
 }
 
+Isometry3 KeyFrame::CurrentPose() const {
+  Isometry3 T_cam_x = Isometry3::Identity();
+  const KeyFrame* k = this;
+  while (k->bad && k->parent) {  // parents are chosen among good keyframes: no cycles
+    T_cam_x = T_cam_x * k->T_cam_parent;
+    k = k->parent;
+  }
+  return T_cam_x * k->T_cam_world;
+}
+
 void Map::SetKeyFrameBad(KeyFrame* kf) {
   if (kf->bad || kf == first) return;
+  KeyFrame* parent = nullptr;
+  int best = 0;
+  for (const auto& [other, w] : kf->connections) {
+    if (!other->bad && (w > best || (w == best && parent && other->id < parent->id))) {
+      parent = other;
+      best = w;
+    }
+  }
+  if (!parent && first && !first->bad) parent = first;
+  if (parent) {
+    kf->parent = parent;
+    kf->T_cam_parent = kf->T_cam_world * parent->T_cam_world.inverse();
+  }
   for (auto& [other, w] : kf->connections) {
     (void)w;
     other->connections.erase(kf);

@@ -113,8 +113,15 @@ struct KeyFrame {
   cv::Mat thumbnail;            // small blurred grey image for relocalisation
   bool bad = false;
   bool fixed = false;  // the gauge: the map's first keyframe
+  // Set when culled (ORB-SLAM's spanning-tree parent): its best covisible keyframe then and the
+  // pose relative to it, so that frames tracked against this keyframe follow what the bundle
+  // adjustment later does to the map (this keyframe's own pose is no longer optimised).
+  KeyFrame* parent = nullptr;
+  Isometry3 T_cam_parent = Isometry3::Identity();
 
   Eigen::Vector3d Centre() const { return T_cam_world.inverse().translation(); }
+  // T_cam_world as the map has it now: through the parents of culled keyframes. Under the lock.
+  Isometry3 CurrentPose() const;
   int TrackedPoints(int min_observations) const;
   std::vector<KeyFrame*> BestCovisible(size_t n, int min_weight = 0) const;
   double MedianDepth() const;

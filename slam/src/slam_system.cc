@@ -60,6 +60,8 @@ void SlamOptions::Check() const {
     fail("min_reloc_inliers must be >= min_tracked_inliers");
   if (!(keyframe_tracked_ratio > 0 && keyframe_tracked_ratio < 1))
     fail("keyframe_tracked_ratio must be in (0, 1)");
+  if (!(mapping_wait_frames >= 0 && mapping_wait_frames <= 30))
+    fail("mapping_wait_frames must be in [0, 30]");
   if (keyframe_max_interval < 0) fail("keyframe_max_interval must be >= 0");
   if (triangulation_neighbours < 1) fail("triangulation_neighbours must be >= 1");
   if (local_ba_keyframes < 1) fail("local_ba_keyframes must be >= 1");
@@ -102,6 +104,10 @@ struct SlamSystem::Impl {
   ScalePyramid pyramid;
   cv::Mat mask;
   int keyframe_interval = 30;  // frames (the frame rate)
+  double frame_period_s = 1.0 / 30;
+  bool clock_started = false;  // the video clock (t_s) against the wall clock (live waits)
+  std::chrono::steady_clock::time_point clock_wall;
+  double clock_t_s = 0, clock_last_t_s = 0;
 
   std::vector<std::shared_ptr<internal::Map>> maps;  // every map started; the last is current
   std::shared_ptr<internal::Map> map;
@@ -640,6 +646,7 @@ SlamSystem::SlamSystem(const Calibration& calibration, const SlamOptions& option
     }
   }
   const double fps = calibration.fps > 0 ? calibration.fps : 30.0;
+  s.frame_period_s = 1.0 / fps;
   s.keyframe_interval = options.keyframe_max_interval > 0
                             ? options.keyframe_max_interval
                             : std::max(1, static_cast<int>(std::lround(fps)));
@@ -653,6 +660,14 @@ SlamSystem::~SlamSystem() = default;
 FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
   Impl& s = *impl_;
   const auto t0 = std::chrono::steady_clock::now();
+  double mapping_wait_ms = 0;  // of it, waiting for mapping (not tracking)
+  // The video clock against the wall clock, from the first frame (and again after a jump back).
+  if (!s.clock_started || t_s < s.clock_last_t_s) {
+    s.clock_started = true;
+    s.clock_wall = t0;
+    s.clock_t_s = t_s;
+  }
+  s.clock_last_t_s = t_s;
   cv::Mat gray, bgr;
   if (image.channels() == 3) {
     bgr = image;
@@ -700,8 +715,8 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
       bool relocalized = false;
       // Bundle adjustment may have moved the map since: the last frame moves with its keyframe
       // (ORB-SLAM's UpdateLastFrame).
-      if (s.have_last && s.last_reference && !s.last_reference->bad) {
-        s.last.T_cam_world = s.T_last_ref * s.last_reference->T_cam_world;
+      if (s.have_last && s.last_reference) {
+        s.last.T_cam_world = s.T_last_ref * s.last_reference->CurrentPose();
         // The velocity from the two frames' current poses: a pose that tracking got slightly
         // wrong and bundle adjustment has since corrected must not be extrapolated, or on
         // repetitive texture (sand, tiles) the biased window finds look-alike matches that
@@ -752,6 +767,24 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
       n_kfs = s.map->good_keyframes;
     }
     if (keyframe && s.options.sync_mapping) s.mapper->WaitIdle();
+    // Live, a new keyframe waits for mapping as far as the video clock allows: while tracking is
+    // less than `mapping_wait_frames` frame periods behind it. The next frames then track
+    // against the keyframe's new points, refined. Without it, at 30 fps tracking ran two
+    // keyframes ahead of mapping through the lawnmower's turns, made keyframes at poses nobody
+    // had refined, and drifted (2-5 % ATE against 0.3 %; docs/SLAM.md, Speed).
+    if (keyframe && !s.options.sync_mapping && s.options.mapping_wait_frames > 0) {
+      const double lag_s =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - s.clock_wall).count() -
+          (t_s - s.clock_t_s);
+      const double budget_s = s.options.mapping_wait_frames * s.frame_period_s - lag_s;
+      if (budget_s > 0) {
+        const auto w0 = std::chrono::steady_clock::now();
+        s.mapper->WaitIdleFor(std::min(budget_s, s.options.mapping_wait_frames * s.frame_period_s));
+        mapping_wait_ms =
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - w0)
+                .count();
+      }
+    }
     if (!ok) {
       // A young map lost at once was a bad start; an older one waits for relocalisation.
       if (n_kfs <= 3 ||
@@ -786,7 +819,8 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
   }
   result.map_id = s.map->map_id;
   result.track_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() -
+      mapping_wait_ms;
   {
     std::lock_guard<std::mutex> lock(s.stats_mutex);
     ++s.stats.frames;
@@ -846,7 +880,7 @@ std::vector<StampedPose> SlamSystem::FinalTrajectory() const {
   std::vector<StampedPose> out;
   for (const FrameRecord& r : s.records) {
     if (!r.reference || r.map_id != best) continue;
-    const Isometry3 T_cam_world = r.T_cam_ref * r.reference->T_cam_world;
+    const Isometry3 T_cam_world = r.T_cam_ref * r.reference->CurrentPose();
     out.push_back({r.t_s, T_cam_world.inverse()});
   }
   return out;

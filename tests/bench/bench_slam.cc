@@ -50,6 +50,10 @@ void BM_Track(benchmark::State& state, const std::string& path, bool sync) {
   for (auto _ : state) {
     slam::SlamOptions options;
     options.sync_mapping = sync;
+    // Frames come as fast as tracking takes them, not at a camera's rate: a keyframe waiting for
+    // mapping by the video clock would make this the sync row. The paced 30 fps pipeline, waits
+    // included, is tests/slam/slam_live_test.cc.
+    options.mapping_wait_frames = 0;
     slam::SlamSystem slam(slam::CalibrationFromCameraModel(seq.camera, seq.fps), options);
     const auto t0 = std::chrono::steady_clock::now();
     for (size_t k = 0; k < seq.frames.size(); ++k) {

@@ -60,6 +60,10 @@ struct SlamOptions {
   // Offline processing: wait for the mapping thread after each keyframe so that results do not
   // depend on machine speed (the tools and tests); live use leaves it off.
   bool sync_mapping = false;
+  // Live: a new keyframe waits for mapping while tracking is less than this many frame periods
+  // behind the video clock (the frames' t_s against the wall clock); 0 = never (ORB-SLAM). Costs
+  // at most that much latency, never throughput beyond it.
+  double mapping_wait_frames = 3;
   std::string mask_path;  // optional 8-bit image, zero where no features are taken
 
   void Check() const;  // throws InputError naming the bad value
