@@ -137,7 +137,9 @@ EglContext::EglContext(const EglContextOptions& options) : impl_(std::make_uniqu
   if (!eglBindAPI(EGL_OPENGL_ES_API)) {
     throw InputError("EGL cannot bind OpenGL ES: " + EglErrorName(eglGetError()));
   }
-  const EGLint config_attribs[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_ES3_BIT, EGL_NONE};
+  // Headless: no window or pbuffer surface is needed (EGL_SURFACE_TYPE defaults to windows).
+  const EGLint config_attribs[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_ES3_BIT, EGL_SURFACE_TYPE,
+                                   EGL_DONT_CARE, EGL_NONE};
   EGLConfig config = nullptr;
   EGLint configs = 0;
   eglChooseConfig(impl_->display, config_attribs, &config, 1, &configs);
@@ -154,6 +156,10 @@ EglContext::EglContext(const EglContextOptions& options) : impl_(std::make_uniqu
   }
   {
     Current current(this);
+    if (!current.ok()) {
+      throw InputError("EGL could not make its OpenGL ES 3 context current (" + platform_used +
+                       ")");
+    }
     const auto str = [](GLenum name) {
       const auto* s = reinterpret_cast<const char*>(glGetString(name));
       return std::string(s ? s : "?");
@@ -173,9 +179,14 @@ EglContext::Current::Current(EglContext* context) : context_(context) {
   if (was_current_) return;
   if (!eglMakeCurrent(context->impl_->display, EGL_NO_SURFACE, EGL_NO_SURFACE,
                       context->impl_->context)) {
-    // A context current on another thread is a bug in the caller (one thread at a time).
-    std::fprintf(stderr, "eglMakeCurrent failed: %s\n", EglErrorName(eglGetError()).c_str());
-    EGOEXO_CHECK(false);
+    ok_ = false;
+    was_current_ = true;  // nothing to release
+    static std::once_flag reported;
+    const std::string why = EglErrorName(eglGetError());
+    std::call_once(reported, [&] {
+      std::fprintf(stderr, "egoexo: EGL backend: eglMakeCurrent failed (%s): frames are black\n",
+                   why.c_str());
+    });
   }
 }
 

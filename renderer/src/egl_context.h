@@ -34,16 +34,20 @@ class EglContext {
   // 15.0.6, 256 bits) (OpenGL ES 3.2 Mesa 22.3.6)".
   const std::string& description() const { return description_; }
 
+  // Makes the context current for the scope. If that fails (a lost context, no memory) `ok()`
+  // is false, the failure is reported once, and the caller skips its GL work.
   class Current {
    public:
     explicit Current(EglContext* context);
     ~Current();
     Current(const Current&) = delete;
     Current& operator=(const Current&) = delete;
+    bool ok() const { return ok_; }
 
    private:
     EglContext* context_;
     bool was_current_;  // nested scope on the same thread: leave it current
+    bool ok_ = true;
   };
 
  private:

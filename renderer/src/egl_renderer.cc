@@ -90,6 +90,16 @@ std::array<float, 9> ToGl(const Eigen::Matrix3d& R) {
   return m;
 }
 
+// The options, checked before any EGL call.
+render_internal::EglContextOptions CheckedContextOptions(const RendererOptions& options,
+                                                         const std::string& platform) {
+  options.Check();
+  if (platform != "auto" && platform != "device" && platform != "surfaceless") {
+    throw InputError("EGL platform must be auto, device or surfaceless, got '" + platform + "'");
+  }
+  return render_internal::EglContextOptions{platform, options.num_threads};
+}
+
 struct GlMesh {
   std::shared_ptr<const Mesh> mesh;
   GLuint vao = 0, vertex_buffer = 0, index_buffer = 0, texture = 0;
@@ -110,12 +120,10 @@ struct GlMesh {
 class EglRenderer final : public Renderer {
  public:
   EglRenderer(const RendererOptions& options, const std::string& platform)
-      : context_(render_internal::EglContextOptions{platform, options.num_threads}) {
-    options.Check();
-    if (platform != "auto" && platform != "device" && platform != "surfaceless") {
-      throw InputError("EGL platform must be auto, device or surfaceless, got '" + platform + "'");
-    }
+      : context_(CheckedContextOptions(options, platform)) {
     EglContext::Current current(&context_);
+    if (!current.ok()) throw InputError("EGL backend: its context cannot be made current");
+    glDisable(GL_DITHER);  // on by default in OpenGL ES: exact, repeatable 8-bit output
     mesh_program_ = LinkProgram(render_internal::kMeshVertexShader,
                                 render_internal::kMeshFragmentShader, "mesh");
     mesh_program_clipped_ =
@@ -127,9 +135,16 @@ class EglRenderer final : public Renderer {
                                       render_internal::kBackgroundFragmentShader, "background");
     remap_program_ = LinkProgram(render_internal::kBackgroundVertexShader,
                                  render_internal::kRemapFragmentShader, "remap");
-    GLint max_renderbuffer = 0;
+    // Framebuffers are textures and renderbuffers drawn through the viewport: the least limit.
+    GLint max_renderbuffer = 0, max_texture = 0, max_viewport[2] = {0, 0};
     glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &max_renderbuffer);
-    max_size_ = std::min(4096, std::max(256, max_renderbuffer));
+    glGetIntegerv(GL_MAX_TEXTURE_SIZE, &max_texture);
+    glGetIntegerv(GL_MAX_VIEWPORT_DIMS, max_viewport);
+    max_size_ = std::min({4096, max_renderbuffer, max_texture, max_viewport[0], max_viewport[1]});
+    if (max_size_ < 1920) {
+      throw InputError("EGL backend: framebuffers of at most " + std::to_string(max_size_) +
+                       " pixels (views go up to 1920)");
+    }
     glGenVertexArrays(1, &empty_vao_);
     glGenTextures(1, &background_texture_);
     glGenBuffers(2, pbo_.data());
@@ -138,6 +153,7 @@ class EglRenderer final : public Renderer {
 
   ~EglRenderer() override {
     EglContext::Current current(&context_);
+    if (!current.ok()) return;  // the context is gone, and its objects with it
     for (GlMesh& m : meshes_) Release(&m);
     glDeleteProgram(mesh_program_);
     glDeleteProgram(mesh_program_clipped_);
@@ -164,6 +180,22 @@ class EglRenderer final : public Renderer {
     m.mesh = mesh;
     m.movable = motion == Motion::kMovable;
     m.T_world_mesh = T_world_mesh;
+    if (current.ok()) Upload(*mesh, &m);  // else it is never drawn: frames are black anyway
+    int handle = static_cast<int>(meshes_.size());
+    if (!free_handles_.empty()) {
+      handle = free_handles_.back();
+      free_handles_.pop_back();
+      meshes_[handle] = std::move(m);
+    } else {
+      meshes_.push_back(std::move(m));
+    }
+    return handle;
+  }
+
+  // The mesh's vertices, triangles (grouped by material) and texture into GL objects.
+  void Upload(const Mesh& mesh_ref, GlMesh* out) {
+    const Mesh* mesh = &mesh_ref;
+    GlMesh& m = *out;
     m.has_normals = mesh->normals.size() == mesh->positions.size();
     // Interleaved vertices: position, normal, uv (32 bytes).
     const size_t n = mesh->positions.size();
@@ -224,16 +256,6 @@ class EglRenderer final : public Renderer {
     glBindVertexArray(0);
     if (mesh->texture && has_uvs && !mesh->triangles.empty()) UploadTexture(*mesh, &m);
     ReportGlError("AddMesh");
-
-    int handle = static_cast<int>(meshes_.size());
-    if (!free_handles_.empty()) {
-      handle = free_handles_.back();
-      free_handles_.pop_back();
-      meshes_[handle] = std::move(m);
-    } else {
-      meshes_.push_back(std::move(m));
-    }
-    return handle;
   }
 
   void SetMeshPose(int handle, const Isometry3& T_world_mesh) override {
@@ -245,13 +267,16 @@ class EglRenderer final : public Renderer {
   void RemoveMesh(int handle) override {
     GlMesh& m = At(handle);
     EglContext::Current current(&context_);
-    Release(&m);
+    if (current.ok()) Release(&m);
     m = GlMesh{};
     m.removed = true;
     free_handles_.push_back(handle);
   }
 
-  void SetMeshVisible(int handle, bool visible) override { At(handle).visible = visible; }
+  void SetMeshVisible(int handle, bool visible) override {
+    EGOEXO_CHECK(handle >= 0 && static_cast<size_t>(handle) < meshes_.size());
+    meshes_[handle].visible = visible;  // as Embree: also on a removed slot (no effect)
+  }
 
   void SetShading(const Shading& shading) override { shading_ = shading; }
 
@@ -259,6 +284,7 @@ class EglRenderer final : public Renderer {
                                  const Eigen::Vector3f& dir_world) override {
     // A one-pixel render along the ray whose fragment writes its distance (kPickFragmentShader).
     EglContext::Current current(&context_);
+    if (!current.ok()) return std::nullopt;
     const Eigen::Vector3d z = dir_world.cast<double>().normalized();
     const Eigen::Vector3d helper =
         std::abs(z.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
@@ -269,7 +295,7 @@ class EglRenderer final : public Renderer {
     camera.K.fx = camera.K.fy = 1e6;  // the pixel is a 1-microradian cone around the ray
     camera.K.cx = camera.K.cy = 0;
     camera.K.width = camera.K.height = 1;
-    EnsureTarget(1, 1, GL_R32UI, &pick_target_);
+    if (!EnsureTarget(1, 1, GL_R32UI, &pick_target_)) return std::nullopt;
     glBindFramebuffer(GL_FRAMEBUFFER, pick_target_.fbo);
     glViewport(0, 0, 1, 1);
     const GLuint miss[4] = {0xFFFFFFFFu, 0, 0, 0};
@@ -293,6 +319,7 @@ class EglRenderer final : public Renderer {
   }
 
   void Render(const RenderCamera& camera, ImageRgb8* out) override {
+    EGOEXO_CHECK(pending_ == 0);  // Collect() the submitted views first
     Submit(camera);
     Collect(out);
   }
@@ -301,6 +328,7 @@ class EglRenderer final : public Renderer {
                   ImageRgb8* out) override {
     EGOEXO_CHECK(background.width == camera.K.width && background.height == camera.K.height);
     EGOEXO_CHECK(&background != out);
+    EGOEXO_CHECK(pending_ == 0);  // Collect() the submitted views first
     SubmitImpl(camera, &background, std::clamp(opacity, 0.0f, 1.0f));
     Collect(out);
   }
@@ -314,6 +342,10 @@ class EglRenderer final : public Renderer {
     --pending_;
     const int width = pbo_size_[index][0], height = pbo_size_[index][1];
     out->Resize(width, height);
+    if (!current.ok() || !pbo_drawn_[index]) {  // reported where it failed
+      std::fill(out->rgb.begin(), out->rgb.end(), 0);
+      return;
+    }
     glBindBuffer(GL_PIXEL_PACK_BUFFER, pbo_[index]);
     // Mapping waits for this frame only (the other buffer's may still be drawing).
     const auto* rgba = static_cast<const uint8_t*>(glMapBufferRange(
@@ -374,6 +406,7 @@ class EglRenderer final : public Renderer {
     m->texels_per_m = render_internal::TexelsPerMetre(mesh);
     m->last_level = static_cast<int>(levels.size()) - 1;
     glGenTextures(1, &m->texture);
+    glActiveTexture(GL_TEXTURE0);  // a scratch unit: every pass binds what it samples
     glBindTexture(GL_TEXTURE_2D, m->texture);
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
     for (size_t l = 0; l < levels.size(); ++l) {
@@ -390,9 +423,15 @@ class EglRenderer final : public Renderer {
   }
 
   // A framebuffer with a colour texture (sampled by the remap pass) and a float depth buffer.
-  void EnsureTarget(int width, int height, GLenum color_format, Target* t) {
-    if (t->fbo && t->width == width && t->height == height) return;
+  // False (reported) if the framebuffer cannot be made: too large, out of memory.
+  bool EnsureTarget(int width, int height, GLenum color_format, Target* t) {
+    if (t->fbo && t->width == width && t->height == height) return true;
     DeleteTarget(t);
+    if (width > max_size_ || height > max_size_) {
+      ReportOnce("a framebuffer larger than this GL allows");
+      return false;
+    }
+    glActiveTexture(GL_TEXTURE0);  // a scratch unit: every pass binds what it samples
     glGenFramebuffers(1, &t->fbo);
     glGenTextures(1, &t->color);
     glGenRenderbuffers(1, &t->depth);
@@ -409,10 +448,23 @@ class EglRenderer final : public Renderer {
     glBindFramebuffer(GL_FRAMEBUFFER, t->fbo);
     glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, t->color, 0);
     glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, t->depth);
-    EGOEXO_CHECK(glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE);
+    const bool complete = glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
     glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    if (!complete) {
+      ReportGlError("framebuffer");
+      ReportOnce("an incomplete framebuffer (out of memory?)");
+      DeleteTarget(t);
+      return false;
+    }
     t->width = width;
     t->height = height;
+    return true;
+  }
+
+  void ReportOnce(const char* what) {
+    if (reported_.insert(what).second) {
+      std::fprintf(stderr, "egoexo: EGL backend: %s: such frames are black\n", what);
+    }
   }
 
   GLint Loc(GLuint program, const char* name) const { return glGetUniformLocation(program, name); }
@@ -454,6 +506,9 @@ class EglRenderer final : public Renderer {
                 static_cast<float>(1.0 / std::max(camera.K.fx, camera.K.fy)));
     const Isometry3 T_cam_world = camera.T_world_cam.inverse();
     const int spots = std::min<int>(static_cast<int>(shading_.spots.size()), kMaxGlSpots);
+    if (static_cast<int>(shading_.spots.size()) > kMaxGlSpots) {
+      ReportOnce("more than 8 lamps (the first 8 light the scene)");
+    }
     glUniform1i(Loc(p, "u_num_spots"), spots);
     for (int i = 0; i < spots; ++i) {
       const SpotLight& s = shading_.spots[i];
@@ -615,12 +670,23 @@ class EglRenderer final : public Renderer {
     EglContext::Current current(&context_);
     const PinholeIntrinsics& K = camera.K;
     EGOEXO_CHECK(K.width > 0 && K.height > 0);
-    if (background) UploadBackground(*background);
     // Two frames in flight draw into two framebuffers: the second never waits for the first's
     // read-back.
-    current_target_ = next_pbo_;
+    const int index = next_pbo_;
+    next_pbo_ = (next_pbo_ + 1) % 2;
+    // The framebuffer: not the one a pending frame was drawn into; else one of this size (views
+    // of two sizes, one after the other, keep one each).
+    auto fits = [&](const Target& t) { return t.width == K.width && t.height == K.height; };
+    current_target_ = pending_ == 1                             ? 1 - pbo_target_[1 - index]
+                      : !fits(targets_[0]) && fits(targets_[1]) ? 1
+                                                                : 0;
+    ++pending_;
+    pbo_size_[index] = {K.width, K.height};
+    pbo_drawn_[index] = false;  // until it is (Collect() returns black otherwise)
+    pbo_target_[index] = current_target_;
     Target& target = targets_[current_target_];
-    EnsureTarget(K.width, K.height, GL_RGBA8, &target);
+    if (!current.ok() || !EnsureTarget(K.width, K.height, GL_RGBA8, &target)) return;
+    if (background) UploadBackground(*background);
     if (camera.distortion.IsZero()) {
       DrawPinhole(camera, camera, !background, background, opacity, &target);
     } else {
@@ -630,7 +696,7 @@ class EglRenderer final : public Renderer {
       rays_.Update(K, camera.distortion);
       if (!ray_texture_ || !rays_.Matches(ray_texture_K_, ray_texture_d_)) UploadRays();
       const RenderCamera pinhole = PinholeCover(camera);
-      EnsureTarget(pinhole.K.width, pinhole.K.height, GL_RGBA8, &pinhole_target_);
+      if (!EnsureTarget(pinhole.K.width, pinhole.K.height, GL_RGBA8, &pinhole_target_)) return;
       DrawPinhole(pinhole, camera, !background, nullptr, 1.0f, &pinhole_target_);
       glBindFramebuffer(GL_FRAMEBUFFER, target.fbo);
       glViewport(0, 0, K.width, K.height);
@@ -664,12 +730,8 @@ class EglRenderer final : public Renderer {
     // The frame's read-back into its pixel buffer object: a GPU copies while the caller goes on
     // (Collect() maps it). llvmpipe copies here, once its threads have drawn the frame; reading
     // in Collect() instead measured slower on 2 cores (docs/BENCHMARKS.md).
-    const int index = next_pbo_;
-    next_pbo_ = (next_pbo_ + 1) % 2;
-    ++pending_;
-    pbo_size_[index] = {K.width, K.height};
-    pbo_target_[index] = current_target_;
     ReadInto(index);
+    pbo_drawn_[index] = true;
     glBindFramebuffer(GL_FRAMEBUFFER, 0);
     glFlush();  // start the work now; Collect() waits for it
     ReportGlError("Render");
@@ -699,6 +761,7 @@ class EglRenderer final : public Renderer {
   std::array<Target, 2> targets_;  // alternate between frames in flight
   int current_target_ = 0;
   std::array<int, 2> pbo_target_{0, 0};  // the target each pending frame was drawn into
+  std::array<bool, 2> pbo_drawn_{false, false};
   Target pick_target_, pinhole_target_;
   GLuint remap_program_ = 0;
   GLuint ray_texture_ = 0;  // rays_ as RGB32F

@@ -1,5 +1,7 @@
 #include "egoexo/renderer/eob.h"
 
+#include <cstdio>
+
 namespace egoexo {
 
 std::optional<Eigen::Vector2d> ProjectIntoPastFrame(const CameraModel& camera,
@@ -20,7 +22,11 @@ Eigen::Vector3d PaperEq1(const Isometry3& T_world_cam_r, const Isometry3& T_worl
 }
 
 EobCompositor::EobCompositor(std::shared_ptr<const Mesh> model_body, const RendererOptions& options)
-    : renderer_(CreateRenderer(options)) {
+    : renderer_(CreateRenderer(options, &fallback_reason_)) {
+  if (!fallback_reason_.empty()) {
+    std::fprintf(stderr, "egoexo: the EOB compositor renders with Embree: %s\n",
+                 fallback_reason_.c_str());
+  }
   model_ =
       renderer_->AddMesh(std::move(model_body), Isometry3::Identity(), Renderer::Motion::kMovable);
   Shading shading;  // clear water: the model must stand out in a dark past frame

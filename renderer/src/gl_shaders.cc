@@ -69,6 +69,8 @@ uniform float u_opacity;
 out vec4 o_color;
 void main() {
   float distance_m = length(v_p_cam);
+  // Derivatives before any discard (undefined after a non-uniform one).
+  vec3 face_n = cross(dFdx(v_p_cam), dFdy(v_p_cam));
 #ifdef MAX_DISTANCE
   if (!(distance_m < u_max_distance_m)) discard;
 #endif
@@ -76,14 +78,17 @@ void main() {
   vec3 albedo = u_albedo;
   if (u_textured) {
     float footprint = distance_m * u_metres_per_pixel_per_m * u_texels_per_m;
-    float level = footprint >= 1.0 ? min(floor(log2(footprint)), u_last_level) : 0.0;
+    // floor(log2) from the exponent bits, exactly as the Embree backend's FloorLog2.
+    float level =
+        footprint >= 1.0 ? min(float(((floatBitsToInt(footprint) >> 23) & 0xFF) - 127), u_last_level)
+                         : 0.0;
     albedo *= textureLod(u_texture, clamp(v_uv, 0.0, 1.0), level).rgb;
   }
   vec3 color;
   if (u_emission > 0.0) {
     color = albedo * u_emission;
   } else {
-    vec3 n = u_has_normals ? v_n_cam : cross(dFdx(v_p_cam), dFdy(v_p_cam));
+    vec3 n = u_has_normals ? v_n_cam : face_n;
     n = normalize(n);
     if (dot(n, dir) > 0.0) n = -n;
     float light = u_ambient + u_diffuse * max(0.0, dot(n, u_light_cam)) +
@@ -117,6 +122,7 @@ void main() {
 
 const char* const kPickFragmentShader = R"(
 precision highp float;
+precision highp int;
 in vec3 v_p_cam;
 in vec3 v_n_cam;
 in vec2 v_uv;

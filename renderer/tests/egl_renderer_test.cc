@@ -336,6 +336,16 @@ TEST(EglRenderer, RepeatedRendersAreIdentical) {
     EXPECT_EQ(a.rgb, c.rgb) << distorted;
     EXPECT_EQ(b.rgb, d.rgb) << distorted;
     EXPECT_NE(a.rgb, b.rgb) << distorted;
+    // Views of another size in between (two clients) change neither.
+    RenderCamera small = OrbitCamera(200, 150);
+    small.distortion = cam.distortion;
+    ImageRgb8 s1, s2, e;
+    egl->Render(small, &s1);
+    egl->Render(cam, &e);
+    egl->Render(small, &s2);
+    EXPECT_EQ(e.rgb, a.rgb) << distorted;
+    EXPECT_EQ(s1.rgb, s2.rgb) << distorted;
+    EXPECT_EQ(s1.width, 200);
   }
 }
 
