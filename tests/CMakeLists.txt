@@ -3,7 +3,7 @@ add_executable(bench_render bench/bench_render.cc)
 target_link_libraries(bench_render PRIVATE egoexo_renderer egoexo_sim embree benchmark::benchmark)
 
 add_executable(bench_backends bench/bench_backends.cc)
-target_link_libraries(bench_backends PRIVATE egoexo_renderer benchmark::benchmark)
+target_link_libraries(bench_backends PRIVATE egoexo_renderer egoexo_sim benchmark::benchmark)
 
 add_executable(bench_sim bench/bench_sim.cc)
 target_link_libraries(bench_sim PRIVATE egoexo_sim benchmark::benchmark)

@@ -109,8 +109,6 @@ struct GlMesh {
   };
   std::vector<Range> ranges;  // triangles of one material each
   Isometry3 T_world_mesh = Isometry3::Identity();
-  float texels_per_m = 0;
-  int last_level = 0;
   bool has_normals = false;
   bool movable = false;
   bool visible = true;
@@ -403,8 +401,7 @@ class EglRenderer final : public Renderer {
 
   void UploadTexture(const Mesh& mesh, GlMesh* m) {
     const std::vector<Texture> levels = render_internal::BuildMipLevels(*mesh.texture);
-    m->texels_per_m = render_internal::TexelsPerMetre(mesh);
-    m->last_level = static_cast<int>(levels.size()) - 1;
+    const int last_level = static_cast<int>(levels.size()) - 1;
     glGenTextures(1, &m->texture);
     glActiveTexture(GL_TEXTURE0);  // a scratch unit: every pass binds what it samples
     glBindTexture(GL_TEXTURE_2D, m->texture);
@@ -413,8 +410,8 @@ class EglRenderer final : public Renderer {
       glTexImage2D(GL_TEXTURE_2D, static_cast<GLint>(l), GL_RGB8, levels[l].width, levels[l].height,
                    0, GL_RGB, GL_UNSIGNED_BYTE, levels[l].rgb.data());
     }
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, m->last_level);
-    // Bilinear inside the level the shader picks (textureLod), as the Embree sampler.
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, last_level);
+    // Bilinear inside one level, as the Embree sampler (the shader's bias makes it floor(log2)).
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_NEAREST);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
@@ -502,8 +499,6 @@ class EglRenderer final : public Renderer {
     // As render_internal::Transmission: nothing is left past 0.1 % of the light.
     glUniform1f(Loc(p, "u_transmission_max_m"), std::log(1000.0f) / std::max(beta, 1e-4f));
     glUniform1f(Loc(p, "u_max_distance_m"), shading_.max_distance_m);
-    glUniform1f(Loc(p, "u_metres_per_pixel_per_m"),
-                static_cast<float>(1.0 / std::max(camera.K.fx, camera.K.fy)));
     const Isometry3 T_cam_world = camera.T_world_cam.inverse();
     const int spots = std::min<int>(static_cast<int>(shading_.spots.size()), kMaxGlSpots);
     if (static_cast<int>(shading_.spots.size()) > kMaxGlSpots) {
@@ -541,8 +536,6 @@ class EglRenderer final : public Renderer {
     const GLint loc_albedo = Loc(program, "u_albedo");
     const GLint loc_emission = Loc(program, "u_emission");
     const GLint loc_textured = Loc(program, "u_textured");
-    const GLint loc_tpm = Loc(program, "u_texels_per_m");
-    const GLint loc_last = Loc(program, "u_last_level");
     glActiveTexture(GL_TEXTURE0);
     for (const GlMesh& m : meshes_) {
       if (m.removed || !m.visible || m.ranges.empty()) continue;
@@ -550,8 +543,6 @@ class EglRenderer final : public Renderer {
       glUniformMatrix4fv(loc_cam_mesh, 1, GL_FALSE, cam_mesh.data());
       if (shade) {
         glUniform1i(loc_normals, m.has_normals ? 1 : 0);
-        glUniform1f(loc_tpm, m.texels_per_m);
-        glUniform1f(loc_last, static_cast<float>(m.last_level));
         glBindTexture(GL_TEXTURE_2D, m.texture);
       }
       glBindVertexArray(m.vao);

@@ -47,9 +47,6 @@ uniform vec3 u_albedo;
 uniform float u_emission;
 uniform bool u_textured;
 uniform sampler2D u_texture;
-uniform float u_texels_per_m;
-uniform float u_last_level;
-uniform float u_metres_per_pixel_per_m;
 uniform vec3 u_light_cam;  // toward the downwelling light, normalised
 uniform vec3 u_up_cam;     // the world's +z
 uniform vec3 u_water;
@@ -77,12 +74,10 @@ void main() {
   vec3 dir = v_p_cam / distance_m;
   vec3 albedo = u_albedo;
   if (u_textured) {
-    float footprint = distance_m * u_metres_per_pixel_per_m * u_texels_per_m;
-    // floor(log2) from the exponent bits, exactly as the Embree backend's FloorLog2.
-    float level =
-        footprint >= 1.0 ? min(float(((floatBitsToInt(footprint) >> 23) & 0xFF) - 127), u_last_level)
-                         : 0.0;
-    albedo *= textureLod(u_texture, clamp(v_uv, 0.0, 1.0), level).rgb;
+    // The mip level from the screen-space footprint (one per 2x2 quad: llvmpipe's fast path; a
+    // level per fragment from the distance, as the Embree backend does, cost 22 % of a frame of
+    // the demo seabed). The bias of -0.5 turns the nearest level into floor(log2), as Embree's.
+    albedo *= texture(u_texture, clamp(v_uv, 0.0, 1.0), -0.5).rgb;
   }
   vec3 color;
   if (u_emission > 0.0) {
