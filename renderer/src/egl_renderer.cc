@@ -91,13 +91,9 @@ std::array<float, 9> ToGl(const Eigen::Matrix3d& R) {
 }
 
 // The options, checked before any EGL call.
-render_internal::EglContextOptions CheckedContextOptions(const RendererOptions& options,
-                                                         const std::string& platform) {
+render_internal::EglContextOptions CheckedContextOptions(const RendererOptions& options) {
   options.Check();
-  if (platform != "auto" && platform != "device" && platform != "surfaceless") {
-    throw InputError("EGL platform must be auto, device or surfaceless, got '" + platform + "'");
-  }
-  return render_internal::EglContextOptions{platform, options.num_threads};
+  return render_internal::EglContextOptions{options.egl_platform, options.num_threads};
 }
 
 struct GlMesh {
@@ -117,8 +113,7 @@ struct GlMesh {
 
 class EglRenderer final : public Renderer {
  public:
-  EglRenderer(const RendererOptions& options, const std::string& platform)
-      : context_(CheckedContextOptions(options, platform)) {
+  explicit EglRenderer(const RendererOptions& options) : context_(CheckedContextOptions(options)) {
     EglContext::Current current(&context_);
     if (!current.ok()) throw InputError("EGL backend: its context cannot be made current");
     glDisable(GL_DITHER);  // on by default in OpenGL ES: exact, repeatable 8-bit output
@@ -578,9 +573,9 @@ class EglRenderer final : public Renderer {
 
   // Draws `view` (a pinhole) into `target`: first the water (`water`), the background image
   // (`background`, RenderOver's, blended with the meshes at `opacity`) or nothing (transparent),
-  // then the meshes lit as seen by `shading_camera` (its focal length sets the texture levels).
-  void DrawPinhole(const RenderCamera& view, const RenderCamera& shading_camera, bool water,
-                   const ImageRgb8* background, float opacity, Target* target) {
+  // then the meshes.
+  void DrawPinhole(const RenderCamera& view, bool water, const ImageRgb8* background, float opacity,
+                   Target* target) {
     glBindFramebuffer(GL_FRAMEBUFFER, target->fbo);
     glViewport(0, 0, target->width, target->height);
     glClearColor(0, 0, 0, 0);
@@ -613,7 +608,7 @@ class EglRenderer final : public Renderer {
     const GLuint program = MeshProgram();
     glUseProgram(program);
     SetCameraUniforms(program, view, kNearM);
-    SetShadingUniforms(program, shading_camera, background, opacity);
+    SetShadingUniforms(program, view, background, opacity);
     DrawMeshes(program, view, /*shade=*/true);
   }
 
@@ -652,8 +647,6 @@ class EglRenderer final : public Renderer {
                  texels.data());
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-    ray_texture_K_ = K;
-    ray_texture_d_ = rays_.distortion;
   }
 
   void SubmitImpl(const RenderCamera& camera, const ImageRgb8* background, float opacity) {
@@ -679,16 +672,15 @@ class EglRenderer final : public Renderer {
     if (!current.ok() || !EnsureTarget(K.width, K.height, GL_RGBA8, &target)) return;
     if (background) UploadBackground(*background);
     if (camera.distortion.IsZero()) {
-      DrawPinhole(camera, camera, !background, background, opacity, &target);
+      DrawPinhole(camera, !background, background, opacity, &target);
     } else {
       // A distorted camera: its rays are not a projective image, so draw the pinhole image that
       // covers them (meshes over the water, or over nothing for RenderOver), then look each
       // pixel's ray up in it (the same rays the Embree backend traces).
-      rays_.Update(K, camera.distortion);
-      if (!ray_texture_ || !rays_.Matches(ray_texture_K_, ray_texture_d_)) UploadRays();
+      if (rays_.Update(K, camera.distortion) || !ray_texture_) UploadRays();
       const RenderCamera pinhole = PinholeCover(camera);
       if (!EnsureTarget(pinhole.K.width, pinhole.K.height, GL_RGBA8, &pinhole_target_)) return;
-      DrawPinhole(pinhole, camera, !background, nullptr, 1.0f, &pinhole_target_);
+      DrawPinhole(pinhole, !background, nullptr, 1.0f, &pinhole_target_);
       glBindFramebuffer(GL_FRAMEBUFFER, target.fbo);
       glViewport(0, 0, K.width, K.height);
       glDisable(GL_DEPTH_TEST);
@@ -755,9 +747,7 @@ class EglRenderer final : public Renderer {
   std::array<bool, 2> pbo_drawn_{false, false};
   Target pick_target_, pinhole_target_;
   GLuint remap_program_ = 0;
-  GLuint ray_texture_ = 0;  // rays_ as RGB32F
-  PinholeIntrinsics ray_texture_K_;
-  RadTanDistortion ray_texture_d_;
+  GLuint ray_texture_ = 0;          // rays_ as RGB32F
   render_internal::RayTable rays_;  // of the last distorted camera
   double max_size_ = 4096;          // largest framebuffer side used
   std::array<GLuint, 2> pbo_{0, 0};
@@ -773,9 +763,8 @@ class EglRenderer final : public Renderer {
 
 }  // namespace
 
-std::unique_ptr<Renderer> CreateEglRenderer(const RendererOptions& options,
-                                            const std::string& platform) {
-  return std::make_unique<EglRenderer>(options, platform);
+std::unique_ptr<Renderer> CreateEglRenderer(const RendererOptions& options) {
+  return std::make_unique<EglRenderer>(options);
 }
 
 }  // namespace egoexo

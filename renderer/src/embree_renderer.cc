@@ -21,21 +21,6 @@
 
 namespace egoexo {
 
-void RendererOptions::Check() const {
-  if (egl_platform != "auto" && egl_platform != "device" && egl_platform != "surfaceless") {
-    throw InputError("EGL platform must be auto, device or surfaceless, got '" + egl_platform +
-                     "'");
-  }
-  if (num_threads < 0 || num_threads > 256) {
-    throw InputError("renderer threads must be within [0, 256] (0 = all), got " +
-                     std::to_string(num_threads));
-  }
-  if (tile_px < 4 || tile_px % 4 != 0 || tile_px > 256) {
-    throw InputError("renderer tile size must be a multiple of 4 within [4, 256], got " +
-                     std::to_string(tile_px));
-  }
-}
-
 namespace {
 
 constexpr int kPacket = 4;  // 4x4 = 16 rays per rtcIntersect16

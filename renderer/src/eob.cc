@@ -1,6 +1,7 @@
 #include "egoexo/renderer/eob.h"
 
 #include <cstdio>
+#include <string>
 
 namespace egoexo {
 
@@ -21,11 +22,13 @@ Eigen::Vector3d PaperEq1(const Isometry3& T_world_cam_r, const Isometry3& T_worl
          (T_world_cam_c.translation() - T_world_cam_r.translation());
 }
 
-EobCompositor::EobCompositor(std::shared_ptr<const Mesh> model_body, const RendererOptions& options)
-    : renderer_(CreateRenderer(options, &fallback_reason_)) {
-  if (!fallback_reason_.empty()) {
+EobCompositor::EobCompositor(std::shared_ptr<const Mesh> model_body,
+                             const RendererOptions& options) {
+  std::string fallback_reason;
+  renderer_ = CreateRenderer(options, &fallback_reason);
+  if (!fallback_reason.empty()) {
     std::fprintf(stderr, "egoexo: the EOB compositor renders with Embree: %s\n",
-                 fallback_reason_.c_str());
+                 fallback_reason.c_str());
   }
   model_ =
       renderer_->AddMesh(std::move(model_body), Isometry3::Identity(), Renderer::Motion::kMovable);

@@ -4,15 +4,21 @@
 
 namespace egoexo::render_internal {
 
-bool RayTable::Matches(const PinholeIntrinsics& k, const RadTanDistortion& d) const {
-  return rays.size() == static_cast<size_t>(k.width) * k.height && K.fx == k.fx && K.fy == k.fy &&
+namespace {
+
+bool Same(const RayTable& t, const PinholeIntrinsics& k, const RadTanDistortion& d) {
+  const PinholeIntrinsics& K = t.K;
+  const RadTanDistortion& distortion = t.distortion;
+  return t.rays.size() == static_cast<size_t>(k.width) * k.height && K.fx == k.fx && K.fy == k.fy &&
          K.cx == k.cx && K.cy == k.cy && K.width == k.width && K.height == k.height &&
          distortion.k1 == d.k1 && distortion.k2 == d.k2 && distortion.p1 == d.p1 &&
          distortion.p2 == d.p2 && distortion.k3 == d.k3;
 }
 
-void RayTable::Update(const PinholeIntrinsics& k, const RadTanDistortion& d) {
-  if (Matches(k, d)) return;
+}  // namespace
+
+bool RayTable::Update(const PinholeIntrinsics& k, const RadTanDistortion& d) {
+  if (Same(*this, k, d)) return false;
   K = k;
   distortion = d;
   const CameraModel model{k, d};
@@ -36,6 +42,7 @@ void RayTable::Update(const PinholeIntrinsics& k, const RadTanDistortion& d) {
     }
   }
   if (min_xy.x() > max_xy.x()) min_xy = max_xy = Eigen::Vector2f::Zero();
+  return true;
 }
 
 }  // namespace egoexo::render_internal

@@ -20,9 +20,8 @@ struct RayTable {
   // Bounds of the valid rays' x / z and y / z.
   Eigen::Vector2f min_xy = Eigen::Vector2f::Zero(), max_xy = Eigen::Vector2f::Zero();
 
-  bool Matches(const PinholeIntrinsics& K, const RadTanDistortion& d) const;
-  // Rebuilds the table for this camera unless it already matches.
-  void Update(const PinholeIntrinsics& K, const RadTanDistortion& d);
+  // Rebuilds the table for this camera unless it is already its table; true if it rebuilt.
+  bool Update(const PinholeIntrinsics& K, const RadTanDistortion& d);
 };
 
 }  // namespace egoexo::render_internal

@@ -13,15 +13,10 @@
 #include "egoexo/renderer/eob.h"
 #include "egoexo/renderer/procedural_rov.h"
 #include "egoexo/renderer/renderer.h"
+#include "test_util.h"
 
 namespace egoexo {
 namespace {
-
-Isometry3 At(const Eigen::Vector3d& t) {
-  Isometry3 T = Isometry3::Identity();
-  T.translation() = t;
-  return T;
-}
 
 // A smooth, colourful texture (sand ripples and stones): mip levels matter, edges are soft.
 std::shared_ptr<const Texture> SeabedTexture(int size) {
@@ -167,6 +162,17 @@ struct OrbitScene {
   }
 };
 
+// The orbit scene in both backends: renderers[0] Embree, renderers[1] EGL.
+struct BothOrbitScenes {
+  std::pair<std::unique_ptr<Renderer>, std::unique_ptr<Renderer>> renderers{
+      CreateEmbreeRenderer({}), Egl()};
+  OrbitScene scenes[2];
+  BothOrbitScenes() {
+    scenes[0].Populate(renderers.first.get());
+    scenes[1].Populate(renderers.second.get());
+  }
+};
+
 RenderCamera OrbitCamera(int width, int height) {
   RenderCamera cam;
   cam.T_world_cam = LookAt({-1.8, -1.4, 0.6}, {0.3, 0.2, -0.6}, Eigen::Vector3d::UnitZ());
@@ -183,11 +189,8 @@ TEST(EglRenderer, StartsHeadlessAndSaysWhatDraws) {
 
 TEST(EglRenderer, OrbitViewAgreesWithEmbree) {
   for (const auto& [w, h] : {std::pair{640, 480}, std::pair{320, 200}}) {
-    auto embree = CreateEmbreeRenderer({});
-    auto egl = Egl();
-    OrbitScene a, b;
-    a.Populate(embree.get());
-    b.Populate(egl.get());
+    BothOrbitScenes both;
+    auto& [embree, egl] = both.renderers;
     ImageRgb8 ie, ig;
     embree->Render(OrbitCamera(w, h), &ie);
     egl->Render(OrbitCamera(w, h), &ig);
@@ -224,18 +227,15 @@ TEST(EglRenderer, FarAndGrazingTextureLevelsAgree) {
 
 TEST(EglRenderer, SceneUpdatesShowInBothBackends) {
   // Move the ROV, hide the path, remove the points, add a tile: both backends change alike.
-  auto embree = CreateEmbreeRenderer({});
-  auto egl = Egl();
-  OrbitScene a, b;
-  a.Populate(embree.get());
-  b.Populate(egl.get());
+  BothOrbitScenes both;
+  auto& [embree, egl] = both.renderers;
   const RenderCamera cam = OrbitCamera(400, 300);
   ImageRgb8 before_e, before_g, after_e, after_g;
   embree->Render(cam, &before_e);
   egl->Render(cam, &before_g);
   const Isometry3 moved = At({0.9, -0.3, -0.5});
-  embree->SetMeshPose(a.rov_handle, moved);
-  egl->SetMeshPose(b.rov_handle, moved);
+  embree->SetMeshPose(both.scenes[0].rov_handle, moved);
+  egl->SetMeshPose(both.scenes[1].rov_handle, moved);
   for (Renderer* r : {embree.get(), egl.get()}) {
     r->SetMeshVisible(2, false);  // the path
     r->RemoveMesh(3);             // the points
@@ -350,11 +350,8 @@ TEST(EglRenderer, RepeatedRendersAreIdentical) {
 }
 
 TEST(EglRenderer, IntersectAgreesWithEmbree) {
-  auto embree = CreateEmbreeRenderer({});
-  auto egl = Egl();
-  OrbitScene a, b;
-  a.Populate(embree.get());
-  b.Populate(egl.get());
+  BothOrbitScenes both;
+  auto& [embree, egl] = both.renderers;
   int hits = 0;
   for (int i = 0; i < 40; ++i) {
     const Eigen::Vector3f origin(-1.5f + 0.08f * i, -0.3f + 0.02f * i, 0.5f);

@@ -4,15 +4,10 @@
 
 #include "egoexo/common/error.h"
 #include "egoexo/renderer/procedural_rov.h"
+#include "test_util.h"
 
 namespace egoexo {
 namespace {
-
-Isometry3 At(const Eigen::Vector3d& t) {
-  Isometry3 T = Isometry3::Identity();
-  T.translation() = t;
-  return T;
-}
 
 RenderCamera CameraLookingAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
   RenderCamera cam;

@@ -20,12 +20,11 @@
 #include <map>
 #include <string>
 
+#include "demo_scene.h"
 #include "egoexo/renderer/eob.h"
 #include "egoexo/renderer/jpeg.h"
 #include "egoexo/renderer/procedural_rov.h"
 #include "egoexo/renderer/renderer.h"
-#include "egoexo/sim/path.h"
-#include "egoexo/sim/seabed.h"
 
 namespace egoexo {
 namespace {
@@ -153,22 +152,9 @@ void BM_Orbit(benchmark::State& state) {
 // guideline and the ROV; DESIGN.md's measurement before any code used a scene like it).
 void BM_DemoSeabed(benchmark::State& state) {
   const auto backend = static_cast<RendererBackend>(state.range(0));
-  static const sim::Seabed seabed{sim::SeabedOptions{}};
   auto renderer = MakeRenderer(backend, state);
-  renderer->AddMesh(seabed.mesh(), Isometry3::Identity(), Renderer::Motion::kStatic);
-  renderer->AddMesh(seabed.guideline(), Isometry3::Identity(), Renderer::Motion::kStatic);
-  const sim::LawnmowerSurvey survey(seabed, {});
-  const Isometry3 T_world_body = survey.T_world_body(20.0);
-  const int rov =
-      renderer->AddMesh(MakeProceduralRov().mesh, T_world_body, Renderer::Motion::kMovable);
-  OrbitParams orbit;
-  orbit.target_world = T_world_body.translation();
-  orbit.yaw_deg = 200;
-  orbit.pitch_deg = 25;
-  orbit.distance_m = 2.5;
-  RenderCamera camera;
-  camera.T_world_cam = OrbitPose(orbit);
-  camera.K = PinholeIntrinsics::FromVerticalFov(60, 640, 480);
+  const DemoScene scene = AddDemoScene(renderer.get(), 640, 480);
+  const RenderCamera& camera = scene.camera;
   ImageRgb8 image;
   renderer->Render(camera, &image);
   int i = 0;
@@ -176,7 +162,7 @@ void BM_DemoSeabed(benchmark::State& state) {
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
     renderer->SetMeshPose(
-        rov, T_world_body * RovPose(i++) * Isometry3(Eigen::Translation3d(0, 0, -0.8)));
+        scene.rov, scene.T_world_body * RovPose(i++) * Isometry3(Eigen::Translation3d(0, 0, -0.8)));
     renderer->Render(camera, &image);
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }

@@ -58,7 +58,14 @@ void BM_BufferMemory(benchmark::State& state) {
   state.counters["raw/jpeg"] = raw_mb / mb;
 }
 
-BENCHMARK(BM_BufferMemory)->Arg(50)->Arg(100)->Arg(200)->Arg(300)->Arg(400)->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_BufferMemory)
+    ->Arg(50)
+    ->Arg(100)
+    ->Arg(200)
+    ->Arg(300)
+    ->Arg(400)
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace egoexo::server

@@ -6,6 +6,7 @@
 
 #include <limits>
 
+#include "demo_scene.h"
 #include "egoexo/renderer/jpeg.h"
 #include "egoexo/renderer/procedural_rov.h"
 #include "egoexo/renderer/renderer.h"
@@ -14,11 +15,6 @@
 
 namespace egoexo {
 namespace {
-
-const sim::Seabed& DemoSeabed() {
-  static const sim::Seabed seabed{sim::SeabedOptions{}};
-  return seabed;
-}
 
 struct Scene {
   std::unique_ptr<Renderer> renderer;
@@ -30,19 +26,7 @@ Scene MakeScene(int threads, int width, int height) {
   RendererOptions options;
   options.num_threads = threads;
   s.renderer = CreateEmbreeRenderer(options);
-  const sim::Seabed& seabed = DemoSeabed();
-  s.renderer->AddMesh(seabed.mesh(), Isometry3::Identity(), Renderer::Motion::kStatic);
-  s.renderer->AddMesh(seabed.guideline(), Isometry3::Identity(), Renderer::Motion::kStatic);
-  const sim::LawnmowerSurvey survey(seabed, {});
-  const Isometry3 T_world_body = survey.T_world_body(20.0);
-  s.renderer->AddMesh(MakeProceduralRov().mesh, T_world_body, Renderer::Motion::kMovable);
-  OrbitParams orbit;
-  orbit.target_world = T_world_body.translation();
-  orbit.yaw_deg = 200;
-  orbit.pitch_deg = 25;
-  orbit.distance_m = 2.5;
-  s.camera.T_world_cam = OrbitPose(orbit);
-  s.camera.K = PinholeIntrinsics::FromVerticalFov(60, width, height);
+  s.camera = AddDemoScene(s.renderer.get(), width, height).camera;
   return s;
 }
 

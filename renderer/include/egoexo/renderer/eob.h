@@ -8,7 +8,6 @@
 
 #include <memory>
 #include <optional>
-#include <string>
 
 #include "egoexo/common/camera.h"
 #include "egoexo/common/transform.h"
@@ -43,7 +42,6 @@ class EobCompositor {
                ImageRgb8* out);
 
  private:
-  std::string fallback_reason_;  // why it is not the asked-for backend (empty: it is)
   std::unique_ptr<Renderer> renderer_;
   int model_ = -1;
 };

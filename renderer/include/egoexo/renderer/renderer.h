@@ -124,11 +124,10 @@ class Renderer {
 // Embree 3 ray tracer. Throws InputError if Embree cannot start.
 std::unique_ptr<Renderer> CreateEmbreeRenderer(const RendererOptions& options);
 
-// OpenGL ES 3 rasterizer in a headless EGL context of its own (`platform` as
-// RendererOptions::egl_platform). Throws InputError naming what is missing (no EGL, no
-// surfaceless platform, no GLES 3 context, a shader that does not compile).
-std::unique_ptr<Renderer> CreateEglRenderer(const RendererOptions& options,
-                                            const std::string& platform = "auto");
+// OpenGL ES 3 rasterizer in a headless EGL context of its own (on `options.egl_platform`).
+// Throws InputError naming what is missing (no EGL, no surfaceless platform, no GLES 3 context,
+// a shader that does not compile).
+std::unique_ptr<Renderer> CreateEglRenderer(const RendererOptions& options);
 
 // The backend `options.backend` names. If EGL cannot start, the Embree backend instead, with the
 // reason in `*fallback_reason` (when given); it throws only if Embree cannot start either.
