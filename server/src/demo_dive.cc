@@ -76,16 +76,7 @@ void DemoDive::PoseLoop() {
     // Ground truth from the simulator: the pose is known exactly, and so is the altitude.
     state->tracking_state = "ground_truth";
     const Eigen::Vector3d c = (state->T_world_body * sim_.T_body_cam()).translation();
-    const Eigen::Vector3d p = state->T_world_body.translation();
-    const auto moved = [&](const std::array<double, 3>& q) {
-      return (Eigen::Vector3d(q[0], q[1], q[2]) - p).norm();
-    };
-    if (!trajectory_ || moved(trajectory_->back()) >= 0.1) {
-      auto next = trajectory_ ? std::make_shared<std::vector<std::array<double, 3>>>(*trajectory_)
-                              : std::make_shared<std::vector<std::array<double, 3>>>();
-      next->push_back({p.x(), p.y(), p.z()});
-      trajectory_ = std::move(next);
-    }
+    trajectory_ = ExtendPath(std::move(trajectory_), state->T_world_body.translation());
     state->trajectory = trajectory_;
     {
       std::lock_guard<std::mutex> lock(camera_mutex_);

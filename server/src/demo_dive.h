@@ -12,7 +12,6 @@
 #include <opencv2/core.hpp>
 #include <thread>
 
-#include "egoexo/common/bounded_queue.h"
 #include "egoexo/common/snapshot.h"
 #include "egoexo/common/wake_signal.h"
 #include "egoexo/ground/ground_fusion.h"

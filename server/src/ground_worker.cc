@@ -32,11 +32,6 @@ void GroundWorker::Flush() {
   while (!stop_ && in_flight_ > 0) std::this_thread::sleep_for(std::chrono::milliseconds(5));
 }
 
-std::shared_ptr<const ground::GroundSnapshot> GroundWorker::Snapshot() const {
-  std::lock_guard<std::mutex> lock(mutex_);
-  return snapshot_;
-}
-
 void GroundWorker::Loop() {
   while (!stop_) {
     std::optional<ground::GroundInput> input = queue_.Pop(std::chrono::milliseconds(200));
@@ -48,10 +43,7 @@ void GroundWorker::Loop() {
       std::fprintf(stderr, "egoexo-server: ground: keyframe %llu skipped: %s\n",
                    static_cast<unsigned long long>(input->frame_index), e.what());
     }
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      snapshot_ = fusion_.Snapshot();
-    }
+    snapshot_.Publish(fusion_.Snapshot());
     --in_flight_;
   }
 }

@@ -7,10 +7,10 @@
 
 #include <atomic>
 #include <memory>
-#include <mutex>
 #include <thread>
 
 #include "egoexo/common/bounded_queue.h"
+#include "egoexo/common/snapshot.h"
 #include "egoexo/ground/ground_fusion.h"
 
 namespace egoexo::server {
@@ -27,17 +27,17 @@ class GroundWorker {
   void Push(ground::GroundInput input, bool wait = false);
   // Waits until every pushed keyframe is fused (at the end of a file).
   void Flush();
-  std::shared_ptr<const ground::GroundSnapshot> Snapshot() const;  // null before the first
-  uint64_t dropped() const { return queue_.dropped(); }
+  std::shared_ptr<const ground::GroundSnapshot> Snapshot() const {  // null before the first
+    return snapshot_.Get();
+  }
 
  private:
   void Loop();
 
   ground::GroundFusion fusion_;  // the worker thread only
   BoundedQueue<ground::GroundInput> queue_{2};
-  mutable std::mutex mutex_;
-  std::shared_ptr<const ground::GroundSnapshot> snapshot_;  // guarded by mutex_
-  std::atomic<int> in_flight_{0};                           // pushed, not yet fused
+  egoexo::Snapshot<ground::GroundSnapshot> snapshot_;  // the fused ground, after each keyframe
+  std::atomic<int> in_flight_{0};                      // pushed, not yet fused
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };

@@ -259,7 +259,7 @@ bool InputDive::ProcessFrame(slam::SourceFrame& frame) {
     status->tracked_points = result->tracked_points;
     status->track_ms = result->track_ms;
     slam_status_ = std::move(status);
-    if (result->keyframe && map && map->map_id == result->map_id) {
+    if (observer_ && result->keyframe && map && map->map_id == result->map_id) {
       auto scene_map = std::make_shared<SceneMap>();
       scene_map->map_id = map->map_id;
       for (const auto& k : map->keyframes)
@@ -280,9 +280,9 @@ bool InputDive::ProcessFrame(slam::SourceFrame& frame) {
     T_slam_cam = external_->PoseAt(frame.t_s, 0.5 / std::max(1.0, calib_.fps));
     state = T_slam_cam ? "external" : "no_pose";
   }
-  has_pose_ = T_slam_cam.has_value();
-  const Isometry3 T_world_cam = has_pose_ ? to_scene(*T_slam_cam) : Isometry3::Identity();
-  if (has_pose_) T_world_body_ = T_world_cam * T_body_cam_.inverse();
+  const bool has_pose = T_slam_cam.has_value();
+  const Isometry3 T_world_cam = has_pose ? to_scene(*T_slam_cam) : Isometry3::Identity();
+  if (has_pose) T_world_body_ = T_world_cam * T_body_cam_.inverse();
 
   auto encoded = std::make_shared<EncodedFrame>();
   const double t0 = SteadySeconds();
@@ -296,22 +296,13 @@ bool InputDive::ProcessFrame(slam::SourceFrame& frame) {
   auto camera_frame = std::make_shared<CameraFrame>();
   camera_frame->number = static_cast<uint64_t>(frame.index) + 1;
   camera_frame->t_s = frame.t_s;
-  camera_frame->pose_valid = has_pose_;
+  camera_frame->pose_valid = has_pose;
   camera_frame->T_world_cam = T_world_cam;
   camera_frame->jpeg = std::move(encoded);
   camera_frame_ = camera_frame;
-  if (has_pose_) {
+  if (has_pose) {
     history_ = FrameHistory::Admit(history_, camera_frame_, common_.buffer);
-    const Eigen::Vector3d p = T_world_body_.translation();
-    if (!trajectory_ ||
-        (Eigen::Vector3d(trajectory_->back()[0], trajectory_->back()[1], trajectory_->back()[2]) -
-         p)
-                .norm() >= 0.1) {
-      auto grown = trajectory_ ? std::make_shared<std::vector<std::array<double, 3>>>(*trajectory_)
-                               : std::make_shared<std::vector<std::array<double, 3>>>();
-      grown->push_back({p.x(), p.y(), p.z()});
-      trajectory_ = std::move(grown);
-    }
+    trajectory_ = ExtendPath(std::move(trajectory_), T_world_body_.translation());
   }
   Publish(state);
   return true;

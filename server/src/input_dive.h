@@ -96,14 +96,13 @@ class InputDive {
   uint64_t version_ = 0;
   double first_t_s_ = NAN;
   double t_s_ = 0;
-  bool has_pose_ = false;
   uint32_t map_id_ = 0;
   Isometry3 T_world_body_ = Isometry3::Identity();
   std::shared_ptr<const CameraFrame> camera_frame_;
   std::shared_ptr<const FrameHistory> history_;
   std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory_;
   std::shared_ptr<const SlamStatus> slam_status_;
-  std::shared_ptr<const SceneMap> map_;  // refreshed at each keyframe
+  std::shared_ptr<const SceneMap> map_;  // refreshed at each keyframe, for the observer only
   bool told_scale_ = false;
   std::function<void(const std::shared_ptr<const SceneState>&)> observer_;
   std::atomic<bool> stop_{false};

@@ -1,11 +1,11 @@
 #include "live_capture.h"
 
-#include <condition_variable>
 #include <cstdio>
-#include <mutex>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <thread>
+
+#include "egoexo/common/bounded_queue.h"
 
 namespace egoexo::server {
 
@@ -14,10 +14,9 @@ struct LiveCapture::Shared {
   int camera_index = -1;
   std::string description;
   std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
-  std::mutex mutex;
-  std::condition_variable cv;
-  std::optional<slam::SourceFrame> pending;  // guarded by mutex
-  std::atomic<uint64_t> received{0}, dropped{0};
+  // The newest frame; one SLAM had no time for is replaced (and counted: dropped()).
+  BoundedQueue<slam::SourceFrame> frames{1};
+  std::atomic<uint64_t> received{0};
   std::atomic<bool> stop{false};
   std::atomic<bool> exited{false};  // set by the capture thread as it ends
 };
@@ -45,7 +44,7 @@ std::unique_ptr<LiveCapture> LiveCapture::OpenCamera(int index) {
 }
 
 LiveCapture::LiveCapture(std::string pipeline, int camera_index, std::string description)
-    : description_(description), shared_(std::make_shared<Shared>()) {
+    : shared_(std::make_shared<Shared>()) {
   shared_->pipeline = std::move(pipeline);
   shared_->camera_index = camera_index;
   shared_->description = std::move(description);
@@ -60,16 +59,12 @@ LiveCapture::~LiveCapture() {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
 }
 
+const std::string& LiveCapture::description() const { return shared_->description; }
 uint64_t LiveCapture::received() const { return shared_->received; }
-uint64_t LiveCapture::dropped() const { return shared_->dropped; }
+uint64_t LiveCapture::dropped() const { return shared_->frames.dropped(); }
 
 std::optional<slam::SourceFrame> LiveCapture::Next(std::chrono::milliseconds timeout) {
-  std::unique_lock<std::mutex> lock(shared_->mutex);
-  shared_->cv.wait_for(lock, timeout, [&] { return shared_->pending.has_value(); });
-  if (!shared_->pending) return std::nullopt;
-  std::optional<slam::SourceFrame> out = std::move(shared_->pending);
-  shared_->pending.reset();
-  return out;
+  return shared_->frames.Pop(timeout);
 }
 
 namespace {
@@ -125,15 +120,10 @@ void CaptureStep(LiveCapture::Shared* s, cv::VideoCapture& capture, bool* said_f
   if (image.channels() == 1) {
     cv::cvtColor(image, frame.image_bgr, cv::COLOR_GRAY2BGR);
   } else {
-    frame.image_bgr = image.clone();
+    frame.image_bgr = std::move(image);  // the next read() allocates afresh: no copy
   }
   frame.name = s->description + "#" + std::to_string(frame.index);
-  {
-    std::lock_guard<std::mutex> lock(s->mutex);
-    if (s->pending) ++s->dropped;  // SLAM had no time for it: the newest wins
-    s->pending = std::move(frame);
-  }
-  s->cv.notify_one();
+  s->frames.Push(std::move(frame));  // SLAM had no time for the one waiting: the newest wins
 }
 
 }  // namespace

@@ -35,14 +35,13 @@ class LiveCapture {
   std::optional<slam::SourceFrame> Next(std::chrono::milliseconds timeout);
   uint64_t received() const;
   uint64_t dropped() const;
-  const std::string& description() const { return description_; }
+  const std::string& description() const;
 
   struct Shared;  // the capture thread's state (live_capture.cc)
 
  private:
   LiveCapture(std::string pipeline, int camera_index, std::string description);
 
-  std::string description_;
   std::shared_ptr<Shared> shared_;
 };
 

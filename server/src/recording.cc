@@ -212,7 +212,6 @@ void Recorder::WriteFrame(const SceneState& s) {
                  t.z(), q.x(), q.y(), q.z(), q.w());
     std::fflush(trajectory_);
   }
-  ++frames_written_;
 }
 
 void Recorder::Write(const SceneState& s) {

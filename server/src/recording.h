@@ -52,8 +52,6 @@ class Recorder {
   // States that bring none of those new are not queued (the demo publishes 30 poses a second).
   // From one publishing thread (each scene source has one).
   void Submit(std::shared_ptr<const SceneState> state);
-  uint64_t frames_written() const { return frames_written_; }
-  uint64_t dropped() const { return queue_.dropped(); }
 
  private:
   void Loop();
@@ -76,7 +74,6 @@ class Recorder {
   double map_written_s_ = -1e9;
   void WriteMap(const SceneMap& map);
   std::map<int64_t, uint64_t> tile_revisions_;  // written tiles: key -> revision
-  std::atomic<uint64_t> frames_written_{0};
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };

@@ -28,16 +28,13 @@ ReplayDive::ReplayDive(const std::string& dir, const DemoOptions& common,
                        Snapshot<SceneState>* scene, WakeSignal* wake)
     : recording_(ReadRecording(dir)), common_(common), scene_(scene), wake_(wake) {
   duration_s_ = recording_.frames.back().t_s - recording_.frames.front().t_s;
-  // The path as the live source made it: a point per 0.1 m travelled.
+  // The path as the live source made it (PathMoved), restarted with each SLAM map.
   for (size_t i = 0; i < recording_.frames.size(); ++i) {
     const RecordedFrame& f = recording_.frames[i];
     if (!f.pose_valid) continue;
     const Eigen::Vector3d p = f.T_world_body.translation();
     const bool new_map = !path_.empty() && recording_.frames[path_.back().first].map_id != f.map_id;
-    if (path_.empty() || new_map ||
-        (Eigen::Vector3d(path_.back().second[0], path_.back().second[1], path_.back().second[2]) -
-         p)
-                .norm() >= 0.1) {
+    if (path_.empty() || new_map || PathMoved(path_.back().second, p)) {
       path_.push_back({i, {p.x(), p.y(), p.z()}});
     }
   }
@@ -205,11 +202,11 @@ void ReplayDive::Loop() {
     state->altitude_m = f.altitude_m;
     state->altitude_source = Intern(f.altitude_source);
     // The ground as it had grown by this frame (each tile from its first appearance on).
-    size_t tiles = 0;
-    while (tiles < recording_.ground_by_time.size() &&
-           recording_.ground_by_time[tiles].first <= f.t_s + 1e-9) {
-      ++tiles;
-    }
+    // (ground_by_time is sorted by appearance time.)
+    const size_t tiles =
+        std::upper_bound(recording_.ground_by_time.begin(), recording_.ground_by_time.end(),
+                         f.t_s + 1e-9, [](double t, const auto& tile) { return t < tile.first; }) -
+        recording_.ground_by_time.begin();
     if (!ground || tiles != ground_tiles) {
       auto g = std::make_shared<ground::GroundSnapshot>();
       g->version = ++ground_version;

@@ -66,7 +66,24 @@ struct SceneState {
   // first ground keyframe.
   std::shared_ptr<const ground::GroundSnapshot> ground;
   std::optional<PlaybackStatus> playback;  // replays only
-  std::shared_ptr<const SceneMap> map;     // our SLAM's map (file and live inputs)
+  // Our SLAM's map (file and live inputs), made only for an observer (the recorder).
+  std::shared_ptr<const SceneMap> map;
 };
+
+// The path rule of every source: a point each time the ROV is this far from the last one.
+constexpr double kPathStepM = 0.1;
+inline bool PathMoved(const std::array<double, 3>& last, const Eigen::Vector3d& p) {
+  return (Eigen::Vector3d(last[0], last[1], last[2]) - p).norm() >= kPathStepM;
+}
+
+// `path` with `p` appended when it moved (a copy: the old path may be in published scenes).
+inline std::shared_ptr<const std::vector<std::array<double, 3>>> ExtendPath(
+    std::shared_ptr<const std::vector<std::array<double, 3>>> path, const Eigen::Vector3d& p) {
+  if (path && !PathMoved(path->back(), p)) return path;
+  auto grown = path ? std::make_shared<std::vector<std::array<double, 3>>>(*path)
+                    : std::make_shared<std::vector<std::array<double, 3>>>();
+  grown->push_back({p.x(), p.y(), p.z()});
+  return grown;
+}
 
 }  // namespace egoexo::server

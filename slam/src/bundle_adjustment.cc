@@ -53,7 +53,8 @@ BundleAdjustmentReport BundleAdjust(const PinholeIntrinsics& K, const ScalePyram
                                     const std::atomic<bool>* abort) {
   BundleAdjustmentReport report;
   // The problem is read from the map under its lock (tracking adds keyframes, observations and
-  // covisibility meanwhile); the solve runs without it; the result is written back under it.
+  // covisibility meanwhile); building and solving it run without it; the result is written back
+  // under it.
   std::unique_lock<std::mutex> read_lock(map->mutex);
   std::unordered_map<KeyFrame*, int> kf_index;
   std::vector<KeyFrame*> kfs;
@@ -114,22 +115,27 @@ BundleAdjustmentReport BundleAdjust(const PinholeIntrinsics& K, const ScalePyram
     int kf, point, keypoint;
   };
   std::vector<Obs> obs;
-  ceres::Problem::Options problem_options;
-  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  ceres::Problem problem(problem_options);
-  ceres::HuberLoss huber(options.huber_delta);
   for (size_t pi = 0; pi < points.size(); ++pi) {
     for (const auto& [kf, index] : points[pi]->observations) {
       auto it = kf_index.find(kf);
       if (it == kf_index.end()) continue;
-      const cv::KeyPoint& kp = kf->features->keypoints[index];
       // Ceres fails outright if the first evaluation is invalid: leave points behind a camera out.
       if ((kf->T_cam_world * points[pi]->p_world).z() <= 1e-9) continue;
-      const double inv_sigma = std::sqrt(pyramid.inv_sigma2[kp.octave]);
-      problem.AddResidualBlock(ReprojectionCost::Create(kf->features->un[index], K, inv_sigma),
-                               &huber, poses[it->second].data(), xyz[pi].data());
       obs.push_back({it->second, static_cast<int>(pi), index});
     }
+  }
+  // What follows reads only copies and the keyframes' immutable features.
+  read_lock.unlock();
+
+  ceres::Problem::Options problem_options;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  ceres::HuberLoss huber(options.huber_delta);
+  for (const Obs& o : obs) {
+    const Features& f = *kfs[o.kf]->features;
+    const double inv_sigma = std::sqrt(pyramid.inv_sigma2[f.keypoints[o.keypoint].octave]);
+    problem.AddResidualBlock(ReprojectionCost::Create(f.un[o.keypoint], K, inv_sigma), &huber,
+                             poses[o.kf].data(), xyz[o.point].data());
   }
   int free_kfs = 0;
   for (size_t i = 0; i < kfs.size(); ++i) {
@@ -145,8 +151,6 @@ BundleAdjustmentReport BundleAdjust(const PinholeIntrinsics& K, const ScalePyram
   report.points = static_cast<int>(points.size());
   report.residuals = static_cast<int>(obs.size());
   if (free_kfs == 0 && report.fixed_keyframes == 0) return report;
-
-  read_lock.unlock();
 
   ceres::Solver::Options solver;
   solver.linear_solver_type = ceres::DENSE_SCHUR;

@@ -49,13 +49,13 @@ size_t LocalMapper::QueueSize() const {
 
 void LocalMapper::WaitIdle() {
   std::unique_lock<std::mutex> lock(mutex_);
-  idle_cv_.wait(lock, [&] { return (queue_.empty() && !busy_) || stop_; });
+  idle_cv_.wait(lock, [&] { return IdleOrStopped(); });
 }
 
 bool LocalMapper::WaitIdleFor(double timeout_s) {
   std::unique_lock<std::mutex> lock(mutex_);
   return idle_cv_.wait_for(lock, std::chrono::duration<double>(timeout_s),
-                           [&] { return (queue_.empty() && !busy_) || stop_; });
+                           [&] { return IdleOrStopped(); });
 }
 
 void LocalMapper::Run() {

@@ -42,6 +42,7 @@ class LocalMapper {
   uint64_t keyframes_culled() const { return culled_; }
 
  private:
+  bool IdleOrStopped() const { return (queue_.empty() && !busy_) || stop_; }  // under mutex_
   struct Item {
     std::shared_ptr<Map> map;
     KeyFrame* kf;

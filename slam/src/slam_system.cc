@@ -776,10 +776,11 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
       const double lag_s =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - s.clock_wall).count() -
           (t_s - s.clock_t_s);
-      const double budget_s = s.options.mapping_wait_frames * s.frame_period_s - lag_s;
+      const double max_wait_s = s.options.mapping_wait_frames * s.frame_period_s;
+      const double budget_s = std::min(max_wait_s, max_wait_s - lag_s);  // never beyond the max
       if (budget_s > 0) {
         const auto w0 = std::chrono::steady_clock::now();
-        s.mapper->WaitIdleFor(std::min(budget_s, s.options.mapping_wait_frames * s.frame_period_s));
+        s.mapper->WaitIdleFor(budget_s);
         mapping_wait_ms =
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - w0)
                 .count();

@@ -111,9 +111,10 @@ OrbitScene MakeOrbitScene(RendererBackend backend, int triangles, int width, int
   return s;
 }
 
-Isometry3 RovPose(int i) {
+// The ROV of frame i: 2 mm further along x each frame (a scene update per frame), at height z_m.
+Isometry3 RovPose(int i, double z_m = 0.8) {
   Isometry3 T = Isometry3::Identity();
-  T.translation() = Eigen::Vector3d(0.002 * (i % 200), 0, 0.8);
+  T.translation() = Eigen::Vector3d(0.002 * (i % 200), 0, z_m);
   return T;
 }
 
@@ -161,8 +162,7 @@ void BM_DemoSeabed(benchmark::State& state) {
   double seconds = 0;
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
-    renderer->SetMeshPose(
-        scene.rov, scene.T_world_body * RovPose(i++) * Isometry3(Eigen::Translation3d(0, 0, -0.8)));
+    renderer->SetMeshPose(scene.rov, scene.T_world_body * RovPose(i++, 0.0));
     renderer->Render(camera, &image);
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
@@ -186,8 +186,7 @@ void BM_Eob(benchmark::State& state) {
   double seconds = 0;
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
-    eob.Compose(past, camera, T_world_cam,
-                RovPose(i++) * Isometry3(Eigen::Translation3d(0, 0, -0.8)), 1.0f, &out);
+    eob.Compose(past, camera, T_world_cam, RovPose(i++, 0.0), 1.0f, &out);
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   ReportRatio(state, backend, "eob", seconds);

@@ -8,10 +8,9 @@ import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
 import { execFileSync } from 'node:child_process';
-import { startServer, runServer } from '../lib/server.mjs';
-import { Client, decodeJpeg, connectPilot } from '../lib/client.mjs';
+import { startServer, runServer, SIM_BIN as SIM } from '../lib/server.mjs';
+import { connect, decodeJpeg } from '../lib/client.mjs';
 
-const SIM = process.env.EGOEXO_SIM;
 const OUT = process.env.EGOEXO_TEST_OUTPUT ?? '/tmp';
 const PILOT_TOKEN = 'backends-test-pilot';
 const dive = path.join(OUT, 'backends-dive');
@@ -21,9 +20,7 @@ const recTrue = path.join(OUT, 'backends-rec-true');
 async function record(out, extra) {
   const live = await startServer(['--port', '0', '--images', path.join(dive, 'rgb.txt'), '--calib', path.join(dive, 'calib.yaml'), ...extra, '--record', out]);
   try {
-    const c = new Client(live.wsUrl);
-    await c.open();
-    c.send(JSON.stringify({ type: 'hello', role: 'observer', name: 'rec' }));
+    const c = await connect(live.wsUrl);
     await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.tracking_state === 'ended'), 'the end of the input', 60000);
     c.close();
   } finally {
@@ -41,7 +38,7 @@ test.before(async () => {
   await record(recTrue, ['--poses', path.join(dive, 'groundtruth.txt')]);
 });
 
-const pilot = (url) => connectPilot(url, PILOT_TOKEN);
+const pilot = (url) => connect(url, 'pilot', PILOT_TOKEN);
 
 async function rendererInfo(server) {
   const text = await (await fetch(server.url + 'metrics')).text();

@@ -8,10 +8,9 @@ import fs from 'node:fs';
 import path from 'node:path';
 import { execFileSync } from 'node:child_process';
 import Ajv from 'ajv';
-import { startServer, runServer, SOURCE_DIR } from '../lib/server.mjs';
+import { startServer, runServer, SOURCE_DIR, SIM_BIN as SIM } from '../lib/server.mjs';
 import { connect, decodeJpeg } from '../lib/client.mjs';
 
-const SIM = process.env.EGOEXO_SIM ?? path.join(SOURCE_DIR, 'build', 'bin', 'egoexo-sim');
 const OUT = process.env.EGOEXO_TEST_OUTPUT ?? '/tmp';
 const DATA = path.join(SOURCE_DIR, '..', 'shared', 'data');
 const schema = JSON.parse(fs.readFileSync(path.join(SOURCE_DIR, 'proto', 'schema', 'scene.schema.json'), 'utf8'));

@@ -6,10 +6,9 @@ import test from 'node:test';
 import assert from 'node:assert/strict';
 import path from 'node:path';
 import { execFileSync, spawn } from 'node:child_process';
-import { startServer, SOURCE_DIR } from '../lib/server.mjs';
+import { startServer, SOURCE_DIR, SIM_BIN as SIM } from '../lib/server.mjs';
 import { connect, decodeJpeg } from '../lib/client.mjs';
 
-const SIM = process.env.EGOEXO_SIM ?? path.join(SOURCE_DIR, 'build', 'bin', 'egoexo-sim');
 const OUT = process.env.EGOEXO_TEST_OUTPUT ?? '/tmp';
 const dive = path.join(OUT, 'live-dive');
 const port = 20000 + (process.pid % 20000);

@@ -8,10 +8,9 @@ import fs from 'node:fs';
 import path from 'node:path';
 import { execFileSync } from 'node:child_process';
 import Ajv from 'ajv';
-import { startServer, runServer, SOURCE_DIR } from '../lib/server.mjs';
-import { Client, connect, decodeJpeg, connectPilot } from '../lib/client.mjs';
+import { startServer, runServer, SOURCE_DIR, SIM_BIN as SIM } from '../lib/server.mjs';
+import { connect, decodeJpeg } from '../lib/client.mjs';
 
-const SIM = process.env.EGOEXO_SIM ?? path.join(SOURCE_DIR, 'build', 'bin', 'egoexo-sim');
 const OUT = process.env.EGOEXO_TEST_OUTPUT ?? '/tmp';
 const PILOT_TOKEN = 'record-test-pilot';
 const schema = JSON.parse(fs.readFileSync(path.join(SOURCE_DIR, 'proto', 'schema', 'scene.schema.json'), 'utf8'));
@@ -33,7 +32,7 @@ function readFrames(dir) {
   return rows.map((r) => Object.fromEntries(r.split(',').map((v, i) => [keys[i], Number.isNaN(Number(v)) ? v : Number(v)])));
 }
 
-const pilot = (url) => connectPilot(url, PILOT_TOKEN);
+const pilot = (url) => connect(url, 'pilot', PILOT_TOKEN);
 
 test('record a dive, replay it: same poses, seeks land on the right frame', async () => {
   const live = await startServer(['--port', '0', '--images', path.join(dive, 'rgb.txt'), '--calib', path.join(dive, 'calib.yaml'), '--record', rec]);

@@ -88,19 +88,11 @@ export function meanAbsDiff(a, b, { x0 = 0, y0 = 0, w = a.width, h = a.height } 
   return sum / (w * h * 3);
 }
 
-export async function connect(url, role = 'observer') {
+// A session that said hello as `role` (a pilot or trainer gives the server's token).
+export async function connect(url, role = 'observer', token = undefined) {
   const c = new Client(url);
   await c.open();
-  c.send(JSON.stringify({ type: 'hello', role, name: 'test' }));
-  await c.waitText('welcome');
-  return c;
-}
-
-// A pilot session: the token is the server's EGOEXO_PILOT_TOKEN.
-export async function connectPilot(url, token) {
-  const c = new Client(url);
-  await c.open();
-  c.send(JSON.stringify({ type: 'hello', role: 'pilot', name: 'test', token }));
+  c.send(JSON.stringify({ type: 'hello', role, name: 'test', ...(token ? { token } : {}) }));
   await c.waitText('welcome');
   return c;
 }

@@ -6,6 +6,7 @@ import { fileURLToPath } from 'node:url';
 const here = path.dirname(fileURLToPath(import.meta.url));
 export const SOURCE_DIR = path.resolve(here, '..', '..');
 export const SERVER_BIN = process.env.EGOEXO_SERVER ?? path.join(SOURCE_DIR, 'build', 'bin', 'egoexo-server');
+export const SIM_BIN = process.env.EGOEXO_SIM ?? path.join(SOURCE_DIR, 'build', 'bin', 'egoexo-sim');
 
 // Resolves to {port, url, proc, stderr(), stop()} once the server prints its URL.
 export function startServer(args = ['--demo', '--port', '0'], { timeoutMs = 30000 } = {}) {
