@@ -50,6 +50,8 @@ metrics. Writes DIR/metrics.csv (one row per keyframe), DIR/summary.json and DIR
   --fps F            camera frame rate (default 15)
   --every N          truth poses: a keyframe every N frames (default 5)
   --images DIR|LIST  real frames (SLAM poses), with --calib FILE (ORB-SLAM3 settings)
+  --mask FILE        with --images: 8-bit image, zero where SLAM takes no features (burnt-in
+                     overlays such as a timestamp)
   --out DIR          output folder (created)
   --set NAME=VALUE   a ground option (repeatable), e.g. plane.inlier_threshold_u=0.05;
                      names: ground/include/egoexo/ground/ground_options.h
@@ -57,7 +59,7 @@ metrics. Writes DIR/metrics.csv (one row per keyframe), DIR/summary.json and DIR
 )";
 
 struct Args {
-  std::string sim_path, poses = "truth", images, calib, out;
+  std::string sim_path, poses = "truth", images, calib, mask, out;
   bool flat = false, quiet = false;
   uint32_t seed = 7;
   int frames = 450, every = 5;
@@ -95,6 +97,8 @@ Args Parse(int argc, char** argv) {
       a.images = value();
     } else if (flag == "--calib") {
       a.calib = value();
+    } else if (flag == "--mask") {
+      a.mask = value();
     } else if (flag == "--out") {
       a.out = value();
     } else if (flag == "--set") {
@@ -111,6 +115,7 @@ Args Parse(int argc, char** argv) {
   if (a.sim_path.empty() == a.images.empty())
     throw InputError("give either --sim PATH or --images DIR|LIST (see --help)");
   if (!a.images.empty() && a.calib.empty()) throw InputError("--images needs --calib FILE");
+  if (!a.mask.empty() && a.images.empty()) throw InputError("--mask is for --images");
   if (a.poses != "truth" && a.poses != "slam") throw InputError("--poses must be truth or slam");
   if (!a.images.empty()) a.poses = "slam";
   if (a.out.empty()) throw InputError("--out DIR is required");
@@ -216,6 +221,7 @@ int Run(const Args& a) {
   if (a.poses == "slam") {
     slam::SlamOptions so;
     so.sync_mapping = true;
+    so.mask_path = a.mask;
     slam_system = std::make_unique<slam::SlamSystem>(calib, so);
   }
   ground::GroundFusion fusion(

@@ -146,6 +146,7 @@ struct SlamSystem::Impl {
   void StartNewMap();
   bool Initialize(Frame& cur);
   bool TrackWithMotionModel(Frame& cur);
+  int TrackFromPredictions(const std::vector<Isometry3>& predictions, Frame& cur);
   bool TrackReferenceKeyFrame(Frame& cur);
   bool Relocalize(Frame& cur);
   int TrackLocalMap(Frame& cur, bool just_relocalized);
@@ -361,6 +362,18 @@ static void DropOutliers(Frame& cur) {
 
 bool SlamSystem::Impl::TrackWithMotionModel(Frame& cur) {
   if (!have_last) return false;
+  // Two predictions: no motion and constant velocity (ORB-SLAM's only one); the one whose
+  // pose optimisation keeps more inliers wins. On repetitive texture (sand, tiles, road) a
+  // wrong prediction finds look-alike matches in its window that confirm it, so neither may be
+  // taken just because it found enough. Measured (docs/SLAM.md, Tracking predictions): trying
+  // both always against the first that finds enough: SUBVO 3 maps instead of 6, synthetic dives
+  // and KITTI unchanged within their run-to-run spread.
+  std::vector<Isometry3> predictions{last.T_cam_world};
+  if (velocity_valid) predictions.push_back(velocity * last.T_cam_world);
+  return TrackFromPredictions(predictions, cur) >= 10;
+}
+
+int SlamSystem::Impl::TrackFromPredictions(const std::vector<Isometry3>& predictions, Frame& cur) {
   std::vector<ProjectionQuery> queries;
   const Features& lf = *last.features;
   for (size_t i = 0; i < last.points.size(); ++i) {
@@ -369,17 +382,10 @@ bool SlamSystem::Impl::TrackWithMotionModel(Frame& cur) {
       queries.push_back({p, lf.keypoints[i].octave, lf.keypoints[i].angle});
     }
   }
-  // Two predictions: no motion first, constant velocity (ORB-SLAM's only one) when that fails.
-  // On repetitive texture (sand, tiles, road) a slightly wrong extrapolation finds look-alike
-  // matches in its window that confirm it. Measured (450-frame dives, KITTI 00 0-90), velocity
-  // first / no motion first: lawnmower 0.23 / 0.22 %, cave 1.0 / 0.15 %, KITTI 0.155 / 0.159 m.
-  // The 15 then 30 px windows around the last pose cover a car at 10 Hz.
-  std::vector<Isometry3> predictions{last.T_cam_world};
-  if (velocity_valid) predictions.push_back(velocity * last.T_cam_world);
+  // The 15 then 30 px windows around a prediction cover a car at 10 Hz.
   Frame best;
   int best_inliers = -1;
   for (const Isometry3& prediction : predictions) {
-    if (best_inliers >= options.min_tracked_inliers) break;
     Frame trial = cur;
     trial.T_cam_world = prediction;
     trial.Reset(cur.features->size());
@@ -396,32 +402,41 @@ bool SlamSystem::Impl::TrackWithMotionModel(Frame& cur) {
       best = std::move(trial);
     }
   }
-  if (best_inliers < 10) return false;
-  cur = std::move(best);
-  return true;
+  if (best_inliers >= 0) cur = std::move(best);
+  return best_inliers;
 }
 
-// The descriptors of a keyframe's keypoints that have a map point, and their indices.
-static cv::Mat MappedDescriptors(const KeyFrame& kf, std::vector<int>* kp_index) {
-  cv::Mat train;
+// Matches a keyframe's mapped keypoints to a frame's keypoints by descriptor: (frame keypoint,
+// keyframe keypoint) pairs. The ratio test is taken among the frame's keypoints (each map
+// point's best against its second best match in the frame), not among the keyframe's mapped
+// keypoints: on periodic texture (tiles, grating) a look-alike of a map point in the frame is
+// what makes a match ambiguous, and a small train set of mapped keypoints hides it. Measured on
+// SUBVO's tiled pool after a loss: a quarter of the matches were geometrically consistent the
+// other way round.
+static std::vector<std::pair<int, int>> MatchKeyFrame(const KeyFrame& kf, const Features& f,
+                                                      double ratio) {
+  std::vector<int> kp_index;
+  cv::Mat query;
   for (size_t i = 0; i < kf.points.size(); ++i) {
     const MapPointPtr& p = kf.points[i];
     if (p && !p->bad) {
-      kp_index->push_back(static_cast<int>(i));
-      train.push_back(kf.features->descriptors.row(static_cast<int>(i)));
+      kp_index.push_back(static_cast<int>(i));
+      query.push_back(kf.features->descriptors.row(static_cast<int>(i)));
     }
   }
-  return train;
+  std::vector<std::pair<int, int>> out;
+  for (const auto& [qi, ti] : MatchRatio(query, f.descriptors, ratio, kDescriptorHigh)) {
+    out.emplace_back(ti, kp_index[qi]);
+  }
+  return out;
 }
 
 bool SlamSystem::Impl::TrackReferenceKeyFrame(Frame& cur) {
   if (!reference_kf || reference_kf->bad || !have_last) return false;
-  std::vector<int> kp_index;
-  const cv::Mat train = MappedDescriptors(*reference_kf, &kp_index);
-  const auto matches = MatchRatio(cur.features->descriptors, train, 0.7, kDescriptorHigh);
+  const auto matches = MatchKeyFrame(*reference_kf, *cur.features, 0.7);
   if (matches.size() < 15) return false;
   cur.Reset(cur.features->size());
-  for (const auto& [qi, ti] : matches) cur.points[qi] = reference_kf->points[kp_index[ti]];
+  for (const auto& [fi, ki] : matches) cur.points[fi] = reference_kf->points[ki];
   cur.T_cam_world = last.T_cam_world;
   const int inliers = OptimizeFramePose(cur);
   DropOutliers(cur);
@@ -443,9 +458,7 @@ bool SlamSystem::Impl::Relocalize(Frame& cur) {
   const Features& f = *cur.features;
   for (const auto& [score, kf] : candidates) {
     (void)score;
-    std::vector<int> kp_index;
-    const cv::Mat train = MappedDescriptors(*kf, &kp_index);
-    const auto matches = MatchRatio(f.descriptors, train, 0.75, kDescriptorHigh);
+    const auto matches = MatchKeyFrame(*kf, f, 0.75);
     if (DebugLog()) {
       std::fprintf(stderr, "[reloc] frame %lu: keyframe %lu (frame %lu): %zu matches\n",
                    (unsigned long)cur.id, (unsigned long)kf->id, (unsigned long)kf->frame_id,
@@ -454,10 +467,10 @@ bool SlamSystem::Impl::Relocalize(Frame& cur) {
     if (matches.size() < 15) continue;
     std::vector<cv::Point3d> object;
     std::vector<cv::Point2d> image;
-    for (const auto& [qi, ti] : matches) {
-      const Eigen::Vector3d& p = kf->points[kp_index[ti]]->p_world;
+    for (const auto& [fi, ki] : matches) {
+      const Eigen::Vector3d& p = kf->points[ki]->p_world;
       object.emplace_back(p.x(), p.y(), p.z());
-      image.emplace_back(f.un[qi].x(), f.un[qi].y());
+      image.emplace_back(f.un[fi].x(), f.un[fi].y());
     }
     const cv::Matx33d cv_k(K.fx, 0, K.cx, 0, K.fy, K.cy, 0, 0, 1);
     cv::Mat rvec, tvec;
@@ -480,7 +493,7 @@ bool SlamSystem::Impl::Relocalize(Frame& cur) {
     cur.T_cam_world = Isometry3::Identity();
     cur.T_cam_world.linear() = Re;
     cur.T_cam_world.translation() = te;
-    for (int k : inliers) cur.points[matches[k].first] = kf->points[kp_index[matches[k].second]];
+    for (int k : inliers) cur.points[matches[k].first] = kf->points[matches[k].second];
     int good = OptimizeFramePose(cur);
     DropOutliers(cur);
     if (DebugLog()) {

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "egoexo/sim/dive.h"
 #include "egoexo/sim/output.h"
@@ -77,9 +78,9 @@ TEST(SlamSynthetic, CaveTwoSeeds) {
     ExpectAccurate(RunDive("cave", seed, 240), "cave seed " + std::to_string(seed));
 }
 
-SlamRun RunSequence(const std::string& list_or_dir, const std::string& calib, double fps) {
+SlamRun RunSequence(const std::string& list_or_dir, const std::string& calib, double fps,
+                    SlamOptions options = {}) {
   const Calibration c = LoadCalibration(calib);
-  SlamOptions options;
   options.sync_mapping = true;
   SlamSystem slam(c, options);
   ImageSource source = ImageSource::Open(list_or_dir, fps);
@@ -104,6 +105,35 @@ TEST(SlamReal, KittiRoadUnderOnePercent) {
               ate.gt_path_length_m);
   EXPECT_GE(run.estimate.size(), 0.95 * run.truth.size());  // DSO: 93 %
   EXPECT_LE(ate.rmse_percent_of_path(), 0.5);  // the bound is 1 %; DSO gets 0.19 %
+}
+
+// SUBVO's tiled pool at 1 Hz with gaps of up to 14 s: the hard case (docs/SLAM.md). Guards what
+// has been won, not the goal (SUBVO's 7 cm over the whole path is not reached): with 6 maps and 81
+// % tracked before both predictions were tried and matches were ratio-tested in the frame, 3 maps
+// and 88 % after.
+TEST(SlamReal, SubvoPoolTrackedInFewMaps) {
+  const std::string d = DataDir() + "/subvo";
+  const std::string mask_path =
+      (std::filesystem::temp_directory_path() / "egoexo_subvo_mask.png").string();
+  cv::Mat mask(720, 1280, CV_8U, cv::Scalar(255));
+  mask(cv::Rect(0, 0, 360, 40)).setTo(0);  // the burnt-in date and time
+  ASSERT_TRUE(cv::imwrite(mask_path, mask));
+  SlamOptions options;
+  options.mask_path = mask_path;
+  SlamRun run = RunSequence(d + "/rgb.txt", d + "/calibration_estimated.yaml", 0, options);
+  run.truth = ReadTumTrajectory(d + "/groundtruth_positions.txt");
+  const SlamStats& s = run.stats;
+  const double tracked =
+      static_cast<double>(s.tracking + s.relocalized) / (s.frames - s.initializing);
+  // Positions only (the truth has no orientation); its timestamps are whole seconds.
+  const AteResult ate = ComputeAte(run.truth, run.estimate, 0.5, true);
+  std::printf("SUBVO: maps %lu, tracked %.1f %% after init, largest map %zu frames, ATE %.3f m\n",
+              static_cast<unsigned long>(s.maps_started), 100 * tracked, run.estimate.size(),
+              ate.rmse_m);
+  EXPECT_LE(s.maps_started, 4u);
+  EXPECT_GE(tracked, 0.85);
+  EXPECT_GE(run.estimate.size(), 60u);
+  EXPECT_LE(ate.rmse_m, 0.07);
 }
 
 TEST(SlamReal, EurocStaticCameraMakesNoMap) {
