@@ -7,6 +7,7 @@ import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
 import { execFileSync, spawnSync } from 'node:child_process';
+import { SOURCE_DIR } from '../lib/server.mjs';
 
 const BIN = process.env.EGOEXO_GROUND ?? path.resolve('build/bin/egoexo-ground');
 const OUT = process.env.EGOEXO_TEST_OUTPUT ?? '/tmp';
@@ -56,4 +57,11 @@ test('bad input: a clear message naming the problem', () => {
   assert.match(neither.stderr, /either --sim PATH or --images/);
   const unknown = spawnSync(BIN, ['--sim', 'lawnmower', '--out', path.join(OUT, 'ground-bad'), '--bogus'], { encoding: 'utf8' });
   assert.match(unknown.stderr, /unknown option '--bogus'/);
+  const maskWithSim = spawnSync(BIN, ['--sim', 'lawnmower', '--mask', '/tmp/m.png', '--out', path.join(OUT, 'ground-bad')], { encoding: 'utf8' });
+  assert.equal(maskWithSim.status, 2);
+  assert.match(maskWithSim.stderr, /--mask is for --images/);
+  const subvo = path.join(SOURCE_DIR, '..', 'shared', 'data', 'subvo');
+  const noMask = spawnSync(BIN, ['--images', path.join(subvo, 'rgb.txt'), '--calib', path.join(subvo, 'calibration_estimated.yaml'), '--mask', '/nonexistent/mask.png', '--out', path.join(OUT, 'ground-bad-mask')], { encoding: 'utf8' });
+  assert.equal(noMask.status, 2);
+  assert.match(noMask.stderr, /\/nonexistent\/mask\.png/);
 });
