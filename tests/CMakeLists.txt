@@ -61,6 +61,13 @@ add_test(NAME egoexo_slam_folder_needs_fps COMMAND egoexo-slam --images ${EGOEXO
          --calib ${CMAKE_CURRENT_SOURCE_DIR}/slam/calib_without_fps.yaml --out ${CMAKE_BINARY_DIR}/test-output/x.txt)
 set_tests_properties(egoexo_slam_folder_needs_fps PROPERTIES PASS_REGULAR_EXPRESSION "give --fps F, or Camera.fps")
 
+# The SLAM tools' per-map output and per-stretch evaluation (issue 4).
+add_test(NAME node_slam_tools
+         COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/slam/slam_tools.test.mjs)
+set_tests_properties(node_slam_tools PROPERTIES
+  ENVIRONMENT "EGOEXO_BIN=${CMAKE_BINARY_DIR}/bin;EGOEXO_TEST_OUTPUT=${CMAKE_BINARY_DIR}/test-output"
+  TIMEOUT 300)
+
 # The ground pipeline against the synthetic ground truth, through egoexo-ground (issue 6).
 add_test(NAME node_ground_tool
          COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/ground/ground_tool.test.mjs)

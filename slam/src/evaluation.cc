@@ -153,6 +153,32 @@ AteResult ComputeAte(const std::vector<StampedPose>& gt, const std::vector<Stamp
   return result;
 }
 
+std::vector<StretchAte> ComputeAteByStretch(const std::vector<StampedPose>& gt,
+                                            const std::vector<StampedPose>& est, double max_gap_s,
+                                            size_t min_poses, double max_dt_s, bool with_scale) {
+  if (!(max_gap_s > 0)) throw InputError("the gap that cuts stretches must be positive");
+  min_poses = std::max<size_t>(min_poses, 3);
+  std::vector<StretchAte> out;
+  size_t begin = 0;
+  for (size_t i = 1; i <= gt.size(); ++i) {
+    if (i < gt.size() && gt[i].t_s - gt[i - 1].t_s <= max_gap_s) continue;
+    // gt[begin, i) is one stretch: the estimate's poses that can associate with it.
+    const std::vector<StampedPose> stretch(gt.begin() + begin, gt.begin() + i);
+    std::vector<StampedPose> near;
+    for (const StampedPose& e : est) {
+      if (e.t_s >= stretch.front().t_s - max_dt_s && e.t_s <= stretch.back().t_s + max_dt_s) {
+        near.push_back(e);
+      }
+    }
+    if (AssociateByTime(stretch, near, max_dt_s).size() >= min_poses) {
+      out.push_back({stretch.front().t_s, stretch.back().t_s,
+                     ComputeAte(stretch, near, max_dt_s, with_scale)});
+    }
+    begin = i;
+  }
+  return out;
+}
+
 RpeResult ComputeRpe(const std::vector<StampedPose>& gt, const std::vector<StampedPose>& est,
                      double max_dt_s, int delta_frames) {
   if (delta_frames < 1) {

@@ -878,26 +878,27 @@ SlamStats SlamSystem::Stats() const {
 
 void SlamSystem::Flush() { impl_->mapper->WaitIdle(); }
 
-std::vector<StampedPose> SlamSystem::FinalTrajectory() const {
+std::vector<std::vector<StampedPose>> SlamSystem::FinalTrajectories() const {
   const Impl& s = *impl_;
   s.mapper->WaitIdle();
-  std::map<uint32_t, size_t> frames_per_map;
-  for (const FrameRecord& r : s.records) {
-    if (r.reference) ++frames_per_map[r.map_id];
-  }
-  if (frames_per_map.empty()) return {};
-  const uint32_t best =
-      std::max_element(frames_per_map.begin(), frames_per_map.end(),
-                       [](const auto& a, const auto& b) { return a.second < b.second; })
-          ->first;
-  std::lock_guard<std::mutex> lock(s.maps[best]->mutex);
-  std::vector<StampedPose> out;
-  for (const FrameRecord& r : s.records) {
-    if (!r.reference || r.map_id != best) continue;
-    const Isometry3 T_cam_world = r.T_cam_ref * r.reference->CurrentPose();
-    out.push_back({r.t_s, T_cam_world.inverse()});
+  std::vector<std::vector<StampedPose>> out(s.maps.size());
+  for (size_t id = 0; id < s.maps.size(); ++id) {
+    std::lock_guard<std::mutex> lock(s.maps[id]->mutex);
+    for (const FrameRecord& r : s.records) {
+      if (!r.reference || r.map_id != id) continue;
+      const Isometry3 T_cam_world = r.T_cam_ref * r.reference->CurrentPose();
+      out[id].push_back({r.t_s, T_cam_world.inverse()});
+    }
   }
   return out;
+}
+
+std::vector<StampedPose> SlamSystem::FinalTrajectory() const {
+  std::vector<std::vector<StampedPose>> maps = FinalTrajectories();
+  if (maps.empty()) return {};
+  // The first of the largest (max_element keeps the first of equals).
+  return std::move(*std::max_element(
+      maps.begin(), maps.end(), [](const auto& a, const auto& b) { return a.size() < b.size(); }));
 }
 
 }  // namespace egoexo::slam

@@ -187,5 +187,37 @@ TEST(Evaluation, PositionOnlyGroundTruthGivesNanRotation) {
   EXPECT_LT(rpe.trans_rmse_m, 1e-9);  // world displacements still agree after the alignment
 }
 
+// Ground truth with a 5 s gap; the estimate of each stretch in its own similarity frame (two
+// maps, or truth that is wrong across the gap): one alignment over both fails, one per stretch
+// recovers each exactly. A third stretch too short to count is left out.
+TEST(Evaluation, StretchesBetweenGapsAreAlignedOnTheirOwn) {
+  auto gt = RandomTrajectory(60, 10);
+  for (int i = 30; i < 60; ++i) gt[i].t_s += 5.0;  // a gap between 30 and 31
+  for (int i = 57; i < 60; ++i) gt[i].t_s += 5.0;  // and a stretch of 3 poses at the end
+  std::vector<StampedPose> first(gt.begin(), gt.begin() + 30), second(gt.begin() + 30, gt.end());
+  Sim3 other = KnownSim3();
+  other.scale = 0.4;
+  first = Transformed(first, KnownSim3());
+  second = Transformed(second, other);
+  std::vector<StampedPose> est = first;
+  est.insert(est.end(), second.begin(), second.end());
+
+  EXPECT_GT(ComputeAte(gt, est).rmse_m, 0.1);  // one alignment cannot fit both
+  const std::vector<StretchAte> stretches = ComputeAteByStretch(gt, est, 1.0, 10);
+  ASSERT_EQ(stretches.size(), 2u);
+  EXPECT_DOUBLE_EQ(stretches[0].t_begin_s, gt[0].t_s);
+  EXPECT_DOUBLE_EQ(stretches[0].t_end_s, gt[29].t_s);
+  EXPECT_EQ(stretches[0].ate.matched, 30u);
+  EXPECT_EQ(stretches[1].ate.matched, 27u);
+  EXPECT_NEAR(stretches[0].ate.alignment.scale, 3.7, 1e-9);
+  EXPECT_NEAR(stretches[1].ate.alignment.scale, 0.4, 1e-9);
+  for (const auto& s : stretches) EXPECT_LT(s.ate.rmse_m, 1e-9);
+  EXPECT_EQ(ComputeAteByStretch(gt, est, 1.0, 3).size(), 3u);     // the short one counts now
+  EXPECT_EQ(ComputeAteByStretch(gt, est, 10.0, 10).size(), 1u);   // no cut: one stretch
+  EXPECT_TRUE(ComputeAteByStretch(gt, first, 1.0, 40).empty());   // none with 40 poses
+  EXPECT_EQ(ComputeAteByStretch(gt, first, 1.0, 10).size(), 1u);  // an estimate of one stretch
+  EXPECT_THROW(ComputeAteByStretch(gt, est, 0.0, 10), InputError);
+}
+
 }  // namespace
 }  // namespace egoexo::slam

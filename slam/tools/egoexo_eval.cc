@@ -1,11 +1,14 @@
 // egoexo-eval: trajectory error of an estimate against ground truth (TUM files).
 //   egoexo-eval ate GT EST [--max-dt S] [--se3] [--json]
+//   egoexo-eval ate GT EST [EST...] --split-gaps S [--min-poses N] [--max-dt S] [--se3] [--json]
 //   egoexo-eval rpe GT EST [--delta N] [--max-dt S] [--json]
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "egoexo/common/error.h"
 #include "egoexo/slam/evaluation.h"
@@ -15,19 +18,28 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: egoexo-eval ate GT EST [--max-dt S] [--se3] [--json]\n"
+    "       egoexo-eval ate GT EST [EST...] --split-gaps S [--min-poses N] [--max-dt S] [--se3]\n"
+    "                   [--json]\n"
     "       egoexo-eval rpe GT EST [--delta N] [--max-dt S] [--json]\n"
     "GT, EST: TUM trajectories 'timestamp tx ty tz qx qy qz qw' (T_world_cam).\n"
     "  --max-dt S  largest timestamp difference of an associated pair, seconds (0.02)\n"
     "  --se3       rigid alignment, no scale (ATE; default: Sim(3))\n"
+    "  --split-gaps S  ATE per stretch of the ground truth between gaps longer than S seconds,\n"
+    "              each aligned on its own (ground truth not to be trusted across its gaps);\n"
+    "              several EST (one per SLAM map: egoexo-slam --out-maps) are pooled\n"
+    "  --min-poses N   stretches with fewer associated poses are left out (10)\n"
     "  --delta N   RPE over poses N matched frames apart (1)\n"
     "  --json      one JSON object on stdout\n";
 
 struct Args {
   std::string command, gt_path, est_path;
+  std::vector<std::string> more_est_paths;  // with --split-gaps only
   double max_dt_s = 0.02;
   bool se3 = false;
   bool json = false;
   int delta = 1;
+  double split_gaps_s = 0;  // 0: one alignment over everything
+  int min_poses = 10;
 };
 
 // False on anything unexpected, so that main prints the usage.
@@ -37,7 +49,11 @@ bool ParseArgs(int argc, char** argv, Args* args) {
   if (args->command != "ate" && args->command != "rpe") return false;
   args->gt_path = argv[2];
   args->est_path = argv[3];
-  for (int i = 4; i < argc; ++i) {
+  int i = 4;
+  for (; i < argc && std::string(argv[i]).rfind("--", 0) != 0; ++i) {
+    args->more_est_paths.push_back(argv[i]);
+  }
+  for (; i < argc; ++i) {
     const std::string flag = argv[i];
     const bool has_value = i + 1 < argc;
     size_t used = 0;
@@ -52,6 +68,16 @@ bool ParseArgs(int argc, char** argv, Args* args) {
         const std::string value = argv[++i];
         args->delta = std::stoi(value, &used);
         if (used != value.size() || args->delta < 1) return false;
+      } else if (flag == "--split-gaps" && has_value && args->command == "ate") {
+        const std::string value = argv[++i];
+        args->split_gaps_s = std::stod(value, &used);
+        if (used != value.size() || !std::isfinite(args->split_gaps_s) || args->split_gaps_s <= 0) {
+          return false;
+        }
+      } else if (flag == "--min-poses" && has_value && args->command == "ate") {
+        const std::string value = argv[++i];
+        args->min_poses = std::stoi(value, &used);
+        if (used != value.size() || args->min_poses < 3) return false;
       } else if (flag == "--se3" && args->command == "ate") {
         args->se3 = true;
       } else if (flag == "--json") {
@@ -63,11 +89,82 @@ bool ParseArgs(int argc, char** argv, Args* args) {
       return false;  // std::stod / std::stoi: not a number, or out of range
     }
   }
+  // Several estimates only make sense stretch by stretch (each is aligned on its own).
+  if (!args->more_est_paths.empty() && args->split_gaps_s <= 0) {
+    std::fputs("egoexo-eval: several estimates need --split-gaps S\n", stderr);
+    return false;
+  }
   return true;
+}
+
+// ATE per stretch between the ground truth's gaps, and the stretches pooled: RMSE over all
+// their poses (each aligned with its own stretch), path length summed.
+int RunStretches(const Args& args, const std::vector<egoexo::slam::StampedPose>& gt) {
+  std::vector<std::string> paths{args.est_path};
+  paths.insert(paths.end(), args.more_est_paths.begin(), args.more_est_paths.end());
+  std::vector<std::pair<std::string, egoexo::slam::StretchAte>> stretches;  // (estimate, ATE)
+  for (const std::string& path : paths) {
+    const auto est = egoexo::slam::ReadTumTrajectory(path);
+    try {
+      const auto found = egoexo::slam::ComputeAteByStretch(
+          gt, est, args.split_gaps_s, args.min_poses, args.max_dt_s, !args.se3);
+      for (const auto& f : found) stretches.emplace_back(path, f);
+    } catch (const egoexo::InputError& e) {
+      throw egoexo::InputError(path + " vs " + args.gt_path + ": " + e.what());
+    }
+  }
+  std::stable_sort(stretches.begin(), stretches.end(), [](const auto& a, const auto& b) {
+    return a.second.t_begin_s < b.second.t_begin_s;
+  });
+  size_t poses = 0;
+  double sum_sq = 0, length = 0;
+  nlohmann::json list = nlohmann::json::array();
+  for (const auto& [path, s] : stretches) {
+    poses += s.ate.matched;
+    sum_sq += s.ate.rmse_m * s.ate.rmse_m * static_cast<double>(s.ate.matched);
+    length += s.ate.gt_path_length_m;
+    list.push_back({{"t_begin", s.t_begin_s},
+                    {"t_end", s.t_end_s},
+                    {"matched", s.ate.matched},
+                    {"rmse", s.ate.rmse_m},
+                    {"gt_path_length", s.ate.gt_path_length_m},
+                    {"scale", s.ate.alignment.scale},
+                    {"estimate", path}});
+    if (!args.json) {
+      std::printf(
+          "stretch %8.2f-%8.2f s: %4zu poses, ATE RMSE %.6f, %.3f %% of %.3f, scale %.6f%s%s\n",
+          s.t_begin_s, s.t_end_s, s.ate.matched, s.ate.rmse_m, s.ate.rmse_percent_of_path(),
+          s.ate.gt_path_length_m, s.ate.alignment.scale, paths.size() > 1 ? "  " : "",
+          paths.size() > 1 ? path.c_str() : "");
+    }
+  }
+  const double rmse = poses ? std::sqrt(sum_sq / static_cast<double>(poses)) : NAN;
+  if (args.json) {
+    std::cout << nlohmann::json{{"metric", "ate_stretches"},
+                                {"split_gaps", args.split_gaps_s},
+                                {"stretches", list},
+                                {"matched", poses},
+                                {"rmse", rmse},
+                                {"gt_path_length", length}}
+                     .dump()
+              << "\n";
+  } else {
+    std::printf(
+        "pooled     %zu stretches with at least %d poses, %zu poses, ATE RMSE %.6f over a "
+        "%.3f path (ground-truth gaps > %g s cut it)\n",
+        stretches.size(), args.min_poses, poses, rmse, length, args.split_gaps_s);
+  }
+  if (stretches.empty()) {
+    std::fprintf(stderr, "egoexo-eval: no stretch between ground-truth gaps > %g s has %d poses\n",
+                 args.split_gaps_s, args.min_poses);
+    return 3;
+  }
+  return 0;
 }
 
 int Run(const Args& args) {
   const auto gt = egoexo::slam::ReadTumTrajectory(args.gt_path);
+  if (args.split_gaps_s > 0) return RunStretches(args, gt);
   const auto est = egoexo::slam::ReadTumTrajectory(args.est_path);
   const auto name_files = [&](const egoexo::InputError& e) {
     return egoexo::InputError(args.est_path + " vs " + args.gt_path + ": " + e.what());

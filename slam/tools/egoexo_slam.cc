@@ -34,7 +34,10 @@ Monocular SLAM over a recorded sequence; writes the camera trajectory in TUM for
                      file of "timestamp path" lines such as rgb.txt
   --video FILE       a video file (mp4, mkv, avi)
   --calib FILE       ORB-SLAM3 settings (Camera.fx or Camera1.fx style) or EuRoC sensor.yaml
-  --out TRAJ         trajectory output (TUM: t tx ty tz qx qy qz qw, T_world_cam)
+  --out TRAJ         trajectory output (TUM: t tx ty tz qx qy qz qw, T_world_cam), the frames
+                     of the map with the most frames
+  --out-maps PREFIX  also every map's frames, one TUM file per map: PREFIX.map0.txt, ... (each
+                     map its own frame and scale)
   --fps F            frame rate for a bare folder (default: the calibration's Camera.fps)
   --mask FILE        8-bit image, zero where no features are taken (burnt-in overlays)
   --features N       ORB features per 640x480 image (default 1000, scaled by image area)
@@ -49,7 +52,7 @@ Monocular SLAM over a recorded sequence; writes the camera trajectory in TUM for
 )";
 
 struct Args {
-  std::string images, video, calib, out, mask, states, live_out;
+  std::string images, video, calib, out, out_maps, mask, states, live_out;
   double fps = 0;
   int features = 1000;
   long max_frames = -1;
@@ -79,6 +82,8 @@ Args Parse(int argc, char** argv) {
       a.calib = value(i);
     else if (flag == "--out")
       a.out = value(i);
+    else if (flag == "--out-maps")
+      a.out_maps = value(i);
     else if (flag == "--mask")
       a.mask = value(i);
     else if (flag == "--states")
@@ -179,6 +184,17 @@ int Run(const Args& a) {
   const std::vector<StampedPose> trajectory = slam.FinalTrajectory();
   WriteTumTrajectory(a.out, trajectory);
   if (!a.live_out.empty()) WriteTumTrajectory(a.live_out, live);
+  if (!a.out_maps.empty()) {
+    const auto maps = slam.FinalTrajectories();
+    for (size_t id = 0; id < maps.size(); ++id) {
+      std::string path = a.out_maps;
+      path += ".map";
+      path += std::to_string(id);
+      path += ".txt";
+      WriteTumTrajectory(path, maps[id]);
+      std::printf("wrote %zu poses of map %zu to %s\n", maps[id].size(), id, path.c_str());
+    }
+  }
   const SlamStats s = slam.Stats();
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

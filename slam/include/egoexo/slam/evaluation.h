@@ -51,6 +51,20 @@ struct AteResult {
 AteResult ComputeAte(const std::vector<StampedPose>& gt, const std::vector<StampedPose>& est,
                      double max_dt_s = 0.02, bool with_scale = true);
 
+// ATE per stretch of the ground truth: it is cut wherever two consecutive ground-truth
+// timestamps are more than `max_gap_s` apart, and each stretch with at least `min_poses` (>= 3)
+// associated poses gets its own alignment. For ground truth that cannot be trusted across its
+// gaps (SUBVO's is interpolated per frame index, whatever the time between frames), and for an
+// estimate in several maps. Stretches in time order; none when no stretch has enough poses.
+struct StretchAte {
+  double t_begin_s = 0, t_end_s = 0;  // the stretch's first and last ground-truth timestamps
+  AteResult ate;
+};
+std::vector<StretchAte> ComputeAteByStretch(const std::vector<StampedPose>& gt,
+                                            const std::vector<StampedPose>& est, double max_gap_s,
+                                            size_t min_poses = 10, double max_dt_s = 0.02,
+                                            bool with_scale = true);
+
 struct RpeResult {
   size_t pairs = 0;         // relative motions compared
   double trans_rmse_m = 0;  // translation error of the relative motion, gt units

@@ -133,6 +133,8 @@ class SlamSystem {
   // Every frame's pose (with a pose) of the map with the most frames, re-expressed through its
   // reference keyframe's latest (bundle-adjusted) pose, as ORB-SLAM writes trajectories.
   std::vector<StampedPose> FinalTrajectory() const;
+  // The same for every map, indexed by map id (a map whose frames all lost their pose is empty).
+  std::vector<std::vector<StampedPose>> FinalTrajectories() const;
   // Finishes pending mapping work (tools call it before writing results).
   void Flush();
 
