@@ -126,6 +126,7 @@ struct SlamSystem::Impl {
   Isometry3 T_prev_ref = Isometry3::Identity();
   bool velocity_valid = false;
   Isometry3 velocity = Isometry3::Identity();  // T_cam_world(k) * T_cam_world(k-1)^-1
+  double velocity_dt_s = 0;                    // t(k) - t(k-1): the time `velocity` took
   KeyFrame* reference_kf = nullptr;
   uint64_t last_keyframe_frame = 0;
   uint64_t last_reloc_frame = 0;
@@ -350,6 +351,16 @@ int SlamSystem::Impl::OptimizeFramePose(Frame& cur) {
   return inliers;
 }
 
+// The motion `T` carried on for `ratio` times as long at the same twist: rotation angle and
+// translation scaled (first order in the rotation's coupling, ample for a search window).
+static Isometry3 ScaleMotion(const Isometry3& T, double ratio) {
+  const Eigen::AngleAxisd aa(T.linear());
+  Isometry3 out = Isometry3::Identity();
+  out.linear() = Eigen::AngleAxisd(aa.angle() * ratio, aa.axis()).toRotationMatrix();
+  out.translation() = ratio * T.translation();
+  return out;
+}
+
 // Drops the outliers of the last pose optimisation from the frame's matches.
 static void DropOutliers(Frame& cur) {
   for (size_t i = 0; i < cur.points.size(); ++i) {
@@ -369,7 +380,15 @@ bool SlamSystem::Impl::TrackWithMotionModel(Frame& cur) {
   // both always against the first that finds enough: SUBVO 3 maps instead of 6, synthetic dives
   // and KITTI unchanged within their run-to-run spread.
   std::vector<Isometry3> predictions{last.T_cam_world};
-  if (velocity_valid) predictions.push_back(velocity * last.T_cam_world);
+  if (velocity_valid) {
+    predictions.push_back(velocity * last.T_cam_world);
+    // Frames that do not come evenly (a live camera's dropped frames, sparse video with gaps):
+    // the same velocity over this frame's time as well, when that differs by more than a quarter.
+    const double ratio = velocity_dt_s > 0 ? (cur.t_s - last.t_s) / velocity_dt_s : 1;
+    if (std::abs(ratio - 1) > 0.25 && ratio > 0 && ratio < 30) {
+      predictions.push_back(ScaleMotion(velocity, ratio) * last.T_cam_world);
+    }
+  }
   return TrackFromPredictions(predictions, cur) >= 10;
 }
 
@@ -754,6 +773,7 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
         s.state = relocalized ? TrackingState::kRelocalized : TrackingState::kTracking;
         if (s.have_last) {
           s.velocity = cur.T_cam_world * s.last.T_cam_world.inverse();
+          s.velocity_dt_s = cur.t_s - s.last.t_s;
           s.velocity_valid = !relocalized;
         }
         s.lost_since_t_s = -1;

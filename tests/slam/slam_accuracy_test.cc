@@ -4,8 +4,10 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <random>
 
 #include "egoexo/sim/dive.h"
 #include "egoexo/sim/output.h"
@@ -32,7 +34,9 @@ struct SlamRun {
   uint64_t maps = 0;
 };
 
-SlamRun RunDive(const std::string& path, uint32_t seed, int frames) {
+// `skip(k)`: how many frames to leave out after frame k (none by default).
+SlamRun RunDive(const std::string& path, uint32_t seed, int frames,
+                const std::function<int(int)>& skip = nullptr) {
   sim::DiveOptions o;
   o.path = path;
   o.world.seabed.seed = seed;
@@ -42,7 +46,7 @@ SlamRun RunDive(const std::string& path, uint32_t seed, int frames) {
   options.sync_mapping = true;
   SlamSystem slam(CalibrationFromCameraModel(dive.camera(), o.camera.fps), options);
   SlamRun run;
-  for (int k = 0; k < frames; ++k) {
+  for (int k = 0; k < frames; k += 1 + (skip ? skip(k) : 0)) {
     const sim::DiveFrame f = dive.Render(k);
     const cv::Mat bgr = sim::ToBgr(f.image);
     slam.Track(bgr, f.t_s);
@@ -76,6 +80,23 @@ TEST(SlamSynthetic, LawnmowerTwoSeeds) {
 TEST(SlamSynthetic, CaveTwoSeeds) {
   for (uint32_t seed : {7u, 3u})
     ExpectAccurate(RunDive("cave", seed, 240), "cave seed " + std::to_string(seed));
+}
+
+// Frames that do not come evenly, as from a live camera that drops frames while SLAM is busy:
+// after each frame 0, 0, 3, 8 or 12 are left out at random (up to 0.4 s of video), so the last
+// motion must be carried over a different time. Two drop patterns: 11 drifted to 10 % before
+// the velocity was also tried scaled by the time between frames (docs/SLAM.md, Tracking
+// predictions); 3 did not.
+TEST(SlamSynthetic, LawnmowerWithDroppedFrames) {
+  for (uint32_t pattern : {11u, 3u}) {
+    std::mt19937 rng(pattern);
+    const int skips[] = {0, 0, 3, 8, 12};
+    const SlamRun run = RunDive("lawnmower", 7, 450, [&](int) {
+      return skips[std::uniform_int_distribution<int>(0, 4)(rng)];
+    });
+    ExpectAccurate(run, "lawnmower seed 7, drop pattern " + std::to_string(pattern));
+    EXPECT_LT(run.truth.size(), 120u);  // about a sixth of the 450 frames given
+  }
 }
 
 SlamRun RunSequence(const std::string& list_or_dir, const std::string& calib, double fps,
