@@ -1,4 +1,7 @@
 # Integration and end-to-end tests (Node: a real WebSocket client, a real browser) and benchmarks.
+# Where tests write their files: made here, so that no test depends on another having run first
+# (egoexo_eob_eval_smoke failed in a fresh build when it ran before every Node test).
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/test-output)
 add_executable(bench_render bench/bench_render.cc)
 target_link_libraries(bench_render PRIVATE egoexo_renderer egoexo_sim embree benchmark::benchmark)
 

@@ -54,9 +54,9 @@ void RenderService::Loop() {
     double next_due_s = INFINITY;
     std::vector<RenderJob> jobs;
     if (scene) {
-      const ContentVersions versions{
-          scene->version, scene->camera ? scene->camera->number : 0,
-          scene->history && scene->history->size() > 0 ? scene->version : 0};
+      const uint64_t drawn = scene->DrawnVersion();
+      const ContentVersions versions{drawn, scene->camera ? scene->camera->number : 0,
+                                     scene->history && scene->history->size() > 0 ? drawn : 0};
       jobs = sessions_->CollectDue(versions, SteadySeconds(), &next_due_s);
     }
     if (!jobs.empty()) {
@@ -74,10 +74,10 @@ void RenderService::Loop() {
 void RenderService::RenderBatch(const SceneState& scene, const std::vector<RenderJob>& jobs) {
   // Identical requests share one render and one JPEG, also across batches of the same scene
   // version (a follower whose last frame was still being sent joins a later batch).
-  if (scene.version != cache_version_) {
+  if (scene.DrawnVersion() != cache_version_) {
     orbit_cache_.clear();
     eob_cache_.clear();
-    cache_version_ = scene.version;
+    cache_version_ = scene.DrawnVersion();
     // Once per scene version, not per batch: moving the ROV re-commits Embree's top level.
     renderer_->SetMeshPose(rov_handle_, scene.T_world_body);
     SyncScene(scene);

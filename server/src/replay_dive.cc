@@ -128,6 +128,7 @@ void ReplayDive::Loop() {
   using Clock = std::chrono::steady_clock;
   const auto period = std::chrono::duration<double>(1.0 / 30.0);
   uint64_t version = 0;
+  uint64_t drawn_version = 0;  // the version at which the drawn content last changed
   size_t shown = SIZE_MAX;
   std::shared_ptr<const CameraFrame> camera;
   std::shared_ptr<const FrameHistory> history;
@@ -155,7 +156,8 @@ void ReplayDive::Loop() {
       t = t_s_;
     }
     const size_t index = FrameAt(t);
-    if (index != shown || seeked) {
+    bool redraw = index != shown || seeked;
+    if (redraw) {
       // The buffer, within the current SLAM map (another map is another world frame): frame by
       // frame when playing on (several per tick at high speed), rebuilt after a seek or a long
       // jump (so that a seek lands on the same buffer whatever was shown before).
@@ -192,6 +194,7 @@ void ReplayDive::Loop() {
     const RecordedFrame& f = recording_.frames[index];
     auto state = std::make_shared<SceneState>();
     state->version = ++version;
+    // Paused on a frame nothing is drawn differently: the views are not rendered again.
     state->capture_time_ns = WallClockNs();
     state->dive_time_s = t;
     state->T_world_body = f.T_world_body;
@@ -216,7 +219,10 @@ void ReplayDive::Loop() {
       }
       ground = std::move(g);
       ground_tiles = tiles;
+      redraw = true;
     }
+    if (redraw) drawn_version = version;
+    state->drawn_version = drawn_version;
     state->ground = ground;
     state->playback = PlaybackStatus{playing, speed, t, duration_s_};
     scene_->Publish(std::move(state));

@@ -50,7 +50,11 @@ struct PlaybackStatus {
 };
 
 struct SceneState {
-  uint64_t version = 0;          // increases by one per published state
+  uint64_t version = 0;  // increases by one per published state
+  // The version at which what the views draw last changed (0: at this one). A paused replay
+  // republishes its state for the scene messages, and nothing needs drawing again.
+  uint64_t drawn_version = 0;
+  uint64_t DrawnVersion() const { return drawn_version ? drawn_version : version; }
   uint64_t capture_time_ns = 0;  // wall clock (Unix ns) at which this state was true
   double dive_time_s = 0;        // time since the start of the dive
   Isometry3 T_world_body = Isometry3::Identity();  // the ROV (FLU body frame) in the world

@@ -27,9 +27,9 @@ struct OutgoingFrame {
 
 // What a frame can show: the scene (pose, later the ground) or the newest camera frame.
 struct ContentVersions {
-  uint64_t scene = 0;
-  uint64_t ego = 0;  // camera frame number, 0 before the first
-  uint64_t eob = 0;  // the scene version once the EOB buffer holds a frame, else 0
+  uint64_t scene = 0;  // the scene's drawn version (SceneState::DrawnVersion)
+  uint64_t ego = 0;    // camera frame number, 0 before the first
+  uint64_t eob = 0;    // the drawn version once the EOB buffer holds a frame, else 0
 };
 
 struct RenderJob {

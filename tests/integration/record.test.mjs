@@ -90,6 +90,15 @@ test('record a dive, replay it: same poses, seeks land on the right frame', asyn
     assert.equal(decodeJpeg((await p.waitFrame(2, 10000)).jpeg).width, 640);
     p.send(JSON.stringify({ type: 'view', seq: 3, mode: 'orbit', width: 320, height: 240 }));
     assert.equal(decodeJpeg((await p.waitFrame(3, 10000)).jpeg).width, 320);
+    // Paused, with the view unchanged, nothing is rendered or sent again once its full-quality
+    // still has come (scene messages go on): a paused class is not re-rendered at 30 Hz.
+    const orbitFrames = () => p.frames.filter((f) => f.header.seq === 3).length;
+    await new Promise((r) => setTimeout(r, 600));
+    const still = orbitFrames();
+    const scenesBefore = p.texts.filter((m) => m.type === 'scene').length;
+    await new Promise((r) => setTimeout(r, 1500));
+    assert.equal(orbitFrames(), still, `${orbitFrames() - still} frames of an unchanged paused view in 1.5 s`);
+    assert.ok(p.texts.filter((m) => m.type === 'scene').length > scenesBefore, 'scene messages stopped');
     // Every client sees the same dive time: an observer joining now sees the paused time.
     const o = await connect(replay.wsUrl);
     const seen = await o.waitFor(() => o.texts.find((m) => m.type === 'scene' && m.playback), 'a scene', 5000);
@@ -97,6 +106,7 @@ test('record a dive, replay it: same poses, seeks land on the right frame', asyn
     // The ground grows in the replay as it did live: fewer tiles early than at the end.
     p.send(JSON.stringify({ type: 'playback', action: 'seek', t: 0 }));
     const early = await p.waitFor(() => p.texts.find((m) => m.type === 'scene' && m.playback && m.playback.t_s === 0 && !m.playback.playing), 'the start', 10000);
+    await p.waitFor(() => orbitFrames() > still, 'the orbit view redrawn after a seek while paused', 5000);
     const duration = early.playback.duration_s;
     p.send(JSON.stringify({ type: 'playback', action: 'seek', t: duration }));
     const late = await p.waitFor(() => p.texts.find((m) => m.type === 'scene' && m.playback && Math.abs(m.playback.t_s - duration) < 1e-9), 'the end', 10000);

@@ -9,7 +9,9 @@ import { spawnSync } from 'node:child_process';
 import { SOURCE_DIR } from '../lib/server.mjs';
 
 const BIN = process.env.EGOEXO_BIN ?? path.join(SOURCE_DIR, 'build', 'bin');
-const OUT = fs.mkdtempSync(path.join(process.env.EGOEXO_TEST_OUTPUT ?? '/tmp', 'slam-tools-'));
+const BASE = process.env.EGOEXO_TEST_OUTPUT ?? '/tmp';
+fs.mkdirSync(BASE, { recursive: true });
+const OUT = fs.mkdtempSync(path.join(BASE, 'slam-tools-'));
 const DATA = path.join(SOURCE_DIR, '..', 'shared', 'data');
 
 function run(tool, args) {
