@@ -382,23 +382,27 @@ test('a lost connection shows a countdown banner; the reconnected page gets its 
   let own = await startServer();
   const port = own.port;
   const page = await open('?mode=eob&f=20', { width: 800, height: 500 }, own.url);
-  await page.keyboard.press('1');
-  await page.keyboard.press('ArrowLeft');
-  await page.keyboard.press('ArrowUp');
-  await page.keyboard.press('+');
-  await pressAndFrame(page, '3');  // back to the trailing view: the mode to restore
-  assert.equal(await page.evaluate(() => window.egoexo.stats.drawnMode), 'eob');
-  const cam = await camera(page);
-  const welcomes = await page.evaluate(() => window.egoexo.stats.welcomes);
-  assert.equal(welcomes, 1);
-
-  await own.stop();
-  await page.waitForFunction(() => !document.getElementById('banner').hidden, null, WAIT);
-  assert.match(await page.locator('#banner').textContent(), /^connection lost — retrying (in \d+ s|now)$/);
-  await page.screenshot({ path: path.join(outDir, 'reconnect-banner.png') });
-
-  own = await restartServerOnPort(port);
+  // Whatever fails, the server and the page go (a server left running held the test until its
+  // 300 s timeout).
   try {
+    await page.keyboard.press('1');
+    await page.keyboard.press('ArrowLeft');
+    await page.keyboard.press('ArrowUp');
+    await page.keyboard.press('+');
+    await pressAndFrame(page, '3');  // back to the trailing view: the mode to restore
+    // A frame for an earlier orbit view may still be on its way (seen once on a loaded CI
+    // machine): wait for the trailing view's own.
+    await page.waitForFunction(() => window.egoexo.stats.drawnMode === 'eob', null, WAIT);
+    const cam = await camera(page);
+    const welcomes = await page.evaluate(() => window.egoexo.stats.welcomes);
+    assert.equal(welcomes, 1);
+
+    await own.stop();
+    await page.waitForFunction(() => !document.getElementById('banner').hidden, null, WAIT);
+    assert.match(await page.locator('#banner').textContent(), /^connection lost — retrying (in \d+ s|now)$/);
+    await page.screenshot({ path: path.join(outDir, 'reconnect-banner.png') });
+
+    own = await restartServerOnPort(port);
     // Backoff is at most 8 s; give it two rounds.
     // A frame of the new session answering the view sent after its welcome.
     await page.waitForFunction((w) => window.egoexo.stats.welcomes > w && window.egoexo.state.session &&
