@@ -78,7 +78,7 @@ void RenderService::RenderBatch(const SceneState& scene, const std::vector<Rende
     orbit_cache_.clear();
     eob_cache_.clear();
     cache_version_ = scene.DrawnVersion();
-    // Once per scene version, not per batch: moving the ROV re-commits Embree's top level.
+    // Once per drawn scene version, not per batch: moving the ROV re-commits Embree's top level.
     renderer_->SetMeshPose(rov_handle_, scene.T_world_body);
     SyncScene(scene);
   }

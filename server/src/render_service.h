@@ -1,5 +1,6 @@
 // The render thread: turns due sessions' views into JPEG frames (DESIGN.md "render pool").
-// Sessions that ask for the same camera of the same scene version share one render and one JPEG.
+// Sessions that ask for the same camera of the same drawn scene version share one render and one
+// JPEG.
 #pragma once
 
 #include <atomic>
@@ -43,7 +44,8 @@ class RenderService {
 
  private:
   void Loop();
-  // Once per scene version: the ground tiles that changed and the trajectory line.
+  // Once per drawn scene version (SceneState::DrawnVersion): the ground tiles that changed and the
+  // trajectory line.
   void SyncScene(const SceneState& scene);
   void ShowPoints(const SceneState& scene, bool show);  // before an orbit render
   void RenderBatch(const SceneState& scene, const std::vector<RenderJob>& jobs);
@@ -59,7 +61,7 @@ class RenderService {
   std::unique_ptr<EobCompositor> eob_;
   CameraModel camera_;
   std::deque<std::pair<uint64_t, ImageRgb8>> decoded_;  // recent past frames, by number
-  // Frames of the current scene version, keyed on everything that changes them.
+  // Frames of the current drawn scene version, keyed on everything that changes them.
   using OrbitKey =
       std::tuple<double, double, double, double, double, double, double, int, int, int, bool, bool>;
   using EobKey = std::tuple<uint64_t, int, double>;  // reference frame, quality, opacity

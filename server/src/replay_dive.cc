@@ -129,6 +129,7 @@ void ReplayDive::Loop() {
   const auto period = std::chrono::duration<double>(1.0 / 30.0);
   uint64_t version = 0;
   uint64_t drawn_version = 0;  // the version at which the drawn content last changed
+  bool shown_playing = false;
   size_t shown = SIZE_MAX;
   std::shared_ptr<const CameraFrame> camera;
   std::shared_ptr<const FrameHistory> history;
@@ -156,7 +157,9 @@ void ReplayDive::Loop() {
       t = t_s_;
     }
     const size_t index = FrameAt(t);
-    bool redraw = index != shown || seeked;
+    // Pausing redraws too: the render service then draws the path up to this very frame.
+    bool redraw = index != shown || seeked || playing != shown_playing;
+    shown_playing = playing;
     if (redraw) {
       // The buffer, within the current SLAM map (another map is another world frame): frame by
       // frame when playing on (several per tick at high speed), rebuilt after a seek or a long
@@ -194,7 +197,6 @@ void ReplayDive::Loop() {
     const RecordedFrame& f = recording_.frames[index];
     auto state = std::make_shared<SceneState>();
     state->version = ++version;
-    // Paused on a frame nothing is drawn differently: the views are not rendered again.
     state->capture_time_ns = WallClockNs();
     state->dive_time_s = t;
     state->T_world_body = f.T_world_body;
@@ -221,6 +223,7 @@ void ReplayDive::Loop() {
       ground_tiles = tiles;
       redraw = true;
     }
+    // Paused on a frame, nothing is drawn differently: the views are not rendered again.
     if (redraw) drawn_version = version;
     state->drawn_version = drawn_version;
     state->ground = ground;

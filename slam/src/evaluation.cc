@@ -156,25 +156,30 @@ AteResult ComputeAte(const std::vector<StampedPose>& gt, const std::vector<Stamp
 std::vector<StretchAte> ComputeAteByStretch(const std::vector<StampedPose>& gt,
                                             const std::vector<StampedPose>& est, double max_gap_s,
                                             size_t min_poses, double max_dt_s, bool with_scale) {
-  if (!(max_gap_s > 0)) throw InputError("the gap that cuts stretches must be positive");
-  min_poses = std::max<size_t>(min_poses, 3);
+  // A gap narrower than two association windows would let one estimated pose match the end of
+  // one stretch and the start of the next (counted twice when pooled).
+  if (!(max_gap_s > 2 * max_dt_s)) {
+    throw InputError("the gap that cuts stretches (" + std::to_string(max_gap_s) +
+                     " s) must be more than twice the association window (" +
+                     std::to_string(max_dt_s) + " s)");
+  }
+  if (min_poses < 3) throw InputError("a stretch needs at least 3 poses to be aligned");
   std::vector<StretchAte> out;
   size_t begin = 0;
   for (size_t i = 1; i <= gt.size(); ++i) {
     if (i < gt.size() && gt[i].t_s - gt[i - 1].t_s <= max_gap_s) continue;
-    // gt[begin, i) is one stretch: the estimate's poses that can associate with it.
-    const std::vector<StampedPose> stretch(gt.begin() + begin, gt.begin() + i);
-    std::vector<StampedPose> near;
-    for (const StampedPose& e : est) {
-      if (e.t_s >= stretch.front().t_s - max_dt_s && e.t_s <= stretch.back().t_s + max_dt_s) {
-        near.push_back(e);
-      }
-    }
-    if (AssociateByTime(stretch, near, max_dt_s).size() >= min_poses) {
-      out.push_back({stretch.front().t_s, stretch.back().t_s,
-                     ComputeAte(stretch, near, max_dt_s, with_scale)});
-    }
+    const std::vector<StampedPose> stretch(gt.begin() + begin, gt.begin() + i);  // gt[begin, i)
     begin = i;
+    if (AssociateByTime(stretch, est, max_dt_s).size() < min_poses) continue;
+    try {
+      out.push_back({stretch.front().t_s, stretch.back().t_s,
+                     ComputeAte(stretch, est, max_dt_s, with_scale)});
+    } catch (const InputError& e) {  // e.g. an estimate that does not move over the stretch
+      char range[64];
+      std::snprintf(range, sizeof(range), "the stretch %.3f-%.3f s: ", stretch.front().t_s,
+                    stretch.back().t_s);
+      throw InputError(range + std::string(e.what()));
+    }
   }
   return out;
 }

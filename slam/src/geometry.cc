@@ -73,6 +73,27 @@ Isometry3 ExpSE3(const Eigen::Matrix<double, 6, 1>& xi) {
   return T;
 }
 
+Eigen::Matrix<double, 6, 1> LogSE3(const Isometry3& T) {
+  const Eigen::AngleAxisd aa(T.linear());
+  const double theta = aa.angle();
+  const Eigen::Vector3d phi = theta * aa.axis();
+  const Eigen::Matrix3d W = Skew(phi);
+  // V^-1 of ExpSE3's V = I + a W + b W^2 (Barfoot, State Estimation for Robotics, 7.1.9).
+  Eigen::Matrix3d V_inv;
+  if (theta < 1e-6) {
+    V_inv = Eigen::Matrix3d::Identity() - 0.5 * W + W * W / 12.0;
+  } else {
+    const double c = (1 - theta * std::sin(theta) / (2 * (1 - std::cos(theta)))) / (theta * theta);
+    V_inv = Eigen::Matrix3d::Identity() - 0.5 * W + c * W * W;
+  }
+  Eigen::Matrix<double, 6, 1> xi;
+  xi.head<3>() = V_inv * T.translation();
+  xi.tail<3>() = phi;
+  return xi;
+}
+
+Isometry3 ScaleMotion(const Isometry3& T, double ratio) { return ExpSE3(ratio * LogSE3(T)); }
+
 bool PoseResidual(const PinholeIntrinsics& K, const Isometry3& T, const Eigen::Vector3d& p_world,
                   const Eigen::Vector2d& uv, Eigen::Vector2d* r, Eigen::Matrix<double, 2, 6>* J) {
   const Eigen::Vector3d p = T * p_world;

@@ -51,6 +51,12 @@ bool PoseResidual(const PinholeIntrinsics& K, const Isometry3& T_cam_world,
 
 // SE(3) exponential of xi = [rho; phi] (translation, rotation vector).
 Isometry3 ExpSE3(const Eigen::Matrix<double, 6, 1>& xi);
+// Its inverse for rotations of less than pi: LogSE3(ExpSE3(xi)) = xi.
+Eigen::Matrix<double, 6, 1> LogSE3(const Isometry3& T);
+// The motion T carried on at the same twist for `ratio` times as long: exp(ratio log T), so that
+// ScaleMotion(T, 2) = T T (a camera's velocity T_cam_world(k) T_cam_world(k-1)^-1 over another
+// frame interval).
+Isometry3 ScaleMotion(const Isometry3& T, double ratio);
 
 struct TwoViewOptions {
   double sigma_px = 1.0;            // keypoint noise at level 0

@@ -147,7 +147,9 @@ struct SlamSystem::Impl {
   void StartNewMap();
   bool Initialize(Frame& cur);
   bool TrackWithMotionModel(Frame& cur);
-  int TrackFromPredictions(const std::vector<Isometry3>& predictions, Frame& cur);
+  // Matches the last frame's points around each prediction, optimises, and keeps in `cur` the
+  // result with most inliers if it has at least `min_inliers` (else `cur` is left as it was).
+  bool TrackFromPredictions(const std::vector<Isometry3>& predictions, int min_inliers, Frame& cur);
   bool TrackReferenceKeyFrame(Frame& cur);
   bool Relocalize(Frame& cur);
   int TrackLocalMap(Frame& cur, bool just_relocalized);
@@ -163,6 +165,7 @@ void SlamSystem::Impl::StartNewMap() {
   init_reference.reset();
   have_last = false;
   velocity_valid = false;
+  velocity_dt_s = 0;
   reference_kf = nullptr;
   last_reference = nullptr;
   prev_reference = nullptr;
@@ -351,16 +354,6 @@ int SlamSystem::Impl::OptimizeFramePose(Frame& cur) {
   return inliers;
 }
 
-// The motion `T` carried on for `ratio` times as long at the same twist: rotation angle and
-// translation scaled (first order in the rotation's coupling, ample for a search window).
-static Isometry3 ScaleMotion(const Isometry3& T, double ratio) {
-  const Eigen::AngleAxisd aa(T.linear());
-  Isometry3 out = Isometry3::Identity();
-  out.linear() = Eigen::AngleAxisd(aa.angle() * ratio, aa.axis()).toRotationMatrix();
-  out.translation() = ratio * T.translation();
-  return out;
-}
-
 // Drops the outliers of the last pose optimisation from the frame's matches.
 static void DropOutliers(Frame& cur) {
   for (size_t i = 0; i < cur.points.size(); ++i) {
@@ -371,28 +364,33 @@ static void DropOutliers(Frame& cur) {
   }
 }
 
+// Frames that come unevenly (a live camera drops frames while SLAM is busy; sparse video has
+// gaps): when this frame's interval differs from the velocity's by more than this fraction, the
+// velocity carried over this interval is a prediction too ...
+constexpr double kUnevenIntervalFraction = 0.25;
+// ... up to this many times the velocity's interval (further on, a stop is as likely as going on).
+constexpr double kMaxVelocityStretch = 30;
+
 bool SlamSystem::Impl::TrackWithMotionModel(Frame& cur) {
   if (!have_last) return false;
-  // Two predictions: no motion and constant velocity (ORB-SLAM's only one); the one whose
-  // pose optimisation keeps more inliers wins. On repetitive texture (sand, tiles, road) a
-  // wrong prediction finds look-alike matches in its window that confirm it, so neither may be
-  // taken just because it found enough. Measured (docs/SLAM.md, Tracking predictions): trying
-  // both always against the first that finds enough: SUBVO 3 maps instead of 6, synthetic dives
-  // and KITTI unchanged within their run-to-run spread.
+  // Predictions: no motion, constant velocity (ORB-SLAM's only one) and the velocity over this
+  // frame's interval; the one whose pose optimisation keeps most inliers wins. On repetitive
+  // texture (sand, tiles, road) a wrong prediction finds look-alike matches in its window that
+  // confirm it, so none may be taken just because it found enough. Measured in docs/SLAM.md
+  // ("Several predictions", "The velocity over this frame's time too").
   std::vector<Isometry3> predictions{last.T_cam_world};
   if (velocity_valid) {
     predictions.push_back(velocity * last.T_cam_world);
-    // Frames that do not come evenly (a live camera's dropped frames, sparse video with gaps):
-    // the same velocity over this frame's time as well, when that differs by more than a quarter.
     const double ratio = velocity_dt_s > 0 ? (cur.t_s - last.t_s) / velocity_dt_s : 1;
-    if (std::abs(ratio - 1) > 0.25 && ratio > 0 && ratio < 30) {
+    if (std::abs(ratio - 1) > kUnevenIntervalFraction && ratio > 0 && ratio < kMaxVelocityStretch) {
       predictions.push_back(ScaleMotion(velocity, ratio) * last.T_cam_world);
     }
   }
-  return TrackFromPredictions(predictions, cur) >= 10;
+  return TrackFromPredictions(predictions, 10, cur);
 }
 
-int SlamSystem::Impl::TrackFromPredictions(const std::vector<Isometry3>& predictions, Frame& cur) {
+bool SlamSystem::Impl::TrackFromPredictions(const std::vector<Isometry3>& predictions,
+                                            int min_inliers, Frame& cur) {
   std::vector<ProjectionQuery> queries;
   const Features& lf = *last.features;
   for (size_t i = 0; i < last.points.size(); ++i) {
@@ -421,8 +419,9 @@ int SlamSystem::Impl::TrackFromPredictions(const std::vector<Isometry3>& predict
       best = std::move(trial);
     }
   }
-  if (best_inliers >= 0) cur = std::move(best);
-  return best_inliers;
+  if (best_inliers < min_inliers) return false;
+  cur = std::move(best);
+  return true;
 }
 
 // Matches a keyframe's mapped keypoints to a frame's keypoints by descriptor: (frame keypoint,

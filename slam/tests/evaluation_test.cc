@@ -217,6 +217,15 @@ TEST(Evaluation, StretchesBetweenGapsAreAlignedOnTheirOwn) {
   EXPECT_TRUE(ComputeAteByStretch(gt, first, 1.0, 40).empty());   // none with 40 poses
   EXPECT_EQ(ComputeAteByStretch(gt, first, 1.0, 10).size(), 1u);  // an estimate of one stretch
   EXPECT_THROW(ComputeAteByStretch(gt, est, 0.0, 10), InputError);
+  EXPECT_THROW(ComputeAteByStretch(gt, est, 0.03, 10), InputError);  // not > 2 x 0.02 s
+  EXPECT_THROW(ComputeAteByStretch(gt, est, 1.0, 2), InputError);
+  EXPECT_TRUE(ComputeAteByStretch(gt, {}, 1.0, 10).empty());
+  // Estimated poses just beyond a stretch's ends, within the association window, count once.
+  std::vector<StampedPose> shifted = est;
+  for (auto& pose : shifted) pose.t_s += 0.015;
+  const auto near = ComputeAteByStretch(gt, shifted, 1.0, 10);
+  ASSERT_EQ(near.size(), 2u);
+  EXPECT_EQ(near[0].ate.matched + near[1].ate.matched, 57u);
 }
 
 }  // namespace

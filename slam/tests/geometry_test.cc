@@ -56,6 +56,20 @@ TEST(Geometry, ExpOfSmallRotationIsARotation) {
   EXPECT_LT((T.translation() - xi.head<3>()).norm(), 1e-9);
 }
 
+TEST(Geometry, LogInvertsExpAndScaledMotionsCompose) {
+  Eigen::Matrix<double, 6, 1> xi;
+  xi << 0.3, -0.2, 0.5, 0.2, -0.4, 0.1;  // a screw motion: translation and 0.46 rad
+  const Isometry3 T = ExpSE3(xi);
+  EXPECT_LT((LogSE3(T) - xi).norm(), 1e-12);
+  xi.tail<3>() *= 1e-9;  // the small-angle branches (ExpSE3's first-order R is not quite one)
+  EXPECT_LT((LogSE3(ExpSE3(xi)) - xi).norm(), 1e-9);
+  // Carried on at the same twist: twice as long is T twice, half as long twice is T.
+  EXPECT_LT(((ScaleMotion(T, 2).matrix() - (T * T).matrix())).norm(), 1e-12);
+  const Isometry3 half = ScaleMotion(T, 0.5);
+  EXPECT_LT(((half * half).matrix() - T.matrix()).norm(), 1e-12);
+  EXPECT_LT((ScaleMotion(T, 1).matrix() - T.matrix()).norm(), 1e-12);
+}
+
 // Scene points and two views; returns matched pixels with Gaussian noise.
 void MakeScene(bool planar, const Isometry3& T21, double noise_px, std::vector<Eigen::Vector3d>* p1,
                std::vector<Eigen::Vector2d>* uv1, std::vector<Eigen::Vector2d>* uv2) {

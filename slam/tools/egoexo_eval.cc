@@ -26,7 +26,8 @@ constexpr const char* kUsage =
     "  --se3       rigid alignment, no scale (ATE; default: Sim(3))\n"
     "  --split-gaps S  ATE per stretch of the ground truth between gaps longer than S seconds,\n"
     "              each aligned on its own (ground truth not to be trusted across its gaps);\n"
-    "              several EST (one per SLAM map: egoexo-slam --out-maps) are pooled\n"
+    "              several EST (one per SLAM map: egoexo-slam --out-maps) are pooled;\n"
+    "              exit status 3 when no stretch has enough poses\n"
     "  --min-poses N   stretches with fewer associated poses are left out (10)\n"
     "  --delta N   RPE over poses N matched frames apart (1)\n"
     "  --json      one JSON object on stdout\n";
@@ -40,6 +41,7 @@ struct Args {
   int delta = 1;
   double split_gaps_s = 0;  // 0: one alignment over everything
   int min_poses = 10;
+  bool min_poses_given = false;
 };
 
 // False on anything unexpected, so that main prints the usage.
@@ -77,6 +79,7 @@ bool ParseArgs(int argc, char** argv, Args* args) {
       } else if (flag == "--min-poses" && has_value && args->command == "ate") {
         const std::string value = argv[++i];
         args->min_poses = std::stoi(value, &used);
+        args->min_poses_given = true;
         if (used != value.size() || args->min_poses < 3) return false;
       } else if (flag == "--se3" && args->command == "ate") {
         args->se3 = true;
@@ -91,7 +94,11 @@ bool ParseArgs(int argc, char** argv, Args* args) {
   }
   // Several estimates only make sense stretch by stretch (each is aligned on its own).
   if (!args->more_est_paths.empty() && args->split_gaps_s <= 0) {
-    std::fputs("egoexo-eval: several estimates need --split-gaps S\n", stderr);
+    std::fputs("egoexo-eval: several estimates are for 'ate ... --split-gaps S'\n", stderr);
+    return false;
+  }
+  if (args->min_poses_given && args->split_gaps_s <= 0) {
+    std::fputs("egoexo-eval: --min-poses is for --split-gaps S\n", stderr);
     return false;
   }
   return true;

@@ -417,7 +417,7 @@ test('a lost connection shows a countdown banner; the reconnected page gets its 
     assert.equal(await page.evaluate(() => window.egoexo.stats.drawnMode), 'orbit');
     assert.deepEqual(page.errors, []);
   } finally {
-    await page.close();
+    await page.close().catch(() => {});
     await own.stop();
   }
 });

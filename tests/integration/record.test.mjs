@@ -129,6 +129,20 @@ test('record a dive, replay it: same poses, seeks land on the right frame', asyn
     const b = await p.waitFor(() => p.texts.find((m) => m.type === 'scene' && m.playback?.playing && m.playback.t_s > a.playback.t_s + 1.5), 'time passing', 5000);
     const rate = (b.playback.t_s - a.playback.t_s) / ((Date.now() - wall0) / 1000);
     assert.ok(rate > 2.5 && rate < 6, `dive seconds per wall second ${rate}`);
+    // Paused mid-play, the view is drawn as a seek to that instant draws it (the path up to that
+    // very frame), then not again.
+    p.send(JSON.stringify({ type: 'playback', action: 'pause' }));
+    const paused = await p.waitFor(() => p.texts.find((m) => m.type === 'scene' && m.playback && !m.playback.playing && m.version > b.version), 'paused', 5000);
+    await new Promise((r) => setTimeout(r, 600));
+    const afterPause = orbitFrames();
+    const pausedJpeg = Buffer.from(p.frames.filter((f) => f.header.seq === 3).at(-1).jpeg);
+    await new Promise((r) => setTimeout(r, 1000));
+    assert.equal(orbitFrames(), afterPause, 'frames of an unchanged view after pausing mid-play');
+    p.send(JSON.stringify({ type: 'playback', action: 'seek', t: paused.playback.t_s }));
+    await p.waitFor(() => orbitFrames() > afterPause, 'the view after a seek to the paused instant', 5000);
+    await new Promise((r) => setTimeout(r, 600));
+    const seekedJpeg = Buffer.from(p.frames.filter((f) => f.header.seq === 3).at(-1).jpeg);
+    assert.ok(seekedJpeg.equals(pausedJpeg), 'paused mid-play and seeked to the same instant: the same picture');
     p.close();
     o.close();
   } finally {

@@ -1,6 +1,7 @@
 // Monocular SLAM against ground truth (issue 4): synthetic dives (true poses known) and the real
 // sequences in ../shared/data (KITTI road, EuRoC static camera). ATE after Sim(3) alignment.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -89,7 +90,7 @@ TEST(SlamSynthetic, CaveTwoSeeds) {
 // predictions); 3 did not.
 TEST(SlamSynthetic, LawnmowerWithDroppedFrames) {
   for (uint32_t pattern : {11u, 3u}) {
-    std::mt19937 rng(pattern);
+    std::mt19937 rng(pattern);  // the patterns are libstdc++'s uniform_int_distribution's
     const int skips[] = {0, 0, 3, 8, 12};
     const SlamRun run = RunDive("lawnmower", 7, 450, [&](int) {
       return skips[std::uniform_int_distribution<int>(0, 4)(rng)];
@@ -134,8 +135,9 @@ TEST(SlamReal, KittiRoadUnderOnePercent) {
 // and 88 % after.
 TEST(SlamReal, SubvoPoolTrackedInFewMaps) {
   const std::string d = DataDir() + "/subvo";
-  const std::string mask_path =
-      (std::filesystem::temp_directory_path() / "egoexo_subvo_mask.png").string();
+  const std::string mask_path = (std::filesystem::temp_directory_path() /
+                                 ("egoexo_subvo_mask_" + std::to_string(::getpid()) + ".png"))
+                                    .string();
   cv::Mat mask(720, 1280, CV_8U, cv::Scalar(255));
   mask(cv::Rect(0, 0, 360, 40)).setTo(0);  // the burnt-in date and time
   ASSERT_TRUE(cv::imwrite(mask_path, mask));

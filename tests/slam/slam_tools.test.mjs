@@ -31,6 +31,8 @@ test('egoexo-slam --out-maps writes every map; its largest is --out', () => {
   assert.match(r.stdout, /wrote \d+ poses of map 0 to .*kitti\.map0\.txt/);
   const main = fs.readFileSync(`${prefix}.txt`, 'utf8');
   assert.ok(main.trim().split('\n').filter((l) => !l.startsWith('#')).length >= 30);
+  // One map here (40 frames of a road), so it is the largest.
+  assert.ok(!fs.existsSync(`${prefix}.map1.txt`), 'a second map');
   assert.equal(fs.readFileSync(`${prefix}.map0.txt`, 'utf8'), main);
 });
 
@@ -57,7 +59,10 @@ test('egoexo-eval --split-gaps aligns each stretch between gaps on its own, over
   // Without cutting, one alignment cannot fit both maps: a clear refusal for several estimates.
   const both = run('egoexo-eval', ['ate', path.join(OUT, 'gt.txt'), path.join(OUT, 'a.txt'), path.join(OUT, 'b.txt')]);
   assert.equal(both.status, 2);
-  assert.match(both.stderr, /several estimates need --split-gaps/);
+  assert.match(both.stderr, /several estimates are for 'ate \.\.\. --split-gaps S'/);
+  const minPoses = run('egoexo-eval', ['ate', path.join(OUT, 'gt.txt'), path.join(OUT, 'a.txt'), '--min-poses', '5']);
+  assert.equal(minPoses.status, 2);
+  assert.match(minPoses.stderr, /--min-poses is for --split-gaps S/);
   // No stretch has enough poses: said, and a non-zero status.
   const few = run('egoexo-eval', ['ate', path.join(OUT, 'gt.txt'), path.join(OUT, 'a.txt'), '--split-gaps', '5', '--min-poses', '50']);
   assert.equal(few.status, 3);

@@ -56,6 +56,8 @@ AteResult ComputeAte(const std::vector<StampedPose>& gt, const std::vector<Stamp
 // associated poses gets its own alignment. For ground truth that cannot be trusted across its
 // gaps (SUBVO's is interpolated per frame index, whatever the time between frames), and for an
 // estimate in several maps. Stretches in time order; none when no stretch has enough poses.
+// Throws InputError unless max_gap_s > 2 max_dt_s and min_poses >= 3, on unsorted input, or
+// naming the stretch whose alignment fails.
 struct StretchAte {
   double t_begin_s = 0, t_end_s = 0;  // the stretch's first and last ground-truth timestamps
   AteResult ate;
