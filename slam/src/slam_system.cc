@@ -752,9 +752,10 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
         // wrong and bundle adjustment has since corrected must not be extrapolated, or on
         // repetitive texture (sand, tiles) the biased window finds look-alike matches that
         // confirm the error and tracking drifts away.
-        if (s.velocity_valid && s.prev_reference && !s.prev_reference->bad) {
+        // A culled reference keyframe follows its parent (CurrentPose), as the last frame does.
+        if (s.velocity_valid && s.prev_reference) {
           s.velocity =
-              s.last.T_cam_world * (s.T_prev_ref * s.prev_reference->T_cam_world).inverse();
+              s.last.T_cam_world * (s.T_prev_ref * s.prev_reference->CurrentPose()).inverse();
         }
       }
       if (s.state == TrackingState::kLost) {
