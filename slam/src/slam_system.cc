@@ -810,7 +810,7 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
           std::chrono::duration<double>(std::chrono::steady_clock::now() - s.clock_wall).count() -
           (t_s - s.clock_t_s);
       const double max_wait_s = s.options.mapping_wait_frames * s.frame_period_s;
-      const double budget_s = std::min(max_wait_s, max_wait_s - lag_s);  // never beyond the max
+      const double budget_s = max_wait_s - std::max(0.0, lag_s);  // ahead of the clock: the max
       if (budget_s > 0) {
         const auto w0 = std::chrono::steady_clock::now();
         s.mapper->WaitIdleFor(budget_s);

@@ -101,13 +101,7 @@ OrbitScene MakeOrbitScene(RendererBackend backend, int triangles, int width, int
   line.emission = 0.9f;
   s.renderer->AddMesh(std::make_shared<const Mesh>(MakeTube(path, 0.015f, 6, line)),
                       Isometry3::Identity(), Renderer::Motion::kMovable);
-  OrbitParams orbit;
-  orbit.target_world = {0, 0, 0.8};
-  orbit.yaw_deg = 200;
-  orbit.pitch_deg = 25;
-  orbit.distance_m = 2.5;
-  s.camera.T_world_cam = OrbitPose(orbit);
-  s.camera.K = PinholeIntrinsics::FromVerticalFov(60, width, height);
+  s.camera = OrbitBenchCamera({0, 0, 0.8}, width, height);
   return s;
 }
 
@@ -227,16 +221,8 @@ void BM_FourViewsEncoded(benchmark::State& state) {
   std::vector<uint8_t> bytes;
   ImageRgb8 image;
   std::vector<RenderCamera> cameras;
-  for (int k = 0; k < 4; ++k) {
-    OrbitParams orbit;
-    orbit.target_world = {0, 0, 0.8};
-    orbit.yaw_deg = 170 + 20 * k;
-    orbit.pitch_deg = 25;
-    orbit.distance_m = 2.5;
-    RenderCamera c = s.camera;
-    c.T_world_cam = OrbitPose(orbit);
-    cameras.push_back(c);
-  }
+  for (int k = 0; k < 4; ++k)
+    cameras.push_back(OrbitBenchCamera({0, 0, 0.8}, 640, 480, 170 + 20 * k));
   int i = 0;
   double seconds = 0;
   for (auto _ : state) {

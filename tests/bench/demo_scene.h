@@ -21,6 +21,20 @@ struct DemoScene {
   RenderCamera camera;
 };
 
+// The default orbit camera: 2.5 m from `target_world`, 25° above it, at `yaw_deg`; 60° tall.
+inline RenderCamera OrbitBenchCamera(const Eigen::Vector3d& target_world, int width, int height,
+                                     double yaw_deg = 200) {
+  OrbitParams orbit;
+  orbit.target_world = target_world;
+  orbit.yaw_deg = yaw_deg;
+  orbit.pitch_deg = 25;
+  orbit.distance_m = 2.5;
+  RenderCamera camera;
+  camera.T_world_cam = OrbitPose(orbit);
+  camera.K = PinholeIntrinsics::FromVerticalFov(60, width, height);
+  return camera;
+}
+
 // Adds the scene to `renderer`; the camera is `width` x `height`.
 inline DemoScene AddDemoScene(Renderer* renderer, int width, int height) {
   const sim::Seabed& seabed = DemoSeabed();
@@ -29,13 +43,7 @@ inline DemoScene AddDemoScene(Renderer* renderer, int width, int height) {
   renderer->AddMesh(seabed.guideline(), Isometry3::Identity(), Renderer::Motion::kStatic);
   s.T_world_body = sim::LawnmowerSurvey(seabed, {}).T_world_body(20.0);
   s.rov = renderer->AddMesh(MakeProceduralRov().mesh, s.T_world_body, Renderer::Motion::kMovable);
-  OrbitParams orbit;
-  orbit.target_world = s.T_world_body.translation();
-  orbit.yaw_deg = 200;
-  orbit.pitch_deg = 25;
-  orbit.distance_m = 2.5;
-  s.camera.T_world_cam = OrbitPose(orbit);
-  s.camera.K = PinholeIntrinsics::FromVerticalFov(60, width, height);
+  s.camera = OrbitBenchCamera(s.T_world_body.translation(), width, height);
   return s;
 }
 
