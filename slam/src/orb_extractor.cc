@@ -39,6 +39,7 @@ struct OrbExtractor::Impl {
   OrbOptions options;
   Calibration calibration;
   cv::Ptr<cv::ORB> orb;
+  cv::Ptr<cv::CLAHE> clahe;  // null when off
   std::vector<int> umax;
   std::vector<int> per_level;
 };
@@ -51,6 +52,10 @@ OrbExtractor::OrbExtractor(const OrbOptions& options, const Calibration& calibra
   impl_->orb =
       cv::ORB::create(options.features, static_cast<float>(options.scale_factor), options.levels,
                       kEdgePx, 0, 2, cv::ORB::HARRIS_SCORE, 31, options.fast_threshold);
+  if (options.clahe_clip_limit > 0) {
+    impl_->clahe = cv::createCLAHE(options.clahe_clip_limit,
+                                   cv::Size(options.clahe_tiles, options.clahe_tiles));
+  }
   impl_->umax.resize(kHalfPatch + 1);
   const int vmax = cvFloor(kHalfPatch * std::sqrt(2.0) / 2 + 1);
   const int vmin = cvCeil(kHalfPatch * std::sqrt(2.0) / 2);
@@ -75,10 +80,14 @@ OrbExtractor::OrbExtractor(const OrbOptions& options, const Calibration& calibra
 
 OrbExtractor::~OrbExtractor() = default;
 
-std::shared_ptr<Features> OrbExtractor::Extract(const cv::Mat& gray, const cv::Mat& bgr,
+std::shared_ptr<Features> OrbExtractor::Extract(const cv::Mat& image_gray, const cv::Mat& bgr,
                                                 const cv::Mat& mask) const {
-  EGOEXO_CHECK(gray.type() == CV_8UC1);
+  EGOEXO_CHECK(image_gray.type() == CV_8UC1);
   const OrbOptions& o = impl_->options;
+  // Corners, orientations and descriptors all from the equalised image (BRIEF compares
+  // intensities within a patch, so the local remapping changes little for a patch seen again).
+  cv::Mat gray = image_gray;
+  if (impl_->clahe) impl_->clahe->apply(image_gray, gray);
   std::vector<cv::KeyPoint> all;
   cv::Mat level_image = gray;
   for (int level = 0; level < o.levels; ++level) {

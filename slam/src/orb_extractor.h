@@ -1,7 +1,9 @@
 // ORB features spread over a grid of cells at every pyramid level (ORB-SLAM's extractor):
 // FAST with a high threshold in each cell, falling back to a low one where a cell found nothing
 // (dark or textureless water), then the strongest corners taken cell by cell in turn so that no
-// region starves. Descriptors are OpenCV's rotated BRIEF at each keypoint's level.
+// region starves. Descriptors are OpenCV's rotated BRIEF at each keypoint's level. Before all of
+// it, optionally, local contrast equalisation (CLAHE): FAST's thresholds are absolute grey
+// levels, and dim, murky water or a lamp's hot spot leaves whole regions a few levels deep.
 //
 // Threading: one extractor per thread (it keeps an OpenCV ORB object).
 #pragma once
@@ -21,6 +23,8 @@ struct OrbOptions {
   int fast_threshold = 20;     // FAST threshold, intensity levels
   int fast_min_threshold = 7;  // fallback inside cells that found nothing
   int cell_px = 30;            // grid cell, pixels at each level
+  double clahe_clip_limit = 0;  // CLAHE clip limit (OpenCV's units); 0 = the image as it is
+  int clahe_tiles = 8;          // CLAHE tiles across (and down) the image
 };
 
 class OrbExtractor {

@@ -50,6 +50,9 @@ void SlamOptions::Check() const {
   if (!(scale_factor > 1.0 && scale_factor < 2.0)) fail("scale_factor must be in (1, 2)");
   if (fast_min_threshold < 1 || fast_threshold < fast_min_threshold)
     fail("fast thresholds must satisfy 1 <= fast_min_threshold <= fast_threshold");
+  if (!(contrast_clip_limit == 0 || (contrast_clip_limit >= 1 && contrast_clip_limit <= 40)))
+    fail("contrast_clip_limit must be 0 (off) or in [1, 40]");
+  if (contrast_tiles < 1 || contrast_tiles > 64) fail("contrast_tiles must be in [1, 64]");
   if (init_min_matches < 20) fail("init_min_matches must be >= 20");
   if (!(init_min_parallax_deg > 0)) fail("init_min_parallax_deg must be > 0");
   if (init_min_points < 20) fail("init_min_points must be >= 20");
@@ -663,6 +666,8 @@ SlamSystem::SlamSystem(const Calibration& calibration, const SlamOptions& option
   orb.scale_factor = options.scale_factor;
   orb.fast_threshold = options.fast_threshold;
   orb.fast_min_threshold = options.fast_min_threshold;
+  orb.clahe_clip_limit = options.contrast_clip_limit;
+  orb.clahe_tiles = options.contrast_tiles;
   s.extractor = std::make_unique<OrbExtractor>(orb, calibration);
   s.pyramid = ScalePyramid::Make(
       options.pyramid_levels, options.scale_factor,

@@ -41,6 +41,8 @@ Monocular SLAM over a recorded sequence; writes the camera trajectory in TUM for
   --fps F            frame rate for a bare folder (default: the calibration's Camera.fps)
   --mask FILE        8-bit image, zero where no features are taken (burnt-in overlays)
   --features N       ORB features per 640x480 image (default 1000, scaled by image area)
+  --contrast CLIP    local contrast equalisation (CLAHE) clip limit before features are taken
+                     (default 2; 0 = off: the image as it is)
   --live-out TRAJ    also the poses as tracked live, before later bundle adjustment (TUM)
   --states FILE      per-frame CSV: index, t_s, state, map_id, tracked points, keyframe, track ms
   --live             mapping does not hold tracking back (as on a live camera); by default
@@ -55,6 +57,7 @@ struct Args {
   std::string images, video, calib, out, out_maps, mask, states, live_out;
   double fps = 0;
   int features = 1000;
+  double contrast = SlamOptions{}.contrast_clip_limit;
   long max_frames = -1;
   bool live = false, quiet = false, realtime = false;
 };
@@ -94,6 +97,8 @@ Args Parse(int argc, char** argv) {
       a.fps = number(i);
     else if (flag == "--features")
       a.features = static_cast<int>(number(i));
+    else if (flag == "--contrast")
+      a.contrast = number(i);
     else if (flag == "--max-frames")
       a.max_frames = static_cast<long>(number(i));
     else if (flag == "--live")
@@ -127,6 +132,7 @@ int Run(const Args& a) {
   }();
   SlamOptions options;
   options.features = a.features;
+  options.contrast_clip_limit = a.contrast;
   options.mask_path = a.mask;
   options.sync_mapping = !a.live;
   SlamSystem slam(calib, options);

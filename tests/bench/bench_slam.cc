@@ -1,7 +1,9 @@
 // SLAM speed (issue 4): tracking time per 640x480 frame on one core, with local mapping in its
 // own thread (live mode: tracking never waits for mapping), over a synthetic dive rendered
 // beforehand. Reported: the median and p90 of Track() per frame, and the sequence's wall time
-// per frame (whether the pipeline keeps up with 30 fps). Run:
+// per frame (whether the pipeline keeps up with 30 fps). The `_no_contrast` row is the baseline
+// without the contrast equalisation before feature extraction (SlamOptions::contrast_clip_limit
+// = 0), in the same process. Run:
 //   build/bin/bench_slam --benchmark_min_time=1
 #include <benchmark/benchmark.h>
 
@@ -42,7 +44,8 @@ const Sequence& Dive(const std::string& path) {
   return cache[path] = std::move(s);
 }
 
-void BM_Track(benchmark::State& state, const std::string& path, bool sync) {
+void BM_Track(benchmark::State& state, const std::string& path, bool sync,
+              double contrast_clip_limit = slam::SlamOptions{}.contrast_clip_limit) {
   const Sequence& seq = Dive(path);
   std::vector<double> ms;
   double wall_s = 0;
@@ -50,6 +53,7 @@ void BM_Track(benchmark::State& state, const std::string& path, bool sync) {
   for (auto _ : state) {
     slam::SlamOptions options;
     options.sync_mapping = sync;
+    options.contrast_clip_limit = contrast_clip_limit;
     // Frames come as fast as tracking takes them, not at a camera's rate: a keyframe waiting for
     // mapping by the video clock would make this the sync row. The paced 30 fps pipeline, waits
     // included, is tests/slam/slam_live_test.cc.
@@ -69,6 +73,8 @@ void BM_Track(benchmark::State& state, const std::string& path, bool sync) {
 }
 
 BENCHMARK_CAPTURE(BM_Track, lawnmower_live, std::string("lawnmower"), false)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Track, lawnmower_live_no_contrast, std::string("lawnmower"), false, 0.0)
     ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Track, cave_live, std::string("cave"), false)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Track, lawnmower_sync, std::string("lawnmower"), true)

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
@@ -32,6 +33,7 @@ std::string DataDir() {
 struct SlamRun {
   SlamStats stats;
   std::vector<StampedPose> estimate, truth;
+  std::vector<FrameResult> results;  // per frame given, as tracked
   uint64_t maps = 0;
 };
 
@@ -50,7 +52,7 @@ SlamRun RunDive(const std::string& path, uint32_t seed, int frames,
   for (int k = 0; k < frames; k += 1 + (skip ? skip(k) : 0)) {
     const sim::DiveFrame f = dive.Render(k);
     const cv::Mat bgr = sim::ToBgr(f.image);
-    slam.Track(bgr, f.t_s);
+    run.results.push_back(slam.Track(bgr, f.t_s));
     run.truth.push_back({f.t_s, f.T_world_cam});
   }
   run.estimate = slam.FinalTrajectory();
@@ -97,6 +99,30 @@ TEST(SlamSynthetic, LawnmowerWithDroppedFrames) {
     });
     ExpectAccurate(run, "lawnmower seed 7, drop pattern " + std::to_string(pattern));
     EXPECT_LT(run.truth.size(), 120u);  // about a sixth of the 450 frames given
+  }
+}
+
+// The ROV's dive as a pilot flies it: level at 2.5 m above the seabed in dark water (grey levels
+// 13-37 of 255), pitching down and gliding to the floor until the lamps blow the image out (from
+// about frame 530) and it stops (frame 601). Without contrast equalisation the map started only
+// after 274 frames, and drifted to 2.3 % (docs/SLAM.md, Contrast).
+TEST(SlamSynthetic, DarkDiveDownToTheFloor) {
+  const SlamRun run = RunDive("dive", 7, 720);
+  const SlamStats& s = run.stats;
+  const AteResult ate = ComputeAte(run.truth, run.estimate, 0.005, true);
+  const auto first_pose = std::find_if(run.results.begin(), run.results.end(),
+                                       [](const FrameResult& r) { return r.has_pose; });
+  const long first = first_pose - run.results.begin();
+  std::printf("dark dive: first pose at frame %ld, %zu poses in the largest map, ATE %.4f m = "
+              "%.3f %% of %.2f m, maps %lu\n",
+              first, run.estimate.size(), ate.rmse_m, ate.rmse_percent_of_path(),
+              ate.gt_path_length_m, static_cast<unsigned long>(s.maps_started));
+  EXPECT_LT(first, 60);  // within 2 s of dark video
+  EXPECT_GE(run.estimate.size(), 450u);
+  EXPECT_LE(ate.rmse_percent_of_path(), 1.0);
+  // A blown-out image has nothing to track: no pose is invented for it.
+  for (size_t k = 560; k < run.results.size(); ++k) {
+    EXPECT_FALSE(run.results[k].has_pose) << "frame " << k << " (a white image) has a pose";
   }
 }
 
