@@ -56,6 +56,7 @@ struct Features {
   std::vector<Eigen::Vector2d> un;      // undistorted pixels (K), same order
   cv::Mat descriptors;                  // N x 32, CV_8U (ORB)
   std::vector<cv::Vec3b> colours_bgr;   // image colour at each keypoint
+  bool equalised = false;               // taken from the contrast-equalised image
   // Grid over the undistorted image bounds: cell (cx, cy) holds keypoint indices.
   double grid_min_u = 0, grid_min_v = 0, grid_cell_px = 1;
   int grid_cols = 0, grid_rows = 0;

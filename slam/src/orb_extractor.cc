@@ -80,14 +80,34 @@ OrbExtractor::OrbExtractor(const OrbOptions& options, const Calibration& calibra
 
 OrbExtractor::~OrbExtractor() = default;
 
+double OrbExtractor::StrongCellFraction(const cv::Mat& gray) const {
+  const OrbOptions& o = impl_->options;
+  cv::Mat half;
+  cv::resize(gray, half, cv::Size(gray.cols / 2, gray.rows / 2), 0, 0, cv::INTER_AREA);
+  std::vector<cv::KeyPoint> corners;
+  cv::FAST(half, corners, o.fast_threshold, true);
+  const int cols = std::max(1, half.cols / o.cell_px), rows = std::max(1, half.rows / o.cell_px);
+  std::vector<bool> strong(cols * rows, false);
+  for (const cv::KeyPoint& kp : corners) {
+    const int c = std::min(cols - 1, static_cast<int>(kp.pt.x) / o.cell_px);
+    const int r = std::min(rows - 1, static_cast<int>(kp.pt.y) / o.cell_px);
+    strong[r * cols + c] = true;
+  }
+  return static_cast<double>(std::count(strong.begin(), strong.end(), true)) / strong.size();
+}
+
 std::shared_ptr<Features> OrbExtractor::Extract(const cv::Mat& image_gray, const cv::Mat& bgr,
                                                 const cv::Mat& mask) const {
   EGOEXO_CHECK(image_gray.type() == CV_8UC1);
   const OrbOptions& o = impl_->options;
   // Corners, orientations and descriptors all from the equalised image (BRIEF compares
   // intensities within a patch, so the local remapping changes little for a patch seen again).
+  // Only where the image starves FAST: equalising a well-exposed image amplifies its noise and
+  // its repetitive texture (KITTI 0.154 -> 0.158 m, SUBVO's tiled pool 3 -> 4 maps; docs/SLAM.md).
   cv::Mat gray = image_gray;
-  if (impl_->clahe) impl_->clahe->apply(image_gray, gray);
+  const bool equalise = impl_->clahe && (o.clahe_max_strong_cells >= 1 ||
+                                         StrongCellFraction(image_gray) <= o.clahe_max_strong_cells);
+  if (equalise) impl_->clahe->apply(image_gray, gray);
   std::vector<cv::KeyPoint> all;
   cv::Mat level_image = gray;
   for (int level = 0; level < o.levels; ++level) {
@@ -174,6 +194,7 @@ std::shared_ptr<Features> OrbExtractor::Extract(const cv::Mat& image_gray, const
   }
 
   auto features = std::make_shared<Features>();
+  features->equalised = equalise;
   cv::Mat descriptors;
   // OpenCV computes rBRIEF at each keypoint's octave with our angles; it may drop keypoints too
   // close to a border, so positions are read back from the vector it returns.

@@ -2,8 +2,9 @@
 // FAST with a high threshold in each cell, falling back to a low one where a cell found nothing
 // (dark or textureless water), then the strongest corners taken cell by cell in turn so that no
 // region starves. Descriptors are OpenCV's rotated BRIEF at each keypoint's level. Before all of
-// it, optionally, local contrast equalisation (CLAHE): FAST's thresholds are absolute grey
-// levels, and dim, murky water or a lamp's hot spot leaves whole regions a few levels deep.
+// it, in an image that starves FAST (few cells with a corner at the high threshold), local
+// contrast equalisation (CLAHE): FAST's thresholds are absolute grey levels, and dim, murky
+// water or a lamp's hot spot leaves whole regions a few levels deep.
 //
 // Threading: one extractor per thread (it keeps an OpenCV ORB object).
 #pragma once
@@ -25,6 +26,9 @@ struct OrbOptions {
   int cell_px = 30;            // grid cell, pixels at each level
   double clahe_clip_limit = 0;  // CLAHE clip limit (OpenCV's units); 0 = the image as it is
   int clahe_tiles = 8;          // CLAHE tiles across (and down) the image
+  // Equalise an image when at most this fraction of its cells (cell_px at half resolution) hold
+  // a FAST corner at fast_threshold; 1 = every image.
+  double clahe_max_strong_cells = 0.2;
 };
 
 class OrbExtractor {
@@ -35,6 +39,9 @@ class OrbExtractor {
   // CV_8U) is zero where no features may be taken.
   std::shared_ptr<Features> Extract(const cv::Mat& gray, const cv::Mat& bgr,
                                     const cv::Mat& mask) const;
+  // The fraction of cells (cell_px, at half resolution) with a FAST corner at fast_threshold:
+  // how well the image feeds the extractor as it is.
+  double StrongCellFraction(const cv::Mat& gray) const;
 
  private:
   struct Impl;

@@ -53,6 +53,8 @@ void SlamOptions::Check() const {
   if (!(contrast_clip_limit == 0 || (contrast_clip_limit >= 1 && contrast_clip_limit <= 40)))
     fail("contrast_clip_limit must be 0 (off) or in [1, 40]");
   if (contrast_tiles < 1 || contrast_tiles > 64) fail("contrast_tiles must be in [1, 64]");
+  if (!(contrast_max_strong_cells >= 0 && contrast_max_strong_cells <= 1))
+    fail("contrast_max_strong_cells must be in [0, 1]");
   if (init_min_matches < 20) fail("init_min_matches must be >= 20");
   if (!(init_min_parallax_deg > 0)) fail("init_min_parallax_deg must be > 0");
   if (init_min_points < 20) fail("init_min_points must be >= 20");
@@ -668,6 +670,7 @@ SlamSystem::SlamSystem(const Calibration& calibration, const SlamOptions& option
   orb.fast_min_threshold = options.fast_min_threshold;
   orb.clahe_clip_limit = options.contrast_clip_limit;
   orb.clahe_tiles = options.contrast_tiles;
+  orb.clahe_max_strong_cells = options.contrast_max_strong_cells;
   s.extractor = std::make_unique<OrbExtractor>(orb, calibration);
   s.pyramid = ScalePyramid::Make(
       options.pyramid_levels, options.scale_factor,
@@ -878,6 +881,7 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
         break;
     }
     if (result.keyframe) ++s.stats.keyframes_made;
+    if (cur.features && cur.features->equalised) ++s.stats.frames_equalised;
     s.track_ms.push_back(result.track_ms);
   }
   return result;

@@ -41,8 +41,10 @@ Monocular SLAM over a recorded sequence; writes the camera trajectory in TUM for
   --fps F            frame rate for a bare folder (default: the calibration's Camera.fps)
   --mask FILE        8-bit image, zero where no features are taken (burnt-in overlays)
   --features N       ORB features per 640x480 image (default 1000, scaled by image area)
-  --contrast CLIP    local contrast equalisation (CLAHE) clip limit before features are taken
-                     (default 2; 0 = off: the image as it is)
+  --contrast CLIP    local contrast equalisation (CLAHE) clip limit for dim images, before
+                     features are taken (default 2; 0 = never)
+  --contrast-cells F equalise an image when at most this fraction of its cells has a strong
+                     FAST corner (default 0.2; 1 = every image)
   --live-out TRAJ    also the poses as tracked live, before later bundle adjustment (TUM)
   --states FILE      per-frame CSV: index, t_s, state, map_id, tracked points, keyframe, track ms
   --live             mapping does not hold tracking back (as on a live camera); by default
@@ -58,6 +60,7 @@ struct Args {
   double fps = 0;
   int features = 1000;
   double contrast = SlamOptions{}.contrast_clip_limit;
+  double contrast_cells = SlamOptions{}.contrast_max_strong_cells;
   long max_frames = -1;
   bool live = false, quiet = false, realtime = false;
 };
@@ -99,6 +102,8 @@ Args Parse(int argc, char** argv) {
       a.features = static_cast<int>(number(i));
     else if (flag == "--contrast")
       a.contrast = number(i);
+    else if (flag == "--contrast-cells")
+      a.contrast_cells = number(i);
     else if (flag == "--max-frames")
       a.max_frames = static_cast<long>(number(i));
     else if (flag == "--live")
@@ -133,6 +138,7 @@ int Run(const Args& a) {
   SlamOptions options;
   options.features = a.features;
   options.contrast_clip_limit = a.contrast;
+  options.contrast_max_strong_cells = a.contrast_cells;
   options.mask_path = a.mask;
   options.sync_mapping = !a.live;
   SlamSystem slam(calib, options);
@@ -222,6 +228,8 @@ int Run(const Args& a) {
       static_cast<unsigned long>(s.maps_started), static_cast<unsigned long>(s.keyframes_made),
       static_cast<unsigned long>(s.keyframes_culled), static_cast<unsigned long>(s.local_ba_runs),
       s.median_track_ms);
+  std::printf("contrast equalised (dim images): %lu frames (%.1f %%)\n",
+              static_cast<unsigned long>(s.frames_equalised), pct(s.frames_equalised));
   std::printf("wrote %zu poses to %s\n", trajectory.size(), a.out.c_str());
   return trajectory.empty() ? 3 : 0;
 }

@@ -104,8 +104,9 @@ TEST(SlamSynthetic, LawnmowerWithDroppedFrames) {
 
 // The ROV's dive as a pilot flies it: level at 2.5 m above the seabed in dark water (grey levels
 // 13-37 of 255), pitching down and gliding to the floor until the lamps blow the image out (from
-// about frame 530) and it stops (frame 601). Without contrast equalisation the map started only
-// after 274 frames, and drifted to 2.3 % (docs/SLAM.md, Contrast).
+// about frame 530) and it stops (frame 601). Without contrast equalisation (egoexo-slam
+// --contrast 0) the map started only after 274 frames, and drifted to 2.3 % (docs/SLAM.md,
+// Contrast).
 TEST(SlamSynthetic, DarkDiveDownToTheFloor) {
   const SlamRun run = RunDive("dive", 7, 720);
   const SlamStats& s = run.stats;
@@ -118,6 +119,7 @@ TEST(SlamSynthetic, DarkDiveDownToTheFloor) {
               first, run.estimate.size(), ate.rmse_m, ate.rmse_percent_of_path(),
               ate.gt_path_length_m, static_cast<unsigned long>(s.maps_started));
   EXPECT_LT(first, 60);  // within 2 s of dark video
+  EXPECT_GE(s.frames_equalised, 360u) << "the dark frames are contrast-equalised";
   EXPECT_GE(run.estimate.size(), 450u);
   EXPECT_LE(ate.rmse_percent_of_path(), 1.0);
   // A blown-out image has nothing to track: no pose is invented for it.
@@ -153,6 +155,7 @@ TEST(SlamReal, KittiRoadUnderOnePercent) {
               ate.gt_path_length_m);
   EXPECT_GE(run.estimate.size(), 0.95 * run.truth.size());  // DSO: 93 %
   EXPECT_LE(ate.rmse_percent_of_path(), 0.5);  // the bound is 1 %; DSO gets 0.19 %
+  EXPECT_EQ(run.stats.frames_equalised, 0u) << "a well-exposed road is taken as it is";
 }
 
 // SUBVO's tiled pool at 1 Hz with gaps of up to 14 s: the hard case (docs/SLAM.md). Guards what

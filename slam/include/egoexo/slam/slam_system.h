@@ -34,12 +34,17 @@ struct SlamOptions {
   double scale_factor = 1.2;
   int fast_threshold = 20;  // FAST threshold; cells that find nothing retry with the min
   int fast_min_threshold = 7;
-  // Local contrast equalisation (CLAHE) before feature extraction; 0 = off. FAST's thresholds
-  // are absolute grey levels, and dim, murky water (a dive at 2.5 m altitude: grey levels
-  // 13-37) gives too few corners to start a map: the synthetic dive initialised after 274
-  // frames without it, after 11 with it, ATE 2.3 % -> 0.15 % (docs/SLAM.md, Contrast).
+  // Local contrast equalisation (CLAHE) before feature extraction of an image that starves
+  // FAST; clip limit 0 = never. FAST's thresholds are absolute grey levels, and dim, murky water
+  // (a dive at 2.5 m altitude: grey levels 13-37) gives too few corners to start a map: the
+  // synthetic dive initialised after 274 frames without it, after 11 with it, ATE 2.3 % ->
+  // 0.15 % (docs/SLAM.md, Contrast).
   double contrast_clip_limit = 2.0;  // OpenCV's clip limit (about 2-4 is usual)
   int contrast_tiles = 8;            // tiles across and down the image
+  // Equalise an image when at most this fraction of its 60 px cells holds a FAST corner at
+  // fast_threshold (1 = every image). Measured: synthetic dives 0-7 %, real KITTI 54-84 %,
+  // EuRoC 32-34 %, SUBVO 95-100 %.
+  double contrast_max_strong_cells = 0.2;
   // Keypoint noise at level 0 (px), which scales every threshold and search window (ORB-SLAM's
   // are for 1 px at 640x480). 0 = 1 px per 640 px of image width.
   double keypoint_noise_px = 0;
@@ -120,6 +125,7 @@ struct SlamStats {
   uint64_t initializing = 0, tracking = 0, lost = 0, relocalized = 0;
   uint64_t keyframes_made = 0, keyframes_culled = 0, maps_started = 0;
   uint64_t local_ba_runs = 0;
+  uint64_t frames_equalised = 0;  // features taken from the contrast-equalised image
   double median_track_ms = 0;
 };
 
