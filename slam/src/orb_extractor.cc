@@ -105,8 +105,9 @@ std::shared_ptr<Features> OrbExtractor::Extract(const cv::Mat& image_gray, const
   // Only where the image starves FAST: equalising a well-exposed image amplifies its noise and
   // its repetitive texture (KITTI 0.154 -> 0.158 m, SUBVO's tiled pool 3 -> 4 maps; docs/SLAM.md).
   cv::Mat gray = image_gray;
-  const bool equalise = impl_->clahe && (o.clahe_max_strong_cells >= 1 ||
-                                         StrongCellFraction(image_gray) <= o.clahe_max_strong_cells);
+  const bool equalise =
+      impl_->clahe &&
+      (o.clahe_max_strong_cells >= 1 || StrongCellFraction(image_gray) <= o.clahe_max_strong_cells);
   if (equalise) impl_->clahe->apply(image_gray, gray);
   std::vector<cv::KeyPoint> all;
   cv::Mat level_image = gray;
@@ -220,7 +221,7 @@ std::shared_ptr<Features> OrbExtractor::Extract(const cv::Mat& image_gray, const
     if (!bgr.empty() && bgr.type() == CV_8UC3) {
       features->colours_bgr[i] = bgr.at<cv::Vec3b>(p);
     } else {
-      const uint8_t g = gray.at<uint8_t>(p);
+      const uint8_t g = image_gray.at<uint8_t>(p);  // the image's own grey, not the equalised
       features->colours_bgr[i] = {g, g, g};
     }
   }

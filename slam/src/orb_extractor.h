@@ -18,12 +18,12 @@
 namespace egoexo::slam::internal {
 
 struct OrbOptions {
-  int features = 1000;         // per image (ORB-SLAM: 1000 at 640x480, 2000 at KITTI size)
-  int levels = 8;              // pyramid levels
-  double scale_factor = 1.2;   // between levels
-  int fast_threshold = 20;     // FAST threshold, intensity levels
-  int fast_min_threshold = 7;  // fallback inside cells that found nothing
-  int cell_px = 30;            // grid cell, pixels at each level
+  int features = 1000;          // per image (ORB-SLAM: 1000 at 640x480, 2000 at KITTI size)
+  int levels = 8;               // pyramid levels
+  double scale_factor = 1.2;    // between levels
+  int fast_threshold = 20;      // FAST threshold, intensity levels
+  int fast_min_threshold = 7;   // fallback inside cells that found nothing
+  int cell_px = 30;             // grid cell, pixels at each level
   double clahe_clip_limit = 0;  // CLAHE clip limit (OpenCV's units); 0 = the image as it is
   int clahe_tiles = 8;          // CLAHE tiles across (and down) the image
   // Equalise an image when at most this fraction of its cells (cell_px at half resolution) hold

@@ -114,10 +114,11 @@ TEST(SlamSynthetic, DarkDiveDownToTheFloor) {
   const auto first_pose = std::find_if(run.results.begin(), run.results.end(),
                                        [](const FrameResult& r) { return r.has_pose; });
   const long first = first_pose - run.results.begin();
-  std::printf("dark dive: first pose at frame %ld, %zu poses in the largest map, ATE %.4f m = "
-              "%.3f %% of %.2f m, maps %lu\n",
-              first, run.estimate.size(), ate.rmse_m, ate.rmse_percent_of_path(),
-              ate.gt_path_length_m, static_cast<unsigned long>(s.maps_started));
+  std::printf(
+      "dark dive: first pose at frame %ld, %zu poses in the largest map, ATE %.4f m = "
+      "%.3f %% of %.2f m, maps %lu\n",
+      first, run.estimate.size(), ate.rmse_m, ate.rmse_percent_of_path(), ate.gt_path_length_m,
+      static_cast<unsigned long>(s.maps_started));
   EXPECT_LT(first, 60);  // within 2 s of dark video
   EXPECT_GE(s.frames_equalised, 360u) << "the dark frames are contrast-equalised";
   EXPECT_GE(run.estimate.size(), 450u);

@@ -38,7 +38,7 @@ struct SlamOptions {
   // FAST; clip limit 0 = never. FAST's thresholds are absolute grey levels, and dim, murky water
   // (a dive at 2.5 m altitude: grey levels 13-37) gives too few corners to start a map: the
   // synthetic dive initialised after 274 frames without it, after 11 with it, ATE 2.3 % ->
-  // 0.15 % (docs/SLAM.md, Contrast).
+  // 0.15 % (docs/SLAM.md, "Dim images contrast-equalised").
   double contrast_clip_limit = 2.0;  // OpenCV's clip limit (about 2-4 is usual)
   int contrast_tiles = 8;            // tiles across and down the image
   // Equalise an image when at most this fraction of its 60 px cells holds a FAST corner at
