@@ -111,8 +111,17 @@ std::optional<GroundPatch> BuildPatch(const Plane& plane, const Isometry3& T_wor
   std::map<std::pair<float, float>, float> height_of;
   for (const Eigen::Vector3d& q : local) {
     const cv::Point2f pt(static_cast<float>(q.x()), static_cast<float>(q.y()));
-    if (height_of.emplace(std::make_pair(pt.x, pt.y), static_cast<float>(q.z())).second) {
+    const auto [it, is_new] =
+        height_of.emplace(std::make_pair(pt.x, pt.y), static_cast<float>(q.z()));
+    if (!is_new) continue;
+    // OpenCV's point location walks the triangulation in float and can fail on real SLAM
+    // samples (PTLOC_ERROR, thrown before the triangulation is changed; a cave keyframe's 409
+    // samples, ground/tests/data/subdiv_locate_failure.txt): that sample is left out rather
+    // than the whole keyframe lost (the server's worker skipped it) or egoexo-ground ended.
+    try {
       subdiv.insert(pt);
+    } catch (const cv::Exception&) {
+      height_of.erase(it);
     }
   }
   std::vector<cv::Vec6f> tris;

@@ -2,6 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+
 #include "egoexo/common/error.h"
 #include "test_scene.h"
 
@@ -105,6 +110,35 @@ TEST(BuildPatch, NeedsPointsThatSpanAnArea) {
   for (int i = 0; i < 50; ++i) line.emplace_back(1.0 + 0.02 * i, 0, 0);
   EXPECT_FALSE(BuildPatch(kFloor, T, line, TestProject(), TestImage(), PatchOptions{}));
   EXPECT_FALSE(BuildPatch(kFloor, T, {}, TestProject(), TestImage(), PatchOptions{}));
+}
+
+// Real SLAM samples on which OpenCV's Delaunay point location failed (it threw: the exception
+// ended egoexo-ground, and the server's ground worker skipped the keyframe). The camera here puts
+// the patch frame on the world axes, so the samples go in as they were.
+TEST(BuildPatch, SurvivesSamplesThatOpenCvsDelaunayCannotLocate) {
+  const char* src = std::getenv("EGOEXO_SOURCE_DIR");
+  const std::string path =
+      std::string(src ? src : ".") + "/ground/tests/data/subdiv_locate_failure.txt";
+  std::ifstream in(path);
+  ASSERT_TRUE(in) << "cannot read " << path;
+  std::vector<Eigen::Vector3d> points;
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream row(line);
+    Eigen::Vector3d p;
+    ASSERT_TRUE(row >> p.x() >> p.y() >> p.z()) << line;
+    points.push_back(p);
+  }
+  ASSERT_EQ(points.size(), 409u);
+  const Isometry3 T = TestCamera();
+  PatchOptions options;
+  options.outlier_mads = 0;  // every sample reaches the triangulation
+  std::optional<GroundPatch> patch;
+  ASSERT_NO_THROW(patch = BuildPatch(kFloor, T, points, TestProject(), TestImage(), options));
+  ASSERT_TRUE(patch);
+  EXPECT_NEAR((patch->x0_world - Eigen::Vector3d::Zero()).norm(), 0, 1e-12);
+  EXPECT_NEAR((patch->e_u - Eigen::Vector3d::UnitX()).norm(), 0, 1e-12);
+  EXPECT_GT(patch->triangles.size(), 100u);
 }
 
 }  // namespace
