@@ -104,7 +104,8 @@ BENCHMARK(BM_PlaneFitOnly)->Unit(benchmark::kMillisecond);
 
 // SLAM (live: mapping in its thread), the EgoExo view (the ROV drawn into the frame 30 back and
 // JPEG-encoded, one per frame) and the ground on every SLAM keyframe, in one thread: frames per
-// second of scene update over the 240-frame dive (the paper's Table 5).
+// second of scene update over the 240-frame dive (the paper's Table 5). Argument 0: SLAM without
+// its contrast equalisation of dim frames (the baseline, same process); 1: as configured.
 void BM_SlamPlusGround(benchmark::State& state) {
   const Dive& d = MakeDive();
   double wall_s = 0, ground_s = 0;
@@ -112,6 +113,11 @@ void BM_SlamPlusGround(benchmark::State& state) {
   for (auto _ : state) {
     slam::SlamOptions options;
     options.sync_mapping = false;
+    if (state.range(0) == 0) options.contrast_clip_limit = 0;
+    // Frames come as fast as the loop takes them, not at the camera's rate: a keyframe waiting
+    // for mapping by the video clock (up to 3 frame periods) would time the waits (15-17 fps
+    // measured so), not the work.
+    options.mapping_wait_frames = 0;
     slam::SlamSystem slam(slam::CalibrationFromCameraModel(d.camera, 15), options);
     ground::GroundFusion fusion(ground::GroundOptions{}, ground::ProjectorOf(d.camera),
                                 ground::ImageSizeOf(d.camera));
@@ -140,7 +146,7 @@ void BM_SlamPlusGround(benchmark::State& state) {
   state.counters["ground_ms_per_keyframe"] = keyframes ? 1e3 * ground_s / keyframes : 0;
   state.counters["keyframes_per_frame"] = static_cast<double>(keyframes) / frames;
 }
-BENCHMARK(BM_SlamPlusGround)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_SlamPlusGround)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace
 
