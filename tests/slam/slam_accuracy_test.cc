@@ -87,11 +87,12 @@ TEST(SlamSynthetic, CaveTwoSeeds) {
 
 // Frames that do not come evenly, as from a live camera that drops frames while SLAM is busy:
 // after each frame 0, 0, 3, 8 or 12 are left out at random (up to 0.4 s of video), so the last
-// motion must be carried over a different time. Two drop patterns: 11 drifted to 10 % before
+// motion must be carried over a different time. Three drop patterns: 11 drifted to 10 % before
 // the velocity was also tried scaled by the time between frames (docs/SLAM.md, Tracking
-// predictions); 3 did not.
+// predictions); 5 drifted to 13 % (its orientation, from a weak planar start) until the dim
+// frames were contrast-equalised; 3 did neither.
 TEST(SlamSynthetic, LawnmowerWithDroppedFrames) {
-  for (uint32_t pattern : {11u, 3u}) {
+  for (uint32_t pattern : {11u, 5u, 3u}) {
     std::mt19937 rng(pattern);  // the patterns are libstdc++'s uniform_int_distribution's
     const int skips[] = {0, 0, 3, 8, 12};
     const SlamRun run = RunDive("lawnmower", 7, 450, [&](int) {
