@@ -80,8 +80,11 @@ OrbExtractor::OrbExtractor(const OrbOptions& options, const Calibration& calibra
 
 OrbExtractor::~OrbExtractor() = default;
 
-double OrbExtractor::StrongCellFraction(const cv::Mat& gray) const {
-  const OrbOptions& o = impl_->options;
+namespace {
+
+// The fraction of cells (cell_px, at half resolution) with a FAST corner at fast_threshold: how
+// well the image feeds the extractor as it is.
+double StrongCellFraction(const cv::Mat& gray, const OrbOptions& o) {
   cv::Mat half;
   cv::resize(gray, half, cv::Size(gray.cols / 2, gray.rows / 2), 0, 0, cv::INTER_AREA);
   std::vector<cv::KeyPoint> corners;
@@ -96,6 +99,8 @@ double OrbExtractor::StrongCellFraction(const cv::Mat& gray) const {
   return static_cast<double>(std::count(strong.begin(), strong.end(), true)) / strong.size();
 }
 
+}  // namespace
+
 std::shared_ptr<Features> OrbExtractor::Extract(const cv::Mat& image_gray, const cv::Mat& bgr,
                                                 const cv::Mat& mask) const {
   EGOEXO_CHECK(image_gray.type() == CV_8UC1);
@@ -104,11 +109,17 @@ std::shared_ptr<Features> OrbExtractor::Extract(const cv::Mat& image_gray, const
   // intensities within a patch, so the local remapping changes little for a patch seen again).
   // Only where the image starves FAST: equalising a well-exposed image amplifies its noise and
   // its repetitive texture (KITTI 0.154 -> 0.158 m, SUBVO's tiled pool 3 -> 4 maps; docs/SLAM.md).
-  cv::Mat gray = image_gray;
+  // A new buffer for the equalised image: `image_gray` is the caller's (the frame's thumbnail is
+  // made from it, and a grey input frame is the caller's own image).
   const bool equalise =
-      impl_->clahe &&
-      (o.clahe_max_strong_cells >= 1 || StrongCellFraction(image_gray) <= o.clahe_max_strong_cells);
-  if (equalise) impl_->clahe->apply(image_gray, gray);
+      impl_->clahe && (o.clahe_max_strong_cells >= 1 ||
+                       StrongCellFraction(image_gray, o) <= o.clahe_max_strong_cells);
+  cv::Mat gray;
+  if (equalise) {
+    impl_->clahe->apply(image_gray, gray);
+  } else {
+    gray = image_gray;
+  }
   std::vector<cv::KeyPoint> all;
   cv::Mat level_image = gray;
   for (int level = 0; level < o.levels; ++level) {

@@ -39,9 +39,6 @@ class OrbExtractor {
   // CV_8U) is zero where no features may be taken.
   std::shared_ptr<Features> Extract(const cv::Mat& gray, const cv::Mat& bgr,
                                     const cv::Mat& mask) const;
-  // The fraction of cells (cell_px, at half resolution) with a FAST corner at fast_threshold:
-  // how well the image feeds the extractor as it is.
-  double StrongCellFraction(const cv::Mat& gray) const;
 
  private:
   struct Impl;

@@ -34,7 +34,6 @@ struct SlamRun {
   SlamStats stats;
   std::vector<StampedPose> estimate, truth;
   std::vector<FrameResult> results;  // per frame given, as tracked
-  uint64_t maps = 0;
 };
 
 // `skip(k)`: how many frames to leave out after frame k (none by default).
@@ -107,7 +106,7 @@ TEST(SlamSynthetic, LawnmowerWithDroppedFrames) {
 // 13-37 of 255), pitching down and gliding to the floor until the lamps blow the image out (from
 // about frame 530) and it stops (frame 601). Without contrast equalisation (egoexo-slam
 // --contrast 0) the map started only after 274 frames, and drifted to 2.3 % (docs/SLAM.md,
-// Contrast).
+// "Dim images contrast-equalised").
 TEST(SlamSynthetic, DarkDiveDownToTheFloor) {
   const SlamRun run = RunDive("dive", 7, 720);
   const SlamStats& s = run.stats;
