@@ -19,6 +19,7 @@ add_library(egoexo_slam
   src/bundle_adjustment.cc
   src/local_mapper.cc
   src/slam_system.cc
+  src/gap_bridge.cc
 )
 target_include_directories(egoexo_slam PUBLIC include)
 target_link_libraries(egoexo_slam PUBLIC egoexo_slam_io

@@ -19,6 +19,7 @@
 #include "bundle_adjustment.h"
 #include "egoexo/common/error.h"
 #include "egoexo/common/snapshot.h"
+#include "gap_bridge.h"
 #include "geometry.h"
 #include "local_mapper.h"
 #include "map_types.h"
@@ -76,6 +77,12 @@ void SlamOptions::Check() const {
   if (!(lost_new_map_s >= 0)) fail("lost_new_map_s must be >= 0");
   if (lost_new_map_frames < 0) fail("lost_new_map_frames must be >= 0");
   if (reloc_candidates < 1) fail("reloc_candidates must be >= 1");
+  if (!(bridge_max_direction_deg > 0 && bridge_max_direction_deg <= 90))
+    fail("bridge_max_direction_deg must be in (0, 90]");
+  if (!(gap_check_s > 0)) fail("gap_check_s must be > 0");
+  if (!(gap_check_max_step_error > 0)) fail("gap_check_max_step_error must be > 0");
+  if (!(check_min_support >= 0 && check_min_support <= 1))
+    fail("check_min_support must be in [0, 1]");
 }
 
 namespace {
@@ -106,6 +113,7 @@ struct SlamSystem::Impl {
   SlamOptions options;
   PinholeIntrinsics K;
   std::unique_ptr<OrbExtractor> extractor;
+  std::unique_ptr<GapBridge> gap_bridge;  // null when off
   ScalePyramid pyramid;
   cv::Mat mask;
   int keyframe_interval = 30;  // frames (the frame rate)
@@ -129,6 +137,21 @@ struct SlamSystem::Impl {
   Isometry3 T_last_ref = Isometry3::Identity();
   KeyFrame* prev_reference = nullptr;  // and the frame before it (for the velocity)
   Isometry3 T_prev_ref = Isometry3::Identity();
+  // The gap bridge (gap_bridge.h): the last two frames with a pose in this map's world, tracked
+  // (the pose follows their reference keyframe, which bundle adjustment moves) or, while lost,
+  // placed by the bridge (`reference` null, the pose as placed: a chain across the gap) ...
+  struct PlacedFrame {
+    uint64_t id = 0;
+    cv::Mat gray;
+    KeyFrame* reference = nullptr;
+    Isometry3 T_cam_ref = Isometry3::Identity();  // T_cam_world when `reference` is null
+  };
+  std::deque<PlacedFrame> placed;
+  // ... and the poses it gave since tracking was lost, by frame id: a re-initialisation between
+  // two of them is placed in this map instead of starting a new one (ContinueMap).
+  std::map<uint64_t, Isometry3> bridged_T_cam_world;
+  bool continuing_map = false;  // initialising a continuation of `map` after a loss
+  int piece_keyframes = 0;      // keyframes since the map or its continuation started
   bool velocity_valid = false;
   Isometry3 velocity = Isometry3::Identity();  // T_cam_world(k) * T_cam_world(k-1)^-1
   double velocity_dt_s = 0;                    // t(k) - t(k-1): the time `velocity` took
@@ -150,13 +173,43 @@ struct SlamSystem::Impl {
   Impl(const Calibration& c, const SlamOptions& o) : calibration(c), options(o), K(c.K) {}
 
   void StartNewMap();
+  // After a loss that the bridge followed: initialise again, in this map (Initialize places the
+  // new start by the bridged poses of its two frames, or starts a new map when it cannot).
+  void ContinueMap();
+  void ResetTracking();
   bool Initialize(Frame& cur);
+  // The new start's Sim(3) into this map: `T_init_world` is the first initial frame's pose
+  // (world = that camera), mapped onto its bridged pose with the scale of the bridged baseline.
+  // False (and no change) when the bridge's and the two views' motions disagree.
+  bool PlaceInitialization(uint64_t ref_id, uint64_t cur_id, const Isometry3& T_cur_ref,
+                           Isometry3* T_ref_world, double* world_per_unit) const;
   bool TrackWithMotionModel(Frame& cur);
   // Matches the last frame's points around each prediction, optimises, and keeps in `cur` the
   // result with most inliers if it has at least `min_inliers` (else `cur` is left as it was).
   bool TrackFromPredictions(const std::vector<Isometry3>& predictions, int min_inliers, Frame& cur);
+  // The same with the points to match given (`queries`), not the last frame's, in windows of
+  // `radius_px` then twice that (times the pyramid's window scale).
+  bool TrackFromPredictions(const std::vector<Isometry3>& predictions, int min_inliers,
+                            const std::vector<ProjectionQuery>& queries, double radius_px,
+                            Frame& cur);
   bool TrackReferenceKeyFrame(Frame& cur);
   bool Relocalize(Frame& cur);
+  // The pose from AKAZE points of the last two placed frames (gap_bridge.h) as a prediction,
+  // the local map matched around it; true with `cur` tracked (else `cur` joins the chain).
+  bool BridgeGap(Frame& cur);
+  // The bridge's pose for `cur` from the last two placed frames (recorded), or nullopt.
+  std::optional<Isometry3> PlaceByBridge(const Frame& cur);
+  // After a gap in the video (gap_check_s), the tracked pose checked against the bridge's: on
+  // periodic texture a step of one tile period less (or more) than the true one finds as many
+  // look-alike matches, and the map's scale then shrinks (SUBVO: 1 cm instead of 8 across a 7 s
+  // gap, and the scale halved). Where they disagree, the local map is matched around the
+  // bridge's pose instead, and that is taken if it holds.
+  void CheckStepWithBridge(Frame& cur);
+  std::vector<ProjectionQuery> LocalMapQueries() const;
+  void AddPlaced(PlacedFrame f);
+  Isometry3 PlacedPose(const PlacedFrame& f) const {
+    return f.reference ? f.T_cam_ref * f.reference->CurrentPose() : f.T_cam_ref;
+  }
   int TrackLocalMap(Frame& cur, bool just_relocalized);
   int OptimizeFramePose(Frame& cur);
   bool NeedKeyFrame(const Frame& cur, int tracked) const;
@@ -167,6 +220,19 @@ void SlamSystem::Impl::StartNewMap() {
   map = std::make_shared<internal::Map>();
   map->map_id = static_cast<uint32_t>(maps.size());
   maps.push_back(map);
+  placed.clear();
+  bridged_T_cam_world.clear();
+  continuing_map = false;
+  ResetTracking();
+}
+
+void SlamSystem::Impl::ContinueMap() {
+  continuing_map = true;
+  ResetTracking();
+}
+
+void SlamSystem::Impl::ResetTracking() {
+  piece_keyframes = 0;
   init_reference.reset();
   have_last = false;
   velocity_valid = false;
@@ -193,6 +259,7 @@ KeyFrame* SlamSystem::Impl::MakeKeyFrame(const Frame& frame) {
   }
   kf->T_cam_world = frame.T_cam_world;
   kf->thumbnail = Thumbnail(frame.gray);
+  ++piece_keyframes;
   return map->AddKeyFrame(std::move(kf));
 }
 
@@ -270,6 +337,24 @@ bool SlamSystem::Impl::Initialize(Frame& cur) {
                  aa.axis().y(), aa.axis().z(), t.x(), t.y(), t.z(), result->median_parallax_deg);
   }
 
+  // A continuation after a loss: the new start goes into this map where the bridge placed its
+  // two frames; when it cannot be placed, into a new map (and say so).
+  Isometry3 T_ref_world = Isometry3::Identity();
+  double world_per_unit = 0;
+  const bool place = continuing_map && PlaceInitialization(init_reference->id, cur.id,
+                                                           result->T_cam2_cam1, &T_ref_world,
+                                                           &world_per_unit);
+  if (continuing_map && !place) {
+    const Frame keep = *init_reference;
+    const std::vector<Eigen::Vector2d> keep_uv = init_prev_uv;
+    mapper->WaitIdle();
+    StartNewMap();
+    announce_new_map = true;
+    init_reference = keep;
+    init_prev_uv = keep_uv;
+    std::lock_guard<std::mutex> lock(stats_mutex);
+    ++stats.maps_started;
+  }
   // The map: keyframe 0 (the reference) at the origin, keyframe 1 at the recovered pose.
   Frame ref = *init_reference;
   ref.Reset(r.size());
@@ -281,8 +366,8 @@ bool SlamSystem::Impl::Initialize(Frame& cur) {
     std::lock_guard<std::mutex> lock(map->mutex);
     kf0 = MakeKeyFrame(ref);
     kf1 = MakeKeyFrame(cur);
-    kf0->fixed = true;
-    map->first = kf0;
+    kf0->fixed = true;  // the gauge (of this start: a continuation has no point in common yet)
+    if (!map->first) map->first = kf0;
     for (size_t m = 0; m < matches.size(); ++m) {
       if (!result->triangulated[m]) continue;
       auto p = std::make_shared<MapPoint>();
@@ -309,21 +394,61 @@ bool SlamSystem::Impl::Initialize(Frame& cur) {
   }
   if (!(median_depth > 0) || kf1->TrackedPoints(1) < options.init_min_points) {
     // A weak initial map: discard it and wait for a better pair.
-    const uint32_t id = map->map_id;
-    map = std::make_shared<internal::Map>();
-    map->map_id = id;
-    maps.back() = map;
+    if (place) {
+      std::lock_guard<std::mutex> lock(map->mutex);
+      for (KeyFrame* kf : {kf1, kf0}) {
+        for (const MapPointPtr& p : kf->points) {
+          if (p) map->SetBad(p);
+        }
+        kf->fixed = false;
+        map->SetKeyFrameBad(kf);
+      }
+      piece_keyframes = 0;
+    } else {
+      const uint32_t id = map->map_id;
+      map = std::make_shared<internal::Map>();
+      map->map_id = id;
+      maps.back() = map;
+    }
     init_reference.reset();
     return false;
   }
-  // Scale: the first keyframe's median depth is 1 unit (DESIGN.md "Frames and equations").
   {
     std::lock_guard<std::mutex> lock(map->mutex);
-    const double s = 1.0 / median_depth;
-    kf1->T_cam_world.translation() *= s;
-    for (const MapPointPtr& p : map->points) p->p_world *= s;
-    for (const MapPointPtr& p : map->points) map->UpdatePointStatistics(p.get(), pyramid);
+    if (place) {
+      // Into this map: world = T_ref_world^-1 applied to (the two views' units times the
+      // bridged scale), with the scale of the baseline after the two-view bundle adjustment.
+      const double s = world_per_unit * result->T_cam2_cam1.translation().norm() /
+                       kf1->T_cam_world.translation().norm();
+      kf1->T_cam_world.translation() *= s;
+      kf1->T_cam_world = kf1->T_cam_world * T_ref_world;
+      kf0->T_cam_world = T_ref_world;
+      const Isometry3 T_world_ref = T_ref_world.inverse();
+      for (const MapPointPtr& p : kf0->points) {  // every initial point (kf1 sees the same)
+        if (p) p->p_world = T_world_ref * (s * p->p_world);
+      }
+    } else {
+      // Scale: the first keyframe's median depth is 1 unit (DESIGN.md "Frames and equations").
+      const double s = 1.0 / median_depth;
+      kf1->T_cam_world.translation() *= s;
+      for (const MapPointPtr& p : map->points) p->p_world *= s;
+    }
+    for (KeyFrame* kf : {kf0, kf1}) {
+      for (const MapPointPtr& p : kf->points) {
+        if (p) map->UpdatePointStatistics(p.get(), pyramid);
+      }
+    }
   }
+  if (place) {
+    if (DebugLog()) {
+      std::fprintf(stderr, "[init] placed in map %u by the bridge (frames %lu, %lu)\n",
+                   map->map_id, (unsigned long)ref.id, (unsigned long)cur.id);
+    }
+    std::lock_guard<std::mutex> lock(stats_mutex);
+    ++stats.maps_continued;
+  }
+  continuing_map = false;
+  bridged_T_cam_world.clear();
   cur.T_cam_world = kf1->T_cam_world;
   cur.Reset(f.size());
   for (size_t i = 0; i < kf1->points.size(); ++i) cur.points[i] = kf1->points[i];
@@ -404,17 +529,24 @@ bool SlamSystem::Impl::TrackFromPredictions(const std::vector<Isometry3>& predic
       queries.push_back({p, lf.keypoints[i].octave, lf.keypoints[i].angle});
     }
   }
-  // The 15 then 30 px windows around a prediction cover a car at 10 Hz.
+  return TrackFromPredictions(predictions, min_inliers, queries, 15.0, cur);
+}
+
+bool SlamSystem::Impl::TrackFromPredictions(const std::vector<Isometry3>& predictions,
+                                            int min_inliers,
+                                            const std::vector<ProjectionQuery>& queries,
+                                            double radius_px, Frame& cur) {
+  // The 15 then 30 px windows around a motion prediction cover a car at 10 Hz.
   Frame best;
   int best_inliers = -1;
   for (const Isometry3& prediction : predictions) {
     Frame trial = cur;
     trial.T_cam_world = prediction;
     trial.Reset(cur.features->size());
-    int n = SearchByProjection(K, pyramid, queries, 15.0, 0.9, true, &trial);
+    int n = SearchByProjection(K, pyramid, queries, radius_px, 0.9, true, &trial);
     if (n < 20) {
       trial.Reset(cur.features->size());
-      n = SearchByProjection(K, pyramid, queries, 30.0, 0.9, true, &trial);
+      n = SearchByProjection(K, pyramid, queries, 2 * radius_px, 0.9, true, &trial);
     }
     if (n < 20) continue;
     const int inliers = OptimizeFramePose(trial);
@@ -464,6 +596,130 @@ bool SlamSystem::Impl::TrackReferenceKeyFrame(Frame& cur) {
   const int inliers = OptimizeFramePose(cur);
   DropOutliers(cur);
   return inliers >= 10;
+}
+
+void SlamSystem::Impl::AddPlaced(PlacedFrame f) {
+  placed.push_back(std::move(f));
+  while (placed.size() > 2) placed.pop_front();
+}
+
+std::optional<Isometry3> SlamSystem::Impl::PlaceByBridge(const Frame& cur) {
+  if (!gap_bridge || placed.size() < 2) return std::nullopt;
+  const BridgeFrame before{placed[0].id, placed[0].gray, PlacedPose(placed[0])};
+  const BridgeFrame last_frame{placed[1].id, placed[1].gray, PlacedPose(placed[1])};
+  const char* why = "";
+  std::optional<Isometry3> T_cam_world = gap_bridge->Locate(before, last_frame, cur.id, cur.gray, &why);
+  if (DebugLog()) {
+    std::fprintf(stderr, "[bridge] frame %lu from frames %lu, %lu: %s\n", (unsigned long)cur.id,
+                 (unsigned long)before.id, (unsigned long)last_frame.id,
+                 why);
+  }
+  if (!T_cam_world) return std::nullopt;
+  bridged_T_cam_world[cur.id] = *T_cam_world;
+  // Bounded: only a re-initialisation's two frames are looked up, and they are recent.
+  while (bridged_T_cam_world.size() > 64) bridged_T_cam_world.erase(bridged_T_cam_world.begin());
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex);
+    ++stats.frames_bridged;
+  }
+  return T_cam_world;
+}
+
+std::vector<ProjectionQuery> SlamSystem::Impl::LocalMapQueries() const {
+  std::vector<ProjectionQuery> queries;
+  std::set<const MapPoint*> seen;
+  for (KeyFrame* kf : local_keyframes) {
+    if (kf->bad) continue;
+    for (const MapPointPtr& p : kf->points) {
+      if (p && !p->bad && seen.insert(p.get()).second) queries.push_back({p});
+    }
+  }
+  return queries;
+}
+
+// Narrow windows around a bridge's pose: it is good to a few pixels, and on tiles a wider window
+// holds the next tile's look-alike (SUBVO, frame 78: 32 matches and 31 inliers at 3 px, 133 and
+// 15 at 15).
+constexpr double kBridgeWindowPx = 3.0;
+
+void SlamSystem::Impl::CheckStepWithBridge(Frame& cur) {
+  if (!gap_bridge) return;
+  const double dt = cur.t_s - last.t_s;
+  // A gap: longer than gap_check_s and than 1.5 times the video's interval before the last frame
+  // (the input's, not the tracked frames': after a restart the map has no interval yet).
+  const double dt_before = last.id > 0 ? records[last.id].t_s - records[last.id - 1].t_s : 0;
+  const bool gap = dt >= options.gap_check_s && dt >= 1.5 * dt_before;
+  // A jolt: the last frame's points found few matches around the chosen prediction, yet the
+  // frame tracked (on periodic texture, look-alikes a period off then confirm a wrong step: SUBVO
+  // frame 136, 20 of the last frame's 580 after the crawler had stopped and moved on).
+  const auto count = [](const Frame& f) {
+    return std::count_if(f.points.begin(), f.points.end(), [](const MapPointPtr& p) { return p; });
+  };
+  const bool jolt = count(cur) < options.check_min_support * count(last);
+  if (!gap && !jolt) return;
+  const std::optional<Isometry3> T_bridge = PlaceByBridge(cur);
+  if (!T_bridge) return;
+  // The step from the last frame, tracked and bridged: centres and rotations compared.
+  const Eigen::Vector3d c_last = last.T_cam_world.inverse().translation();
+  const Eigen::Vector3d step_tracked = cur.T_cam_world.inverse().translation() - c_last;
+  const Eigen::Vector3d step_bridge = T_bridge->inverse().translation() - c_last;
+  const double rot_deg =
+      Eigen::AngleAxisd(cur.T_cam_world.linear() * T_bridge->linear().transpose()).angle() * 180 /
+      M_PI;
+  const double off = (step_tracked - step_bridge).norm() / std::max(step_bridge.norm(), 1e-12);
+  const bool disagree = off > options.gap_check_max_step_error || rot_deg > 2.0;
+  if (DebugLog()) {
+    std::fprintf(stderr,
+                 "[check] frame %lu (%s, %.1f s): tracked step off the bridge's by %.0f %%, %.1f "
+                 "deg%s\n",
+                 (unsigned long)cur.id, gap ? "gap" : "jolt", dt, 100 * off, rot_deg,
+                 disagree ? ": matching around the bridge's pose" : "");
+  }
+  if (!disagree) return;
+  Frame trial = cur;
+  if (TrackFromPredictions({*T_bridge}, options.min_tracked_inliers, LocalMapQueries(),
+                           kBridgeWindowPx, trial)) {
+    cur = std::move(trial);
+    std::lock_guard<std::mutex> lock(stats_mutex);
+    ++stats.gap_steps_corrected;
+  } else if (DebugLog()) {
+    std::fprintf(stderr, "[check]   the local map does not hold there: the tracked pose kept\n");
+  }
+}
+
+bool SlamSystem::Impl::BridgeGap(Frame& cur) {
+  const std::optional<Isometry3> T_cam_world = PlaceByBridge(cur);
+  if (!T_cam_world) return false;
+  const bool ok = TrackFromPredictions({*T_cam_world}, 20, LocalMapQueries(), kBridgeWindowPx, cur);
+  if (DebugLog()) std::fprintf(stderr, "[bridge]   matched by projection: %d\n", ok ? 1 : 0);
+  // Not matched (the view has moved on to ground the map has no points for): the frame still
+  // links the chain to the next one.
+  if (!ok) AddPlaced({cur.id, cur.gray, nullptr, *T_cam_world});
+  return ok;
+}
+
+bool SlamSystem::Impl::PlaceInitialization(uint64_t ref_id, uint64_t cur_id,
+                                           const Isometry3& T_cur_ref, Isometry3* T_ref_world,
+                                           double* world_per_unit) const {
+  const auto ref = bridged_T_cam_world.find(ref_id);
+  const auto cur = bridged_T_cam_world.find(cur_id);
+  if (ref == bridged_T_cam_world.end() || cur == bridged_T_cam_world.end()) return false;
+  // The second camera's centre in the first camera's frame: by the bridge (world units) and by
+  // the two views (their units); the directions must agree.
+  const Eigen::Vector3d c_bridge = ref->second * cur->second.inverse().translation();
+  const Eigen::Vector3d c_views = T_cur_ref.inverse().translation();
+  const double cos_angle = c_bridge.normalized().dot(c_views.normalized());
+  const bool agree = c_bridge.norm() > 0 && c_views.norm() > 0 &&
+                     cos_angle > std::cos(options.bridge_max_direction_deg * M_PI / 180);
+  if (DebugLog()) {
+    std::fprintf(stderr, "[init] frames %lu-%lu by the bridge: baseline %.4f, direction %.1f deg\n",
+                 (unsigned long)ref_id, (unsigned long)cur_id, c_bridge.norm(),
+                 std::acos(std::clamp(cos_angle, -1.0, 1.0)) * 180 / M_PI);
+  }
+  if (!agree) return false;
+  *T_ref_world = ref->second;
+  *world_per_unit = c_bridge.norm() / c_views.norm();
+  return true;
 }
 
 bool SlamSystem::Impl::Relocalize(Frame& cur) {
@@ -633,7 +889,8 @@ bool SlamSystem::Impl::NeedKeyFrame(const Frame& cur, int tracked) const {
       n_kfs > static_cast<size_t>(keyframe_interval)) {
     return false;
   }
-  const int min_obs = n_kfs <= 2 ? 2 : 3;
+  // A young map, or a map's young continuation (ContinueMap), has points seen twice only.
+  const int min_obs = std::min<size_t>(n_kfs, piece_keyframes) <= 2 ? 2 : 3;
   const int ref_points = reference_kf ? reference_kf->TrackedPoints(min_obs) : 0;
   const bool idle = mapper->Idle();
   const bool c1a = cur.id >= last_keyframe_frame + keyframe_interval;
@@ -689,6 +946,9 @@ SlamSystem::SlamSystem(const Calibration& calibration, const SlamOptions& option
   s.keyframe_interval = options.keyframe_max_interval > 0
                             ? options.keyframe_max_interval
                             : std::max(1, static_cast<int>(std::lround(fps)));
+  if (options.bridge_gaps) {
+    s.gap_bridge = std::make_unique<GapBridge>(calibration, s.mask, GapBridgeOptions{});
+  }
   s.mapper = std::make_unique<LocalMapper>(s.K, s.pyramid, options);
   s.StartNewMap();
   s.stats.maps_started = 1;
@@ -734,6 +994,12 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
   // the tracking that produced it: the mapping thread may move the keyframe right after.
   Isometry3 T_cam_ref = Isometry3::Identity();  // initialisation: the frame is keyframe 1
   if (s.state == TrackingState::kInitializing) {
+    if (s.continuing_map) {
+      std::lock_guard<std::mutex> lock(s.map->mutex);
+      if (const std::optional<Isometry3> T_cam_world = s.PlaceByBridge(cur)) {
+        s.AddPlaced({cur.id, cur.gray, nullptr, *T_cam_world});
+      }
+    }
     ok = s.Initialize(cur);
     if (ok) {
       tracked =
@@ -752,6 +1018,7 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
     {
       std::lock_guard<std::mutex> lock(s.map->mutex);
       bool relocalized = false;
+      bool bridged = false;  // placed by the gap bridge: geometrically verified already
       // Bundle adjustment may have moved the map since: the last frame moves with its keyframe
       // (ORB-SLAM's UpdateLastFrame).
       if (s.have_last && s.last_reference) {
@@ -767,14 +1034,18 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
         }
       }
       if (s.state == TrackingState::kLost) {
-        ok = s.Relocalize(cur);
+        bridged = s.BridgeGap(cur);
+        ok = bridged || s.Relocalize(cur);
         relocalized = ok;
       } else {
         ok = s.TrackWithMotionModel(cur) || s.TrackReferenceKeyFrame(cur);
+        if (ok) s.CheckStepWithBridge(cur);
+        if (!ok) ok = bridged = s.BridgeGap(cur);
       }
       if (ok) {
-        tracked = s.TrackLocalMap(cur, relocalized);
-        ok = tracked >= (relocalized ? s.options.min_reloc_inliers : s.options.min_tracked_inliers);
+        tracked = s.TrackLocalMap(cur, relocalized && !bridged);
+        ok = tracked >= (relocalized && !bridged ? s.options.min_reloc_inliers
+                                                 : s.options.min_tracked_inliers);
       }
       if (ok) {
         if (relocalized) s.last_reloc_frame = cur.id;
@@ -785,6 +1056,7 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
           s.velocity_valid = !relocalized;
         }
         s.lost_since_t_s = -1;
+        s.bridged_T_cam_world.clear();
         T_cam_ref = cur.T_cam_world * s.reference_kf->T_cam_world.inverse();
         if (s.NeedKeyFrame(cur, tracked)) {
           KeyFrame* kf = s.MakeKeyFrame(cur);
@@ -829,14 +1101,18 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
     }
     if (!ok) {
       // A young map lost at once was a bad start; an older one waits for relocalisation.
-      if (n_kfs <= 3 ||
+      if (std::min<size_t>(n_kfs, s.piece_keyframes) <= 3 ||
           (t_s - s.lost_since_t_s > s.options.lost_new_map_s &&
            cur.id - s.lost_since_frame >= static_cast<uint64_t>(s.options.lost_new_map_frames))) {
         s.mapper->WaitIdle();
-        s.StartNewMap();
-        s.announce_new_map = true;
-        std::lock_guard<std::mutex> lock(s.stats_mutex);
-        ++s.stats.maps_started;
+        if (s.bridged_T_cam_world.count(cur.id)) {
+          s.ContinueMap();  // the bridge still follows the camera: initialise again in this map
+        } else {
+          s.StartNewMap();
+          s.announce_new_map = true;
+          std::lock_guard<std::mutex> lock(s.stats_mutex);
+          ++s.stats.maps_started;
+        }
       }
     }
   }
@@ -851,6 +1127,7 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
     rec.map_id = s.map->map_id;
     rec.reference = s.reference_kf;
     rec.T_cam_ref = T_cam_ref;
+    s.AddPlaced({cur.id, cur.gray, s.reference_kf, T_cam_ref});
     s.last = cur;
     s.have_last = true;
     s.prev_reference = s.last_reference;

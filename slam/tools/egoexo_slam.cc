@@ -230,6 +230,12 @@ int Run(const Args& a) {
       s.median_track_ms);
   std::printf("contrast equalised (dim images): %lu frames (%.1f %%)\n",
               static_cast<unsigned long>(s.frames_equalised), pct(s.frames_equalised));
+  std::printf(
+      "gap bridge: %lu frames placed, %lu steps after a gap corrected, %lu restarts kept in their "
+      "map\n",
+      static_cast<unsigned long>(s.frames_bridged),
+      static_cast<unsigned long>(s.gap_steps_corrected),
+      static_cast<unsigned long>(s.maps_continued));
   std::printf("wrote %zu poses to %s\n", trajectory.size(), a.out.c_str());
   return trajectory.empty() ? 3 : 0;
 }

@@ -68,6 +68,27 @@ struct SlamOptions {
   double lost_new_map_s = 3.0;   // lost this long (seconds of video) after a map: start a new map
   int lost_new_map_frames = 10;  // ... and for at least this many frames (sparse video)
   int reloc_candidates = 8;      // keyframes tried per lost frame (chosen by thumbnail similarity)
+  // The gap bridge (docs/SLAM.md, "Across gaps"): when tracking by projection fails, and while
+  // lost, the frame is placed by AKAZE points triangulated between the last two frames with a
+  // pose (ORB's corners alias on periodic texture such as tiles after a gap in sparse video);
+  // placed frames chain across the gap, and when the map must start again, the new start is put
+  // into the same map where the bridge placed its two frames. An AKAZE extraction (~0.1-0.2 s at
+  // 1280x720) per such frame; frames that track normally never pay it.
+  bool bridge_gaps = true;
+  // A new start is placed by the bridge only when its baseline's direction agrees with the two
+  // views' to within this angle (else a new map is started).
+  double bridge_max_direction_deg = 20.0;
+  // A frame after a gap in the video (at least this long, seconds, and 1.5 times the interval
+  // before) has its tracked pose checked against the bridge's: periodic texture aliases a step
+  // of about one period, likelier the longer the step (SUBVO's tiles). Checking every frame was
+  // measured too: on 1 s steps the bridge's pose is the noisier one (docs/SLAM.md) ...
+  double gap_check_s = 0.5;
+  // ... which it fails when the steps from the last frame differ by more than this fraction of
+  // the bridge's step (or the rotations by more than 2 deg).
+  double gap_check_max_step_error = 0.3;
+  // The same check for a frame whose chosen motion prediction found fewer than this fraction of
+  // the last frame's matched points (a jolt the motion model did not foresee); 0 = never.
+  double check_min_support = 0.25;
   // Offline processing: wait for the mapping thread after each keyframe so that results do not
   // depend on machine speed (the tools and tests); live use leaves it off.
   bool sync_mapping = false;
@@ -126,6 +147,9 @@ struct SlamStats {
   uint64_t keyframes_made = 0, keyframes_culled = 0, maps_started = 0;
   uint64_t local_ba_runs = 0;
   uint64_t frames_equalised = 0;  // features taken from the contrast-equalised image
+  uint64_t frames_bridged = 0;     // frames placed by the gap bridge (bridge_gaps)
+  uint64_t maps_continued = 0;     // re-initialisations placed into the map they followed
+  uint64_t gap_steps_corrected = 0;  // frames after a gap tracked at the bridge's pose instead
   double median_track_ms = 0;
 };
 
