@@ -40,4 +40,5 @@ add_executable(egoexo-slam tools/egoexo_slam.cc)
 target_link_libraries(egoexo-slam PRIVATE egoexo_slam opencv_core)
 
 egoexo_test(slam_core_test SOURCES tests/geometry_test.cc tests/orb_extractor_test.cc
+  tests/gap_bridge_test.cc
   LIBS egoexo_slam opencv_core opencv_imgproc)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
@@ -78,6 +79,7 @@ struct GapBridge::Impl {
 GapBridge::GapBridge(const Calibration& calibration, const cv::Mat& mask,
                      const GapBridgeOptions& options)
     : impl_(std::make_unique<Impl>()) {
+  options.Check();
   impl_->calibration = calibration;
   impl_->mask = mask;
   impl_->options = options;
@@ -99,9 +101,9 @@ void GapBridgeOptions::Check() const {
   if (!(max_scale_spread > 0)) fail("max_scale_spread must be > 0");
 }
 
-std::optional<Isometry3> GapBridge::Locate(const BridgeFrame& before, const BridgeFrame& last,
-                                           uint64_t cur_id, const cv::Mat& gray_cur,
-                                           const char** why) {
+std::optional<GapBridge::Placed> GapBridge::Locate(const BridgeFrame& before,
+                                                   const BridgeFrame& last, uint64_t cur_id,
+                                                   const cv::Mat& gray_cur, const char** why) {
   Impl& s = *impl_;
   const GapBridgeOptions& o = s.options;
   const PinholeIntrinsics& K = s.calibration.K;
@@ -144,24 +146,17 @@ std::optional<Isometry3> GapBridge::Locate(const BridgeFrame& before, const Brid
     if (cv::solvePnPRansac(object, image, cv_k, cv::noArray(), rvec, tvec, false, 1000,
                            o.max_error_px, 0.999, inliers, cv::SOLVEPNP_EPNP) &&
         static_cast<int>(inliers.size()) >= o.min_inliers) {
-      cv::Mat R;
-      cv::Rodrigues(rvec, R);
-      Eigen::Matrix3d Re;
-      Eigen::Vector3d te;
-      cv::cv2eigen(R, Re);
-      cv::cv2eigen(tvec, te);
-      Isometry3 T_cam_world = Isometry3::Identity();
-      T_cam_world.linear() = Re;
-      T_cam_world.translation() = te;
       *why = "placed by PnP";
-      return T_cam_world;
+      return Placed{IsometryFromCv(rvec, tvec), true};
     }
   }
-  // Then the essential matrix between the last frame and this one (rotation and the direction
-  // of motion need no 3D points), the step's length from the triangulated points' depths in the
+  // Then two-view geometry between the last frame and this one (rotation and the direction of
+  // motion need no 3D points), the step's length from the triangulated points' depths in the
   // last frame against the same points triangulated over the unit step. After a long gap a
   // point triangulated over a short baseline is too uncertain in depth for PnP's 2 px (SUBVO,
-  // frames 88-89, 13 s apart), but its depth is still good to a few per cent.
+  // frames 88-89, 13 s apart), but its depth is still good to a few per cent. The candidates:
+  // the essential matrix's motion, and the homography's decompositions (a flat floor alone
+  // leaves the essential matrix undetermined); the one whose points' depths agree best wins.
   if (static_cast<int>(matches.size()) < o.min_inliers) {
     *why = "too few AKAZE matches";
     return std::nullopt;
@@ -171,56 +166,85 @@ std::optional<Isometry3> GapBridge::Locate(const BridgeFrame& before, const Brid
     uv_last.emplace_back(fl.un[il].x(), fl.un[il].y());
     uv_cur.emplace_back(fc.un[ic].x(), fc.un[ic].y());
   }
-  cv::Mat inlier_mask;
-  const cv::Mat E = cv::findEssentialMat(uv_last, uv_cur, cv_k, cv::RANSAC, 0.999, o.max_error_px,
-                                         inlier_mask);
-  if (E.rows != 3 || E.cols != 3) {
-    *why = "no essential matrix";
-    return std::nullopt;
-  }
-  cv::Mat R, t;
-  const int in_front = cv::recoverPose(E, uv_last, uv_cur, cv_k, R, t, inlier_mask);
-  if (in_front < o.min_inliers) {
-    *why = "too few essential-matrix inliers";
-    return std::nullopt;
-  }
-  Isometry3 T_cur_last = Isometry3::Identity();
+  struct Candidate {
+    Isometry3 T_cur_last;  // unit translation
+    cv::Mat inliers;       // per match
+    const char* what;
+  };
+  std::vector<Candidate> candidates;
+  const auto to_iso = [](const cv::Mat& R, const cv::Mat& t) {
+    Isometry3 T = IsometryFromCv(R, t);
+    T.translation().normalize();
+    return T;
+  };
   {
-    Eigen::Matrix3d Re;
-    Eigen::Vector3d te;
-    cv::cv2eigen(R, Re);
-    cv::cv2eigen(t, te);
-    T_cur_last.linear() = Re;
-    T_cur_last.translation() = te;  // unit length
+    cv::Mat mask;
+    const cv::Mat E =
+        cv::findEssentialMat(uv_last, uv_cur, cv_k, cv::RANSAC, 0.999, o.max_error_px, mask);
+    if (E.rows == 3 && E.cols == 3) {
+      cv::Mat R, t;
+      if (cv::recoverPose(E, uv_last, uv_cur, cv_k, R, t, mask) >= o.min_inliers)
+        candidates.push_back({to_iso(R, t), mask, "placed by the essential matrix"});
+    }
   }
-  std::vector<double> ratio;  // map units per unit step, one per point seen in both
-  for (size_t k = 0; k < matches.size(); ++k) {
-    if (!inlier_mask.at<uchar>(static_cast<int>(k))) continue;
-    const auto it = p_world_of.find(matches[k].first);
-    if (it == p_world_of.end()) continue;
-    const std::optional<Eigen::Vector3d> p_last = Triangulate(
-        K, Isometry3::Identity(), T_cur_last, fl.un[matches[k].first], fc.un[matches[k].second]);
-    if (!p_last || p_last->z() <= 0) continue;
-    const double depth_map = (last.T_cam_world * it->second).z();
-    if (depth_map > 0) ratio.push_back(depth_map / p_last->z());
+  {
+    cv::Mat mask;
+    const cv::Mat H = cv::findHomography(uv_last, uv_cur, cv::RANSAC, o.max_error_px, mask);
+    if (!H.empty() && cv::countNonZero(mask) >= o.min_inliers) {
+      std::vector<cv::Mat> Rs, ts, normals;
+      cv::decomposeHomographyMat(H, cv_k, Rs, ts, normals);
+      for (size_t k = 0; k < Rs.size(); ++k) {
+        if (cv::norm(ts[k]) > 1e-9) {
+          candidates.push_back({to_iso(Rs[k], ts[k]), mask, "placed by the homography"});
+        }
+      }
+    }
   }
-  if (static_cast<int>(ratio.size()) < o.min_scale_points) {
-    *why = "too few triangulated points among the essential-matrix inliers";
+  if (candidates.empty()) {
+    *why = "no two-view geometry of the AKAZE matches";
     return std::nullopt;
   }
-  std::nth_element(ratio.begin(), ratio.begin() + ratio.size() / 2, ratio.end());
-  const double scale = ratio[ratio.size() / 2];
-  // The depths must agree: half of them within `max_scale_spread` of the median.
-  std::vector<double> spread;
-  for (double r : ratio) spread.push_back(std::abs(r / scale - 1));
-  std::nth_element(spread.begin(), spread.begin() + spread.size() / 2, spread.end());
-  if (spread[spread.size() / 2] > o.max_scale_spread) {
+  // Each candidate's scale (map units per unit step) and how far its points' ratios spread
+  // about it (the median relative deviation).
+  double best_spread = std::numeric_limits<double>::infinity(), best_scale = 0;
+  const Candidate* best = nullptr;
+  for (const Candidate& c : candidates) {
+    std::vector<double> ratio;
+    for (size_t k = 0; k < matches.size(); ++k) {
+      if (!c.inliers.at<uchar>(static_cast<int>(k))) continue;
+      const auto it = p_world_of.find(matches[k].first);
+      if (it == p_world_of.end()) continue;
+      const std::optional<Eigen::Vector3d> p_last =
+          Triangulate(K, Isometry3::Identity(), c.T_cur_last, fl.un[matches[k].first],
+                      fc.un[matches[k].second]);
+      if (!p_last || p_last->z() <= 0) continue;
+      const double depth_map = (last.T_cam_world * it->second).z();
+      if (depth_map > 0) ratio.push_back(depth_map / p_last->z());
+    }
+    if (static_cast<int>(ratio.size()) < o.min_scale_points) continue;
+    std::nth_element(ratio.begin(), ratio.begin() + ratio.size() / 2, ratio.end());
+    const double scale = ratio[ratio.size() / 2];
+    std::vector<double> spread;
+    for (double r : ratio) spread.push_back(std::abs(r / scale - 1));
+    std::nth_element(spread.begin(), spread.begin() + spread.size() / 2, spread.end());
+    if (spread[spread.size() / 2] < best_spread) {
+      best_spread = spread[spread.size() / 2];
+      best_scale = scale;
+      best = &c;
+    }
+  }
+  if (!best) {
+    *why = "too few triangulated points among the two-view inliers";
+    return std::nullopt;
+  }
+  if (best_spread > o.max_scale_spread) {  // half of the depths within it of the median
     *why = "the triangulated points' depths disagree on the step's length";
     return std::nullopt;
   }
-  T_cur_last.translation() *= scale;
-  *why = "placed by the essential matrix";
-  return T_cur_last * last.T_cam_world;
+  Isometry3 T_cur_last = best->T_cur_last;
+  T_cur_last.translation() *= best_scale;
+  *why = best->what;
+  return Placed{T_cur_last * last.T_cam_world, false};
 }
 
 }  // namespace egoexo::slam::internal

@@ -92,6 +92,19 @@ Eigen::Matrix<double, 6, 1> LogSE3(const Isometry3& T) {
   return xi;
 }
 
+Isometry3 IsometryFromCv(const cv::Mat& rotation, const cv::Mat& translation) {
+  cv::Mat R = rotation;
+  if (rotation.total() == 3) cv::Rodrigues(rotation, R);
+  Eigen::Matrix3d R_e;
+  Eigen::Vector3d t_e;
+  cv::cv2eigen(R, R_e);
+  cv::cv2eigen(translation, t_e);
+  Isometry3 T = Isometry3::Identity();
+  T.linear() = R_e;
+  T.translation() = t_e;
+  return T;
+}
+
 Isometry3 ScaleMotion(const Isometry3& T, double ratio) { return ExpSE3(ratio * LogSE3(T)); }
 
 bool PoseResidual(const PinholeIntrinsics& K, const Isometry3& T, const Eigen::Vector3d& p_world,

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <vector>
 
@@ -57,6 +58,10 @@ Eigen::Matrix<double, 6, 1> LogSE3(const Isometry3& T);
 // ScaleMotion(T, 2) = T T (a camera's velocity T_cam_world(k) T_cam_world(k-1)^-1 over another
 // frame interval).
 Isometry3 ScaleMotion(const Isometry3& T, double ratio);
+
+// The isometry [R | t] of OpenCV's rotation (3x3, or a 3-vector in Rodrigues form) and
+// translation (3x1), as solvePnP and the H/E decompositions give them.
+Isometry3 IsometryFromCv(const cv::Mat& rotation, const cv::Mat& translation);
 
 struct TwoViewOptions {
   double sigma_px = 1.0;            // keypoint noise at level 0

@@ -198,7 +198,7 @@ struct SlamSystem::Impl {
   // the local map matched around it; true with `cur` tracked (else `cur` joins the chain).
   bool BridgeGap(Frame& cur);
   // The bridge's pose for `cur` from the last two placed frames (recorded), or nullopt.
-  std::optional<Isometry3> PlaceByBridge(const Frame& cur);
+  std::optional<GapBridge::Placed> PlaceByBridge(const Frame& cur);
   // After a gap in the video (gap_check_s), the tracked pose checked against the bridge's: on
   // periodic texture a step of one tile period less (or more) than the true one finds as many
   // look-alike matches, and the map's scale then shrinks (SUBVO: 1 cm instead of 8 across a 7 s
@@ -341,9 +341,9 @@ bool SlamSystem::Impl::Initialize(Frame& cur) {
   // two frames; when it cannot be placed, into a new map (and say so).
   Isometry3 T_ref_world = Isometry3::Identity();
   double world_per_unit = 0;
-  const bool place = continuing_map && PlaceInitialization(init_reference->id, cur.id,
-                                                           result->T_cam2_cam1, &T_ref_world,
-                                                           &world_per_unit);
+  const bool place =
+      continuing_map && PlaceInitialization(init_reference->id, cur.id, result->T_cam2_cam1,
+                                            &T_ref_world, &world_per_unit);
   if (continuing_map && !place) {
     const Frame keep = *init_reference;
     const std::vector<Eigen::Vector2d> keep_uv = init_prev_uv;
@@ -441,8 +441,8 @@ bool SlamSystem::Impl::Initialize(Frame& cur) {
   }
   if (place) {
     if (DebugLog()) {
-      std::fprintf(stderr, "[init] placed in map %u by the bridge (frames %lu, %lu)\n",
-                   map->map_id, (unsigned long)ref.id, (unsigned long)cur.id);
+      std::fprintf(stderr, "[init] placed in map %u by the bridge (frames %lu, %lu)\n", map->map_id,
+                   (unsigned long)ref.id, (unsigned long)cur.id);
     }
     std::lock_guard<std::mutex> lock(stats_mutex);
     ++stats.maps_continued;
@@ -603,26 +603,26 @@ void SlamSystem::Impl::AddPlaced(PlacedFrame f) {
   while (placed.size() > 2) placed.pop_front();
 }
 
-std::optional<Isometry3> SlamSystem::Impl::PlaceByBridge(const Frame& cur) {
+std::optional<GapBridge::Placed> SlamSystem::Impl::PlaceByBridge(const Frame& cur) {
   if (!gap_bridge || placed.size() < 2) return std::nullopt;
   const BridgeFrame before{placed[0].id, placed[0].gray, PlacedPose(placed[0])};
   const BridgeFrame last_frame{placed[1].id, placed[1].gray, PlacedPose(placed[1])};
   const char* why = "";
-  std::optional<Isometry3> T_cam_world = gap_bridge->Locate(before, last_frame, cur.id, cur.gray, &why);
+  std::optional<GapBridge::Placed> placed_cur =
+      gap_bridge->Locate(before, last_frame, cur.id, cur.gray, &why);
   if (DebugLog()) {
     std::fprintf(stderr, "[bridge] frame %lu from frames %lu, %lu: %s\n", (unsigned long)cur.id,
-                 (unsigned long)before.id, (unsigned long)last_frame.id,
-                 why);
+                 (unsigned long)before.id, (unsigned long)last_frame.id, why);
   }
-  if (!T_cam_world) return std::nullopt;
-  bridged_T_cam_world[cur.id] = *T_cam_world;
+  if (!placed_cur) return std::nullopt;
+  bridged_T_cam_world[cur.id] = placed_cur->T_cam_world;
   // Bounded: only a re-initialisation's two frames are looked up, and they are recent.
   while (bridged_T_cam_world.size() > 64) bridged_T_cam_world.erase(bridged_T_cam_world.begin());
   {
     std::lock_guard<std::mutex> lock(stats_mutex);
     ++stats.frames_bridged;
   }
-  return T_cam_world;
+  return placed_cur;
 }
 
 std::vector<ProjectionQuery> SlamSystem::Impl::LocalMapQueries() const {
@@ -657,17 +657,21 @@ void SlamSystem::Impl::CheckStepWithBridge(Frame& cur) {
   };
   const bool jolt = count(cur) < options.check_min_support * count(last);
   if (!gap && !jolt) return;
-  const std::optional<Isometry3> T_bridge = PlaceByBridge(cur);
-  if (!T_bridge) return;
+  const std::optional<GapBridge::Placed> bridge = PlaceByBridge(cur);
+  if (!bridge) return;
+  const Isometry3& T_bridge = bridge->T_cam_world;
   // The step from the last frame, tracked and bridged: centres and rotations compared.
   const Eigen::Vector3d c_last = last.T_cam_world.inverse().translation();
   const Eigen::Vector3d step_tracked = cur.T_cam_world.inverse().translation() - c_last;
-  const Eigen::Vector3d step_bridge = T_bridge->inverse().translation() - c_last;
+  const Eigen::Vector3d step_bridge = T_bridge.inverse().translation() - c_last;
   const double rot_deg =
-      Eigen::AngleAxisd(cur.T_cam_world.linear() * T_bridge->linear().transpose()).angle() * 180 /
+      Eigen::AngleAxisd(cur.T_cam_world.linear() * T_bridge.linear().transpose()).angle() * 180 /
       M_PI;
   const double off = (step_tracked - step_bridge).norm() / std::max(step_bridge.norm(), 1e-12);
-  const bool disagree = off > options.gap_check_max_step_error || rot_deg > 2.0;
+  // Only a pose from 3D points (PnP) overrules tracking: one from two-view geometry (2D only)
+  // can be the wrong decomposition (SUBVO frame 35: a homography's, 19 deg off, taken, and the
+  // map's scale then fell to a fifth).
+  const bool disagree = bridge->by_pnp && (off > options.gap_check_max_step_error || rot_deg > 2.0);
   if (DebugLog()) {
     std::fprintf(stderr,
                  "[check] frame %lu (%s, %.1f s): tracked step off the bridge's by %.0f %%, %.1f "
@@ -677,7 +681,7 @@ void SlamSystem::Impl::CheckStepWithBridge(Frame& cur) {
   }
   if (!disagree) return;
   Frame trial = cur;
-  if (TrackFromPredictions({*T_bridge}, options.min_tracked_inliers, LocalMapQueries(),
+  if (TrackFromPredictions({T_bridge}, options.min_tracked_inliers, LocalMapQueries(),
                            kBridgeWindowPx, trial)) {
     cur = std::move(trial);
     std::lock_guard<std::mutex> lock(stats_mutex);
@@ -688,13 +692,14 @@ void SlamSystem::Impl::CheckStepWithBridge(Frame& cur) {
 }
 
 bool SlamSystem::Impl::BridgeGap(Frame& cur) {
-  const std::optional<Isometry3> T_cam_world = PlaceByBridge(cur);
-  if (!T_cam_world) return false;
-  const bool ok = TrackFromPredictions({*T_cam_world}, 20, LocalMapQueries(), kBridgeWindowPx, cur);
+  const std::optional<GapBridge::Placed> bridge = PlaceByBridge(cur);
+  if (!bridge) return false;
+  const bool ok =
+      TrackFromPredictions({bridge->T_cam_world}, 20, LocalMapQueries(), kBridgeWindowPx, cur);
   if (DebugLog()) std::fprintf(stderr, "[bridge]   matched by projection: %d\n", ok ? 1 : 0);
   // Not matched (the view has moved on to ground the map has no points for): the frame still
   // links the chain to the next one.
-  if (!ok) AddPlaced({cur.id, cur.gray, nullptr, *T_cam_world});
+  if (!ok) AddPlaced({cur.id, cur.gray, nullptr, bridge->T_cam_world});
   return ok;
 }
 
@@ -762,16 +767,8 @@ bool SlamSystem::Impl::Relocalize(Frame& cur) {
                    inliers.size());
     }
     if (!solved || inliers.size() < 12) continue;
-    cv::Mat R;
-    cv::Rodrigues(rvec, R);
-    Eigen::Matrix3d Re;
-    Eigen::Vector3d te;
-    cv::cv2eigen(R, Re);
-    cv::cv2eigen(tvec, te);
     cur.Reset(f.size());
-    cur.T_cam_world = Isometry3::Identity();
-    cur.T_cam_world.linear() = Re;
-    cur.T_cam_world.translation() = te;
+    cur.T_cam_world = IsometryFromCv(rvec, tvec);
     for (int k : inliers) cur.points[matches[k].first] = kf->points[matches[k].second];
     int good = OptimizeFramePose(cur);
     DropOutliers(cur);
@@ -996,8 +993,8 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
   if (s.state == TrackingState::kInitializing) {
     if (s.continuing_map) {
       std::lock_guard<std::mutex> lock(s.map->mutex);
-      if (const std::optional<Isometry3> T_cam_world = s.PlaceByBridge(cur)) {
-        s.AddPlaced({cur.id, cur.gray, nullptr, *T_cam_world});
+      if (const std::optional<GapBridge::Placed> bridge = s.PlaceByBridge(cur)) {
+        s.AddPlaced({cur.id, cur.gray, nullptr, bridge->T_cam_world});
       }
     }
     ok = s.Initialize(cur);

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/calib3d.hpp>
 #include <random>
 
 namespace egoexo::slam::internal {
@@ -205,6 +206,26 @@ TEST(BundleAdjustment, RecoversPerturbedKeyframeAndPoints) {
   double worst = 0;
   for (const auto& p : map.points) worst = std::max(worst, (p->p_world - p_true[p->id - 1]).norm());
   EXPECT_LT(worst, 1e-3);
+}
+
+}  // namespace
+}  // namespace egoexo::slam::internal
+
+namespace egoexo::slam::internal {
+namespace {
+
+TEST(Geometry, IsometryFromCvTakesAMatrixOrARodriguesVector) {
+  const cv::Mat rvec = (cv::Mat_<double>(3, 1) << 0, 0, M_PI / 2);
+  const cv::Mat t = (cv::Mat_<double>(3, 1) << 1, 2, 3);
+  cv::Mat R;
+  cv::Rodrigues(rvec, R);
+  for (const cv::Mat& rotation : {rvec, R}) {
+    const Isometry3 T = IsometryFromCv(rotation, t);
+    // 90 deg about z: x goes to y.
+    EXPECT_NEAR((T.linear() * Eigen::Vector3d::UnitX() - Eigen::Vector3d::UnitY()).norm(), 0,
+                1e-12);
+    EXPECT_NEAR((T.translation() - Eigen::Vector3d(1, 2, 3)).norm(), 0, 1e-12);
+  }
 }
 
 }  // namespace

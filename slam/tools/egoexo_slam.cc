@@ -45,6 +45,8 @@ Monocular SLAM over a recorded sequence; writes the camera trajectory in TUM for
                      features are taken (default 2; 0 = never)
   --contrast-cells F equalise an image when at most this fraction of its cells has a strong
                      FAST corner (default 0.2; 1 = every image)
+  --no-bridge        no AKAZE gap bridge: a frame tracking cannot place is lost, a restart
+                     after a loss is a new map, steps after gaps are not checked
   --live-out TRAJ    also the poses as tracked live, before later bundle adjustment (TUM)
   --states FILE      per-frame CSV: index, t_s, state, map_id, tracked points, keyframe, track ms
   --live             mapping does not hold tracking back (as on a live camera); by default
@@ -62,7 +64,7 @@ struct Args {
   double contrast = SlamOptions{}.contrast_clip_limit;
   double contrast_cells = SlamOptions{}.contrast_max_strong_cells;
   long max_frames = -1;
-  bool live = false, quiet = false, realtime = false;
+  bool live = false, quiet = false, realtime = false, bridge = true;
 };
 
 Args Parse(int argc, char** argv) {
@@ -112,6 +114,8 @@ Args Parse(int argc, char** argv) {
       a.realtime = true;
     else if (flag == "--quiet")
       a.quiet = true;
+    else if (flag == "--no-bridge")
+      a.bridge = false;
     else
       throw InputError("unknown option '" + flag + "' (see --help)");
   }
@@ -141,6 +145,7 @@ int Run(const Args& a) {
   options.contrast_max_strong_cells = a.contrast_cells;
   options.mask_path = a.mask;
   options.sync_mapping = !a.live;
+  options.bridge_gaps = a.bridge;
   SlamSystem slam(calib, options);
   std::ofstream states;
   if (!a.states.empty()) {
@@ -231,8 +236,8 @@ int Run(const Args& a) {
   std::printf("contrast equalised (dim images): %lu frames (%.1f %%)\n",
               static_cast<unsigned long>(s.frames_equalised), pct(s.frames_equalised));
   std::printf(
-      "gap bridge: %lu frames placed, %lu steps after a gap corrected, %lu restarts kept in their "
-      "map\n",
+      "gap bridge: %lu frames placed, %lu tracked steps corrected (after a gap or a jolt), %lu "
+      "restarts kept in their map\n",
       static_cast<unsigned long>(s.frames_bridged),
       static_cast<unsigned long>(s.gap_steps_corrected),
       static_cast<unsigned long>(s.maps_continued));

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
@@ -160,10 +161,10 @@ TEST(SlamReal, KittiRoadUnderOnePercent) {
 }
 
 // SUBVO's tiled pool at 1 Hz with gaps of up to 14 s: the hard case (docs/SLAM.md). Guards what
-// has been won, not the goal (SUBVO's 7 cm over the whole path is not reached): with 6 maps and 81
-// % tracked before both predictions were tried and matches were ratio-tested in the frame, 3 maps
-// and 88 % after.
-TEST(SlamReal, SubvoPoolTrackedInFewMaps) {
+// has been won, not the goal (SUBVO's 7 cm over the whole path is not reached): 6 maps and 81 %
+// tracked before both predictions were tried and matches were ratio-tested in the frame, 3 maps
+// and 88 % after; with the gap bridge, longer maps than without it in the same process.
+TEST(SlamReal, SubvoPoolLongerMapsWithTheGapBridge) {
   const std::string d = DataDir() + "/subvo";
   const std::string mask_path = (std::filesystem::temp_directory_path() /
                                  ("egoexo_subvo_mask_" + std::to_string(::getpid()) + ".png"))
@@ -173,20 +174,45 @@ TEST(SlamReal, SubvoPoolTrackedInFewMaps) {
   ASSERT_TRUE(cv::imwrite(mask_path, mask));
   SlamOptions options;
   options.mask_path = mask_path;
+  SlamOptions no_bridge = options;
+  no_bridge.bridge_gaps = false;
   SlamRun run = RunSequence(d + "/rgb.txt", d + "/calibration_estimated.yaml", 0, options);
+  const SlamRun baseline =
+      RunSequence(d + "/rgb.txt", d + "/calibration_estimated.yaml", 0, no_bridge);
+  std::filesystem::remove(mask_path);
   run.truth = ReadTumTrajectory(d + "/groundtruth_positions.txt");
   const SlamStats& s = run.stats;
   const double tracked =
       static_cast<double>(s.tracking + s.relocalized) / (s.frames - s.initializing);
-  // Positions only (the truth has no orientation); its timestamps are whole seconds.
+  // Positions only (the truth has no orientation); its timestamps are whole seconds. One
+  // alignment over the largest map, and one per stretch between the truth's gaps (across them
+  // the truth is interpolated per frame index: docs/SLAM.md, SUBVO).
   const AteResult ate = ComputeAte(run.truth, run.estimate, 0.5, true);
-  std::printf("SUBVO: maps %lu, tracked %.1f %% after init, largest map %zu frames, ATE %.3f m\n",
-              static_cast<unsigned long>(s.maps_started), 100 * tracked, run.estimate.size(),
-              ate.rmse_m);
-  EXPECT_LE(s.maps_started, 4u);
-  EXPECT_GE(tracked, 0.85);
-  EXPECT_GE(run.estimate.size(), 60u);
-  EXPECT_LE(ate.rmse_m, 0.07);
+  std::vector<double> sq;
+  for (const StretchAte& st : ComputeAteByStretch(run.truth, run.estimate, 1.5, 10, 0.5, true)) {
+    for (size_t k = 0; k < st.ate.matched; ++k) sq.push_back(st.ate.rmse_m * st.ate.rmse_m);
+  }
+  double pooled = 0;
+  for (double v : sq) pooled += v / sq.size();
+  pooled = std::sqrt(pooled);
+  std::printf(
+      "SUBVO: maps %lu (%lu restarts kept in their map, %lu frames bridged), tracked %.1f %% after "
+      "init, largest map %zu frames (without the bridge %lu maps, %zu), ATE %.3f m over it, "
+      "%.4f m pooled over %zu poses in stretches\n",
+      static_cast<unsigned long>(s.maps_started), static_cast<unsigned long>(s.maps_continued),
+      static_cast<unsigned long>(s.frames_bridged), 100 * tracked, run.estimate.size(),
+      static_cast<unsigned long>(baseline.stats.maps_started), baseline.estimate.size(), ate.rmse_m,
+      pooled, sq.size());
+  // The outcome on this sequence is chaotic (a mask a few pixels larger gives 1 to 3 maps, the
+  // largest 87 to 188 frames, docs/SLAM.md): bounds that hold across it. Without the bridge:
+  // 3 to 5 maps, the largest 72 to 76 frames.
+  EXPECT_GT(s.frames_bridged, 20u);
+  EXPECT_LE(s.maps_started, 3u);
+  EXPECT_GE(tracked, 0.82);
+  EXPECT_GE(run.estimate.size(), 85u);
+  EXPECT_GE(run.estimate.size(), baseline.estimate.size() + 10);
+  EXPECT_LE(pooled, 0.03);
+  EXPECT_LE(ate.rmse_m, 0.30);
 }
 
 TEST(SlamReal, EurocStaticCameraMakesNoMap) {

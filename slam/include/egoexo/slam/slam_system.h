@@ -72,8 +72,9 @@ struct SlamOptions {
   // lost, the frame is placed by AKAZE points triangulated between the last two frames with a
   // pose (ORB's corners alias on periodic texture such as tiles after a gap in sparse video);
   // placed frames chain across the gap, and when the map must start again, the new start is put
-  // into the same map where the bridge placed its two frames. An AKAZE extraction (~0.1-0.2 s at
-  // 1280x720) per such frame; frames that track normally never pay it.
+  // into the same map where the bridge placed its two frames. An AKAZE extraction (~40 ms at
+  // 640x360: wider images are downscaled for it) per such frame; frames that track normally never
+  // pay it.
   bool bridge_gaps = true;
   // A new start is placed by the bridge only when its baseline's direction agrees with the two
   // views' to within this angle (else a new map is started).
@@ -146,10 +147,10 @@ struct SlamStats {
   uint64_t initializing = 0, tracking = 0, lost = 0, relocalized = 0;
   uint64_t keyframes_made = 0, keyframes_culled = 0, maps_started = 0;
   uint64_t local_ba_runs = 0;
-  uint64_t frames_equalised = 0;  // features taken from the contrast-equalised image
-  uint64_t frames_bridged = 0;     // frames placed by the gap bridge (bridge_gaps)
-  uint64_t maps_continued = 0;     // re-initialisations placed into the map they followed
-  uint64_t gap_steps_corrected = 0;  // frames after a gap tracked at the bridge's pose instead
+  uint64_t frames_equalised = 0;     // features taken from the contrast-equalised image
+  uint64_t frames_bridged = 0;       // frames placed by the gap bridge (bridge_gaps)
+  uint64_t maps_continued = 0;       // re-initialisations placed into the map they followed
+  uint64_t gap_steps_corrected = 0;  // frames after a gap or jolt tracked at the bridge's pose
   double median_track_ms = 0;
 };
 
