@@ -31,6 +31,20 @@ def read_calibration(path):
     return K, D
 
 
+def similarity_rmse(x, y):
+    """RMSE of x against y (N x 2) after the least-squares similarity y ~ s R x + t (Umeyama)."""
+    mx, my = x.mean(0), y.mean(0)
+    xc, yc = x - mx, y - my
+    u, d, vt = np.linalg.svd(yc.T @ xc / len(x))
+    sign = np.eye(2)
+    if np.linalg.det(u) * np.linalg.det(vt) < 0:
+        sign[1, 1] = -1
+    r = u @ sign @ vt
+    s = np.trace(np.diag(d) @ sign) / ((xc ** 2).sum() / len(x))
+    err = (s * (r @ xc.T)).T + my - y
+    return float(np.sqrt((err ** 2).sum(1).mean()))
+
+
 def main():
     root = sys.argv[1] if len(sys.argv) > 1 else "../shared/data/subvo"
     rows = [l.split() for l in open(root + "/rgb.txt") if not l.startswith("#")]
@@ -54,6 +68,7 @@ def main():
 
     print("frame  dt_s  image_step_cm  inliers  truth_step_cm")
     ones, gaps = [], []
+    gap_steps = {}  # frame -> the floor's step from the frame before, cm, across a gap
     previous = features(0)
     for i in range(1, len(files)):
         current = features(i)
@@ -76,6 +91,8 @@ def main():
         dt = t[i] - t[i - 1]
         if inliers >= MIN_INLIERS:
             (ones if dt <= 1.5 else gaps).append((dt, step_cm, truth_cm))
+            if dt > 1.5:
+                gap_steps[i] = step_cm
         if dt > 1.5:
             print("%5d  %4.0f  %13.1f  %7d  %13.1f" % (i, dt, step_cm, inliers, truth_cm))
         previous = current
@@ -85,6 +102,18 @@ def main():
     short = gaps[gaps[:, 0] <= 5]
     print("gaps of 2-5 s: %d; median image step %.1f cm, truth %.1f cm"
           % (len(short), np.median(short[:, 1]), np.median(short[:, 2])))
+    # The truth itself with its steps across the gaps replaced by the floor's (where the floor
+    # gave one), against the truth, one similarity over the whole path: what a trajectory that is
+    # right across the gaps scores against this truth.
+    deltas = np.diff(truth, axis=0)
+    lengths = np.linalg.norm(deltas, axis=1)
+    new_len = lengths.copy()
+    for i, step_cm in gap_steps.items():
+        new_len[i - 1] = step_cm / 100
+    unit = deltas / np.maximum(lengths, 1e-12)[:, None]
+    corrected = np.vstack([truth[:1], truth[0] + np.cumsum(unit * new_len[:, None], axis=0)])
+    print("the truth with the floor's steps across %d gaps, against the truth (one Sim(2) over the"
+          " path): RMSE %.3f m" % (len(gap_steps), similarity_rmse(corrected, truth)))
 
 
 if __name__ == "__main__":

@@ -178,9 +178,10 @@ struct SlamSystem::Impl {
   void ContinueMap();
   void ResetTracking();
   bool Initialize(Frame& cur);
-  // The new start's Sim(3) into this map: `T_init_world` is the first initial frame's pose
-  // (world = that camera), mapped onto its bridged pose with the scale of the bridged baseline.
-  // False (and no change) when the bridge's and the two views' motions disagree.
+  // The new start's Sim(3) into this map: `T_ref_world`, the first initial frame's bridged pose
+  // (the two views' world is that camera), and `world_per_unit`, the bridged baseline over the
+  // two views' (T_cur_ref). False (and no change) when the directions of the two baselines
+  // disagree by more than bridge_max_direction_deg.
   bool PlaceInitialization(uint64_t ref_id, uint64_t cur_id, const Isometry3& T_cur_ref,
                            Isometry3* T_ref_world, double* world_per_unit) const;
   bool TrackWithMotionModel(Frame& cur);
@@ -199,11 +200,11 @@ struct SlamSystem::Impl {
   bool BridgeGap(Frame& cur);
   // The bridge's pose for `cur` from the last two placed frames (recorded), or nullopt.
   std::optional<GapBridge::Placed> PlaceByBridge(const Frame& cur);
-  // After a gap in the video (gap_check_s), the tracked pose checked against the bridge's: on
-  // periodic texture a step of one tile period less (or more) than the true one finds as many
-  // look-alike matches, and the map's scale then shrinks (SUBVO: 1 cm instead of 8 across a 7 s
-  // gap, and the scale halved). Where they disagree, the local map is matched around the
-  // bridge's pose instead, and that is taken if it holds.
+  // After a gap in the video (gap_check_s) or a jolt (check_min_support), the tracked pose
+  // checked against the bridge's: on periodic texture a step of one tile period less (or more)
+  // than the true one finds as many look-alike matches, and the map's scale then shrinks (SUBVO:
+  // 1 cm instead of 8 across a 7 s gap, and the scale halved). Where they disagree, the local map
+  // is matched around the bridge's (PnP) pose instead, and that is taken if it holds.
   void CheckStepWithBridge(Frame& cur);
   std::vector<ProjectionQuery> LocalMapQueries() const;
   void AddPlaced(PlacedFrame f);
