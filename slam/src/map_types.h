@@ -95,7 +95,8 @@ struct Frame {
   std::vector<MapPointPtr> points;  // per keypoint, nullptr when unmatched
   std::vector<bool> outlier;
   Isometry3 T_cam_world = Isometry3::Identity();
-  cv::Mat gray;  // the image (8-bit grey): thumbnails are made from it when needed
+  cv::Mat gray;          // the image (8-bit grey): thumbnails are made from it when needed
+  cv::Mat feature_gray;  // the grey image its features came from (equalised when dim)
   Eigen::Vector3d Centre() const { return T_cam_world.inverse().translation(); }
   void Reset(size_t n) {
     points.assign(n, nullptr);

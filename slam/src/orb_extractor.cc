@@ -102,7 +102,7 @@ double StrongCellFraction(const cv::Mat& gray, const OrbOptions& o) {
 }  // namespace
 
 std::shared_ptr<Features> OrbExtractor::Extract(const cv::Mat& image_gray, const cv::Mat& bgr,
-                                                const cv::Mat& mask) const {
+                                                const cv::Mat& mask, cv::Mat* feature_image) const {
   EGOEXO_CHECK(image_gray.type() == CV_8UC1);
   const OrbOptions& o = impl_->options;
   // Corners, orientations and descriptors all from the equalised image (BRIEF compares
@@ -120,6 +120,7 @@ std::shared_ptr<Features> OrbExtractor::Extract(const cv::Mat& image_gray, const
   } else {
     gray = image_gray;
   }
+  if (feature_image) *feature_image = gray;
   std::vector<cv::KeyPoint> all;
   cv::Mat level_image = gray;
   for (int level = 0; level < o.levels; ++level) {

@@ -36,9 +36,10 @@ class OrbExtractor {
   OrbExtractor(const OrbOptions& options, const Calibration& calibration);
   ~OrbExtractor();
   // `image` is 8-bit grey (colour taken from `bgr` when given); `mask` (optional, same size,
-  // CV_8U) is zero where no features may be taken.
-  std::shared_ptr<Features> Extract(const cv::Mat& gray, const cv::Mat& bgr,
-                                    const cv::Mat& mask) const;
+  // CV_8U) is zero where no features may be taken. `feature_image`, when given, receives the
+  // grey image the features were taken from (the equalised one for a dim image; else `gray`).
+  std::shared_ptr<Features> Extract(const cv::Mat& gray, const cv::Mat& bgr, const cv::Mat& mask,
+                                    cv::Mat* feature_image = nullptr) const;
 
  private:
   struct Impl;

@@ -610,7 +610,7 @@ std::optional<GapBridge::Placed> SlamSystem::Impl::PlaceByBridge(const Frame& cu
   const BridgeFrame last_frame{placed[1].id, placed[1].gray, PlacedPose(placed[1])};
   const char* why = "";
   std::optional<GapBridge::Placed> placed_cur =
-      gap_bridge->Locate(before, last_frame, cur.id, cur.gray, &why);
+      gap_bridge->Locate(before, last_frame, cur.id, cur.feature_gray, &why);
   if (DebugLog()) {
     std::fprintf(stderr, "[bridge] frame %lu from frames %lu, %lu: %s\n", (unsigned long)cur.id,
                  (unsigned long)before.id, (unsigned long)last_frame.id, why);
@@ -700,7 +700,7 @@ bool SlamSystem::Impl::BridgeGap(Frame& cur) {
   if (DebugLog()) std::fprintf(stderr, "[bridge]   matched by projection: %d\n", ok ? 1 : 0);
   // Not matched (the view has moved on to ground the map has no points for): the frame still
   // links the chain to the next one.
-  if (!ok) AddPlaced({cur.id, cur.gray, nullptr, bridge->T_cam_world});
+  if (!ok) AddPlaced({cur.id, cur.feature_gray, nullptr, bridge->T_cam_world});
   return ok;
 }
 
@@ -978,7 +978,9 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
   Frame cur;
   cur.id = s.frame_count++;
   cur.t_s = t_s;
-  cur.features = s.extractor->Extract(gray, bgr, s.mask);
+  // The gap bridge's AKAZE looks at the image the ORB features came from: in dim water the
+  // equalised one (the raw one gave the synthetic dives too few blobs to match at all).
+  cur.features = s.extractor->Extract(gray, bgr, s.mask, &cur.feature_gray);
   cur.gray = gray;
   cur.Reset(cur.features->size());
   s.records.push_back({t_s, s.map->map_id, nullptr, Isometry3::Identity()});
@@ -995,7 +997,7 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
     if (s.continuing_map) {
       std::lock_guard<std::mutex> lock(s.map->mutex);
       if (const std::optional<GapBridge::Placed> bridge = s.PlaceByBridge(cur)) {
-        s.AddPlaced({cur.id, cur.gray, nullptr, bridge->T_cam_world});
+        s.AddPlaced({cur.id, cur.feature_gray, nullptr, bridge->T_cam_world});
       }
     }
     ok = s.Initialize(cur);
@@ -1125,7 +1127,7 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
     rec.map_id = s.map->map_id;
     rec.reference = s.reference_kf;
     rec.T_cam_ref = T_cam_ref;
-    s.AddPlaced({cur.id, cur.gray, s.reference_kf, T_cam_ref});
+    s.AddPlaced({cur.id, cur.feature_gray, s.reference_kf, T_cam_ref});
     s.last = cur;
     s.have_last = true;
     s.prev_reference = s.last_reference;

@@ -3,14 +3,18 @@
 // beforehand. Reported: the median and p90 of Track() per frame, and the sequence's wall time
 // per frame (whether the pipeline keeps up with 30 fps). The `_no_contrast` row is the baseline
 // without the contrast equalisation before feature extraction (SlamOptions::contrast_clip_limit
-// = 0), in the same process. Run:
+// = 0), in the same process. `BM_GapBridgeLocate` is one placement by the AKAZE gap bridge
+// (features of three frames, matching, triangulation, PnP): what a frame that tracking failed on,
+// or that comes after a gap, pays on top of Track(). Run:
 //   build/bin/bench_slam --benchmark_min_time=1
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <chrono>
 #include <map>
+#include <opencv2/imgproc.hpp>
 
+#include "../../slam/src/gap_bridge.h"  // internal: benchmarked, not used through the public API
 #include "egoexo/sim/dive.h"
 #include "egoexo/sim/output.h"
 #include "egoexo/slam/slam_system.h"
@@ -22,6 +26,7 @@ using namespace egoexo;  // NOLINT
 struct Sequence {
   std::vector<cv::Mat> frames;
   std::vector<double> t_s;
+  std::vector<Isometry3> T_cam_world;  // the truth
   CameraModel camera;
   double fps = 30;
 };
@@ -40,6 +45,7 @@ const Sequence& Dive(const std::string& path) {
     const sim::DiveFrame f = dive.Render(k);
     s.frames.push_back(sim::ToBgr(f.image));
     s.t_s.push_back(f.t_s);
+    s.T_cam_world.push_back(f.T_world_cam.inverse());
   }
   return cache[path] = std::move(s);
 }
@@ -71,6 +77,31 @@ void BM_Track(benchmark::State& state, const std::string& path, bool sync,
   state.counters["track_p90_ms"] = ms[ms.size() * 9 / 10];
   state.counters["wall_ms_per_frame"] = 1000 * wall_s / frames;
 }
+
+// Frame 130 placed from frames 100 and 110 (true poses): a 1 s gap at 30 fps.
+void BM_GapBridgeLocate(benchmark::State& state) {
+  const Sequence& seq = Dive("lawnmower");
+  const slam::Calibration calib = slam::CalibrationFromCameraModel(seq.camera, seq.fps);
+  cv::Mat gray[3];
+  const int k[3] = {100, 110, 130};
+  // Equalised as the SLAM gives them to the bridge (the dive's frames are dim: docs/SLAM.md).
+  const cv::Ptr<cv::CLAHE> clahe = cv::createCLAHE(2.0, cv::Size(8, 8));
+  for (int i = 0; i < 3; ++i) {
+    cv::cvtColor(seq.frames[k[i]], gray[i], cv::COLOR_BGR2GRAY);
+    clahe->apply(gray[i], gray[i]);
+  }
+  int placed = 0, runs = 0;
+  for (auto _ : state) {
+    slam::internal::GapBridge bridge(calib, cv::Mat(), {});  // no features cached
+    const char* why = "";
+    const auto T = bridge.Locate({1, gray[0], seq.T_cam_world[k[0]]},
+                                 {2, gray[1], seq.T_cam_world[k[1]]}, 3, gray[2], &why);
+    placed += T ? 1 : 0;
+    ++runs;
+  }
+  state.counters["placed_fraction"] = runs ? static_cast<double>(placed) / runs : 0;
+}
+BENCHMARK(BM_GapBridgeLocate)->Unit(benchmark::kMillisecond);
 
 BENCHMARK_CAPTURE(BM_Track, lawnmower_live, std::string("lawnmower"), false)
     ->Unit(benchmark::kMillisecond);
