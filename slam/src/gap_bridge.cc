@@ -104,6 +104,20 @@ void GapBridgeOptions::Check() const {
 std::optional<GapBridge::Placed> GapBridge::Locate(const BridgeFrame& before,
                                                    const BridgeFrame& last, uint64_t cur_id,
                                                    const cv::Mat& gray_cur, const char** why) {
+  try {
+    return LocateOrThrow(before, last, cur_id, gray_cur, why);
+  } catch (const cv::Exception&) {
+    // No exception crosses into the tracking thread's caller; the frame is simply not placed.
+    impl_->cache.erase(cur_id);
+    *why = "OpenCV error (degenerate image or matches)";
+    return std::nullopt;
+  }
+}
+
+std::optional<GapBridge::Placed> GapBridge::LocateOrThrow(const BridgeFrame& before,
+                                                          const BridgeFrame& last, uint64_t cur_id,
+                                                          const cv::Mat& gray_cur,
+                                                          const char** why) {
   Impl& s = *impl_;
   const GapBridgeOptions& o = s.options;
   const PinholeIntrinsics& K = s.calibration.K;

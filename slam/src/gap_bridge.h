@@ -58,10 +58,13 @@ class GapBridge {
     // geometry and depths (rotation and direction from 2D only: the weaker of the two).
     bool by_pnp = false;
   };
+  // Never throws: an OpenCV error on a degenerate image or match set is a failure to place.
   std::optional<Placed> Locate(const BridgeFrame& before, const BridgeFrame& last, uint64_t cur_id,
                                const cv::Mat& gray_cur, const char** why);
 
  private:
+  std::optional<Placed> LocateOrThrow(const BridgeFrame& before, const BridgeFrame& last,
+                                      uint64_t cur_id, const cv::Mat& gray_cur, const char** why);
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

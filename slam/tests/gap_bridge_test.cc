@@ -132,6 +132,18 @@ TEST(GapBridge, DoesNotPlaceAViewOfAnotherFloor) {
   EXPECT_STRNE(why, "");
 }
 
+TEST(GapBridge, DoesNotPlaceABlankOrTinyFrameAndDoesNotThrow) {
+  Views v;
+  GapBridge bridge(v.calib, cv::Mat(), GapBridgeOptions{});
+  const char* why = "";
+  const cv::Mat black(v.calib.K.height, v.calib.K.width, CV_8U, cv::Scalar(0));
+  EXPECT_FALSE(bridge.Locate(v.before, v.last, 3, black, &why));
+  EXPECT_STRNE(why, "");
+  const cv::Mat tiny(4, 4, CV_8U, cv::Scalar(128));
+  EXPECT_FALSE(bridge.Locate(v.before, v.last, 4, tiny, &why));
+  EXPECT_STRNE(why, "");
+}
+
 TEST(GapBridge, OptionsAreChecked) {
   GapBridgeOptions o;
   EXPECT_NO_THROW(o.Check());
