@@ -254,6 +254,14 @@ bool Calibration::HasDistortion() const {
   return false;
 }
 
+std::vector<Eigen::Vector2d> Calibration::UndistortToPixels(
+    const std::vector<Eigen::Vector2d>& uv) const {
+  if (!HasDistortion()) return uv;
+  std::vector<Eigen::Vector2d> px = UndistortToNormalized(uv);
+  for (Eigen::Vector2d& p : px) p = {K.fx * p.x() + K.cx, K.fy * p.y() + K.cy};
+  return px;
+}
+
 std::vector<Eigen::Vector2d> Calibration::UndistortToNormalized(
     const std::vector<Eigen::Vector2d>& uv) const {
   std::vector<Eigen::Vector2d> xy(uv.size());

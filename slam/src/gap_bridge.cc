@@ -62,10 +62,7 @@ struct GapBridge::Impl {
     for (const cv::KeyPoint& kp : f.keypoints) {
       uv.emplace_back((kp.pt.x + 0.5) / scale - 0.5, (kp.pt.y + 0.5) / scale - 0.5);
     }
-    const PinholeIntrinsics& K = calibration.K;
-    for (const Eigen::Vector2d& xy : calibration.UndistortToNormalized(uv)) {
-      f.un.emplace_back(K.fx * xy.x() + K.cx, K.fy * xy.y() + K.cy);
-    }
+    f.un = calibration.UndistortToPixels(uv);
     return f;
   }
   const BlobFeatures& Cached(const BridgeFrame& frame) {

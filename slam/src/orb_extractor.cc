@@ -218,15 +218,7 @@ std::shared_ptr<Features> OrbExtractor::Extract(const cv::Mat& image_gray, const
   std::vector<Eigen::Vector2d> uv(n);
   for (size_t i = 0; i < n; ++i) uv[i] = {features->keypoints[i].pt.x, features->keypoints[i].pt.y};
   const Calibration& cal = impl_->calibration;
-  if (cal.HasDistortion()) {
-    const std::vector<Eigen::Vector2d> xy = cal.UndistortToNormalized(uv);
-    features->un.resize(n);
-    for (size_t i = 0; i < n; ++i) {
-      features->un[i] = {cal.K.fx * xy[i].x() + cal.K.cx, cal.K.fy * xy[i].y() + cal.K.cy};
-    }
-  } else {
-    features->un = uv;
-  }
+  features->un = cal.UndistortToPixels(uv);
   features->colours_bgr.resize(n);
   for (size_t i = 0; i < n; ++i) {
     const cv::Point p(cvRound(features->keypoints[i].pt.x), cvRound(features->keypoints[i].pt.y));

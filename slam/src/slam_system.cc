@@ -162,7 +162,6 @@ struct SlamSystem::Impl {
   uint64_t lost_since_frame = 0;
   bool announce_new_map = false;
   std::vector<KeyFrame*> local_keyframes;
-  std::vector<MapPointPtr> local_points;
   std::vector<FrameRecord> records;
 
   mutable std::mutex stats_mutex;
@@ -172,7 +171,11 @@ struct SlamSystem::Impl {
 
   Impl(const Calibration& c, const SlamOptions& o) : calibration(c), options(o), K(c.K) {}
 
+  // A new map and tracking from scratch in it.
   void StartNewMap();
+  // Only the new map object (counted; announced on its first pose unless it is the first map),
+  // tracking state untouched: an initialisation under way moves into it.
+  void SwitchToNewMap();
   // After a loss that the bridge followed: initialise again, in this map (Initialize places the
   // new start by the bridged poses of its two frames, or starts a new map when it cannot).
   void ContinueMap();
@@ -218,13 +221,20 @@ struct SlamSystem::Impl {
 };
 
 void SlamSystem::Impl::StartNewMap() {
+  SwitchToNewMap();
+  ResetTracking();
+}
+
+void SlamSystem::Impl::SwitchToNewMap() {
   map = std::make_shared<internal::Map>();
   map->map_id = static_cast<uint32_t>(maps.size());
   maps.push_back(map);
-  placed.clear();
+  announce_new_map = maps.size() > 1;
+  placed.clear();  // poses in the old map's world
   bridged_T_cam_world.clear();
   continuing_map = false;
-  ResetTracking();
+  std::lock_guard<std::mutex> lock(stats_mutex);
+  ++stats.maps_started;
 }
 
 void SlamSystem::Impl::ContinueMap() {
@@ -243,7 +253,6 @@ void SlamSystem::Impl::ResetTracking() {
   prev_reference = nullptr;
   lost_since_t_s = -1;
   local_keyframes.clear();
-  local_points.clear();
   state = TrackingState::kInitializing;
 }
 
@@ -346,15 +355,8 @@ bool SlamSystem::Impl::Initialize(Frame& cur) {
       continuing_map && PlaceInitialization(init_reference->id, cur.id, result->T_cam2_cam1,
                                             &T_ref_world, &world_per_unit);
   if (continuing_map && !place) {
-    const Frame keep = *init_reference;
-    const std::vector<Eigen::Vector2d> keep_uv = init_prev_uv;
     mapper->WaitIdle();
-    StartNewMap();
-    announce_new_map = true;
-    init_reference = keep;
-    init_prev_uv = keep_uv;
-    std::lock_guard<std::mutex> lock(stats_mutex);
-    ++stats.maps_started;
+    SwitchToNewMap();
   }
   // The map: keyframe 0 (the reference) at the origin, keyframe 1 at the recovered pose.
   Frame ref = *init_reference;
@@ -485,6 +487,12 @@ int SlamSystem::Impl::OptimizeFramePose(Frame& cur) {
   return inliers;
 }
 
+// Keypoints of the frame matched to a map point.
+static int MatchedPoints(const Frame& f) {
+  return static_cast<int>(
+      std::count_if(f.points.begin(), f.points.end(), [](const MapPointPtr& p) { return p; }));
+}
+
 // Drops the outliers of the last pose optimisation from the frame's matches.
 static void DropOutliers(Frame& cur) {
   for (size_t i = 0; i < cur.points.size(); ++i) {
@@ -530,6 +538,7 @@ bool SlamSystem::Impl::TrackFromPredictions(const std::vector<Isometry3>& predic
       queries.push_back({p, lf.keypoints[i].octave, lf.keypoints[i].angle});
     }
   }
+  // The 15 then 30 px windows around a motion prediction cover a car at 10 Hz.
   return TrackFromPredictions(predictions, min_inliers, queries, 15.0, cur);
 }
 
@@ -537,7 +546,6 @@ bool SlamSystem::Impl::TrackFromPredictions(const std::vector<Isometry3>& predic
                                             int min_inliers,
                                             const std::vector<ProjectionQuery>& queries,
                                             double radius_px, Frame& cur) {
-  // The 15 then 30 px windows around a motion prediction cover a car at 10 Hz.
   Frame best;
   int best_inliers = -1;
   for (const Isometry3& prediction : predictions) {
@@ -653,10 +661,7 @@ void SlamSystem::Impl::CheckStepWithBridge(Frame& cur) {
   // A jolt: the last frame's points found few matches around the chosen prediction, yet the
   // frame tracked (on periodic texture, look-alikes a period off then confirm a wrong step: SUBVO
   // frame 136, 20 of the last frame's 580 after the crawler had stopped and moved on).
-  const auto count = [](const Frame& f) {
-    return std::count_if(f.points.begin(), f.points.end(), [](const MapPointPtr& p) { return p; });
-  };
-  const bool jolt = count(cur) < options.check_min_support * count(last);
+  const bool jolt = MatchedPoints(cur) < options.check_min_support * MatchedPoints(last);
   if (!gap && !jolt) return;
   const std::optional<GapBridge::Placed> bridge = PlaceByBridge(cur);
   if (!bridge) return;
@@ -949,7 +954,6 @@ SlamSystem::SlamSystem(const Calibration& calibration, const SlamOptions& option
   }
   s.mapper = std::make_unique<LocalMapper>(s.K, s.pyramid, options);
   s.StartNewMap();
-  s.stats.maps_started = 1;
 }
 
 SlamSystem::~SlamSystem() = default;
@@ -1002,11 +1006,7 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
     }
     ok = s.Initialize(cur);
     if (ok) {
-      tracked =
-          cur.features
-              ? static_cast<int>(std::count_if(cur.points.begin(), cur.points.end(),
-                                               [](const MapPointPtr& p) { return p != nullptr; }))
-              : 0;
+      tracked = MatchedPoints(cur);
       result.new_map = s.announce_new_map;
       s.announce_new_map = false;
       s.state = TrackingState::kTracking;
@@ -1043,9 +1043,10 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
         if (!ok) ok = bridged = s.BridgeGap(cur);
       }
       if (ok) {
-        tracked = s.TrackLocalMap(cur, relocalized && !bridged);
-        ok = tracked >= (relocalized && !bridged ? s.options.min_reloc_inliers
-                                                 : s.options.min_tracked_inliers);
+        // Placed by relocalisation's PnP: ORB-SLAM's wider search and stricter bar.
+        const bool by_reloc = relocalized && !bridged;
+        tracked = s.TrackLocalMap(cur, by_reloc);
+        ok = tracked >= (by_reloc ? s.options.min_reloc_inliers : s.options.min_tracked_inliers);
       }
       if (ok) {
         if (relocalized) s.last_reloc_frame = cur.id;
@@ -1109,9 +1110,6 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
           s.ContinueMap();  // the bridge still follows the camera: initialise again in this map
         } else {
           s.StartNewMap();
-          s.announce_new_map = true;
-          std::lock_guard<std::mutex> lock(s.stats_mutex);
-          ++s.stats.maps_started;
         }
       }
     }

@@ -83,6 +83,14 @@ struct Views {
   Isometry3 T_cur = Camera(0.05, 0.06, 8);  // 0.3 m and 7 deg on: six times the last step
   BridgeFrame before{1, Render(floor, calib.K, T_before), T_before};
   BridgeFrame last{2, Render(floor, calib.K, T_last), T_last};
+  cv::Mat cur = Render(floor, calib.K, T_cur);
+
+  // `image` (by default the view from T_cur) placed from `before` and `last` by a new bridge.
+  std::optional<GapBridge::Placed> Place(const char** why, const GapBridgeOptions& o = {},
+                                         const cv::Mat& image = cv::Mat()) const {
+    GapBridge bridge(calib, cv::Mat(), o);
+    return bridge.Locate(before, last, 3, image.empty() ? cur : image, why);
+  }
 };
 
 void ExpectNear(const Isometry3& T_est, const Isometry3& T_true, double max_m, double max_deg) {
@@ -96,9 +104,8 @@ void ExpectNear(const Isometry3& T_est, const Isometry3& T_true, double max_m, d
 
 TEST(GapBridge, PlacesAFrameAfterALongStepByPnp) {
   Views v;
-  GapBridge bridge(v.calib, cv::Mat(), GapBridgeOptions{});
   const char* why = "";
-  const auto T = bridge.Locate(v.before, v.last, 3, Render(v.floor, v.calib.K, v.T_cur), &why);
+  const auto T = v.Place(&why);
   ASSERT_TRUE(T) << why;
   EXPECT_STREQ(why, "placed by PnP");
   EXPECT_TRUE(T->by_pnp);
@@ -111,9 +118,8 @@ TEST(GapBridge, PlacesItByTwoViewGeometryWhenPnpIsNotTried) {
   Views v;
   GapBridgeOptions o;
   o.min_points = 1000000;  // never PnP: two-view geometry, the points' depths for the scale
-  GapBridge bridge(v.calib, cv::Mat(), o);
   const char* why = "";
-  const auto T = bridge.Locate(v.before, v.last, 3, Render(v.floor, v.calib.K, v.T_cur), &why);
+  const auto T = v.Place(&why, o);
   ASSERT_TRUE(T) << why;
   // Only a floor in view: the homography's decomposition, not the essential matrix (a plane
   // leaves it undetermined).
@@ -124,23 +130,18 @@ TEST(GapBridge, PlacesItByTwoViewGeometryWhenPnpIsNotTried) {
 
 TEST(GapBridge, DoesNotPlaceAViewOfAnotherFloor) {
   Views v;
-  GapBridge bridge(v.calib, cv::Mat(), GapBridgeOptions{});
   const char* why = "";
-  const auto T =
-      bridge.Locate(v.before, v.last, 3, Render(FloorTexture(99), v.calib.K, v.T_cur), &why);
-  EXPECT_FALSE(T) << "placed a view of an unrelated floor";
+  EXPECT_FALSE(v.Place(&why, {}, Render(FloorTexture(99), v.calib.K, v.T_cur)))
+      << "placed a view of an unrelated floor";
   EXPECT_STRNE(why, "");
 }
 
 TEST(GapBridge, DoesNotPlaceABlankOrTinyFrameAndDoesNotThrow) {
   Views v;
-  GapBridge bridge(v.calib, cv::Mat(), GapBridgeOptions{});
   const char* why = "";
-  const cv::Mat black(v.calib.K.height, v.calib.K.width, CV_8U, cv::Scalar(0));
-  EXPECT_FALSE(bridge.Locate(v.before, v.last, 3, black, &why));
+  EXPECT_FALSE(v.Place(&why, {}, cv::Mat(v.calib.K.height, v.calib.K.width, CV_8U, cv::Scalar(0))));
   EXPECT_STRNE(why, "");
-  const cv::Mat tiny(4, 4, CV_8U, cv::Scalar(128));
-  EXPECT_FALSE(bridge.Locate(v.before, v.last, 4, tiny, &why));
+  EXPECT_FALSE(v.Place(&why, {}, cv::Mat(4, 4, CV_8U, cv::Scalar(128))));
   EXPECT_STRNE(why, "");
 }
 

@@ -28,6 +28,9 @@ struct Calibration {
   // accurate to well under 0.01 px inside the image even for strong barrel distortion).
   // Fisheye pixels more than 90 degrees off the optical axis have none: NaN.
   std::vector<Eigen::Vector2d> UndistortToNormalized(const std::vector<Eigen::Vector2d>& uv) const;
+  // The same as pixels of the pinhole K (what the SLAM works in after extraction); without
+  // distortion the pixels themselves.
+  std::vector<Eigen::Vector2d> UndistortToPixels(const std::vector<Eigen::Vector2d>& uv) const;
   // Distorted pixel of a point in the camera frame (p_cam.z() > 0).
   Eigen::Vector2d Project(const Eigen::Vector3d& p_cam) const;
   // A short description: "pinhole-radtan 1241x376 fx=718.9 ...".
