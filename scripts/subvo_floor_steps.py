@@ -32,7 +32,8 @@ MIN_INLIERS = 40       # a step is reported only with this many homography inlie
 MASK = (0, 0, 360, 40)  # the burnt-in date and time, x, y, w, h
 BIRD_M = (-0.5, 0.5, 0.55, 1.3)  # bird's-eye window on the floor: x right, z ahead, metres
 BIRD_PX_M = 0.002      # bird's-eye pixel, metres
-MIN_LATTICE = 0.15     # lattice strength below which a frame's heading is not used (walls in view)
+MIN_LATTICE = 0.15     # lattice strength below which a frame's heading is not used
+MIN_FLOOR = 0.9        # fraction of the bird's-eye view that must be flat floor for a heading
 # The truth's straight runs (frames; its direction of travel steady within a few degrees): the
 # first leg, the second in two parts either side of the truth's kink at frames 102-106, the third
 # until the pool's wall fills the view (frame 203). Between them: the corners.
@@ -75,10 +76,18 @@ def bird_eye_map(K, D, tilt):
     return uv, cv2.erode(inside.astype(np.float32), np.ones((7, 7)))
 
 
-def lattice_heading(bgr, uv, inside):
+def lattice_heading(bgr, uv, inside, floor_points):
     """The tiles' direction in the bird's-eye view, deg modulo 90 (counter-clockwise seen from
-    above, so it grows as the camera turns left), and its strength in [0, 1]. The grout is beige
-    and the tiles blue: (R+G)/2 - B separates them."""
+    above, so it grows as the camera turns left), and its strength in [0, 1]; nan and 0 unless the
+    convex hull of floor_points (pixels where the floor's homography holds) covers MIN_FLOOR of the
+    view: a wall's tiles, or the pool's cove, re-projected as if they were flat floor would pull
+    the direction. The grout is beige and the tiles blue: (R+G)/2 - B separates them."""
+    hull = np.zeros(bgr.shape[:2], np.float32)
+    if len(floor_points) >= 3:
+        cv2.fillConvexPoly(hull, cv2.convexHull(floor_points.astype(np.int32)), 1.0)
+    floor = inside * cv2.remap(hull, uv[..., 0], uv[..., 1], cv2.INTER_NEAREST)
+    if floor.sum() < MIN_FLOOR * inside.sum():
+        return float("nan"), 0.0
     g = (bgr[..., 2].astype(np.float32) + bgr[..., 1]) / 2 - bgr[..., 0]
     bird = cv2.GaussianBlur(cv2.remap(g, uv[..., 0], uv[..., 1], cv2.INTER_LINEAR), (0, 0), 1.5)
     gx, gy = cv2.Sobel(bird, cv2.CV_32F, 1, 0), cv2.Sobel(bird, cv2.CV_32F, 0, 1)
@@ -144,12 +153,11 @@ def main():
         bgr = cv2.imread(files[i], cv2.IMREAD_COLOR)
         if bgr is None:
             sys.exit("cannot read " + files[i])
-        lattice[i] = lattice_heading(bgr, uv, inside)
         image = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
         mask = np.full(image.shape, 255, np.uint8)
         x, y, w, h = MASK
         mask[y:y + h, x:x + w] = 0
-        return sift.detectAndCompute(image, mask)
+        return (bgr,) + sift.detectAndCompute(image, mask)
 
     print("frame  dt_s  image_step_cm  inliers  truth_step_cm")
     ones, gaps = [], []
@@ -157,7 +165,7 @@ def main():
     previous = features(0)
     for i in range(1, len(files)):
         current = features(i)
-        (k0, d0), (k1, d1) = previous, current
+        (bgr0, k0, d0), (bgr1, k1, d1) = previous, current
         good = [a for a, b in matcher.knnMatch(d0, d1, k=2) if a.distance < 0.75 * b.distance]
         p0 = np.float32([k0[m.queryIdx].pt for m in good])
         p1 = np.float32([k1[m.trainIdx].pt for m in good])
@@ -166,9 +174,17 @@ def main():
         if floor.sum() >= 10:
             u0 = cv2.undistortPoints(p0[floor].reshape(-1, 1, 2), K, D).reshape(-1, 2)
             u1 = cv2.undistortPoints(p1[floor].reshape(-1, 1, 2), K, D).reshape(-1, 2)
-            H, mask = cv2.findHomography(u0, u1, cv2.RANSAC, 2.0 / K[0, 0])
+            H, inlier = cv2.findHomography(u0, u1, cv2.RANSAC, 2.0 / K[0, 0])
             if H is not None:
-                inliers = int(mask.sum())
+                inliers = int(inlier.sum())
+                # The floor in the whole image: every match the floor's homography explains.
+                a0 = cv2.undistortPoints(p0.reshape(-1, 1, 2), K, D)
+                a1 = cv2.undistortPoints(p1.reshape(-1, 1, 2), K, D).reshape(-1, 2)
+                on = np.linalg.norm(cv2.perspectiveTransform(a0, H).reshape(-1, 2) - a1, axis=1) \
+                    < 2.0 / K[0, 0]
+                if i == 1:
+                    lattice[0] = lattice_heading(bgr0, uv, inside, p0[on])
+                lattice[i] = lattice_heading(bgr1, uv, inside, p1[on])
                 _, Rs, ts, ns = cv2.decomposeHomographyMat(H, np.eye(3))
                 best = max(range(len(ns)), key=lambda k: float(ns[k].ravel() @ n_floor))
                 step_cm = 100 * HEIGHT_M * float(np.linalg.norm(ts[best]))
@@ -248,13 +264,16 @@ def floor_trajectory(lattice, turn, crab, steps):
 
 
 def report_headings(t, truth, lattice, crab, turn, slam):
-    """Heading over the truth's straight legs and between them: the lattice's, the truth's
-    direction of travel, the homographies' summed turns and the trajectory's (if given). Returns
-    the sense (1 or -1) in which the truth's X-Z plane matches the images' top view."""
-    spans = [(a, b) for (_, a), (b, _) in zip(LEGS, LEGS[1:])]
-    summed = lambda a, b: np.nansum(turn[a + 1:b + 1])
-    median = lambda x, lo, hi: np.nanmedian(x[lo:hi + 1])
-    change = lambda x, a, b: median(x, b, b + 4) - median(x, a - 4, a)  # 5 frames each end
+    """Turns over the truth's straight legs and between them: the lattice's, the truth's direction
+    of travel, the homographies' summed turns and the trajectory's (if given), each between the
+    same frames (the first and last 5 of a leg with a lattice heading). Returns the sense (1 or
+    -1) in which the truth's X-Z plane matches the images' top view."""
+    ok = lattice[:, 1] >= MIN_LATTICE
+    heading = np.full(len(t), np.nan)
+    heading[ok] = unwrap_deg(lattice[ok, 0], 90)  # within a leg the lattice turns < 45 deg/frame
+    firsts = lambda lo, hi: [i for i in range(lo, hi + 1) if ok[i]][:5]
+    lasts = lambda lo, hi: [i for i in range(lo, hi + 1) if ok[i]][-5:]
+    change = lambda x, before, after: np.nanmedian(x[after]) - np.nanmedian(x[before])
     wrap = lambda deg: (deg + 180) % 360 - 180
     d = np.diff(truth, axis=0)
 
@@ -262,34 +281,41 @@ def report_headings(t, truth, lattice, crab, turn, slam):
         a = unwrap_deg(np.degrees(np.arctan2(sense * d[:, 1], d[:, 0])), 360)
         return np.concatenate([[a[0]], a])
 
+    legs = [(lo, hi, firsts(lo, hi), lasts(lo, hi)) for lo, hi in LEGS]
+    corners = [(l0[1], l1[0], l0[3], l1[2]) for l0, l1 in zip(legs, legs[1:])]
+    summed = lambda before, after: np.nansum(turn[int(np.median(before)) + 1:
+                                                   int(np.median(after)) + 1])
     # The truth's X-Z axes seen from above may be mirrored against the images' sense: take the
     # sense in which its large turns agree with the homographies'.
-    agree = lambda sense: sum(np.sign(change(travel(sense), a, b)) == np.sign(summed(a, b))
-                              for a, b in spans if abs(summed(a, b)) > 45)
+    agree = lambda sense: sum(np.sign(change(travel(sense), b, a)) == np.sign(summed(b, a))
+                              for _, _, b, a in corners if abs(summed(b, a)) > 45)
     sense = 1 if agree(1) >= agree(-1) else -1
     print("the truth's X-Z plane is %s against the images' top view (the sense of its turns)"
           % ("as is" if sense == 1 else "mirrored"))
     travel = travel(sense)
-    ok = lattice[:, 1] >= MIN_LATTICE
-    heading = np.full(len(t), np.nan)
-    heading[ok] = unwrap_deg(lattice[ok, 0], 90)  # within a leg the lattice turns < 45 deg/frame
-    no_slam = np.full(len(t), np.nan)
-    slam = no_slam if slam is None else slam
-    print("turns, deg counter-clockwise seen from above; leg (frames): truth, lattice, trajectory;"
-          " travel right of the heading: median, median absolute deviation")
-    for lo, hi in LEGS:
+    slam = np.full(len(t), np.nan) if slam is None else slam
+    print("turns, deg counter-clockwise seen from above, between the first and last 5 frames with"
+          " a lattice heading; leg (frames): truth, lattice, trajectory; travel right of the"
+          " heading: median, median absolute deviation")
+    total = np.zeros(3)  # truth, lattice, trajectory: the legs' turns and the corners' summed
+    for lo, hi, before, after in legs:
         c = crab[lo + 1:hi + 1]
         c = c[~np.isnan(c)]
-        print("  leg %3d-%-3d  %6.1f  %6.1f  %6.1f   %5.1f  %4.1f" % (
-            lo, hi, change(travel, lo + 4, hi - 4), change(heading, lo + 4, hi - 4),
-            change(slam, lo + 4, hi - 4), np.median(c), np.median(np.abs(c - np.median(c)))))
+        turns = [change(x, before, after) for x in (travel, heading, slam)]
+        total += turns
+        print("  leg %3d-%-3d (%3d-%-3d)  %6.1f  %6.1f  %6.1f   %5.1f  %4.1f" % (
+            lo, hi, np.median(before), np.median(after), *turns, np.median(c),
+            np.median(np.abs(c - np.median(c)))))
     print("between legs (frames): truth, homographies summed, lattice (the multiple of 90 nearest"
           " the homographies'), trajectory")
-    for a, b in spans:
-        l_turn = change(heading, a, b)
-        l_turn += 90 * np.round((summed(a, b) - l_turn) / 90)
-        print("  %3d-%-3d  %6.1f  %6.1f  %6.1f  %6.1f" % (
-            a, b, wrap(change(travel, a, b)), summed(a, b), l_turn, wrap(change(slam, a, b))))
+    for a, b, before, after in corners:
+        l_turn = change(heading, before, after)
+        l_turn += 90 * np.round((summed(before, after) - l_turn) / 90)
+        turns = [wrap(change(travel, before, after)), l_turn, wrap(change(slam, before, after))]
+        total += turns
+        print("  %3d-%-3d (%3d-%-3d)  %6.1f  %6.1f  %6.1f  %6.1f" % (
+            a, b, np.median(before), np.median(after), turns[0], summed(before, after), *turns[1:]))
+    print("first leg's start to last leg's end: truth %.1f, lattice %.1f, trajectory %.1f" % tuple(total))
     return sense
 
 
