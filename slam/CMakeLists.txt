@@ -19,6 +19,9 @@ add_library(egoexo_slam
   src/bundle_adjustment.cc
   src/local_mapper.cc
   src/slam_system.cc
+  src/slam_initialize.cc
+  src/slam_tracking.cc
+  src/slam_bridging.cc
   src/gap_bridge.cc
 )
 target_include_directories(egoexo_slam PUBLIC include)
