@@ -22,8 +22,17 @@ void SlamSystem::Impl::AddPlaced(PlacedFrame f) {
   while (placed.size() > 2) placed.pop_front();
 }
 
+bool SlamSystem::Impl::BridgeBackingOff(uint64_t frame_id) {
+  if (placed.back().id != bridge_failures_from) bridge_failures = 0;  // a new pair: try at once
+  const int over = bridge_failures - options.bridge_failures_before_backoff;
+  if (over < 0) return false;
+  const uint64_t wait = std::min<uint64_t>(uint64_t{1} << std::min(over + 1, 30),
+                                           static_cast<uint64_t>(options.bridge_max_retry_frames));
+  return frame_id < bridge_last_try + wait;
+}
+
 std::optional<GapBridge::Placed> SlamSystem::Impl::PlaceByBridge(const Frame& cur) {
-  if (!gap_bridge || placed.size() < 2) return std::nullopt;
+  if (!gap_bridge || placed.size() < 2 || BridgeBackingOff(cur.id)) return std::nullopt;
   const BridgeFrame before{placed[0].id, placed[0].gray, PlacedPose(placed[0])};
   const BridgeFrame last_frame{placed[1].id, placed[1].gray, PlacedPose(placed[1])};
   const char* why = "";
@@ -33,14 +42,21 @@ std::optional<GapBridge::Placed> SlamSystem::Impl::PlaceByBridge(const Frame& cu
     std::fprintf(stderr, "[bridge] frame %lu from frames %lu, %lu: %s\n", (unsigned long)cur.id,
                  (unsigned long)before.id, (unsigned long)last_frame.id, why);
   }
-  if (!placed_cur) return std::nullopt;
+  bridge_last_try = cur.id;
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex);
+    ++stats.bridge_attempts;
+    if (placed_cur) ++stats.frames_bridged;
+  }
+  if (!placed_cur) {
+    bridge_failures_from = last_frame.id;
+    ++bridge_failures;
+    return std::nullopt;
+  }
+  bridge_failures = 0;
   bridged_T_cam_world[cur.id] = placed_cur->T_cam_world;
   // Bounded: only a re-initialisation's two frames are looked up, and they are recent.
   while (bridged_T_cam_world.size() > 64) bridged_T_cam_world.erase(bridged_T_cam_world.begin());
-  {
-    std::lock_guard<std::mutex> lock(stats_mutex);
-    ++stats.frames_bridged;
-  }
   return placed_cur;
 }
 

@@ -78,6 +78,8 @@ void SlamOptions::Check() const {
   if (reloc_candidates < 1) fail("reloc_candidates must be >= 1");
   if (!(bridge_max_direction_deg > 0 && bridge_max_direction_deg <= 90))
     fail("bridge_max_direction_deg must be in (0, 90]");
+  if (bridge_failures_before_backoff < 1) fail("bridge_failures_before_backoff must be >= 1");
+  if (bridge_max_retry_frames < 1) fail("bridge_max_retry_frames must be >= 1");
   if (!(gap_check_s > 0)) fail("gap_check_s must be > 0");
   if (!(gap_check_max_step_error > 0)) fail("gap_check_max_step_error must be > 0");
   if (!(check_min_support >= 0 && check_min_support <= 1))

@@ -80,6 +80,10 @@ struct SlamSystem::Impl {
   // ... and the poses it gave since tracking was lost, by frame id: a re-initialisation between
   // two of them is placed in this map instead of starting a new one (ContinueMap).
   std::map<uint64_t, Isometry3> bridged_T_cam_world;
+  // Placements that failed in a row from the same last placed frame, and the frame of the last
+  // attempt: the backoff (bridge_failures_before_backoff).
+  int bridge_failures = 0;
+  uint64_t bridge_failures_from = 0, bridge_last_try = 0;
   bool continuing_map = false;  // initialising a continuation of `map` after a loss
   int piece_keyframes = 0;      // keyframes since the map or its continuation started
   bool velocity_valid = false;
@@ -131,8 +135,12 @@ struct SlamSystem::Impl {
   // The pose from AKAZE points of the last two placed frames (gap_bridge.h) as a prediction,
   // the local map matched around it; true with `cur` tracked (else `cur` joins the chain).
   bool BridgeGap(Frame& cur);
-  // The bridge's pose for `cur` from the last two placed frames (recorded), or nullopt.
+  // The bridge's pose for `cur` from the last two placed frames (recorded), or nullopt (also
+  // while backing off after repeated failures).
   std::optional<GapBridge::Placed> PlaceByBridge(const Frame& cur);
+  // True when the bridge is not to try frame `frame_id` after failing repeatedly from the same
+  // last placed frame (bridge_failures_before_backoff).
+  bool BridgeBackingOff(uint64_t frame_id);
   // After a gap in the video (gap_check_s) or a jolt (check_min_support), the tracked pose
   // checked against the bridge's: on periodic texture a step of one tile period less (or more)
   // than the true one finds as many look-alike matches, and the map's scale then shrinks (SUBVO:

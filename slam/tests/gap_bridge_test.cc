@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "egoexo/common/error.h"
+#include "egoexo/slam/slam_system.h"
 
 namespace egoexo::slam::internal {
 namespace {
@@ -152,6 +153,16 @@ TEST(GapBridge, OptionsAreChecked) {
   EXPECT_THROW(o.Check(), InputError);
   o = GapBridgeOptions{};
   o.max_width_px = 10;
+  EXPECT_THROW(o.Check(), InputError);
+}
+
+TEST(GapBridge, BackoffOptionsAreChecked) {
+  SlamOptions o;
+  EXPECT_NO_THROW(o.Check());
+  o.bridge_failures_before_backoff = 0;
+  EXPECT_THROW(o.Check(), InputError);
+  o = SlamOptions{};
+  o.bridge_max_retry_frames = 0;
   EXPECT_THROW(o.Check(), InputError);
 }
 

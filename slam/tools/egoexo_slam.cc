@@ -236,9 +236,9 @@ int Run(const Args& a) {
   std::printf("contrast equalised (dim images): %lu frames (%.1f %%)\n",
               static_cast<unsigned long>(s.frames_equalised), pct(s.frames_equalised));
   std::printf(
-      "gap bridge: %lu frames placed, %lu tracked steps corrected (after a gap or a jolt), %lu "
-      "restarts kept in their map\n",
-      static_cast<unsigned long>(s.frames_bridged),
+      "gap bridge: %lu frames placed (of %lu tried), %lu tracked steps corrected (after a gap or "
+      "a jolt), %lu restarts kept in their map\n",
+      static_cast<unsigned long>(s.frames_bridged), static_cast<unsigned long>(s.bridge_attempts),
       static_cast<unsigned long>(s.gap_steps_corrected),
       static_cast<unsigned long>(s.maps_continued));
   std::printf("wrote %zu poses to %s\n", trajectory.size(), a.out.c_str());

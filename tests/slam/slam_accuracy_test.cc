@@ -252,8 +252,13 @@ TEST(SlamSynthetic, RelocalisesAfterLossThenStartsANewMapAnnounced) {
   ASSERT_EQ(slam.Stats().maps_started, 1u);
   const cv::Mat black(o.camera.height, o.camera.width, CV_8UC3, cv::Scalar(0, 0, 0));
   bool lost = false;
+  const uint64_t tried_before = slam.Stats().bridge_attempts;
   for (int k = 0; k < 30; ++k, t += dt) lost |= slam.Track(black, t).state == TrackingState::kLost;
   EXPECT_TRUE(lost);
+  // The gap bridge backs off: 3 tries, then after 2, 4, 8 and 16 frames (not one per frame).
+  const uint64_t tried = slam.Stats().bridge_attempts - tried_before;
+  EXPECT_GE(tried, 3u);
+  EXPECT_LE(tried, 8u);
   // Back over ground already mapped (frames 60 onwards were seen before the cover).
   bool relocalized = false;
   int tracked_after = 0;

@@ -79,6 +79,14 @@ struct SlamOptions {
   // A new start is placed by the bridge only when its baseline's direction agrees with the two
   // views' to within this angle (else a new map is started).
   double bridge_max_direction_deg = 20.0;
+  // After this many frames in a row that the bridge failed to place from the same two frames,
+  // it tries ever more rarely (after 1, 2, 4 ... frames, at most every bridge_max_retry_frames):
+  // a camera lost for good (the dive path's blown-out floor: 91 failures) would otherwise pay the
+  // AKAZE extraction on every frame (lost frames 105 ms instead of 10 ms), and live, with frames
+  // dropped for it, relocalisation would get a third of the chances. SUBVO's longest run of
+  // failures before a placement is 2.
+  int bridge_failures_before_backoff = 3;
+  int bridge_max_retry_frames = 16;
   // A frame after a gap in the video (at least this long, seconds, and 1.5 times the interval
   // before) has its tracked pose checked against the bridge's: periodic texture aliases a step
   // of about one period, likelier the longer the step (SUBVO's tiles). Checking every frame was
@@ -148,7 +156,8 @@ struct SlamStats {
   uint64_t keyframes_made = 0, keyframes_culled = 0, maps_started = 0;
   uint64_t local_ba_runs = 0;
   uint64_t frames_equalised = 0;     // features taken from the contrast-equalised image
-  uint64_t frames_bridged = 0;       // frames placed by the gap bridge (bridge_gaps)
+  uint64_t frames_bridged = 0;       // frames placed by the gap bridge (bridge_gaps) ...
+  uint64_t bridge_attempts = 0;      // ... of this many it tried (an AKAZE extraction each)
   uint64_t maps_continued = 0;       // re-initialisations placed into the map they followed
   uint64_t gap_steps_corrected = 0;  // frames after a gap or jolt tracked at the bridge's pose
   double median_track_ms = 0;
