@@ -80,7 +80,7 @@ struct SlamOptions {
   // views' to within this angle (else a new map is started).
   double bridge_max_direction_deg = 20.0;
   // After this many frames in a row that the bridge failed to place from the same two frames,
-  // it tries ever more rarely (after 1, 2, 4 ... frames, at most every bridge_max_retry_frames):
+  // it tries ever more rarely (again after 2, 4, 8 ... frames, then every bridge_max_retry_frames):
   // a camera lost for good (the dive path's blown-out floor: 91 failures) would otherwise pay the
   // AKAZE extraction on every frame (lost frames 105 ms instead of 10 ms), and live, with frames
   // dropped for it, relocalisation would get a third of the chances. SUBVO's longest run of
