@@ -146,24 +146,21 @@ TEST(GapBridge, DoesNotPlaceABlankOrTinyFrameAndDoesNotThrow) {
   EXPECT_STRNE(why, "");
 }
 
-TEST(GapBridge, OptionsAreChecked) {
-  GapBridgeOptions o;
+// Defaults pass Check(); `spoil` makes one value bad, and Check() then rejects it.
+template <typename Options, typename Spoil>
+void ExpectCheckRejects(Spoil spoil) {
+  Options o;
   EXPECT_NO_THROW(o.Check());
-  o.ratio = 1.5;
-  EXPECT_THROW(o.Check(), InputError);
-  o = GapBridgeOptions{};
-  o.max_width_px = 10;
+  spoil(o);
   EXPECT_THROW(o.Check(), InputError);
 }
 
-TEST(GapBridge, BackoffOptionsAreChecked) {
-  SlamOptions o;
-  EXPECT_NO_THROW(o.Check());
-  o.bridge_failures_before_backoff = 0;
-  EXPECT_THROW(o.Check(), InputError);
-  o = SlamOptions{};
-  o.bridge_max_retry_frames = 0;
-  EXPECT_THROW(o.Check(), InputError);
+TEST(GapBridge, OptionsAreChecked) {
+  ExpectCheckRejects<GapBridgeOptions>([](GapBridgeOptions& o) { o.ratio = 1.5; });
+  ExpectCheckRejects<GapBridgeOptions>([](GapBridgeOptions& o) { o.max_width_px = 10; });
+  // Its use in tracking: the backoff after repeated failures.
+  ExpectCheckRejects<SlamOptions>([](SlamOptions& o) { o.bridge_failures_before_backoff = 0; });
+  ExpectCheckRejects<SlamOptions>([](SlamOptions& o) { o.bridge_max_retry_frames = 0; });
 }
 
 }  // namespace
