@@ -5,7 +5,7 @@
 // without the contrast equalisation before feature extraction (SlamOptions::contrast_clip_limit
 // = 0), in the same process. `BM_GapBridgeLocate` is one placement by the AKAZE gap bridge
 // (features of three frames, matching, triangulation, PnP): what a frame that tracking failed on,
-// or that comes after a gap, pays on top of Track(). Run:
+// or that comes after a gap, pays on top of Track(); `BM_TrackLost` what a lost frame costs. Run:
 //   build/bin/bench_slam --benchmark_min_time=1
 #include <benchmark/benchmark.h>
 
@@ -102,6 +102,43 @@ void BM_GapBridgeLocate(benchmark::State& state) {
   state.counters["placed_fraction"] = runs ? static_cast<double>(placed) / runs : 0;
 }
 BENCHMARK(BM_GapBridgeLocate)->Unit(benchmark::kMillisecond);
+
+// A camera lost for good: the lawnmower's first 60 frames mapped, then 60 frames of the cave
+// dive (another world, 2 s: short of lost_new_map_s, so no new map), each of which tracking,
+// relocalisation and the gap bridge fail on. Reported: Track()'s median over the lost frames,
+// with the bridge's backoff (the default), without it (a try on every frame), and without the
+// bridge (the baseline), in the same process.
+void BM_TrackLost(benchmark::State& state, int bridge_failures_before_backoff, bool bridge) {
+  const Sequence& mapped = Dive("lawnmower");
+  const Sequence& elsewhere = Dive("cave");
+  std::vector<double> ms;
+  uint64_t tried = 0;
+  for (auto _ : state) {
+    slam::SlamOptions options;
+    options.sync_mapping = true;
+    options.bridge_gaps = bridge;
+    options.bridge_failures_before_backoff = bridge_failures_before_backoff;
+    slam::SlamSystem slam(slam::CalibrationFromCameraModel(mapped.camera, mapped.fps), options);
+    for (int k = 0; k < 60; ++k) slam.Track(mapped.frames[k], mapped.t_s[k]);
+    const uint64_t tried_before = slam.Stats().bridge_attempts;
+    for (int k = 0; k < 60; ++k) {
+      const slam::FrameResult r = slam.Track(elsewhere.frames[k], mapped.t_s[60 + k]);
+      if (r.state == slam::TrackingState::kLost) ms.push_back(r.track_ms);
+    }
+    tried += slam.Stats().bridge_attempts - tried_before;
+  }
+  std::sort(ms.begin(), ms.end());
+  state.counters["lost_frames"] = static_cast<double>(ms.size());
+  state.counters["lost_median_ms"] = ms.empty() ? 0 : ms[ms.size() / 2];
+  state.counters["bridge_tries"] = static_cast<double>(tried);
+}
+BENCHMARK_CAPTURE(BM_TrackLost, backoff, slam::SlamOptions{}.bridge_failures_before_backoff, true)
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_TrackLost, no_backoff, 1 << 30, true)
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_TrackLost, no_bridge, 3, false)->Iterations(1)->Unit(benchmark::kMillisecond);
 
 BENCHMARK_CAPTURE(BM_Track, lawnmower_live, std::string("lawnmower"), false)
     ->Unit(benchmark::kMillisecond);
