@@ -33,6 +33,7 @@ endforeach()
 # A smoke run of the benchmark so that it cannot rot (times are not asserted).
 add_test(NAME bench_render_smoke COMMAND bench_render --benchmark_filter=BM_Render/w:640/h:480/threads:1 --benchmark_min_time=0.01)
 add_test(NAME bench_backends_smoke COMMAND bench_backends --threads 1 --benchmark_filter=BM_Orbit/egl:./tris:50000/w:640 --benchmark_min_time=0.01)
+add_test(NAME bench_slam_smoke COMMAND bench_slam --benchmark_filter=BM_GapBridgeLocate --benchmark_min_time=0.01)
 
 # SLAM accuracy against ground truth: synthetic dives and the real sequences in ../shared/data.
 egoexo_test(slam_accuracy_test SOURCES slam/slam_accuracy_test.cc LIBS egoexo_slam egoexo_sim)
