@@ -11,10 +11,12 @@ height and the calibration); across the gaps it says how far the crawler really 
 
 Heading: the floor's square tiles are a lattice fixed in the pool, so their direction in a
 bird's-eye view of each frame (the floor re-projected from the tilted camera) is the camera's
-heading modulo 90 deg, with no drift. Over each straight leg of the truth it gives how far the
-crawler really turned, and at each corner the turn (modulo 90 deg, the multiple taken nearest the
-truth's turn); the homography's translation against the heading says whether the crawler moves
-where it points. With a trajectory (TUM, T_world_cam, such as egoexo-slam's --out), its camera
+heading modulo 90 deg, with no drift (only where the floor's homography holds over the whole
+view: walls and the pool's cove would pull it). Over each straight leg of the truth it gives how
+far the crawler really turned, and at each corner the turn (modulo 90 deg, the multiple taken
+nearest the homographies' summed turns); the homography's translation against the heading says
+whether the crawler moves where it points. A path dead-reckoned from these alone (the floor's
+steps, the lattice's headings) is compared with the truth. With a trajectory (TUM, T_world_cam, such as egoexo-slam's --out), its camera
 heading about the normal of its path's plane is compared too.
 
 Needs Debian's python3-opencv and python3-numpy. Usage:
@@ -249,7 +251,7 @@ def floor_trajectory(lattice, turn, crab, steps):
     inliers. Returns N x 2 positions in the images' top view (counter-clockwise headings)."""
     heading = np.zeros(len(steps))
     position = np.zeros((len(steps), 2))
-    heading[0] = lattice[0, 0]
+    heading[0] = lattice[0, 0] if lattice[0, 1] >= MIN_LATTICE else 0.0
     for i in range(1, len(steps)):
         predicted = heading[i - 1] + (0 if np.isnan(turn[i]) else turn[i])
         if lattice[i, 1] >= MIN_LATTICE:
