@@ -200,7 +200,8 @@ def main():
                     crab[i] = np.degrees(np.arctan2(c1 @ right, c1 @ ahead))
                 # The camera's rotation R^T about the floor's up (-n): counter-clockwise seen from
                 # above is positive, as the lattice's heading; Rodrigues(R^T) = -Rodrigues(R).
-                turn[i] = np.degrees(float(cv2.Rodrigues(Rs[best])[0].ravel() @ n))
+                if inliers >= MIN_INLIERS:
+                    turn[i] = np.degrees(float(cv2.Rodrigues(Rs[best])[0].ravel() @ n))
         truth_cm = 100 * float(np.linalg.norm(truth[i] - truth[i - 1]))
         dt = t[i] - t[i - 1]
         if inliers >= MIN_INLIERS:
