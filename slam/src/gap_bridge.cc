@@ -43,7 +43,9 @@ struct GapBridge::Impl {
   cv::Mat mask;
   GapBridgeOptions options;
   cv::Ptr<cv::AKAZE> akaze;
-  std::map<uint64_t, BlobFeatures> cache;  // the last frames' features, by frame id
+  // The last frames' features, by frame id; shared, so that a frame evicted while a placement
+  // still uses it stays alive.
+  std::map<uint64_t, std::shared_ptr<const BlobFeatures>> cache;
 
   BlobFeatures Extract(const cv::Mat& gray) const {
     BlobFeatures f;
@@ -65,11 +67,11 @@ struct GapBridge::Impl {
     f.un = calibration.UndistortToPixels(uv);
     return f;
   }
-  const BlobFeatures& Cached(const BridgeFrame& frame) {
+  std::shared_ptr<const BlobFeatures> Cached(const BridgeFrame& frame) {
     auto it = cache.find(frame.id);
     if (it != cache.end()) return it->second;
     while (cache.size() >= 3) cache.erase(cache.begin());  // the oldest id
-    return cache[frame.id] = Extract(frame.gray);
+    return cache[frame.id] = std::make_shared<const BlobFeatures>(Extract(frame.gray));
   }
 };
 
@@ -118,11 +120,12 @@ std::optional<GapBridge::Placed> GapBridge::LocateOrThrow(const BridgeFrame& bef
   Impl& s = *impl_;
   const GapBridgeOptions& o = s.options;
   const PinholeIntrinsics& K = s.calibration.K;
-  // Copies: caching one frame may evict another. The current frame is kept too: it is the next
-  // call's last frame when it gets a pose.
-  const BlobFeatures fb = s.Cached(before);
-  const BlobFeatures fl = s.Cached(last);
-  const BlobFeatures fc = s.Cached({cur_id, gray_cur, Isometry3::Identity()});
+  // The current frame is cached too: it is the next call's last frame when it gets a pose.
+  const std::shared_ptr<const BlobFeatures> before_features = s.Cached(before);
+  const std::shared_ptr<const BlobFeatures> last_features = s.Cached(last);
+  const std::shared_ptr<const BlobFeatures> cur_features =
+      s.Cached({cur_id, gray_cur, Isometry3::Identity()});
+  const BlobFeatures &fb = *before_features, &fl = *last_features, &fc = *cur_features;
   // AKAZE points of the last frame triangulated with the one before (map units, world frame).
   std::map<int, Eigen::Vector3d> p_world_of;  // last-frame keypoint -> point
   const double max_err2 = o.max_error_px * o.max_error_px;
@@ -141,7 +144,7 @@ std::optional<GapBridge::Placed> GapBridge::LocateOrThrow(const BridgeFrame& bef
     p_world_of[il] = *p;
   }
   const std::vector<std::pair<int, int>> matches = MatchRatio(fl, fc, o.ratio);
-  const cv::Matx33d cv_k(K.fx, 0, K.cx, 0, K.fy, K.cy, 0, 0, 1);
+  const cv::Matx33d cv_k = CameraMatrix(K);
   // First PnP on the triangulated points: the whole pose at once.
   std::vector<cv::Point3d> object;
   std::vector<cv::Point2d> image;

@@ -105,6 +105,10 @@ Isometry3 IsometryFromCv(const cv::Mat& rotation, const cv::Mat& translation) {
   return T;
 }
 
+cv::Matx33d CameraMatrix(const PinholeIntrinsics& K) {
+  return cv::Matx33d(K.fx, 0, K.cx, 0, K.fy, K.cy, 0, 0, 1);
+}
+
 Isometry3 ScaleMotion(const Isometry3& T, double ratio) { return ExpSE3(ratio * LogSE3(T)); }
 
 bool PoseResidual(const PinholeIntrinsics& K, const Isometry3& T, const Eigen::Vector3d& p_world,
@@ -325,8 +329,7 @@ std::optional<TwoViewResult> ReconstructTwoView(const PinholeIntrinsics& K,
   // The calibrated five-point essential matrix is far more accurate than an uncalibrated
   // seven/eight-point F; F = K^-T E K^-1 is what the model selection scores.
   const Eigen::Matrix3d Km = KMatrix(K);
-  cv::Mat cv_k;
-  cv::eigen2cv(Km, cv_k);
+  const cv::Mat cv_k(CameraMatrix(K));
   cv::Mat cv_e = cv::findEssentialMat(a, b, cv_k, cv::RANSAC, 0.999, th_f);
   if (cv_h.empty() && cv_e.empty()) return fail("no model");
   Eigen::Matrix3d H = Eigen::Matrix3d::Zero(), F = Eigen::Matrix3d::Zero(),

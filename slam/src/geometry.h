@@ -63,6 +63,9 @@ Isometry3 ScaleMotion(const Isometry3& T, double ratio);
 // translation (3x1), as solvePnP and the H/E decompositions give them.
 Isometry3 IsometryFromCv(const cv::Mat& rotation, const cv::Mat& translation);
 
+// K as OpenCV's camera matrix (pixels), for its two-view and PnP solvers.
+cv::Matx33d CameraMatrix(const PinholeIntrinsics& K);
+
 struct TwoViewOptions {
   double sigma_px = 1.0;            // keypoint noise at level 0
   double h_ratio_threshold = 0.45;  // take H when S_H / (S_H + S_F) is above (DESIGN.md)

@@ -22,9 +22,12 @@ void SlamSystem::Impl::AddPlaced(PlacedFrame f) {
   while (placed.size() > 2) placed.pop_front();
 }
 
-bool SlamSystem::Impl::BridgeBackingOff(uint64_t frame_id) {
-  if (placed.back().id != bridge_failures_from) bridge_failures = 0;  // a new pair: try at once
-  const int over = bridge_failures - options.bridge_failures_before_backoff;
+int SlamSystem::Impl::BridgeFailuresInARow() const {
+  return placed.back().id == bridge_failures_from ? bridge_failures : 0;  // a new pair: none
+}
+
+bool SlamSystem::Impl::BridgeBackingOff(uint64_t frame_id) const {
+  const int over = BridgeFailuresInARow() - options.bridge_failures_before_backoff;
   if (over < 0) return false;
   const uint64_t wait = std::min<uint64_t>(uint64_t{1} << std::min(over + 1, 30),
                                            static_cast<uint64_t>(options.bridge_max_retry_frames));
@@ -48,12 +51,9 @@ std::optional<GapBridge::Placed> SlamSystem::Impl::PlaceByBridge(const Frame& cu
     ++stats.bridge_attempts;
     if (placed_cur) ++stats.frames_bridged;
   }
-  if (!placed_cur) {
-    bridge_failures_from = last_frame.id;
-    ++bridge_failures;
-    return std::nullopt;
-  }
-  bridge_failures = 0;
+  bridge_failures = placed_cur ? 0 : BridgeFailuresInARow() + 1;
+  bridge_failures_from = last_frame.id;
+  if (!placed_cur) return std::nullopt;
   bridged_T_cam_world[cur.id] = placed_cur->T_cam_world;
   // Bounded: only a re-initialisation's two frames are looked up, and they are recent.
   while (bridged_T_cam_world.size() > 64) bridged_T_cam_world.erase(bridged_T_cam_world.begin());

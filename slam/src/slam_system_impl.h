@@ -138,9 +138,10 @@ struct SlamSystem::Impl {
   // The bridge's pose for `cur` from the last two placed frames (recorded), or nullopt (also
   // while backing off after repeated failures).
   std::optional<GapBridge::Placed> PlaceByBridge(const Frame& cur);
-  // True when the bridge is not to try frame `frame_id` after failing repeatedly from the same
-  // last placed frame (bridge_failures_before_backoff).
-  bool BridgeBackingOff(uint64_t frame_id);
+  // The bridge's failures in a row from the current last placed frame, and whether it is not
+  // to try frame `frame_id` after them (bridge_failures_before_backoff).
+  int BridgeFailuresInARow() const;
+  bool BridgeBackingOff(uint64_t frame_id) const;
   // After a gap in the video (gap_check_s) or a jolt (check_min_support), the tracked pose
   // checked against the bridge's: on periodic texture a step of one tile period less (or more)
   // than the true one finds as many look-alike matches, and the map's scale then shrinks (SUBVO:

@@ -194,7 +194,7 @@ bool SlamSystem::Impl::Relocalize(Frame& cur) {
       object.emplace_back(p.x(), p.y(), p.z());
       image.emplace_back(f.un[fi].x(), f.un[fi].y());
     }
-    const cv::Matx33d cv_k(K.fx, 0, K.cx, 0, K.fy, K.cy, 0, 0, 1);
+    const cv::Matx33d cv_k = CameraMatrix(K);
     cv::Mat rvec, tvec;
     std::vector<int> inliers;
     const bool solved =

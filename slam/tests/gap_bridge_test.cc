@@ -103,30 +103,26 @@ void ExpectNear(const Isometry3& T_est, const Isometry3& T_true, double max_m, d
   EXPECT_LT(deg, max_deg);
 }
 
-TEST(GapBridge, PlacesAFrameAfterALongStepByPnp) {
+// The frame after a 0.3 m step placed `how`, within 2 cm and 1 deg of the truth: a prediction,
+// which tracking refines against the map (its points triangulated over 5 cm at 1.6 m).
+void ExpectPlaced(const GapBridgeOptions& o, const char* how, bool by_pnp) {
   Views v;
-  const char* why = "";
-  const auto T = v.Place(&why);
-  ASSERT_TRUE(T) << why;
-  EXPECT_STREQ(why, "placed by PnP");
-  EXPECT_TRUE(T->by_pnp);
-  // A prediction, which tracking refines against the map: within 2 cm of a 0.3 m step (its
-  // points triangulated over 5 cm at 1.6 m).
-  ExpectNear(T->T_cam_world, v.T_cur, 0.02, 1.0);
-}
-
-TEST(GapBridge, PlacesItByTwoViewGeometryWhenPnpIsNotTried) {
-  Views v;
-  GapBridgeOptions o;
-  o.min_points = 1000000;  // never PnP: two-view geometry, the points' depths for the scale
   const char* why = "";
   const auto T = v.Place(&why, o);
   ASSERT_TRUE(T) << why;
+  EXPECT_STREQ(why, how);
+  EXPECT_EQ(T->by_pnp, by_pnp);
+  ExpectNear(T->T_cam_world, v.T_cur, 0.02, 1.0);
+}
+
+TEST(GapBridge, PlacesAFrameAfterALongStepByPnp) { ExpectPlaced({}, "placed by PnP", true); }
+
+TEST(GapBridge, PlacesItByTwoViewGeometryWhenPnpIsNotTried) {
+  GapBridgeOptions o;
+  o.min_points = 1000000;  // never PnP: two-view geometry, the points' depths for the scale
   // Only a floor in view: the homography's decomposition, not the essential matrix (a plane
   // leaves it undetermined).
-  EXPECT_STREQ(why, "placed by the homography");
-  EXPECT_FALSE(T->by_pnp);
-  ExpectNear(T->T_cam_world, v.T_cur, 0.02, 1.0);
+  ExpectPlaced(o, "placed by the homography", false);
 }
 
 TEST(GapBridge, DoesNotPlaceAViewOfAnotherFloor) {
