@@ -21,11 +21,32 @@ add_executable(bench_buffer bench/bench_buffer.cc)
 target_link_libraries(bench_buffer PRIVATE egoexo_server_lib egoexo_sim benchmark::benchmark)
 
 find_program(NODE_EXECUTABLE node REQUIRED)
+# Node 18 (Debian 12's) is the oldest tested; -DNODE_EXECUTABLE=... runs the tests with another.
+execute_process(COMMAND ${NODE_EXECUTABLE} --version OUTPUT_VARIABLE EGOEXO_NODE_VERSION
+                OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE node_rc)
+string(REGEX MATCH "^v([0-9]+)" _ "${EGOEXO_NODE_VERSION}")
+if(NOT node_rc EQUAL 0 OR NOT CMAKE_MATCH_1 OR CMAKE_MATCH_1 LESS 18)
+  message(FATAL_ERROR "the tests need Node.js 18 or later; ${NODE_EXECUTABLE} says '${EGOEXO_NODE_VERSION}'")
+endif()
+# Node 20.19 and 22.7 and later guess a .js file's module type from its syntax; Debian 12's Node 18
+# does not, and reads a .js outside a "type": "module" scope as CommonJS. Where Node knows the
+# flag, the guess is turned off so that a newer Node cannot hide a missing declaration (issue 27;
+# node_node18 checks the declarations and the npm packages on any Node).
+set(EGOEXO_NODE_TEST ${NODE_EXECUTABLE} --test --test-reporter=spec)
+execute_process(COMMAND ${NODE_EXECUTABLE} --no-experimental-detect-module -e 0
+                RESULT_VARIABLE detect_rc OUTPUT_QUIET ERROR_QUIET)
+if(detect_rc EQUAL 0)
+  list(APPEND EGOEXO_NODE_TEST --no-experimental-detect-module)
+  message(STATUS "Node ${EGOEXO_NODE_VERSION}: tests run with --no-experimental-detect-module")
+else()
+  message(STATUS "Node ${EGOEXO_NODE_VERSION}: no syntax detection to turn off")
+endif()
+add_test(NAME node_node18 COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/lib/node18.test.mjs)
 # Each Node test file is one ctest test; they start their own egoexo-server on a free port.
 foreach(name integration/server integration/sessions integration/protocol integration/slam integration/ground integration/input integration/record integration/backends integration/live e2e/page e2e/page_more e2e/page_pip e2e/page_replay)
   string(REPLACE "/" "_" test_name "${name}")
   add_test(NAME node_${test_name}
-           COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/${name}.test.mjs)
+           COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/${name}.test.mjs)
   set_tests_properties(node_${test_name} PROPERTIES
     ENVIRONMENT "EGOEXO_SERVER=$<TARGET_FILE:egoexo-server>;EGOEXO_SIM=$<TARGET_FILE:egoexo-sim>;EGOEXO_TEST_OUTPUT=${CMAKE_BINARY_DIR}/test-output"
     TIMEOUT 300 RUN_SERIAL TRUE)
@@ -67,14 +88,14 @@ set_tests_properties(egoexo_slam_folder_needs_fps PROPERTIES PASS_REGULAR_EXPRES
 
 # The SLAM tools' per-map output and per-stretch evaluation (issue 4).
 add_test(NAME node_slam_tools
-         COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/slam/slam_tools.test.mjs)
+         COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/slam/slam_tools.test.mjs)
 set_tests_properties(node_slam_tools PROPERTIES
   ENVIRONMENT "EGOEXO_BIN=${CMAKE_BINARY_DIR}/bin;EGOEXO_TEST_OUTPUT=${CMAKE_BINARY_DIR}/test-output"
   TIMEOUT 300)
 
 # The ground pipeline against the synthetic ground truth, through egoexo-ground (issue 6).
 add_test(NAME node_ground_tool
-         COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/ground/ground_tool.test.mjs)
+         COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/ground/ground_tool.test.mjs)
 set_tests_properties(node_ground_tool PROPERTIES
   ENVIRONMENT "EGOEXO_GROUND=$<TARGET_FILE:egoexo-ground>;EGOEXO_TEST_OUTPUT=${CMAKE_BINARY_DIR}/test-output"
   TIMEOUT 300)
