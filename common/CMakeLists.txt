@@ -1,4 +1,5 @@
-add_library(egoexo_common src/transform.cc src/camera.cc src/progress.cc src/parse.cc)
+add_library(egoexo_common src/transform.cc src/camera.cc src/progress.cc src/parse.cc src/mesh.cc
+  src/image.cc)
 target_include_directories(egoexo_common PUBLIC include)
 target_link_libraries(egoexo_common PUBLIC Eigen3::Eigen Threads::Threads)
 

@@ -1,5 +1,5 @@
-add_library(egoexo_renderer src/renderer.cc src/mesh.cc src/embree_renderer.cc src/texture_sampler.cc
-  src/packet_shader.cc src/procedural_rov.cc src/jpeg.cc src/image.cc src/eob.cc src/mesh_file.cc
+add_library(egoexo_renderer src/renderer.cc src/embree_renderer.cc src/texture_sampler.cc
+  src/packet_shader.cc src/procedural_rov.cc src/jpeg.cc src/eob.cc src/mesh_file.cc
   src/egl_context.cc src/egl_renderer.cc src/gl_shaders.cc src/ray_table.cc)
 target_include_directories(egoexo_renderer PUBLIC include)
 # No errno from sqrt, no FP traps (never enabled here): lets the per-lane loops vectorise.

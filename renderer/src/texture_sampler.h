@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "egoexo/renderer/mesh.h"
+#include "egoexo/common/mesh.h"
 
 namespace egoexo::render_internal {
 

@@ -8,22 +8,13 @@
 
 #include "egoexo/renderer/mesh_file.h"
 #include "egoexo/renderer/procedural_rov.h"
+#include "prometheus_text.h"
 #include "recording.h"
 #include "render_service.h"
 #include "replay_dive.h"
 
 namespace egoexo::server {
 namespace {
-
-// A Prometheus label value: backslash, quote and newline escaped.
-std::string PrometheusEscape(const std::string& value) {
-  std::string out;
-  for (char c : value) {
-    if (c == '\\' || c == '"') out += '\\';
-    out += c == '\n' ? ' ' : c;
-  }
-  return out;
-}
 
 std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop = true; }
@@ -134,23 +125,19 @@ int RunServer(const ServerOptions& input_options) {
 
   network.SetMetricsSource([&render, renderer_labels] {
     const RenderStats& s = render.stats();
-    char text[2048];
-    std::snprintf(text, sizeof(text),
-                  "# HELP egoexo_renders_total Distinct images rendered (shared by identical "
-                  "views).\n# TYPE egoexo_renders_total counter\negoexo_renders_total %llu\n"
-                  "# HELP egoexo_frames_delivered_total Frames handed to sessions (a shared render "
-                  "counts once per session).\n# TYPE egoexo_frames_delivered_total counter\n"
-                  "egoexo_frames_delivered_total %llu\n"
-                  "# HELP egoexo_render_seconds_total Time spent rendering.\n"
-                  "# TYPE egoexo_render_seconds_total counter\negoexo_render_seconds_total %.6f\n"
-                  "# HELP egoexo_encode_seconds_total Time spent JPEG-encoding.\n"
-                  "# TYPE egoexo_encode_seconds_total counter\negoexo_encode_seconds_total %.6f\n"
-                  "# HELP egoexo_renderer_info The render backend.\n"
-                  "# TYPE egoexo_renderer_info gauge\negoexo_renderer_info{%s} 1\n",
-                  static_cast<unsigned long long>(s.renders.load()),
-                  static_cast<unsigned long long>(s.frames.load()), s.render_us.load() * 1e-6,
-                  s.encode_us.load() * 1e-6, renderer_labels.c_str());
-    return std::string(text);
+    return PrometheusText()
+        .Add("egoexo_renders_total", "counter",
+             "Distinct images rendered (shared by identical views).",
+             static_cast<double>(s.renders.load()))
+        .Add("egoexo_frames_delivered_total", "counter",
+             "Frames handed to sessions (a shared render counts once per session).",
+             static_cast<double>(s.frames.load()))
+        .Add("egoexo_render_seconds_total", "counter", "Time spent rendering.",
+             s.render_us.load() * 1e-6)
+        .Add("egoexo_encode_seconds_total", "counter", "Time spent JPEG-encoding.",
+             s.encode_us.load() * 1e-6)
+        .Add("egoexo_renderer_info", "gauge", "The render backend.", 1, renderer_labels)
+        .str();
   });
   network.SetStatsSource([&render, &scene, &input] {
     const auto state = scene.Get();

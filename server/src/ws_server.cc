@@ -18,6 +18,8 @@
 #include "egoexo/common/error.h"
 #include "egoexo/common/time.h"
 #include "egoexo/proto/frame_header.h"
+#include "prometheus_text.h"
+#include "scene_message.h"
 
 namespace egoexo::server {
 
@@ -468,47 +470,9 @@ struct WebSocketServer::Impl {
   void BroadcastScene() {
     const auto state = scene->Get();
     if (!state || state->version == scene_json_version) return;
-    proto::SceneSummary s;
-    s.version = state->version;
-    s.capture_time_ns = state->capture_time_ns;
-    const Eigen::Vector3d p = state->T_world_body.translation();
-    const Eigen::Quaterniond q(state->T_world_body.linear());
-    s.rov_position_world = {p.x(), p.y(), p.z()};
-    s.rov_orientation_world = {q.x(), q.y(), q.z(), q.w()};
-    const Eigen::Vector3d x_body = state->T_world_body.linear().col(0);
-    s.rov_heading_deg = std::atan2(x_body.y(), x_body.x()) * 180.0 / M_PI;
-    s.clients = static_cast<int>(wsi_by_session.size());
-    s.tracking_state = state->tracking_state;
     UpdateRates();
-    s.stats = rates;
-    if (std::isfinite(state->altitude_m)) {
-      s.altitude_m = state->altitude_m;
-      s.altitude_source = state->altitude_source;
-    }
-    if (state->slam) {
-      const SlamStatus& slam = *state->slam;
-      s.slam = proto::SceneSummary::Slam{slam.state,      slam.map_id,         slam.keyframes,
-                                         slam.map_points, slam.tracked_points, slam.track_ms};
-    }
-    if (state->playback) {
-      s.playback = proto::SceneSummary::Playback{state->playback->playing, state->playback->speed,
-                                                 state->playback->t_s, state->playback->duration_s};
-    }
-    if (state->ground) {
-      const ground::GroundSnapshot& g = *state->ground;
-      proto::SceneSummary::Ground out;
-      out.keyframes = g.summary.frames;
-      out.tiles = static_cast<int>(g.tiles.size());
-      out.triangles = g.triangles;
-      out.memory_mb = g.memory_bytes / 1048576.0;
-      out.metrics = {
-          g.last.success,    g.last.inlier_fraction,  g.last.rmse_u,     g.last.normal_drift_deg,
-          g.last.altitude_u, g.last.altitude_drift_u, g.last.candidates, g.last.ms};
-      out.summary = {g.summary.success_rate,     g.summary.inlier_fraction,  g.summary.rmse_u,
-                     g.summary.normal_drift_deg, g.summary.altitude_drift_u, g.summary.median_ms};
-      s.ground = out;
-    }
-    scene_json = proto::SerializeScene(s);
+    scene_json = proto::SerializeScene(
+        SummarizeScene(*state, static_cast<int>(wsi_by_session.size()), rates));
     scene_trajectory = state->trajectory;
     scene_json_version = state->version;
     for (auto& [id, wsi] : wsi_by_session) {
@@ -517,33 +481,27 @@ struct WebSocketServer::Impl {
     }
   }
 
-  // Prometheus text format (version 0.0.4): the network's counters, then the other stages'.
+  // /metrics: the network's counters, then the other stages'.
   std::string Metrics() const {
-    std::string out;
-    auto metric = [&out](const char* name, const char* type, const char* help, double value) {
-      char line[256];
-      std::snprintf(line, sizeof(line), "# HELP %s %s\n# TYPE %s %s\n%s %.17g\n", name, help, name,
-                    type, name, value);
-      out += line;
-    };
     const auto state = scene->Get();
-    metric("egoexo_clients", "gauge", "Connected WebSocket clients.",
-           static_cast<double>(wsi_by_session.size()));
-    metric("egoexo_frames_sent_total", "counter", "Binary frames written to clients.",
-           static_cast<double>(stats.frames_sent.load()));
-    metric("egoexo_bytes_sent_total", "counter", "Bytes of binary frames written to clients.",
-           static_cast<double>(stats.bytes_sent.load()));
-    metric("egoexo_errors_sent_total", "counter", "Error messages sent to clients.",
-           static_cast<double>(stats.errors_sent.load()));
-    metric("egoexo_clients_closed_total", "counter", "WebSocket connections closed.",
-           static_cast<double>(stats.clients_closed.load()));
-    metric("egoexo_clients_dropped_slow_total", "counter",
-           "Clients closed because they stopped reading.",
-           static_cast<double>(stats.clients_dropped_slow.load()));
-    metric("egoexo_scene_version", "gauge", "Version of the newest scene snapshot.",
-           state ? static_cast<double>(state->version) : 0.0);
-    if (metrics_source) out += metrics_source();
-    return out;
+    PrometheusText out;
+    out.Add("egoexo_clients", "gauge", "Connected WebSocket clients.",
+            static_cast<double>(wsi_by_session.size()))
+        .Add("egoexo_frames_sent_total", "counter", "Binary frames written to clients.",
+             static_cast<double>(stats.frames_sent.load()))
+        .Add("egoexo_bytes_sent_total", "counter", "Bytes of binary frames written to clients.",
+             static_cast<double>(stats.bytes_sent.load()))
+        .Add("egoexo_errors_sent_total", "counter", "Error messages sent to clients.",
+             static_cast<double>(stats.errors_sent.load()))
+        .Add("egoexo_clients_closed_total", "counter", "WebSocket connections closed.",
+             static_cast<double>(stats.clients_closed.load()))
+        .Add("egoexo_clients_dropped_slow_total", "counter",
+             "Clients closed because they stopped reading.",
+             static_cast<double>(stats.clients_dropped_slow.load()))
+        .Add("egoexo_scene_version", "gauge", "Version of the newest scene snapshot.",
+             state ? static_cast<double>(state->version) : 0.0);
+    if (metrics_source) out.Append(metrics_source());
+    return out.str();
   }
 
   int Http(lws* wsi, PerSession* pss, const char* path) {

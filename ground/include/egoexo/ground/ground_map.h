@@ -19,7 +19,7 @@
 
 #include "egoexo/ground/ground_options.h"
 #include "egoexo/ground/patch.h"
-#include "egoexo/renderer/mesh.h"
+#include "egoexo/common/mesh.h"
 
 namespace egoexo::ground {
 

@@ -11,8 +11,8 @@
 
 #include "egoexo/common/camera.h"
 #include "egoexo/common/transform.h"
-#include "egoexo/renderer/image.h"
-#include "egoexo/renderer/mesh.h"
+#include "egoexo/common/image.h"
+#include "egoexo/common/mesh.h"
 #include "egoexo/renderer/renderer.h"
 
 namespace egoexo {

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "egoexo/common/error.h"
-#include "egoexo/renderer/image.h"
+#include "egoexo/common/image.h"
 
 namespace egoexo {
 

@@ -5,7 +5,7 @@
 #include <Eigen/Core>
 #include <string>
 
-#include "egoexo/renderer/mesh.h"
+#include "egoexo/common/mesh.h"
 
 namespace egoexo {
 

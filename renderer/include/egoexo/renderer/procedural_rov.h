@@ -7,7 +7,7 @@
 #include <memory>
 
 #include "egoexo/common/transform.h"
-#include "egoexo/renderer/mesh.h"
+#include "egoexo/common/mesh.h"
 
 namespace egoexo {
 

@@ -19,8 +19,8 @@
 
 #include "egoexo/common/camera.h"
 #include "egoexo/common/transform.h"
-#include "egoexo/renderer/image.h"
-#include "egoexo/renderer/mesh.h"
+#include "egoexo/common/image.h"
+#include "egoexo/common/mesh.h"
 
 namespace egoexo {
 

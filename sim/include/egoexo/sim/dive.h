@@ -9,7 +9,7 @@
 #include <string>
 
 #include "egoexo/common/camera.h"
-#include "egoexo/renderer/image.h"
+#include "egoexo/common/image.h"
 #include "egoexo/renderer/renderer.h"
 #include "egoexo/sim/path.h"
 #include "egoexo/sim/world.h"

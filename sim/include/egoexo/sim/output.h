@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "egoexo/common/camera.h"
-#include "egoexo/renderer/image.h"
+#include "egoexo/common/image.h"
 #include "egoexo/sim/seabed.h"
 
 namespace egoexo::sim {

@@ -8,7 +8,7 @@
 #include <memory>
 #include <vector>
 
-#include "egoexo/renderer/mesh.h"
+#include "egoexo/common/mesh.h"
 
 namespace egoexo::sim {
 

@@ -7,7 +7,7 @@
 #include <memory>
 #include <vector>
 
-#include "egoexo/renderer/mesh.h"
+#include "egoexo/common/mesh.h"
 #include "egoexo/sim/seabed.h"
 
 namespace egoexo::sim {

@@ -1,4 +1,4 @@
-#include "egoexo/renderer/mesh.h"
+#include "egoexo/common/mesh.h"
 
 #include <algorithm>
 #include <cmath>

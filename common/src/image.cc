@@ -1,4 +1,4 @@
-#include "egoexo/renderer/image.h"
+#include "egoexo/common/image.h"
 
 #include <cstdlib>
 
