@@ -88,7 +88,7 @@ FrameMetrics GroundFusion::Process(const GroundInput& input) {
   const Isometry3& T_world_cam = input.T_world_cam;
   const Isometry3 T_cam_world = T_world_cam.inverse();
   const Eigen::Vector3d c = T_world_cam.translation();
-  // Before any plane, world up is the first keyframe's camera -y (DESIGN.md).
+  // Before any plane, world up is the first keyframe's camera -y (docs/ARCHITECTURE.md).
   if (!have_up_) {
     up_world_ = CameraUpWorld(T_world_cam);
     have_up_ = true;

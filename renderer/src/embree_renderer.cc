@@ -1,6 +1,6 @@
 // Embree 3 backend: one Embree scene per mesh, instanced into a top-level scene so that moving a
 // mesh (the ROV) is a transform update, not a BVH rebuild. Rays are traced in 4x4 packets
-// (rtcIntersect16: 3-5x faster than rtcIntersect1 here, DESIGN.md "What this machine can do").
+// (rtcIntersect16: 3-5x faster than rtcIntersect1 here, measured before any code was written).
 #include <embree3/rtcore.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>

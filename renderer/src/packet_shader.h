@@ -1,7 +1,7 @@
 // Shading of a whole 16-ray packet at once, in structure-of-arrays form, for the common case
 // where every lane hit the same single-material mesh (the seabed, a cave wall, the pipe): the
 // scalar per-pixel shader was two thirds of a frame (docs/BENCHMARKS.md). The same equations as
-// the scalar path in embree_renderer.cc (DESIGN.md; Shading in renderer.h), lane by lane, in
+// the scalar path in embree_renderer.cc (Shading in renderer.h), lane by lane, in
 // loops the compiler vectorises (an AVX2 clone is picked at run time where the CPU has it).
 // Internal to renderer/.
 #pragma once

@@ -1,4 +1,5 @@
-// Documents where the paper's Eq. 1 goes wrong, against DESIGN.md's P_r = R_r^T (P_w - t_r).
+// Documents where the paper's Eq. 1 goes wrong, against docs/ARCHITECTURE.md's P_r = R_r^T (P_w -
+// t_r).
 #include "egoexo/renderer/eob.h"
 
 #include <gtest/gtest.h>

@@ -1,6 +1,6 @@
-// The EOB frame buffer (the paper's pose and image buffer, DESIGN.md "ego buffer"): the last `n`
-// camera frames with their poses, admitted only when the camera moved or turned enough since
-// the newest one. Immutable: admitting a frame makes a new history that shares the frames
+// The EOB frame buffer (the paper's pose and image buffer, docs/ARCHITECTURE.md "Data flow"): the
+// last `n` camera frames with their poses, admitted only when the camera moved or turned enough
+// since the newest one. Immutable: admitting a frame makes a new history that shares the frames
 // (shared_ptr), so readers on any thread keep a consistent buffer while the camera thread moves
 // on. Frames without a valid pose (tracking lost) are never admitted: the last good ones stay.
 #pragma once

@@ -1,5 +1,5 @@
-// The ground thread of a scene source (DESIGN.md data flow: mapping -> ground fusion): takes
-// keyframes through a bounded drop-oldest queue (a slow fusion never holds the camera back;
+// The ground thread of a scene source (docs/ARCHITECTURE.md "Data flow": mapping -> ground fusion):
+// takes keyframes through a bounded drop-oldest queue (a slow fusion never holds the camera back;
 // dropped keyframes are counted), fuses them, and keeps the latest GroundSnapshot.
 //
 // Threading: Push() and Snapshot() from any thread; the fusion runs on the worker's own thread.

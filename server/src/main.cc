@@ -1,4 +1,4 @@
-// egoexo-server: see --help, README.md and DESIGN.md.
+// egoexo-server: see --help, README.md and docs/ARCHITECTURE.md.
 #include <cstdio>
 
 #include "egoexo/common/error.h"

@@ -1,4 +1,4 @@
-// The render thread: turns due sessions' views into JPEG frames (DESIGN.md "render pool").
+// The render thread: turns due sessions' views into JPEG frames (docs/ARCHITECTURE.md "Data flow").
 // Sessions that ask for the same camera of the same drawn scene version share one render and one
 // JPEG.
 #pragma once

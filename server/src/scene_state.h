@@ -1,5 +1,6 @@
 // The live scene as the render and network threads see it: an immutable snapshot, replaced as a
-// whole by the scene source (DESIGN.md "Data flow": scene snapshot, versioned, immutable).
+// whole by the scene source (docs/ARCHITECTURE.md "Data flow": scene snapshot, versioned,
+// immutable).
 #pragma once
 
 #include <array>

@@ -1,4 +1,5 @@
-// RunServer: builds the pipeline of DESIGN.md's data-flow diagram and serves until SIGINT/SIGTERM.
+// RunServer: builds the pipeline of docs/ARCHITECTURE.md's data-flow diagram and serves until
+// SIGINT/SIGTERM.
 #pragma once
 
 #include "options.h"

@@ -431,7 +431,7 @@ struct WebSocketServer::Impl {
 
   // Backpressure, every 100 ms: a throttled client that caught up gets its frame; one that has
   // taken nothing for `max_stall_s` is closed, so that it holds no frames and costs no one
-  // anything (DESIGN.md: a client that stops reading is dropped; nobody else notices).
+  // anything (docs/ARCHITECTURE.md: a client that stops reading is dropped; nobody else notices).
   void CheckBackpressure() {
     const double now = SteadySeconds();
     for (auto& [id, wsi] : wsi_by_session) {

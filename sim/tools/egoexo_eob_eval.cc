@@ -6,7 +6,8 @@
 // (monocular SLAM has no metric scale of its own: the alignment supplies it, as the ground plane's
 // altitude would in the field). The reference points are the ROV model's vertices at its current
 // pose; each is projected into the frame f frames back with the true poses and with the SLAM
-// poses (DESIGN.md's EOB equation, calibration included), and the pixel distance is reported.
+// poses (docs/ARCHITECTURE.md's EOB equation, calibration included), and the pixel distance is
+// reported.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>

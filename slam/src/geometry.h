@@ -68,7 +68,7 @@ cv::Matx33d CameraMatrix(const PinholeIntrinsics& K);
 
 struct TwoViewOptions {
   double sigma_px = 1.0;            // keypoint noise at level 0
-  double h_ratio_threshold = 0.45;  // take H when S_H / (S_H + S_F) is above (DESIGN.md)
+  double h_ratio_threshold = 0.45;  // take H when S_H / (S_H + S_F) is above (docs/ARCHITECTURE.md)
   double min_parallax_deg = 1.0;    // median parallax the map must have
   // Median image motion left after the best pure rotation, in sigmas: below it the camera
   // only rotated or stood still, whatever a candidate claims.

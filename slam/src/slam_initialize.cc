@@ -171,7 +171,8 @@ bool SlamSystem::Impl::Initialize(Frame& cur) {
         if (p) p->p_world = T_world_ref * (s * p->p_world);
       }
     } else {
-      // Scale: the first keyframe's median depth is 1 unit (DESIGN.md "Frames and equations").
+      // Scale: the first keyframe's median depth is 1 unit (docs/ARCHITECTURE.md "Frames and
+      // equations").
       const double s = 1.0 / median_depth;
       kf1->T_cam_world.translation() *= s;
       for (const MapPointPtr& p : map->points) p->p_world *= s;

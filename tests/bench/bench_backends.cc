@@ -144,7 +144,7 @@ void BM_Orbit(benchmark::State& state) {
 }
 
 // bench_render's demo scene (the simulator's 40 m seabed, 142k triangles, 2048² texture, its
-// guideline and the ROV; DESIGN.md's measurement before any code used a scene like it).
+// guideline and the ROV; the design's measurement before any code used a scene like it).
 void BM_DemoSeabed(benchmark::State& state) {
   const auto backend = static_cast<RendererBackend>(state.range(0));
   auto renderer = MakeRenderer(backend, state);

@@ -1,6 +1,6 @@
 // A bounded multi-producer multi-consumer queue that drops the OLDEST item when full, so a slow
-// consumer sees fresh data and a fast producer never blocks (DESIGN.md "Data flow"). Any thread
-// may call any method.
+// consumer sees fresh data and a fast producer never blocks (docs/ARCHITECTURE.md "Data flow"). Any
+// thread may call any method.
 #pragma once
 
 #include <chrono>

@@ -1,4 +1,4 @@
-// An immutable, versioned value shared between threads (DESIGN.md "Data flow").
+// An immutable, versioned value shared between threads (docs/ARCHITECTURE.md "Data flow").
 //
 // A writer publishes a new shared_ptr<const T>; readers take the current one and keep it as long
 // as they need it. Readers never block the writer for longer than a pointer copy. Any thread may

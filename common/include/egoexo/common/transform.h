@@ -1,4 +1,4 @@
-// Rigid transforms and naming (DESIGN.md "Frames and equations").
+// Rigid transforms and naming (docs/ARCHITECTURE.md "Frames and equations").
 //
 // `T_a_b` maps points in frame b to frame a: p_a = T_a_b * p_b. Camera frames are OpenCV
 // (x right, y down, z forward). The simulated world and the ground frame are z up, metres.

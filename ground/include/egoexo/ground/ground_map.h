@@ -1,9 +1,9 @@
-// The fused ground (DESIGN.md "Ground fusion: beyond the paper"): a sparse map of fixed-size
-// tiles in a ground frame (z up). Each height cell keeps a weighted mean height, its variance and
-// its weight; each texel a weighted mean colour. A patch updates only the cells it covers,
-// weighted by viewing distance and angle; a cell whose heights disagree is a hole, never drawn
-// wrong. Changed tiles are listed so that only they are rebuilt for the renderer; memory grows
-// with the area seen, not with time.
+// The fused ground (docs/ARCHITECTURE.md "Ground fusion: beyond the paper"): a sparse map of
+// fixed-size tiles in a ground frame (z up). Each height cell keeps a weighted mean height, its
+// variance and its weight; each texel a weighted mean colour. A patch updates only the cells it
+// covers, weighted by viewing distance and angle; a cell whose heights disagree is a hole, never
+// drawn wrong. Changed tiles are listed so that only they are rebuilt for the renderer; memory
+// grows with the area seen, not with time.
 //
 // Threading: one thread (the ground thread) mutates a GroundMap; the meshes it builds are
 // immutable and may go to any thread.
@@ -17,9 +17,9 @@
 #include <unordered_set>
 #include <vector>
 
+#include "egoexo/common/mesh.h"
 #include "egoexo/ground/ground_options.h"
 #include "egoexo/ground/patch.h"
-#include "egoexo/common/mesh.h"
 
 namespace egoexo::ground {
 

@@ -1,5 +1,6 @@
-// Every tunable of the ground pipeline (DESIGN.md "Frames and equations", "Ground fusion: beyond
-// the paper"). Defaults are the paper's ("Implementation Details": tau = 0.10, 2000 iterations,
+// Every tunable of the ground pipeline (docs/ARCHITECTURE.md "Frames and equations", "Ground
+// fusion: beyond the paper"). Defaults are the paper's ("Implementation Details": tau = 0.10, 2000
+// iterations,
 // >= 50 inliers, stop at 80 %, normal within 60 deg of camera up, band 0.20, grid 0.01, at most
 // 20000 triangles per frame). Lengths are in WORLD UNITS (`_u`): metres with true poses, SLAM units
 // (initial median depth = 1) with monocular SLAM, as in the paper.

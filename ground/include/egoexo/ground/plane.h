@@ -1,5 +1,6 @@
-// Ground candidates and the ground plane of one keyframe (DESIGN.md "Frames and equations"; the
-// paper's "Ground surface estimation"). Pure geometry on Eigen types: no I/O, any thread.
+// Ground candidates and the ground plane of one keyframe (docs/ARCHITECTURE.md "Frames and
+// equations"; the paper's "Ground surface estimation"). Pure geometry on Eigen types: no I/O, any
+// thread.
 //
 // Frames: world points `p_world`, camera poses `T_world_cam` (camera to world, OpenCV camera
 // axes). Lengths in world units (metres with true poses, SLAM units with SLAM).
@@ -22,9 +23,10 @@ struct Plane {
   double SignedDistance(const Eigen::Vector3d& p_world) const { return n.dot(p_world) + d; }
 };
 
-// The orientation-adjusted horizon: the image line l = K^-T R_cam_world u_world (DESIGN.md). A
-// pixel x = (u, v, 1) is on the ground side when l·x < 0 (its ray points below the horizontal).
-// Scaled so that (l0, l1) is a unit vector: l·x is then the distance in pixels from the line.
+// The orientation-adjusted horizon: the image line l = K^-T R_cam_world u_world
+// (docs/ARCHITECTURE.md). A pixel x = (u, v, 1) is on the ground side when l·x < 0 (its ray points
+// below the horizontal). Scaled so that (l0, l1) is a unit vector: l·x is then the distance in
+// pixels from the line.
 Eigen::Vector3d HorizonLine(const PinholeIntrinsics& K, const Isometry3& T_world_cam,
                             const Eigen::Vector3d& up_world);
 

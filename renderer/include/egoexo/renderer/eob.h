@@ -1,5 +1,6 @@
 // EOB ("eye on the back", the paper's EgoExo view): the ROV drawn into the camera frame it took
-// `f` frames ago, as if a second camera had followed it. DESIGN.md "Frames and equations":
+// `f` frames ago, as if a second camera had followed it. docs/ARCHITECTURE.md "Frames and
+// equations":
 //   P_w = T_world_body(c) P_b             (the ROV's current pose; P_b in the FLU body frame)
 //   P_r = R_r^T (P_w - t_r)               (T_world_cam(r) = [R_r | t_r], the past camera)
 //   u   = project(P_r) with the calibration's distortion; points with z <= 0 are not drawn.
@@ -10,9 +11,9 @@
 #include <optional>
 
 #include "egoexo/common/camera.h"
-#include "egoexo/common/transform.h"
 #include "egoexo/common/image.h"
 #include "egoexo/common/mesh.h"
+#include "egoexo/common/transform.h"
 #include "egoexo/renderer/renderer.h"
 
 namespace egoexo {

@@ -18,9 +18,9 @@
 #include <vector>
 
 #include "egoexo/common/camera.h"
-#include "egoexo/common/transform.h"
 #include "egoexo/common/image.h"
 #include "egoexo/common/mesh.h"
+#include "egoexo/common/transform.h"
 
 namespace egoexo {
 
@@ -51,7 +51,7 @@ struct SpotLight {
   float intensity = 1.0f;   // irradiance on a facing surface 1 m away, in albedo units
 };
 
-// Lighting and underwater image formation (DESIGN.md; the I = J e^(-beta d) +
+// Lighting and underwater image formation (the I = J e^(-beta d) +
 // B (1 - e^(-beta d)), d = distance from the camera): J is the surface's albedo times the light it
 // gets (ambient, downwelling, headlight, lamps, each lamp's light also attenuated on its way).
 struct Shading {
