@@ -2,6 +2,7 @@
 // JPEG frame, and shows frame rate, latency, the dive's state, a minimap and an altitude plot.
 // Test hooks live in window.egoexo. Angles in degrees, distances in metres, world z up.
 import { parseFrame, hello, view, ping, playback } from './proto/protocol.js';
+import { Link } from './link.js';
 import { OrbitControls } from './orbit.js';
 import { bindKeys, renderHelp } from './keys.js';
 import { NONE, num, lakeValue, setText, TrackingClock } from './hud.js';
@@ -38,13 +39,11 @@ const state = {
   scene: null,            // the latest scene message
   compact: false,
   cockpit: { depth: undefined, heading: undefined },  // values from Cockpit's data lake
-  ws: null,
   seq: 0,
   sentAt: new Map(),      // seq -> performance.now() when its view was sent
   dirty: true,            // the camera changed since the last view we sent
   limits: { max_width: 1920, max_height: 1080 },
   session: null,
-  reconnectMs: 500,
   frameTimes: [],         // arrival times over the last second, for fps
   latencyMs: null,        // view -> first frame answering it, smoothed
   stats: { framesReceived: 0, framesDrawn: 0, lastSeq: 0, lastFrameSeq: 0, errors: [] },
@@ -131,8 +130,8 @@ $('pip-toggle').addEventListener('click', togglePip);
 
 // Playback (pilot and trainer only; the live demo answers `unsupported`, shown as the toast).
 function sendPlayback(action, fields = {}) {
-  if (state.ws?.readyState !== WebSocket.OPEN || !state.session) return showError('not connected: playback not sent');
-  state.ws.send(playback(action, fields));
+  if (!link.isOpen || !state.session) return showError('not connected: playback not sent');
+  link.send(playback(action, fields));
   state.stats.playbackSent = (state.stats.playbackSent ?? 0) + 1;
 }
 for (const b of document.querySelectorAll('#playback button')) {
@@ -229,7 +228,7 @@ const inCockpit = listenToCockpit(
   });
 for (const row of document.querySelectorAll('#hud tr.cockpit')) row.hidden = !inCockpit;
 
-window.egoexo = { state, controls, stats: state.stats, minimap, plot, pip, onText: (text) => onText(text) };
+window.egoexo = { state, controls, stats: state.stats, minimap, plot, pip, link: () => link, onText: (text) => onText(text) };
 
 function showError(text) {
   const toast = $('toast');
@@ -250,12 +249,12 @@ function viewSize() {
 }
 
 function sendView() {
-  if (!state.ws || state.ws.readyState !== WebSocket.OPEN || !state.session) return;
+  if (!link.isOpen || !state.session) return;
   const [width, height] = viewSize();
   state.seq = (state.seq + 1) >>> 0;
   state.sentAt.set(state.seq, performance.now());
   if (state.sentAt.size > 256) state.sentAt.delete(state.sentAt.keys().next().value);
-  state.ws.send(view(state.mode === 'ego' ? { seq: state.seq, mode: 'ego', max_fps: 30 }
+  link.send(view(state.mode === 'ego' ? { seq: state.seq, mode: 'ego', max_fps: 30 }
     : state.mode === 'eob' ? { seq: state.seq, mode: 'eob', quality, max_fps: 30,
       ...(state.eobUnit === 'seconds' ? { back_s: state.eobF } : { f: state.eobF }) }
     : {
@@ -372,42 +371,33 @@ function drawMinimap() {
   minimap.draw(state.scene?.rov_pose?.position ?? null, heading(), controls.target);
 }
 
-// While disconnected: a banner counting down to the next try (the HUD's link row says it too).
-let retryAt = null;  // performance.now() of the next connection attempt, or null when connected
+// The link to the server (link.js); while it is down, a banner counts down to the next try (the
+// HUD's link row says it too).
+const link = new Link({
+  // Pilot and trainer: the token the server printed.
+  hello: () => hello(params.get('role') ?? 'observer', params.get('name') ?? 'browser',
+    params.get('token') ?? undefined),
+  onText: (text) => onText(text),
+  onFrame: (data) => onFrame(data),
+  onChange: (linkState) => {
+    if (linkState === 'connecting') $('hud-link').textContent = 'connecting…';
+    if (linkState === 'open') $('hud-link').textContent = 'connected';
+    if (linkState === 'lost') {
+      state.session = null;
+      state.stats.disconnects = (state.stats.disconnects ?? 0) + 1;
+    }
+    showRetry();
+  },
+});
 function showRetry() {
   const banner = $('banner');
-  if (retryAt === null) { banner.hidden = true; return; }
-  const s = Math.max(0, Math.ceil((retryAt - performance.now()) / 1000));
+  if (link.retryAt === null) { banner.hidden = true; return; }
+  const s = Math.max(0, Math.ceil((link.retryAt - performance.now()) / 1000));
   banner.textContent = s > 0 ? `connection lost — retrying in ${s} s` : 'connection lost — retrying now';
   banner.hidden = false;
   $('hud-link').textContent = s > 0 ? `lost; retrying in ${s} s` : 'connecting…';
 }
 setInterval(showRetry, 250);
-
-function connect() {
-  const url = `${location.protocol === 'https:' ? 'wss' : 'ws'}://${location.host}/ws`;
-  const ws = new WebSocket(url);
-  ws.binaryType = 'arraybuffer';
-  state.ws = ws;
-  $('hud-link').textContent = 'connecting…';
-  ws.onopen = () => {
-    state.reconnectMs = 500;
-    retryAt = null;
-    showRetry();
-    $('hud-link').textContent = 'connected';
-    ws.send(hello(params.get('role') ?? 'observer', params.get('name') ?? 'browser',
-      params.get('token') ?? undefined));  // pilot and trainer: the token the server printed
-  };
-  ws.onmessage = (e) => (typeof e.data === 'string' ? onText(e.data) : onFrame(e.data));
-  ws.onclose = () => {
-    state.session = null;
-    state.stats.disconnects = (state.stats.disconnects ?? 0) + 1;
-    retryAt = performance.now() + state.reconnectMs;
-    showRetry();
-    setTimeout(connect, state.reconnectMs);
-    state.reconnectMs = Math.min(8000, state.reconnectMs * 2);
-  };
-}
 
 {
   const v = {};
@@ -417,7 +407,7 @@ function connect() {
 }
 window.addEventListener('resize', () => { state.dirty = true; pip.invalidate(); });
 setInterval(() => {
-  if (state.ws?.readyState === WebSocket.OPEN) state.ws.send(ping(performance.now()));
+  link.send(ping(performance.now()));
   setText('hud-tracking', tracking.text(performance.now()));  // the "lost for N s" clock
   $('hud-fps').textContent = state.frameTimes.length;
   $('hud-latency').textContent = state.latencyMs === null ? '–' : state.latencyMs.toFixed(1);
@@ -431,4 +421,4 @@ setInterval(() => {
 setMode(state.mode);
 applyCompact();
 if (badParams.length) showError(`ignored URL parameters: ${badParams.join(', ')}`);
-connect();
+link.start();

@@ -2,10 +2,11 @@
 // hello as an observer named "pip", its own `view` messages and frames; the server renders for
 // each connection separately). While the main view is orbit or trailing the inset shows the
 // ROV's camera (`ego`); while the main view is the camera it shows the orbit view, with the
-// main orbit controls. Closing the inset closes its connection; a lost one reconnects with the
-// same backoff as the main connection (0.5 s doubling to 8 s).
+// main orbit controls. Closing the inset closes its connection; a lost one reconnects through
+// the same Link as the main connection (link.js: 0.5 s doubling to 8 s).
 import { parseFrame, hello, view } from './proto/protocol.js';
 import { FramePainter } from './frame_painter.js';
+import { Link } from './link.js';
 
 export class Pip {
   // box: the inset's element (shown/hidden); canvas: where frames are drawn;
@@ -20,11 +21,18 @@ export class Pip {
     this.quality = quality;
     this.onError = onError;
     this.enabled = false;
-    this.ws = null;
     this.session = null;
     this.limits = { max_width: 1920, max_height: 1080 };
-    this.reconnectMs = 500;
-    this.retryTimer = null;
+    this.link = new Link({
+      hello: () => hello('observer', 'pip', this.token),
+      onText: (text) => this.#onText(text),
+      onFrame: (data) => this.#onFrame(data),
+      onChange: (state) => {
+        if (state !== 'lost') return;
+        this.session = null;
+        this.stats.disconnects++;
+      },
+    });
     this.dirty = false;
     this.sentMode = null;
     this.stats = { framesReceived: 0, framesDrawn: 0, lastSeq: 0, drawnSeq: 0, drawnMode: null,
@@ -42,24 +50,22 @@ export class Pip {
     this.enabled = on;
     this.box.hidden = !on;
     if (on) {
-      this.reconnectMs = 500;
-      this.#connect();
+      this.link.start();
     } else {
-      clearTimeout(this.retryTimer);
-      this.retryTimer = null;
-      const ws = this.ws;
-      this.ws = null;
       this.session = null;
-      ws?.close(1000, 'pip closed');
+      this.link.stop(1000, 'pip closed');
     }
   }
+
+  // The inset's socket (null while closed).
+  get ws() { return this.link.ws; }
 
   // The main view or its camera changed: the inset may need a new view.
   invalidate() { this.dirty = true; }
 
   // Called once per animation frame by the page: sends a view when something changed.
   tick() {
-    if (!this.enabled || !this.session || this.ws?.readyState !== WebSocket.OPEN) return;
+    if (!this.enabled || !this.session || !this.link.isOpen) return;
     if (!this.dirty && this.sentMode === this.mode) return;
     this.#sendView();
   }
@@ -77,37 +83,13 @@ export class Pip {
     this.seq = (this.seq + 1) >>> 0;
     const c = this.controls;
     const [width, height] = this.#size();
-    this.ws.send(view(mode === 'ego' ? { seq: this.seq, mode: 'ego', max_fps: 15 } : {
+    this.link.send(view(mode === 'ego' ? { seq: this.seq, mode: 'ego', max_fps: 15 } : {
       seq: this.seq, mode: 'orbit', yaw: c.yaw, pitch: c.pitch, distance: c.distance,
       target: c.target, fov: c.fov, width, height, quality: this.quality, max_fps: 15,
     }));
     this.sentMode = mode;
     this.stats.lastSeq = this.seq;
     this.dirty = false;
-  }
-
-  #connect() {
-    const url = `${location.protocol === 'https:' ? 'wss' : 'ws'}://${location.host}/ws`;
-    const ws = new WebSocket(url);
-    ws.binaryType = 'arraybuffer';
-    this.ws = ws;
-    ws.onopen = () => {
-      if (this.ws !== ws) return;
-      this.reconnectMs = 500;
-      ws.send(hello('observer', 'pip', this.token));
-    };
-    ws.onmessage = (e) => {
-      if (this.ws !== ws) return;
-      if (typeof e.data === 'string') this.#onText(e.data);
-      else this.#onFrame(e.data);
-    };
-    ws.onclose = () => {
-      if (this.ws !== ws) return;  // closed on purpose (toggle off) or replaced
-      this.session = null;
-      this.stats.disconnects++;
-      this.retryTimer = setTimeout(() => { if (this.enabled && this.ws === ws) this.#connect(); }, this.reconnectMs);
-      this.reconnectMs = Math.min(8000, this.reconnectMs * 2);
-    };
   }
 
   #onText(text) {
