@@ -14,7 +14,8 @@ egoexo_test(ground_test SOURCES tests/plane_test.cc tests/patch_test.cc tests/gr
   LIBS egoexo_ground opencv_core)
 
 add_executable(egoexo-ground tools/egoexo_ground.cc)
-target_link_libraries(egoexo-ground PRIVATE egoexo_ground_slam egoexo_sim nlohmann_json::nlohmann_json)
+target_link_libraries(egoexo-ground PRIVATE egoexo_ground_slam egoexo_pipeline egoexo_sim
+  nlohmann_json::nlohmann_json)
 
 # The ground needs only common's vocabulary (Mesh): neither its library nor its tests may pull in a
 # render backend (Embree, EGL/GLES, assimp, TurboJPEG) (issue 20).

@@ -4,7 +4,8 @@ add_library(egoexo_server_lib STATIC
 target_include_directories(egoexo_server_lib PUBLIC src)
 target_compile_definitions(egoexo_server_lib PRIVATE EGOEXO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(egoexo_server_lib
-  PUBLIC egoexo_proto egoexo_renderer egoexo_sim egoexo_slam egoexo_ground egoexo_ground_slam
+  PUBLIC egoexo_pipeline egoexo_proto egoexo_renderer egoexo_sim egoexo_slam egoexo_ground
+  egoexo_ground_slam
   PRIVATE PkgConfig::LWS nlohmann_json::nlohmann_json opencv_imgcodecs opencv_imgproc opencv_videoio)
 
 add_executable(egoexo-server src/main.cc)

@@ -22,9 +22,9 @@
 #include "egoexo/ground/ground_fusion.h"
 #include "egoexo/ground/plane.h"
 #include "egoexo/ground/slam_input.h"
+#include "egoexo/pipeline/ingest_steps.h"
 #include "egoexo/sim/dive.h"
 #include "egoexo/sim/output.h"
-#include "egoexo/sim/true_points.h"
 #include "egoexo/slam/calibration.h"
 #include "egoexo/slam/evaluation.h"
 #include "egoexo/slam/image_source.h"
@@ -262,17 +262,8 @@ int Run(const Args& a) {
       state = slam::ToString(r.state);
       if (r.keyframe) input = ground::KeyframeInput(slam_system->Map().get(), r, bgr);
     } else if (k % a.every == 0) {
-      ground::GroundInput in;
-      in.frame_index = k;
-      in.t_s = t_s;
-      in.image_bgr = bgr;
-      in.T_world_cam = frame->T_world_cam;
-      for (const sim::TruePoint& p : sim::DetectTruePoints(*dive, *frame)) {
-        // A perfect map point is seen by every keyframe that sees it: enough observations.
-        in.points.push_back({next_id, p.p_world, 99});
-        true_points[next_id++] = p.p_world;
-      }
-      input = std::move(in);
+      input = pipeline::TrueGroundInput(*dive, *frame, bgr, &next_id);
+      for (const ground::GroundPoint& p : input->points) true_points[p.id] = p.p_world;
     }
     if (input) {
       metrics.push_back(fusion.Process(*input));  // with its ground labels

@@ -6,9 +6,9 @@
 
 #include "egoexo/common/error.h"
 #include "egoexo/common/time.h"
+#include "egoexo/pipeline/ingest_steps.h"
 #include "egoexo/renderer/jpeg.h"
 #include "egoexo/sim/output.h"
-#include "egoexo/sim/true_points.h"
 #include "egoexo/slam/slam_system.h"
 
 namespace egoexo::server {
@@ -86,8 +86,8 @@ void DemoDive::PoseLoop() {
     }
     if (ground_) state->ground = ground_->Snapshot();
     // Altitude above the latest ground plane (Eq. 10) once there is one, else the truth.
-    if (state->ground && state->ground->last.success) {
-      state->altitude_m = state->ground->last.plane.SignedDistance(c);
+    if (const auto altitude_m = pipeline::AltitudeAboveGround(state->ground.get(), c)) {
+      state->altitude_m = *altitude_m;
       state->altitude_source = "ground";
     } else {
       state->altitude_m = c.z() - sim_.world().seabed().HeightAt(c.x(), c.y());
@@ -101,16 +101,7 @@ void DemoDive::PoseLoop() {
 
 void DemoDive::Track(const sim::DiveFrame& f, const cv::Mat& bgr) {
   const slam::FrameResult r = slam_->Track(bgr, f.t_s);
-  const std::shared_ptr<const slam::MapSnapshot> map = slam_->Map();
-  auto status = std::make_shared<SlamStatus>();
-  status->state = slam::ToString(r.state);
-  status->map_id = r.map_id;
-  if (map && map->map_id == r.map_id) {
-    status->keyframes = static_cast<int>(map->keyframes.size());
-    status->map_points = static_cast<int>(map->points.size());
-  }
-  status->tracked_points = r.tracked_points;
-  status->track_ms = r.track_ms;
+  auto status = pipeline::SlamStatusOf(r, slam_->Map().get());
   std::lock_guard<std::mutex> lock(camera_mutex_);
   slam_status_ = std::move(status);
 }
@@ -129,23 +120,14 @@ void DemoDive::CameraLoop() {
     index = std::max(index, static_cast<int>(now_s * fps));
     const double t0 = SteadySeconds();
     const sim::DiveFrame f = sim_.Render(index);
-    auto encoded = std::make_shared<EncodedFrame>();
-    const double t1 = SteadySeconds();
-    jpeg.Encode(f.image, options_.camera_quality, &encoded->jpeg);
-    encoded->width = f.image.width;
-    encoded->height = f.image.height;
-    encoded->quality = options_.camera_quality;
-    encoded->render_ms = static_cast<float>((t1 - t0) * 1e3);
-    encoded->encode_ms = static_cast<float>((SteadySeconds() - t1) * 1e3);
-    encoded->capture_time_ns = WallClockNs();
-    encoded->mode = proto::ViewMode::kEgo;
-    auto frame = std::make_shared<CameraFrame>();
-    frame->number = static_cast<uint64_t>(index) + 1;
-    frame->t_s = f.t_s;
-    frame->T_world_cam = f.T_world_cam;
-    frame->jpeg = std::move(encoded);
+    pipeline::CameraFrameInfo info;
+    info.number = static_cast<uint64_t>(index) + 1;
+    info.t_s = f.t_s;
+    info.T_world_cam = f.T_world_cam;
+    info.quality = options_.camera_quality;
+    info.render_ms = static_cast<float>((SteadySeconds() - t0) * 1e3);
+    std::shared_ptr<const CameraFrame> shared = pipeline::EncodeCameraFrame(jpeg, f.image, info);
     // The history is only ever extended here, so building it outside the lock is safe.
-    std::shared_ptr<const CameraFrame> shared = std::move(frame);
     auto history = FrameHistory::Admit(history_, shared, options_.buffer);
     {
       std::lock_guard<std::mutex> lock(camera_mutex_);
@@ -159,15 +141,8 @@ void DemoDive::CameraLoop() {
     if (ground_keyframe) {
       // A ground keyframe: true points where corners are (the simulator's renderer: this thread).
       next_ground_s = f.t_s + options_.ground_every_s;
-      ground::GroundInput input;
-      input.frame_index = static_cast<uint64_t>(index);
-      input.t_s = f.t_s;
-      input.image_bgr = bgr;
-      input.T_world_cam = f.T_world_cam;
-      uint64_t id = 0;
-      for (const sim::TruePoint& p : sim::DetectTruePoints(sim_, f))
-        input.points.push_back({id++, p.p_world, 99});
-      ground_->Push(std::move(input));
+      uint64_t first_id = 0;  // ids per keyframe: the ground needs no identity across frames
+      ground_->Push(pipeline::TrueGroundInput(sim_, f, bgr, &first_id));
     }
     ++index;
     std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(

@@ -8,9 +8,12 @@
 #include <memory>
 #include <vector>
 
-#include "camera_frame.h"
+#include "egoexo/pipeline/camera_frame.h"
 
 namespace egoexo::server {
+
+using pipeline::CameraFrame;
+using pipeline::EncodedFrame;
 
 struct FrameHistoryOptions {
   size_t capacity = 100;           // frames kept (paper: n = 100)

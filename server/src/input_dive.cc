@@ -8,6 +8,7 @@
 #include "egoexo/common/error.h"
 #include "egoexo/common/time.h"
 #include "egoexo/ground/slam_input.h"
+#include "egoexo/pipeline/ingest_steps.h"
 #include "egoexo/renderer/jpeg.h"
 #include "egoexo/renderer/procedural_rov.h"
 #include "egoexo/slam/external_poses.h"
@@ -137,9 +138,9 @@ void InputDive::Publish(const char* tracking_state) {
   state->slam = slam_status_;
   state->map = map_;
   if (ground_) state->ground = ground_->Snapshot();
-  if (state->ground && state->ground->last.success && state->ground->last.map_id == map_id_) {
-    const Eigen::Vector3d c = (T_world_body_ * T_body_cam_).translation();
-    state->altitude_m = state->ground->last.plane.SignedDistance(c);
+  const Eigen::Vector3d c = (T_world_body_ * T_body_cam_).translation();
+  if (const auto altitude_m = pipeline::AltitudeAboveGround(state->ground.get(), c, map_id_)) {
+    state->altitude_m = *altitude_m;
     state->altitude_source = "ground";
     if (!told_scale_) {
       // Monocular SLAM has no scale of its own: say what the first plane implies, once.
@@ -248,17 +249,8 @@ bool InputDive::ProcessFrame(slam::SourceFrame& frame) {
       std::fprintf(stderr, "egoexo-server: SLAM started map %u at t = %.2f s\n", map_id_,
                    frame.t_s);
     }
-    auto status = std::make_shared<SlamStatus>();
-    status->state = state;
-    status->map_id = result->map_id;
     const auto map = slam_->Map();
-    if (map && map->map_id == result->map_id) {
-      status->keyframes = static_cast<int>(map->keyframes.size());
-      status->map_points = static_cast<int>(map->points.size());
-    }
-    status->tracked_points = result->tracked_points;
-    status->track_ms = result->track_ms;
-    slam_status_ = std::move(status);
+    slam_status_ = pipeline::SlamStatusOf(*result, map.get());
     if (observer_ && result->keyframe && map && map->map_id == result->map_id) {
       auto scene_map = std::make_shared<SceneMap>();
       scene_map->map_id = map->map_id;
@@ -284,22 +276,13 @@ bool InputDive::ProcessFrame(slam::SourceFrame& frame) {
   const Isometry3 T_world_cam = has_pose ? to_scene(*T_slam_cam) : Isometry3::Identity();
   if (has_pose) T_world_body_ = T_world_cam * T_body_cam_.inverse();
 
-  auto encoded = std::make_shared<EncodedFrame>();
-  const double t0 = SteadySeconds();
-  jpeg_.Encode(ToRgb(frame.image_bgr), common_.camera_quality, &encoded->jpeg);
-  encoded->width = frame.image_bgr.cols;
-  encoded->height = frame.image_bgr.rows;
-  encoded->quality = common_.camera_quality;
-  encoded->encode_ms = static_cast<float>((SteadySeconds() - t0) * 1e3);
-  encoded->capture_time_ns = WallClockNs();
-  encoded->mode = proto::ViewMode::kEgo;
-  auto camera_frame = std::make_shared<CameraFrame>();
-  camera_frame->number = static_cast<uint64_t>(frame.index) + 1;
-  camera_frame->t_s = frame.t_s;
-  camera_frame->pose_valid = has_pose;
-  camera_frame->T_world_cam = T_world_cam;
-  camera_frame->jpeg = std::move(encoded);
-  camera_frame_ = camera_frame;
+  pipeline::CameraFrameInfo info;
+  info.number = static_cast<uint64_t>(frame.index) + 1;
+  info.t_s = frame.t_s;
+  info.pose_valid = has_pose;
+  info.T_world_cam = T_world_cam;
+  info.quality = common_.camera_quality;
+  camera_frame_ = pipeline::EncodeCameraFrame(jpeg_, ToRgb(frame.image_bgr), info);
   if (has_pose) {
     history_ = FrameHistory::Admit(history_, camera_frame_, common_.buffer);
     trajectory_ = ExtendPath(std::move(trajectory_), T_world_body_.translation());

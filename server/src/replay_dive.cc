@@ -107,21 +107,16 @@ size_t ReplayDive::FrameAt(double dive_time_s) const {
 
 std::shared_ptr<const CameraFrame> ReplayDive::LoadFrame(size_t index) const {
   const RecordedFrame& r = recording_.frames[index];
-  auto encoded = std::make_shared<EncodedFrame>();
   std::ifstream in(std::filesystem::path(recording_.dir) / r.file, std::ios::binary);
-  encoded->jpeg.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  encoded->width = recording_.camera.K.width;
-  encoded->height = recording_.camera.K.height;
-  encoded->quality = common_.camera_quality;
-  encoded->capture_time_ns = WallClockNs();
-  encoded->mode = proto::ViewMode::kEgo;
-  auto frame = std::make_shared<CameraFrame>();
-  frame->number = r.number;
-  frame->t_s = r.t_s;
-  frame->pose_valid = r.pose_valid;
-  frame->T_world_cam = r.T_world_cam;
-  frame->jpeg = std::move(encoded);
-  return frame;
+  std::vector<uint8_t> jpeg{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  pipeline::CameraFrameInfo info;
+  info.number = r.number;
+  info.t_s = r.t_s;
+  info.pose_valid = r.pose_valid;
+  info.T_world_cam = r.T_world_cam;
+  info.quality = common_.camera_quality;
+  return pipeline::CameraFrameFromJpeg(std::move(jpeg), recording_.camera.K.width,
+                                       recording_.camera.K.height, info);
 }
 
 void ReplayDive::Loop() {

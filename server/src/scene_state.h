@@ -10,25 +10,15 @@
 #include <optional>
 #include <vector>
 
-#include "camera_frame.h"
 #include "egoexo/common/transform.h"
 #include "egoexo/ground/ground_fusion.h"
-#include "encoded_frame.h"
+#include "egoexo/pipeline/camera_frame.h"
+#include "egoexo/pipeline/ingest_steps.h"
 #include "frame_history.h"
 
 namespace egoexo::server {
 
-// The monocular SLAM run on the camera frames (`--slam`): its state and map, for the page.
-// (Its poses are not yet what the views are drawn from: without the ground plane (issue 6) the
-// map has no metric scale, so the demo still draws the simulator's true poses.)
-struct SlamStatus {
-  const char* state = "initializing";  // slam::ToString(TrackingState)
-  uint32_t map_id = 0;
-  int keyframes = 0;
-  int map_points = 0;
-  int tracked_points = 0;  // in the latest frame
-  double track_ms = 0;     // the latest frame's tracking time
-};
+using pipeline::SlamStatus;  // null in a scene unless SLAM runs
 
 // The SLAM map in the scene frame (the recorder keeps it): keyframe poses and map points.
 struct SceneMap {

@@ -12,10 +12,12 @@
 #include <vector>
 
 #include "egoexo/common/wake_signal.h"
+#include "egoexo/pipeline/encoded_frame.h"
 #include "egoexo/proto/messages.h"
-#include "encoded_frame.h"
 
 namespace egoexo::server {
+
+using pipeline::EncodedFrame;
 
 struct OutgoingFrame {
   std::shared_ptr<const EncodedFrame> frame;

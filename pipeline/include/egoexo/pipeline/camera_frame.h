@@ -6,9 +6,9 @@
 #include <memory>
 
 #include "egoexo/common/transform.h"
-#include "encoded_frame.h"
+#include "egoexo/pipeline/encoded_frame.h"
 
-namespace egoexo::server {
+namespace egoexo::pipeline {
 
 struct CameraFrame {
   uint64_t number = 0;     // from 1
@@ -18,4 +18,4 @@ struct CameraFrame {
   std::shared_ptr<const EncodedFrame> jpeg;
 };
 
-}  // namespace egoexo::server
+}  // namespace egoexo::pipeline

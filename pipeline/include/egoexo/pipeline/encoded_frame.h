@@ -6,7 +6,7 @@
 
 #include "egoexo/proto/frame_header.h"
 
-namespace egoexo::server {
+namespace egoexo::pipeline {
 
 struct EncodedFrame {
   std::vector<uint8_t> jpeg;
@@ -16,4 +16,4 @@ struct EncodedFrame {
   proto::ViewMode mode = proto::ViewMode::kOrbit;
 };
 
-}  // namespace egoexo::server
+}  // namespace egoexo::pipeline

@@ -1,0 +1,10 @@
+# The ingest half's shared vocabulary and steps (docs/ARCHITECTURE.md "Data flow"): the camera
+# frame as the scene keeps it, and the steps between a frame and a scene snapshot that every
+# source takes (encode the camera frame, SLAM status, altitude above the ground, true ground
+# input). Between slam/ground/sim and server.
+add_library(egoexo_pipeline src/ingest_steps.cc)
+target_include_directories(egoexo_pipeline PUBLIC include)
+target_link_libraries(egoexo_pipeline PUBLIC egoexo_common egoexo_proto egoexo_renderer egoexo_sim
+  egoexo_slam egoexo_ground opencv_core)
+
+egoexo_test(pipeline_test SOURCES tests/ingest_steps_test.cc LIBS egoexo_pipeline)
