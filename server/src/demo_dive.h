@@ -17,6 +17,7 @@
 #include "egoexo/ground/ground_fusion.h"
 #include "egoexo/sim/dive.h"
 #include "ground_worker.h"
+#include "scene_source.h"
 #include "scene_state.h"
 
 namespace egoexo::slam {
@@ -40,20 +41,18 @@ struct DemoOptions {
   void Check() const;                    // throws InputError
 };
 
-class DemoDive {
+class DemoDive : public SceneSource {
  public:
   // Builds the world (about a second). Publishes into `scene` and pokes `wake` per update.
   DemoDive(const DemoOptions& options, Snapshot<SceneState>* scene, WakeSignal* wake);
-  ~DemoDive();  // stops the threads
+  ~DemoDive() override;  // stops the threads
 
-  void Start();
-  // Called with every published state (the recorder), on the publishing thread; set before
-  // Start().
-  void SetObserver(std::function<void(const std::shared_ptr<const SceneState>&)> observer) {
-    observer_ = std::move(observer);
-  }
+  void Start() override;
+  void SetObserver(Observer observer) override { observer_ = std::move(observer); }
+  std::string Describe() const override { return "the synthetic demo dive"; }
+  const char* Kind() const override { return "demo dive"; }
   const sim::World& world() const { return sim_.world(); }
-  CameraModel camera() const { return sim_.camera(); }  // of the camera frames
+  CameraModel camera() const override { return sim_.camera(); }
 
  private:
   void PoseLoop();

@@ -117,6 +117,12 @@ CameraModel InputDive::camera() const {
   return m;
 }
 
+void InputDive::AppendStats(std::vector<std::pair<std::string, double>>* stats) const {
+  if (!live_) return;
+  stats->emplace_back("input_frames", static_cast<double>(live_->received()));
+  stats->emplace_back("input_dropped", static_cast<double>(live_->dropped()));
+}
+
 std::string InputDive::Describe() const {
   return (live_ ? live_->description() : source_->Describe()) + ", calibration " +
          calib_.Describe() + (external_ ? ", poses " + options_.poses : ", our monocular SLAM") +

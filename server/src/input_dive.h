@@ -28,6 +28,7 @@
 #include "egoexo/slam/image_source.h"
 #include "ground_worker.h"
 #include "live_capture.h"
+#include "scene_source.h"
 #include "scene_state.h"
 
 namespace egoexo::slam {
@@ -52,24 +53,21 @@ struct InputOptions {
   void Check() const;  // throws InputError
 };
 
-class InputDive {
+class InputDive : public SceneSource {
  public:
   // Opens the calibration, the frames and the poses (throws InputError naming what is wrong).
   // `common` gives the camera mount, the buffer, the JPEG quality and the ground options.
   InputDive(const InputOptions& options, const DemoOptions& common, Snapshot<SceneState>* scene,
             WakeSignal* wake);
-  ~InputDive();
+  ~InputDive() override;
 
-  void Start();
-  // Called with every published state (the recorder), on the publishing thread; set before
-  // Start().
-  void SetObserver(std::function<void(const std::shared_ptr<const SceneState>&)> observer) {
-    observer_ = std::move(observer);
-  }
-  CameraModel camera() const;  // the calibration's, for the EOB views
-  std::string Describe() const;
-  // The live stream (received and dropped counters; atomics), or null for files.
-  const LiveCapture* live() const { return live_.get(); }
+  void Start() override;
+  void SetObserver(Observer observer) override { observer_ = std::move(observer); }
+  CameraModel camera() const override;  // the calibration's, for the EOB views
+  std::string Describe() const override;
+  const char* Kind() const override { return live_ ? "live dive" : "recorded dive"; }
+  // A live stream's frames that came, and those SLAM had no time for (dropped, newest wins).
+  void AppendStats(std::vector<std::pair<std::string, double>>* stats) const override;
 
  private:
   slam::ImageSource OpenFiles(const std::string& spec) const;

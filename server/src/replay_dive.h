@@ -20,23 +20,26 @@
 #include "egoexo/common/wake_signal.h"
 #include "egoexo/proto/messages.h"
 #include "recording.h"
+#include "scene_source.h"
 #include "scene_state.h"
 
 namespace egoexo::server {
 
-class ReplayDive {
+class ReplayDive : public SceneSource {
  public:
   // Reads the recording (throws InputError naming what is wrong).
   ReplayDive(const std::string& dir, const DemoOptions& common, Snapshot<SceneState>* scene,
              WakeSignal* wake);
-  ~ReplayDive();
+  ~ReplayDive() override;
 
-  void Start();
-  CameraModel camera() const { return recording_.camera; }
-  std::string Describe() const;
+  void Start() override;
+  CameraModel camera() const override { return recording_.camera; }
+  std::string Describe() const override;
+  const char* Kind() const override { return "replayed dive"; }
+  bool HasPlayback() const override { return true; }
   // A playback request (network thread): applied at the next clock tick. An error for a seek
   // outside the recording.
-  std::optional<Error> Control(const proto::Playback& request);
+  std::optional<Error> Control(const proto::Playback& request) override;
 
  private:
   void Loop();

@@ -11,7 +11,7 @@
 #include "prometheus_text.h"
 #include "recording.h"
 #include "render_service.h"
-#include "replay_dive.h"
+#include "scene_source.h"
 
 namespace egoexo::server {
 namespace {
@@ -32,71 +32,46 @@ std::string TokenFromEnvOrRandom(const char* variable, bool* generated) {
   return buf;
 }
 
-}  // namespace
-
-int RunServer(const ServerOptions& input_options) {
-  ServerOptions options = input_options;
+struct Tokens {
   bool pilot_generated = false, trainer_generated = false;
-  options.network.pilot_token = TokenFromEnvOrRandom("EGOEXO_PILOT_TOKEN", &pilot_generated);
-  options.network.trainer_token = TokenFromEnvOrRandom("EGOEXO_TRAINER_TOKEN", &trainer_generated);
-  if (const char* v = std::getenv("EGOEXO_OBSERVER_TOKEN")) options.network.observer_token = v;
-  Snapshot<SceneState> scene;  // scene source -> render + network threads
-  WakeSignal render_wake;      // views, scene updates and freed frame slots wake the renderer
-  SessionTable sessions(&render_wake);
+};
 
-  // Network thread (this one) owns every socket. Bound first, so a port in use fails at once.
-  WebSocketServer network(options.network, &sessions, &scene);
+// The role tokens: from the environment, or generated.
+Tokens ChooseTokens(NetworkOptions* network) {
+  Tokens t;
+  network->pilot_token = TokenFromEnvOrRandom("EGOEXO_PILOT_TOKEN", &t.pilot_generated);
+  network->trainer_token = TokenFromEnvOrRandom("EGOEXO_TRAINER_TOKEN", &t.trainer_generated);
+  if (const char* v = std::getenv("EGOEXO_OBSERVER_TOKEN")) network->observer_token = v;
+  return t;
+}
 
-  // Scene source: a recorded dive (its frames, SLAM and ground), or the synthetic one.
-  // Declared before the sources: they feed it, so it must outlive them (also when unwinding).
-  std::unique_ptr<Recorder> recorder;
-  std::unique_ptr<DemoDive> demo;
-  std::unique_ptr<InputDive> input;
-  std::unique_ptr<ReplayDive> replay;
-  CameraModel camera;
-  std::string source;
-  if (!options.replay_dir.empty()) {
-    replay = std::make_unique<ReplayDive>(options.replay_dir, options.demo_options, &scene,
-                                          &render_wake);
-    source = replay->Describe();
-    camera = replay->camera();
-    network.SetPlaybackHandler(
-        [&replay](const proto::Playback& request) { return replay->Control(request); });
-  } else if (options.demo) {
-    std::fprintf(stderr, "building the synthetic dive (seed %u, path %s)...\n",
-                 options.demo_options.dive.world.seabed.seed,
-                 options.demo_options.dive.path.c_str());
-    demo = std::make_unique<DemoDive>(options.demo_options, &scene, &render_wake);
-    camera = demo->camera();
-    source = "the synthetic demo dive";
-  } else {
-    input = std::make_unique<InputDive>(options.input, options.demo_options, &scene, &render_wake);
-    source = input->Describe();
-    camera = input->camera();
-  }
-  std::fprintf(stderr, "input: %s\n", source.c_str());
-  // Recording: every published state goes to the writer thread (a bounded queue).
-  if (!options.record_dir.empty()) {
-    recorder = std::make_unique<Recorder>(options.record_dir, source, camera);
-    const auto observer = [&recorder](const std::shared_ptr<const SceneState>& state) {
-      recorder->Submit(state);
-    };
-    if (demo) demo->SetObserver(observer);
-    if (input) input->SetObserver(observer);
-    recorder->Start();
-    std::fprintf(stderr, "recording into %s\n", options.record_dir.c_str());
-  }
+// --record DIR: every state the source publishes goes to the writer thread (a bounded queue).
+std::unique_ptr<Recorder> StartRecorder(const ServerOptions& options, SceneSource* source) {
+  if (options.record_dir.empty()) return nullptr;
+  auto recorder =
+      std::make_unique<Recorder>(options.record_dir, source->Describe(), source->camera());
+  source->SetObserver(
+      [r = recorder.get()](const std::shared_ptr<const SceneState>& state) { r->Submit(state); });
+  recorder->Start();
+  std::fprintf(stderr, "recording into %s\n", options.record_dir.c_str());
+  return recorder;
+}
 
+// The render thread: the orbit renderer (the ROV as a moving instance; the render thread adds
+// the fused ground tiles and the trajectory as they come: what the pilot orbits is the
+// reconstruction, never the simulator's own world) and the EOB compositor, of one backend.
+// --renderer egl falls back to Embree, with the reason, if EGL cannot start. `labels` gets the
+// backend's Prometheus labels.
+std::unique_ptr<RenderService> MakeRenderService(const ServerOptions& options,
+                                                 const CameraModel& camera, SessionTable* sessions,
+                                                 const Snapshot<SceneState>* scene,
+                                                 WakeSignal* wake, std::function<void()> on_frames,
+                                                 std::string* labels) {
   // The vehicle: a mesh file, or the procedural BlueROV2-like model.
   std::shared_ptr<const Mesh> rov_mesh =
       options.rov_model.empty()
           ? MakeProceduralRov().mesh
           : std::make_shared<const Mesh>(LoadMeshFile(options.rov_model, options.rov_file));
-
-  // Renderer of the orbit views: the ROV as a moving instance; the render thread adds the fused
-  // ground tiles and the trajectory as they come (what the pilot orbits is the reconstruction,
-  // never the simulator's own world).
-  // --renderer egl falls back to Embree, with the reason, if EGL cannot start.
   RendererOptions renderer_options = options.renderer;
   std::string fallback_reason;
   auto renderer = CreateRenderer(renderer_options, &fallback_reason);
@@ -107,80 +82,100 @@ int RunServer(const ServerOptions& input_options) {
     renderer_options.backend = RendererBackend::kEmbree;
   }
   std::fprintf(stderr, "renderer: %s (%s)\n", renderer->name().c_str(), renderer->device().c_str());
-  const std::string renderer_labels = "backend=\"" + renderer->name() + "\",device=\"" +
-                                      PrometheusEscape(renderer->device()) + "\"";
+  *labels = "backend=\"" + renderer->name() + "\",device=\"" +
+            PrometheusEscape(renderer->device()) + "\"";
   const int rov = renderer->AddMesh(rov_mesh, Isometry3::Identity(), Renderer::Motion::kMovable);
-
-  // EOB views: the ROV drawn into the buffered past camera frames, by its own small renderer
-  // (same backend as the orbit views).
+  // EOB views: the ROV drawn into the buffered past camera frames, by its own small renderer.
   auto eob = std::make_unique<EobCompositor>(
       options.rov_points > 0
           ? std::make_shared<const Mesh>(SamplePointCloud(*rov_mesh, options.rov_points, 0.004f))
           : rov_mesh,
       renderer_options);
+  return std::make_unique<RenderService>(std::move(renderer), rov, std::move(eob), camera, sessions,
+                                         scene, wake, std::move(on_frames));
+}
 
-  // The render thread wakes the network thread when frames are ready.
-  RenderService render(std::move(renderer), rov, std::move(eob), camera, &sessions, &scene,
-                       &render_wake, [&network] { network.Wake(); });
+// /metrics lines of the render thread.
+std::string RenderMetrics(const RenderStats& s, const std::string& labels) {
+  return PrometheusText()
+      .Add("egoexo_renders_total", "counter",
+           "Distinct images rendered (shared by identical views).",
+           static_cast<double>(s.renders.load()))
+      .Add("egoexo_frames_delivered_total", "counter",
+           "Frames handed to sessions (a shared render counts once per session).",
+           static_cast<double>(s.frames.load()))
+      .Add("egoexo_render_seconds_total", "counter", "Time spent rendering.",
+           s.render_us.load() * 1e-6)
+      .Add("egoexo_encode_seconds_total", "counter", "Time spent JPEG-encoding.",
+           s.encode_us.load() * 1e-6)
+      .Add("egoexo_renderer_info", "gauge", "The render backend.", 1, labels)
+      .str();
+}
 
-  network.SetMetricsSource([&render, renderer_labels] {
-    const RenderStats& s = render.stats();
-    return PrometheusText()
-        .Add("egoexo_renders_total", "counter",
-             "Distinct images rendered (shared by identical views).",
-             static_cast<double>(s.renders.load()))
-        .Add("egoexo_frames_delivered_total", "counter",
-             "Frames handed to sessions (a shared render counts once per session).",
-             static_cast<double>(s.frames.load()))
-        .Add("egoexo_render_seconds_total", "counter", "Time spent rendering.",
-             s.render_us.load() * 1e-6)
-        .Add("egoexo_encode_seconds_total", "counter", "Time spent JPEG-encoding.",
-             s.encode_us.load() * 1e-6)
-        .Add("egoexo_renderer_info", "gauge", "The render backend.", 1, renderer_labels)
-        .str();
-  });
-  network.SetStatsSource([&render, &scene, &input] {
+void PrintUrls(const ServerOptions& options, const Tokens& tokens, const char* kind, int port) {
+  const char* host = options.network.bind_address == "0.0.0.0"
+                         ? "localhost"
+                         : options.network.bind_address.c_str();
+  std::printf("egoexo-server: serving the %s at http://%s:%d/\n", kind, host, port);
+  std::printf("  pilot:   http://%s:%d/?role=pilot&token=%s%s\n  trainer: token %s%s\n", host, port,
+              options.network.pilot_token.c_str(),
+              tokens.pilot_generated ? " (generated; set EGOEXO_PILOT_TOKEN to choose)" : "",
+              options.network.trainer_token.c_str(),
+              tokens.trainer_generated ? " (generated; set EGOEXO_TRAINER_TOKEN to choose)" : "");
+  std::fflush(stdout);
+}
+
+}  // namespace
+
+int RunServer(const ServerOptions& input_options) {
+  ServerOptions options = input_options;
+  const Tokens tokens = ChooseTokens(&options.network);
+  Snapshot<SceneState> scene;  // scene source -> render + network threads
+  WakeSignal render_wake;      // views, scene updates and freed frame slots wake the renderer
+  SessionTable sessions(&render_wake);
+
+  // Network thread (this one) owns every socket. Bound first, so a port in use fails at once.
+  WebSocketServer network(options.network, &sessions, &scene);
+
+  // Scene source: a recorded dive, a file or live input, or the synthetic one. The recorder is
+  // declared before it: the source feeds it, so it must outlive the source (also when unwinding).
+  std::unique_ptr<Recorder> recorder;
+  std::unique_ptr<SceneSource> source = OpenSceneSource(options, &scene, &render_wake);
+  std::fprintf(stderr, "input: %s\n", source->Describe().c_str());
+  recorder = StartRecorder(options, source.get());
+
+  // Render thread: wakes the network thread when frames are ready.
+  std::string renderer_labels;
+  std::unique_ptr<RenderService> render = MakeRenderService(
+      options, source->camera(), &sessions, &scene, &render_wake, [&network] { network.Wake(); },
+      &renderer_labels);
+  network.SetMetricsSource(
+      [&render, renderer_labels] { return RenderMetrics(render->stats(), renderer_labels); });
+  network.SetStatsSource([&render, &scene, &source] {
     const auto state = scene.Get();
     std::vector<std::pair<std::string, double>> stats{
-        {"renders", static_cast<double>(render.stats().renders.load())},
+        {"renders", static_cast<double>(render->stats().renders.load())},
         {"camera_frames",
          state && state->camera ? static_cast<double>(state->camera->number) : 0.0},
     };
-    // A live stream: frames that came, and those SLAM had no time for (dropped, newest wins).
-    if (input && input->live()) {
-      stats.emplace_back("input_frames", static_cast<double>(input->live()->received()));
-      stats.emplace_back("input_dropped", static_cast<double>(input->live()->dropped()));
-    }
+    source->AppendStats(&stats);
     return stats;
   });
+  if (source->HasPlayback()) {
+    network.SetPlaybackHandler(
+        [&source](const proto::Playback& request) { return source->Control(request); });
+  }
+
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   std::signal(SIGPIPE, SIG_IGN);
-  if (demo) demo->Start();
-  if (input) input->Start();
-  if (replay) replay->Start();
-  render.Start();
-  std::printf("egoexo-server: serving the %s at http://%s:%d/\n",
-              demo                   ? "demo dive"
-              : replay               ? "replayed dive"
-              : options.input.live() ? "live dive"
-                                     : "recorded dive",
-              options.network.bind_address == "0.0.0.0" ? "localhost"
-                                                        : options.network.bind_address.c_str(),
-              network.port());
-  std::printf("  pilot:   http://%s:%d/?role=pilot&token=%s%s\n  trainer: token %s%s\n",
-              options.network.bind_address == "0.0.0.0" ? "localhost"
-                                                        : options.network.bind_address.c_str(),
-              network.port(), options.network.pilot_token.c_str(),
-              pilot_generated ? " (generated; set EGOEXO_PILOT_TOKEN to choose)" : "",
-              options.network.trainer_token.c_str(),
-              trainer_generated ? " (generated; set EGOEXO_TRAINER_TOKEN to choose)" : "");
-  std::fflush(stdout);
+  source->Start();
+  render->Start();
+  PrintUrls(options, tokens, source->Kind(), network.port());
   network.Run(g_stop);
-  // The sources first (they feed the recorder), then the recorder (it writes what is queued).
-  demo.reset();
-  input.reset();
-  replay.reset();
+
+  // The source first (it feeds the recorder), then the recorder (it writes what is queued).
+  source.reset();
   if (recorder) {
     recorder.reset();
     std::fprintf(stderr, "egoexo-server: recording in %s closed\n", options.record_dir.c_str());
