@@ -43,6 +43,20 @@ std::shared_ptr<const CameraFrame> EncodeCameraFrame(JpegCodec& codec, const Ima
   return MakeCameraFrame(std::move(jpeg), image.width, image.height, encode_ms, info);
 }
 
+proto::SceneTracking SceneTrackingOf(slam::TrackingState state) {
+  switch (state) {
+    case slam::TrackingState::kInitializing:
+      return proto::SceneTracking::kInitializing;
+    case slam::TrackingState::kTracking:
+      return proto::SceneTracking::kTracking;
+    case slam::TrackingState::kLost:
+      return proto::SceneTracking::kLost;
+    case slam::TrackingState::kRelocalized:
+      return proto::SceneTracking::kRelocalized;
+  }
+  return proto::SceneTracking::kLost;
+}
+
 std::shared_ptr<const SlamStatus> SlamStatusOf(const slam::FrameResult& result,
                                                const slam::MapSnapshot* map) {
   auto status = std::make_shared<SlamStatus>();

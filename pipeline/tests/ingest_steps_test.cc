@@ -69,6 +69,13 @@ TEST(IngestSteps, SlamStatusCountsTheMapOnlyWhenItIsTheFramesMap) {
   EXPECT_EQ(SlamStatusOf(result, nullptr)->map_points, 0);
 }
 
+TEST(IngestSteps, SlamStatesKeepTheirNamesInTheScene) {
+  for (auto state : {slam::TrackingState::kInitializing, slam::TrackingState::kTracking,
+                     slam::TrackingState::kLost, slam::TrackingState::kRelocalized}) {
+    EXPECT_STREQ(proto::ToString(SceneTrackingOf(state)), slam::ToString(state));
+  }
+}
+
 TEST(IngestSteps, AltitudeIsAboveTheLatestPlaneOfTheSameMap) {
   ground::GroundSnapshot ground;
   const Eigen::Vector3d c(3, 4, 2.5);

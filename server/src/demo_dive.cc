@@ -74,7 +74,7 @@ void DemoDive::PoseLoop() {
     state->dive_time_s = std::chrono::duration<double>(due - start).count();
     state->T_world_body = sim_.path().T_world_body(state->dive_time_s);
     // Ground truth from the simulator: the pose is known exactly, and so is the altitude.
-    state->tracking_state = "ground_truth";
+    state->tracking_state = proto::SceneTracking::kGroundTruth;
     const Eigen::Vector3d c = (state->T_world_body * sim_.T_body_cam()).translation();
     trajectory_ = ExtendPath(std::move(trajectory_), state->T_world_body.translation());
     state->trajectory = trajectory_;
@@ -88,10 +88,10 @@ void DemoDive::PoseLoop() {
     // Altitude above the latest ground plane (Eq. 10) once there is one, else the truth.
     if (const auto altitude_m = pipeline::AltitudeAboveGround(state->ground.get(), c)) {
       state->altitude_m = *altitude_m;
-      state->altitude_source = "ground";
+      state->altitude_source = proto::AltitudeSource::kGround;
     } else {
       state->altitude_m = c.z() - sim_.world().seabed().HeightAt(c.x(), c.y());
-      state->altitude_source = "simulator";
+      state->altitude_source = proto::AltitudeSource::kSimulator;
     }
     if (observer_) observer_(state);
     scene_->Publish(std::move(state));

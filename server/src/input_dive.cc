@@ -131,7 +131,7 @@ std::string InputDive::Describe() const {
                               : ", as fast as it tracks");
 }
 
-void InputDive::Publish(const char* tracking_state) {
+void InputDive::Publish(proto::SceneTracking tracking_state) {
   auto state = std::make_shared<SceneState>();
   state->version = ++version_;
   state->capture_time_ns = WallClockNs();
@@ -147,7 +147,7 @@ void InputDive::Publish(const char* tracking_state) {
   const Eigen::Vector3d c = (T_world_body_ * T_body_cam_).translation();
   if (const auto altitude_m = pipeline::AltitudeAboveGround(state->ground.get(), c, map_id_)) {
     state->altitude_m = *altitude_m;
-    state->altitude_source = "ground";
+    state->altitude_source = proto::AltitudeSource::kGround;
     if (!told_scale_) {
       // Monocular SLAM has no scale of its own: say what the first plane implies, once.
       told_scale_ = true;
@@ -177,7 +177,7 @@ void InputDive::Loop() {
           std::fprintf(stderr, "egoexo-server: no frames from the %s\n",
                        live_->description().c_str());
         signal = false;
-        Publish("no_signal");
+        Publish(proto::SceneTracking::kNoSignal);
         continue;
       }
       if (!signal) std::fprintf(stderr, "egoexo-server: frames again\n");
@@ -190,7 +190,7 @@ void InputDive::Loop() {
       if (next.error().code == "end") {
         std::fprintf(stderr, "egoexo-server: end of the input (%s)\n", source_->Describe().c_str());
         if (ground_) ground_->Flush();  // the last keyframes' ground, in the last scene
-        Publish("ended");
+        Publish(proto::SceneTracking::kEnded);
         return;
       }
       ++unreadable;
@@ -230,7 +230,7 @@ bool InputDive::ProcessFrame(slam::SourceFrame& frame) {
     // A calibration for another camera gives silently wrong poses: stop the input, not the
     // server.
     std::fprintf(stderr, "egoexo-server: %s; the input is stopped\n", e.what());
-    Publish("input_error");
+    Publish(proto::SceneTracking::kInputError);
     return false;
   }
   if (!std::isfinite(first_t_s_)) first_t_s_ = frame.t_s;
@@ -240,12 +240,12 @@ bool InputDive::ProcessFrame(slam::SourceFrame& frame) {
                                                std::chrono::duration<double>(t_s_ - first_t_s_)));
   }
   // Pose: ours or the external SLAM's.
-  const char* state = "no_pose";
+  proto::SceneTracking state = proto::SceneTracking::kNoPose;
   std::optional<Isometry3> T_slam_cam;
   std::optional<slam::FrameResult> result;
   if (slam_) {
     result = slam_->Track(frame.image_bgr, frame.t_s);
-    state = slam::ToString(result->state);
+    state = pipeline::SceneTrackingOf(result->state);
     if (result->has_pose) T_slam_cam = result->T_world_cam;
     if (result->map_id != map_id_) {
       // Another map, another world frame: what was buffered in the old one does not apply.
@@ -276,7 +276,7 @@ bool InputDive::ProcessFrame(slam::SourceFrame& frame) {
     }
   } else {
     T_slam_cam = external_->PoseAt(frame.t_s, 0.5 / std::max(1.0, calib_.fps));
-    state = T_slam_cam ? "external" : "no_pose";
+    state = T_slam_cam ? proto::SceneTracking::kExternal : proto::SceneTracking::kNoPose;
   }
   const bool has_pose = T_slam_cam.has_value();
   const Isometry3 T_world_cam = has_pose ? to_scene(*T_slam_cam) : Isometry3::Identity();

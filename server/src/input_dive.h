@@ -75,7 +75,7 @@ class InputDive : public SceneSource {
   // Tracks, buffers and publishes one frame; false when the input must stop (wrong size).
   bool ProcessFrame(slam::SourceFrame& frame);
   bool ProcessGuarded(slam::SourceFrame& frame);  // ProcessFrame, exceptions caught and named
-  void Publish(const char* tracking_state);
+  void Publish(proto::SceneTracking tracking_state);
 
   InputOptions options_;
   DemoOptions common_;

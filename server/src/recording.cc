@@ -189,13 +189,13 @@ void Recorder::WriteFrame(const SceneState& s) {
   }
   char head[160];
   std::snprintf(head, sizeof(head), "%llu,%.6f,%d,%s,%s", static_cast<unsigned long long>(f.number),
-                f.t_s, f.pose_valid ? 1 : 0, s.tracking_state, name);
+                f.t_s, f.pose_valid ? 1 : 0, proto::ToString(s.tracking_state), name);
   std::string line = head;
   AppendPose(&line, f.T_world_cam);
   AppendPose(&line, s.T_world_body);
   if (std::isfinite(s.altitude_m)) {
     char alt[64];
-    std::snprintf(alt, sizeof(alt), ",%.6f,%s", s.altitude_m, s.altitude_source);
+    std::snprintf(alt, sizeof(alt), ",%.6f,%s", s.altitude_m, proto::ToString(s.altitude_source));
     line += alt;
   } else {
     line += ",,";
@@ -422,13 +422,17 @@ Recording ReadRecording(const std::string& dir_text) {
       f.number = std::stoull(v[0]);
       f.t_s = std::stod(v[1]);
       f.pose_valid = v[2] == "1";
-      f.tracking_state = v[3];
+      const auto tracking = proto::ParseSceneTracking(v[3]);
+      if (!tracking) throw std::invalid_argument("unknown tracking state '" + v[3] + "'");
+      f.tracking_state = *tracking;
       f.file = v[4];
       f.T_world_cam = PoseFrom(v, 5);
       f.T_world_body = PoseFrom(v, 12);
       if (!v[19].empty()) {
         f.altitude_m = std::stod(v[19]);
-        f.altitude_source = v[20];
+        const auto source = proto::ParseAltitudeSource(v[20]);
+        if (!source) throw std::invalid_argument("unknown altitude source '" + v[20] + "'");
+        f.altitude_source = *source;
       }
       f.map_id = static_cast<uint32_t>(std::stoul(v[21]));
       if (!fs::exists(dir / f.file)) throw std::invalid_argument("missing " + f.file);

@@ -83,12 +83,12 @@ struct RecordedFrame {
   uint64_t number = 0;
   double t_s = 0;
   bool pose_valid = false;
-  std::string tracking_state;
+  proto::SceneTracking tracking_state = proto::SceneTracking::kInitializing;
   std::string file;  // relative to the recording
   Isometry3 T_world_cam = Isometry3::Identity();
   Isometry3 T_world_body = Isometry3::Identity();
   double altitude_m = NAN;  // NaN: unknown
-  std::string altitude_source;
+  proto::AltitudeSource altitude_source = proto::AltitudeSource::kUnknown;
   uint32_t map_id = 0;
 };
 

@@ -6,23 +6,10 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
-#include <set>
 
 #include "egoexo/common/time.h"
 
 namespace egoexo::server {
-namespace {
-
-// SceneState names states with `const char*` that must outlive any snapshot: the recorded
-// names are kept for the process's life (a handful of distinct strings).
-const char* Intern(const std::string& text) {
-  static std::mutex mutex;
-  static std::set<std::string> names;
-  std::lock_guard<std::mutex> lock(mutex);
-  return names.insert(text).first->c_str();
-}
-
-}  // namespace
 
 ReplayDive::ReplayDive(const std::string& dir, const DemoOptions& common,
                        Snapshot<SceneState>* scene, WakeSignal* wake)
@@ -198,9 +185,9 @@ void ReplayDive::Loop() {
     state->camera = camera;
     state->history = history;
     state->trajectory = trajectory;
-    state->tracking_state = Intern(f.tracking_state);
+    state->tracking_state = f.tracking_state;
     state->altitude_m = f.altitude_m;
-    state->altitude_source = Intern(f.altitude_source);
+    state->altitude_source = f.altitude_source;
     // The ground as it had grown by this frame (each tile from its first appearance on).
     // (ground_by_time is sorted by appearance time.)
     const size_t tiles =

@@ -34,11 +34,11 @@ proto::SceneSummary SummarizeScene(const SceneState& state, int clients,
   const Eigen::Vector3d x_body = state.T_world_body.linear().col(0);
   s.rov_heading_deg = std::atan2(x_body.y(), x_body.x()) * 180.0 / M_PI;
   s.clients = clients;
-  s.tracking_state = state.tracking_state;
+  s.tracking_state = proto::ToString(state.tracking_state);
   s.stats = std::move(stats);
   if (std::isfinite(state.altitude_m)) {
     s.altitude_m = state.altitude_m;
-    s.altitude_source = state.altitude_source;
+    s.altitude_source = proto::ToString(state.altitude_source);
   }
   if (state.slam) {
     const SlamStatus& slam = *state.slam;

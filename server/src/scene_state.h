@@ -14,6 +14,7 @@
 #include "egoexo/ground/ground_fusion.h"
 #include "egoexo/pipeline/camera_frame.h"
 #include "egoexo/pipeline/ingest_steps.h"
+#include "egoexo/proto/scene_states.h"
 #include "frame_history.h"
 
 namespace egoexo::server {
@@ -53,9 +54,10 @@ struct SceneState {
   std::shared_ptr<const FrameHistory> history;     // the EOB buffer (null before the first)
   // The ROV's path so far (world, metres), a point per 0.1 m travelled; shared, append-only.
   std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory;
-  double altitude_m = NAN;                 // camera centre above the ground (NaN: unknown)
-  const char* altitude_source = "";        // "ground" (estimated), else "simulator" (truth)
-  const char* tracking_state = "";         // "tracking", "lost", ... (the demo: "ground_truth")
+  double altitude_m = NAN;  // camera centre above the ground (NaN: unknown)
+  proto::AltitudeSource altitude_source = proto::AltitudeSource::kUnknown;
+  // How the pose was obtained (SLAM's state, an external pose, the truth) or why there is none.
+  proto::SceneTracking tracking_state = proto::SceneTracking::kInitializing;
   std::shared_ptr<const SlamStatus> slam;  // null unless SLAM runs
   // The fused ground (tiles for the orbit view, the latest keyframe's metrics); null before the
   // first ground keyframe.

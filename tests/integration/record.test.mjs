@@ -188,6 +188,19 @@ test('bad recordings and record folders get clear messages', async () => {
   fs.writeFileSync(path.join(future, 'meta.json'), JSON.stringify({ ...meta, version: 2 }));
   const other = await runServer(['--port', '0', '--replay', future]);
   assert.match(other.stderr, /format version 2; this server reads version 1/);
+  // A state name the scene schema does not know (a damaged or foreign frames.csv) is refused,
+  // naming the line, not passed on to the pages.
+  const odd = path.join(OUT, 'record-odd-state');
+  fs.rmSync(odd, { recursive: true, force: true });
+  fs.cpSync(rec, odd, { recursive: true });
+  const lines = fs.readFileSync(path.join(odd, 'frames.csv'), 'utf8').split('\n');
+  const cells = lines[2].split(',');
+  cells[3] = 'warp_drive';
+  lines[2] = cells.join(',');
+  fs.writeFileSync(path.join(odd, 'frames.csv'), lines.join('\n'));
+  const bad = await runServer(['--port', '0', '--replay', odd]);
+  assert.equal(bad.code, 2);
+  assert.match(bad.stderr, /frames\.csv line 3 is malformed \(unknown tracking state 'warp_drive'\)/);
   const full = await runServer(['--demo', '--port', '0', '--record', rec]);
   assert.equal(full.code, 2);
   assert.match(full.stderr, /exists and is not an empty folder/);

@@ -16,6 +16,7 @@
 #include "egoexo/common/transform.h"
 #include "egoexo/ground/ground_fusion.h"
 #include "egoexo/pipeline/camera_frame.h"
+#include "egoexo/proto/scene_states.h"
 #include "egoexo/renderer/jpeg.h"
 #include "egoexo/sim/dive.h"
 #include "egoexo/slam/slam_system.h"
@@ -39,6 +40,9 @@ std::shared_ptr<const CameraFrame> CameraFrameFromJpeg(std::vector<uint8_t> jpeg
 // The camera frame of `image`, JPEG-encoded once at `info.quality` (the encode time is kept).
 std::shared_ptr<const CameraFrame> EncodeCameraFrame(JpegCodec& codec, const ImageRgb8& image,
                                                      const CameraFrameInfo& info);
+
+// The scene's tracking state for our SLAM's.
+proto::SceneTracking SceneTrackingOf(slam::TrackingState state);
 
 // The monocular SLAM's state and map size after a frame, for the page.
 struct SlamStatus {
