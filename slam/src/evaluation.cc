@@ -1,6 +1,6 @@
 #include "egoexo/slam/evaluation.h"
 
-#include <Eigen/SVD>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -58,33 +58,21 @@ Sim3 AlignUmeyama(const std::vector<Eigen::Vector3d>& est, const std::vector<Eig
         "ground-truth positions, not " +
         std::to_string(est.size()) + " and " + std::to_string(gt.size()));
   }
-  const double n = static_cast<double>(est.size());
-  Eigen::Vector3d mean_est = Eigen::Vector3d::Zero(), mean_gt = Eigen::Vector3d::Zero();
+  Eigen::Matrix3Xd p_est(3, est.size()), p_gt(3, gt.size());
   for (size_t i = 0; i < est.size(); ++i) {
-    mean_est += est[i];
-    mean_gt += gt[i];
+    p_est.col(static_cast<Eigen::Index>(i)) = est[i];
+    p_gt.col(static_cast<Eigen::Index>(i)) = gt[i];
   }
-  mean_est /= n;
-  mean_gt /= n;
-  Eigen::Matrix3d sigma = Eigen::Matrix3d::Zero();  // covariance gt x est^T
-  double var_est = 0;
-  for (size_t i = 0; i < est.size(); ++i) {
-    const Eigen::Vector3d e = est[i] - mean_est;
-    sigma += (gt[i] - mean_gt) * e.transpose();
-    var_est += e.squaredNorm();
-  }
-  sigma /= n;
-  var_est /= n;
-  if (!(var_est > 0)) throw InputError("alignment: the estimated positions all coincide");
-
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(sigma, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  // S flips the weakest axis when U V^T is a reflection (Umeyama's Eq. 39-43).
-  Eigen::Vector3d s_diag(1, 1, 1);
-  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0) s_diag(2) = -1;
+  // Eigen::umeyama divides by the estimate's variance: refuse a degenerate estimate first.
+  if (!((p_est.colwise() - p_est.rowwise().mean()).squaredNorm() > 0))
+    throw InputError("alignment: the estimated positions all coincide");
+  // gt ~ T est, with T = [scale * R | t] (Umeyama 1991, Eigen's implementation: a proper
+  // rotation, the weakest axis flipped when the best orthogonal fit is a reflection).
+  const Eigen::Matrix4d T = Eigen::umeyama(p_est, p_gt, with_scale);
   Sim3 sim;
-  sim.R = svd.matrixU() * s_diag.asDiagonal() * svd.matrixV().transpose();
-  sim.scale = with_scale ? svd.singularValues().dot(s_diag) / var_est : 1.0;
-  sim.t = mean_gt - sim.scale * (sim.R * mean_est);
+  sim.scale = with_scale ? std::cbrt(T.topLeftCorner<3, 3>().determinant()) : 1.0;
+  sim.R = T.topLeftCorner<3, 3>() / sim.scale;
+  sim.t = T.topRightCorner<3, 1>();
   return sim;
 }
 
