@@ -22,7 +22,8 @@
 #include "egoexo/ground/ground_fusion.h"
 #include "egoexo/ground/plane.h"
 #include "egoexo/ground/slam_input.h"
-#include "egoexo/pipeline/ingest_steps.h"
+#include "egoexo/pipeline/frame_source.h"
+#include "egoexo/pipeline/pose_source.h"
 #include "egoexo/sim/dive.h"
 #include "egoexo/sim/output.h"
 #include "egoexo/slam/calibration.h"
@@ -196,8 +197,8 @@ int Run(const Args& a) {
   csv << ground::MetricsCsvHeader();
   const ground::GroundOptions& options = a.options;
   std::unique_ptr<sim::DiveSimulator> dive;
-  std::unique_ptr<slam::SlamSystem> slam_system;
-  std::optional<slam::ImageSource> source;
+  std::unique_ptr<pipeline::FrameSource> frames;
+  std::unique_ptr<pipeline::PoseSource> poses;
   slam::Calibration calib;
   if (!a.sim_path.empty()) {
     sim::DiveOptions o;
@@ -214,57 +215,45 @@ int Run(const Args& a) {
     o.Check();
     dive = std::make_unique<sim::DiveSimulator>(o);
     calib = slam::CalibrationFromCameraModel(dive->camera(), a.fps);
+    frames = pipeline::SimulatedFrames(dive.get(), a.frames);
   } else {
     calib = slam::LoadCalibration(a.calib);
-    source = slam::ImageSource::Open(a.images, calib.fps);
+    frames = pipeline::FileFrames(slam::ImageSource::Open(a.images, calib.fps));
   }
   if (a.poses == "slam") {
     slam::SlamOptions so;
     so.sync_mapping = true;
     so.mask_path = a.mask;
-    slam_system = std::make_unique<slam::SlamSystem>(calib, so);
+    poses = pipeline::SlamPoses(calib, so, /*ground_input=*/true);
+  } else {
+    poses = pipeline::TruePoses(dive.get(), a.every);
   }
+  slam::SlamSystem* slam_system = poses->slam();
   ground::GroundFusion fusion(
       options, [&calib](const Eigen::Vector3d& p_cam) { return calib.Project(p_cam); },
       ground::ImageSize{calib.K.width, calib.K.height});
 
   std::vector<slam::StampedPose> truth;
   std::unordered_map<uint64_t, Eigen::Vector3d> true_points;  // truth mode: id -> position
-  uint64_t next_id = 0;
   std::vector<ground::FrameMetrics> metrics;  // per keyframe, as Process returned them
-  const size_t total = dive ? a.frames : source->size_hint();
+  const size_t total = frames->size_hint();
   const auto start = std::chrono::steady_clock::now();
   for (int k = 0;; ++k) {
-    cv::Mat bgr;
-    double t_s = 0;
-    std::optional<sim::DiveFrame> frame;
-    if (dive) {
-      if (k >= a.frames) break;
-      frame = dive->Render(k);
-      bgr = sim::ToBgr(frame->image);
-      t_s = frame->t_s;
-      truth.push_back({t_s, frame->T_world_cam});
-    } else {
-      auto next = source->Next();
-      if (!next) {
-        if (next.error().code == "end") break;
-        std::fprintf(stderr, "\n%s: skipped\n", next.error().message.c_str());
-        continue;
-      }
-      slam::CheckImageSize(next.value(), calib.K.width, calib.K.height, calib.path);
-      bgr = next.value().image_bgr;
-      t_s = next.value().t_s;
+    auto next = frames->Next();
+    if (!next) {
+      if (next.error().code == "end") break;
+      std::fprintf(stderr, "\n%s: skipped\n", next.error().message.c_str());
+      continue;
     }
-    std::optional<ground::GroundInput> input;
-    std::string state = "truth";
-    if (slam_system) {
-      const slam::FrameResult r = slam_system->Track(bgr, t_s);
-      state = slam::ToString(r.state);
-      if (r.keyframe) input = ground::KeyframeInput(slam_system->Map().get(), r, bgr);
-    } else if (k % a.every == 0) {
-      input = pipeline::TrueGroundInput(*dive, *frame, bgr, &next_id);
+    const pipeline::Frame& frame = next.value();
+    slam::CheckImageSize(frame, calib.K.width, calib.K.height, calib.path);
+    if (frame.truth) truth.push_back({frame.t_s, frame.truth->T_world_cam});
+    const pipeline::PoseResult pose = poses->Pose(frame);
+    const std::optional<ground::GroundInput>& input = pose.ground;
+    if (input && !slam_system) {
       for (const ground::GroundPoint& p : input->points) true_points[p.id] = p.p_world;
     }
+    const std::string state = proto::ToString(pose.state);
     if (input) {
       metrics.push_back(fusion.Process(*input));  // with its ground labels
       csv << ground::MetricsCsvRow(metrics.back());

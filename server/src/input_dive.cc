@@ -75,22 +75,23 @@ InputDive::InputDive(const InputOptions& options, const DemoOptions& common,
   T_body_cam_ =
       NoseCameraMount(common_.dive.camera.position_body_m, common_.dive.camera.tilt_down_deg);
   if (!options_.gst.empty()) {
-    live_ = LiveCapture::OpenPipeline(options_.gst);
+    frames_ = pipeline::LivePipelineFrames(options_.gst);
   } else if (options_.camera_index >= 0) {
-    live_ = LiveCapture::OpenCamera(options_.camera_index);
+    frames_ = pipeline::LiveCameraFrames(options_.camera_index);
   } else {
     const std::string spec = options_.video.empty() ? options_.images : options_.video;
     if (!std::filesystem::exists(spec)) throw InputError("input '" + spec + "' does not exist");
-    source_ = std::make_unique<slam::ImageSource>(OpenFiles(spec));
+    frames_ = pipeline::FileFrames(OpenFiles(spec));
   }
   if (!options_.poses.empty()) {
-    external_ = std::make_unique<slam::ExternalPoses>(slam::ExternalPoses::Load(options_.poses));
+    poses_ = pipeline::ExternalPoseSource(slam::ExternalPoses::Load(options_.poses), options_.poses,
+                                          0.5 / std::max(1.0, calib_.fps));
   } else {
     slam::SlamOptions slam_options;
     // Live sources must not wait for mapping; a file processed as fast as possible may, and
     // then its result does not depend on the machine's speed.
     slam_options.sync_mapping = !options_.realtime && !options_.live();
-    slam_ = std::make_unique<slam::SlamSystem>(calib_, slam_options);
+    poses_ = pipeline::SlamPoses(calib_, slam_options, common_.ground);
     if (common_.ground) {
       ground_ = std::make_unique<GroundWorker>(
           common_.ground_options, ground::ProjectorOf(camera()), ground::ImageSizeOf(camera()));
@@ -118,15 +119,12 @@ CameraModel InputDive::camera() const {
 }
 
 void InputDive::AppendStats(std::vector<std::pair<std::string, double>>* stats) const {
-  if (!live_) return;
-  stats->emplace_back("input_frames", static_cast<double>(live_->received()));
-  stats->emplace_back("input_dropped", static_cast<double>(live_->dropped()));
+  frames_->AppendStats(stats);
 }
 
 std::string InputDive::Describe() const {
-  return (live_ ? live_->description() : source_->Describe()) + ", calibration " +
-         calib_.Describe() + (external_ ? ", poses " + options_.poses : ", our monocular SLAM") +
-         (live_               ? ", live (frames SLAM has no time for are dropped)"
+  return frames_->Describe() + ", calibration " + calib_.Describe() + ", " + poses_->Describe() +
+         (frames_->live()     ? ", live (frames SLAM has no time for are dropped)"
           : options_.realtime ? ", in real time"
                               : ", as fast as it tracks");
 }
@@ -169,40 +167,33 @@ void InputDive::Loop() {
   uint64_t unreadable = 0;
   bool signal = true;
   while (!stop_) {
-    if (live_) {
-      std::optional<slam::SourceFrame> f = live_->Next(std::chrono::milliseconds(1000));
-      if (!f) {
-        // Nothing for a second: the stream stopped (or has not started). Say so, wait on.
-        if (signal)
-          std::fprintf(stderr, "egoexo-server: no frames from the %s\n",
-                       live_->description().c_str());
-        signal = false;
-        Publish(proto::SceneTracking::kNoSignal);
-        continue;
-      }
+    auto next = frames_->Next();
+    if (next) {
       if (!signal) std::fprintf(stderr, "egoexo-server: frames again\n");
       signal = true;
-      if (!ProcessGuarded(*f)) return;
+      if (!ProcessGuarded(next.value())) return;
       continue;
     }
-    auto next = source_->Next();
-    if (!next) {
-      if (next.error().code == "end") {
-        std::fprintf(stderr, "egoexo-server: end of the input (%s)\n", source_->Describe().c_str());
-        if (ground_) ground_->Flush();  // the last keyframes' ground, in the last scene
-        Publish(proto::SceneTracking::kEnded);
-        return;
-      }
+    const Error& e = next.error();
+    if (e.code == "no_signal") {
+      // Nothing for a second: the stream stopped (or has not started). Say so, wait on.
+      if (signal) std::fprintf(stderr, "egoexo-server: %s\n", e.message.c_str());
+      signal = false;
+      Publish(proto::SceneTracking::kNoSignal);
+    } else if (e.code == "end") {
+      std::fprintf(stderr, "egoexo-server: end of the input (%s)\n", frames_->Describe().c_str());
+      if (ground_) ground_->Flush();  // the last keyframes' ground, in the last scene
+      Publish(proto::SceneTracking::kEnded);
+      return;
+    } else {
       ++unreadable;
-      std::fprintf(stderr, "egoexo-server: %s (skipped; %llu so far)\n",
-                   next.error().message.c_str(), static_cast<unsigned long long>(unreadable));
-      continue;
+      std::fprintf(stderr, "egoexo-server: %s (skipped; %llu so far)\n", e.message.c_str(),
+                   static_cast<unsigned long long>(unreadable));
     }
-    if (!ProcessGuarded(next.value())) return;
   }
 }
 
-bool InputDive::ProcessGuarded(slam::SourceFrame& frame) {
+bool InputDive::ProcessGuarded(const pipeline::Frame& frame) {
   // No exception leaves the ingest thread: a frame that throws (OpenCV, SLAM, memory) is skipped
   // and named, and the input goes on.
   try {
@@ -213,7 +204,7 @@ bool InputDive::ProcessGuarded(slam::SourceFrame& frame) {
   }
 }
 
-bool InputDive::ProcessFrame(slam::SourceFrame& frame) {
+bool InputDive::ProcessFrame(const pipeline::Frame& frame) {
   using Clock = std::chrono::steady_clock;
   const Eigen::Matrix3d R = R_scene_slam();
   const double s = options_.map_scale_m;
@@ -240,24 +231,20 @@ bool InputDive::ProcessFrame(slam::SourceFrame& frame) {
                                                std::chrono::duration<double>(t_s_ - first_t_s_)));
   }
   // Pose: ours or the external SLAM's.
-  proto::SceneTracking state = proto::SceneTracking::kNoPose;
-  std::optional<Isometry3> T_slam_cam;
-  std::optional<slam::FrameResult> result;
-  if (slam_) {
-    result = slam_->Track(frame.image_bgr, frame.t_s);
-    state = pipeline::SceneTrackingOf(result->state);
-    if (result->has_pose) T_slam_cam = result->T_world_cam;
-    if (result->map_id != map_id_) {
+  const pipeline::PoseResult pose = poses_->Pose(frame);
+  const std::optional<Isometry3>& T_slam_cam = pose.T_world_cam;
+  if (pose.slam) {
+    if (pose.map_id != map_id_) {
       // Another map, another world frame: what was buffered in the old one does not apply.
-      map_id_ = result->map_id;
+      map_id_ = pose.map_id;
       history_.reset();
       trajectory_.reset();
       std::fprintf(stderr, "egoexo-server: SLAM started map %u at t = %.2f s\n", map_id_,
                    frame.t_s);
     }
-    const auto map = slam_->Map();
-    slam_status_ = pipeline::SlamStatusOf(*result, map.get());
-    if (observer_ && result->keyframe && map && map->map_id == result->map_id) {
+    slam_status_ = pose.slam;
+    const auto& map = pose.map;
+    if (observer_ && pose.keyframe && map && map->map_id == pose.map_id) {
       auto scene_map = std::make_shared<SceneMap>();
       scene_map->map_id = map->map_id;
       for (const auto& k : map->keyframes)
@@ -267,16 +254,12 @@ bool InputDive::ProcessFrame(slam::SourceFrame& frame) {
         scene_map->points.push_back({s * (R * p.p_world), p.colour_rgb, p.observations});
       map_ = std::move(scene_map);
     }
-    if (ground_ && result->keyframe) {
-      if (auto input = ground::KeyframeInput(map.get(), *result, frame.image_bgr)) {
-        input->T_world_cam = to_scene(input->T_world_cam);
-        for (auto& p : input->points) p.p_world = s * (R * p.p_world);
-        ground_->Push(std::move(*input), /*wait=*/!options_.realtime && !options_.live());
-      }
-    }
-  } else {
-    T_slam_cam = external_->PoseAt(frame.t_s, 0.5 / std::max(1.0, calib_.fps));
-    state = T_slam_cam ? proto::SceneTracking::kExternal : proto::SceneTracking::kNoPose;
+  }
+  if (ground_ && pose.ground) {
+    ground::GroundInput input = *pose.ground;
+    input.T_world_cam = to_scene(input.T_world_cam);
+    for (auto& p : input.points) p.p_world = s * (R * p.p_world);
+    ground_->Push(std::move(input), /*wait=*/!options_.realtime && !options_.live());
   }
   const bool has_pose = T_slam_cam.has_value();
   const Isometry3 T_world_cam = has_pose ? to_scene(*T_slam_cam) : Isometry3::Identity();
@@ -293,7 +276,7 @@ bool InputDive::ProcessFrame(slam::SourceFrame& frame) {
     history_ = FrameHistory::Admit(history_, camera_frame_, common_.buffer);
     trajectory_ = ExtendPath(std::move(trajectory_), T_world_body_.translation());
   }
-  Publish(state);
+  Publish(pose.state);
   return true;
 }
 

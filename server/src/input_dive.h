@@ -23,11 +23,12 @@
 #include "demo_dive.h"
 #include "egoexo/common/snapshot.h"
 #include "egoexo/common/wake_signal.h"
+#include "egoexo/pipeline/frame_source.h"
+#include "egoexo/pipeline/pose_source.h"
 #include "egoexo/renderer/jpeg.h"
 #include "egoexo/slam/calibration.h"
 #include "egoexo/slam/image_source.h"
 #include "ground_worker.h"
-#include "live_capture.h"
 #include "scene_source.h"
 #include "scene_state.h"
 
@@ -65,7 +66,7 @@ class InputDive : public SceneSource {
   void SetObserver(Observer observer) override { observer_ = std::move(observer); }
   CameraModel camera() const override;  // the calibration's, for the EOB views
   std::string Describe() const override;
-  const char* Kind() const override { return live_ ? "live dive" : "recorded dive"; }
+  const char* Kind() const override { return frames_->live() ? "live dive" : "recorded dive"; }
   // A live stream's frames that came, and those SLAM had no time for (dropped, newest wins).
   void AppendStats(std::vector<std::pair<std::string, double>>* stats) const override;
 
@@ -73,18 +74,16 @@ class InputDive : public SceneSource {
   slam::ImageSource OpenFiles(const std::string& spec) const;
   void Loop();
   // Tracks, buffers and publishes one frame; false when the input must stop (wrong size).
-  bool ProcessFrame(slam::SourceFrame& frame);
-  bool ProcessGuarded(slam::SourceFrame& frame);  // ProcessFrame, exceptions caught and named
+  bool ProcessFrame(const pipeline::Frame& frame);
+  bool ProcessGuarded(const pipeline::Frame& frame);  // ProcessFrame, exceptions caught and named
   void Publish(proto::SceneTracking tracking_state);
 
   InputOptions options_;
   DemoOptions common_;
   slam::Calibration calib_;
   Isometry3 T_body_cam_;
-  std::unique_ptr<slam::ImageSource> source_;  // files
-  std::unique_ptr<LiveCapture> live_;          // or a live stream
-  std::unique_ptr<slam::ExternalPoses> external_;
-  std::unique_ptr<slam::SlamSystem> slam_;
+  std::unique_ptr<pipeline::FrameSource> frames_;  // files or a live stream
+  std::unique_ptr<pipeline::PoseSource> poses_;    // our SLAM or an external one
   std::unique_ptr<GroundWorker> ground_;
   Snapshot<SceneState>* scene_;
   WakeSignal* wake_;

@@ -7,6 +7,7 @@
 
 #include "config_file.h"
 #include "egoexo/common/error.h"
+#include "egoexo/pipeline/live_capture.h"
 
 #ifndef EGOEXO_SOURCE_DIR
 #define EGOEXO_SOURCE_DIR "."
@@ -138,7 +139,7 @@ ServerOptions ParseCommandLine(int argc, char** argv) {
     else if (flag == "--gst")
       o.input.gst = value();
     else if (flag == "--bluerov2")
-      o.input.gst = BlueRov2Pipeline(5600);
+      o.input.gst = pipeline::BlueRov2Pipeline(5600);
     else if (flag == "--camera")
       o.input.camera_index = ParseInt(flag, value(), 0, 63);
     else if (flag == "--calib")

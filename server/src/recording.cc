@@ -369,12 +369,8 @@ std::shared_ptr<const Mesh> ReadTile(const fs::path& ply) {
   return mesh;
 }
 
-}  // namespace
-
-Recording ReadRecording(const std::string& dir_text) {
-  const fs::path dir(dir_text);
-  Recording r;
-  r.dir = dir_text;
+// meta.json: the format, its version, the source and the camera (into `r`).
+void ReadMeta(const fs::path& dir, const std::string& dir_text, Recording* r) {
   const fs::path meta_path = dir / "meta.json";
   std::ifstream meta_in(meta_path);
   if (!meta_in) throw InputError("'" + dir_text + "' is not a recording: no meta.json");
@@ -390,68 +386,78 @@ Recording ReadRecording(const std::string& dir_text) {
                      std::to_string(version) + "; this server reads version " +
                      std::to_string(kRecordingVersion));
   }
-  r.source = meta.contains("source") && meta["source"].is_string()
-                 ? meta["source"].get<std::string>()
-                 : "";
+  r->source = meta.contains("source") && meta["source"].is_string()
+                  ? meta["source"].get<std::string>()
+                  : "";
   try {
     const json& c = meta.at("camera");
-    r.camera.K.fx = c.at("fx");
-    r.camera.K.fy = c.at("fy");
-    r.camera.K.cx = c.at("cx");
-    r.camera.K.cy = c.at("cy");
-    r.camera.K.width = c.at("width");
-    r.camera.K.height = c.at("height");
-    r.camera.distortion = {c.at("k1"), c.at("k2"), c.at("p1"), c.at("p2"), c.at("k3")};
+    r->camera.K.fx = c.at("fx");
+    r->camera.K.fy = c.at("fy");
+    r->camera.K.cx = c.at("cx");
+    r->camera.K.cy = c.at("cy");
+    r->camera.K.width = c.at("width");
+    r->camera.K.height = c.at("height");
+    r->camera.distortion = {c.at("k1"), c.at("k2"), c.at("p1"), c.at("p2"), c.at("k3")};
   } catch (const json::exception& e) {
     throw InputError(meta_path.string() + ": camera: " + e.what());
   }
+}
+
+// One frames.csv line's fields (throws std::invalid_argument naming what is wrong).
+RecordedFrame ParseFrameLine(const std::vector<std::string>& v, const fs::path& dir) {
+  if (v.size() != 22) throw std::invalid_argument("fields");
+  RecordedFrame f;
+  f.number = std::stoull(v[0]);
+  f.t_s = std::stod(v[1]);
+  f.pose_valid = v[2] == "1";
+  const auto tracking = proto::ParseSceneTracking(v[3]);
+  if (!tracking) throw std::invalid_argument("unknown tracking state '" + v[3] + "'");
+  f.tracking_state = *tracking;
+  f.file = v[4];
+  f.T_world_cam = PoseFrom(v, 5);
+  f.T_world_body = PoseFrom(v, 12);
+  if (!v[19].empty()) {
+    f.altitude_m = std::stod(v[19]);
+    const auto source = proto::ParseAltitudeSource(v[20]);
+    if (!source) throw std::invalid_argument("unknown altitude source '" + v[20] + "'");
+    f.altitude_source = *source;
+  }
+  f.map_id = static_cast<uint32_t>(std::stoul(v[21]));
+  if (!fs::exists(dir / f.file)) throw std::invalid_argument("missing " + f.file);
+  return f;
+}
+
+// frames.csv: every frame, in time order; a damaged last line (a recording cut off) is counted
+// and left out, any other damaged line is an error naming it.
+void ReadFrames(const fs::path& dir, const std::string& dir_text, Recording* r) {
   std::ifstream csv(dir / "frames.csv");
   if (!csv) throw InputError("'" + dir_text + "' has no frames.csv");
   std::string line;
   std::getline(csv, line);  // header
   std::vector<std::string> lines;
   while (std::getline(csv, line)) lines.push_back(line);
-  // A recording cut off mid-line: a last line without its newline may be incomplete.
-  csv.clear();
   for (size_t i = 0; i < lines.size(); ++i) {
-    const auto v = Split(lines[i]);
-    const bool last = i + 1 == lines.size();
     try {
-      if (v.size() != 22) throw std::invalid_argument("fields");
-      RecordedFrame f;
-      f.number = std::stoull(v[0]);
-      f.t_s = std::stod(v[1]);
-      f.pose_valid = v[2] == "1";
-      const auto tracking = proto::ParseSceneTracking(v[3]);
-      if (!tracking) throw std::invalid_argument("unknown tracking state '" + v[3] + "'");
-      f.tracking_state = *tracking;
-      f.file = v[4];
-      f.T_world_cam = PoseFrom(v, 5);
-      f.T_world_body = PoseFrom(v, 12);
-      if (!v[19].empty()) {
-        f.altitude_m = std::stod(v[19]);
-        const auto source = proto::ParseAltitudeSource(v[20]);
-        if (!source) throw std::invalid_argument("unknown altitude source '" + v[20] + "'");
-        f.altitude_source = *source;
-      }
-      f.map_id = static_cast<uint32_t>(std::stoul(v[21]));
-      if (!fs::exists(dir / f.file)) throw std::invalid_argument("missing " + f.file);
-      if (!r.frames.empty() && f.t_s < r.frames.back().t_s) throw std::invalid_argument("time");
-      r.frames.push_back(std::move(f));
+      RecordedFrame f = ParseFrameLine(Split(lines[i]), dir);
+      if (!r->frames.empty() && f.t_s < r->frames.back().t_s) throw std::invalid_argument("time");
+      r->frames.push_back(std::move(f));
     } catch (const std::exception& e) {
-      if (last) {
-        ++r.truncated_lines;
+      if (i + 1 == lines.size()) {
+        ++r->truncated_lines;
         break;
       }
       throw InputError((dir / "frames.csv").string() + " line " + std::to_string(i + 2) +
                        " is malformed (" + e.what() + ")");
     }
   }
-  if (r.frames.empty()) throw InputError("'" + dir_text + "' holds no frames");
+  if (r->frames.empty()) throw InputError("'" + dir_text + "' holds no frames");
+}
+
+// ground/: the fused tiles, each with the time it first appeared (ground/appear.csv; a tile
+// missing from that list appears at the start).
+void ReadGround(const fs::path& dir, Recording* r) {
   auto ground = std::make_shared<ground::GroundSnapshot>();
   ground->version = 1;
-  std::error_code ec;
-  // When each tile appeared (tiles missing from the list appear at the start).
   std::map<std::string, double> appear_s;
   {
     std::ifstream appear(dir / "ground" / "appear.csv");
@@ -466,6 +472,7 @@ Recording ReadRecording(const std::string& dir_text) {
     }
   }
   int64_t index = 0;
+  std::error_code ec;
   for (const auto& entry : fs::directory_iterator(dir / "ground", ec)) {
     if (entry.path().extension() != ".ply") continue;
     if (auto mesh = ReadTile(entry.path())) {
@@ -473,13 +480,24 @@ Recording ReadRecording(const std::string& dir_text) {
       const auto it = appear_s.find(entry.path().stem().string());
       const double t = it != appear_s.end() ? it->second : -INFINITY;
       ground::GroundTileMesh tile{static_cast<uint64_t>(index) + 1, mesh};
-      r.ground_by_time.emplace_back(t, tile);
+      r->ground_by_time.emplace_back(t, tile);
       ground->tiles[index++] = std::move(tile);
     }
   }
-  std::stable_sort(r.ground_by_time.begin(), r.ground_by_time.end(),
+  std::stable_sort(r->ground_by_time.begin(), r->ground_by_time.end(),
                    [](const auto& a, const auto& b) { return a.first < b.first; });
-  if (!ground->tiles.empty()) r.ground = std::move(ground);
+  if (!ground->tiles.empty()) r->ground = std::move(ground);
+}
+
+}  // namespace
+
+Recording ReadRecording(const std::string& dir_text) {
+  const fs::path dir(dir_text);
+  Recording r;
+  r.dir = dir_text;
+  ReadMeta(dir, dir_text, &r);
+  ReadFrames(dir, dir_text, &r);
+  ReadGround(dir, &r);
   return r;
 }
 

@@ -106,110 +106,109 @@ std::shared_ptr<const CameraFrame> ReplayDive::LoadFrame(size_t index) const {
                                        recording_.camera.K.height, info);
 }
 
+ReplayDive::Clock ReplayDive::Advance(double dt_s) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  Clock c;
+  c.seeked = seeked_;
+  seeked_ = false;
+  if (playing_) t_s_ = std::min(duration_s_, t_s_ + dt_s * speed_);
+  if (t_s_ >= duration_s_) playing_ = false;  // the end: paused there
+  c.playing = playing_;
+  c.speed = speed_;
+  c.t_s = t_s_;
+  return c;
+}
+
+void ReplayDive::ShowFrame(size_t index, bool seeked, Shown* shown) const {
+  // The buffer, within the current SLAM map (another map is another world frame): frame by
+  // frame when playing on (several per tick at high speed), rebuilt after a seek or a long
+  // jump (so that a seek lands on the same buffer whatever was shown before).
+  const size_t map_start = MapStart(index);
+  const size_t window = 4 * common_.buffer.capacity;
+  size_t from = index > window ? index - window : 0;
+  if (!seeked && shown->index != SIZE_MAX && index > shown->index &&
+      index - shown->index <= window && shown->index >= map_start) {
+    from = shown->index + 1;  // playing on: admit what came since
+  } else {
+    shown->history.reset();
+  }
+  from = std::max(from, map_start);
+  for (size_t i = from; i < index; ++i) {
+    if (recording_.frames[i].pose_valid)
+      shown->history = FrameHistory::Admit(shown->history, LoadFrame(i), common_.buffer);
+  }
+  shown->camera = LoadFrame(index);
+  shown->history = FrameHistory::Admit(shown->history, shown->camera, common_.buffer);
+  // The path points of this map up to this frame: [first, last) of path_ (by frame index).
+  const auto by_frame = [](const auto& entry, size_t i) { return entry.first < i; };
+  const auto first = std::lower_bound(path_.begin(), path_.end(), map_start, by_frame);
+  const auto last = std::lower_bound(path_.begin(), path_.end(), index + 1, by_frame);
+  const std::pair<size_t, size_t> span(first - path_.begin(),
+                                       std::max(first, last) - path_.begin());
+  if (!shown->trajectory || span != shown->trajectory_span) {  // most frames add no point
+    auto points = std::make_shared<std::vector<std::array<double, 3>>>();
+    for (auto it = first; it < last; ++it) points->push_back(it->second);
+    shown->trajectory = std::move(points);
+    shown->trajectory_span = span;
+  }
+  shown->index = index;
+}
+
+bool ReplayDive::ShowGround(double t_s, Shown* shown) const {
+  // The ground as it had grown by this frame (each tile from its first appearance on).
+  // (ground_by_time is sorted by appearance time.)
+  const size_t tiles =
+      std::upper_bound(recording_.ground_by_time.begin(), recording_.ground_by_time.end(),
+                       t_s + 1e-9, [](double t, const auto& tile) { return t < tile.first; }) -
+      recording_.ground_by_time.begin();
+  if (shown->ground && tiles == shown->ground_tiles) return false;
+  auto g = std::make_shared<ground::GroundSnapshot>();
+  g->version = ++shown->ground_version;
+  for (size_t i = 0; i < tiles; ++i) {
+    g->tiles[static_cast<int64_t>(i)] = recording_.ground_by_time[i].second;
+    g->triangles += recording_.ground_by_time[i].second.mesh->num_triangles();
+  }
+  shown->ground = std::move(g);
+  shown->ground_tiles = tiles;
+  return true;
+}
+
 void ReplayDive::Loop() {
-  using Clock = std::chrono::steady_clock;
+  using SteadyClock = std::chrono::steady_clock;
   const auto period = std::chrono::duration<double>(1.0 / 30.0);
   uint64_t version = 0;
   uint64_t drawn_version = 0;  // the version at which the drawn content last changed
   bool shown_playing = false;
-  size_t shown = SIZE_MAX;
-  std::shared_ptr<const CameraFrame> camera;
-  std::shared_ptr<const FrameHistory> history;
-  std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory;
-  std::pair<size_t, size_t> trajectory_span;  // of path_, in `trajectory`
-  std::shared_ptr<const ground::GroundSnapshot> ground;
-  size_t ground_tiles = 0;
-  uint64_t ground_version = 0;
-  auto last = Clock::now();
+  Shown shown;
+  auto last = SteadyClock::now();
   while (!stop_) {
-    std::this_thread::sleep_until(last + std::chrono::duration_cast<Clock::duration>(period));
-    const auto now = Clock::now();
-    const double dt = std::chrono::duration<double>(now - last).count();
+    std::this_thread::sleep_until(last + std::chrono::duration_cast<SteadyClock::duration>(period));
+    const auto now = SteadyClock::now();
+    const Clock clock = Advance(std::chrono::duration<double>(now - last).count());
     last = now;
-    bool playing, seeked;
-    double speed, t;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      seeked = seeked_;
-      seeked_ = false;
-      if (playing_) t_s_ = std::min(duration_s_, t_s_ + dt * speed_);
-      if (t_s_ >= duration_s_) playing_ = false;  // the end: paused there
-      playing = playing_;
-      speed = speed_;
-      t = t_s_;
-    }
-    const size_t index = FrameAt(t);
+    const size_t index = FrameAt(clock.t_s);
     // Pausing redraws too: the render service then draws the path up to this very frame.
-    bool redraw = index != shown || seeked || playing != shown_playing;
-    shown_playing = playing;
-    if (redraw) {
-      // The buffer, within the current SLAM map (another map is another world frame): frame by
-      // frame when playing on (several per tick at high speed), rebuilt after a seek or a long
-      // jump (so that a seek lands on the same buffer whatever was shown before).
-      const size_t map_start = MapStart(index);
-      const size_t window = 4 * common_.buffer.capacity;
-      size_t from = index > window ? index - window : 0;
-      if (!seeked && shown != SIZE_MAX && index > shown && index - shown <= window &&
-          shown >= map_start) {
-        from = shown + 1;  // playing on: admit what came since
-      } else {
-        history.reset();
-      }
-      from = std::max(from, map_start);
-      for (size_t i = from; i < index; ++i) {
-        if (recording_.frames[i].pose_valid)
-          history = FrameHistory::Admit(history, LoadFrame(i), common_.buffer);
-      }
-      camera = LoadFrame(index);
-      history = FrameHistory::Admit(history, camera, common_.buffer);
-      // The path points of this map up to this frame: [first, last) of path_ (by frame index).
-      const auto by_frame = [](const auto& entry, size_t i) { return entry.first < i; };
-      const auto first = std::lower_bound(path_.begin(), path_.end(), map_start, by_frame);
-      const auto last = std::lower_bound(path_.begin(), path_.end(), index + 1, by_frame);
-      const std::pair<size_t, size_t> span(first - path_.begin(),
-                                           std::max(first, last) - path_.begin());
-      if (!trajectory || span != trajectory_span) {  // most frames add no point (0.1 m apart)
-        auto points = std::make_shared<std::vector<std::array<double, 3>>>();
-        for (auto it = first; it < last; ++it) points->push_back(it->second);
-        trajectory = std::move(points);
-        trajectory_span = span;
-      }
-      shown = index;
-    }
+    bool redraw = index != shown.index || clock.seeked || clock.playing != shown_playing;
+    shown_playing = clock.playing;
+    if (redraw) ShowFrame(index, clock.seeked, &shown);
     const RecordedFrame& f = recording_.frames[index];
+    if (ShowGround(f.t_s, &shown)) redraw = true;
     auto state = std::make_shared<SceneState>();
     state->version = ++version;
     state->capture_time_ns = WallClockNs();
-    state->dive_time_s = t;
+    state->dive_time_s = clock.t_s;
     state->T_world_body = f.T_world_body;
-    state->camera = camera;
-    state->history = history;
-    state->trajectory = trajectory;
+    state->camera = shown.camera;
+    state->history = shown.history;
+    state->trajectory = shown.trajectory;
     state->tracking_state = f.tracking_state;
     state->altitude_m = f.altitude_m;
     state->altitude_source = f.altitude_source;
-    // The ground as it had grown by this frame (each tile from its first appearance on).
-    // (ground_by_time is sorted by appearance time.)
-    const size_t tiles =
-        std::upper_bound(recording_.ground_by_time.begin(), recording_.ground_by_time.end(),
-                         f.t_s + 1e-9, [](double t, const auto& tile) { return t < tile.first; }) -
-        recording_.ground_by_time.begin();
-    if (!ground || tiles != ground_tiles) {
-      auto g = std::make_shared<ground::GroundSnapshot>();
-      g->version = ++ground_version;
-      for (size_t i = 0; i < tiles; ++i) {
-        g->tiles[static_cast<int64_t>(i)] = recording_.ground_by_time[i].second;
-        g->triangles += recording_.ground_by_time[i].second.mesh->num_triangles();
-      }
-      ground = std::move(g);
-      ground_tiles = tiles;
-      redraw = true;
-    }
     // Paused on a frame, nothing is drawn differently: the views are not rendered again.
     if (redraw) drawn_version = version;
     state->drawn_version = drawn_version;
-    state->ground = ground;
-    state->playback = PlaybackStatus{playing, speed, t, duration_s_};
+    state->ground = shown.ground;
+    state->playback = PlaybackStatus{clock.playing, clock.speed, clock.t_s, duration_s_};
     scene_->Publish(std::move(state));
     wake_->Notify();
   }

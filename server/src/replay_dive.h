@@ -42,6 +42,27 @@ class ReplayDive : public SceneSource {
   std::optional<Error> Control(const proto::Playback& request) override;
 
  private:
+  // The dive clock after `dt_s` seconds of wall time (playing, speed, seeks since the last tick).
+  struct Clock {
+    bool playing = false, seeked = false;
+    double speed = 1, t_s = 0;
+  };
+  // What the loop thread shows now (that thread only).
+  struct Shown {
+    size_t index = SIZE_MAX;  // the frame (SIZE_MAX: none yet)
+    std::shared_ptr<const CameraFrame> camera;
+    std::shared_ptr<const FrameHistory> history;
+    std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory;
+    std::pair<size_t, size_t> trajectory_span;  // of path_, in `trajectory`
+    std::shared_ptr<const ground::GroundSnapshot> ground;
+    size_t ground_tiles = 0;
+    uint64_t ground_version = 0;
+  };
+  Clock Advance(double dt_s);
+  // Frame `index` with its buffer and path (rebuilt after a seek or a long jump).
+  void ShowFrame(size_t index, bool seeked, Shown* shown) const;
+  // The ground as it had grown by `t_s`; true when it changed.
+  bool ShowGround(double t_s, Shown* shown) const;
   void Loop();
   size_t FrameAt(double dive_time_s) const;  // the last frame at or before that time
   std::shared_ptr<const CameraFrame> LoadFrame(size_t index) const;

@@ -1,4 +1,4 @@
-#include "live_capture.h"
+#include "egoexo/pipeline/live_capture.h"
 
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
@@ -7,7 +7,7 @@
 
 #include "egoexo/common/bounded_queue.h"
 
-namespace egoexo::server {
+namespace egoexo::pipeline {
 
 struct LiveCapture::Shared {
   std::string pipeline;  // or
@@ -128,4 +128,4 @@ void CaptureStep(LiveCapture::Shared* s, cv::VideoCapture& capture, bool* said_f
 
 }  // namespace
 
-}  // namespace egoexo::server
+}  // namespace egoexo::pipeline

@@ -18,7 +18,7 @@
 
 #include "egoexo/slam/image_source.h"
 
-namespace egoexo::server {
+namespace egoexo::pipeline {
 
 // The GStreamer pipeline for a BlueROV2's camera: H.264 in RTP on UDP `port` (its default 5600).
 std::string BlueRov2Pipeline(int port = 5600);
@@ -45,4 +45,4 @@ class LiveCapture {
   std::shared_ptr<Shared> shared_;
 };
 
-}  // namespace egoexo::server
+}  // namespace egoexo::pipeline

@@ -1,0 +1,54 @@
+// Where camera frames come from (docs/ARCHITECTURE.md "Data flow", first column): the synthetic
+// dive, an image folder or list or a video file, or a live stream (GStreamer, V4L2, a
+// BlueROV2). Each gives timestamped BGR frames through one interface, so the ingest loop, the
+// server's input and the command-line tools do not ask which they have.
+//
+// Threading: one consumer thread calls Next(); AppendStats() may be called from any thread (it
+// reads atomics only).
+#pragma once
+
+#include <chrono>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "egoexo/common/error.h"
+#include "egoexo/sim/dive.h"
+#include "egoexo/slam/image_source.h"
+
+namespace egoexo::pipeline {
+
+// A frame as slam::SourceFrame has it (index, t_s, image_bgr, name), and for the synthetic dive
+// the simulator's own frame (its true pose and RGB image; null for real frames).
+struct Frame : slam::SourceFrame {
+  std::shared_ptr<const sim::DiveFrame> truth;
+};
+
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  // The next frame, or an Error: "end" after the last one; "unreadable_frame" (named) for one
+  // that does not decode, after which Next() goes on; "no_signal" when a live stream sent
+  // nothing for a second (Next() waits again).
+  virtual Expected<Frame> Next() = 0;
+  virtual std::string Describe() const = 0;
+  virtual size_t size_hint() const { return 0; }  // frames, when known
+  virtual bool live() const { return false; }     // frames come at their own pace
+  // A live stream's counters ("input_frames", "input_dropped").
+  virtual void AppendStats(std::vector<std::pair<std::string, double>>* stats) const {
+    (void)stats;
+  }
+};
+
+// A folder, a list or a video (slam::ImageSource).
+std::unique_ptr<FrameSource> FileFrames(slam::ImageSource source);
+// A GStreamer pipeline ending in an appsink, or a V4L2 camera (LiveCapture).
+std::unique_ptr<FrameSource> LivePipelineFrames(const std::string& pipeline);
+std::unique_ptr<FrameSource> LiveCameraFrames(int index);
+// Frames 0 .. count-1 of the synthetic dive, rendered by `sim` (borrowed: it must outlive the
+// source and be used by the consumer's thread only).
+std::unique_ptr<FrameSource> SimulatedFrames(sim::DiveSimulator* sim, int count);
+
+}  // namespace egoexo::pipeline

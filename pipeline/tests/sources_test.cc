@@ -1,0 +1,86 @@
+// Frame and pose sources against what they must give: the synthetic dive's frames with their
+// truth, true poses with ground keyframes, an external trajectory by time.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "egoexo/pipeline/frame_source.h"
+#include "egoexo/pipeline/pose_source.h"
+
+namespace egoexo::pipeline {
+namespace {
+
+sim::DiveOptions SmallDive() {
+  sim::DiveOptions options;
+  options.camera.width = 160;
+  options.camera.height = 120;
+  return options;
+}
+
+TEST(Sources, SimulatedFramesCarryTheirTruthThenEnd) {
+  sim::DiveSimulator sim(SmallDive());
+  auto frames = SimulatedFrames(&sim, 3);
+  EXPECT_EQ(frames->size_hint(), 3u);
+  EXPECT_FALSE(frames->live());
+  for (int i = 0; i < 3; ++i) {
+    auto f = frames->Next();
+    ASSERT_TRUE(f) << f.error().message;
+    EXPECT_EQ(f.value().index, i);
+    ASSERT_TRUE(f.value().truth);
+    EXPECT_DOUBLE_EQ(f.value().t_s, f.value().truth->t_s);
+    EXPECT_TRUE(f.value().truth->T_world_cam.isApprox(sim.Pose(i).T_world_cam));
+    EXPECT_EQ(f.value().image_bgr.cols, 160);
+    EXPECT_EQ(f.value().image_bgr.type(), CV_8UC3);
+  }
+  auto end = frames->Next();
+  ASSERT_FALSE(end);
+  EXPECT_EQ(end.error().code, "end");
+}
+
+TEST(Sources, TruePosesAreTheTruthWithAGroundKeyframeEveryNFrames) {
+  sim::DiveSimulator sim(SmallDive());
+  auto frames = SimulatedFrames(&sim, 6);
+  auto poses = TruePoses(&sim, 3);
+  EXPECT_EQ(poses->slam(), nullptr);
+  uint64_t last_id = 0;
+  for (int i = 0; i < 6; ++i) {
+    const Frame f = frames->Next().value();
+    const PoseResult p = poses->Pose(f);
+    EXPECT_EQ(p.state, proto::SceneTracking::kGroundTruth);
+    ASSERT_TRUE(p.T_world_cam);
+    EXPECT_TRUE(p.T_world_cam->isApprox(f.truth->T_world_cam));
+    EXPECT_EQ(p.ground.has_value(), i % 3 == 0) << "frame " << i;
+    if (p.ground) {
+      EXPECT_EQ(p.ground->frame_index, static_cast<uint64_t>(i));
+      ASSERT_FALSE(p.ground->points.empty());
+      EXPECT_GE(p.ground->points.front().id, last_id) << "ids go on across keyframes";
+      last_id = p.ground->points.back().id + 1;
+    }
+  }
+}
+
+TEST(Sources, ExternalPosesByTimeAndNoPoseBetween) {
+  const auto path = std::filesystem::temp_directory_path() / "egoexo_sources_test_tum.txt";
+  {
+    std::ofstream tum(path);
+    tum << "# t tx ty tz qx qy qz qw\n0.0 0 0 0 0 0 0 1\n1.0 1 2 3 0 0 0 1\n";
+  }
+  auto poses = ExternalPoseSource(slam::ExternalPoses::Load(path.string()), path.string(), 0.05);
+  EXPECT_NE(poses->Describe().find(path.string()), std::string::npos);
+  Frame f;
+  f.t_s = 1.01;
+  PoseResult p = poses->Pose(f);
+  EXPECT_EQ(p.state, proto::SceneTracking::kExternal);
+  ASSERT_TRUE(p.T_world_cam);
+  EXPECT_TRUE(p.T_world_cam->translation().isApprox(Eigen::Vector3d(1, 2, 3)));
+  EXPECT_FALSE(p.ground);
+  f.t_s = 0.5;  // no pose within 50 ms
+  p = poses->Pose(f);
+  EXPECT_EQ(p.state, proto::SceneTracking::kNoPose);
+  EXPECT_FALSE(p.T_world_cam);
+  std::filesystem::remove(path);
+}
+
+}  // namespace
+}  // namespace egoexo::pipeline
