@@ -17,6 +17,7 @@
 #include <unordered_map>
 
 #include "egoexo/common/error.h"
+#include "egoexo/common/flags.h"
 #include "egoexo/common/parse.h"
 #include "egoexo/common/progress.h"
 #include "egoexo/ground/ground_fusion.h"
@@ -70,49 +71,31 @@ struct Args {
 
 Args Parse(int argc, char** argv) {
   Args a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string flag = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) throw InputError(flag + " needs a value (see --help)");
-      return argv[++i];
-    };
-    auto number = [&]() { return ParseNumber(flag, value()); };
-    if (flag == "--help" || flag == "-h") {
-      std::fputs(kUsage, stdout);
-      std::exit(0);
-    } else if (flag == "--sim") {
-      a.sim_path = value();
-    } else if (flag == "--poses") {
-      a.poses = value();
-    } else if (flag == "--flat") {
-      a.flat = true;
-    } else if (flag == "--seed") {
-      a.seed = static_cast<uint32_t>(number());
-    } else if (flag == "--frames") {
-      a.frames = static_cast<int>(number());
-    } else if (flag == "--fps") {
-      a.fps = number();
-    } else if (flag == "--every") {
-      a.every = static_cast<int>(number());
-    } else if (flag == "--images") {
-      a.images = value();
-    } else if (flag == "--calib") {
-      a.calib = value();
-    } else if (flag == "--mask") {
-      a.mask = value();
-    } else if (flag == "--out") {
-      a.out = value();
-    } else if (flag == "--set") {
-      const std::string kv = value();
-      const size_t eq = kv.find('=');
-      if (eq == std::string::npos) throw InputError("--set expects NAME=VALUE, got '" + kv + "'");
-      ground::SetOption(&a.options, kv.substr(0, eq), kv.substr(eq + 1));
-    } else if (flag == "--quiet") {
-      a.quiet = true;
-    } else {
-      throw InputError("unknown option '" + flag + "' (see --help)");
-    }
-  }
+  FlagTable()
+      .Help(kUsage)
+      .Text("--sim", &a.sim_path)
+      .Text("--poses", &a.poses)
+      .Set("--flat", &a.flat)
+      .Value("--seed",
+             [&a](const std::string& flag, const std::string& v) {
+               a.seed = static_cast<uint32_t>(ParseInt(flag, v, 0, 1 << 30));
+             })
+      .Int("--frames", &a.frames, 0, 100000000)
+      .Number("--fps", &a.fps)
+      .Int("--every", &a.every, 0, 100000)
+      .Text("--images", &a.images)
+      .Text("--calib", &a.calib)
+      .Text("--mask", &a.mask)
+      .Text("--out", &a.out)
+      .Value("--set",
+             [&a](const std::string&, const std::string& kv) {
+               const size_t eq = kv.find('=');
+               if (eq == std::string::npos)
+                 throw InputError("--set expects NAME=VALUE, got '" + kv + "'");
+               ground::SetOption(&a.options, kv.substr(0, eq), kv.substr(eq + 1));
+             })
+      .Set("--quiet", &a.quiet)
+      .Parse(argc, argv);
   if (a.sim_path.empty() == a.images.empty())
     throw InputError("give either --sim PATH or --images DIR|LIST (see --help)");
   if (!a.images.empty() && a.calib.empty()) throw InputError("--images needs --calib FILE");

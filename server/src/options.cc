@@ -7,6 +7,8 @@
 
 #include "config_file.h"
 #include "egoexo/common/error.h"
+#include "egoexo/common/flags.h"
+#include "egoexo/common/parse.h"
 #include "egoexo/pipeline/live_capture.h"
 
 #ifndef EGOEXO_SOURCE_DIR
@@ -16,24 +18,53 @@
 namespace egoexo::server {
 namespace {
 
-int ParseInt(std::string_view flag, const std::string& value, int lo, int hi) {
-  char* end = nullptr;
-  errno = 0;
-  const long v = std::strtol(value.c_str(), &end, 10);
-  if (value.empty() || *end != '\0' || errno != 0 || v < lo || v > hi) {
-    throw InputError(std::string(flag) + " expects an integer within [" + std::to_string(lo) +
-                     ", " + std::to_string(hi) + "], got '" + value + "'");
-  }
-  return static_cast<int>(v);
-}
-
-double ParseDouble(std::string_view flag, const std::string& value) {
-  char* end = nullptr;
-  const double v = std::strtod(value.c_str(), &end);
-  if (value.empty() || *end != '\0' || !std::isfinite(v)) {
-    throw InputError(std::string(flag) + " expects a number, got '" + value + "'");
-  }
-  return v;
+// Every flag of egoexo-server, applied to `o` (UsageText lists them).
+FlagTable ServerFlags(ServerOptions* o) {
+  FlagTable f;
+  f.Set("--help", &o->show_help)
+      .Set("-h", &o->show_help)
+      .Set("--demo", &o->demo)
+      .Value("--seed",
+             [o](const std::string& flag, const std::string& v) {
+               o->demo_options.dive.world.seabed.seed = ParseInt(flag, v, 0, 1 << 30);
+             })
+      .Text("--path", &o->demo_options.dive.path)
+      .Set("--slam", &o->demo_options.slam)
+      .Value("--camera-fps",
+             [o](const std::string& flag, const std::string& v) {
+               o->demo_options.dive.camera.fps = ParseInt(flag, v, 1, 60);
+             })
+      .Text("--images", &o->input.images)
+      .Text("--video", &o->input.video)
+      .Text("--gst", &o->input.gst)
+      .Switch("--bluerov2", [o] { o->input.gst = pipeline::BlueRov2Pipeline(5600); })
+      .Int("--camera", &o->input.camera_index, 0, 63)
+      .Text("--calib", &o->input.calib)
+      .Number("--fps", &o->input.fps)
+      .Text("--poses", &o->input.poses)
+      .Set("--realtime", &o->input.realtime)
+      .Number("--map-scale", &o->input.map_scale_m)
+      .Text("--record", &o->record_dir)
+      .Text("--replay", &o->replay_dir)
+      // Applied before the other flags (ParseCommandLine), so that they override it.
+      .Value("--config", [](const std::string&, const std::string&) {})
+      .Text("--rov-model", &o->rov_model)
+      .Int("--rov-points", &o->rov_points, 0, 1000000)
+      .Number("--rov-scale", &o->rov_file.scale)
+      .Text("--bind", &o->network.bind_address)
+      .Int("--port", &o->network.port, 0, 65535)
+      .Text("--web-root", &o->network.web_root)
+      .Int("--max-clients", &o->network.max_clients, 1, 10000)
+      .Value("--renderer",
+             [o](const std::string&, const std::string& name) {
+               const auto backend = ParseRendererBackend(name);
+               if (!backend)
+                 throw InputError("--renderer must be embree or egl, got '" + name + "'");
+               o->renderer.backend = *backend;
+             })
+      .Text("--egl-platform", &o->renderer.egl_platform)
+      .Int("--render-threads", &o->renderer.num_threads, 0, 256);
+  return f;
 }
 
 }  // namespace
@@ -114,76 +145,7 @@ ServerOptions ParseCommandLine(int argc, char** argv) {
     if (std::string_view(argv[i]) == "--config") o.config_file = argv[i + 1];
   }
   if (!o.config_file.empty()) ApplyConfigFile(o.config_file, &o);
-  for (int i = 1; i < argc; ++i) {
-    const std::string_view flag = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) throw InputError(std::string(flag) + " needs a value (see --help)");
-      return argv[++i];
-    };
-    if (flag == "--help" || flag == "-h")
-      o.show_help = true;
-    else if (flag == "--demo")
-      o.demo = true;
-    else if (flag == "--seed")
-      o.demo_options.dive.world.seabed.seed = ParseInt(flag, value(), 0, 1 << 30);
-    else if (flag == "--path")
-      o.demo_options.dive.path = value();
-    else if (flag == "--slam")
-      o.demo_options.slam = true;
-    else if (flag == "--camera-fps")
-      o.demo_options.dive.camera.fps = ParseInt(flag, value(), 1, 60);
-    else if (flag == "--images")
-      o.input.images = value();
-    else if (flag == "--video")
-      o.input.video = value();
-    else if (flag == "--gst")
-      o.input.gst = value();
-    else if (flag == "--bluerov2")
-      o.input.gst = pipeline::BlueRov2Pipeline(5600);
-    else if (flag == "--camera")
-      o.input.camera_index = ParseInt(flag, value(), 0, 63);
-    else if (flag == "--calib")
-      o.input.calib = value();
-    else if (flag == "--fps")
-      o.input.fps = ParseDouble(flag, value());
-    else if (flag == "--poses")
-      o.input.poses = value();
-    else if (flag == "--realtime")
-      o.input.realtime = true;
-    else if (flag == "--map-scale")
-      o.input.map_scale_m = ParseDouble(flag, value());
-    else if (flag == "--record")
-      o.record_dir = value();
-    else if (flag == "--replay")
-      o.replay_dir = value();
-    else if (flag == "--config")
-      value();  // applied before the other flags, so that they override it
-    else if (flag == "--rov-model")
-      o.rov_model = value();
-    else if (flag == "--rov-points")
-      o.rov_points = ParseInt(flag, value(), 0, 1000000);
-    else if (flag == "--rov-scale")
-      o.rov_file.scale = ParseDouble(flag, value());
-    else if (flag == "--bind")
-      o.network.bind_address = value();
-    else if (flag == "--port")
-      o.network.port = ParseInt(flag, value(), 0, 65535);
-    else if (flag == "--web-root")
-      o.network.web_root = value();
-    else if (flag == "--max-clients")
-      o.network.max_clients = ParseInt(flag, value(), 1, 10000);
-    else if (flag == "--renderer") {
-      const std::string name = value();
-      const auto backend = ParseRendererBackend(name);
-      if (!backend) throw InputError("--renderer must be embree or egl, got '" + name + "'");
-      o.renderer.backend = *backend;
-    } else if (flag == "--egl-platform")
-      o.renderer.egl_platform = value();
-    else if (flag == "--render-threads")
-      o.renderer.num_threads = ParseInt(flag, value(), 0, 256);
-    else
-      throw InputError("unknown option '" + std::string(flag) + "' (see --help)");
-  }
+  ServerFlags(&o).Parse(argc, argv);
   // The page's protocol module: beside an installed web root, else the source tree's.
   const std::filesystem::path installed =
       std::filesystem::path(o.network.web_root) / ".." / "proto";

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "egoexo/common/error.h"
+#include "egoexo/common/flags.h"
 #include "egoexo/common/parse.h"
 #include "egoexo/common/progress.h"
 #include "egoexo/renderer/eob.h"
@@ -49,30 +50,17 @@ struct Args {
 
 Args Parse(int argc, char** argv) {
   Args a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string flag = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) throw InputError(flag + " needs a value (see --help)");
-      return argv[++i];
-    };
-    auto number = [&]() { return ParseNumber(flag, value()); };
-    if (flag == "--help" || flag == "-h") {
-      std::fputs(kUsage, stdout);
-      std::exit(0);
-    } else if (flag == "--path") {
-      a.path = value();
-    } else if (flag == "--seed") {
-      a.seed = static_cast<uint32_t>(number());
-    } else if (flag == "--frames") {
-      a.frames = static_cast<int>(number());
-    } else if (flag == "--fps") {
-      a.fps = number();
-    } else if (flag == "--out") {
-      a.out = value();
-    } else {
-      throw InputError("unknown option '" + flag + "' (see --help)");
-    }
-  }
+  FlagTable()
+      .Help(kUsage)
+      .Text("--path", &a.path)
+      .Value("--seed",
+             [&a](const std::string& flag, const std::string& v) {
+               a.seed = static_cast<uint32_t>(ParseInt(flag, v, 0, 1 << 30));
+             })
+      .Int("--frames", &a.frames, 0, 100000000)
+      .Number("--fps", &a.fps)
+      .Text("--out", &a.out)
+      .Parse(argc, argv);
   if (a.frames < 20 || a.frames > 100000) throw InputError("--frames must be in [20, 100000]");
   if (!(a.fps > 0)) throw InputError("--fps must be > 0");
   return a;

@@ -17,6 +17,7 @@
 #include <string>
 
 #include "egoexo/common/error.h"
+#include "egoexo/common/flags.h"
 #include "egoexo/common/parse.h"
 #include "egoexo/common/progress.h"
 #include "egoexo/sim/dive.h"
@@ -24,8 +25,9 @@
 #include "egoexo/slam/trajectory.h"
 
 namespace fs = std::filesystem;
+using egoexo::FlagTable;
 using egoexo::InputError;
-using egoexo::ParseNumber;
+using egoexo::ParseInt;
 
 namespace {
 
@@ -59,58 +61,33 @@ struct Args {
 Args Parse(int argc, char** argv) {
   Args a;
   a.dive.render_threads = 0;
-  for (int i = 1; i < argc; ++i) {
-    const std::string flag = argv[i];
-    auto value = [&]() -> const char* {
-      if (i + 1 >= argc) throw InputError(flag + " needs a value (see --help)");
-      return argv[++i];
-    };
-    auto& cam = a.dive.camera;
-    auto& im = a.dive.image;
-    if (flag == "--help" || flag == "-h") {
-      std::fputs(kUsage, stdout);
-      std::exit(0);
-    } else if (flag == "--out")
-      a.out = value();
-    else if (flag == "--path")
-      a.dive.path = value();
-    else if (flag == "--seed")
-      a.dive.world.seabed.seed = static_cast<uint32_t>(ParseNumber(flag, value()));
-    else if (flag == "--frames")
-      a.frames = static_cast<int>(ParseNumber(flag, value()));
-    else if (flag == "--width")
-      cam.width = static_cast<int>(ParseNumber(flag, value()));
-    else if (flag == "--height")
-      cam.height = static_cast<int>(ParseNumber(flag, value()));
-    else if (flag == "--fps")
-      cam.fps = ParseNumber(flag, value());
-    else if (flag == "--hfov")
-      cam.hfov_deg = ParseNumber(flag, value());
-    else if (flag == "--k1")
-      cam.distortion.k1 = ParseNumber(flag, value());
-    else if (flag == "--k2")
-      cam.distortion.k2 = ParseNumber(flag, value());
-    else if (flag == "--p1")
-      cam.distortion.p1 = ParseNumber(flag, value());
-    else if (flag == "--p2")
-      cam.distortion.p2 = ParseNumber(flag, value());
-    else if (flag == "--no-lamps")
-      im.lamps = false;
-    else if (flag == "--no-water")
-      im.water = false;
-    else if (flag == "--no-vignetting")
-      im.vignetting = false;
-    else if (flag == "--no-noise")
-      im.noise = false;
-    else if (flag == "--threads")
-      a.dive.render_threads = static_cast<int>(ParseNumber(flag, value()));
-    else if (flag == "--overwrite")
-      a.overwrite = true;
-    else if (flag == "--video")
-      a.video = value();
-    else
-      throw InputError("unknown option '" + flag + "' (see --help)");
-  }
+  auto& cam = a.dive.camera;
+  auto& im = a.dive.image;
+  FlagTable()
+      .Help(kUsage)
+      .Text("--out", &a.out)
+      .Text("--path", &a.dive.path)
+      .Value("--seed",
+             [&a](const std::string& flag, const std::string& v) {
+               a.dive.world.seabed.seed = static_cast<uint32_t>(ParseInt(flag, v, 0, 1 << 30));
+             })
+      .Int("--frames", &a.frames, 1, 1000000)
+      .Int("--width", &cam.width, 16, 8192)
+      .Int("--height", &cam.height, 16, 8192)
+      .Number("--fps", &cam.fps)
+      .Number("--hfov", &cam.hfov_deg)
+      .Number("--k1", &cam.distortion.k1)
+      .Number("--k2", &cam.distortion.k2)
+      .Number("--p1", &cam.distortion.p1)
+      .Number("--p2", &cam.distortion.p2)
+      .Set("--no-lamps", &im.lamps, false)
+      .Set("--no-water", &im.water, false)
+      .Set("--no-vignetting", &im.vignetting, false)
+      .Set("--no-noise", &im.noise, false)
+      .Int("--threads", &a.dive.render_threads, 0, 256)
+      .Set("--overwrite", &a.overwrite)
+      .Text("--video", &a.video)
+      .Parse(argc, argv);
   if (a.out.empty()) throw InputError("--out DIR is required (see --help)");
   if (a.frames < 1 || a.frames > 1000000) throw InputError("--frames must be within [1, 1000000]");
   a.dive.Check();

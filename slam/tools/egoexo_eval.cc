@@ -11,6 +11,8 @@
 #include <vector>
 
 #include "egoexo/common/error.h"
+#include "egoexo/common/flags.h"
+#include "egoexo/common/parse.h"
 #include "egoexo/slam/evaluation.h"
 #include "egoexo/slam/trajectory.h"
 
@@ -44,64 +46,50 @@ struct Args {
   bool min_poses_given = false;
 };
 
-// False on anything unexpected, so that main prints the usage.
-bool ParseArgs(int argc, char** argv, Args* args) {
-  if (argc < 4) return false;
-  args->command = argv[1];
-  if (args->command != "ate" && args->command != "rpe") return false;
-  args->gt_path = argv[2];
-  args->est_path = argv[3];
-  int i = 4;
-  for (; i < argc && std::string(argv[i]).rfind("--", 0) != 0; ++i) {
-    args->more_est_paths.push_back(argv[i]);
-  }
-  for (; i < argc; ++i) {
-    const std::string flag = argv[i];
-    const bool has_value = i + 1 < argc;
-    size_t used = 0;
-    try {
-      if (flag == "--max-dt" && has_value) {
-        const std::string value = argv[++i];
-        args->max_dt_s = std::stod(value, &used);
-        if (used != value.size() || !std::isfinite(args->max_dt_s) || args->max_dt_s < 0) {
-          return false;
-        }
-      } else if (flag == "--delta" && has_value && args->command == "rpe") {
-        const std::string value = argv[++i];
-        args->delta = std::stoi(value, &used);
-        if (used != value.size() || args->delta < 1) return false;
-      } else if (flag == "--split-gaps" && has_value && args->command == "ate") {
-        const std::string value = argv[++i];
-        args->split_gaps_s = std::stod(value, &used);
-        if (used != value.size() || !std::isfinite(args->split_gaps_s) || args->split_gaps_s <= 0) {
-          return false;
-        }
-      } else if (flag == "--min-poses" && has_value && args->command == "ate") {
-        const std::string value = argv[++i];
-        args->min_poses = std::stoi(value, &used);
-        args->min_poses_given = true;
-        if (used != value.size() || args->min_poses < 3) return false;
-      } else if (flag == "--se3" && args->command == "ate") {
-        args->se3 = true;
-      } else if (flag == "--json") {
-        args->json = true;
-      } else {
-        return false;
-      }
-    } catch (const std::exception&) {
-      return false;  // std::stod / std::stoi: not a number, or out of range
-    }
-  }
+// Throws InputError naming what is wrong (main then prints it with the usage).
+void ParseArgs(int argc, char** argv, Args* args) {
+  const auto at_least = [](double lo, bool strict) {
+    return [lo, strict](const std::string& flag, double v) {
+      if (strict ? !(v > lo) : !(v >= lo))
+        throw egoexo::InputError(flag + " must be " + (strict ? "> " : ">= ") + std::to_string(lo));
+    };
+  };
+  std::vector<std::string> words;
+  egoexo::FlagTable()
+      .Value("--max-dt",
+             [&](const std::string& flag, const std::string& v) {
+               args->max_dt_s = egoexo::ParseNumber(flag, v);
+               at_least(0, false)(flag, args->max_dt_s);
+             })
+      .Int("--delta", &args->delta, 1, 1 << 30)
+      .Value("--split-gaps",
+             [&](const std::string& flag, const std::string& v) {
+               args->split_gaps_s = egoexo::ParseNumber(flag, v);
+               at_least(0, true)(flag, args->split_gaps_s);
+             })
+      .Value("--min-poses",
+             [&](const std::string& flag, const std::string& v) {
+               args->min_poses = egoexo::ParseInt(flag, v, 3, 1 << 30);
+               args->min_poses_given = true;
+             })
+      .Set("--se3", &args->se3)
+      .Set("--json", &args->json)
+      .Parse(argc, argv, &words);
+  if (words.size() < 3) throw egoexo::InputError("give ate|rpe GT EST");
+  args->command = words[0];
+  if (args->command != "ate" && args->command != "rpe")
+    throw egoexo::InputError("unknown command '" + args->command + "': ate or rpe");
+  args->gt_path = words[1];
+  args->est_path = words[2];
+  args->more_est_paths.assign(words.begin() + 3, words.end());
+  if (args->command == "rpe" && (args->se3 || args->split_gaps_s > 0 || args->min_poses_given))
+    throw egoexo::InputError("--se3, --split-gaps and --min-poses are for 'ate'");
+  if (args->command == "ate" && args->delta != 1) throw egoexo::InputError("--delta is for 'rpe'");
   // Several estimates only make sense stretch by stretch (each is aligned on its own).
-  if (!args->more_est_paths.empty() && args->split_gaps_s <= 0) {
-    std::fputs("egoexo-eval: several estimates are for 'ate ... --split-gaps S'\n", stderr);
-    return false;
-  }
-  if (args->min_poses_given && args->split_gaps_s <= 0) {
-    std::fputs("egoexo-eval: --min-poses is for --split-gaps S\n", stderr);
-    return false;
-  }
-  return true;
+  if (!args->more_est_paths.empty() && args->split_gaps_s <= 0)
+    throw egoexo::InputError("several estimates are for 'ate ... --split-gaps S'");
+  if (args->min_poses_given && args->split_gaps_s <= 0)
+    throw egoexo::InputError("--min-poses is for --split-gaps S");
 }
 
 // ATE per stretch between the ground truth's gaps, and the stretches pooled: RMSE over all
@@ -252,8 +240,10 @@ int main(int argc, char** argv) {
     std::fputs(kUsage, stdout);
     return 0;
   }
-  if (!ParseArgs(argc, argv, &args)) {
-    std::fputs(kUsage, stderr);
+  try {
+    ParseArgs(argc, argv, &args);
+  } catch (const egoexo::InputError& e) {
+    std::fprintf(stderr, "egoexo-eval: %s\n%s", e.what(), kUsage);
     return 2;
   }
   try {

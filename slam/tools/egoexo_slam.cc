@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "egoexo/common/error.h"
+#include "egoexo/common/flags.h"
 #include "egoexo/common/parse.h"
 #include "egoexo/common/progress.h"
 #include "egoexo/slam/calibration.h"
@@ -69,56 +70,29 @@ struct Args {
 
 Args Parse(int argc, char** argv) {
   Args a;
-  auto value = [&](int& i) -> std::string {
-    if (i + 1 >= argc) throw InputError(std::string(argv[i]) + " needs a value (see --help)");
-    return argv[++i];
-  };
-  auto number = [&](int& i) {
-    const std::string flag = argv[i];
-    return ParseNumber(flag, value(i));
-  };
-  for (int i = 1; i < argc; ++i) {
-    const std::string flag = argv[i];
-    if (flag == "--help" || flag == "-h") {
-      std::cout << kUsage;
-      std::exit(0);
-    } else if (flag == "--images")
-      a.images = value(i);
-    else if (flag == "--video")
-      a.video = value(i);
-    else if (flag == "--calib")
-      a.calib = value(i);
-    else if (flag == "--out")
-      a.out = value(i);
-    else if (flag == "--out-maps")
-      a.out_maps = value(i);
-    else if (flag == "--mask")
-      a.mask = value(i);
-    else if (flag == "--states")
-      a.states = value(i);
-    else if (flag == "--live-out")
-      a.live_out = value(i);
-    else if (flag == "--fps")
-      a.fps = number(i);
-    else if (flag == "--features")
-      a.features = static_cast<int>(number(i));
-    else if (flag == "--contrast")
-      a.contrast = number(i);
-    else if (flag == "--contrast-cells")
-      a.contrast_cells = number(i);
-    else if (flag == "--max-frames")
-      a.max_frames = static_cast<long>(number(i));
-    else if (flag == "--live")
-      a.live = true;
-    else if (flag == "--realtime")
-      a.realtime = true;
-    else if (flag == "--quiet")
-      a.quiet = true;
-    else if (flag == "--no-bridge")
-      a.bridge = false;
-    else
-      throw InputError("unknown option '" + flag + "' (see --help)");
-  }
+  FlagTable()
+      .Help(kUsage)
+      .Text("--images", &a.images)
+      .Text("--video", &a.video)
+      .Text("--calib", &a.calib)
+      .Text("--out", &a.out)
+      .Text("--out-maps", &a.out_maps)
+      .Text("--mask", &a.mask)
+      .Text("--states", &a.states)
+      .Text("--live-out", &a.live_out)
+      .Number("--fps", &a.fps)
+      .Int("--features", &a.features, 0, 1000000)
+      .Number("--contrast", &a.contrast)
+      .Number("--contrast-cells", &a.contrast_cells)
+      .Value("--max-frames",
+             [&a](const std::string& flag, const std::string& v) {
+               a.max_frames = ParseInt(flag, v, -1, 1 << 30);
+             })
+      .Set("--live", &a.live)
+      .Set("--realtime", &a.realtime)
+      .Set("--quiet", &a.quiet)
+      .Set("--no-bridge", &a.bridge, false)
+      .Parse(argc, argv);
   if (a.images.empty() == a.video.empty())
     throw InputError("give one of --images or --video (see --help)");
   if (a.calib.empty()) throw InputError("--calib FILE is required (see --help)");
