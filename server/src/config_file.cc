@@ -68,7 +68,7 @@ void ApplyConfigFile(const std::string& path, ServerOptions* o) {
     if (rov.contains("scale")) o->rov_file.scale = Number(rov["scale"], "rov.scale", path);
     if (rov.contains("rotate_deg"))
       o->rov_file.rotate_deg = Vector3(rov["rotate_deg"], "rov.rotate_deg", path);
-    auto& camera = o->demo_options.dive.camera;
+    auto& camera = o->source.mount;
     if (rov.contains("camera_position_m")) {
       camera.position_body_m = Vector3(rov["camera_position_m"], "rov.camera_position_m", path);
     }
@@ -80,7 +80,7 @@ void ApplyConfigFile(const std::string& path, ServerOptions* o) {
     const json& b = root["buffer"];
     if (!b.is_object()) throw InputError(path + ": 'buffer' must be an object");
     RejectUnknown(b, {"frames", "min_translation", "min_rotation_deg"}, "buffer.", path);
-    auto& buffer = o->demo_options.buffer;
+    auto& buffer = o->source.buffer;
     if (b.contains("frames")) {
       if (!b["frames"].is_number_unsigned())
         throw InputError(path + ": 'buffer.frames' must be a positive integer");
@@ -102,7 +102,7 @@ void ApplyConfigFile(const std::string& path, ServerOptions* o) {
       }
       if (!value.is_number()) throw InputError(path + ": 'ground." + key + "' must be a number");
       try {
-        ground::SetOption(&o->demo_options.ground_options, key, value.dump());
+        ground::SetOption(&o->source.ground_options, key, value.dump());
       } catch (const InputError& e) {
         throw InputError(path + ": " + e.what());
       }

@@ -25,14 +25,29 @@ void DemoOptions::Check() const {
   if (!(pose_hz >= 1 && pose_hz <= 120)) {
     throw InputError("demo pose rate must be within [1, 120] Hz, got " + std::to_string(pose_hz));
   }
-  if (camera_quality < 1 || camera_quality > 100) throw InputError("camera JPEG quality: 1-100");
-  buffer.Check();
-  ground_options.Check();
   if (!(ground_every_s > 0)) throw InputError("ground keyframe interval must be > 0 s");
 }
 
-DemoDive::DemoDive(const DemoOptions& options, Snapshot<SceneState>* scene, WakeSignal* wake)
-    : options_(options), sim_((options.Check(), options.dive)), scene_(scene), wake_(wake) {
+namespace {
+
+// The demo's dive with the vehicle's camera where the source options mount it.
+DemoOptions Mounted(DemoOptions options, const SourceOptions& source) {
+  options.dive.camera.position_body_m = source.mount.position_body_m;
+  options.dive.camera.tilt_down_deg = source.mount.tilt_down_deg;
+  options.Check();
+  source.Check();
+  return options;
+}
+
+}  // namespace
+
+DemoDive::DemoDive(const DemoOptions& options, const SourceOptions& source,
+                   Snapshot<SceneState>* scene, WakeSignal* wake)
+    : options_(Mounted(options, source)),
+      source_(source),
+      sim_(options_.dive),
+      scene_(scene),
+      wake_(wake) {
   if (options_.slam) {
     // Live mode: mapping in its own thread never holds the camera back.
     slam::SlamOptions slam_options;
@@ -40,9 +55,9 @@ DemoDive::DemoDive(const DemoOptions& options, Snapshot<SceneState>* scene, Wake
     slam_ = std::make_unique<slam::SlamSystem>(
         slam::CalibrationFromCameraModel(sim_.camera(), options_.dive.camera.fps), slam_options);
   }
-  if (options_.ground) {
+  if (source_.ground) {
     ground_ =
-        std::make_unique<GroundWorker>(options_.ground_options, ground::ProjectorOf(sim_.camera()),
+        std::make_unique<GroundWorker>(source_.ground_options, ground::ProjectorOf(sim_.camera()),
                                        ground::ImageSizeOf(sim_.camera()));
   }
 }
@@ -124,11 +139,11 @@ void DemoDive::CameraLoop() {
     info.number = static_cast<uint64_t>(index) + 1;
     info.t_s = f.t_s;
     info.T_world_cam = f.T_world_cam;
-    info.quality = options_.camera_quality;
+    info.quality = source_.camera_quality;
     info.render_ms = static_cast<float>((SteadySeconds() - t0) * 1e3);
     std::shared_ptr<const CameraFrame> shared = pipeline::EncodeCameraFrame(jpeg, f.image, info);
     // The history is only ever extended here, so building it outside the lock is safe.
-    auto history = FrameHistory::Admit(history_, shared, options_.buffer);
+    auto history = FrameHistory::Admit(history_, shared, source_.buffer);
     {
       std::lock_guard<std::mutex> lock(camera_mutex_);
       camera_ = std::move(shared);

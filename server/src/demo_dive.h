@@ -19,6 +19,7 @@
 #include "ground_worker.h"
 #include "scene_source.h"
 #include "scene_state.h"
+#include "source_options.h"
 
 namespace egoexo::slam {
 class SlamSystem;
@@ -26,25 +27,24 @@ class SlamSystem;
 
 namespace egoexo::server {
 
+// The simulator's options; what every source shares (the mount, the buffer, the ground) is in
+// SourceOptions.
 struct DemoOptions {
-  sim::DiveOptions dive;       // world (seed), path, camera, image formation
-  double pose_hz = 30.0;       // scene snapshots per second
-  int camera_quality = 85;     // JPEG quality of the camera frames
-  FrameHistoryOptions buffer;  // the EOB buffer of past camera frames
-  bool slam = false;           // --slam: run the monocular SLAM on the camera frames
-  // The ground (EgoExo++): a keyframe this often (seconds of dive time), from the true pose and
-  // true points at the corners detected in the frame (a perfect SLAM's map; docs/GROUND.md).
-  bool ground = true;
+  sim::DiveOptions dive;  // world (seed), path, camera, image formation (its mount: SourceOptions)
+  double pose_hz = 30.0;  // scene snapshots per second
+  bool slam = false;      // --slam: run the monocular SLAM on the camera frames
+  // A ground keyframe this often (seconds of dive time), from the true pose and true points at
+  // the corners detected in the frame (a perfect SLAM's map; docs/GROUND.md).
   double ground_every_s = 0.5;
-  ground::GroundOptions ground_options;  // the paper's parameters, in metres here
-  DemoOptions();                         // the demo's defaults: 15 fps camera, one render thread
-  void Check() const;                    // throws InputError
+  DemoOptions();       // the demo's defaults: 15 fps camera, one render thread
+  void Check() const;  // throws InputError
 };
 
 class DemoDive : public SceneSource {
  public:
   // Builds the world (about a second). Publishes into `scene` and pokes `wake` per update.
-  DemoDive(const DemoOptions& options, Snapshot<SceneState>* scene, WakeSignal* wake);
+  DemoDive(const DemoOptions& options, const SourceOptions& source, Snapshot<SceneState>* scene,
+           WakeSignal* wake);
   ~DemoDive() override;  // stops the threads
 
   void Start() override;
@@ -60,7 +60,8 @@ class DemoDive : public SceneSource {
   // Camera thread: SLAM on one frame (`bgr`: the frame as 8-bit BGR).
   void Track(const sim::DiveFrame& frame, const cv::Mat& bgr);
 
-  DemoOptions options_;
+  DemoOptions options_;  // its dive's camera mount is the source's
+  SourceOptions source_;
   sim::DiveSimulator sim_;  // used by the camera thread only (it owns a renderer)
   Snapshot<SceneState>* scene_;
   WakeSignal* wake_;

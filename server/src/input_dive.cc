@@ -63,7 +63,7 @@ slam::ImageSource InputDive::OpenFiles(const std::string& spec) const {
   }
 }
 
-InputDive::InputDive(const InputOptions& options, const DemoOptions& common,
+InputDive::InputDive(const InputOptions& options, const SourceOptions& common,
                      Snapshot<SceneState>* scene, WakeSignal* wake)
     : options_((options.Check(), options)), common_(common), scene_(scene), wake_(wake) {
   calib_ = slam::LoadCalibration(options_.calib);
@@ -72,8 +72,8 @@ InputDive::InputDive(const InputOptions& options, const DemoOptions& common,
                      "' is a fisheye (KannalaBrandt8) model: the server's views need a pinhole "
                      "(radial-tangential) calibration for now");
   }
-  T_body_cam_ =
-      NoseCameraMount(common_.dive.camera.position_body_m, common_.dive.camera.tilt_down_deg);
+  common_.Check();
+  T_body_cam_ = common_.mount.T_body_cam();
   if (!options_.gst.empty()) {
     frames_ = pipeline::LivePipelineFrames(options_.gst);
   } else if (options_.camera_index >= 0) {

@@ -20,7 +20,6 @@
 #include <string>
 #include <thread>
 
-#include "demo_dive.h"
 #include "egoexo/common/snapshot.h"
 #include "egoexo/common/wake_signal.h"
 #include "egoexo/pipeline/frame_source.h"
@@ -31,6 +30,7 @@
 #include "ground_worker.h"
 #include "scene_source.h"
 #include "scene_state.h"
+#include "source_options.h"
 
 namespace egoexo::slam {
 class SlamSystem;
@@ -58,7 +58,7 @@ class InputDive : public SceneSource {
  public:
   // Opens the calibration, the frames and the poses (throws InputError naming what is wrong).
   // `common` gives the camera mount, the buffer, the JPEG quality and the ground options.
-  InputDive(const InputOptions& options, const DemoOptions& common, Snapshot<SceneState>* scene,
+  InputDive(const InputOptions& options, const SourceOptions& common, Snapshot<SceneState>* scene,
             WakeSignal* wake);
   ~InputDive() override;
 
@@ -79,7 +79,7 @@ class InputDive : public SceneSource {
   void Publish(proto::SceneTracking tracking_state);
 
   InputOptions options_;
-  DemoOptions common_;
+  SourceOptions common_;
   slam::Calibration calib_;
   Isometry3 T_body_cam_;
   std::unique_ptr<pipeline::FrameSource> frames_;  // files or a live stream

@@ -129,6 +129,7 @@ void ServerOptions::Check() const {
   network.Check();
   renderer.Check();
   demo_options.Check();
+  source.Check();
   input.Check();
   rov_file.Check();
   if (!rov_model.empty() && !std::filesystem::is_regular_file(rov_model)) {

@@ -11,7 +11,7 @@
 
 namespace egoexo::server {
 
-ReplayDive::ReplayDive(const std::string& dir, const DemoOptions& common,
+ReplayDive::ReplayDive(const std::string& dir, const SourceOptions& common,
                        Snapshot<SceneState>* scene, WakeSignal* wake)
     : recording_(ReadRecording(dir)), common_(common), scene_(scene), wake_(wake) {
   duration_s_ = recording_.frames.back().t_s - recording_.frames.front().t_s;

@@ -14,7 +14,6 @@
 #include <string>
 #include <thread>
 
-#include "demo_dive.h"
 #include "egoexo/common/error.h"
 #include "egoexo/common/snapshot.h"
 #include "egoexo/common/wake_signal.h"
@@ -22,13 +21,14 @@
 #include "recording.h"
 #include "scene_source.h"
 #include "scene_state.h"
+#include "source_options.h"
 
 namespace egoexo::server {
 
 class ReplayDive : public SceneSource {
  public:
   // Reads the recording (throws InputError naming what is wrong).
-  ReplayDive(const std::string& dir, const DemoOptions& common, Snapshot<SceneState>* scene,
+  ReplayDive(const std::string& dir, const SourceOptions& common, Snapshot<SceneState>* scene,
              WakeSignal* wake);
   ~ReplayDive() override;
 
@@ -68,7 +68,7 @@ class ReplayDive : public SceneSource {
   std::shared_ptr<const CameraFrame> LoadFrame(size_t index) const;
 
   Recording recording_;
-  DemoOptions common_;
+  SourceOptions common_;
   Snapshot<SceneState>* scene_;
   WakeSignal* wake_;
   double duration_s_ = 0;

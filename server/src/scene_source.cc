@@ -12,14 +12,14 @@ namespace egoexo::server {
 std::unique_ptr<SceneSource> OpenSceneSource(const ServerOptions& options,
                                              Snapshot<SceneState>* scene, WakeSignal* wake) {
   if (!options.replay_dir.empty())
-    return std::make_unique<ReplayDive>(options.replay_dir, options.demo_options, scene, wake);
+    return std::make_unique<ReplayDive>(options.replay_dir, options.source, scene, wake);
   if (options.demo) {
     std::fprintf(stderr, "building the synthetic dive (seed %u, path %s)...\n",
                  options.demo_options.dive.world.seabed.seed,
                  options.demo_options.dive.path.c_str());
-    return std::make_unique<DemoDive>(options.demo_options, scene, wake);
+    return std::make_unique<DemoDive>(options.demo_options, options.source, scene, wake);
   }
-  return std::make_unique<InputDive>(options.input, options.demo_options, scene, wake);
+  return std::make_unique<InputDive>(options.input, options.source, scene, wake);
 }
 
 }  // namespace egoexo::server

@@ -77,12 +77,12 @@ TEST(ConfigFile, SetsTheVehicleAndBufferAndFlagsOverrideIt) {
   EXPECT_EQ(o.rov_model, model);            // relative to the config file
   EXPECT_DOUBLE_EQ(o.rov_file.scale, 2.0);  // the flag wins
   EXPECT_DOUBLE_EQ(o.rov_file.rotate_deg.x(), 90.0);
-  EXPECT_DOUBLE_EQ(o.demo_options.dive.camera.tilt_down_deg, 10.0);
-  EXPECT_DOUBLE_EQ(o.demo_options.dive.camera.position_body_m.z(), 0.05);
-  EXPECT_EQ(o.demo_options.buffer.capacity, 200u);
+  EXPECT_DOUBLE_EQ(o.source.mount.tilt_down_deg, 10.0);
+  EXPECT_DOUBLE_EQ(o.source.mount.position_body_m.z(), 0.05);
+  EXPECT_EQ(o.source.buffer.capacity, 200u);
   EXPECT_DOUBLE_EQ(o.demo_options.ground_every_s, 0.25);
-  EXPECT_DOUBLE_EQ(o.demo_options.ground_options.plane.inlier_threshold_u, 0.05);
-  EXPECT_EQ(o.demo_options.ground_options.fusion.tile_cells, 16);
+  EXPECT_DOUBLE_EQ(o.source.ground_options.plane.inlier_threshold_u, 0.05);
+  EXPECT_EQ(o.source.ground_options.fusion.tile_cells, 16);
 }
 
 TEST(ConfigFile, UnknownKeysAndBadValuesAreReported) {
