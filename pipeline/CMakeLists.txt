@@ -2,7 +2,7 @@
 # frame as the scene keeps it, and the steps between a frame and a scene snapshot that every
 # source takes (encode the camera frame, SLAM status, altitude above the ground, true ground
 # input). Between slam/ground/sim and server.
-add_library(egoexo_pipeline src/ingest_steps.cc src/frame_source.cc src/pose_source.cc
+add_library(egoexo_pipeline src/ingest.cc src/ingest_steps.cc src/frame_source.cc src/pose_source.cc
   src/live_capture.cc)
 target_include_directories(egoexo_pipeline PUBLIC include)
 target_link_libraries(egoexo_pipeline PUBLIC egoexo_common egoexo_proto egoexo_renderer egoexo_sim

@@ -24,6 +24,7 @@
 #include "egoexo/ground/plane.h"
 #include "egoexo/ground/slam_input.h"
 #include "egoexo/pipeline/frame_source.h"
+#include "egoexo/pipeline/ingest.h"
 #include "egoexo/pipeline/pose_source.h"
 #include "egoexo/sim/dive.h"
 #include "egoexo/sim/output.h"
@@ -221,17 +222,18 @@ int Run(const Args& a) {
   std::vector<ground::FrameMetrics> metrics;  // per keyframe, as Process returned them
   const size_t total = frames->size_hint();
   const auto start = std::chrono::steady_clock::now();
+  pipeline::Ingest ingest(frames.get(), poses.get(), calib.K.width, calib.K.height, calib.path);
   for (int k = 0;; ++k) {
-    auto next = frames->Next();
-    if (!next) {
-      if (next.error().code == "end") break;
-      std::fprintf(stderr, "\n%s: skipped\n", next.error().message.c_str());
+    auto step = ingest.Next();
+    if (!step) {
+      if (step.error().code == "end") break;
+      if (step.error().code == "wrong_size") throw InputError(step.error().message);
+      std::fprintf(stderr, "\n%s: skipped\n", step.error().message.c_str());
       continue;
     }
-    const pipeline::Frame& frame = next.value();
-    slam::CheckImageSize(frame, calib.K.width, calib.K.height, calib.path);
+    const pipeline::Frame& frame = step.value().frame;
+    const pipeline::PoseResult& pose = step.value().pose;
     if (frame.truth) truth.push_back({frame.t_s, frame.truth->T_world_cam});
-    const pipeline::PoseResult pose = poses->Pose(frame);
     const std::optional<ground::GroundInput>& input = pose.ground;
     if (input && !slam_system) {
       for (const ground::GroundPoint& p : input->points) true_points[p.id] = p.p_world;

@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "egoexo/pipeline/frame_source.h"
+#include "egoexo/pipeline/ingest.h"
 #include "egoexo/pipeline/pose_source.h"
 
 namespace egoexo::pipeline {
@@ -80,6 +81,46 @@ TEST(Sources, ExternalPosesByTimeAndNoPoseBetween) {
   EXPECT_EQ(p.state, proto::SceneTracking::kNoPose);
   EXPECT_FALSE(p.T_world_cam);
   std::filesystem::remove(path);
+}
+
+// A pose source that fails on every other frame, as a SLAM may on a degenerate image.
+class Flaky : public PoseSource {
+ public:
+  PoseResult Pose(const Frame& frame) override {
+    if (frame.index % 2 == 1) throw std::runtime_error("degenerate");
+    return PoseResult{};
+  }
+  std::string Describe() const override { return "flaky"; }
+};
+
+TEST(Ingest, PosesEachFrameAndNamesWhatFails) {
+  sim::DiveSimulator sim(SmallDive());
+  auto frames = SimulatedFrames(&sim, 3);
+  Flaky poses;
+  Ingest ingest(frames.get(), &poses, 160, 120, "calib.yaml");
+  auto first = ingest.Next();
+  ASSERT_TRUE(first) << first.error().message;
+  EXPECT_EQ(first.value().frame.index, 0);
+  auto second = ingest.Next();
+  ASSERT_FALSE(second);
+  EXPECT_EQ(second.error().code, "frame_failed");
+  EXPECT_NE(second.error().message.find("synthetic frame 1 skipped: degenerate"), std::string::npos)
+      << second.error().message;
+  EXPECT_TRUE(ingest.Next()) << "the input goes on after a failed frame";
+  EXPECT_EQ(ingest.Next().error().code, "end");
+}
+
+TEST(Ingest, RefusesFramesTheCalibrationDoesNotFit) {
+  sim::DiveSimulator sim(SmallDive());
+  auto frames = SimulatedFrames(&sim, 1);
+  auto poses = TruePoses(&sim, 5);
+  Ingest ingest(frames.get(), poses.get(), 640, 480, "other.yaml");
+  auto step = ingest.Next();
+  ASSERT_FALSE(step);
+  EXPECT_EQ(step.error().code, "wrong_size");
+  EXPECT_NE(step.error().message.find("is 160x120 but calibration other.yaml says 640x480"),
+            std::string::npos)
+      << step.error().message;
 }
 
 }  // namespace

@@ -163,18 +163,21 @@ void InputDive::Publish(proto::SceneTracking tracking_state) {
 }
 
 void InputDive::Loop() {
-  start_ = std::chrono::steady_clock::now();
+  pipeline::IngestOptions ingest_options;
+  ingest_options.realtime = options_.realtime;
+  pipeline::Ingest ingest(frames_.get(), poses_.get(), calib_.K.width, calib_.K.height, calib_.path,
+                          ingest_options);
   uint64_t unreadable = 0;
   bool signal = true;
   while (!stop_) {
-    auto next = frames_->Next();
-    if (next) {
+    auto step = ingest.Next();
+    if (step) {
       if (!signal) std::fprintf(stderr, "egoexo-server: frames again\n");
       signal = true;
-      if (!ProcessGuarded(next.value())) return;
+      ProcessGuarded(step.value());
       continue;
     }
-    const Error& e = next.error();
+    const Error& e = step.error();
     if (e.code == "no_signal") {
       // Nothing for a second: the stream stopped (or has not started). Say so, wait on.
       if (signal) std::fprintf(stderr, "egoexo-server: %s\n", e.message.c_str());
@@ -185,6 +188,14 @@ void InputDive::Loop() {
       if (ground_) ground_->Flush();  // the last keyframes' ground, in the last scene
       Publish(proto::SceneTracking::kEnded);
       return;
+    } else if (e.code == "wrong_size") {
+      // A calibration for another camera gives silently wrong poses: stop the input, not the
+      // server.
+      std::fprintf(stderr, "egoexo-server: %s; the input is stopped\n", e.message.c_str());
+      Publish(proto::SceneTracking::kInputError);
+      return;
+    } else if (e.code == "frame_failed") {
+      std::fprintf(stderr, "egoexo-server: %s\n", e.message.c_str());
     } else {
       ++unreadable;
       std::fprintf(stderr, "egoexo-server: %s (skipped; %llu so far)\n", e.message.c_str(),
@@ -193,19 +204,20 @@ void InputDive::Loop() {
   }
 }
 
-bool InputDive::ProcessGuarded(const pipeline::Frame& frame) {
-  // No exception leaves the ingest thread: a frame that throws (OpenCV, SLAM, memory) is skipped
-  // and named, and the input goes on.
+void InputDive::ProcessGuarded(const pipeline::IngestStep& step) {
+  // No exception leaves the ingest thread: a frame whose scene cannot be made (JPEG, memory) is
+  // skipped and named, and the input goes on.
   try {
-    return ProcessFrame(frame);
+    ProcessFrame(step);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "egoexo-server: frame %s skipped: %s\n", frame.name.c_str(), e.what());
-    return true;
+    std::fprintf(stderr, "egoexo-server: frame %s skipped: %s\n", step.frame.name.c_str(),
+                 e.what());
   }
 }
 
-bool InputDive::ProcessFrame(const pipeline::Frame& frame) {
-  using Clock = std::chrono::steady_clock;
+void InputDive::ProcessFrame(const pipeline::IngestStep& step) {
+  const pipeline::Frame& frame = step.frame;
+  const pipeline::PoseResult& pose = step.pose;
   const Eigen::Matrix3d R = R_scene_slam();
   const double s = options_.map_scale_m;
   // SLAM world -> scene (rotation and scale); poses stay rigid in metres.
@@ -215,23 +227,8 @@ bool InputDive::ProcessFrame(const pipeline::Frame& frame) {
     T.translation() = s * (R * T_slam_cam.translation());
     return T;
   };
-  try {
-    slam::CheckImageSize(frame, calib_.K.width, calib_.K.height, calib_.path);
-  } catch (const InputError& e) {
-    // A calibration for another camera gives silently wrong poses: stop the input, not the
-    // server.
-    std::fprintf(stderr, "egoexo-server: %s; the input is stopped\n", e.what());
-    Publish(proto::SceneTracking::kInputError);
-    return false;
-  }
   if (!std::isfinite(first_t_s_)) first_t_s_ = frame.t_s;
   t_s_ = frame.t_s;
-  if (options_.realtime) {
-    std::this_thread::sleep_until(start_ + std::chrono::duration_cast<Clock::duration>(
-                                               std::chrono::duration<double>(t_s_ - first_t_s_)));
-  }
-  // Pose: ours or the external SLAM's.
-  const pipeline::PoseResult pose = poses_->Pose(frame);
   const std::optional<Isometry3>& T_slam_cam = pose.T_world_cam;
   if (pose.slam) {
     if (pose.map_id != map_id_) {
@@ -277,7 +274,6 @@ bool InputDive::ProcessFrame(const pipeline::Frame& frame) {
     trajectory_ = ExtendPath(std::move(trajectory_), T_world_body_.translation());
   }
   Publish(pose.state);
-  return true;
 }
 
 }  // namespace egoexo::server

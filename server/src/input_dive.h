@@ -23,6 +23,7 @@
 #include "egoexo/common/snapshot.h"
 #include "egoexo/common/wake_signal.h"
 #include "egoexo/pipeline/frame_source.h"
+#include "egoexo/pipeline/ingest.h"
 #include "egoexo/pipeline/pose_source.h"
 #include "egoexo/renderer/jpeg.h"
 #include "egoexo/slam/calibration.h"
@@ -73,9 +74,9 @@ class InputDive : public SceneSource {
  private:
   slam::ImageSource OpenFiles(const std::string& spec) const;
   void Loop();
-  // Tracks, buffers and publishes one frame; false when the input must stop (wrong size).
-  bool ProcessFrame(const pipeline::Frame& frame);
-  bool ProcessGuarded(const pipeline::Frame& frame);  // ProcessFrame, exceptions caught and named
+  // Buffers and publishes one posed frame in the scene frame.
+  void ProcessFrame(const pipeline::IngestStep& step);
+  void ProcessGuarded(const pipeline::IngestStep& step);  // ProcessFrame, exceptions caught
   void Publish(proto::SceneTracking tracking_state);
 
   InputOptions options_;
@@ -88,7 +89,6 @@ class InputDive : public SceneSource {
   Snapshot<SceneState>* scene_;
   WakeSignal* wake_;
   // Ingest thread only:
-  std::chrono::steady_clock::time_point start_;  // when the first frame was read
   JpegCodec jpeg_;
   uint64_t version_ = 0;
   double first_t_s_ = NAN;
