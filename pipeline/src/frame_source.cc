@@ -1,5 +1,10 @@
 #include "egoexo/pipeline/frame_source.h"
 
+#include <algorithm>
+#include <optional>
+#include <thread>
+
+#include "egoexo/common/time.h"
 #include "egoexo/pipeline/live_capture.h"
 #include "egoexo/sim/output.h"
 
@@ -48,11 +53,15 @@ class Live : public FrameSource {
 
 class Simulated : public FrameSource {
  public:
+  // count < 0: live (the frame of the wall clock's time, for ever).
   Simulated(sim::DiveSimulator* sim, int count) : sim_(sim), count_(count) {}
   Expected<Frame> Next() override {
-    if (next_ >= count_) return Error{"end", "end of the synthetic dive"};
+    if (count_ >= 0 && next_ >= count_) return Error{"end", "end of the synthetic dive"};
+    if (count_ < 0) PaceLive();
+    const double t0 = SteadySeconds();
     auto truth = std::make_shared<sim::DiveFrame>(sim_->Render(next_++));
     Frame out;
+    out.render_ms = static_cast<float>((SteadySeconds() - t0) * 1e3);
     out.index = truth->index;
     out.t_s = truth->t_s;
     out.image_bgr = sim::ToBgr(truth->image);
@@ -61,12 +70,24 @@ class Simulated : public FrameSource {
     return out;
   }
   std::string Describe() const override {
-    return "the synthetic " + sim_->options().path + " dive (" + std::to_string(count_) +
-           " frames)";
+    return "the synthetic " + sim_->options().path + " dive (" +
+           (count_ < 0 ? std::string("live") : std::to_string(count_) + " frames") + ")";
   }
-  size_t size_hint() const override { return static_cast<size_t>(count_); }
+  size_t size_hint() const override { return count_ < 0 ? 0 : static_cast<size_t>(count_); }
+  bool live() const override { return count_ < 0; }
 
  private:
+  using Clock = std::chrono::steady_clock;
+  // Waits for the next frame's exposure time, then skips to the frame of now.
+  void PaceLive() {
+    const double fps = sim_->options().camera.fps;
+    if (!start_) start_ = Clock::now();
+    std::this_thread::sleep_until(*start_ + std::chrono::duration_cast<Clock::duration>(
+                                                std::chrono::duration<double>(next_ / fps)));
+    const double now_s = std::chrono::duration<double>(Clock::now() - *start_).count();
+    next_ = std::max(next_, static_cast<int>(now_s * fps));
+  }
+  std::optional<Clock::time_point> start_;
   sim::DiveSimulator* sim_;
   int count_;
   int next_ = 0;
@@ -84,7 +105,10 @@ std::unique_ptr<FrameSource> LiveCameraFrames(int index) {
   return std::make_unique<Live>(LiveCapture::OpenCamera(index));
 }
 std::unique_ptr<FrameSource> SimulatedFrames(sim::DiveSimulator* sim, int count) {
-  return std::make_unique<Simulated>(sim, count);
+  return std::make_unique<Simulated>(sim, std::max(0, count));
+}
+std::unique_ptr<FrameSource> LiveSimulatedFrames(sim::DiveSimulator* sim) {
+  return std::make_unique<Simulated>(sim, -1);
 }
 
 }  // namespace egoexo::pipeline

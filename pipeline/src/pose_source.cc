@@ -53,9 +53,11 @@ class External : public PoseSource {
 
 class Truth : public PoseSource {
  public:
-  Truth(sim::DiveSimulator* sim, int ground_every_frames)
-      : sim_(sim), ground_every_(ground_every_frames) {
-    EGOEXO_CHECK(ground_every_ >= 1);
+  // A ground keyframe every `every_frames` frames, or (every_frames 0) at most every `every_s`
+  // seconds; neither: none.
+  Truth(sim::DiveSimulator* sim, int every_frames, double every_s)
+      : sim_(sim), ground_every_(every_frames), ground_every_s_(every_s) {
+    EGOEXO_CHECK(ground_every_ >= 0 && ground_every_s_ >= 0);
   }
 
   PoseResult Pose(const Frame& frame) override {
@@ -63,7 +65,11 @@ class Truth : public PoseSource {
     PoseResult out;
     out.state = proto::SceneTracking::kGroundTruth;
     out.T_world_cam = frame.truth->T_world_cam;
-    if (frame.index % ground_every_ == 0) {
+    const bool keyframe = ground_every_ > 0     ? frame.index % ground_every_ == 0
+                          : ground_every_s_ > 0 ? frame.t_s >= next_ground_s_
+                                                : false;
+    if (keyframe) {
+      next_ground_s_ = frame.t_s + ground_every_s_;
       out.keyframe = true;
       out.ground = TrueGroundInput(*sim_, *frame.truth, frame.image_bgr, &next_point_id_);
     }
@@ -74,7 +80,31 @@ class Truth : public PoseSource {
  private:
   sim::DiveSimulator* sim_;
   int ground_every_;
+  double ground_every_s_;
+  double next_ground_s_ = 0;
   uint64_t next_point_id_ = 0;
+};
+
+class SlamAlongside : public PoseSource {
+ public:
+  SlamAlongside(std::unique_ptr<PoseSource> poses, const slam::Calibration& calib,
+                const slam::SlamOptions& options)
+      : poses_(std::move(poses)), slam_(calib, options, /*ground_input=*/false) {}
+  PoseResult Pose(const Frame& frame) override {
+    PoseResult out = poses_->Pose(frame);
+    const PoseResult ours = slam_.Pose(frame);
+    out.slam = ours.slam;
+    out.map = ours.map;
+    return out;
+  }
+  std::string Describe() const override {
+    return poses_->Describe() + ", our monocular SLAM beside them";
+  }
+  slam::SlamSystem* slam() override { return slam_.slam(); }
+
+ private:
+  std::unique_ptr<PoseSource> poses_;
+  Slam slam_;
 };
 
 }  // namespace
@@ -88,7 +118,18 @@ std::unique_ptr<PoseSource> ExternalPoseSource(slam::ExternalPoses poses, std::s
   return std::make_unique<External>(std::move(poses), std::move(path), max_dt_s);
 }
 std::unique_ptr<PoseSource> TruePoses(sim::DiveSimulator* sim, int ground_every_frames) {
-  return std::make_unique<Truth>(sim, ground_every_frames);
+  EGOEXO_CHECK(ground_every_frames >= 1);
+  return std::make_unique<Truth>(sim, ground_every_frames, 0.0);
+}
+std::unique_ptr<PoseSource> TruePosesEvery(sim::DiveSimulator* sim, double ground_every_s,
+                                           bool ground) {
+  EGOEXO_CHECK(ground_every_s > 0);
+  return std::make_unique<Truth>(sim, 0, ground ? ground_every_s : 0.0);
+}
+std::unique_ptr<PoseSource> WithSlamAlongside(std::unique_ptr<PoseSource> poses,
+                                              const slam::Calibration& calib,
+                                              const slam::SlamOptions& options) {
+  return std::make_unique<SlamAlongside>(std::move(poses), calib, options);
 }
 
 }  // namespace egoexo::pipeline

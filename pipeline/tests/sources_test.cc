@@ -2,8 +2,10 @@
 // truth, true poses with ground keyframes, an external trajectory by time.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <thread>
 
 #include "egoexo/pipeline/frame_source.h"
 #include "egoexo/pipeline/ingest.h"
@@ -81,6 +83,53 @@ TEST(Sources, ExternalPosesByTimeAndNoPoseBetween) {
   EXPECT_EQ(p.state, proto::SceneTracking::kNoPose);
   EXPECT_FALSE(p.T_world_cam);
   std::filesystem::remove(path);
+}
+
+TEST(Sources, LiveSimulatedFramesFollowTheWallClock) {
+  sim::DiveOptions options = SmallDive();
+  options.camera.fps = 50;
+  sim::DiveSimulator sim(options);
+  auto frames = LiveSimulatedFrames(&sim);
+  EXPECT_TRUE(frames->live());
+  const auto start = std::chrono::steady_clock::now();
+  int last = -1;
+  for (int i = 0; i < 6; ++i) {
+    const Frame f = frames->Next().value();
+    const double elapsed_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    EXPECT_GT(f.index, last) << "frames go forward";
+    // Never a frame from the future: its exposure time has come (one frame of slack).
+    EXPECT_LE(f.t_s, elapsed_s + 1.0 / 50 + 1e-3);
+    EXPECT_GT(f.render_ms, 0.0f);
+    last = f.index;
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const Frame late = frames->Next().value();
+  EXPECT_GE(late.index, last + 8) << "a consumer that fell behind skips to the frame of now";
+}
+
+TEST(Sources, TruePosesEverySecondsAndSlamAlongside) {
+  sim::DiveSimulator sim(SmallDive());  // 30 fps
+  auto frames = SimulatedFrames(&sim, 30);
+  slam::SlamOptions slam_options;
+  auto poses = WithSlamAlongside(TruePosesEvery(&sim, 0.25),
+                                 slam::CalibrationFromCameraModel(sim.camera(), 30), slam_options);
+  ASSERT_NE(poses->slam(), nullptr);
+  std::vector<double> keyframes_s;
+  for (int i = 0; i < 30; ++i) {
+    const Frame f = frames->Next().value();
+    const PoseResult p = poses->Pose(f);
+    EXPECT_EQ(p.state, proto::SceneTracking::kGroundTruth) << "the views keep the truth";
+    EXPECT_TRUE(p.T_world_cam->isApprox(f.truth->T_world_cam));
+    ASSERT_TRUE(p.slam) << "our SLAM's state beside it";
+    if (p.ground) keyframes_s.push_back(f.t_s);
+  }
+  ASSERT_EQ(keyframes_s.size(), 4u);  // t = 0, 0.267, 0.533, 0.8 at 30 fps
+  for (size_t i = 1; i < keyframes_s.size(); ++i)
+    EXPECT_GE(keyframes_s[i] - keyframes_s[i - 1], 0.25 - 1e-9);
+  auto none = TruePosesEvery(&sim, 0.25, /*ground=*/false);
+  const Frame f = SimulatedFrames(&sim, 1)->Next().value();
+  EXPECT_FALSE(none->Pose(f).ground);
 }
 
 // A pose source that fails on every other frame, as a SLAM may on a degenerate image.

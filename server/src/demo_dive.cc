@@ -6,6 +6,7 @@
 
 #include "egoexo/common/error.h"
 #include "egoexo/common/time.h"
+#include "egoexo/pipeline/ingest.h"
 #include "egoexo/pipeline/ingest_steps.h"
 #include "egoexo/renderer/jpeg.h"
 #include "egoexo/sim/output.h"
@@ -48,11 +49,16 @@ DemoDive::DemoDive(const DemoOptions& options, const SourceOptions& source,
       sim_(options_.dive),
       scene_(scene),
       wake_(wake) {
+  // The camera: the synthetic dive as a live camera; its poses: the truth, with a ground
+  // keyframe every ground_every_s, and with --slam our SLAM beside them (its state only).
+  frames_ = pipeline::LiveSimulatedFrames(&sim_);
+  poses_ = pipeline::TruePosesEvery(&sim_, options_.ground_every_s, source_.ground);
   if (options_.slam) {
     // Live mode: mapping in its own thread never holds the camera back.
     slam::SlamOptions slam_options;
     slam_options.sync_mapping = false;
-    slam_ = std::make_unique<slam::SlamSystem>(
+    poses_ = pipeline::WithSlamAlongside(
+        std::move(poses_),
         slam::CalibrationFromCameraModel(sim_.camera(), options_.dive.camera.fps), slam_options);
   }
   if (source_.ground) {
@@ -114,54 +120,37 @@ void DemoDive::PoseLoop() {
   }
 }
 
-void DemoDive::Track(const sim::DiveFrame& f, const cv::Mat& bgr) {
-  const slam::FrameResult r = slam_->Track(bgr, f.t_s);
-  auto status = pipeline::SlamStatusOf(r, slam_->Map().get());
-  std::lock_guard<std::mutex> lock(camera_mutex_);
-  slam_status_ = std::move(status);
-}
-
 void DemoDive::CameraLoop() {
-  using Clock = std::chrono::steady_clock;
-  const auto start = Clock::now();
-  const double fps = options_.dive.camera.fps;
+  const CameraModel camera = sim_.camera();
+  pipeline::Ingest ingest(frames_.get(), poses_.get(), camera.K.width, camera.K.height,
+                          "the simulator's camera");
   JpegCodec jpeg;
-  int index = 0;
-  double next_ground_s = 0;
   while (!stop_) {
-    // Render the frame whose exposure time is now; when rendering falls behind, skip frames
-    // (a live camera does not wait either).
-    const double now_s = std::chrono::duration<double>(Clock::now() - start).count();
-    index = std::max(index, static_cast<int>(now_s * fps));
-    const double t0 = SteadySeconds();
-    const sim::DiveFrame f = sim_.Render(index);
+    auto step = ingest.Next();
+    if (!step) {
+      std::fprintf(stderr, "egoexo-server: %s\n", step.error().message.c_str());
+      continue;
+    }
+    const pipeline::Frame& f = step.value().frame;
+    const pipeline::PoseResult& pose = step.value().pose;
     pipeline::CameraFrameInfo info;
-    info.number = static_cast<uint64_t>(index) + 1;
+    info.number = static_cast<uint64_t>(f.index) + 1;
     info.t_s = f.t_s;
-    info.T_world_cam = f.T_world_cam;
+    info.T_world_cam = f.truth->T_world_cam;
     info.quality = source_.camera_quality;
-    info.render_ms = static_cast<float>((SteadySeconds() - t0) * 1e3);
-    std::shared_ptr<const CameraFrame> shared = pipeline::EncodeCameraFrame(jpeg, f.image, info);
+    info.render_ms = f.render_ms;
+    std::shared_ptr<const CameraFrame> shared =
+        pipeline::EncodeCameraFrame(jpeg, f.truth->image, info);
     // The history is only ever extended here, so building it outside the lock is safe.
     auto history = FrameHistory::Admit(history_, shared, source_.buffer);
     {
       std::lock_guard<std::mutex> lock(camera_mutex_);
       camera_ = std::move(shared);
       history_ = std::move(history);
+      if (pose.slam) slam_status_ = pose.slam;
     }
-    const bool ground_keyframe = ground_ && f.t_s >= next_ground_s;
-    // One BGR copy of the frame for whoever needs it (SLAM every frame, the ground sometimes).
-    const cv::Mat bgr = slam_ || ground_keyframe ? sim::ToBgr(f.image) : cv::Mat();
-    if (slam_) Track(f, bgr);
-    if (ground_keyframe) {
-      // A ground keyframe: true points where corners are (the simulator's renderer: this thread).
-      next_ground_s = f.t_s + options_.ground_every_s;
-      uint64_t first_id = 0;  // ids per keyframe: the ground needs no identity across frames
-      ground_->Push(pipeline::TrueGroundInput(sim_, f, bgr, &first_id));
-    }
-    ++index;
-    std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(
-                                              std::chrono::duration<double>(index / fps)));
+    // A ground keyframe: true points where corners are.
+    if (ground_ && pose.ground) ground_->Push(*pose.ground);
   }
 }
 

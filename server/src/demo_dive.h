@@ -1,8 +1,9 @@
 // The `--demo` scene source: the synthetic dive (sim/dive.h) on three threads. The pose thread
-// publishes the ROV's pose as SceneState snapshots at `pose_hz`; the camera thread renders what
-// the ROV's camera sees at `camera.fps`, JPEG-encodes it once, and the next snapshot carries it;
-// every `ground_every_s` it hands a ground keyframe (a bounded drop-oldest queue) to the ground
-// thread, which fuses it and publishes the tiles that the orbit view draws.
+// publishes the ROV's pose as SceneState snapshots at `pose_hz`; the camera thread takes the
+// ingest steps of every source (pipeline::Ingest over the live synthetic camera and the true
+// poses, with --slam our SLAM beside them), JPEG-encodes each frame once, and the next snapshot
+// carries it; every `ground_every_s` it hands a ground keyframe (a bounded drop-oldest queue) to
+// the ground thread, which fuses it and publishes the tiles that the orbit view draws.
 #pragma once
 
 #include <atomic>
@@ -15,6 +16,8 @@
 #include "egoexo/common/snapshot.h"
 #include "egoexo/common/wake_signal.h"
 #include "egoexo/ground/ground_fusion.h"
+#include "egoexo/pipeline/frame_source.h"
+#include "egoexo/pipeline/pose_source.h"
 #include "egoexo/sim/dive.h"
 #include "ground_worker.h"
 #include "scene_source.h"
@@ -57,8 +60,6 @@ class DemoDive : public SceneSource {
  private:
   void PoseLoop();
   void CameraLoop();
-  // Camera thread: SLAM on one frame (`bgr`: the frame as 8-bit BGR).
-  void Track(const sim::DiveFrame& frame, const cv::Mat& bgr);
 
   DemoOptions options_;  // its dive's camera mount is the source's
   SourceOptions source_;
@@ -68,7 +69,8 @@ class DemoDive : public SceneSource {
   std::mutex camera_mutex_;
   std::shared_ptr<const CameraFrame> camera_;      // newest camera frame, guarded by camera_mutex_
   std::shared_ptr<const FrameHistory> history_;    // the EOB buffer, guarded by camera_mutex_
-  std::unique_ptr<slam::SlamSystem> slam_;         // camera thread only (null without --slam)
+  std::unique_ptr<pipeline::FrameSource> frames_;  // camera thread only: the rendered camera
+  std::unique_ptr<pipeline::PoseSource> poses_;    // camera thread only: the truth (+ SLAM)
   std::shared_ptr<const SlamStatus> slam_status_;  // guarded by camera_mutex_
   std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory_;  // pose thread only
   std::unique_ptr<GroundWorker> ground_;                                  // null without ground

@@ -24,6 +24,7 @@ namespace egoexo::pipeline {
 // the simulator's own frame (its true pose and RGB image; null for real frames).
 struct Frame : slam::SourceFrame {
   std::shared_ptr<const sim::DiveFrame> truth;
+  float render_ms = 0;  // the simulator's time to render it (0 for real frames)
 };
 
 class FrameSource {
@@ -50,5 +51,9 @@ std::unique_ptr<FrameSource> LiveCameraFrames(int index);
 // Frames 0 .. count-1 of the synthetic dive, rendered by `sim` (borrowed: it must outlive the
 // source and be used by the consumer's thread only).
 std::unique_ptr<FrameSource> SimulatedFrames(sim::DiveSimulator* sim, int count);
+// The synthetic dive as a live camera: the frame whose exposure time is now (the clock starts
+// at the first Next()), skipping frames when rendering falls behind, as a live camera does not
+// wait either; Next() waits for the next frame's time. Never ends.
+std::unique_ptr<FrameSource> LiveSimulatedFrames(sim::DiveSimulator* sim);
 
 }  // namespace egoexo::pipeline

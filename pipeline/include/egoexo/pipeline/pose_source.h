@@ -52,5 +52,14 @@ std::unique_ptr<PoseSource> ExternalPoseSource(slam::ExternalPoses poses, std::s
 // The simulator's true poses (frames from SimulatedFrames), and every `ground_every_frames`-th
 // frame a ground keyframe from the true points (TrueGroundInput); `sim` renders the points.
 std::unique_ptr<PoseSource> TruePoses(sim::DiveSimulator* sim, int ground_every_frames);
+// The same, with a ground keyframe at most every `ground_every_s` seconds of dive time (a live
+// dive skips frames); `ground` false: none.
+std::unique_ptr<PoseSource> TruePosesEvery(sim::DiveSimulator* sim, double ground_every_s,
+                                           bool ground = true);
+// `poses`' poses, with our SLAM run on every frame beside them for its state and map only (the
+// demo's --slam: a monocular map has no metric scale, so the views keep the truth).
+std::unique_ptr<PoseSource> WithSlamAlongside(std::unique_ptr<PoseSource> poses,
+                                              const slam::Calibration& calib,
+                                              const slam::SlamOptions& options);
 
 }  // namespace egoexo::pipeline
