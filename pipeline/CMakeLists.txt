@@ -6,7 +6,7 @@ add_library(egoexo_pipeline src/ingest.cc src/ingest_steps.cc src/frame_source.c
   src/live_capture.cc)
 target_include_directories(egoexo_pipeline PUBLIC include)
 target_link_libraries(egoexo_pipeline PUBLIC egoexo_common egoexo_proto egoexo_renderer egoexo_sim
-  egoexo_slam egoexo_ground egoexo_ground_slam opencv_core PRIVATE opencv_videoio)
+  egoexo_slam egoexo_ground egoexo_ground_slam opencv_core PRIVATE opencv_videoio opencv_imgcodecs)
 
 egoexo_test(pipeline_test SOURCES tests/ingest_steps_test.cc tests/sources_test.cc
-  LIBS egoexo_pipeline)
+  LIBS egoexo_pipeline opencv_imgcodecs)

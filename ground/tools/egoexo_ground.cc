@@ -202,7 +202,9 @@ int Run(const Args& a) {
     frames = pipeline::SimulatedFrames(dive.get(), a.frames);
   } else {
     calib = slam::LoadCalibration(a.calib);
-    frames = pipeline::FileFrames(slam::ImageSource::Open(a.images, calib.fps));
+    frames = pipeline::IsRecording(a.images)
+                 ? pipeline::RecordingFrames(a.images)
+                 : pipeline::FileFrames(slam::ImageSource::Open(a.images, calib.fps));
   }
   if (a.poses == "slam") {
     slam::SlamOptions so;

@@ -1,7 +1,13 @@
 #include "egoexo/pipeline/frame_source.h"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
 #include <optional>
+#include <sstream>
 #include <thread>
 
 #include "egoexo/common/time.h"
@@ -30,6 +36,69 @@ class Files : public FrameSource {
 
  private:
   slam::ImageSource source_;
+};
+
+class Recorded : public FrameSource {
+ public:
+  explicit Recorded(const std::string& dir) : dir_(dir) {
+    std::ifstream csv(dir_ / "frames.csv");
+    if (!csv) throw InputError("'" + dir + "' has no readable frames.csv");
+    std::string line;
+    std::getline(csv, line);  // header: number,t_s,pose_valid,tracking_state,file,...
+    for (int number = 2; std::getline(csv, line); ++number) {
+      std::stringstream fields(line);
+      std::string frame, t, pose_valid, state, file;
+      std::getline(fields, frame, ',');
+      std::getline(fields, t, ',');
+      std::getline(fields, pose_valid, ',');
+      std::getline(fields, state, ',');
+      std::getline(fields, file, ',');
+      char* end = nullptr;
+      const double t_s = std::strtod(t.c_str(), &end);
+      // A damaged line (a recording cut off mid-line, or edited) is named when its turn comes.
+      if (t.empty() || *end || !std::isfinite(t_s) || file.empty()) {
+        entries_.push_back({NAN, "frames.csv line " + std::to_string(number)});
+      } else {
+        entries_.push_back({t_s, file});
+      }
+    }
+    if (entries_.empty()) throw InputError("'" + dir + "' holds no frames");
+  }
+  Expected<Frame> Next() override {
+    if (next_ >= entries_.size()) return Error{"end", "end of the recording"};
+    const int index = static_cast<int>(next_);
+    const Entry& e = entries_[next_++];
+    const std::string where = (dir_ / "frames.csv").string();
+    if (!std::isfinite(e.t_s))
+      return Error{"unreadable_frame", where + ": " + e.file + " is malformed"};
+    const std::filesystem::path file(e.file);
+    // Only files inside the recording: no absolute paths, no way up.
+    bool inside = !file.is_absolute() && !file.empty();
+    for (const auto& part : file) inside = inside && part != "..";
+    if (!inside)
+      return Error{"unreadable_frame",
+                   where + ": frame file '" + e.file + "' is outside the recording"};
+    Frame out;
+    out.index = index;
+    out.t_s = e.t_s;
+    out.name = (dir_ / file).string();
+    out.image_bgr = cv::imread(out.name, cv::IMREAD_COLOR);
+    if (out.image_bgr.empty()) return Error{"unreadable_frame", "cannot decode " + out.name};
+    return out;
+  }
+  std::string Describe() const override {
+    return "recording " + dir_.string() + " (" + std::to_string(entries_.size()) + " frames)";
+  }
+  size_t size_hint() const override { return entries_.size(); }
+
+ private:
+  struct Entry {
+    double t_s;        // NaN: the line is malformed (`file` then names the line)
+    std::string file;  // relative to the recording
+  };
+  std::filesystem::path dir_;
+  std::vector<Entry> entries_;
+  size_t next_ = 0;
 };
 
 class Live : public FrameSource {
@@ -97,6 +166,15 @@ class Simulated : public FrameSource {
 
 std::unique_ptr<FrameSource> FileFrames(slam::ImageSource source) {
   return std::make_unique<Files>(std::move(source));
+}
+std::unique_ptr<FrameSource> RecordingFrames(const std::string& dir) {
+  return std::make_unique<Recorded>(dir);
+}
+bool IsRecording(const std::string& spec) {
+  std::error_code ec;
+  return std::filesystem::is_directory(spec, ec) &&
+         std::filesystem::exists(std::filesystem::path(spec) / "frames.csv", ec) &&
+         std::filesystem::exists(std::filesystem::path(spec) / "meta.json", ec);
 }
 std::unique_ptr<FrameSource> LivePipelineFrames(const std::string& pipeline) {
   return std::make_unique<Live>(LiveCapture::OpenPipeline(pipeline));

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <opencv2/imgcodecs.hpp>
 #include <thread>
 
 #include "egoexo/pipeline/frame_source.h"
@@ -130,6 +131,43 @@ TEST(Sources, TruePosesEverySecondsAndSlamAlongside) {
   auto none = TruePosesEvery(&sim, 0.25, /*ground=*/false);
   const Frame f = SimulatedFrames(&sim, 1)->Next().value();
   EXPECT_FALSE(none->Pose(f).ground);
+}
+
+TEST(Sources, RecordingFramesReplayTheRecordedJpegsAndStayInside) {
+  const auto dir = std::filesystem::temp_directory_path() / "egoexo_sources_test_rec";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir / "frames");
+  cv::Mat image(48, 64, CV_8UC3, cv::Scalar(10, 200, 30));
+  ASSERT_TRUE(cv::imwrite((dir / "frames" / "00000001.jpg").string(), image));
+  ASSERT_TRUE(cv::imwrite((dir / "frames" / "00000002.jpg").string(), image));
+  std::ofstream(dir / "meta.json") << "{}";
+  std::ofstream(dir / "frames.csv") << "number,t_s,pose_valid,tracking_state,file\n"
+                                    << "1,0.5,1,tracking,frames/00000001.jpg\n"
+                                    << "2,0.6,1,tracking,../../etc/passwd\n"
+                                    << "3,0.7,1,tracking,/etc/passwd\n"
+                                    << "4,not-a-time,1,tracking,frames/00000002.jpg\n"
+                                    << "5,0.9,1,tracking,frames/00000002.jpg\n";
+  ASSERT_TRUE(IsRecording(dir.string()));
+  EXPECT_FALSE(IsRecording((dir / "frames").string()));
+  auto frames = RecordingFrames(dir.string());
+  EXPECT_EQ(frames->size_hint(), 5u);
+  auto first = frames->Next();
+  ASSERT_TRUE(first) << first.error().message;
+  EXPECT_DOUBLE_EQ(first.value().t_s, 0.5);
+  EXPECT_EQ(first.value().image_bgr.cols, 64);
+  EXPECT_NEAR(first.value().image_bgr.at<cv::Vec3b>(10, 10)[1], 200, 8);
+  for (const char* why : {"outside the recording", "outside the recording", "malformed"}) {
+    auto bad = frames->Next();
+    ASSERT_FALSE(bad);
+    EXPECT_EQ(bad.error().code, "unreadable_frame");
+    EXPECT_NE(bad.error().message.find(why), std::string::npos) << bad.error().message;
+  }
+  auto last = frames->Next();
+  ASSERT_TRUE(last) << last.error().message;
+  EXPECT_EQ(last.value().index, 4);
+  EXPECT_EQ(frames->Next().error().code, "end");
+  std::filesystem::remove_all(dir);
+  EXPECT_THROW(RecordingFrames(dir.string()), InputError);
 }
 
 // A pose source that fails on every other frame, as a SLAM may on a degenerate image.

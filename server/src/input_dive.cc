@@ -81,7 +81,8 @@ InputDive::InputDive(const InputOptions& options, const SourceOptions& common,
   } else {
     const std::string spec = options_.video.empty() ? options_.images : options_.video;
     if (!std::filesystem::exists(spec)) throw InputError("input '" + spec + "' does not exist");
-    frames_ = pipeline::FileFrames(OpenFiles(spec));
+    frames_ = pipeline::IsRecording(spec) ? pipeline::RecordingFrames(spec)
+                                          : pipeline::FileFrames(OpenFiles(spec));
   }
   if (!options_.poses.empty()) {
     poses_ = pipeline::ExternalPoseSource(slam::ExternalPoses::Load(options_.poses), options_.poses,

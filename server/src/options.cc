@@ -83,7 +83,8 @@ Input:
                          map in the scene (the views still use the dive's true poses)
   --images DIR|LIST      a recorded dive: an image folder (sorted by name; timestamps from
                          --fps, the names (EuRoC) or the calibration's Camera.fps) or a TUM
-                         list "t path" (rgb.txt)
+                         list "t path" (rgb.txt), or a recording (--record DIR) to run its
+                         camera frames through the pipeline again
   --video FILE           a recorded dive as a video file (mp4, mkv, avi)
   --gst PIPELINE         a live GStreamer pipeline ending in an appsink
   --bluerov2             the live stream of a BlueROV2: H.264 over RTP on UDP port 5600

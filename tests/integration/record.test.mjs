@@ -150,6 +150,21 @@ test('record a dive, replay it: same poses, seeks land on the right frame', asyn
   }
 });
 
+test('a recording is an input too: its camera frames run through our SLAM again', async () => {
+  // `rec` was made by the first test (node --test runs a file's tests in order).
+  const again = await startServer(['--port', '0', '--images', rec, '--calib', path.join(dive, 'calib.yaml')]);
+  try {
+    const c = await connect(again.wsUrl);
+    const end = await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.tracking_state === 'ended'), 'the end of the recording', 60000);
+    assert.ok(end.slam && end.slam.keyframes >= 5, JSON.stringify(end.slam));
+    assert.ok(c.texts.some((m) => m.type === 'scene' && m.tracking_state === 'tracking'), 'tracked');
+    c.close();
+  } finally {
+    await again.stop();
+  }
+  assert.match(again.stderr(), /recording .*record-rec \(120 frames\)/);
+});
+
 test('a recording cut off by SIGKILL replays what it had written', async () => {
   const killed = path.join(OUT, 'record-killed');
   fs.rmSync(killed, { recursive: true, force: true });

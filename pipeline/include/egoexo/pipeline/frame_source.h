@@ -45,6 +45,14 @@ class FrameSource {
 
 // A folder, a list or a video (slam::ImageSource).
 std::unique_ptr<FrameSource> FileFrames(slam::ImageSource source);
+// The camera frames of a recorded dive (egoexo-server --record DIR: frames.csv and its JPEGs),
+// to run them through the pipeline again (our SLAM, another calibration). A frame file must lie
+// inside DIR (a relative path without ".."); one that does not, or does not decode, is an
+// "unreadable_frame". Throws InputError when DIR has no readable frames.csv.
+std::unique_ptr<FrameSource> RecordingFrames(const std::string& dir);
+// Whether `spec` is a recording folder (it holds frames.csv and meta.json).
+bool IsRecording(const std::string& spec);
+
 // A GStreamer pipeline ending in an appsink, or a V4L2 camera (LiveCapture).
 std::unique_ptr<FrameSource> LivePipelineFrames(const std::string& pipeline);
 std::unique_ptr<FrameSource> LiveCameraFrames(int index);
