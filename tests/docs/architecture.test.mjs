@@ -9,8 +9,10 @@ import { fileURLToPath } from 'node:url';
 
 const ROOT = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..', '..');
 const ARCH = path.join(ROOT, 'docs', 'ARCHITECTURE.md');
-const TOP = ['common', 'proto', 'renderer', 'ground', 'slam', 'sim', 'server', 'web', 'tests',
-  'docs', 'cmake', 'scripts', 'docker'];
+// The repository's top-level folders (so that a new folder's paths are checked too).
+const TOP = fs.readdirSync(ROOT, { withFileTypes: true })
+  .filter((e) => e.isDirectory() && !e.name.startsWith('.') && !['build', 'node_modules', 'out', 'test-output'].includes(e.name))
+  .map((e) => e.name);
 // A path: one of the top-level folders, then path characters; a placeholder (<folder>) is not one.
 const PATH = new RegExp(`(?<![\\w./-])((?:${TOP.join('|')})/[\\w./-]*)`, 'g');
 
@@ -29,6 +31,7 @@ test('the path reader finds the paths a page names', () => {
 });
 
 test('every path docs/ARCHITECTURE.md names exists', () => {
+  assert.ok(TOP.includes('pipeline') && TOP.includes('server'), `top-level folders: ${TOP}`);
   const paths = namedPaths(fs.readFileSync(ARCH, 'utf8'));
   assert.ok(paths.length >= 30, `expected the page to name its files, found ${paths.length}`);
   const missing = paths.filter((p) => !fs.existsSync(path.join(ROOT, p)));
