@@ -202,9 +202,8 @@ int Run(const Args& a) {
     frames = pipeline::SimulatedFrames(dive.get(), a.frames);
   } else {
     calib = slam::LoadCalibration(a.calib);
-    frames = pipeline::IsRecording(a.images)
-                 ? pipeline::RecordingFrames(a.images)
-                 : pipeline::FileFrames(slam::ImageSource::Open(a.images, calib.fps));
+    frames = pipeline::RecordingOrFiles(
+        a.images, [&] { return slam::ImageSource::Open(a.images, calib.fps); });
   }
   if (a.poses == "slam") {
     slam::SlamOptions so;

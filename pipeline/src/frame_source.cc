@@ -170,11 +170,13 @@ std::unique_ptr<FrameSource> FileFrames(slam::ImageSource source) {
 std::unique_ptr<FrameSource> RecordingFrames(const std::string& dir) {
   return std::make_unique<Recorded>(dir);
 }
-bool IsRecording(const std::string& spec) {
+std::unique_ptr<FrameSource> RecordingOrFiles(
+    const std::string& spec, const std::function<slam::ImageSource()>& open_files) {
   std::error_code ec;
-  return std::filesystem::is_directory(spec, ec) &&
-         std::filesystem::exists(std::filesystem::path(spec) / "frames.csv", ec) &&
-         std::filesystem::exists(std::filesystem::path(spec) / "meta.json", ec);
+  const bool recording = std::filesystem::is_directory(spec, ec) &&
+                         std::filesystem::exists(std::filesystem::path(spec) / "frames.csv", ec) &&
+                         std::filesystem::exists(std::filesystem::path(spec) / "meta.json", ec);
+  return recording ? RecordingFrames(spec) : FileFrames(open_files());
 }
 std::unique_ptr<FrameSource> LivePipelineFrames(const std::string& pipeline) {
   return std::make_unique<Live>(LiveCapture::OpenPipeline(pipeline));

@@ -147,9 +147,18 @@ TEST(Sources, RecordingFramesReplayTheRecordedJpegsAndStayInside) {
                                     << "3,0.7,1,tracking,/etc/passwd\n"
                                     << "4,not-a-time,1,tracking,frames/00000002.jpg\n"
                                     << "5,0.9,1,tracking,frames/00000002.jpg\n";
-  ASSERT_TRUE(IsRecording(dir.string()));
-  EXPECT_FALSE(IsRecording((dir / "frames").string()));
-  auto frames = RecordingFrames(dir.string());
+  bool opened_files = false;
+  auto frames = RecordingOrFiles(dir.string(), [&]() -> slam::ImageSource {
+    opened_files = true;
+    return slam::ImageSource::OpenFolder((dir / "frames").string(), 10);
+  });
+  EXPECT_FALSE(opened_files) << "a recording folder is read as a recording";
+  EXPECT_EQ(
+      RecordingOrFiles((dir / "frames").string(),
+                       [&] { return slam::ImageSource::OpenFolder((dir / "frames").string(), 10); })
+          ->size_hint(),
+      2u)
+      << "any other folder as files";
   EXPECT_EQ(frames->size_hint(), 5u);
   auto first = frames->Next();
   ASSERT_TRUE(first) << first.error().message;

@@ -1,55 +1,34 @@
 #include "egoexo/proto/scene_states.h"
 
 namespace egoexo::proto {
+namespace {
 
-const char* ToString(SceneTracking state) {
-  switch (state) {
-    case SceneTracking::kGroundTruth:
-      return "ground_truth";
-    case SceneTracking::kInitializing:
-      return "initializing";
-    case SceneTracking::kTracking:
-      return "tracking";
-    case SceneTracking::kLost:
-      return "lost";
-    case SceneTracking::kRelocalized:
-      return "relocalized";
-    case SceneTracking::kExternal:
-      return "external";
-    case SceneTracking::kNoPose:
-      return "no_pose";
-    case SceneTracking::kNoSignal:
-      return "no_signal";
-    case SceneTracking::kEnded:
-      return "ended";
-    case SceneTracking::kInputError:
-      return "input_error";
-  }
-  return "unknown";
+template <typename Enum, size_t N>
+const char* NameIn(const std::pair<Enum, const char*> (&table)[N], Enum value, const char* none) {
+  for (const auto& [e, name] : table)
+    if (e == value) return name;
+  return none;
 }
+
+template <typename Enum, size_t N>
+std::optional<Enum> ValueIn(const std::pair<Enum, const char*> (&table)[N], std::string_view text) {
+  for (const auto& [e, name] : table)
+    if (text == name) return e;
+  return std::nullopt;
+}
+
+}  // namespace
+
+const char* ToString(SceneTracking state) { return NameIn(kSceneTrackingNames, state, "unknown"); }
 
 std::optional<SceneTracking> ParseSceneTracking(std::string_view text) {
-  for (SceneTracking s : kAllSceneTracking)
-    if (text == ToString(s)) return s;
-  return std::nullopt;
+  return ValueIn(kSceneTrackingNames, text);
 }
 
-const char* ToString(AltitudeSource source) {
-  switch (source) {
-    case AltitudeSource::kUnknown:
-      return "";
-    case AltitudeSource::kGround:
-      return "ground";
-    case AltitudeSource::kSimulator:
-      return "simulator";
-  }
-  return "";
-}
+const char* ToString(AltitudeSource source) { return NameIn(kAltitudeSourceNames, source, ""); }
 
 std::optional<AltitudeSource> ParseAltitudeSource(std::string_view text) {
-  for (AltitudeSource s : kAllAltitudeSources)
-    if (text == ToString(s)) return s;
-  return std::nullopt;
+  return ValueIn(kAltitudeSourceNames, text);
 }
 
 }  // namespace egoexo::proto

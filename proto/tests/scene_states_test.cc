@@ -22,23 +22,24 @@ nlohmann::json SceneSchemaProperty(const std::string& name) {
 }
 
 template <typename Enum, size_t N>
-void ExpectSameAsSchema(const Enum (&all)[N], const std::string& property) {
+void ExpectSameAsSchema(const std::pair<Enum, const char*> (&table)[N],
+                        const std::string& property) {
   const nlohmann::json schema = SceneSchemaProperty(property);
   ASSERT_TRUE(schema.contains("enum")) << property << " has no enum in the schema";
   std::set<std::string> in_schema(schema["enum"].begin(), schema["enum"].end());
   std::set<std::string> in_code;
-  for (Enum e : all) in_code.insert(ToString(e));
+  for (const auto& [e, name] : table) in_code.insert(ToString(e));
   EXPECT_EQ(in_code, in_schema) << property;
 }
 
 TEST(SceneStates, TheStringTablesAreTheSchemasEnums) {
-  ExpectSameAsSchema(kAllSceneTracking, "tracking_state");
-  ExpectSameAsSchema(kAllAltitudeSources, "altitude_source");
+  ExpectSameAsSchema(kSceneTrackingNames, "tracking_state");
+  ExpectSameAsSchema(kAltitudeSourceNames, "altitude_source");
 }
 
 TEST(SceneStates, NamesRoundTripAndUnknownNamesAreRefused) {
-  for (SceneTracking s : kAllSceneTracking) EXPECT_EQ(ParseSceneTracking(ToString(s)), s);
-  for (AltitudeSource s : kAllAltitudeSources) EXPECT_EQ(ParseAltitudeSource(ToString(s)), s);
+  for (const auto& [s, name] : kSceneTrackingNames) EXPECT_EQ(ParseSceneTracking(ToString(s)), s);
+  for (const auto& [s, name] : kAltitudeSourceNames) EXPECT_EQ(ParseAltitudeSource(ToString(s)), s);
   EXPECT_FALSE(ParseSceneTracking("Tracking"));
   EXPECT_FALSE(ParseSceneTracking(""));
   EXPECT_FALSE(ParseAltitudeSource("sonar"));

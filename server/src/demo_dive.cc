@@ -1,7 +1,6 @@
 #include "demo_dive.h"
 
 #include <chrono>
-#include <opencv2/core.hpp>
 #include <string>
 
 #include "egoexo/common/error.h"
@@ -9,7 +8,6 @@
 #include "egoexo/pipeline/ingest.h"
 #include "egoexo/pipeline/ingest_steps.h"
 #include "egoexo/renderer/jpeg.h"
-#include "egoexo/sim/output.h"
 #include "egoexo/slam/slam_system.h"
 
 namespace egoexo::server {

@@ -7,10 +7,8 @@
 
 #include "egoexo/common/error.h"
 #include "egoexo/common/time.h"
-#include "egoexo/ground/slam_input.h"
 #include "egoexo/pipeline/ingest_steps.h"
 #include "egoexo/renderer/jpeg.h"
-#include "egoexo/renderer/procedural_rov.h"
 #include "egoexo/slam/external_poses.h"
 #include "egoexo/slam/image_source.h"
 #include "egoexo/slam/slam_system.h"
@@ -81,8 +79,7 @@ InputDive::InputDive(const InputOptions& options, const SourceOptions& common,
   } else {
     const std::string spec = options_.video.empty() ? options_.images : options_.video;
     if (!std::filesystem::exists(spec)) throw InputError("input '" + spec + "' does not exist");
-    frames_ = pipeline::IsRecording(spec) ? pipeline::RecordingFrames(spec)
-                                          : pipeline::FileFrames(OpenFiles(spec));
+    frames_ = pipeline::RecordingOrFiles(spec, [&] { return OpenFiles(spec); });
   }
   if (!options_.poses.empty()) {
     poses_ = pipeline::ExternalPoseSource(slam::ExternalPoses::Load(options_.poses), options_.poses,

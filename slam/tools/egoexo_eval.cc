@@ -48,24 +48,18 @@ struct Args {
 
 // Throws InputError naming what is wrong (main then prints it with the usage).
 void ParseArgs(int argc, char** argv, Args* args) {
-  const auto at_least = [](double lo, bool strict) {
-    return [lo, strict](const std::string& flag, double v) {
-      if (strict ? !(v > lo) : !(v >= lo))
-        throw egoexo::InputError(flag + " must be " + (strict ? "> " : ">= ") + std::to_string(lo));
-    };
-  };
   std::vector<std::string> words;
   egoexo::FlagTable()
       .Value("--max-dt",
              [&](const std::string& flag, const std::string& v) {
                args->max_dt_s = egoexo::ParseNumber(flag, v);
-               at_least(0, false)(flag, args->max_dt_s);
+               if (args->max_dt_s < 0) throw egoexo::InputError(flag + " must be >= 0");
              })
       .Int("--delta", &args->delta, 1, 1 << 30)
       .Value("--split-gaps",
              [&](const std::string& flag, const std::string& v) {
                args->split_gaps_s = egoexo::ParseNumber(flag, v);
-               at_least(0, true)(flag, args->split_gaps_s);
+               if (!(args->split_gaps_s > 0)) throw egoexo::InputError(flag + " must be > 0");
              })
       .Value("--min-poses",
              [&](const std::string& flag, const std::string& v) {

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <chrono>
+#include <functional>
 #include <memory>
 #include <opencv2/core.hpp>
 #include <string>
@@ -50,8 +51,10 @@ std::unique_ptr<FrameSource> FileFrames(slam::ImageSource source);
 // inside DIR (a relative path without ".."); one that does not, or does not decode, is an
 // "unreadable_frame". Throws InputError when DIR has no readable frames.csv.
 std::unique_ptr<FrameSource> RecordingFrames(const std::string& dir);
-// Whether `spec` is a recording folder (it holds frames.csv and meta.json).
-bool IsRecording(const std::string& spec);
+// What `spec` names: a recording folder (it holds frames.csv and meta.json) -> RecordingFrames;
+// anything else -> FileFrames(open_files()), the caller's way to open a folder, list or video.
+std::unique_ptr<FrameSource> RecordingOrFiles(const std::string& spec,
+                                              const std::function<slam::ImageSource()>& open_files);
 
 // A GStreamer pipeline ending in an appsink, or a V4L2 camera (LiveCapture).
 std::unique_ptr<FrameSource> LivePipelineFrames(const std::string& pipeline);

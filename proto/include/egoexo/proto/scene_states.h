@@ -7,6 +7,7 @@
 
 #include <optional>
 #include <string_view>
+#include <utility>
 
 namespace egoexo::proto {
 
@@ -22,11 +23,18 @@ enum class SceneTracking {
   kEnded,         // "ended": the end of a file input
   kInputError,    // "input_error": the input was stopped (e.g. a calibration for another camera)
 };
-inline constexpr SceneTracking kAllSceneTracking[] = {
-    SceneTracking::kGroundTruth, SceneTracking::kInitializing, SceneTracking::kTracking,
-    SceneTracking::kLost,        SceneTracking::kRelocalized,  SceneTracking::kExternal,
-    SceneTracking::kNoPose,      SceneTracking::kNoSignal,     SceneTracking::kEnded,
-    SceneTracking::kInputError};
+// The one string table: every state and its name on the wire.
+inline constexpr std::pair<SceneTracking, const char*> kSceneTrackingNames[] = {
+    {SceneTracking::kGroundTruth, "ground_truth"},
+    {SceneTracking::kInitializing, "initializing"},
+    {SceneTracking::kTracking, "tracking"},
+    {SceneTracking::kLost, "lost"},
+    {SceneTracking::kRelocalized, "relocalized"},
+    {SceneTracking::kExternal, "external"},
+    {SceneTracking::kNoPose, "no_pose"},
+    {SceneTracking::kNoSignal, "no_signal"},
+    {SceneTracking::kEnded, "ended"},
+    {SceneTracking::kInputError, "input_error"}};
 const char* ToString(SceneTracking state);
 std::optional<SceneTracking> ParseSceneTracking(std::string_view text);
 
@@ -35,8 +43,9 @@ enum class AltitudeSource {
   kGround,     // "ground": above the latest fused ground plane (estimated)
   kSimulator,  // "simulator": the simulator's truth
 };
-inline constexpr AltitudeSource kAllAltitudeSources[] = {AltitudeSource::kGround,
-                                                         AltitudeSource::kSimulator};
+// The names of the known sources (kUnknown is not sent, and has none).
+inline constexpr std::pair<AltitudeSource, const char*> kAltitudeSourceNames[] = {
+    {AltitudeSource::kGround, "ground"}, {AltitudeSource::kSimulator, "simulator"}};
 const char* ToString(AltitudeSource source);  // "" for kUnknown
 std::optional<AltitudeSource> ParseAltitudeSource(std::string_view text);
 
