@@ -102,3 +102,23 @@ add_test(NAME node_ground_tool
 set_tests_properties(node_ground_tool PROPERTIES
   ENVIRONMENT "EGOEXO_GROUND=$<TARGET_FILE:egoexo-ground>;EGOEXO_TEST_OUTPUT=${CMAKE_BINARY_DIR}/test-output"
   TIMEOUT 300)
+
+# The MAVLink decoder against an independent reader on the real ArduSub logs (issue 21).
+add_test(NAME node_telemetry_tlog
+         COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/telemetry/tlog.test.mjs)
+set_tests_properties(node_telemetry_tlog PROPERTIES
+  ENVIRONMENT "EGOEXO_BIN=${CMAKE_BINARY_DIR}/bin;EGOEXO_TEST_OUTPUT=${CMAKE_BINARY_DIR}/test-output"
+  TIMEOUT 120)
+
+# Fuzz targets (issue 21): with clang and -DEGOEXO_LIBFUZZER=ON, libFuzzer binaries; otherwise
+# linked with the deterministic mutation driver and run by ctest on the real logs' frames.
+option(EGOEXO_LIBFUZZER "Build the fuzz targets for libFuzzer (clang only)" OFF)
+add_executable(fuzz_mavlink fuzz/fuzz_mavlink.cc $<$<NOT:$<BOOL:${EGOEXO_LIBFUZZER}>>:fuzz/fuzz_driver.cc>)
+target_link_libraries(fuzz_mavlink PRIVATE egoexo_telemetry)
+if(EGOEXO_LIBFUZZER)
+  target_compile_options(fuzz_mavlink PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(fuzz_mavlink PRIVATE -fsanitize=fuzzer,address,undefined)
+else()
+  add_test(NAME fuzz_mavlink_smoke COMMAND fuzz_mavlink --runs 300000
+           ${EGOEXO_DATA}/ardusub-tlog/small.tlog ${EGOEXO_DATA}/ardusub-tlog/static-2023-04-18.tlog)
+endif()
