@@ -1,7 +1,7 @@
 add_library(egoexo_sim src/noise.cc src/seabed.cc src/world.cc src/path.cc src/dive.cc src/output.cc
-  src/true_points.cc)
+  src/true_points.cc src/telemetry.cc)
 target_include_directories(egoexo_sim PUBLIC include)
-target_link_libraries(egoexo_sim PUBLIC egoexo_renderer opencv_core PRIVATE TBB::tbb opencv_imgproc)
+target_link_libraries(egoexo_sim PUBLIC egoexo_renderer egoexo_telemetry opencv_core PRIVATE TBB::tbb opencv_imgproc)
 
 add_executable(egoexo-sim tools/egoexo_sim.cc)
 target_link_libraries(egoexo-sim PRIVATE egoexo_sim egoexo_slam opencv_imgcodecs opencv_videoio)

@@ -7,6 +7,7 @@
 //   groundtruth.txt     TUM "timestamp tx ty tz qx qy qz qw", T_world_cam
 //   frames.csv          index, t_s, altitude_m (camera above the seabed)
 //   heightmap.yaml      the true seabed heights (OpenCV FileStorage)
+//   telemetry.csv, telemetry.tlog, telemetry_truth.csv   with --telemetry (sim/README.md)
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -22,7 +23,9 @@
 #include "egoexo/common/progress.h"
 #include "egoexo/sim/dive.h"
 #include "egoexo/sim/output.h"
+#include "egoexo/sim/telemetry.h"
 #include "egoexo/slam/trajectory.h"
+#include "egoexo/telemetry/attitude.h"
 
 namespace fs = std::filesystem;
 using egoexo::FlagTable;
@@ -48,6 +51,11 @@ Renders the ROV camera's view of a synthetic dive, with its ground truth.
   --overwrite          write into a non-empty DIR
   --video FILE         also write the frames as a video (Motion JPEG in .avi, OpenCV's own
                        writer; quality 100), at the frame rate
+  --telemetry          also write the vehicle's telemetry at 10 Hz: telemetry.csv (dive time,
+                       like rgb.txt), telemetry.tlog (MAVLink 2 as ArduSub sends it, UNIX time
+                       from --start-unix) and telemetry_truth.csv (the true values)
+  --start-unix S       the tlog's clock at the first frame (default 1767225600, 2026-01-01)
+  --telemetry-seed N   the sensors' noise (default 1)
 )";
 
 struct Args {
@@ -56,6 +64,9 @@ struct Args {
   int frames = 300;
   bool overwrite = false;
   std::string video;
+  bool telemetry = false;
+  double start_unix_s = 1767225600.0;
+  egoexo::sim::SimTelemetryOptions telemetry_options;
 };
 
 Args Parse(int argc, char** argv) {
@@ -87,11 +98,42 @@ Args Parse(int argc, char** argv) {
       .Int("--threads", &a.dive.render_threads, 0, 256)
       .Set("--overwrite", &a.overwrite)
       .Text("--video", &a.video)
+      .Set("--telemetry", &a.telemetry)
+      .Number("--start-unix", &a.start_unix_s)
+      .Value("--telemetry-seed",
+             [&a](const std::string& flag, const std::string& v) {
+               a.telemetry_options.seed = static_cast<uint32_t>(ParseInt(flag, v, 0, 1 << 30));
+             })
       .Parse(argc, argv);
   if (a.out.empty()) throw InputError("--out DIR is required (see --help)");
   if (a.frames < 1 || a.frames > 1000000) throw InputError("--frames must be within [1, 1000000]");
   a.dive.Check();
   return a;
+}
+
+// The sensors over the frames' time span, in both formats, and the truth beside them.
+void WriteTelemetry(const Args& a, const egoexo::sim::DiveSimulator& sim, double end_s) {
+  const egoexo::sim::SimulatedTelemetry telemetry(sim.world(), sim.path(), a.telemetry_options);
+  const auto rows = telemetry.Series(0, end_s);
+  const fs::path out(a.out);
+  std::ofstream(out / "telemetry.csv") << egoexo::telemetry::TelemetryCsv(rows);
+  const auto tlog = egoexo::telemetry::TelemetryTlog(telemetry.Series(0, end_s, a.start_unix_s));
+  std::ofstream(out / "telemetry.tlog", std::ios::binary)
+      .write(reinterpret_cast<const char*>(tlog.data()), static_cast<std::streamsize>(tlog.size()));
+  std::ofstream truth(out / "telemetry_truth.csv");
+  truth << "t_s,depth_m,roll_deg,pitch_deg,yaw_deg,range_m\n";
+  for (const auto& row : rows) {
+    egoexo::sim::TelemetryTruth t;
+    telemetry.At(row.t_s, &t);
+    const auto e = egoexo::telemetry::NedEulerFromR_world_body(t.R_world_body);
+    char line[160];
+    std::snprintf(line, sizeof(line), "%.6f,%.4f,%.4f,%.4f,%.4f,%.4f\n", t.t_s, t.depth_m,
+                  e.roll_rad * 180 / M_PI, e.pitch_rad * 180 / M_PI, e.yaw_rad * 180 / M_PI,
+                  t.range_m);
+    truth << line;
+  }
+  if (!truth) throw InputError("error writing the telemetry into '" + a.out + "'");
+  std::fprintf(stderr, "wrote %zu telemetry samples (CSV, tlog and truth)\n", rows.size());
 }
 
 int Run(const Args& a) {
@@ -142,6 +184,7 @@ int Run(const Args& a) {
   }
   egoexo::slam::WriteTumTrajectory((fs::path(a.out) / "groundtruth.txt").string(), poses);
   if (!rgb || !csv) throw InputError("error writing into '" + a.out + "'");
+  if (a.telemetry) WriteTelemetry(a, sim, (a.frames - 1) / a.dive.camera.fps);
   std::fprintf(stderr, "wrote %d frames to %s\n", a.frames, a.out.c_str());
   return 0;
 }
