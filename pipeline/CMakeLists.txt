@@ -3,7 +3,8 @@
 # source takes (encode the camera frame, SLAM status, altitude above the ground, true ground
 # input). Between slam/ground/sim and server.
 add_library(egoexo_pipeline src/ingest.cc src/ingest_steps.cc src/frame_source.cc src/pose_source.cc
-  src/live_capture.cc src/metric_world.cc)
+  src/live_capture.cc src/metric_world.cc src/telemetry_source.cc
+  src/scene_world.cc)
 target_include_directories(egoexo_pipeline PUBLIC include)
 target_link_libraries(egoexo_pipeline PUBLIC egoexo_common egoexo_proto egoexo_renderer egoexo_sim
   egoexo_slam egoexo_ground egoexo_ground_slam egoexo_telemetry opencv_core PRIVATE opencv_videoio opencv_imgcodecs)

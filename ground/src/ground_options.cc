@@ -117,4 +117,15 @@ void GroundOptions::Check() const {
   fusion.Check();
 }
 
+GroundOptions ScaledLengths(GroundOptions o, double factor) {
+  o.candidates.min_depth_u *= factor;
+  o.plane.inlier_threshold_u *= factor;
+  o.plane.ground_band_u *= factor;
+  o.patch.cell_u *= factor;
+  o.patch.max_range_u *= factor;
+  o.fusion.cell_u *= factor;
+  o.fusion.hole_std_u *= factor;
+  return o;
+}
+
 }  // namespace egoexo::ground

@@ -348,6 +348,18 @@ std::string SerializeScene(const SceneSummary& s) {
                      {"altitude_drift", number(u.altitude_drift)},
                      {"median_ms", number(u.median_ms)}}}};
   }
+  if (s.scale) {
+    j["scale"] = {{"value", s.scale->value},           {"source", s.scale->source},
+                  {"confidence", s.scale->confidence}, {"samples", s.scale->samples},
+                  {"fixed", s.scale->fixed},           {"stale", s.scale->stale}};
+  }
+  if (!s.world_up_source.empty()) j["world_up_source"] = s.world_up_source;
+  if (s.estimate_error) {
+    const auto number = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+    j["estimate_error"] = {{"position_m", number(s.estimate_error->position_m)},
+                           {"heading_deg", number(s.estimate_error->heading_deg)},
+                           {"scale_percent", number(s.estimate_error->scale_percent)}};
+  }
   if (s.playback) {
     j["playback"] = {{"playing", s.playback->playing},
                      {"speed", s.playback->speed},

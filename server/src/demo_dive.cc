@@ -27,9 +27,6 @@ void DemoOptions::Check() const {
   if (!(ground_every_s > 0)) throw InputError("ground keyframe interval must be > 0 s");
 }
 
-namespace {
-
-// The demo's dive with the vehicle's camera where the source options mount it.
 DemoOptions Mounted(DemoOptions options, const SourceOptions& source) {
   options.dive.camera.position_body_m = source.mount.position_body_m;
   options.dive.camera.tilt_down_deg = source.mount.tilt_down_deg;
@@ -37,8 +34,6 @@ DemoOptions Mounted(DemoOptions options, const SourceOptions& source) {
   source.Check();
   return options;
 }
-
-}  // namespace
 
 DemoDive::DemoDive(const DemoOptions& options, const SourceOptions& source,
                    Snapshot<SceneState>* scene, WakeSignal* wake)

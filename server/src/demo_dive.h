@@ -34,14 +34,20 @@ namespace egoexo::server {
 // SourceOptions.
 struct DemoOptions {
   sim::DiveOptions dive;  // world (seed), path, camera, image formation (its mount: SourceOptions)
-  double pose_hz = 30.0;  // scene snapshots per second
-  bool slam = false;      // --slam: run the monocular SLAM on the camera frames
+  double pose_hz = 30.0;  // scene snapshots per second (with the true poses)
+  // --poses truth: draw from the simulator's true poses (this class); the default (false) runs the
+  // paper's pipeline on the camera, as a real dive does (InputDive on the simulated camera).
+  bool truth_poses = false;
+  bool slam = false;  // --slam with --poses truth: our SLAM beside the truth, for its state
   // A ground keyframe this often (seconds of dive time), from the true pose and true points at
   // the corners detected in the frame (a perfect SLAM's map; docs/GROUND.md).
   double ground_every_s = 0.5;
   DemoOptions();       // the demo's defaults: 15 fps camera, one render thread
   void Check() const;  // throws InputError
 };
+
+// The demo's dive with the vehicle's camera where the source options mount it (checked).
+DemoOptions Mounted(DemoOptions options, const SourceOptions& source);
 
 class DemoDive : public SceneSource {
  public:

@@ -38,6 +38,20 @@ std::shared_ptr<const FrameHistory> FrameHistory::Admit(std::shared_ptr<const Fr
   return next;
 }
 
+std::shared_ptr<const FrameHistory> FrameHistory::Reposed(
+    const std::shared_ptr<const FrameHistory>& history,
+    const std::function<Isometry3(const Isometry3&)>& repose) {
+  if (!history) return history;
+  auto next = std::make_shared<FrameHistory>();
+  next->frames_.reserve(history->frames_.size());
+  for (const auto& f : history->frames_) {
+    auto moved = std::make_shared<CameraFrame>(*f);
+    moved->T_world_cam = repose(f->T_world_cam);
+    next->frames_.push_back(std::move(moved));
+  }
+  return next;
+}
+
 const CameraFrame* FrameHistory::FramesBack(int f) const {
   if (frames_.empty()) return nullptr;
   const int n = static_cast<int>(frames_.size());

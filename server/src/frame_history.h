@@ -5,6 +5,7 @@
 // on. Frames without a valid pose (tracking lost) are never admitted: the last good ones stay.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -29,6 +30,12 @@ class FrameHistory {
   static std::shared_ptr<const FrameHistory> Admit(std::shared_ptr<const FrameHistory> history,
                                                    std::shared_ptr<const CameraFrame> frame,
                                                    const FrameHistoryOptions& options);
+
+  // `history` with every frame's pose replaced by `repose(T_world_cam)` (the JPEGs shared): the
+  // scene's world moved under it (docs/TELEMETRY.md "One metric world"). Null stays null.
+  static std::shared_ptr<const FrameHistory> Reposed(
+      const std::shared_ptr<const FrameHistory>& history,
+      const std::function<Isometry3(const Isometry3&)>& repose);
 
   size_t size() const { return frames_.size(); }
   // The frame `f` admissions back (0: the newest), clamped to the oldest; null when empty.

@@ -9,20 +9,13 @@
 #include "egoexo/common/time.h"
 #include "egoexo/pipeline/ingest_steps.h"
 #include "egoexo/renderer/jpeg.h"
+#include "egoexo/slam/evaluation.h"
 #include "egoexo/slam/external_poses.h"
 #include "egoexo/slam/image_source.h"
 #include "egoexo/slam/slam_system.h"
 
 namespace egoexo::server {
 namespace {
-
-// Scene axes in SLAM (OpenCV camera) axes: x forward (camera z), y left (camera -x), z up
-// (camera -y).
-Eigen::Matrix3d R_scene_slam() {
-  Eigen::Matrix3d R;
-  R << 0, 0, 1, -1, 0, 0, 0, -1, 0;
-  return R;
-}
 
 ImageRgb8 ToRgb(const cv::Mat& bgr) {
   ImageRgb8 out(bgr.cols, bgr.rows);
@@ -40,8 +33,15 @@ void InputOptions::Check() const {
   if (empty()) return;
   if (calib.empty()) throw InputError("--images, --video, --gst and --camera need --calib FILE");
   if (!(fps >= 0)) throw InputError("--fps must be >= 0");
-  if (!(map_scale_m > 0) || !std::isfinite(map_scale_m))
+  if (!(map_scale_m >= 0) || !std::isfinite(map_scale_m))
     throw InputError("--map-scale must be > 0 (metres per SLAM unit)");
+  if (!telemetry.empty() && !mavlink.empty())
+    throw InputError("give one telemetry input: --telemetry FILE or --mavlink udp:ADDR:PORT");
+  if (telemetry_offset_s && telemetry.empty())
+    throw InputError("--telemetry-offset needs --telemetry FILE");
+  if (mavlink_sysid < 0 || mavlink_sysid > 255)
+    throw InputError("--mavlink-sysid must be within [0, 255]");
+  metric.Check();
 }
 
 // A folder's timestamps: --fps if given, else the names when they are timestamps, else the
@@ -81,20 +81,60 @@ InputDive::InputDive(const InputOptions& options, const SourceOptions& common,
     if (!std::filesystem::exists(spec)) throw InputError("input '" + spec + "' does not exist");
     frames_ = pipeline::RecordingOrFiles(spec, [&] { return OpenFiles(spec); });
   }
+  if (!options_.telemetry.empty()) {
+    telemetry_ = pipeline::FileTelemetry(options_.telemetry, options_.telemetry_offset_s,
+                                         static_cast<uint8_t>(options_.mavlink_sysid));
+  } else if (!options_.mavlink.empty()) {
+    telemetry_ = pipeline::MavlinkUdpTelemetry(options_.mavlink,
+                                               static_cast<uint8_t>(options_.mavlink_sysid));
+  }
+  OpenPoses();
+}
+
+InputDive::InputDive(std::unique_ptr<sim::DiveSimulator> sim,
+                     const sim::SimTelemetryOptions& telemetry, const InputOptions& options,
+                     const SourceOptions& common, Snapshot<SceneState>* scene, WakeSignal* wake)
+    : options_((options.Check(), options)),
+      common_(common),
+      sim_(std::move(sim)),
+      scene_(scene),
+      wake_(wake) {
+  calib_ = slam::CalibrationFromCameraModel(sim_->camera(), sim_->options().camera.fps);
+  calib_.path = "the simulated camera";
+  common_.Check();
+  T_body_cam_ = common_.mount.T_body_cam();
+  frames_ = pipeline::LiveSimulatedFrames(sim_.get());
+  sim_telemetry_ =
+      std::make_unique<sim::SimulatedTelemetry>(sim_->world(), sim_->path(), telemetry);
+  telemetry_ = pipeline::SimulatorTelemetry(sim_telemetry_.get());
+  OpenPoses();
+}
+
+void InputDive::OpenPoses() {
+  // Files processed as fast as possible wait for mapping and the ground (then the result does
+  // not depend on the machine's speed); live and paced sources must not.
+  paced_ = options_.realtime || frames_->live();
+  pipeline::SceneWorldOptions world;
+  world.metric = options_.metric;
+  world.manual_scale = options_.map_scale_m;
+  world_ = std::make_unique<pipeline::SceneWorld>(world, T_body_cam_, telemetry_.get());
   if (!options_.poses.empty()) {
     poses_ = pipeline::ExternalPoseSource(slam::ExternalPoses::Load(options_.poses), options_.poses,
                                           0.5 / std::max(1.0, calib_.fps));
-  } else {
-    slam::SlamOptions slam_options;
-    // Live sources must not wait for mapping; a file processed as fast as possible may, and
-    // then its result does not depend on the machine's speed.
-    slam_options.sync_mapping = !options_.realtime && !options_.live();
-    poses_ = pipeline::SlamPoses(calib_, slam_options, common_.ground);
-    if (common_.ground) {
-      ground_ = std::make_unique<GroundWorker>(
-          common_.ground_options, ground::ProjectorOf(camera()), ground::ImageSizeOf(camera()));
-    }
+    return;
   }
+  slam::SlamOptions slam_options;
+  slam_options.sync_mapping = !paced_;
+  poses_ = pipeline::SlamPoses(calib_, slam_options, common_.ground);
+  if (common_.ground) {
+    // The paper's ground lengths are in SLAM units: at a manual scale they are worth that many
+    // metres, so the same frames give the same planes and tiles whatever --map-scale says.
+    ground_ = std::make_unique<GroundWorker>(
+        ground::ScaledLengths(common_.ground_options, world_->ground_length_factor()),
+        ground::ProjectorOf(camera()), ground::ImageSizeOf(camera()));
+  }
+  // The buffer's motion threshold likewise.
+  common_.buffer.min_translation *= world_->ground_length_factor();
 }
 
 InputDive::~InputDive() {
@@ -118,10 +158,12 @@ CameraModel InputDive::camera() const {
 
 void InputDive::AppendStats(std::vector<std::pair<std::string, double>>* stats) const {
   frames_->AppendStats(stats);
+  if (telemetry_) telemetry_->AppendStats(stats);
 }
 
 std::string InputDive::Describe() const {
   return frames_->Describe() + ", calibration " + calib_.Describe() + ", " + poses_->Describe() +
+         (telemetry_ ? ", " + telemetry_->Describe() : std::string(", no telemetry")) +
          (frames_->live()     ? ", live (frames SLAM has no time for are dropped)"
           : options_.realtime ? ", in real time"
                               : ", as fast as it tracks");
@@ -140,19 +182,33 @@ void InputDive::Publish(proto::SceneTracking tracking_state) {
   state->slam = slam_status_;
   state->map = map_;
   if (ground_) state->ground = ground_->Snapshot();
+  {
+    const pipeline::MetricWorld& w = world_->world();
+    proto::SceneSummary::Scale scale;
+    scale.value = w.scale.metres_per_unit;
+    scale.source = pipeline::ToString(w.scale.source);
+    scale.confidence = w.scale.confidence;
+    scale.samples = w.scale.samples;
+    scale.fixed = world_->fixed();
+    scale.stale = world_->stale();
+    state->scale = scale;
+    state->world_up_source = pipeline::ToString(w.up_source);
+  }
+  state->estimate_error = truth_error_;
   const Eigen::Vector3d c = (T_world_body_ * T_body_cam_).translation();
   if (const auto altitude_m = pipeline::AltitudeAboveGround(state->ground.get(), c, map_id_)) {
     state->altitude_m = *altitude_m;
     state->altitude_source = proto::AltitudeSource::kGround;
-    if (!told_scale_) {
+    if (!told_scale_ && world_->world().scale.source == pipeline::ScaleSource::kNone &&
+        world_->fixed()) {
       // Monocular SLAM has no scale of its own: say what the first plane implies, once.
       told_scale_ = true;
       std::fprintf(stderr,
-                   "egoexo-server: first ground plane: the camera is %.3f m above it at "
-                   "--map-scale %g (metres per SLAM unit); if it flies at H m, pass "
-                   "--map-scale %g*H so that the ROV is drawn at its size\n",
-                   state->altitude_m, options_.map_scale_m,
-                   options_.map_scale_m / state->altitude_m);
+                   "egoexo-server: first ground plane: the camera is %.3f SLAM units above it "
+                   "and nothing gives the scale; give the vehicle's telemetry (--telemetry FILE "
+                   "or --mavlink udp:ADDR:PORT), or if it flies at H m pass --map-scale %g*H so "
+                   "that the ROV is drawn at its size\n",
+                   state->altitude_m, 1.0 / state->altitude_m);
     }
   }
   if (observer_) observer_(state);
@@ -213,52 +269,100 @@ void InputDive::ProcessGuarded(const pipeline::IngestStep& step) {
   }
 }
 
+void InputDive::Repose(const pipeline::MetricWorld& before) {
+  // p_after = s_a R_a p_slam and p_slam = R_bᵀ p_before / s_b.
+  const pipeline::MetricWorld& after = world_->world();
+  const Eigen::Matrix3d R = after.R_world_slam * before.R_world_slam.transpose();
+  const double k = after.scale.metres_per_unit / before.scale.metres_per_unit;
+  const auto repose = [&](const Isometry3& T) {
+    Isometry3 out = Isometry3::Identity();
+    out.linear() = R * T.linear();
+    out.translation() = k * (R * T.translation());
+    return out;
+  };
+  history_ = FrameHistory::Reposed(history_, repose);
+  if (trajectory_) {
+    auto moved = std::make_shared<std::vector<std::array<double, 3>>>();
+    for (const auto& p : *trajectory_) {
+      const Eigen::Vector3d q = k * (R * Eigen::Vector3d(p[0], p[1], p[2]));
+      moved->push_back({q.x(), q.y(), q.z()});
+    }
+    trajectory_ = std::move(moved);
+  }
+  T_world_body_ = repose(T_world_body_ * T_body_cam_) * T_body_cam_.inverse();
+}
+
+void InputDive::UpdateTruthError(const pipeline::Frame& frame) {
+  // The demo knows the truth: how far the estimate is from it, shown to the pilot (never drawn).
+  // Scale: the Sim(3) that takes this map's SLAM keyframes onto the true camera centres.
+  // Position: the estimated scene path rigidly aligned to the true one, at this frame. Heading:
+  // the estimated ROV heading minus the true one (both from north, the compass-aligned world).
+  if (est_slam_.size() < 3) return;
+  const pipeline::MetricWorld& w = world_->world();
+  proto::SceneSummary::EstimateError e;
+  const slam::Sim3 sim3 = slam::AlignUmeyama(est_slam_, truth_world_, /*with_scale=*/true);
+  e.scale_percent = 100.0 * (w.scale.metres_per_unit / sim3.scale - 1.0);
+  std::vector<Eigen::Vector3d> est_world;
+  for (const auto& p : est_slam_) est_world.push_back(w.ToWorld(p));
+  const slam::Sim3 rigid = slam::AlignUmeyama(est_world, truth_world_, /*with_scale=*/false);
+  e.position_m = (rigid.Apply(est_world.back()) - truth_world_.back()).norm();
+  const auto heading = [](const Eigen::Matrix3d& R_world_body) {
+    return std::atan2(R_world_body(1, 0), R_world_body(0, 0)) * 180.0 / M_PI;
+  };
+  if (w.heading_from_compass) {
+    const double d = heading(T_world_body_.linear()) - heading(frame.truth->T_world_body.linear());
+    e.heading_deg = std::remainder(d, 360.0);
+  }
+  truth_error_ = e;
+}
+
 void InputDive::ProcessFrame(const pipeline::IngestStep& step) {
   const pipeline::Frame& frame = step.frame;
   const pipeline::PoseResult& pose = step.pose;
-  const Eigen::Matrix3d R = R_scene_slam();
-  const double s = options_.map_scale_m;
-  // SLAM world -> scene (rotation and scale); poses stay rigid in metres.
-  const auto to_scene = [&](const Isometry3& T_slam_cam) {
-    Isometry3 T = Isometry3::Identity();
-    T.linear() = R * T_slam_cam.linear();
-    T.translation() = s * (R * T_slam_cam.translation());
-    return T;
-  };
   if (!std::isfinite(first_t_s_)) first_t_s_ = frame.t_s;
   t_s_ = frame.t_s;
   const std::optional<Isometry3>& T_slam_cam = pose.T_world_cam;
+  pipeline::SceneWorldStep world_step = world_->Observe(frame, pose);
   if (pose.slam) {
     if (pose.map_id != map_id_) {
       // Another map, another world frame: what was buffered in the old one does not apply.
       map_id_ = pose.map_id;
       history_.reset();
       trajectory_.reset();
+      est_slam_.clear();
+      truth_world_.clear();
+      truth_error_.reset();
       std::fprintf(stderr, "egoexo-server: SLAM started map %u at t = %.2f s\n", map_id_,
                    frame.t_s);
     }
     slam_status_ = pose.slam;
+  }
+  if (world_step.world_changed && !world_step.new_map) Repose(world_step.previous);
+  const pipeline::MetricWorld& world = world_->world();
+  if (pose.slam) {
     const auto& map = pose.map;
     if (observer_ && pose.keyframe && map && map->map_id == pose.map_id) {
       auto scene_map = std::make_shared<SceneMap>();
       scene_map->map_id = map->map_id;
       for (const auto& k : map->keyframes)
-        scene_map->keyframes.emplace_back(k.t_s, to_scene(k.T_world_cam));
+        scene_map->keyframes.emplace_back(k.t_s, world.ToWorld(k.T_world_cam));
       scene_map->points.reserve(map->points.size());
       for (const auto& p : map->points)
-        scene_map->points.push_back({s * (R * p.p_world), p.colour_rgb, p.observations});
+        scene_map->points.push_back({world.ToWorld(p.p_world), p.colour_rgb, p.observations});
       map_ = std::move(scene_map);
     }
   }
-  if (ground_ && pose.ground) {
-    ground::GroundInput input = *pose.ground;
-    input.T_world_cam = to_scene(input.T_world_cam);
-    for (auto& p : input.points) p.p_world = s * (R * p.p_world);
-    ground_->Push(std::move(input), /*wait=*/!options_.realtime && !options_.live());
+  if (ground_) {
+    for (auto& input : world_step.ground) ground_->Push(std::move(input), /*wait=*/!paced_);
   }
   const bool has_pose = T_slam_cam.has_value();
-  const Isometry3 T_world_cam = has_pose ? to_scene(*T_slam_cam) : Isometry3::Identity();
+  const Isometry3 T_world_cam = has_pose ? world.ToWorld(*T_slam_cam) : Isometry3::Identity();
   if (has_pose) T_world_body_ = T_world_cam * T_body_cam_.inverse();
+  if (has_pose && frame.truth && pose.keyframe) {
+    est_slam_.push_back(T_slam_cam->translation());
+    truth_world_.push_back(frame.truth->T_world_cam.translation());
+    UpdateTruthError(frame);
+  }
 
   pipeline::CameraFrameInfo info;
   info.number = static_cast<uint64_t>(frame.index) + 1;

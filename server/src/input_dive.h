@@ -4,9 +4,11 @@
 // keyframes, all published as SceneState snapshots, one per frame, on one ingest thread (plus
 // SLAM's mapping thread and the ground thread).
 //
-// The scene frame: the SLAM world (the map's first keyframe camera, OpenCV axes) turned so that
-// z points up (camera -y) and x forward, times `map_scale_m` metres per SLAM unit. A new SLAM map
-// is a new world frame: the buffer, the trajectory and the ground start again with it.
+// The scene frame (docs/TELEMETRY.md): the SLAM world turned so that z points up along gravity
+// (from the vehicle's attitude through the camera mount; without telemetry the body's up) and
+// scaled to metres (altimeter, depth, or --map-scale; without them SLAM units), per SLAM map
+// (pipeline::SceneWorld). A new SLAM map is a new world frame: the buffer, the trajectory and
+// the ground start again with it.
 //
 // Threading: construct and Start() from one thread; the rest runs on the source's threads.
 // Nothing thrown on those threads escapes them: a bad frame or a calibration that does not fit
@@ -17,6 +19,7 @@
 #include <chrono>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 
@@ -25,7 +28,11 @@
 #include "egoexo/pipeline/frame_source.h"
 #include "egoexo/pipeline/ingest.h"
 #include "egoexo/pipeline/pose_source.h"
+#include "egoexo/pipeline/scene_world.h"
+#include "egoexo/pipeline/telemetry_source.h"
 #include "egoexo/renderer/jpeg.h"
+#include "egoexo/sim/dive.h"
+#include "egoexo/sim/telemetry.h"
 #include "egoexo/slam/calibration.h"
 #include "egoexo/slam/image_source.h"
 #include "ground_worker.h"
@@ -41,15 +48,22 @@ class ExternalPoses;
 namespace egoexo::server {
 
 struct InputOptions {
-  std::string images;        // --images DIR|LIST (a folder needs a frame rate: --fps or calib)
-  std::string video;         // --video FILE
-  std::string gst;           // --gst PIPELINE (live; --bluerov2 fills in the BlueROV2's)
-  int camera_index = -1;     // --camera N (live, V4L2)
-  std::string calib;         // --calib FILE (ORB-SLAM3 settings or EuRoC sensor.yaml); required
-  double fps = 0;            // --fps: frame rate of a bare folder, or to override a video's
-  std::string poses;         // --poses TUM: poses from an external SLAM instead of ours
-  bool realtime = false;     // --realtime: frames at their timestamps (else as fast as SLAM runs)
-  double map_scale_m = 1.0;  // --map-scale: metres per SLAM unit (monocular SLAM has no scale)
+  std::string images;     // --images DIR|LIST (a folder needs a frame rate: --fps or calib)
+  std::string video;      // --video FILE
+  std::string gst;        // --gst PIPELINE (live; --bluerov2 fills in the BlueROV2's)
+  int camera_index = -1;  // --camera N (live, V4L2)
+  std::string calib;      // --calib FILE (ORB-SLAM3 settings or EuRoC sensor.yaml); required
+  double fps = 0;         // --fps: frame rate of a bare folder, or to override a video's
+  std::string poses;      // --poses TUM: poses from an external SLAM instead of ours
+  bool realtime = false;  // --realtime: frames at their timestamps (else as fast as SLAM runs)
+  // --map-scale: metres per SLAM unit, overriding the sensors (0: from the telemetry when there
+  // is some, else SLAM units).
+  double map_scale_m = 0;
+  std::string telemetry;                     // --telemetry FILE: a .tlog or a CSV
+  std::optional<double> telemetry_offset_s;  // --telemetry-offset S: telemetry minus frame time
+  std::string mavlink;                       // --mavlink udp:ADDR:PORT (live)
+  int mavlink_sysid = 1;                     // --mavlink-sysid N: the vehicle's system id
+  pipeline::MetricWorldOptions metric;       // gravity and scale (docs/TELEMETRY.md)
   bool live() const { return !gst.empty() || camera_index >= 0; }
   bool empty() const { return images.empty() && video.empty() && !live(); }
   void Check() const;  // throws InputError
@@ -60,6 +74,11 @@ class InputDive : public SceneSource {
   // Opens the calibration, the frames and the poses (throws InputError naming what is wrong).
   // `common` gives the camera mount, the buffer, the JPEG quality and the ground options.
   InputDive(const InputOptions& options, const SourceOptions& common, Snapshot<SceneState>* scene,
+            WakeSignal* wake);
+  // The synthetic dive through the same pipeline (the demo's default): its live camera, our SLAM,
+  // the simulator's telemetry, and the estimate's error against the truth in the scene.
+  InputDive(std::unique_ptr<sim::DiveSimulator> sim, const sim::SimTelemetryOptions& telemetry,
+            const InputOptions& options, const SourceOptions& common, Snapshot<SceneState>* scene,
             WakeSignal* wake);
   ~InputDive() override;
 
@@ -78,6 +97,10 @@ class InputDive : public SceneSource {
   void ProcessFrame(const pipeline::IngestStep& step);
   void ProcessGuarded(const pipeline::IngestStep& step);  // ProcessFrame, exceptions caught
   void Publish(proto::SceneTracking tracking_state);
+  void OpenPoses();
+  // The world moved under what was kept (the buffer, the path): re-express it.
+  void Repose(const pipeline::MetricWorld& before);
+  void UpdateTruthError(const pipeline::Frame& frame);
 
   InputOptions options_;
   SourceOptions common_;
@@ -85,9 +108,14 @@ class InputDive : public SceneSource {
   Isometry3 T_body_cam_;
   std::unique_ptr<pipeline::FrameSource> frames_;  // files or a live stream
   std::unique_ptr<pipeline::PoseSource> poses_;    // our SLAM or an external one
+  std::unique_ptr<sim::DiveSimulator> sim_;        // the demo's dive (frames_ renders it)
+  std::unique_ptr<sim::SimulatedTelemetry> sim_telemetry_;
+  std::unique_ptr<pipeline::TelemetrySource> telemetry_;  // null: no sensors
+  std::unique_ptr<pipeline::SceneWorld> world_;           // SLAM poses only
   std::unique_ptr<GroundWorker> ground_;
   Snapshot<SceneState>* scene_;
   WakeSignal* wake_;
+  bool paced_ = false;  // realtime or live: nothing waits for mapping or the ground
   // Ingest thread only:
   JpegCodec jpeg_;
   uint64_t version_ = 0;
@@ -101,6 +129,9 @@ class InputDive : public SceneSource {
   std::shared_ptr<const SlamStatus> slam_status_;
   std::shared_ptr<const SceneMap> map_;  // refreshed at each keyframe, for the observer only
   bool told_scale_ = false;
+  // The demo: SLAM and true camera centres of this map, for the estimate's error.
+  std::vector<Eigen::Vector3d> est_slam_, truth_world_;
+  std::optional<proto::SceneSummary::EstimateError> truth_error_;
   std::function<void(const std::shared_ptr<const SceneState>&)> observer_;
   std::atomic<bool> stop_{false};
   std::thread thread_;

@@ -1,6 +1,7 @@
 #include "options.h"
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <string_view>
@@ -17,6 +18,10 @@
 
 namespace egoexo::server {
 namespace {
+
+// A camera on a TurtleBot4's top plate, above the floor (m). Approximate: the paper does not give
+// its mount; measure yours and pass --camera-height.
+constexpr double kTurtleBot4CameraHeightM = 0.32;
 
 // Every flag of egoexo-server, applied to `o` (UsageText lists them).
 FlagTable ServerFlags(ServerOptions* o) {
@@ -43,7 +48,28 @@ FlagTable ServerFlags(ServerOptions* o) {
       .Number("--fps", &o->input.fps)
       .Text("--poses", &o->input.poses)
       .Set("--realtime", &o->input.realtime)
-      .Number("--map-scale", &o->input.map_scale_m)
+      .Value("--map-scale",
+             [o](const std::string& flag, const std::string& v) {
+               o->input.map_scale_m = ParseNumber(flag, v);
+               if (!(o->input.map_scale_m > 0))
+                 throw InputError("--map-scale must be > 0 (metres per SLAM unit)");
+             })
+      .Text("--telemetry", &o->input.telemetry)
+      .Value("--telemetry-offset",
+             [o](const std::string& flag, const std::string& v) {
+               o->input.telemetry_offset_s = ParseNumber(flag, v);
+             })
+      .Text("--mavlink", &o->input.mavlink)
+      .Int("--mavlink-sysid", &o->input.mavlink_sysid, 0, 255)
+      .Number("--camera-height", &o->input.metric.camera_height_m)
+      .Switch("--turtlebot4",
+              [o] {
+                // The paper's second vehicle: a ground robot with a forward USB camera on its
+                // top plate, whose height above the floor fixes the scale.
+                o->input.metric.camera_height_m = kTurtleBot4CameraHeightM;
+                o->source.mount.position_body_m = {0.10, 0.0, kTurtleBot4CameraHeightM};
+                o->source.mount.tilt_down_deg = 0.0;
+              })
       .Text("--record", &o->record_dir)
       .Text("--replay", &o->replay_dir)
       // Applied before the other flags (ParseCommandLine), so that they override it.
@@ -79,8 +105,10 @@ Input:
   --seed N               seed of the synthetic world (default 7)
   --path NAME            the ROV's path: lawnmower (default), cave, hover, dive
   --camera-fps N         frame rate of the ROV's synthetic camera (default 15)
-  --slam                 run the monocular SLAM on the camera frames and report its state and
-                         map in the scene (the views still use the dive's true poses)
+  --poses truth          draw the demo from the simulator's true poses (default: the paper's
+                         pipeline on the simulated camera: our SLAM, with scale and gravity from
+                         the simulated telemetry, and the estimate's error against the truth)
+  --slam                 with --poses truth: run our SLAM beside the truth, for its state
   --images DIR|LIST      a recorded dive: an image folder (sorted by name; timestamps from
                          --fps, the names (EuRoC) or the calibration's Camera.fps) or a TUM
                          list "t path" (rgb.txt), or a recording (--record DIR) to run its
@@ -94,7 +122,18 @@ Input:
   --poses FILE           poses from an external SLAM (TUM trajectory, T_world_cam) instead of
                          ours (no ground then: it needs map points)
   --realtime             feed the frames at their timestamps (default: as fast as SLAM tracks)
-  --map-scale M          metres per SLAM unit (monocular SLAM has no scale; default 1)
+  --telemetry FILE       the dive's telemetry: a QGroundControl/MAVProxy .tlog or a CSV
+                         (t_s,depth_m,roll_deg,pitch_deg,yaw_deg,altitude_m): world up from the
+                         attitude, metres from the altimeter or the depth (docs/TELEMETRY.md)
+  --telemetry-offset S   telemetry time minus frame time (default: by the timestamps, or the
+                         first samples together when the frames' clock starts at 0)
+  --mavlink udp:ADDR:PORT  live MAVLink telemetry (ArduSub, BlueOS), e.g. udp:0.0.0.0:14550
+  --mavlink-sysid N      the vehicle's MAVLink system id (default 1; 0 = any)
+  --camera-height M      a ground robot: its camera's height above the floor fixes the scale
+  --turtlebot4           a TurtleBot4 (the paper's ground robot): --camera-height 0.32 and a
+                         level camera on its top plate (approximate: measure yours)
+  --map-scale M          metres per SLAM unit, overriding the sensors (default: from the
+                         telemetry, else SLAM units)
   --record DIR           keep the dive as it is served: camera JPEGs, poses, states, ground
                          (DIR must be new or empty; formats in server/src/recording.h)
   --replay DIR           serve a recorded dive; pilots and trainers play, pause, seek, set speed
@@ -154,6 +193,18 @@ ServerOptions ParseCommandLine(int argc, char** argv) {
   if (std::filesystem::is_directory(installed / "js"))
     o.network.proto_root = (installed / "js").string();
   o.demo = o.input.empty() && o.replay_dir.empty();
+  if (o.demo && !o.input.poses.empty()) {
+    // In the demo, --poses picks the estimate (slam, the default) or the truth.
+    if (o.input.poses != "truth" && o.input.poses != "slam")
+      throw InputError("the demo's --poses is slam (the default) or truth, got '" + o.input.poses +
+                       "'");
+    o.demo_options.truth_poses = o.input.poses == "truth";
+    o.input.poses.clear();
+  }
+  if (o.demo_options.slam && o.demo && !o.demo_options.truth_poses)
+    std::fprintf(stderr,
+                 "egoexo-server: --slam: the demo runs our SLAM anyway (--poses truth "
+                 "draws from the truth)\n");
   if (!o.replay_dir.empty() && !o.input.empty())
     throw InputError("--replay serves a recording: no --images or --video with it");
   if (!o.replay_dir.empty() && !o.record_dir.empty())

@@ -50,6 +50,9 @@ proto::SceneSummary SummarizeScene(const SceneState& state, int clients,
     s.playback = proto::SceneSummary::Playback{pb.playing, pb.speed, pb.t_s, pb.duration_s};
   }
   if (state.ground) s.ground = SummarizeGround(*state.ground);
+  s.scale = state.scale;
+  s.world_up_source = state.world_up_source;
+  s.estimate_error = state.estimate_error;
   return s;
 }
 

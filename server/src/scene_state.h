@@ -14,6 +14,7 @@
 #include "egoexo/ground/ground_fusion.h"
 #include "egoexo/pipeline/camera_frame.h"
 #include "egoexo/pipeline/ingest_steps.h"
+#include "egoexo/proto/messages.h"
 #include "egoexo/proto/scene_states.h"
 #include "frame_history.h"
 
@@ -63,6 +64,11 @@ struct SceneState {
   // first ground keyframe.
   std::shared_ptr<const ground::GroundSnapshot> ground;
   std::optional<PlaybackStatus> playback;  // replays only
+  // SLAM-posed sources: the scene world's scale and where up came from (docs/TELEMETRY.md).
+  std::optional<proto::SceneSummary::Scale> scale;
+  std::string world_up_source;
+  // The demo on SLAM only: the estimate's live error against the truth.
+  std::optional<proto::SceneSummary::EstimateError> estimate_error;
   // Our SLAM's map (file and live inputs), made only for an observer (the recorder).
   std::shared_ptr<const SceneMap> map;
 };

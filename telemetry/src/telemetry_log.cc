@@ -63,28 +63,43 @@ void TelemetryLog::AddRange(double t_s, double range_m) {
   range_.push_back({t_s, range_m});
 }
 
-void TelemetryLog::Add(double t_s, const MavlinkMessage& message) {
+MessageValues ValuesOf(const MavlinkMessage& message) {
+  MessageValues v;
   if (const auto* a = std::get_if<Attitude>(&message)) {
-    AddAttitude(t_s, a->roll_rad, a->pitch_rad, a->yaw_rad);
+    v.rpy_rad = Eigen::Vector3d(a->roll_rad, a->pitch_rad, a->yaw_rad);
   } else if (const auto* g = std::get_if<GlobalPositionInt>(&message)) {
-    AddDepth(t_s, -g->relative_alt_mm * 1e-3, DepthSource::kGlobalPosition);
-  } else if (const auto* v = std::get_if<VfrHud>(&message)) {
-    AddDepth(t_s, -v->alt_m, DepthSource::kVfrHud);
+    v.depth_m = -g->relative_alt_mm * 1e-3;  // relative_alt: mm above home, minus the depth
+    v.depth_source = DepthSource::kGlobalPosition;
+  } else if (const auto* h = std::get_if<VfrHud>(&message)) {
+    v.depth_m = -h->alt_m;
+    v.depth_source = DepthSource::kVfrHud;
   } else if (const auto* p = std::get_if<ScaledPressure>(&message)) {
-    if (p->index != 2 || !std::isfinite(p->press_abs_hpa) || !(p->press_abs_hpa > 0)) return;
-    if (surface_hpa_ == 0) surface_hpa_ = p->press_abs_hpa;
-    // hPa -> Pa, over ρ g: metres of water above the sensor (DESIGN: depth from pressure).
-    AddDepth(
-        t_s,
-        (p->press_abs_hpa - surface_hpa_) * 100.0 / (options_.water_density_kg_m3 * kGravity_m_s2),
-        DepthSource::kPressure);
+    if (p->index == 2 && std::isfinite(p->press_abs_hpa) && p->press_abs_hpa > 0)
+      v.bar30_hpa = p->press_abs_hpa;
   } else if (const auto* d = std::get_if<DistanceSensor>(&message)) {
-    if (d->orientation != kSensorPitch270) return;  // only a downward altimeter
-    const bool echo = d->current_distance_cm > 0 && d->current_distance_cm >= d->min_distance_cm &&
-                      (d->max_distance_cm == 0 || d->current_distance_cm <= d->max_distance_cm);
-    AddRange(t_s, echo ? d->current_distance_cm * 0.01 : NAN);
+    if (d->orientation == kSensorPitch270) {  // only a downward altimeter
+      const bool echo = d->current_distance_cm > 0 &&
+                        d->current_distance_cm >= d->min_distance_cm &&
+                        (d->max_distance_cm == 0 || d->current_distance_cm <= d->max_distance_cm);
+      v.range_m = echo ? d->current_distance_cm * 0.01 : NAN;
+    }
   } else if (const auto* r = std::get_if<Rangefinder>(&message)) {
-    AddRange(t_s, r->distance_m);
+    v.range_m = r->distance_m;
+  }
+  return v;
+}
+
+void TelemetryLog::Add(double t_s, const MavlinkMessage& message) {
+  const MessageValues v = ValuesOf(message);
+  if (v.rpy_rad) AddAttitude(t_s, (*v.rpy_rad)[0], (*v.rpy_rad)[1], (*v.rpy_rad)[2]);
+  if (v.depth_m) AddDepth(t_s, *v.depth_m, v.depth_source);
+  if (v.range_m) AddRange(t_s, *v.range_m);
+  if (v.bar30_hpa) {
+    if (surface_hpa_ == 0) surface_hpa_ = *v.bar30_hpa;
+    // hPa -> Pa, over ρ g: metres of water above the sensor (docs/TELEMETRY.md "Depth").
+    AddDepth(t_s,
+             (*v.bar30_hpa - surface_hpa_) * 100.0 / (options_.water_density_kg_m3 * kGravity_m_s2),
+             DepthSource::kPressure);
   }
 }
 

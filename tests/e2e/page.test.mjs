@@ -59,10 +59,10 @@ test('the page loads, streams frames, shows fps and latency, and a drag orbits t
   await page.waitForFunction(() => window.egoexo?.stats.framesDrawn >= 5, null, { timeout: 20000 });
   assert.deepEqual(consoleErrors, []);
   assert.equal(await page.locator('#hud-link').textContent(), 'connected');
-  // The ground's inlier fraction arrives with the first ground keyframe; what the server does not
-  // give (map points: no SLAM in this run) is marked unavailable, not faked.
-  await page.waitForFunction(() => /^\d+\.\d %$/.test(document.getElementById('hud-inliers').textContent));
-  assert.equal(await page.locator('#hud-mappoints').textContent(), 'n/a');
+  // The ground's inlier fraction arrives with the first ground keyframe, and the demo's SLAM
+  // map's points with its first map.
+  await page.waitForFunction(() => /^\d+\.\d %$/.test(document.getElementById('hud-inliers').textContent), null, { timeout: 30000 });
+  await page.waitForFunction(() => /^\d+$/.test(document.getElementById('hud-mappoints').textContent));
 
   // Frames keep arriving: the HUD's frame rate and latency become numbers.
   await page.waitForFunction(() => Number(document.getElementById('hud-fps').textContent) > 0 &&

@@ -7,7 +7,9 @@ import { Client, connect, decodeJpeg, meanAbsDiff } from '../lib/client.mjs';
 import { view } from '../../proto/js/protocol.js';
 
 let server;
-before(async () => { server = await startServer(); });
+// The views' geometry is checked against the truth: the demo draws from its true poses here
+// (tests/integration/slam.test.mjs runs the default, SLAM-posed demo).
+before(async () => { server = await startServer(['--demo', '--port', '0', '--poses', 'truth']); });
 after(async () => { await server?.stop(); });
 
 test('serves the page and /healthz over HTTP', async () => {
@@ -217,7 +219,7 @@ test('unknown flags are reported', async () => {
 
 test('a real vehicle mesh (the BlueROV2 OBJ from ../shared/data) is drawn instead of the procedural one', async () => {
   const model = new URL('../../../shared/data/bluerov2/bluerov2_phy.obj', import.meta.url).pathname;
-  const s2 = await startServer(['--demo', '--port', '0', '--rov-model', model]);
+  const s2 = await startServer(['--demo', '--port', '0', '--poses', 'truth', '--rov-model', model]);
   try {
     const c = await connect(s2.wsUrl);
     const scene = await c.waitText('scene');

@@ -77,5 +77,8 @@ struct GroundOptions {
 void SetOption(GroundOptions* options, const std::string& name, const std::string& value);
 // Every name SetOption knows, in declaration order.
 std::vector<std::string> OptionNames();
+// `options` with every length (`_u`) times `factor`: the paper's SLAM-unit values in a world of
+// `factor` scene units per SLAM unit (docs/TELEMETRY.md "One metric world").
+GroundOptions ScaledLengths(GroundOptions options, double factor);
 
 }  // namespace egoexo::ground

@@ -128,6 +128,25 @@ struct SceneSummary {
     double speed = 1, t_s = 0, duration_s = 0;
   };
   std::optional<Playback> playback;
+  // The scene world from the vehicle's sensors (docs/TELEMETRY.md): "scale": {value (metres per
+  // SLAM unit), source (none, manual, altimeter, depth, camera_height), confidence (0..1),
+  // samples, fixed (the map's world no longer moves), stale (the telemetry stopped: the scale
+  // holds)}, and "world_up_source": attitude, body or camera. Only for SLAM-posed scenes.
+  struct Scale {
+    double value = 1;
+    std::string source;
+    double confidence = 0;
+    int samples = 0;
+    bool fixed = false, stale = false;
+  };
+  std::optional<Scale> scale;
+  std::string world_up_source;
+  // The demo only: the estimate's live error against the simulator's truth, "estimate_error":
+  // {position_m, heading_deg, scale_percent} (null where not yet defined).
+  struct EstimateError {
+    double position_m = NAN, heading_deg = NAN, scale_percent = NAN;
+  };
+  std::optional<EstimateError> estimate_error;
   // Per-stage rates (per second, over the last second) and counts: "stats": {name: value}.
   std::vector<std::pair<std::string, double>> stats;
   int clients = 0;

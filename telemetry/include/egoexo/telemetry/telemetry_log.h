@@ -33,6 +33,16 @@ struct TelemetryLogOptions {
   void Check() const;  // throws InputError
 };
 
+// What one MAVLink message says about depth, attitude and range (most say nothing).
+struct MessageValues {
+  std::optional<double> depth_m;  // from GLOBAL_POSITION_INT or VFR_HUD (`depth_source`)
+  DepthSource depth_source = DepthSource::kFile;
+  std::optional<double> bar30_hpa;         // SCALED_PRESSURE2's absolute pressure
+  std::optional<Eigen::Vector3d> rpy_rad;  // ATTITUDE: NED/FRD roll, pitch, yaw
+  std::optional<double> range_m;           // a downward altimeter; NaN: no echo
+};
+MessageValues ValuesOf(const MavlinkMessage& message);
+
 struct AttitudeSample {
   double t_s = 0;
   Eigen::Quaterniond q_world_body;  // ENU world, FLU body (from ArduSub's NED/FRD angles)
