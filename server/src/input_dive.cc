@@ -178,6 +178,7 @@ void InputDive::Publish(proto::SceneTracking tracking_state) {
   state->camera = camera_frame_;
   state->history = history_;
   state->trajectory = trajectory_;
+  state->trajectory_epoch = trajectory_epoch_;
   state->tracking_state = tracking_state;
   state->slam = slam_status_;
   state->map = map_;
@@ -288,6 +289,7 @@ void InputDive::Repose(const pipeline::MetricWorld& before) {
       moved->push_back({q.x(), q.y(), q.z()});
     }
     trajectory_ = std::move(moved);
+    ++trajectory_epoch_;
   }
   T_world_body_ = repose(T_world_body_ * T_body_cam_) * T_body_cam_.inverse();
 }
@@ -329,6 +331,7 @@ void InputDive::ProcessFrame(const pipeline::IngestStep& step) {
       map_id_ = pose.map_id;
       history_.reset();
       trajectory_.reset();
+      ++trajectory_epoch_;
       est_slam_.clear();
       truth_world_.clear();
       truth_error_.reset();

@@ -126,6 +126,7 @@ class InputDive : public SceneSource {
   std::shared_ptr<const CameraFrame> camera_frame_;
   std::shared_ptr<const FrameHistory> history_;
   std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory_;
+  uint64_t trajectory_epoch_ = 0;
   std::shared_ptr<const SlamStatus> slam_status_;
   std::shared_ptr<const SceneMap> map_;  // refreshed at each keyframe, for the observer only
   bool told_scale_ = false;

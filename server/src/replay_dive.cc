@@ -146,6 +146,9 @@ void ReplayDive::ShowFrame(size_t index, bool seeked, Shown* shown) const {
   const std::pair<size_t, size_t> span(first - path_.begin(),
                                        std::max(first, last) - path_.begin());
   if (!shown->trajectory || span != shown->trajectory_span) {  // most frames add no point
+    // Another map or a seek back: the clients get the path whole again.
+    if (span.first != shown->trajectory_span.first || span.second < shown->trajectory_span.second)
+      ++shown->trajectory_epoch;
     auto points = std::make_shared<std::vector<std::array<double, 3>>>();
     for (auto it = first; it < last; ++it) points->push_back(it->second);
     shown->trajectory = std::move(points);
@@ -201,6 +204,7 @@ void ReplayDive::Loop() {
     state->camera = shown.camera;
     state->history = shown.history;
     state->trajectory = shown.trajectory;
+    state->trajectory_epoch = shown.trajectory_epoch;
     state->tracking_state = f.tracking_state;
     state->altitude_m = f.altitude_m;
     state->altitude_source = f.altitude_source;

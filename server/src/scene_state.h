@@ -55,6 +55,9 @@ struct SceneState {
   std::shared_ptr<const FrameHistory> history;     // the EOB buffer (null before the first)
   // The ROV's path so far (world, metres), a point per 0.1 m travelled; shared, append-only.
   std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory;
+  // Changes when the path is replaced rather than extended (a new SLAM map, the world re-fixed):
+  // clients then get it whole again.
+  uint64_t trajectory_epoch = 0;
   double altitude_m = NAN;  // camera centre above the ground (NaN: unknown)
   proto::AltitudeSource altitude_source = proto::AltitudeSource::kUnknown;
   // How the pose was obtained (SLAM's state, an external pose, the truth) or why there is none.

@@ -53,6 +53,7 @@ struct Connection {
   std::vector<uint8_t> tx;  // reused: LWS_PRE + payload
   uint64_t scene_version_sent = 0;
   size_t trajectory_sent = 0;  // trajectory points this client has (deltas after the first)
+  uint64_t trajectory_epoch = 0;  // of the path those points belong to
   double stalled_since_s = 0;  // steady clock; 0: writing normally
   bool throttled = false;      // a frame waits because the client is behind
   double bucket = 1e9;         // flood control tokens (clamped to the burst on first use)
@@ -103,6 +104,7 @@ struct WebSocketServer::Impl {
   std::unordered_map<uint64_t, lws*> wsi_by_session;
   std::string scene_json;  // cached serialization of the newest scene
   std::shared_ptr<const std::vector<std::array<double, 3>>> scene_trajectory;
+  uint64_t scene_trajectory_epoch = 0;
   uint64_t scene_json_version = 0;
   // The 100 ms timer: lws hands back the list node, the first member of this standard-layout
   // struct, so the struct (and the server) is found without offsetof on Impl.
@@ -379,6 +381,11 @@ struct WebSocketServer::Impl {
       c->text_out.pop_front();
     } else if (c->scene_pending) {
       c->scene_pending = false;
+      if (c->trajectory_epoch != scene_trajectory_epoch) {
+        // The path was replaced: send it whole (start 0 replaces what the client has).
+        c->trajectory_epoch = scene_trajectory_epoch;
+        c->trajectory_sent = 0;
+      }
       if (scene_trajectory && scene_trajectory->size() > c->trajectory_sent) {
         ok = WriteText(wsi, c,
                        proto::WithTrajectory(scene_json, c->trajectory_sent, *scene_trajectory));
@@ -474,6 +481,7 @@ struct WebSocketServer::Impl {
     scene_json = proto::SerializeScene(
         SummarizeScene(*state, static_cast<int>(wsi_by_session.size()), rates));
     scene_trajectory = state->trajectory;
+    scene_trajectory_epoch = state->trajectory_epoch;
     scene_json_version = state->version;
     for (auto& [id, wsi] : wsi_by_session) {
       auto* pss = static_cast<PerSession*>(lws_wsi_user(wsi));

@@ -9,22 +9,11 @@ import fs from 'node:fs';
 import path from 'node:path';
 import { execFileSync, spawnSync } from 'node:child_process';
 import { SOURCE_DIR } from '../lib/server.mjs';
+import { CRC_EXTRA, x25 } from '../lib/mavlink.mjs';
 
 const BIN = process.env.EGOEXO_BIN ?? path.resolve('build/bin');
 const DATA = path.join(SOURCE_DIR, '..', 'shared', 'data', 'ardusub-tlog');
 const OUT = process.env.EGOEXO_TEST_OUTPUT ?? '/tmp';
-
-// CRC_EXTRA of the messages egoexo decodes (MAVLink common.xml and ardupilotmega.xml).
-const CRC_EXTRA = { 0: 50, 2: 137, 29: 115, 30: 39, 33: 104, 74: 20, 132: 85, 137: 195, 143: 131, 173: 83, 178: 47 };
-
-function x25(bytes, crc = 0xffff) {
-  for (const b of bytes) {
-    let t = (b ^ (crc & 0xff)) & 0xff;
-    t = (t ^ (t << 4)) & 0xff;
-    crc = ((crc >> 8) ^ (t << 8) ^ (t << 3) ^ (t >> 4)) & 0xffff;
-  }
-  return crc;
-}
 
 function countTlog(file, sysid) {
   const buf = fs.readFileSync(file);

@@ -1,0 +1,182 @@
+// A recorded dive with its telemetry as the server's input (issue 21): a synthetic dive written
+// by egoexo-sim with --telemetry (seed 2111, used nowhere else) is served with --images and
+// --telemetry; the scene must come out level and in metres, checked against the dive's truth.
+// Without telemetry the scene is still level (up from the body through the camera mount); the
+// old code put up along the tilted camera's -y, so a level dive climbed at about 20°. The ground
+// is the same whatever --map-scale says. Bad telemetry gets a message and a running server.
+import test from 'node:test';
+import assert from 'node:assert/strict';
+import dgram from 'node:dgram';
+import fs from 'node:fs';
+import path from 'node:path';
+import { execFileSync } from 'node:child_process';
+import { startServer, runServer, SIM_BIN as SIM } from '../lib/server.mjs';
+import { connect } from '../lib/client.mjs';
+import { tlogRecords, resign } from '../lib/mavlink.mjs';
+
+const OUT = process.env.EGOEXO_TEST_OUTPUT ?? '/tmp';
+const dive = path.join(OUT, 'telemetry-dive');
+const calib = path.join(dive, 'calib.yaml');
+const frames = path.join(dive, 'rgb.txt');
+
+test.before(() => {
+  fs.rmSync(dive, { recursive: true, force: true });
+  execFileSync(SIM, ['--path', 'lawnmower', '--seed', '2111', '--frames', '240', '--out', dive, '--telemetry'], { stdio: 'ignore' });
+});
+
+// The true camera centres (groundtruth.txt, TUM: t x y z qx qy qz qw) and altitudes (frames.csv).
+function truth() {
+  const poses = fs.readFileSync(path.join(dive, 'groundtruth.txt'), 'utf8').trim().split('\n')
+    .filter((l) => !l.startsWith('#')).map((l) => l.trim().split(/\s+/).map(Number));
+  const altitudes = fs.readFileSync(path.join(dive, 'frames.csv'), 'utf8').trim().split('\n').slice(1)
+    .map((l) => Number(l.split(',')[2]));
+  return { centres: poses.map((p) => [p[1], p[2], p[3]]), altitudes };
+}
+
+// Serves the dive to the end; returns the last scene, the whole trajectory and stderr.
+async function serveToEnd(extra) {
+  const server = await startServer(['--port', '0', '--images', frames, '--calib', calib, ...extra]);
+  try {
+    const c = await connect(server.wsUrl);
+    const end = await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.tracking_state === 'ended'), 'the end of the input', 120000);
+    let path = [];
+    for (const m of c.texts) {
+      if (m.type !== 'scene' || !m.trajectory) continue;
+      path = path.slice(0, m.trajectory.start).concat(m.trajectory.points);
+    }
+    const altitudes = c.texts.filter((m) => m.type === 'scene' && m.altitude_source === 'ground').map((m) => m.altitude_m);
+    c.close();
+    return { end, path, altitudes, stderr: server.stderr() };
+  } finally {
+    await server.stop();
+  }
+}
+
+const length = (pts) => pts.slice(1).reduce((sum, p, i) => sum + Math.hypot(p[0] - pts[i][0], p[1] - pts[i][1], p[2] - pts[i][2]), 0);
+// The path's climb: its end-to-end rise over its horizontal run, in degrees.
+function climbDeg(pts) {
+  const a = pts[0], b = pts[pts.length - 1];
+  return (Math.atan2(b[2] - a[2], Math.hypot(b[0] - a[0], b[1] - a[1])) * 180) / Math.PI;
+}
+
+test('with the tlog: up from the attitude, metres from the altimeter; the path and the altitude match the truth', async () => {
+  const t = truth();
+  const r = await serveToEnd(['--telemetry', path.join(dive, 'telemetry.tlog')]);
+  // The tlog's clock is UNIX time, the frames' starts at 0: the first samples are taken together.
+  assert.match(r.stderr, /the telemetry's first sample is taken as the first frame's time/);
+  assert.equal(r.end.world_up_source, 'attitude');
+  assert.equal(r.end.scale.source, 'altimeter', JSON.stringify(r.end.scale));
+  assert.ok(r.end.scale.fixed);
+  assert.ok(r.path.length >= 5, `path of ${r.path.length} points`);
+  const climb = climbDeg(r.path), trueClimb = climbDeg(t.centres);
+  assert.ok(Math.abs(climb - trueClimb) < 1.5, `climb ${climb.toFixed(2)}° against the truth's ${trueClimb.toFixed(2)}°`);
+  // The path starts at the first keyframe, a few frames in: compare lengths per frame travelled.
+  const ratio = length(r.path) / length(t.centres);
+  assert.ok(ratio > 0.85 && ratio < 1.05, `path length ratio ${ratio.toFixed(3)}`);
+  const altitude = r.altitudes[r.altitudes.length - 1];
+  const trueAltitude = t.altitudes.reduce((a, b) => a + b) / t.altitudes.length;
+  assert.ok(Math.abs(altitude / trueAltitude - 1) < 0.1, `altitude ${altitude} m against the truth's ${trueAltitude.toFixed(3)} m`);
+});
+
+test('with the CSV on the frames\' own clock: aligned by the timestamps, the same world', async () => {
+  const r = await serveToEnd(['--telemetry', path.join(dive, 'telemetry.csv')]);
+  assert.match(r.stderr, /telemetry aligned to the frames by their timestamps/);
+  assert.equal(r.end.scale.source, 'altimeter');
+  assert.equal(r.end.world_up_source, 'attitude');
+});
+
+test('without telemetry the scene is still level (up from the body through the mount), in SLAM units', async () => {
+  const t = truth();
+  const r = await serveToEnd([]);
+  assert.equal(r.end.world_up_source, 'body');
+  assert.equal(r.end.scale.source, 'none');
+  const climb = climbDeg(r.path), trueClimb = climbDeg(t.centres);
+  // The old code drew this level dive climbing at about 20° (the camera's tilt in its mount).
+  assert.ok(Math.abs(climb - trueClimb) < 3, `climb ${climb.toFixed(2)}° against the truth's ${trueClimb.toFixed(2)}°`);
+  assert.match(r.stderr, /nothing gives the scale; give the vehicle's telemetry/);
+});
+
+test('the ground is the same whatever --map-scale says: same inliers, same tiles', async () => {
+  const small = await serveToEnd(['--map-scale', '0.3']);
+  const large = await serveToEnd(['--map-scale', '3']);
+  assert.ok(small.end.ground && large.end.ground, 'both have a ground');
+  assert.equal(small.end.ground.keyframes, large.end.ground.keyframes);
+  assert.equal(small.end.ground.tiles, large.end.ground.tiles);
+  assert.ok(Math.abs(small.end.ground.summary.inlier_fraction - large.end.ground.summary.inlier_fraction) < 1e-6,
+    `inliers ${small.end.ground.summary.inlier_fraction} at 0.3 against ${large.end.ground.summary.inlier_fraction} at 3`);
+  assert.equal(small.end.scale.source, 'manual');
+  assert.equal(small.end.scale.value, 0.3);
+  assert.equal(large.end.scale.value, 3);
+});
+
+test('bad telemetry files are named at start-up', async () => {
+  const csv = path.join(OUT, 'telemetry-missing.csv');
+  fs.writeFileSync(csv, 't_s,depth_m,altitude_m\n0,1,2\n0.1,1\n');
+  const r1 = await runServer(['--images', frames, '--calib', calib, '--telemetry', csv]);
+  assert.equal(r1.code, 2);
+  assert.match(r1.stderr, /telemetry CSV '.*telemetry-missing.csv' line 3: 2 cells, the header has 3/);
+  const r2 = await runServer(['--images', frames, '--calib', calib, '--telemetry', path.join(OUT, 'no-such.tlog')]);
+  assert.equal(r2.code, 2);
+  assert.match(r2.stderr, /no-such.tlog' cannot be read/);
+  const r3 = await runServer(['--images', frames, '--calib', calib, '--mavlink', 'tcp:1.2.3.4']);
+  assert.equal(r3.code, 2);
+  assert.match(r3.stderr, /expected udp:ADDR:PORT/);
+});
+
+test('a tlog whose clock is far from the frames\': a message, no telemetry, the dive still served', async () => {
+  // The frames stamped with a UNIX time of 2020; the tlog is of 2026.
+  const list = path.join(dive, 'rgb-2020.txt');
+  fs.writeFileSync(list, fs.readFileSync(frames, 'utf8').split('\n')
+    .map((l) => (/^[\d.]+ /.test(l) ? `${(1.6e9 + Number(l.split(' ')[0])).toFixed(6)} ${path.join(dive, l.split(' ')[1])}` : l)).join('\n'));
+  const server = await startServer(['--port', '0', '--images', list, '--calib', calib, '--telemetry', path.join(dive, 'telemetry.tlog')]);
+  try {
+    const c = await connect(server.wsUrl);
+    const end = await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.tracking_state === 'ended'), 'the end of the input', 120000);
+    assert.match(server.stderr(), /hours away\): no telemetry is used; give --telemetry-offset S/);
+    assert.equal(end.world_up_source, 'body');
+    assert.ok(end.slam.map_points > 100);
+    c.close();
+  } finally {
+    await server.stop();
+  }
+});
+
+test('MAVLink over UDP: bad datagrams are counted and dropped, good ones used; telemetry that stops is flagged stale', async () => {
+  // The dive in real time (8 s), with the simulator's tlog frames sent over UDP for its first
+  // seconds, mixed with random bytes, CRC failures, truncated frames and another system's.
+  const server = await startServer(['--port', '0', '--images', frames, '--calib', calib, '--realtime', '--mavlink', 'udp:127.0.0.1:0']);
+  const sock = dgram.createSocket('udp4');
+  try {
+    const port = Number(server.stderr().match(/MAVLink telemetry on udp 127\.0\.0\.1:(\d+)/)?.[1]);
+    assert.ok(port > 0, server.stderr());
+    const c = await connect(server.wsUrl);
+    const records = tlogRecords(path.join(dive, 'telemetry.tlog'));
+    const send = (buf) => new Promise((resolve) => sock.send(buf, port, '127.0.0.1', resolve));
+    let bad = 0;
+    const t0 = Date.now();
+    let during;
+    for (const { frame } of records.slice(0, 4 * 30)) {  // 3 s of samples (4 frames each 0.1 s)
+      await send(frame);
+      const crc = Buffer.from(frame); crc[crc.length - 3] ^= 0x10; await send(crc); bad++;
+      await send(frame.subarray(0, frame.length - 4)); bad++;
+      const other = resign(Buffer.from(frame)); other[5] = 42; resign(other); await send(other); bad++;
+      await send(Buffer.from(Array.from({ length: 64 }, () => (Math.random() * 256) | 0)));
+      await new Promise((r) => setTimeout(r, 25));
+      during ??= c.texts.find((m) => m.type === 'scene' && m.stats?.telemetry_frames_per_s > 10 && m.stats?.telemetry_dropped_per_s > 10);
+    }
+    const sent = Date.now() - t0;
+    // The scene's stats are per second: the good frames were taken and the bad ones counted.
+    assert.ok(during, `no scene with telemetry rates: ${JSON.stringify(c.texts.filter((m) => m.type === 'scene').pop()?.stats)}`);
+    assert.ok(bad > 300);
+    // Then nothing: the scale holds and is flagged stale.
+    const stale = await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.scale?.stale), 'a stale telemetry flag', 20000);
+    assert.ok(stale.scale.value > 0);
+    assert.ok(sent < 20000);
+    const health = await fetch(`${server.url}healthz`);
+    assert.equal(health.status, 200);
+    c.close();
+  } finally {
+    sock.close();
+    await server.stop();
+  }
+});
