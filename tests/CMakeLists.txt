@@ -15,7 +15,7 @@ add_executable(bench_slam bench/bench_slam.cc)
 target_link_libraries(bench_slam PRIVATE egoexo_slam egoexo_sim benchmark::benchmark)
 
 add_executable(bench_ground bench/bench_ground.cc)
-target_link_libraries(bench_ground PRIVATE egoexo_ground_slam egoexo_sim egoexo_renderer benchmark::benchmark)
+target_link_libraries(bench_ground PRIVATE egoexo_ground_slam egoexo_pipeline egoexo_sim egoexo_renderer benchmark::benchmark)
 
 add_executable(bench_buffer bench/bench_buffer.cc)
 target_link_libraries(bench_buffer PRIVATE egoexo_server_lib egoexo_sim benchmark::benchmark)

@@ -11,13 +11,16 @@
 
 #include "egoexo/ground/ground_fusion.h"
 #include "egoexo/ground/slam_input.h"
+#include "egoexo/pipeline/metric_world.h"
 #include "egoexo/renderer/eob.h"
 #include "egoexo/renderer/jpeg.h"
 #include "egoexo/renderer/procedural_rov.h"
 #include "egoexo/sim/dive.h"
 #include "egoexo/sim/output.h"
+#include "egoexo/sim/telemetry.h"
 #include "egoexo/sim/true_points.h"
 #include "egoexo/slam/slam_system.h"
+#include "egoexo/telemetry/attitude.h"
 
 namespace {
 
@@ -30,6 +33,8 @@ struct Dive {
   std::vector<double> t_s;
   std::vector<Isometry3> T_world_cam, T_world_body;  // truth, every frame
   ImageRgb8 past;                                    // a camera frame to draw the ROV into
+  std::vector<telemetry::TelemetryRow> telemetry;    // the simulated sensors, every frame
+  Isometry3 T_body_cam;
 };
 
 const Dive& MakeDive() {
@@ -40,7 +45,10 @@ const Dive& MakeDive() {
     sim::DiveSimulator sim(o);
     Dive d;
     d.camera = sim.camera();
+    d.T_body_cam = sim.T_body_cam();
+    const sim::SimulatedTelemetry telemetry(sim.world(), sim.path(), sim::SimTelemetryOptions{});
     for (int k = 0; k < 240; ++k) {
+      d.telemetry.push_back(telemetry.At(sim.Pose(k).t_s));
       const sim::DiveFrame f = sim.Render(k);
       d.frames.push_back(sim::ToBgr(f.image));
       d.t_s.push_back(f.t_s);
@@ -104,12 +112,16 @@ BENCHMARK(BM_PlaneFitOnly)->Unit(benchmark::kMillisecond);
 
 // SLAM (live: mapping in its thread), the EgoExo view (the ROV drawn into the frame 30 back and
 // JPEG-encoded, one per frame) and the ground on every SLAM keyframe, in one thread: frames per
-// second of scene update over the 240-frame dive (the paper's Table 5). Argument 0: SLAM without
-// its contrast equalisation of dim frames (the baseline, same process); 1: as configured.
+// second of scene update over the 240-frame dive (the paper's Table 5). First argument 0: SLAM
+// without its contrast equalisation of dim frames; 1: as configured. Second argument 1: with the
+// metric world (issue 21: each keyframe given to the gravity and scale estimator with the
+// simulated telemetry until it converges, then the ground in metres); 0: without (the baseline,
+// same process).
 void BM_SlamPlusGround(benchmark::State& state) {
   const Dive& d = MakeDive();
-  double wall_s = 0, ground_s = 0;
-  size_t frames = 0, keyframes = 0;
+  double wall_s = 0, ground_s = 0, metric_s = 0;
+  size_t frames = 0, keyframes = 0, metric_keyframes = 0;
+  const bool metric = state.range(1) == 1;
   for (auto _ : state) {
     slam::SlamOptions options;
     options.sync_mapping = false;
@@ -127,6 +139,9 @@ void BM_SlamPlusGround(benchmark::State& state) {
     JpegCodec jpeg;
     ImageRgb8 composite;
     std::vector<uint8_t> bytes;
+    pipeline::MetricWorldEstimator estimator({}, d.T_body_cam);
+    pipeline::MetricWorld world;
+    bool fixed = false;
     const auto t0 = std::chrono::steady_clock::now();
     for (size_t k = 0; k < d.frames.size(); ++k) {
       const slam::FrameResult r = slam.Track(d.frames[k], d.t_s[k]);
@@ -134,8 +149,29 @@ void BM_SlamPlusGround(benchmark::State& state) {
       eob.Compose(d.past, d.camera, d.T_world_cam[back], d.T_world_body[k], 1.0f, &composite);
       jpeg.Encode(composite, 85, &bytes);
       if (!r.keyframe) continue;
-      const auto in = ground::KeyframeInput(slam.Map().get(), r, d.frames[k]);
+      auto in = ground::KeyframeInput(slam.Map().get(), r, d.frames[k]);
       if (!in) continue;
+      if (metric) {
+        const auto m0 = std::chrono::steady_clock::now();
+        if (!fixed) {
+          pipeline::MetricKeyframe mk;
+          mk.t_s = d.t_s[k];
+          mk.T_slam_cam = in->T_world_cam;
+          for (const auto& p : in->points) mk.points_slam.push_back(p.p_world);
+          const auto& row = d.telemetry[k];
+          mk.depth_m = row.depth_m;
+          mk.range_m = row.altitude_m;
+          mk.q_world_body = Eigen::Quaterniond(telemetry::R_world_body_FromNedEuler(
+              (*row.rpy_rad)[0], (*row.rpy_rad)[1], (*row.rpy_rad)[2]));
+          estimator.Add(std::move(mk));
+          world = estimator.Estimate();
+          fixed = world.scale.converged;
+          ++metric_keyframes;
+        }
+        in->T_world_cam = world.ToWorld(in->T_world_cam);
+        for (auto& p : in->points) p.p_world = world.ToWorld(p.p_world);
+        metric_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - m0).count();
+      }
       ground_s += fusion.Process(*in).ms * 1e-3;
       ++keyframes;
     }
@@ -145,8 +181,18 @@ void BM_SlamPlusGround(benchmark::State& state) {
   state.counters["scene_update_fps"] = frames / wall_s;
   state.counters["ground_ms_per_keyframe"] = keyframes ? 1e3 * ground_s / keyframes : 0;
   state.counters["keyframes_per_frame"] = static_cast<double>(keyframes) / frames;
+  if (metric) {
+    state.counters["metric_ms_per_frame"] = 1e3 * metric_s / frames;
+    state.counters["metric_ms_per_estimated_keyframe"] =
+        metric_keyframes ? 1e3 * metric_s / metric_keyframes : 0;
+  }
 }
-BENCHMARK(BM_SlamPlusGround)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_SlamPlusGround)
+    ->Args({0, 0})
+    ->Args({1, 0})
+    ->Args({1, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
 
 }  // namespace
 
