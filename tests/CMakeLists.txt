@@ -43,6 +43,7 @@ else()
 endif()
 add_test(NAME node_node18 COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/lib/node18.test.mjs)
 # docs/ARCHITECTURE.md names files that exist; no doc points outside the repository (issue 20).
+add_test(NAME node_web_hud COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/web/hud.test.mjs)
 add_test(NAME node_docs_architecture
          COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/docs/architecture.test.mjs)
 # Each Node test file is one ctest test; they start their own egoexo-server on a free port.

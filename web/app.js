@@ -5,7 +5,7 @@ import { parseFrame, hello, view, ping, playback } from './proto/protocol.js';
 import { Link } from './link.js';
 import { OrbitControls } from './orbit.js';
 import { bindKeys, renderHelp } from './keys.js';
-import { NONE, num, lakeValue, setText, TrackingClock } from './hud.js';
+import { NONE, num, lakeValue, setText, TrackingClock, scaleText, errorText, viewStatus } from './hud.js';
 import { Minimap } from './minimap.js';
 import { StripPlot } from './plot.js';
 import { listenToCockpit } from './cockpit.js';
@@ -326,6 +326,12 @@ function onText(text) {
 }
 
 // Every field but rov_pose may be missing (older servers, no tracker): those show "–".
+function showViewStatus(state) {
+  const text = viewStatus(state, tracking.text(performance.now()));
+  $('view-status').hidden = text === null;
+  if (text !== null) setText('view-status', text);
+}
+
 function onScene(msg) {
   const pose = msg.rov_pose;
   if (!pose || !Array.isArray(pose.position)) return showError('scene without rov_pose.position');
@@ -344,6 +350,13 @@ function onScene(msg) {
   tracking.update(msg.tracking_state, performance.now());
   setText('hud-tracking', tracking.text(performance.now()));
   setText('hud-altitude', num(msg.altitude_m, 2, 'm'));
+  setText('hud-scale', scaleText(msg.scale));
+  $('hud-scale').title = msg.scale
+    ? `confidence ${num(msg.scale.confidence, 2)}, ${msg.scale.samples} samples; up from ${msg.world_up_source ?? '?'}`
+    : '';
+  $('hud-error-row').hidden = !msg.estimate_error;
+  setText('hud-error', errorText(msg.estimate_error));
+  showViewStatus(msg.tracking_state);
   // Shown once the server has them (ground fusion, SLAM); until then marked unavailable.
   const inliers = msg.ground?.metrics?.inlier_fraction;
   setText('hud-inliers', typeof inliers === 'number' ? `${(100 * inliers).toFixed(1)} %` : 'n/a');
@@ -409,6 +422,7 @@ window.addEventListener('resize', () => { state.dirty = true; pip.invalidate(); 
 setInterval(() => {
   link.send(ping(performance.now()));
   setText('hud-tracking', tracking.text(performance.now()));  // the "lost for N s" clock
+  showViewStatus(tracking.state);
   $('hud-fps').textContent = state.frameTimes.length;
   $('hud-latency').textContent = state.latencyMs === null ? '–' : state.latencyMs.toFixed(1);
 }, 1000);

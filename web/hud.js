@@ -46,3 +46,27 @@ export class TrackingClock {
     return this.state;
   }
 }
+
+// The scene world's scale (docs/TELEMETRY.md): metres per SLAM unit and its source, or "SLAM
+// units" when nothing gives it; "settling" until the map's world is fixed, "stale" when the
+// telemetry stopped (the scale holds).
+export function scaleText(scale) {
+  if (!scale || typeof scale.value !== 'number') return NONE;
+  const value = scale.source === 'none' ? 'SLAM units' : `${scale.value.toFixed(3)} m/unit`;
+  const source = scale.source === 'none' ? '' : ` · ${scale.source}`;
+  return `${value}${source}${scale.fixed ? '' : ' · settling'}${scale.stale ? ' · stale' : ''}`;
+}
+
+// The demo's estimate against its truth: position, heading, scale.
+export function errorText(error) {
+  if (!error) return NONE;
+  return `${num(error.position_m, 2, 'm')} · ${num(error.heading_deg, 1, '°')} · ${num(error.scale_percent, 1, '%')}`;
+}
+
+// What the view says over itself when the pose is not tracked (the views then hold the last
+// tracked pose, or have none): null while tracking.
+export function viewStatus(state, trackingText) {
+  if (state === 'lost') return `SLAM ${trackingText}: the views show the last tracked pose`;
+  if (state === 'initializing') return 'SLAM initialising: no pose yet, the views wait for the first map';
+  return null;
+}

@@ -63,6 +63,12 @@ test('the page loads, streams frames, shows fps and latency, and a drag orbits t
   // map's points with its first map.
   await page.waitForFunction(() => /^\d+\.\d %$/.test(document.getElementById('hud-inliers').textContent), null, { timeout: 30000 });
   await page.waitForFunction(() => /^\d+$/.test(document.getElementById('hud-mappoints').textContent));
+  // The demo's world from the simulated telemetry: metres from the altimeter, once fixed; and the
+  // estimate's error against the truth (the demo only). While SLAM had no pose, the view said so.
+  await page.waitForFunction(() => /^\d\.\d{3} m\/unit · altimeter$/.test(document.getElementById('hud-scale').textContent), null, { timeout: 30000 });
+  assert.equal(await page.locator('#hud-error-row').isHidden(), false);
+  assert.match(await page.locator('#hud-error').textContent(), /^\d+\.\d\d m · -?\d+\.\d ° · -?\d+\.\d %$/);
+  assert.equal(await page.locator('#view-status').isHidden(), true);
 
   // Frames keep arriving: the HUD's frame rate and latency become numbers.
   await page.waitForFunction(() => Number(document.getElementById('hud-fps').textContent) > 0 &&
