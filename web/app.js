@@ -1,7 +1,7 @@
 // The EgoExo page: connects to /ws, asks for the orbit view the controls describe, draws each
 // JPEG frame, and shows frame rate, latency, the dive's state, a minimap and an altitude plot.
 // Test hooks live in window.egoexo. Angles in degrees, distances in metres, world z up.
-import { parseFrame, hello, view, ping, playback } from './proto/protocol.js';
+import { parseFrame, hello, view, ping, playback, telemetry } from './proto/protocol.js';
 import { Link } from './link.js';
 import { OrbitControls } from './orbit.js';
 import { bindKeys, renderHelp } from './keys.js';
@@ -38,7 +38,7 @@ const state = {
   role: null,             // as the server granted it in welcome
   scene: null,            // the latest scene message
   compact: false,
-  cockpit: { depth: undefined, heading: undefined },  // values from Cockpit's data lake
+  cockpit: { depth: undefined, heading: undefined, roll: undefined, pitch: undefined },  // Cockpit's data lake
   seq: 0,
   sentAt: new Map(),      // seq -> performance.now() when its view was sent
   dirty: true,            // the camera changed since the last view we sent
@@ -219,13 +219,38 @@ function applyCompact() {
 }
 narrow.addEventListener('change', applyCompact);
 
-// Cockpit: depth and heading from its data lake, shown beside our altitude.
+// Cockpit: depth, heading, roll and pitch from its data lake, shown beside our altitude, and a
+// pilot's page forwards them to the server as `telemetry` (used when the server was started with
+// --telemetry page: world up from the attitude, metres from the depth; docs/TELEMETRY.md).
 const inCockpit = listenToCockpit(
-  { depth: params.get('depthVar') || 'Depth', heading: params.get('headingVar') || 'Heading' },
+  {
+    depth: params.get('depthVar') || 'Depth',
+    heading: params.get('headingVar') || 'Heading',
+    roll: params.get('rollVar') || 'Roll',
+    pitch: params.get('pitchVar') || 'Pitch',
+  },
   (name, value) => {
     state.cockpit[name] = value;
-    setText(`hud-${name}`, lakeValue(value));
+    if (name === 'depth' || name === 'heading') setText(`hud-${name}`, lakeValue(value));
+    sendTelemetrySoon();
   });
+
+// At most 10 messages a second, only from the pilot, only values that are numbers.
+let telemetryTimer = null;
+function sendTelemetrySoon() {
+  if (telemetryTimer !== null) return;
+  telemetryTimer = setTimeout(() => {
+    telemetryTimer = null;
+    if (state.role !== 'pilot' || !state.takesTelemetry) return;
+    const n = (v) => (typeof v === 'number' && Number.isFinite(v) ? v : undefined);
+    const { depth, heading, roll, pitch } = state.cockpit;
+    const fields = { depth_m: n(depth) };
+    if (n(heading) !== undefined && n(roll) !== undefined && n(pitch) !== undefined) {
+      Object.assign(fields, { roll_deg: roll, pitch_deg: pitch, yaw_deg: heading });
+    }
+    if (fields.depth_m !== undefined || fields.yaw_deg !== undefined) link.send(telemetry(fields));
+  }, 100);
+}
 for (const row of document.querySelectorAll('#hud tr.cockpit')) row.hidden = !inCockpit;
 
 window.egoexo = { state, controls, stats: state.stats, minimap, plot, pip, link: () => link, onText: (text) => onText(text) };
@@ -304,6 +329,7 @@ function onText(text) {
       state.session = msg.session;
       state.limits = msg.limits;
       state.role = msg.role;
+      state.takesTelemetry = msg.takes_telemetry === true;
       state.stats.welcomes = (state.stats.welcomes ?? 0) + 1;  // sessions so far (ids restart with the server)
       setText('hud-session', msg.session ?? NONE);
       setText('hud-role', msg.role ?? NONE);

@@ -114,51 +114,6 @@ class SimSource : public TelemetrySource {
   const sim::SimulatedTelemetry* telemetry_;
 };
 
-// The newest value of each sensor with its arrival time (steady clock), for live links.
-class Latest {
- public:
-  void Depth(double depth_m) { Set(&depth_, depth_m); }
-  void Attitude(const Eigen::Quaterniond& q) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    attitude_ = {SteadySeconds(), q};
-    last_s_ = attitude_->first;
-  }
-  void Range(double range_m) { Set(&range_, range_m); }
-  TelemetrySample Now() const {
-    std::lock_guard<std::mutex> lock(mutex_);
-    const double now = SteadySeconds();
-    TelemetrySample s;
-    if (depth_ && now - depth_->first < kLiveMaxAge_s) s.depth_m = depth_->second;
-    if (attitude_ && now - attitude_->first < kLiveMaxAge_s) s.q_world_body = attitude_->second;
-    if (range_ && now - range_->first < kLiveMaxAge_s && std::isfinite(range_->second))
-      s.range_m = range_->second;
-    s.age_s = std::isfinite(last_s_) ? now - last_s_ : INFINITY;
-    return s;
-  }
-  // One decoded MAVLink message (the same rules as a tlog's; the Bar30's raw pressure is not
-  // used live: ArduSub's own depth comes with it).
-  void Add(const telemetry::MavlinkMessage& message) {
-    const auto v = telemetry::ValuesOf(message);
-    if (v.depth_m) Depth(*v.depth_m);
-    if (v.rpy_rad) {
-      Attitude(Eigen::Quaterniond(
-          telemetry::R_world_body_FromNedEuler((*v.rpy_rad)[0], (*v.rpy_rad)[1], (*v.rpy_rad)[2])));
-    }
-    if (v.range_m) Range(*v.range_m);
-  }
-
- private:
-  void Set(std::optional<std::pair<double, double>>* slot, double value) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    *slot = std::make_pair(SteadySeconds(), value);
-    last_s_ = slot->value().first;
-  }
-  mutable std::mutex mutex_;
-  std::optional<std::pair<double, double>> depth_, range_;
-  std::optional<std::pair<double, Eigen::Quaterniond>> attitude_;
-  double last_s_ = NAN;
-};
-
 class UdpSource : public TelemetrySource {
  public:
   UdpSource(const std::string& spec, uint8_t sysid) : spec_(spec), parser_(sysid) {
@@ -199,7 +154,7 @@ class UdpSource : public TelemetrySource {
     close(fd_);
   }
 
-  TelemetrySample At(double) override { return latest_.Now(); }
+  TelemetrySample At(double t) override { return latest_.At(t); }
   std::string Describe() const override {
     return "MAVLink telemetry on udp port " + std::to_string(port_);
   }
@@ -232,25 +187,11 @@ class UdpSource : public TelemetrySource {
   int fd_ = -1;
   int port_ = 0;
   telemetry::MavlinkParser parser_;  // receiving thread only
-  Latest latest_;
+  LatestTelemetry latest_{""};
   mutable std::mutex stats_mutex_;
   telemetry::MavlinkStats stats_;
   std::atomic<bool> stop_{false};
   std::thread thread_;
-};
-
-class Pushed : public PushedTelemetry {
- public:
-  void Push(const TelemetrySample& s) override {
-    if (s.depth_m) latest_.Depth(*s.depth_m);
-    if (s.q_world_body) latest_.Attitude(*s.q_world_body);
-    if (s.range_m) latest_.Range(*s.range_m);
-  }
-  TelemetrySample At(double) override { return latest_.Now(); }
-  std::string Describe() const override { return "telemetry from the pilot's page"; }
-
- private:
-  Latest latest_;
 };
 
 }  // namespace
@@ -268,6 +209,55 @@ std::unique_ptr<TelemetrySource> MavlinkUdpTelemetry(const std::string& spec, ui
   return std::make_unique<UdpSource>(spec, sysid);
 }
 
-std::unique_ptr<PushedTelemetry> MakePushedTelemetry() { return std::make_unique<Pushed>(); }
+struct LatestTelemetry::State {
+  mutable std::mutex mutex;
+  std::optional<std::pair<double, double>> depth, range;  // (arrival, value)
+  std::optional<std::pair<double, Eigen::Quaterniond>> attitude;
+  double last_s = NAN;
+  void Set(std::optional<std::pair<double, double>>* slot, double value) {
+    std::lock_guard<std::mutex> lock(mutex);
+    *slot = std::make_pair(SteadySeconds(), value);
+    last_s = slot->value().first;
+  }
+};
+
+LatestTelemetry::LatestTelemetry(std::string description)
+    : state_(std::make_unique<State>()), description_(std::move(description)) {}
+LatestTelemetry::~LatestTelemetry() = default;
+
+void LatestTelemetry::Depth(double depth_m) {
+  if (std::isfinite(depth_m)) state_->Set(&state_->depth, depth_m);
+}
+void LatestTelemetry::Range(double range_m) { state_->Set(&state_->range, range_m); }
+void LatestTelemetry::Attitude(const Eigen::Quaterniond& q) {
+  std::lock_guard<std::mutex> lock(state_->mutex);
+  state_->attitude = std::make_pair(SteadySeconds(), q.normalized());
+  state_->last_s = state_->attitude->first;
+}
+
+void LatestTelemetry::Add(const telemetry::MavlinkMessage& message) {
+  // The Bar30's raw pressure is not used live: ArduSub's own depth comes with it.
+  const auto v = telemetry::ValuesOf(message);
+  if (v.depth_m) Depth(*v.depth_m);
+  if (v.rpy_rad) {
+    Attitude(Eigen::Quaterniond(
+        telemetry::R_world_body_FromNedEuler((*v.rpy_rad)[0], (*v.rpy_rad)[1], (*v.rpy_rad)[2])));
+  }
+  if (v.range_m) Range(*v.range_m);
+}
+
+TelemetrySample LatestTelemetry::At(double) {
+  std::lock_guard<std::mutex> lock(state_->mutex);
+  const double now = SteadySeconds();
+  TelemetrySample s;
+  const auto fresh = [&](double t) { return now - t < kLiveMaxAge_s; };
+  if (state_->depth && fresh(state_->depth->first)) s.depth_m = state_->depth->second;
+  if (state_->attitude && fresh(state_->attitude->first)) s.q_world_body = state_->attitude->second;
+  if (state_->range && fresh(state_->range->first) && state_->range->second > 0 &&
+      std::isfinite(state_->range->second))
+    s.range_m = state_->range->second;
+  s.age_s = std::isfinite(state_->last_s) ? now - state_->last_s : INFINITY;
+  return s;
+}
 
 }  // namespace egoexo::pipeline

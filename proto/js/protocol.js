@@ -65,6 +65,17 @@ export function view(fields) {
   return JSON.stringify({ type: 'view', mode: 'orbit', ...fields });
 }
 
+// The vehicle's sensors as the page read them (pilot only; the server needs --telemetry page):
+// depth_m, roll_deg/pitch_deg/yaw_deg (ArduSub's NED attitude, all three or none), altitude_m
+// (null: the altimeter had no echo). Fields left undefined are not sent.
+export function telemetry(fields) {
+  const out = { type: 'telemetry' };
+  for (const key of ['depth_m', 'roll_deg', 'pitch_deg', 'yaw_deg', 'altitude_m']) {
+    if (fields[key] !== undefined) out[key] = fields[key];
+  }
+  return JSON.stringify(out);
+}
+
 export function ping(t) {
   return JSON.stringify({ type: 'ping', t });
 }

@@ -211,6 +211,40 @@ Expected<ClientMessage> ParsePing(const json& msg) {
   return ClientMessage{ping};
 }
 
+Expected<ClientMessage> ParseTelemetry(const json& msg) {
+  if (auto e = RejectUnknownKeys(
+          msg, {"type", "depth_m", "roll_deg", "pitch_deg", "yaw_deg", "altitude_m"}))
+    return *e;
+  Telemetry t;
+  double v = 0;
+  const std::pair<const char*, std::optional<double>*> angles[] = {
+      {"roll_deg", &t.roll_deg}, {"pitch_deg", &t.pitch_deg}, {"yaw_deg", &t.yaw_deg}};
+  for (const auto& [name, out] : angles) {
+    if (!msg.contains(name)) continue;
+    const double limit = std::string_view(name) == "yaw_deg" ? 360.0 : 180.0;
+    if (auto e = ReadNumber(msg, name, -limit, limit, &v)) return *e;
+    *out = v;
+  }
+  const int given = t.roll_deg.has_value() + t.pitch_deg.has_value() + t.yaw_deg.has_value();
+  if (given != 0 && given != 3)
+    return BadField("give 'roll_deg', 'pitch_deg' and 'yaw_deg' together");
+  if (msg.contains("depth_m")) {
+    if (auto e = ReadNumber(msg, "depth_m", -10.0, 11000.0, &v)) return *e;
+    t.depth_m = v;
+  }
+  if (msg.contains("altitude_m")) {
+    if (msg["altitude_m"].is_null()) {
+      t.altitude_no_echo = true;
+    } else {
+      if (auto e = ReadNumber(msg, "altitude_m", 0.0, 1000.0, &v)) return *e;
+      t.altitude_m = v;
+    }
+  }
+  if (!t.depth_m && given == 0 && !t.altitude_m && !t.altitude_no_echo)
+    return BadField("'telemetry' needs at least one of depth_m, the angles, altitude_m");
+  return ClientMessage{t};
+}
+
 }  // namespace
 
 const char* RoleName(Role role) {
@@ -265,11 +299,14 @@ Expected<ClientMessage> ParseClientMessage(std::string_view text, const ViewLimi
   if (t == "view") return ParseView(msg, limits);
   if (t == "ping") return ParsePing(msg);
   if (t == "playback") return ParsePlayback(msg);
+  if (t == "telemetry") return ParseTelemetry(msg);
   return Error{"bad_type", "unknown message type '" + t.substr(0, 32) + "'"};
 }
 
-std::string SerializeWelcome(uint64_t session_id, Role role, const ViewLimits& limits) {
+std::string SerializeWelcome(uint64_t session_id, Role role, const ViewLimits& limits,
+                             bool takes_telemetry) {
   json j = {{"type", "welcome"},
+            {"takes_telemetry", takes_telemetry},
             {"session", std::to_string(session_id)},
             {"role", RoleName(role)},
             {"roles", {"pilot", "observer", "trainer"}},

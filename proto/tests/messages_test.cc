@@ -124,7 +124,9 @@ TEST(Messages, ValidExamplesParse) {
   for (const auto& entry : std::filesystem::directory_iterator(Examples() / "valid")) {
     const std::string text = ReadAll(entry.path());
     const auto type = nlohmann::json::parse(text)["type"].get<std::string>();
-    if (type != "hello" && type != "view" && type != "ping" && type != "playback") continue;
+    if (type != "hello" && type != "view" && type != "ping" && type != "playback" &&
+        type != "telemetry")
+      continue;
     const auto r = ParseClientMessage(text, kLimits);
     EXPECT_TRUE(r.ok()) << entry.path() << ": " << (r.ok() ? "" : r.error().message);
     ++parsed;
@@ -144,5 +146,24 @@ TEST(Messages, InvalidExamplesFailWithTheirCode) {
   }
   EXPECT_GE(checked, 8);
 }
+TEST(Messages, TelemetryValuesAndRanges) {
+  const auto r = ParseClientMessage(
+      R"({"type":"telemetry","depth_m":4.5,"roll_deg":1,"pitch_deg":-2,"yaw_deg":350,"altitude_m":null})",
+      kLimits);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  const auto& t = std::get<Telemetry>(r.value());
+  EXPECT_DOUBLE_EQ(*t.depth_m, 4.5);
+  EXPECT_DOUBLE_EQ(*t.yaw_deg, 350);
+  EXPECT_FALSE(t.altitude_m);
+  EXPECT_TRUE(t.altitude_no_echo);
+  for (const char* bad : {R"({"type":"telemetry"})", R"({"type":"telemetry","depth_m":1e9})",
+                          R"({"type":"telemetry","altitude_m":-1})",
+                          R"({"type":"telemetry","roll_deg":1,"pitch_deg":2})"}) {
+    const auto e = ParseClientMessage(bad, kLimits);
+    ASSERT_FALSE(e.ok()) << bad;
+    EXPECT_EQ(e.error().code, "bad_field") << bad;
+  }
+}
+
 }  // namespace
 }  // namespace egoexo::proto

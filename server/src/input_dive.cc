@@ -13,6 +13,7 @@
 #include "egoexo/slam/external_poses.h"
 #include "egoexo/slam/image_source.h"
 #include "egoexo/slam/slam_system.h"
+#include "egoexo/telemetry/attitude.h"
 
 namespace egoexo::server {
 namespace {
@@ -81,7 +82,11 @@ InputDive::InputDive(const InputOptions& options, const SourceOptions& common,
     if (!std::filesystem::exists(spec)) throw InputError("input '" + spec + "' does not exist");
     frames_ = pipeline::RecordingOrFiles(spec, [&] { return OpenFiles(spec); });
   }
-  if (!options_.telemetry.empty()) {
+  if (options_.telemetry == "page") {
+    auto page = std::make_unique<pipeline::LatestTelemetry>("telemetry from the pilot's page");
+    page_telemetry_ = page.get();
+    telemetry_ = std::move(page);
+  } else if (!options_.telemetry.empty()) {
     telemetry_ = pipeline::FileTelemetry(options_.telemetry, options_.telemetry_offset_s,
                                          static_cast<uint8_t>(options_.mavlink_sysid));
   } else if (!options_.mavlink.empty()) {
@@ -154,6 +159,19 @@ CameraModel InputDive::camera() const {
   const auto& d = calib_.distortion;
   if (d.size() >= 4) m.distortion = {d[0], d[1], d[2], d[3], d.size() >= 5 ? d[4] : 0.0};
   return m;
+}
+
+std::optional<Error> InputDive::PushTelemetry(const proto::Telemetry& t) {
+  // Called on the network thread: LatestTelemetry only stores the values.
+  constexpr double kRad = M_PI / 180.0;
+  if (t.depth_m) page_telemetry_->Depth(*t.depth_m);
+  if (t.roll_deg && t.pitch_deg && t.yaw_deg) {
+    page_telemetry_->Attitude(Eigen::Quaterniond(telemetry::R_world_body_FromNedEuler(
+        *t.roll_deg * kRad, *t.pitch_deg * kRad, *t.yaw_deg * kRad)));
+  }
+  if (t.altitude_m) page_telemetry_->Range(*t.altitude_m);
+  if (t.altitude_no_echo) page_telemetry_->Range(NAN);
+  return std::nullopt;
 }
 
 void InputDive::AppendStats(std::vector<std::pair<std::string, double>>* stats) const {

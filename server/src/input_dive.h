@@ -59,7 +59,7 @@ struct InputOptions {
   // --map-scale: metres per SLAM unit, overriding the sensors (0: from the telemetry when there
   // is some, else SLAM units).
   double map_scale_m = 0;
-  std::string telemetry;                     // --telemetry FILE: a .tlog or a CSV
+  std::string telemetry;                     // --telemetry FILE (.tlog or CSV) | page
   std::optional<double> telemetry_offset_s;  // --telemetry-offset S: telemetry minus frame time
   std::string mavlink;                       // --mavlink udp:ADDR:PORT (live)
   int mavlink_sysid = 1;                     // --mavlink-sysid N: the vehicle's system id
@@ -87,6 +87,8 @@ class InputDive : public SceneSource {
   CameraModel camera() const override;  // the calibration's, for the EOB views
   std::string Describe() const override;
   const char* Kind() const override { return frames_->live() ? "live dive" : "recorded dive"; }
+  bool TakesPageTelemetry() const override { return page_telemetry_ != nullptr; }
+  std::optional<Error> PushTelemetry(const proto::Telemetry& telemetry) override;
   // A live stream's frames that came, and those SLAM had no time for (dropped, newest wins).
   void AppendStats(std::vector<std::pair<std::string, double>>* stats) const override;
 
@@ -111,6 +113,7 @@ class InputDive : public SceneSource {
   std::unique_ptr<sim::DiveSimulator> sim_;        // the demo's dive (frames_ renders it)
   std::unique_ptr<sim::SimulatedTelemetry> sim_telemetry_;
   std::unique_ptr<pipeline::TelemetrySource> telemetry_;  // null: no sensors
+  pipeline::LatestTelemetry* page_telemetry_ = nullptr;   // telemetry_ with --telemetry page
   std::unique_ptr<pipeline::SceneWorld> world_;           // SLAM poses only
   std::unique_ptr<GroundWorker> ground_;
   Snapshot<SceneState>* scene_;

@@ -125,6 +125,8 @@ Input:
   --telemetry FILE       the dive's telemetry: a QGroundControl/MAVProxy .tlog or a CSV
                          (t_s,depth_m,roll_deg,pitch_deg,yaw_deg,altitude_m): world up from the
                          attitude, metres from the altimeter or the depth (docs/TELEMETRY.md)
+  --telemetry page       from the pilot's page (its `telemetry` messages; inside Cockpit it
+                         forwards the data lake's depth and attitude)
   --telemetry-offset S   telemetry time minus frame time (default: by the timestamps, or the
                          first samples together when the frames' clock starts at 0)
   --mavlink udp:ADDR:PORT  live MAVLink telemetry (ArduSub, BlueOS), e.g. udp:0.0.0.0:14550

@@ -54,7 +54,7 @@ class ReplayDive : public SceneSource {
     std::shared_ptr<const FrameHistory> history;
     std::shared_ptr<const std::vector<std::array<double, 3>>> trajectory;
     std::pair<size_t, size_t> trajectory_span;  // of path_, in `trajectory`
-    uint64_t trajectory_epoch = 0;  // increased when the path is replaced, not extended
+    uint64_t trajectory_epoch = 0;              // increased when the path is replaced, not extended
     std::shared_ptr<const ground::GroundSnapshot> ground;
     size_t ground_tiles = 0;
     uint64_t ground_version = 0;

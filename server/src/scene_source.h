@@ -44,6 +44,12 @@ class SceneSource {
     (void)request;
     return Error{"unsupported", "this dive has no playback control"};
   }
+  // The pilot page's telemetry (--telemetry page): only sources that take it.
+  virtual bool TakesPageTelemetry() const { return false; }
+  virtual std::optional<Error> PushTelemetry(const proto::Telemetry& telemetry) {
+    (void)telemetry;
+    return Error{"unsupported", "this dive takes no telemetry from the page"};
+  }
   // The source's own counters for the scene message's "stats" (e.g. a live stream's drops).
   virtual void AppendStats(std::vector<std::pair<std::string, double>>* stats) const {
     (void)stats;

@@ -161,6 +161,10 @@ int RunServer(const ServerOptions& input_options) {
     source->AppendStats(&stats);
     return stats;
   });
+  if (source->TakesPageTelemetry()) {
+    network.SetTelemetryHandler(
+        [&source](const proto::Telemetry& t) { return source->PushTelemetry(t); });
+  }
   if (source->HasPlayback()) {
     network.SetPlaybackHandler(
         [&source](const proto::Playback& request) { return source->Control(request); });

@@ -52,13 +52,13 @@ struct Connection {
   std::deque<std::string> text_out;
   std::vector<uint8_t> tx;  // reused: LWS_PRE + payload
   uint64_t scene_version_sent = 0;
-  size_t trajectory_sent = 0;  // trajectory points this client has (deltas after the first)
+  size_t trajectory_sent = 0;     // trajectory points this client has (deltas after the first)
   uint64_t trajectory_epoch = 0;  // of the path those points belong to
-  double stalled_since_s = 0;  // steady clock; 0: writing normally
-  bool throttled = false;      // a frame waits because the client is behind
-  double bucket = 1e9;         // flood control tokens (clamped to the burst on first use)
-  double bucket_s = 0;         // steady clock of the last refill
-  bool scene_pending = false;  // the newest scene JSON is due (latest wins, never queued)
+  double stalled_since_s = 0;     // steady clock; 0: writing normally
+  bool throttled = false;         // a frame waits because the client is behind
+  double bucket = 1e9;            // flood control tokens (clamped to the burst on first use)
+  double bucket_s = 0;            // steady clock of the last refill
+  bool scene_pending = false;     // the newest scene JSON is due (latest wins, never queued)
   bool closing = false;
 };
 
@@ -117,6 +117,7 @@ struct WebSocketServer::Impl {
   std::function<std::string()> metrics_source;  // the other stages' lines for /metrics
   std::function<std::vector<std::pair<std::string, double>>()> stats_source;
   std::function<std::optional<Error>(const proto::Playback&)> playback_handler;
+  std::function<std::optional<Error>(const proto::Telemetry&)> telemetry_handler;
   // Rates for the scene message: totals one second ago, and when.
   std::vector<std::pair<std::string, double>> rate_base, rates;
   double rate_base_s = 0;
@@ -303,7 +304,9 @@ struct WebSocketServer::Impl {
       lwsl_user("session %llu: hello from '%s' as %s\n",
                 static_cast<unsigned long long>(c->session_id), hello->name.c_str(),
                 proto::RoleName(hello->role));
-      return QueueText(wsi, c, proto::SerializeWelcome(c->session_id, c->role, options.limits)) &&
+      return QueueText(wsi, c,
+                       proto::SerializeWelcome(c->session_id, c->role, options.limits,
+                                               static_cast<bool>(telemetry_handler))) &&
              SendSceneIfNew(wsi, c);
     }
     if (const auto* ping = std::get_if<proto::Ping>(&msg)) {
@@ -321,6 +324,18 @@ struct WebSocketServer::Impl {
       }
       if (const auto error = playback_handler(std::get<proto::Playback>(msg)))
         return SendError(wsi, c, *error);
+      return true;
+    }
+    if (const auto* t = std::get_if<proto::Telemetry>(&msg)) {
+      if (c->role != proto::Role::kPilot)
+        return SendError(wsi, c, {"not_allowed", "only the pilot sends the vehicle's telemetry"});
+      if (!telemetry_handler) {
+        return SendError(wsi, c,
+                         {"unsupported",
+                          "this server takes no telemetry from the page (start it with "
+                          "--telemetry page)"});
+      }
+      if (const auto error = telemetry_handler(*t)) return SendError(wsi, c, *error);
       return true;
     }
     const auto& view = std::get<proto::View>(msg);
@@ -643,6 +658,11 @@ void WebSocketServer::Wake() { lws_cancel_service(impl_->context); }
 
 void WebSocketServer::SetMetricsSource(std::function<std::string()> source) {
   impl_->metrics_source = std::move(source);
+}
+
+void WebSocketServer::SetTelemetryHandler(
+    std::function<std::optional<Error>(const proto::Telemetry&)> handler) {
+  impl_->telemetry_handler = std::move(handler);
 }
 
 void WebSocketServer::SetPlaybackHandler(

@@ -58,6 +58,9 @@ class WebSocketServer {
   // Playback requests of pilots and trainers (network thread; it must not block). Without one,
   // they are answered `unsupported` (a live dive). Set before Run().
   void SetPlaybackHandler(std::function<std::optional<Error>(const proto::Playback&)> handler);
+  // The pilot's `telemetry` messages (called on the network thread; it must not block). Without
+  // a handler they are answered `unsupported`.
+  void SetTelemetryHandler(std::function<std::optional<Error>(const proto::Telemetry&)> handler);
   void SetStatsSource(std::function<std::vector<std::pair<std::string, double>>()> source);
   const NetworkStats& stats() const;
 

@@ -8,7 +8,7 @@ import path from 'node:path';
 import Ajv from 'ajv';
 import { SOURCE_DIR, startServer } from '../lib/server.mjs';
 import { Client, connect } from '../lib/client.mjs';
-import { hello, view, ping, playback } from '../../proto/js/protocol.js';
+import { hello, view, ping, playback, telemetry } from '../../proto/js/protocol.js';
 
 const schemaDir = path.join(SOURCE_DIR, 'proto', 'schema');
 const exampleDir = path.join(SOURCE_DIR, 'proto', 'examples');
@@ -30,7 +30,7 @@ before(async () => { server = await startServer(); });
 after(async () => { await server?.stop(); });
 
 test('every message type has a schema, and the valid examples pass it', () => {
-  for (const type of ['hello', 'view', 'ping', 'playback', 'welcome', 'scene', 'pong', 'error']) {
+  for (const type of ['hello', 'view', 'ping', 'playback', 'telemetry', 'welcome', 'scene', 'pong', 'error']) {
     assert.ok(validators[type], `schema for ${type}`);
   }
   const files = fs.readdirSync(path.join(exampleDir, 'valid'));
@@ -51,7 +51,7 @@ test('the invalid examples fail their schema', () => {
 test('the page\'s message builders produce schema-valid messages', () => {
   for (const text of [hello('observer', 'me'), hello('pilot', 'p', 'tok'), view({ seq: 1, yaw: 10 }),
     view({ mode: 'eob', f: 20 }), view({ mode: 'follow', session: 'pilot' }), ping(3.5),
-    playback('speed', { speed: 2 })]) {
+    playback('speed', { speed: 2 }), telemetry({ depth_m: 3.2, roll_deg: 1, pitch_deg: 2, yaw_deg: 90, altitude_m: null })]) {
     const r = validate(JSON.parse(text));
     assert.ok(r.ok, `${text}: ${r.errors}`);
   }

@@ -180,3 +180,46 @@ test('MAVLink over UDP: bad datagrams are counted and dropped, good ones used; t
     await server.stop();
   }
 });
+
+test('--telemetry page: the pilot\'s telemetry messages give the world; observers may not send them; without the flag they are refused', async () => {
+  process.env.EGOEXO_PILOT_TOKEN = 'telemetry-test-pilot';
+  const rows = fs.readFileSync(path.join(dive, 'telemetry.csv'), 'utf8').trim().split('\n').slice(1)
+    .map((l) => l.split(',').map((x) => (x === '' ? null : Number(x))));
+  const server = await startServer(['--port', '0', '--images', frames, '--calib', calib, '--realtime', '--telemetry', 'page']);
+  try {
+    const pilot = await connect(server.wsUrl, 'pilot', 'telemetry-test-pilot');
+    const welcome = pilot.texts.find((m) => m.type === 'welcome');
+    assert.equal(welcome.takes_telemetry, true);
+    const observer = await connect(server.wsUrl);
+    observer.send(JSON.stringify({ type: 'telemetry', depth_m: 3 }));
+    const refused = await observer.waitFor(() => observer.texts.find((m) => m.type === 'error'), 'an error', 5000);
+    assert.equal(refused.code, 'not_allowed');
+    // The CSV's rows at their dive times (the frames play in real time from the start).
+    const t0 = Date.now();
+    for (const [t, depth, roll, pitch, yaw, altitude] of rows) {
+      const wait = t * 1000 - (Date.now() - t0);
+      if (wait > 0) await new Promise((r) => setTimeout(r, wait));
+      pilot.send(JSON.stringify({ type: 'telemetry', depth_m: depth, roll_deg: roll, pitch_deg: pitch, yaw_deg: yaw, altitude_m: altitude }));
+    }
+    const fixed = await pilot.waitFor(() => pilot.texts.find((m) => m.type === 'scene' && m.scale?.fixed), 'a fixed world', 20000);
+    assert.equal(fixed.world_up_source, 'attitude');
+    assert.equal(fixed.scale.source, 'altimeter', JSON.stringify(fixed.scale));
+    assert.equal(pilot.texts.filter((m) => m.type === 'error').length, 0, JSON.stringify(pilot.texts.filter((m) => m.type === 'error')));
+    pilot.close();
+    observer.close();
+  } finally {
+    await server.stop();
+  }
+  const plain = await startServer(['--port', '0', '--images', frames, '--calib', calib]);
+  try {
+    const pilot = await connect(plain.wsUrl, 'pilot', 'telemetry-test-pilot');
+    assert.equal(pilot.texts.find((m) => m.type === 'welcome').takes_telemetry, false);
+    pilot.send(JSON.stringify({ type: 'telemetry', depth_m: 3 }));
+    const e = await pilot.waitFor(() => pilot.texts.find((m) => m.type === 'error'), 'an error', 5000);
+    assert.equal(e.code, 'unsupported');
+    assert.match(e.message, /--telemetry page/);
+    pilot.close();
+  } finally {
+    await plain.stop();
+  }
+});

@@ -55,12 +55,25 @@ std::unique_ptr<TelemetrySource> SimulatorTelemetry(const sim::SimulatedTelemetr
 // to it; udp:0.0.0.0:14550 is QGroundControl's port). Samples are stamped on arrival; At() gives
 // the newest. Throws InputError for a bad spec or a port that cannot be bound.
 std::unique_ptr<TelemetrySource> MavlinkUdpTelemetry(const std::string& spec, uint8_t sysid);
-// One sample pushed by a client (the pilot page's `telemetry` message): depth, attitude and
-// range as the page read them, stamped on arrival.
-class PushedTelemetry : public TelemetrySource {
+// The newest value of each sensor, stamped on arrival: live links (mavlink2rest) and the pilot's
+// page (--telemetry page). Any thread may feed it; At() gives the newest values no older than a
+// second, whatever the frame's time.
+class LatestTelemetry : public TelemetrySource {
  public:
-  virtual void Push(const TelemetrySample& sample) = 0;
+  explicit LatestTelemetry(std::string description);
+  ~LatestTelemetry() override;
+  // One decoded MAVLink message (the same rules as a tlog's).
+  void Add(const telemetry::MavlinkMessage& message);
+  void Depth(double depth_m);
+  void Attitude(const Eigen::Quaterniond& q_world_body);
+  void Range(double range_m);  // NaN: no echo
+  TelemetrySample At(double frame_t_s) override;
+  std::string Describe() const override { return description_; }
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+  std::string description_;
 };
-std::unique_ptr<PushedTelemetry> MakePushedTelemetry();
 
 }  // namespace egoexo::pipeline

@@ -71,13 +71,25 @@ struct Playback {
   std::optional<double> speed;  // "speed": playback rate, [0.1, 16]
 };
 
-using ClientMessage = std::variant<Hello, View, Ping, Playback>;
+// The vehicle's sensors as a pilot's page read them (Cockpit's data lake; pilot only, and only
+// when the server was started with --telemetry page). At least one value; angles all or none.
+struct Telemetry {
+  std::optional<double> depth_m;              // [-10, 11000]
+  std::optional<double> roll_deg, pitch_deg;  // ArduSub's NED/FRD attitude, [-180, 180]
+  std::optional<double> yaw_deg;              // [-360, 360]
+  std::optional<double> altitude_m;           // downward altimeter, [0, 1000]; null: no echo
+  bool altitude_no_echo = false;              // "altitude_m": null
+};
+
+using ClientMessage = std::variant<Hello, View, Ping, Playback, Telemetry>;
 
 // Parses one text message. `limits` bounds the view's size and rate.
 Expected<ClientMessage> ParseClientMessage(std::string_view text, const ViewLimits& limits);
 
 // Server -> client messages, serialized as compact JSON.
-std::string SerializeWelcome(uint64_t session_id, Role role, const ViewLimits& limits);
+// `takes_telemetry`: the server uses the pilot's `telemetry` messages (--telemetry page).
+std::string SerializeWelcome(uint64_t session_id, Role role, const ViewLimits& limits,
+                             bool takes_telemetry = false);
 std::string SerializeError(const Error& error);
 std::string SerializePong(std::optional<double> t, uint64_t server_time_ns);
 
