@@ -14,6 +14,7 @@
 #include "egoexo/slam/image_source.h"
 #include "egoexo/slam/slam_system.h"
 #include "egoexo/telemetry/attitude.h"
+#include "mavlink2rest.h"
 
 namespace egoexo::server {
 namespace {
@@ -36,8 +37,11 @@ void InputOptions::Check() const {
   if (!(fps >= 0)) throw InputError("--fps must be >= 0");
   if (!(map_scale_m >= 0) || !std::isfinite(map_scale_m))
     throw InputError("--map-scale must be > 0 (metres per SLAM unit)");
-  if (!telemetry.empty() && !mavlink.empty())
-    throw InputError("give one telemetry input: --telemetry FILE or --mavlink udp:ADDR:PORT");
+  if (!telemetry.empty() + !mavlink.empty() + !mavlink2rest.empty() > 1) {
+    throw InputError(
+        "give one telemetry input: --telemetry FILE|page, --mavlink udp:ADDR:PORT or "
+        "--mavlink2rest ws://HOST/PATH");
+  }
   if (telemetry_offset_s && telemetry.empty())
     throw InputError("--telemetry-offset needs --telemetry FILE");
   if (mavlink_sysid < 0 || mavlink_sysid > 255)
@@ -89,6 +93,9 @@ InputDive::InputDive(const InputOptions& options, const SourceOptions& common,
   } else if (!options_.telemetry.empty()) {
     telemetry_ = pipeline::FileTelemetry(options_.telemetry, options_.telemetry_offset_s,
                                          static_cast<uint8_t>(options_.mavlink_sysid));
+  } else if (!options_.mavlink2rest.empty()) {
+    telemetry_ =
+        Mavlink2RestTelemetry(options_.mavlink2rest, static_cast<uint8_t>(options_.mavlink_sysid));
   } else if (!options_.mavlink.empty()) {
     telemetry_ = pipeline::MavlinkUdpTelemetry(options_.mavlink,
                                                static_cast<uint8_t>(options_.mavlink_sysid));

@@ -62,6 +62,7 @@ struct InputOptions {
   std::string telemetry;                     // --telemetry FILE (.tlog or CSV) | page
   std::optional<double> telemetry_offset_s;  // --telemetry-offset S: telemetry minus frame time
   std::string mavlink;                       // --mavlink udp:ADDR:PORT (live)
+  std::string mavlink2rest;                  // --mavlink2rest ws://HOST/PATH (live, BlueOS)
   int mavlink_sysid = 1;                     // --mavlink-sysid N: the vehicle's system id
   pipeline::MetricWorldOptions metric;       // gravity and scale (docs/TELEMETRY.md)
   bool live() const { return !gst.empty() || camera_index >= 0; }

@@ -60,6 +60,7 @@ FlagTable ServerFlags(ServerOptions* o) {
                o->input.telemetry_offset_s = ParseNumber(flag, v);
              })
       .Text("--mavlink", &o->input.mavlink)
+      .Text("--mavlink2rest", &o->input.mavlink2rest)
       .Int("--mavlink-sysid", &o->input.mavlink_sysid, 0, 255)
       .Number("--camera-height", &o->input.metric.camera_height_m)
       .Switch("--turtlebot4",
@@ -130,6 +131,8 @@ Input:
   --telemetry-offset S   telemetry time minus frame time (default: by the timestamps, or the
                          first samples together when the frames' clock starts at 0)
   --mavlink udp:ADDR:PORT  live MAVLink telemetry (ArduSub, BlueOS), e.g. udp:0.0.0.0:14550
+  --mavlink2rest URL     live telemetry from BlueOS's mavlink2rest WebSocket, e.g.
+                         ws://blueos.local/mavlink2rest/ws/mavlink
   --mavlink-sysid N      the vehicle's MAVLink system id (default 1; 0 = any)
   --camera-height M      a ground robot: its camera's height above the floor fixes the scale
   --turtlebot4           a TurtleBot4 (the paper's ground robot): --camera-height 0.32 and a

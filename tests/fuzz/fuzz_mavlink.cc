@@ -8,10 +8,13 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
+#include <string_view>
 #include <variant>
 #include <vector>
 
 #include "egoexo/telemetry/mavlink.h"
+#include "egoexo/telemetry/mavlink_json.h"
 #include "egoexo/telemetry/telemetry_log.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -32,6 +35,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (const auto frame = record.FeedRecord(data, size)) {
     if (const auto message = Decode(*frame)) log.Add(t_s += 0.01, *message);
   }
+  // The same bytes as a mavlink2rest JSON text.
+  if (const auto message =
+          FromMavlink2Rest(std::string_view(reinterpret_cast<const char*>(data), size), 0))
+    log.Add(t_s += 0.01, *message);
   (void)log.DepthAt(t_s - 0.005);
   (void)log.AttitudeAt(t_s - 0.005);
   (void)log.RangeAt(t_s - 0.005);
@@ -57,5 +64,10 @@ std::vector<std::vector<uint8_t>> FuzzSeeds() {
     seeds.push_back(
         EncodeFrame(kHeartbeat, Payload(Heartbeat{0, 12, 3, 0, 4}), 255, 190, 4, version));
   }
+  for (
+      const char* text :
+      {R"({"header":{"system_id":1,"component_id":1,"sequence":7},"message":{"type":"ATTITUDE","roll":0.1,"pitch":-0.1,"yaw":1.5}})",
+       R"({"header":{"system_id":1},"message":{"type":"DISTANCE_SENSOR","min_distance":20,"max_distance":5000,"current_distance":412,"orientation":{"type":"MAV_SENSOR_ROTATION_PITCH_270"}}})"})
+    seeds.emplace_back(text, text + std::strlen(text));
   return seeds;
 }

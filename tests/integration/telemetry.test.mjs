@@ -12,6 +12,7 @@ import path from 'node:path';
 import { execFileSync } from 'node:child_process';
 import { startServer, runServer, SIM_BIN as SIM } from '../lib/server.mjs';
 import { connect } from '../lib/client.mjs';
+import { WebSocketServer } from 'ws';
 import { tlogRecords, resign } from '../lib/mavlink.mjs';
 
 const OUT = process.env.EGOEXO_TEST_OUTPUT ?? '/tmp';
@@ -221,5 +222,58 @@ test('--telemetry page: the pilot\'s telemetry messages give the world; observer
     pilot.close();
   } finally {
     await plain.stop();
+  }
+});
+
+test('--mavlink2rest: BlueOS\'s JSON stream over a WebSocket (a real ws server here) gives the world; bad messages are counted, the server serves on', async () => {
+  // mavlink2rest's messages, as BlueOS sends them, made from the dive's telemetry CSV.
+  const rows = fs.readFileSync(path.join(dive, 'telemetry.csv'), 'utf8').trim().split('\n').slice(1)
+    .map((l) => l.split(',').map((x) => (x === '' ? null : Number(x))));
+  const header = (sys) => ({ system_id: sys, component_id: 1, sequence: 0 });
+  const rad = Math.PI / 180;
+  const wss = new WebSocketServer({ port: 0, path: '/mavlink2rest/ws/mavlink' });
+  await new Promise((r) => wss.on('listening', r));
+  let paths = [];
+  wss.on('connection', async (ws, req) => {
+    paths.push(req.url);
+    const t0 = Date.now();
+    for (const [t, depth, roll, pitch, yaw, altitude] of rows) {
+      const wait = t * 1000 - (Date.now() - t0);
+      if (wait > 0) await new Promise((r) => setTimeout(r, wait));
+      if (ws.readyState !== 1) return;
+      ws.send(JSON.stringify({ header: header(1), message: { type: 'ATTITUDE', time_boot_ms: Math.round(t * 1000), roll: roll * rad, pitch: pitch * rad, yaw: yaw * rad, rollspeed: 0, pitchspeed: 0, yawspeed: 0 } }));
+      ws.send(JSON.stringify({ header: header(1), message: { type: 'GLOBAL_POSITION_INT', relative_alt: Math.round(-depth * 1000) } }));
+      ws.send(JSON.stringify({ header: { system_id: 1, component_id: 194, sequence: 0 }, message: { type: 'DISTANCE_SENSOR', min_distance: 30, max_distance: 3000, current_distance: altitude === null ? 0 : Math.round(altitude * 100), mavtype: { type: 'MAV_DISTANCE_SENSOR_ULTRASOUND' }, id: 1, orientation: { type: 'MAV_SENSOR_ROTATION_PITCH_270' }, covariance: 0 } }));
+      // Noise a link may carry: another system, a message we do not use, broken JSON.
+      ws.send(JSON.stringify({ header: header(255), message: { type: 'ATTITUDE', roll: 1, pitch: 1, yaw: 1 } }));
+      ws.send(JSON.stringify({ header: header(1), message: { type: 'HEARTBEAT' } }));
+      ws.send('{"header": {"system_id": 1}, "message": ');
+    }
+  });
+  const port = wss.address().port;
+  const server = await startServer(['--port', '0', '--images', frames, '--calib', calib, '--realtime', '--mavlink2rest', `ws://127.0.0.1:${port}/mavlink2rest/ws/mavlink`]);
+  try {
+    const c = await connect(server.wsUrl);
+    const fixed = await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.scale?.fixed), 'a fixed world', 30000);
+    assert.equal(fixed.world_up_source, 'attitude');
+    assert.equal(fixed.scale.source, 'altimeter', JSON.stringify(fixed.scale));
+    const rates = await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.stats?.telemetry_frames_per_s > 5 && m.stats?.telemetry_dropped_per_s > 5), 'telemetry rates', 10000);
+    assert.ok(rates);
+    assert.deepEqual(paths, ['/mavlink2rest/ws/mavlink']);
+    c.close();
+  } finally {
+    await server.stop();
+    await new Promise((r) => wss.close(r));
+  }
+  // Nothing listening: the server says so and serves the dive without telemetry.
+  const lonely = await startServer(['--port', '0', '--images', frames, '--calib', calib, '--mavlink2rest', `ws://127.0.0.1:${port}/mavlink2rest/ws/mavlink`]);
+  try {
+    const c = await connect(lonely.wsUrl);
+    const end = await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.tracking_state === 'ended'), 'the end', 120000);
+    assert.equal(end.world_up_source, 'body');
+    assert.match(lonely.stderr(), /mavlink2rest ws:\/\/127\.0\.0\.1:\d+\/mavlink2rest\/ws\/mavlink: .*retrying every 2 s/);
+    c.close();
+  } finally {
+    await lonely.stop();
   }
 });
