@@ -42,8 +42,26 @@ ground::GroundInput SceneWorld::ToWorld(ground::GroundInput input) const {
   return input;
 }
 
+std::optional<Eigen::Vector3d> PlaceEarlierMap(const MetricWorld& old_world,
+                                               const Eigen::Vector3d& p_old_last_world,
+                                               double depth_old_m, const MetricWorld& new_world,
+                                               const Eigen::Vector3d& p_new_first_world,
+                                               double depth_new_m) {
+  const auto metric = [](const MetricWorld& w) {
+    return w.heading_from_compass && w.up_source == UpSource::kAttitude &&
+           (w.scale.source == ScaleSource::kAltimeter || w.scale.source == ScaleSource::kDepth ||
+            w.scale.source == ScaleSource::kCameraHeight);
+  };
+  if (!metric(old_world) || !metric(new_world) || !std::isfinite(depth_old_m) ||
+      !std::isfinite(depth_new_m))
+    return std::nullopt;
+  // Deeper now (depth_new > depth_old): the old position is higher than the new first one.
+  return p_new_first_world + Eigen::Vector3d(0, 0, depth_new_m - depth_old_m) - p_old_last_world;
+}
+
 void SceneWorld::Fix(SceneWorldStep* step) {
   fixed_ = true;
+  step->fixed_now = true;
   const auto& s = world_.scale;
   std::fprintf(stderr,
                "egoexo-server: map %u: world fixed after %d keyframes: up from %s, scale %.4g "

@@ -391,6 +391,7 @@ std::string SerializeScene(const SceneSummary& s) {
                   {"fixed", s.scale->fixed},           {"stale", s.scale->stale}};
   }
   if (!s.world_up_source.empty()) j["world_up_source"] = s.world_up_source;
+  if (s.past_maps > 0) j["past_maps"] = s.past_maps;
   if (s.estimate_error) {
     const auto number = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
     j["estimate_error"] = {{"position_m", number(s.estimate_error->position_m)},

@@ -221,6 +221,7 @@ void InputDive::Publish(proto::SceneTracking tracking_state) {
     state->world_up_source = pipeline::ToString(w.up_source);
   }
   state->estimate_error = truth_error_;
+  state->past_maps = past_;
   const Eigen::Vector3d c = (T_world_body_ * T_body_cam_).translation();
   if (const auto altitude_m = pipeline::AltitudeAboveGround(state->ground.get(), c, map_id_)) {
     state->altitude_m = *altitude_m;
@@ -319,6 +320,77 @@ void InputDive::Repose(const pipeline::MetricWorld& before) {
   T_world_body_ = repose(T_world_body_ * T_body_cam_) * T_body_cam_.inverse();
 }
 
+void InputDive::EndMap(const pipeline::MetricWorld& old_world, bool old_fixed) {
+  if (!old_fixed) {
+    ended_.reset();
+    past_.reset();
+    return;
+  }
+  EndedMap e;
+  e.map_id = map_id_;
+  e.ground = ground_ ? ground_->Snapshot() : nullptr;
+  e.path = trajectory_;
+  e.p_last_world = last_p_world_;
+  e.depth_last_m = last_depth_m_;
+  e.world = old_world;
+  ended_ = std::move(e);
+  new_first_.reset();
+}
+
+namespace {
+
+// A tile drawn dimmed: the same geometry and texture, its albedo scaled down.
+std::shared_ptr<const Mesh> Dimmed(const Mesh& mesh) {
+  auto dim = std::make_shared<Mesh>(mesh);
+  for (auto& m : dim->materials) m.albedo *= 0.45f;
+  return dim;
+}
+
+}  // namespace
+
+void InputDive::PlaceEndedMap(const pipeline::MetricWorld& world) {
+  EndedMap e = std::move(*ended_);
+  ended_.reset();
+  if (!new_first_) return;
+  const Eigen::Vector3d p_new = world.ToWorld(new_first_->first).translation();
+  const auto t = pipeline::PlaceEarlierMap(e.world, e.p_last_world, e.depth_last_m.value_or(NAN),
+                                           world, p_new, new_first_->second.value_or(NAN));
+  new_first_.reset();
+  if (!t) {
+    std::fprintf(stderr,
+                 "egoexo-server: map %u cannot be placed in map %u (that needs the compass, "
+                 "metres and depth on both): its ground and path are no longer shown\n",
+                 e.map_id, map_id_);
+    past_.reset();
+    return;
+  }
+  auto next = std::make_shared<PastMaps>();
+  next->version = ++past_version_;
+  const Eigen::Translation3d shift(*t);
+  if (past_) {
+    for (PastMaps::Map m : past_->maps) {
+      m.T_world_ground = shift * m.T_world_ground;
+      for (auto& p : m.path) p = {p[0] + t->x(), p[1] + t->y(), p[2] + t->z()};
+      next->maps.push_back(std::move(m));
+    }
+  }
+  PastMaps::Map m;
+  m.map_id = e.map_id;
+  if (e.ground) {
+    m.T_world_ground = shift * e.ground->T_world_ground;
+    for (const auto& [key, tile] : e.ground->tiles) m.tiles.push_back(Dimmed(*tile.mesh));
+  }
+  if (e.path) {
+    for (const auto& p : *e.path) m.path.push_back({p[0] + t->x(), p[1] + t->y(), p[2] + t->z()});
+  }
+  std::fprintf(stderr,
+               "egoexo-server: map %u placed in map %u by depth and heading (%zu tiles, %zu path "
+               "points, shown dimmed)\n",
+               e.map_id, map_id_, m.tiles.size(), m.path.size());
+  next->maps.push_back(std::move(m));
+  past_ = std::move(next);
+}
+
 void InputDive::UpdateTruthError(const pipeline::Frame& frame) {
   // The demo knows the truth: how far the estimate is from it, shown to the pilot (never drawn).
   // Scale: the Sim(3) that takes this map's SLAM keyframes onto the true camera centres.
@@ -349,9 +421,12 @@ void InputDive::ProcessFrame(const pipeline::IngestStep& step) {
   if (!std::isfinite(first_t_s_)) first_t_s_ = frame.t_s;
   t_s_ = frame.t_s;
   const std::optional<Isometry3>& T_slam_cam = pose.T_world_cam;
+  const pipeline::MetricWorld old_world = world_->world();
+  const bool old_fixed = world_->fixed();
   pipeline::SceneWorldStep world_step = world_->Observe(frame, pose);
   if (pose.slam) {
     if (pose.map_id != map_id_) {
+      if (had_map_) EndMap(old_world, old_fixed);
       // Another map, another world frame: what was buffered in the old one does not apply.
       map_id_ = pose.map_id;
       history_.reset();
@@ -367,6 +442,11 @@ void InputDive::ProcessFrame(const pipeline::IngestStep& step) {
   }
   if (world_step.world_changed && !world_step.new_map) Repose(world_step.previous);
   const pipeline::MetricWorld& world = world_->world();
+  if (ended_ && !new_first_ && T_slam_cam) {
+    new_first_ = std::make_pair(
+        *T_slam_cam, telemetry_ ? telemetry_->At(frame.t_s).depth_m : std::optional<double>());
+  }
+  if (world_step.fixed_now && ended_) PlaceEndedMap(world);
   if (pose.slam) {
     const auto& map = pose.map;
     if (observer_ && pose.keyframe && map && map->map_id == pose.map_id) {
@@ -385,7 +465,12 @@ void InputDive::ProcessFrame(const pipeline::IngestStep& step) {
   }
   const bool has_pose = T_slam_cam.has_value();
   const Isometry3 T_world_cam = has_pose ? world.ToWorld(*T_slam_cam) : Isometry3::Identity();
-  if (has_pose) T_world_body_ = T_world_cam * T_body_cam_.inverse();
+  if (has_pose) {
+    had_map_ = had_map_ || pose.slam != nullptr;
+    T_world_body_ = T_world_cam * T_body_cam_.inverse();
+    last_p_world_ = T_world_cam.translation();
+    if (telemetry_) last_depth_m_ = telemetry_->At(frame.t_s).depth_m;
+  }
   if (has_pose && frame.truth && pose.keyframe) {
     est_slam_.push_back(T_slam_cam->translation());
     truth_world_.push_back(frame.truth->T_world_cam.translation());

@@ -104,6 +104,10 @@ class InputDive : public SceneSource {
   // The world moved under what was kept (the buffer, the path): re-express it.
   void Repose(const pipeline::MetricWorld& before);
   void UpdateTruthError(const pipeline::Frame& frame);
+  // SLAM left a map: keep what it showed until the new map's world can take it.
+  void EndMap(const pipeline::MetricWorld& old_world, bool old_fixed);
+  // The new map's world is fixed: place the ended map (and the earlier ones) in it, or drop them.
+  void PlaceEndedMap(const pipeline::MetricWorld& world);
 
   InputOptions options_;
   SourceOptions common_;
@@ -134,6 +138,22 @@ class InputDive : public SceneSource {
   std::shared_ptr<const SlamStatus> slam_status_;
   std::shared_ptr<const SceneMap> map_;  // refreshed at each keyframe, for the observer only
   bool told_scale_ = false;
+  // What the pilot saw of earlier maps (docs/TELEMETRY.md "Nothing the pilot saw is wiped").
+  struct EndedMap {
+    uint32_t map_id = 0;
+    std::shared_ptr<const ground::GroundSnapshot> ground;
+    std::shared_ptr<const std::vector<std::array<double, 3>>> path;
+    Eigen::Vector3d p_last_world = Eigen::Vector3d::Zero();  // camera centre, its world
+    std::optional<double> depth_last_m;
+    pipeline::MetricWorld world;
+  };
+  std::optional<EndedMap> ended_;
+  bool had_map_ = false;  // a SLAM map gave a pose: a change of map ends one
+  std::optional<std::pair<Isometry3, std::optional<double>>> new_first_;  // T_slam_cam, depth
+  std::shared_ptr<const PastMaps> past_;
+  uint64_t past_version_ = 0;
+  Eigen::Vector3d last_p_world_ = Eigen::Vector3d::Zero();
+  std::optional<double> last_depth_m_;
   // The demo: SLAM and true camera centres of this map, for the estimate's error.
   std::vector<Eigen::Vector3d> est_slam_, truth_world_;
   std::optional<proto::SceneSummary::EstimateError> truth_error_;

@@ -153,6 +153,31 @@ void RenderService::SyncScene(const SceneState& scene) {
       tile_handles_[key] = {tile.revision, handle};
     }
   }
+  // Earlier SLAM maps (dimmed tiles and their paths), replaced whole when they change.
+  const uint64_t past_version = scene.past_maps ? scene.past_maps->version : 0;
+  if (past_version != past_version_) {
+    past_version_ = past_version;
+    for (int handle : past_handles_) renderer_->RemoveMesh(handle);
+    past_handles_.clear();
+    if (scene.past_maps) {
+      Material line;
+      line.albedo = {0.45f, 0.35f, 0.25f};
+      line.emission = 0.5f;
+      for (const auto& m : scene.past_maps->maps) {
+        for (const auto& tile : m.tiles)
+          past_handles_.push_back(
+              renderer_->AddMesh(tile, m.T_world_ground, Renderer::Motion::kMovable));
+        if (m.path.size() < 2) continue;
+        std::vector<Eigen::Vector3f> points;
+        for (const auto& p : m.path)
+          points.emplace_back(static_cast<float>(p[0]), static_cast<float>(p[1]),
+                              static_cast<float>(p[2]));
+        past_handles_.push_back(
+            renderer_->AddMesh(std::make_shared<const Mesh>(MakeTube(points, 0.012f, 6, line)),
+                               Isometry3::Identity(), Renderer::Motion::kMovable));
+      }
+    }
+  }
   // The trajectory, rebuilt every half metre travelled (points come every 0.1 m).
   // A shorter path is another one (a replay seeking back, a new SLAM map): redraw it at once. A
   // paused replay shows its path exactly (what it shows must not depend on the frames before).

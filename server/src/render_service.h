@@ -72,6 +72,8 @@ class RenderService {
   std::map<int64_t, std::pair<uint64_t, int>> tile_handles_;
   uint64_t ground_version_ = 0;
   int trajectory_handle_ = -1;               // the travelled path as a thin tube (-1: none yet)
+  uint64_t past_version_ = 0;                // of the earlier maps drawn
+  std::vector<int> past_handles_;            // their tiles and paths
   int points_handle_ = -1;                   // the sparse map points (-1: none yet)
   std::shared_ptr<const Mesh> points_mesh_;  // the one points_handle_ holds
   size_t trajectory_points_ = 0;

@@ -53,6 +53,7 @@ proto::SceneSummary SummarizeScene(const SceneState& state, int clients,
   s.scale = state.scale;
   s.world_up_source = state.world_up_source;
   s.estimate_error = state.estimate_error;
+  if (state.past_maps) s.past_maps = static_cast<int>(state.past_maps->maps.size());
   return s;
 }
 

@@ -42,6 +42,20 @@ struct PlaybackStatus {
   double duration_s = 0;  // of the recording
 };
 
+// Earlier SLAM maps placed in the current world (docs/TELEMETRY.md "Nothing the pilot saw is
+// wiped"): their ground tiles, dimmed, and their paths, so that what the pilot saw does not vanish
+// when SLAM starts a new map. Immutable once published.
+struct PastMaps {
+  uint64_t version = 0;  // changes when a map is added or the maps move
+  struct Map {
+    uint32_t map_id = 0;
+    Isometry3 T_world_ground = Isometry3::Identity();
+    std::vector<std::shared_ptr<const Mesh>> tiles;  // dimmed copies of the map's last tiles
+    std::vector<std::array<double, 3>> path;         // world, metres
+  };
+  std::vector<Map> maps;
+};
+
 struct SceneState {
   uint64_t version = 0;  // increases by one per published state
   // The version at which what the views draw last changed (0: at this one). A paused replay
@@ -66,7 +80,8 @@ struct SceneState {
   // The fused ground (tiles for the orbit view, the latest keyframe's metrics); null before the
   // first ground keyframe.
   std::shared_ptr<const ground::GroundSnapshot> ground;
-  std::optional<PlaybackStatus> playback;  // replays only
+  std::optional<PlaybackStatus> playback;     // replays only
+  std::shared_ptr<const PastMaps> past_maps;  // null: none
   // SLAM-posed sources: the scene world's scale and where up came from (docs/TELEMETRY.md).
   std::optional<proto::SceneSummary::Scale> scale;
   std::string world_up_source;

@@ -8,6 +8,7 @@ import test from 'node:test';
 import assert from 'node:assert/strict';
 import dgram from 'node:dgram';
 import fs from 'node:fs';
+import zlib from 'node:zlib';
 import path from 'node:path';
 import { execFileSync } from 'node:child_process';
 import { startServer, runServer, SIM_BIN as SIM } from '../lib/server.mjs';
@@ -277,3 +278,57 @@ test('--mavlink2rest: BlueOS\'s JSON stream over a WebSocket (a real ws server h
     await lonely.stop();
   }
 });
+
+test('when SLAM starts a new map, the old map\'s ground and path stay drawn, dimmed, placed by depth and heading', async () => {
+  // A dive that loses the camera for 15 black frames and comes back 4 s further on, where the
+  // old map cannot relocalise it: SLAM starts a new map (seed 2112).
+  const gap = path.join(OUT, 'telemetry-gap');
+  fs.rmSync(gap, { recursive: true, force: true });
+  execFileSync(SIM, ['--path', 'lawnmower', '--seed', '2112', '--frames', '360', '--out', gap, '--telemetry'], { stdio: 'ignore' });
+  fs.writeFileSync(path.join(gap, 'black.png'), blackPng(640, 480));
+  const lines = fs.readFileSync(path.join(gap, 'rgb.txt'), 'utf8').split('\n').filter((l) => /^[\d.]+ /.test(l));
+  const list = lines.flatMap((l, i) => (i < 120 || i >= 240 ? [l] : i < 135 ? [`${l.split(' ')[0]} black.png`] : []));
+  fs.writeFileSync(path.join(gap, 'gap.txt'), list.join('\n') + '\n');
+  const args = ['--port', '0', '--images', path.join(gap, 'gap.txt'), '--calib', path.join(gap, 'calib.yaml')];
+  const serve = async (extra) => {
+    const server = await startServer([...args, ...extra]);
+    try {
+      const c = await connect(server.wsUrl);
+      const end = await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.tracking_state === 'ended'), 'the end', 120000);
+      c.close();
+      return { end, stderr: server.stderr() };
+    } finally {
+      await server.stop();
+    }
+  };
+  const withTelemetry = await serve(['--telemetry', path.join(gap, 'telemetry.csv')]);
+  assert.match(withTelemetry.stderr, /SLAM started map 1/);
+  assert.match(withTelemetry.stderr, /map 0 placed in map 1 by depth and heading \(\d+ tiles, \d+ path points, shown dimmed\)/);
+  assert.equal(withTelemetry.end.past_maps, 1);
+  // Without the compass and metres the old map cannot be placed: it is not drawn in a wrong place.
+  const without = await serve([]);
+  assert.match(without.stderr, /map 0 cannot be placed in map 1/);
+  assert.equal(without.end.past_maps, undefined);
+});
+
+// A black RGB PNG (for the frames of a lost camera), written with zlib.
+function blackPng(width, height) {
+  const crcTable = Array.from({ length: 256 }, (_, n) => {
+    let c = n;
+    for (let k = 0; k < 8; k++) c = c & 1 ? 0xedb88320 ^ (c >>> 1) : c >>> 1;
+    return c >>> 0;
+  });
+  const crc32 = (buf) => { let c = 0xffffffff; for (const b of buf) c = crcTable[(c ^ b) & 0xff] ^ (c >>> 8); return (c ^ 0xffffffff) >>> 0; };
+  const chunk = (type, data) => {
+    const t = Buffer.concat([Buffer.from(type), data]);
+    const len = Buffer.alloc(4); len.writeUInt32BE(data.length);
+    const crc = Buffer.alloc(4); crc.writeUInt32BE(crc32(t));
+    return Buffer.concat([len, t, crc]);
+  };
+  const ihdr = Buffer.alloc(13);
+  ihdr.writeUInt32BE(width, 0); ihdr.writeUInt32BE(height, 4);
+  ihdr[8] = 8; ihdr[9] = 2;
+  const raw = Buffer.alloc((width * 3 + 1) * height);
+  return Buffer.concat([Buffer.from([0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a]), chunk('IHDR', ihdr),
+    chunk('IDAT', zlib.deflateSync(raw)), chunk('IEND', Buffer.alloc(0))]);
+}

@@ -34,12 +34,24 @@ struct SceneWorldOptions {
 
 struct SceneWorldStep {
   bool world_changed = false;  // the SLAM -> scene map moved: re-express what was kept
+  bool fixed_now = false;      // the map's world was fixed at this step
   MetricWorld previous;        // the map before (valid when world_changed)
   bool new_map = false;
   // Ground keyframes to fuse now, in the scene world (held ones first, when the world was fixed
   // at this step).
   std::vector<ground::GroundInput> ground;
 };
+
+// Where an earlier SLAM map's world lies in a new one's (docs/TELEMETRY.md "Nothing the pilot saw
+// is wiped"): both worlds level, compass-aligned and metric, the translation that puts the ROV's
+// last position in the old world where the new map first saw it, raised by the depth change
+// (the horizontal motion during the loss is unknown and taken as none). Nothing when either world
+// lacks the compass or metres. p_new = p_old + t.
+std::optional<Eigen::Vector3d> PlaceEarlierMap(const MetricWorld& old_world,
+                                               const Eigen::Vector3d& p_old_last_world,
+                                               double depth_old_m, const MetricWorld& new_world,
+                                               const Eigen::Vector3d& p_new_first_world,
+                                               double depth_new_m);
 
 class SceneWorld {
  public:

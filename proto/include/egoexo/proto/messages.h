@@ -159,6 +159,8 @@ struct SceneSummary {
     double position_m = NAN, heading_deg = NAN, scale_percent = NAN;
   };
   std::optional<EstimateError> estimate_error;
+  // Earlier SLAM maps still drawn, dimmed, in this world ("past_maps": N; absent when none).
+  int past_maps = 0;
   // Per-stage rates (per second, over the last second) and counts: "stats": {name: value}.
   std::vector<std::pair<std::string, double>> stats;
   int clients = 0;
