@@ -26,8 +26,12 @@
 #include "egoexo/pipeline/frame_source.h"
 #include "egoexo/pipeline/ingest.h"
 #include "egoexo/pipeline/pose_source.h"
+#include "egoexo/pipeline/scene_world.h"
+#include "egoexo/pipeline/telemetry_source.h"
+#include "egoexo/renderer/procedural_rov.h"
 #include "egoexo/sim/dive.h"
 #include "egoexo/sim/output.h"
+#include "egoexo/sim/telemetry.h"
 #include "egoexo/slam/calibration.h"
 #include "egoexo/slam/evaluation.h"
 #include "egoexo/slam/image_source.h"
@@ -58,11 +62,14 @@ metrics. Writes DIR/metrics.csv (one row per keyframe), DIR/summary.json and DIR
   --out DIR          output folder (created)
   --set NAME=VALUE   a ground option (repeatable), e.g. plane.inlier_threshold_u=0.05;
                      names: ground/include/egoexo/ground/ground_options.h
+  --telemetry SRC    with SLAM poses: the metric, level world from the vehicle's telemetry
+                     (docs/TELEMETRY.md): "sim" (the synthetic dive's sensors) or a .tlog/CSV
+                     file; the ground is then fused in metres, as the server does
   --quiet            no progress bar
 )";
 
 struct Args {
-  std::string sim_path, poses = "truth", images, calib, mask, out;
+  std::string sim_path, poses = "truth", images, calib, mask, out, telemetry;
   bool flat = false, quiet = false;
   uint32_t seed = 7;
   int frames = 450, every = 5;
@@ -95,6 +102,7 @@ Args Parse(int argc, char** argv) {
                  throw InputError("--set expects NAME=VALUE, got '" + kv + "'");
                ground::SetOption(&a.options, kv.substr(0, eq), kv.substr(eq + 1));
              })
+      .Text("--telemetry", &a.telemetry)
       .Set("--quiet", &a.quiet)
       .Parse(argc, argv);
   if (a.sim_path.empty() == a.images.empty())
@@ -104,6 +112,10 @@ Args Parse(int argc, char** argv) {
   if (a.poses != "truth" && a.poses != "slam") throw InputError("--poses must be truth or slam");
   if (!a.images.empty()) a.poses = "slam";
   if (a.out.empty()) throw InputError("--out DIR is required");
+  if (!a.telemetry.empty() && a.poses != "slam")
+    throw InputError("--telemetry is for SLAM poses (--poses slam or --images)");
+  if (a.telemetry == "sim" && a.sim_path.empty())
+    throw InputError("--telemetry sim needs --sim PATH");
   if (a.frames < 10) throw InputError("--frames must be >= 10");
   if (a.every < 1) throw InputError("--every must be >= 1");
   if (!(a.fps > 0)) throw InputError("--fps must be > 0");
@@ -214,6 +226,26 @@ int Run(const Args& a) {
     poses = pipeline::TruePoses(dive.get(), a.every);
   }
   slam::SlamSystem* slam_system = poses->slam();
+  // The metric world (docs/TELEMETRY.md): the simulator's sensors or a telemetry file, through
+  // the camera mount (the simulator's, else the default BlueROV2 nose mount).
+  std::unique_ptr<sim::SimulatedTelemetry> sim_telemetry;
+  std::unique_ptr<pipeline::TelemetrySource> telemetry;
+  std::unique_ptr<pipeline::SceneWorld> world;
+  if (a.telemetry == "sim") {
+    sim::SimTelemetryOptions t;
+    t.seed = a.seed;
+    sim_telemetry = std::make_unique<sim::SimulatedTelemetry>(dive->world(), dive->path(), t);
+    telemetry = pipeline::SimulatorTelemetry(sim_telemetry.get());
+  } else if (!a.telemetry.empty()) {
+    telemetry = pipeline::FileTelemetry(a.telemetry, std::nullopt, 1);
+  }
+  if (telemetry) {
+    const sim::CameraOptions mount;
+    world = std::make_unique<pipeline::SceneWorld>(
+        pipeline::SceneWorldOptions{},
+        dive ? dive->T_body_cam() : NoseCameraMount(mount.position_body_m, mount.tilt_down_deg),
+        telemetry.get());
+  }
   ground::GroundFusion fusion(
       options, [&calib](const Eigen::Vector3d& p_cam) { return calib.Project(p_cam); },
       ground::ImageSize{calib.K.width, calib.K.height});
@@ -240,7 +272,12 @@ int Run(const Args& a) {
       for (const ground::GroundPoint& p : input->points) true_points[p.id] = p.p_world;
     }
     const std::string state = proto::ToString(pose.state);
-    if (input) {
+    if (world) {
+      for (const auto& in : world->Observe(frame, pose).ground) {
+        metrics.push_back(fusion.Process(in));
+        csv << ground::MetricsCsvRow(metrics.back());
+      }
+    } else if (input) {
       metrics.push_back(fusion.Process(*input));  // with its ground labels
       csv << ground::MetricsCsvRow(metrics.back());
     }
@@ -261,7 +298,11 @@ int Run(const Args& a) {
     slam::Sim3 to_true;
     std::unordered_map<uint64_t, Eigen::Vector3d> slam_by_id;  // the final map's points
     if (slam_system) {
-      const auto est = slam_system->FinalTrajectory();
+      auto est = slam_system->FinalTrajectory();
+      // In the metric world, the fused ground is in the scene frame: align that to the truth.
+      if (world) {
+        for (auto& p : est) p.T_world_cam = world->world().ToWorld(p.T_world_cam);
+      }
       if (est.size() >= 3) {
         const slam::AteResult ate = slam::ComputeAte(truth, est, 0.5 / a.fps, true);
         check.ate_m = ate.rmse_m;
@@ -269,7 +310,8 @@ int Run(const Args& a) {
         check.scale = to_true.scale;
       }
       if (const auto map = slam_system->Map())
-        for (const auto& p : map->points) slam_by_id[p.id] = p.p_world;
+        for (const auto& p : map->points)
+          slam_by_id[p.id] = world ? world->world().ToWorld(p.p_world) : p.p_world;
     }
     const sim::Seabed& seabed = dive->world().seabed();
     // The true surface under (x, y): the first hit of a ray down from just above `z_from` (the
@@ -388,7 +430,8 @@ int Run(const Args& a) {
                   {"hole_cells", check.hole_cells},
                   {"ground_labels", check.ground_labels},
                   {"off_floor_labels", check.off_floor_labels},
-                  {"slam_ate_m", number(check.ate_m)}};
+                  {"slam_ate_m", number(check.ate_m)},
+                  {"scale_to_truth", number(check.scale)}};
   }
   std::ofstream json(a.out + "/summary.json");
   json << j.dump(2) << "\n";

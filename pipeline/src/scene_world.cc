@@ -64,7 +64,7 @@ void SceneWorld::Fix(SceneWorldStep* step) {
   step->fixed_now = true;
   const auto& s = world_.scale;
   std::fprintf(stderr,
-               "egoexo-server: map %u: world fixed after %d keyframes: up from %s, scale %.4g "
+               "egoexo: map %u: world fixed after %d keyframes: up from %s, scale %.4g "
                "m per SLAM unit from %s (confidence %.2f, %d samples)%s%s\n",
                map_id_, estimator_->keyframes(), ToString(world_.up_source), s.metres_per_unit,
                ToString(s.source), s.confidence, s.samples, s.note.empty() ? "" : "; ",

@@ -29,8 +29,7 @@ class FileSource : public TelemetrySource {
       : path_(path),
         log_(telemetry::ReadTelemetryFile(path, sysid, telemetry::TelemetryLogOptions{})),
         offset_s_(offset_s) {
-    std::fprintf(stderr, "egoexo-server: telemetry '%s': %s\n", path.c_str(),
-                 log_.Describe().c_str());
+    std::fprintf(stderr, "egoexo: telemetry '%s': %s\n", path.c_str(), log_.Describe().c_str());
   }
 
   TelemetrySample At(double frame_t_s) override {
@@ -45,7 +44,7 @@ class FileSource : public TelemetrySource {
     if (s.empty() && !told_outside_) {
       told_outside_ = true;
       std::fprintf(stderr,
-                   "egoexo-server: telemetry '%s' has no sample at frame time %.3f s (telemetry "
+                   "egoexo: telemetry '%s' has no sample at frame time %.3f s (telemetry "
                    "time %.3f s; it covers %.3f .. %.3f s): the scale and up hold their last "
                    "values\n",
                    path_.c_str(), frame_t_s, t, log_.begin_s(), log_.end_s());
@@ -68,18 +67,18 @@ class FileSource : public TelemetrySource {
     constexpr double kSlack_s = 60.0;
     if (first_frame_t_s >= begin - kSlack_s && first_frame_t_s <= end + kSlack_s) {
       offset_s_ = 0.0;
-      std::fprintf(stderr, "egoexo-server: telemetry aligned to the frames by their timestamps\n");
+      std::fprintf(stderr, "egoexo: telemetry aligned to the frames by their timestamps\n");
     } else if (std::abs(first_frame_t_s) < 1e6) {
       offset_s_ = begin - first_frame_t_s;
       std::fprintf(stderr,
-                   "egoexo-server: the frames' clock starts at %.3f s and the telemetry's at "
+                   "egoexo: the frames' clock starts at %.3f s and the telemetry's at "
                    "%.3f s: the telemetry's first sample is taken as the first frame's time "
                    "(give --telemetry-offset S if they did not start together)\n",
                    first_frame_t_s, begin);
     } else if (!told_far_) {
       told_far_ = true;
       std::fprintf(stderr,
-                   "egoexo-server: telemetry '%s' covers UNIX time %.0f .. %.0f s, but the first "
+                   "egoexo: telemetry '%s' covers UNIX time %.0f .. %.0f s, but the first "
                    "frame is at %.0f s (%.1f hours away): no telemetry is used; give "
                    "--telemetry-offset S (telemetry time minus frame time)\n",
                    path_.c_str(), begin, end, first_frame_t_s,
@@ -145,7 +144,7 @@ class UdpSource : public TelemetrySource {
     socklen_t len = sizeof(sa);
     getsockname(fd_, reinterpret_cast<sockaddr*>(&sa), &len);
     port_ = ntohs(sa.sin_port);
-    std::fprintf(stderr, "egoexo-server: MAVLink telemetry on udp %s:%d\n", addr.c_str(), port_);
+    std::fprintf(stderr, "egoexo: MAVLink telemetry on udp %s:%d\n", addr.c_str(), port_);
     thread_ = std::thread([this] { Receive(); });
   }
   ~UdpSource() override {

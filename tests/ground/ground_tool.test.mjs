@@ -65,3 +65,15 @@ test('bad input: a clear message naming the problem', () => {
   assert.equal(noMask.status, 2);
   assert.match(noMask.stderr, /\/nonexistent\/mask\.png/);
 });
+
+test('SLAM poses in the metric world from the simulated telemetry: the ground is fused in metres', () => {
+  // The Sim(3) that best aligns the result to the truth then needs no scale of its own (in SLAM
+  // units it needs ~2: a SLAM unit is the initial median depth), and the fused surface is no
+  // rougher than in SLAM units (docs/TELEMETRY.md has the 450-frame numbers).
+  const s = run('metric', ['--sim', 'lawnmower', '--poses', 'slam', '--telemetry', 'sim']);
+  assert.ok(Math.abs(s.truth.scale_to_truth - 1) < 0.05, `scale to truth ${s.truth.scale_to_truth}`);
+  const percent = (100 * s.truth.height_rmse_m) / s.truth.mean_altitude_m;
+  assert.ok(percent < 6, `height RMSE ${percent.toFixed(2)} % of the altitude`);
+  const units = run('slam-units', ['--sim', 'lawnmower', '--poses', 'slam']);
+  assert.ok(units.truth.scale_to_truth > 1.5, `SLAM units: scale to truth ${units.truth.scale_to_truth}`);
+});
