@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <utility>
 
 #include "egoexo/common/error.h"
 
@@ -26,33 +27,25 @@ Eigen::Matrix3d ProjectToRotation(const Eigen::Matrix3d& M) {
 
 }  // namespace
 
-const char* ToString(ScaleSource source) {
-  switch (source) {
-    case ScaleSource::kNone:
-      return "none";
-    case ScaleSource::kManual:
-      return "manual";
-    case ScaleSource::kAltimeter:
-      return "altimeter";
-    case ScaleSource::kDepth:
-      return "depth";
-    case ScaleSource::kCameraHeight:
-      return "camera_height";
-  }
-  return "none";
+// One name table per enum (the scene schema's strings).
+constexpr std::pair<ScaleSource, const char*> kScaleSourceNames[] = {
+    {ScaleSource::kNone, "none"},
+    {ScaleSource::kManual, "manual"},
+    {ScaleSource::kAltimeter, "altimeter"},
+    {ScaleSource::kDepth, "depth"},
+    {ScaleSource::kCameraHeight, "camera_height"}};
+constexpr std::pair<UpSource, const char*> kUpSourceNames[] = {
+    {UpSource::kCamera, "camera"}, {UpSource::kBody, "body"}, {UpSource::kAttitude, "attitude"}};
+
+template <typename Enum, size_t N>
+const char* NameIn(const std::pair<Enum, const char*> (&table)[N], Enum value) {
+  for (const auto& [e, name] : table)
+    if (e == value) return name;
+  return table[0].second;
 }
 
-const char* ToString(UpSource source) {
-  switch (source) {
-    case UpSource::kCamera:
-      return "camera";
-    case UpSource::kBody:
-      return "body";
-    case UpSource::kAttitude:
-      return "attitude";
-  }
-  return "camera";
-}
+const char* ToString(ScaleSource source) { return NameIn(kScaleSourceNames, source); }
+const char* ToString(UpSource source) { return NameIn(kUpSourceNames, source); }
 
 void MetricWorldOptions::Check() const {
   if (!altimeter_position_body_m.allFinite())

@@ -5,8 +5,10 @@
 // cores shared with the server and the browser; no timing is asserted.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
+import fs from 'node:fs';
 import path from 'node:path';
-import { startServer, restartServerOnPort } from '../lib/server.mjs';
+import { execFileSync } from 'node:child_process';
+import { startServer, restartServerOnPort, SIM_BIN } from '../lib/server.mjs';
 import { frameForLatestView, launchBrowser, outputDir } from '../lib/browser.mjs';
 
 const outDir = outputDir('e2e');
@@ -357,8 +359,8 @@ test('inside Cockpit\'s IFrame widget: asks for Depth and Heading and shows what
           { type: 'cockpit:datalakeVariable', variable: e.data.variable, value: values[e.data.variable] }, '*');
       });
     </script></body>`);
-  await page.waitForFunction(() => window.requests.length >= 2, null, WAIT);
-  assert.deepEqual((await page.evaluate(() => window.requests)).sort(), ['Depth', 'Heading']);
+  await page.waitForFunction(() => window.requests.length >= 4, null, WAIT);
+  assert.deepEqual((await page.evaluate(() => window.requests)).sort(), ['Depth', 'Heading', 'Pitch', 'Roll']);
   const frame = page.frameLocator('#w');
   await frame.locator('#hud-depth').filter({ hasText: '12.3' }).waitFor(WAIT);
   assert.equal(await frame.locator('#hud-depth').textContent(), '12.3');
@@ -375,6 +377,42 @@ test('inside Cockpit\'s IFrame widget: asks for Depth and Heading and shows what
   const alone = await open();
   assert.equal(await alone.locator('#hud-depth').isVisible(), false);
   await alone.close();
+});
+
+test('a pilot\'s page inside Cockpit forwards the data lake\'s depth and attitude: a server with --telemetry page levels its world with them', async () => {
+  // A recorded dive served in real time with --telemetry page; the pilot's page in a Cockpit
+  // stand-in that posts Depth, Heading, Roll and Pitch as the vehicle would report them.
+  const dive = path.join(outputDir(), 'cockpit-dive');
+  fs.rmSync(dive, { recursive: true, force: true });
+  execFileSync(SIM_BIN, ['--path', 'lawnmower', '--frames', '150', '--out', dive], { stdio: 'ignore' });
+  process.env.EGOEXO_PILOT_TOKEN = 'cockpit-pilot';
+  const own = await startServer(['--port', '0', '--images', path.join(dive, 'rgb.txt'), '--calib', path.join(dive, 'calib.yaml'), '--realtime', '--telemetry', 'page']);
+  const page = await browser.newPage({ viewport: { width: 900, height: 560 } });
+  try {
+    await page.setContent(`<!doctype html><body style="margin:0">
+      <iframe id="w" src="${own.url}?compact=1&role=pilot&token=cockpit-pilot" width="480" height="360"></iframe>
+      <script>
+        const values = { Depth: 8.9, Heading: 101.5, Roll: 0.4, Pitch: -0.6 };
+        const listened = new Set();
+        window.addEventListener('message', (e) => {
+          if (e.data?.type === 'cockpit:listenToDatalakeVariables') listened.add(e.data.variable);
+        });
+        // Cockpit posts each variable as it changes; here, every 100 ms.
+        setInterval(() => {
+          for (const v of listened) document.getElementById('w').contentWindow.postMessage(
+            { type: 'cockpit:datalakeVariable', variable: v, value: values[v] + Math.random() * 0.01 }, '*');
+        }, 100);
+      </script></body>`);
+    const inner = () => page.frames().find((f) => f.url().startsWith(own.url));
+    await page.waitForFunction(() => document.getElementById('w').contentWindow !== null, null, WAIT);
+    await page.waitForTimeout(500);
+    await inner().waitForFunction(() => window.egoexo?.state.role === 'pilot', null, WAIT);
+    await inner().waitForFunction(() => window.egoexo?.state.scene?.world_up_source === 'attitude', null, { timeout: 30000 });
+    assert.match(own.stderr(), /telemetry from the pilot's page/);
+  } finally {
+    await page.close();
+    await own.stop();
+  }
 });
 
 test('a lost connection shows a countdown banner; the reconnected page gets its mode and camera back', async () => {
