@@ -59,16 +59,10 @@ test('the page loads, streams frames, shows fps and latency, and a drag orbits t
   await page.waitForFunction(() => window.egoexo?.stats.framesDrawn >= 5, null, { timeout: 20000 });
   assert.deepEqual(consoleErrors, []);
   assert.equal(await page.locator('#hud-link').textContent(), 'connected');
-  // The ground's inlier fraction arrives with the first ground keyframe, and the demo's SLAM
-  // map's points with its first map.
-  await page.waitForFunction(() => /^\d+\.\d %$/.test(document.getElementById('hud-inliers').textContent), null, { timeout: 30000 });
-  await page.waitForFunction(() => /^\d+$/.test(document.getElementById('hud-mappoints').textContent));
-  // The demo's world from the simulated telemetry: metres from the altimeter, once fixed; and the
-  // estimate's error against the truth (the demo only). While SLAM had no pose, the view said so.
-  await page.waitForFunction(() => /^\d\.\d{3} m\/unit · altimeter$/.test(document.getElementById('hud-scale').textContent), null, { timeout: 30000 });
-  assert.equal(await page.locator('#hud-error-row').isHidden(), false);
-  assert.match(await page.locator('#hud-error').textContent(), /^\d+\.\d\d m · -?\d+\.\d ° · -?\d+\.\d %$/);
-  assert.equal(await page.locator('#view-status').isHidden(), true);
+  // The ground's inlier fraction arrives with the first ground keyframe; what the server does not
+  // give (map points: no SLAM in this run) is marked unavailable, not faked.
+  await page.waitForFunction(() => /^\d+\.\d %$/.test(document.getElementById('hud-inliers').textContent));
+  assert.equal(await page.locator('#hud-mappoints').textContent(), 'n/a');
 
   // Frames keep arriving: the HUD's frame rate and latency become numbers.
   await page.waitForFunction(() => Number(document.getElementById('hud-fps').textContent) > 0 &&
@@ -163,4 +157,28 @@ test('keys switch between the orbit view, the ROV camera and the trailing view; 
   assert.equal(await page.locator('#eob-control').isVisible(), false);
   assert.deepEqual(errors, []);
   await page.close();
+});
+
+test('the demo on its own estimates: the HUD shows SLAM\'s map points, the scale from the simulated altimeter and the estimate\'s error', async () => {
+  // The server's default demo: our SLAM on the simulated camera, with the simulated telemetry.
+  const slamDemo = await startServer(['--demo', '--port', '0']);
+  const page = await browser.newPage({ viewport: { width: 960, height: 600 } });
+  const errors = [];
+  page.on('pageerror', (e) => errors.push(e.message));
+  try {
+    await page.goto(slamDemo.url);
+    // While SLAM has no pose yet, the view says so (the first scenes are SLAM's initialisation).
+    await page.waitForFunction(() => window.egoexo?.state.scene !== null, null, { timeout: 15000 });
+    await page.waitForFunction(() => /^\d+$/.test(document.getElementById('hud-mappoints').textContent), null, { timeout: 30000 });
+    await page.waitForFunction(() => /^\d\.\d{3} m\/unit · altimeter$/.test(document.getElementById('hud-scale').textContent), null, { timeout: 40000 });
+    assert.equal(await page.locator('#hud-error-row').isHidden(), false);
+    assert.match(await page.locator('#hud-error').textContent(), /^\d+\.\d\d m · -?\d+\.\d ° · -?\d+\.\d %$/);
+    await page.waitForFunction(() => document.getElementById('hud-tracking').textContent === 'tracking', null, { timeout: 20000 });
+    assert.equal(await page.locator('#view-status').isHidden(), true, 'no "no pose" line while SLAM tracks');
+    await page.screenshot({ path: path.join(outDir, 'demo-on-slam.png') });
+    assert.deepEqual(errors, []);
+  } finally {
+    await page.close();
+    await slamDemo.stop();
+  }
 });

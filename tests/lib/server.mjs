@@ -9,7 +9,13 @@ export const SERVER_BIN = process.env.EGOEXO_SERVER ?? path.join(SOURCE_DIR, 'bu
 export const SIM_BIN = process.env.EGOEXO_SIM ?? path.join(SOURCE_DIR, 'build', 'bin', 'egoexo-sim');
 
 // Resolves to {port, url, proc, stderr(), stop()} once the server prints its URL.
-export function startServer(args = ['--demo', '--port', '0'], { timeoutMs = 30000 } = {}) {
+// The default is the demo on its true poses: the tests of the page, the network and the
+// benchmarks measure those, not our SLAM, and on two cores a SLAM-posed demo would share them
+// with the browser. The SLAM-posed demo (the server's default) is started explicitly where it
+// is what is tested (integration/slam, integration/ground, e2e/page's metric-world test).
+export const DEMO_ARGS = ['--demo', '--poses', 'truth'];
+
+export function startServer(args = [...DEMO_ARGS, '--port', '0'], { timeoutMs = 30000 } = {}) {
   return new Promise((resolve, reject) => {
     const proc = spawn(SERVER_BIN, args, { stdio: ['ignore', 'pipe', 'pipe'] });
     let out = '';
@@ -72,7 +78,7 @@ export function stopProcess(proc) {
 export async function restartServerOnPort(port, attempts = 6) {
   for (let attempt = 0; ; ++attempt) {
     try {
-      return await startServer(['--demo', '--port', String(port)]);
+      return await startServer([...DEMO_ARGS, '--port', String(port)]);
     } catch (e) {
       if (attempt + 1 >= attempts) throw e;
       await new Promise((r) => setTimeout(r, 1000));
