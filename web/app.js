@@ -394,6 +394,13 @@ function onScene(msg) {
     plot.add(msg.capture_time_ns / 1e9, msg.altitude_m);
     $('plot-note').hidden = true;
   }
+  if (msg.past_paths !== undefined) {
+    try {
+      minimap.applyPast(msg.past_paths);
+    } catch (e) {
+      showError(`bad past_paths from the server: ${e.message}`);
+    }
+  }
   if (msg.trajectory !== undefined) {
     try {
       minimap.apply(msg.trajectory);

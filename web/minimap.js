@@ -13,6 +13,7 @@ export class Minimap {
     this.canvas = canvas;
     this.ctx = canvas.getContext('2d');
     this.points = [];       // [[x, y, z], ...] metres, the whole trajectory so far
+    this.pastPaths = [];    // the earlier SLAM maps' paths, placed in this world (dimmed)
     this.transform = null;  // {cx, cy, scale (px per m), w, h} of the last drawing, in CSS px
     canvas.addEventListener('click', (e) => {
       const r = canvas.getBoundingClientRect();
@@ -41,6 +42,16 @@ export class Minimap {
     for (const p of points) this.points.push(p);
   }
 
+  // A scene's `past_paths`: the earlier maps' paths, replacing what came before. Throws on a
+  // malformed one.
+  applyPast(paths) {
+    if (!Array.isArray(paths) || !paths.every((p) => Array.isArray(p) &&
+        p.every((q) => Array.isArray(q) && q.length === 3 && q.every(Number.isFinite)))) {
+      throw new Error('past_paths must be arrays of [x, y, z] points in metres');
+    }
+    this.pastPaths = paths;
+  }
+
   // Canvas CSS pixels -> world [x, y] metres, or null before the first drawing.
   toWorld(px, py) {
     const t = this.transform;
@@ -63,6 +74,7 @@ export class Minimap {
       y0 = Math.min(y0, p[1]); y1 = Math.max(y1, p[1]);
     };
     this.points.forEach(grow);
+    for (const path of this.pastPaths) path.forEach(grow);
     if (rov) grow(rov);
     if (target) grow(target);
     if (x0 === Infinity) { this.transform = null; return; }
@@ -86,6 +98,14 @@ export class Minimap {
     ctx.fillText(`${bar} m`, 8, h - 12);
     ctx.fillText('N', w - 14, 14);
 
+    for (const path of this.pastPaths) {  // earlier maps: dimmed, as in the 3D views
+      if (path.length < 2) continue;
+      ctx.strokeStyle = 'rgba(140, 120, 100, 0.8)';
+      ctx.lineWidth = 1;
+      ctx.beginPath();
+      path.forEach((p, i) => (i ? ctx.lineTo(...px(p)) : ctx.moveTo(...px(p))));
+      ctx.stroke();
+    }
     if (this.points.length > 1) {
       ctx.strokeStyle = '#5fc8e8';
       ctx.lineWidth = 1.5;

@@ -407,6 +407,13 @@ std::string SerializeScene(const SceneSummary& s) {
   return j.dump();
 }
 
+std::string WithPastPaths(const std::string& scene_json,
+                          const std::vector<std::vector<std::array<double, 3>>>& paths) {
+  if (scene_json.size() < 2) return scene_json;
+  return scene_json.substr(0, scene_json.size() - 1) + ",\"past_paths\":" + json(paths).dump() +
+         "}";
+}
+
 std::string WithTrajectory(const std::string& scene_json, size_t start,
                            const std::vector<std::array<double, 3>>& points) {
   if (start >= points.size() || scene_json.size() < 2) return scene_json;

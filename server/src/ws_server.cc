@@ -54,6 +54,7 @@ struct Connection {
   uint64_t scene_version_sent = 0;
   size_t trajectory_sent = 0;     // trajectory points this client has (deltas after the first)
   uint64_t trajectory_epoch = 0;  // of the path those points belong to
+  uint64_t past_version = 0;      // of the earlier maps' paths this client has
   double stalled_since_s = 0;     // steady clock; 0: writing normally
   bool throttled = false;         // a frame waits because the client is behind
   double bucket = 1e9;            // flood control tokens (clamped to the burst on first use)
@@ -105,6 +106,7 @@ struct WebSocketServer::Impl {
   std::string scene_json;  // cached serialization of the newest scene
   std::shared_ptr<const std::vector<std::array<double, 3>>> scene_trajectory;
   uint64_t scene_trajectory_epoch = 0;
+  std::shared_ptr<const PastMaps> scene_past;
   uint64_t scene_json_version = 0;
   // The 100 ms timer: lws hands back the list node, the first member of this standard-layout
   // struct, so the struct (and the server) is found without offsetof on Impl.
@@ -401,13 +403,21 @@ struct WebSocketServer::Impl {
         c->trajectory_epoch = scene_trajectory_epoch;
         c->trajectory_sent = 0;
       }
-      if (scene_trajectory && scene_trajectory->size() > c->trajectory_sent) {
-        ok = WriteText(wsi, c,
-                       proto::WithTrajectory(scene_json, c->trajectory_sent, *scene_trajectory));
-        c->trajectory_sent = scene_trajectory->size();
-      } else {
-        ok = WriteText(wsi, c, scene_json);
+      std::string text = scene_json;
+      const uint64_t past_version = scene_past ? scene_past->version : 0;
+      if (c->past_version != past_version) {
+        // The earlier maps' paths changed (a map ended and was placed): send them whole.
+        c->past_version = past_version;
+        std::vector<std::vector<std::array<double, 3>>> paths;
+        if (scene_past)
+          for (const auto& m : scene_past->maps) paths.push_back(m.path);
+        text = proto::WithPastPaths(text, paths);
       }
+      if (scene_trajectory && scene_trajectory->size() > c->trajectory_sent) {
+        text = proto::WithTrajectory(text, c->trajectory_sent, *scene_trajectory);
+        c->trajectory_sent = scene_trajectory->size();
+      }
+      ok = WriteText(wsi, c, text);
     } else if (QueuedBytes(wsi) > options.max_queued_bytes) {
       // The client is not keeping up: leave the frame in its slot (newer ones replace it, and no
       // new one is rendered meanwhile); the backpressure timer looks again.
@@ -497,6 +507,7 @@ struct WebSocketServer::Impl {
         SummarizeScene(*state, static_cast<int>(wsi_by_session.size()), rates));
     scene_trajectory = state->trajectory;
     scene_trajectory_epoch = state->trajectory_epoch;
+    scene_past = state->past_maps;
     scene_json_version = state->version;
     for (auto& [id, wsi] : wsi_by_session) {
       auto* pss = static_cast<PerSession*>(lws_wsi_user(wsi));

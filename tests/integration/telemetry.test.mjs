@@ -295,8 +295,13 @@ test('when SLAM starts a new map, the old map\'s ground and path stay drawn, dim
     try {
       const c = await connect(server.wsUrl);
       const end = await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.tracking_state === 'ended'), 'the end', 120000);
+      const past = c.texts.filter((m) => m.type === 'scene' && m.past_paths !== undefined).pop()?.past_paths;
+      // A client that comes later gets them at once.
+      const late = await connect(server.wsUrl);
+      const first = await late.waitFor(() => late.texts.find((m) => m.type === 'scene'), 'a scene', 5000);
+      late.close();
       c.close();
-      return { end, stderr: server.stderr() };
+      return { end, past, latePast: first.past_paths, stderr: server.stderr() };
     } finally {
       await server.stop();
     }
@@ -305,6 +310,10 @@ test('when SLAM starts a new map, the old map\'s ground and path stay drawn, dim
   assert.match(withTelemetry.stderr, /SLAM started map 1/);
   assert.match(withTelemetry.stderr, /map 0 placed in map 1 by depth and heading \(\d+ tiles, \d+ path points, shown dimmed\)/);
   assert.equal(withTelemetry.end.past_maps, 1);
+  // The minimap's share: the old map's path, in metres, sent once per change.
+  assert.equal(withTelemetry.past.length, 1);
+  assert.ok(withTelemetry.past[0].length >= 5, `old path of ${withTelemetry.past[0].length} points`);
+  assert.deepEqual(withTelemetry.latePast, withTelemetry.past);
   // Without the compass and metres the old map cannot be placed: it is not drawn in a wrong place.
   const without = await serve([]);
   assert.match(without.stderr, /map 0 cannot be placed in map 1/);

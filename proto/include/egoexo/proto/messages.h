@@ -168,6 +168,10 @@ struct SceneSummary {
 std::string SerializeScene(const SceneSummary& scene);
 // The scene message with trajectory points [start, points.size()) appended as
 // "trajectory": {"start": start, "points": [[x, y, z], ...]} (clients keep what they had).
+// The scene message with the earlier SLAM maps' paths appended as "past_paths": [[[x, y, z],
+// ...], ...] (sent to a client when they changed since it last got them).
+std::string WithPastPaths(const std::string& scene_json,
+                          const std::vector<std::vector<std::array<double, 3>>>& paths);
 std::string WithTrajectory(const std::string& scene_json, size_t start,
                            const std::vector<std::array<double, 3>>& points);
 
