@@ -217,6 +217,7 @@ void MetricWorldEstimator::Add(MetricKeyframe keyframe) {
     stored.plane = fit->plane;
   stored.keyframe = std::move(keyframe);
   keyframes_.push_back(std::move(stored));
+  keyframes_.back().altimeter_scale = AltimeterSample();
 }
 
 Eigen::Matrix3d MetricWorldEstimator::Rotation(UpSource* source, bool* compass) const {
@@ -252,34 +253,36 @@ Eigen::Matrix3d MetricWorldEstimator::Rotation(UpSource* source, bool* compass) 
   return LevelRotation(up, forward_slam);
 }
 
-ScaleEstimate MetricWorldEstimator::FromAltimeter() const {
-  ScaleEstimate e;
-  e.source = ScaleSource::kAltimeter;
-  std::vector<double> samples;
-  const Eigen::Matrix3d R_cam_body = T_body_cam_.linear().transpose();
+std::optional<double> MetricWorldEstimator::AltimeterSample() const {
+  const size_t k = keyframes_.size() - 1;
+  const Stored& s = keyframes_[k];
+  if (!s.keyframe.range_m || !s.plane) return std::nullopt;
+  const Eigen::Matrix3d R_slam_body =
+      s.keyframe.T_slam_cam.linear() * T_body_cam_.linear().transpose();
   const Eigen::Vector3d offset_body_m =
       options_.altimeter_position_body_m - T_body_cam_.translation();
-  for (size_t k = 0; k < keyframes_.size(); ++k) {
-    const auto& s = keyframes_[k];
-    if (!s.keyframe.range_m || !s.plane) continue;
-    const Eigen::Matrix3d R_slam_body = s.keyframe.T_slam_cam.linear() * R_cam_body;
-    const Eigen::Vector3d c = s.keyframe.T_slam_cam.translation();
-    const Eigen::Vector3d beam = -R_slam_body.col(2);
-    std::vector<Eigen::Vector3d> pool;
-    for (size_t j = k >= kPooledKeyframes ? k - kPooledKeyframes : 0; j <= k; ++j) {
-      const auto& pts = keyframes_[j].keyframe.points_slam;
-      pool.insert(pool.end(), pts.begin(), pts.end());
-    }
-    const double h = s.plane->SignedDistance(c);
-    const ground::Plane plane = PlaneUnderBeam(*s.plane, pool, c, beam, 0.3 * std::abs(h));
-    if (const auto scale = AltimeterScale(plane, c, R_slam_body * offset_body_m, beam,
-                                          *s.keyframe.range_m, options_.min_beam_incidence))
-      samples.push_back(*scale);
+  const Eigen::Vector3d c = s.keyframe.T_slam_cam.translation();
+  const Eigen::Vector3d beam = -R_slam_body.col(2);
+  std::vector<Eigen::Vector3d> pool;
+  for (size_t j = k >= kPooledKeyframes ? k - kPooledKeyframes : 0; j <= k; ++j) {
+    const auto& pts = keyframes_[j].keyframe.points_slam;
+    pool.insert(pool.end(), pts.begin(), pts.end());
   }
+  const double h = s.plane->SignedDistance(c);
+  const ground::Plane plane = PlaneUnderBeam(*s.plane, pool, c, beam, 0.3 * std::abs(h));
+  return AltimeterScale(plane, c, R_slam_body * offset_body_m, beam, *s.keyframe.range_m,
+                        options_.min_beam_incidence);
+}
+
+ScaleEstimate MetricWorldEstimator::FromSamples(ScaleSource source,
+                                                const std::vector<double>& samples,
+                                                const char* none, const char* what) const {
+  ScaleEstimate e;
+  e.source = source;
   const RobustStats r = Robust(samples);
   e.samples = r.n;
   if (r.n == 0) {
-    e.note = "no altimeter range over a fitted ground plane yet";
+    e.note = none;
     return e;
   }
   e.metres_per_unit = r.median;
@@ -287,15 +290,22 @@ ScaleEstimate MetricWorldEstimator::FromAltimeter() const {
                  std::max(0.0, 1.0 - r.relative_spread / (4 * options_.max_relative_spread));
   e.converged =
       r.n >= options_.min_altimeter_samples && r.relative_spread <= options_.max_relative_spread;
-  if (!e.converged) {
+  if (!e.converged && what) {
     char note[160];
-    std::snprintf(note, sizeof(note),
-                  "%d altimeter samples, spread %.1f %% (need %d within %.0f %%)", r.n,
-                  100 * r.relative_spread, options_.min_altimeter_samples,
+    std::snprintf(note, sizeof(note), "%d %s samples, spread %.1f %% (need %d within %.0f %%)", r.n,
+                  what, 100 * r.relative_spread, options_.min_altimeter_samples,
                   100 * options_.max_relative_spread);
     e.note = note;
   }
   return e;
+}
+
+ScaleEstimate MetricWorldEstimator::FromAltimeter() const {
+  std::vector<double> samples;
+  for (const auto& s : keyframes_)
+    if (s.altimeter_scale) samples.push_back(*s.altimeter_scale);
+  return FromSamples(ScaleSource::kAltimeter, samples,
+                     "no altimeter range over a fitted ground plane yet", "altimeter");
 }
 
 ScaleEstimate MetricWorldEstimator::FromDepth(const Eigen::Vector3d& up_slam) const {
@@ -337,26 +347,13 @@ ScaleEstimate MetricWorldEstimator::FromDepth(const Eigen::Vector3d& up_slam) co
 }
 
 ScaleEstimate MetricWorldEstimator::FromCameraHeight(const Eigen::Vector3d& up_slam) const {
-  ScaleEstimate e;
-  e.source = ScaleSource::kCameraHeight;
   std::vector<double> samples;
   for (const auto& s : keyframes_) {
     if (!s.plane || ground::AngleDeg(s.plane->n, up_slam) > 20) continue;
     const double h = s.plane->SignedDistance(s.keyframe.T_slam_cam.translation());
     if (h > 0) samples.push_back(options_.camera_height_m / h);
   }
-  const RobustStats r = Robust(samples);
-  e.samples = r.n;
-  if (r.n == 0) {
-    e.note = "no floor plane yet";
-    return e;
-  }
-  e.metres_per_unit = r.median;
-  e.confidence = std::min(1.0, r.n / double(options_.min_altimeter_samples)) *
-                 std::max(0.0, 1.0 - r.relative_spread / (4 * options_.max_relative_spread));
-  e.converged =
-      r.n >= options_.min_altimeter_samples && r.relative_spread <= options_.max_relative_spread;
-  return e;
+  return FromSamples(ScaleSource::kCameraHeight, samples, "no floor plane yet", nullptr);
 }
 
 MetricWorld MetricWorldEstimator::Estimate() const {

@@ -139,13 +139,20 @@ class MetricWorldEstimator {
   ScaleEstimate FromAltimeter() const;
   ScaleEstimate FromDepth(const Eigen::Vector3d& up_slam) const;
   ScaleEstimate FromCameraHeight(const Eigen::Vector3d& up_slam) const;
+  // The median of per-keyframe scale samples, its confidence and whether it converged; `none`
+  // is the note without samples, `what` (null: none) names the samples in the not-yet note.
+  ScaleEstimate FromSamples(ScaleSource source, const std::vector<double>& samples,
+                            const char* none, const char* what) const;
+  // The altimeter's sample at the newest keyframe (it depends only on keyframes up to it).
+  std::optional<double> AltimeterSample() const;
 
   MetricWorldOptions options_;
   Isometry3 T_body_cam_;
   double manual_scale_;
   struct Stored {
     MetricKeyframe keyframe;
-    std::optional<ground::Plane> plane;  // the keyframe's ground plane (SLAM units)
+    std::optional<ground::Plane> plane;     // the keyframe's ground plane (SLAM units)
+    std::optional<double> altimeter_scale;  // its altimeter sample, computed once at Add()
   };
   std::vector<Stored> keyframes_;
 };
