@@ -22,8 +22,15 @@ cv::Mat Uniform(uint8_t b, uint8_t g, uint8_t r) {
   return cv::Mat(480, 640, CV_8UC3, cv::Scalar(b, g, r));
 }
 
+// One patch's cells drawn at once (min_samples 1), to test the fusion of a single patch.
+FusionOptions OnePatchDraws() {
+  FusionOptions o;
+  o.min_samples = 1;
+  return o;
+}
+
 TEST(GroundMap, FusesAPatchIntoDrawnCellsAndTexturedTiles) {
-  GroundMap map(FusionOptions{});
+  GroundMap map(OnePatchDraws());
   map.SetFrame(Isometry3::Identity());
   const Isometry3 T = TestCamera();
   const IntegrateStats s = map.Integrate(FlatPatch(T, 0.0), Uniform(0, 0, 200), T, TestProject());
@@ -53,8 +60,26 @@ TEST(GroundMap, FusesAPatchIntoDrawnCellsAndTexturedTiles) {
   EXPECT_GT(textured, 2);
 }
 
-TEST(GroundMap, AgreeingPatchesAverageAndDisagreeingOnesLeaveHoles) {
+TEST(GroundMap, ByDefaultACellIsDrawnOnlyOnceASecondPatchConfirmsIt) {
   GroundMap map(FusionOptions{});
+  ASSERT_EQ(FusionOptions{}.min_samples, 2);
+  map.SetFrame(Isometry3::Identity());
+  const Isometry3 A = TestCamera(0, 0), B = TestCamera(0.5, 0);
+  map.Integrate(FlatPatch(A, 0.0), Uniform(50, 50, 50), A, TestProject());
+  EXPECT_FALSE(map.HeightAt(2.5, 0.0));  // one keyframe's heights: not drawn yet
+  int drawn = 0;
+  for (const auto& cell : map.Cells()) drawn += cell.drawn;
+  EXPECT_EQ(drawn, 0);
+  map.Integrate(FlatPatch(B, 0.0), Uniform(50, 50, 50), B, TestProject());
+  ASSERT_TRUE(map.HeightAt(2.5, 0.0));  // seen by both
+  EXPECT_NEAR(*map.HeightAt(2.5, 0.0), 0.0, 1e-6);
+  int only_one = 0;
+  for (const auto& cell : map.Cells()) only_one += !cell.drawn;
+  EXPECT_GT(only_one, 100);  // where only A or only B saw it
+}
+
+TEST(GroundMap, AgreeingPatchesAverageAndDisagreeingOnesLeaveHoles) {
+  GroundMap map(OnePatchDraws());
   map.SetFrame(Isometry3::Identity());
   const Isometry3 A = TestCamera(0, 0), B = TestCamera(0.5, 0);
   map.Integrate(FlatPatch(A, 0.0), Uniform(50, 50, 50), A, TestProject());

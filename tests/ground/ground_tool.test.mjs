@@ -72,8 +72,12 @@ test('SLAM poses in the metric world from the simulated telemetry: the ground is
   // rougher than in SLAM units (docs/TELEMETRY.md has the 450-frame numbers).
   const s = run('metric', ['--sim', 'lawnmower', '--poses', 'slam', '--telemetry', 'sim']);
   assert.ok(Math.abs(s.truth.scale_to_truth - 1) < 0.05, `scale to truth ${s.truth.scale_to_truth}`);
+  // Issue 21's goal is 3 % over 450 frames (3.05 % there); these 240 frames give 2.45 %, 3.29 %
+  // with the earlier defaults (patches to 4 altitudes, cells drawn from one keyframe).
   const percent = (100 * s.truth.height_rmse_m) / s.truth.mean_altitude_m;
-  assert.ok(percent < 6, `height RMSE ${percent.toFixed(2)} % of the altitude`);
+  assert.ok(percent < 3, `height RMSE ${percent.toFixed(2)} % of the altitude`);
   const units = run('slam-units', ['--sim', 'lawnmower', '--poses', 'slam']);
   assert.ok(units.truth.scale_to_truth > 1.5, `SLAM units: scale to truth ${units.truth.scale_to_truth}`);
+  const unitsPercent = (100 * units.truth.height_rmse_m) / units.truth.mean_altitude_m;
+  assert.ok(percent < unitsPercent, `metres ${percent.toFixed(2)} % against SLAM units ${unitsPercent.toFixed(2)} %`);
 });

@@ -36,9 +36,11 @@ struct PatchOptions {
   double cell_u = 0.01;       // height-grid spacing in the plane frame
   int max_triangles = 20000;  // per frame; the grid is coarsened to stay under it
   // Ground points farther from the camera's foot than this many altitudes are left out of the
-  // patch (not of the plane fit): beyond it the floor is seen at under ~14 deg, its texture is
-  // smeared and its heights rest on few points. Not in the paper (0 = no limit).
-  double max_range_altitudes = 4.0;
+  // patch (not of the plane fit): beyond it the floor is seen at under ~18 deg, its texture is
+  // smeared and its heights rest on few, badly triangulated points (a SLAM point's depth error
+  // grows with the square of its range). Not in the paper (0 = no limit); 3 against 4 cuts the
+  // fused height error on SLAM poses by 0.3-1 % of the altitude (docs/GROUND.md).
+  double max_range_altitudes = 3.0;
   // And never farther than this (world units; 0 = no limit): bounds the work per keyframe when
   // the camera flies high (texels and tiles grow with the patch's area).
   double max_range_u = 6.0;
@@ -59,7 +61,11 @@ struct FusionOptions {
   // A cell whose height samples disagree by more than this (weighted standard deviation) is a
   // hole: never drawn wrong.
   double hole_std_u = 0.05;
-  int min_samples = 1;  // patches that must cover a cell before it is drawn
+  // Patches (keyframes) that must cover a cell before it is drawn. 2: a height that a second
+  // keyframe has not confirmed is not drawn (it would be drawn wrong where one keyframe's sparse
+  // points are off, and a hole cannot be seen as one); the cost is one keyframe's delay at the
+  // edge of what was seen. Not in the paper (docs/GROUND.md).
+  int min_samples = 2;
   void Check() const;
 };
 
