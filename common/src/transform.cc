@@ -32,4 +32,12 @@ Isometry3 OrbitPose(const OrbitParams& orbit) {
   return LookAt(eye, orbit.target_world, Eigen::Vector3d::UnitZ());
 }
 
+bool IsUsablePose(const Isometry3& T, double max_translation_m) {
+  if (!T.matrix().allFinite()) return false;
+  if (!(T.translation().norm() <= max_translation_m)) return false;
+  const Eigen::Matrix3d R = T.linear();
+  return (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-6 &&
+         R.determinant() > 0;
+}
+
 }  // namespace egoexo

@@ -77,6 +77,26 @@ TEST(OrbitPose, PitchIsClampedAwayFromThePole) {
 namespace egoexo {
 namespace {
 
+TEST(IsUsablePose, RefusesNonFiniteFarAndNonRotationPoses) {
+  Isometry3 T = OrbitPose(OrbitParams{});
+  EXPECT_TRUE(IsUsablePose(T));
+  Isometry3 nan = T;
+  nan.translation().x() = NAN;
+  EXPECT_FALSE(IsUsablePose(nan));
+  Isometry3 far = T;
+  far.translation().z() = 1e300;  // finite, but no view can be placed there
+  EXPECT_FALSE(IsUsablePose(far));
+  Isometry3 scaled = T;
+  scaled.linear() *= 2;
+  EXPECT_FALSE(IsUsablePose(scaled));
+  Isometry3 mirrored = T;
+  mirrored.linear().col(0) *= -1;
+  EXPECT_FALSE(IsUsablePose(mirrored));
+  Isometry3 inf_rotation = T;
+  inf_rotation.linear()(1, 1) = INFINITY;
+  EXPECT_FALSE(IsUsablePose(inf_rotation));
+}
+
 TEST(RadTanDistortion, UndistortInvertsDistortAcrossTheImage) {
   // Strong barrel distortion like the SUBVO pool camera.
   RadTanDistortion d{-0.35, 0.12, 0.001, -0.0005, -0.02};

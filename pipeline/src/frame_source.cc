@@ -10,6 +10,7 @@
 #include <sstream>
 #include <thread>
 
+#include "egoexo/common/files.h"
 #include "egoexo/common/time.h"
 #include "egoexo/pipeline/live_capture.h"
 #include "egoexo/sim/output.h"
@@ -71,17 +72,13 @@ class Recorded : public FrameSource {
     const std::string where = (dir_ / "frames.csv").string();
     if (!std::isfinite(e.t_s))
       return Error{"unreadable_frame", where + ": " + e.file + " is malformed"};
-    const std::filesystem::path file(e.file);
-    // Only files inside the recording: no absolute paths, no way up.
-    bool inside = !file.is_absolute() && !file.empty();
-    for (const auto& part : file) inside = inside && part != "..";
-    if (!inside)
-      return Error{"unreadable_frame",
-                   where + ": frame file '" + e.file + "' is outside the recording"};
+    // Only regular files inside the recording: no absolute paths, no way up, no symlink out.
+    const auto path = FileInside(dir_, e.file);
+    if (!path.ok()) return Error{"unreadable_frame", where + ": frame " + path.error().message};
     Frame out;
     out.index = index;
     out.t_s = e.t_s;
-    out.name = (dir_ / file).string();
+    out.name = path->string();
     out.image_bgr = cv::imread(out.name, cv::IMREAD_COLOR);
     if (out.image_bgr.empty()) return Error{"unreadable_frame", "cannot decode " + out.name};
     return out;

@@ -165,7 +165,7 @@ TEST(Sources, RecordingFramesReplayTheRecordedJpegsAndStayInside) {
   EXPECT_DOUBLE_EQ(first.value().t_s, 0.5);
   EXPECT_EQ(first.value().image_bgr.cols, 64);
   EXPECT_NEAR(first.value().image_bgr.at<cv::Vec3b>(10, 10)[1], 200, 8);
-  for (const char* why : {"outside the recording", "outside the recording", "malformed"}) {
+  for (const char* why : {"leaves the folder (..)", "is an absolute path", "malformed"}) {
     auto bad = frames->Next();
     ASSERT_FALSE(bad);
     EXPECT_EQ(bad.error().code, "unreadable_frame");

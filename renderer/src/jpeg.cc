@@ -40,12 +40,19 @@ void JpegCodec::Encode(const ImageRgb8& image, int quality, std::vector<uint8_t>
   out->resize(offset + jpeg_size);
 }
 
-Expected<ImageRgb8> JpegCodec::Decode(const uint8_t* data, size_t size) {
+Expected<std::pair<int, int>> JpegCodec::Size(const uint8_t* data, size_t size) {
   int width = 0, height = 0, subsamp = 0, colorspace = 0;
   if (tjDecompressHeader3(impl_->decompressor, data, size, &width, &height, &subsamp,
                           &colorspace) != 0) {
     return Error{"bad_jpeg", std::string("not a JPEG: ") + tjGetErrorStr2(impl_->decompressor)};
   }
+  return std::pair<int, int>(width, height);
+}
+
+Expected<ImageRgb8> JpegCodec::Decode(const uint8_t* data, size_t size) {
+  const auto header = Size(data, size);
+  if (!header.ok()) return header.error();
+  const auto [width, height] = header.value();
   if (width <= 0 || height <= 0 || static_cast<int64_t>(width) * height > (1 << 26)) {
     return Error{"bad_jpeg", "JPEG of " + std::to_string(width) + "x" + std::to_string(height) +
                                  " is empty or too large"};

@@ -14,7 +14,10 @@
 #include <sstream>
 
 #include "egoexo/common/error.h"
+#include "egoexo/common/files.h"
 #include "egoexo/common/time.h"
+#include "egoexo/common/transform.h"
+#include "egoexo/renderer/jpeg.h"
 
 namespace egoexo::server {
 namespace fs = std::filesystem;
@@ -315,11 +318,86 @@ Isometry3 PoseFrom(const std::vector<std::string>& v, size_t at) {
   T.translation() = Eigen::Vector3d(std::stod(v[at]), std::stod(v[at + 1]), std::stod(v[at + 2]));
   Eigen::Quaterniond q(std::stod(v[at + 6]), std::stod(v[at + 3]), std::stod(v[at + 4]),
                        std::stod(v[at + 5]));
+  // Written as unit quaternions to 9 digits; anything else (zero, 1e300, NaN) is damage, not a
+  // rotation to be normalised into one.
+  if (!(std::abs(q.norm() - 1) < 1e-4)) throw std::invalid_argument("not a unit quaternion");
   T.linear() = q.normalized().toRotationMatrix();
   return T;
 }
 
-std::shared_ptr<const Mesh> ReadTile(const fs::path& ply) {
+// Limits on what a recording's files may claim (issue 22: a recording is untrusted input). A
+// camera frame is at most 8192 pixels a side and 32 MiB; a ground tile's texture (64 px a side
+// as we write them) at most 4096 a side, checked in the PNG header before anything is decoded.
+constexpr int kMaxImageSide = 8192;
+constexpr uint32_t kMaxTextureSide = 4096;
+
+// FileInside, as the std::invalid_argument the frame-line parser reports with its line.
+fs::path ConfinedFile(const fs::path& dir, const std::string& relative) {
+  auto path = FileInside(dir, relative);
+  if (!path.ok()) throw std::invalid_argument(path.error().message);
+  return std::move(path).value();
+}
+
+// The first `n` bytes of `path` (fewer if it is shorter).
+std::vector<uint8_t> Head(const fs::path& path, size_t n) {
+  std::ifstream in(path, std::ios::binary);
+  std::vector<uint8_t> bytes(n);
+  in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(n));
+  bytes.resize(static_cast<size_t>(std::max<std::streamsize>(0, in.gcount())));
+  return bytes;
+}
+
+// A recorded camera frame must be a JPEG of the camera's size: the trailing view composes the
+// renderer's picture over it pixel for pixel. Throws std::invalid_argument.
+void CheckFrameFile(const fs::path& path, const std::string& name, const PinholeIntrinsics& K,
+                    JpegCodec* codec) {
+  const uintmax_t bytes = fs::file_size(path);
+  if (bytes > kMaxRecordedFrameBytes)
+    throw std::invalid_argument(name + " is " + std::to_string(bytes >> 20) +
+                                " MiB; a frame may be at most 32 MiB");
+  // The frame header is in the first kilobytes of our own JPEGs; a file with a large EXIF block
+  // first is read whole (within the size limit above).
+  std::vector<uint8_t> head = Head(path, 64 << 10);
+  auto size = codec->Size(head.data(), head.size());
+  if (!size.ok() && head.size() < bytes) {
+    head = Head(path, static_cast<size_t>(bytes));
+    size = codec->Size(head.data(), head.size());
+  }
+  if (!size.ok()) throw std::invalid_argument(name + ": " + size.error().message);
+  const auto [w, h] = size.value();
+  if (w != K.width || h != K.height)
+    throw std::invalid_argument(name + " is " + std::to_string(w) + "x" + std::to_string(h) +
+                                ", but meta.json's camera is " + std::to_string(K.width) + "x" +
+                                std::to_string(K.height));
+}
+
+// A ground tile's texture: a PNG whose header (signature, then IHDR's big-endian width and
+// height) states at most kMaxTextureSide a side. Throws InputError naming the file.
+void CheckTexture(const fs::path& png) {
+  const std::vector<uint8_t> h = Head(png, 24);
+  static const uint8_t kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (h.size() < 24 || !std::equal(kSignature, kSignature + 8, h.begin()) ||
+      std::string(h.begin() + 12, h.begin() + 16) != "IHDR")
+    throw InputError(png.string() + " is not a PNG");
+  const auto be32 = [&](size_t at) {
+    return (uint32_t(h[at]) << 24) | (uint32_t(h[at + 1]) << 16) | (uint32_t(h[at + 2]) << 8) |
+           uint32_t(h[at + 3]);
+  };
+  const uint32_t w = be32(16), hh = be32(20);
+  if (w == 0 || hh == 0 || w > kMaxTextureSide || hh > kMaxTextureSide)
+    throw InputError(png.string() + " is a " + std::to_string(w) + "x" + std::to_string(hh) +
+                     " texture; a ground tile's may be at most 4096x4096");
+}
+
+// One tile: `name` (TX_TY.ply) and its texture in DIR/ground. Null for a damaged mesh (a tile
+// being rewritten when the recording stopped); InputError for a file that is not ours to read.
+std::shared_ptr<const Mesh> ReadTile(const fs::path& dir, const std::string& name) {
+  fs::path ply;
+  try {
+    ply = ConfinedFile(dir, "ground/" + name);
+  } catch (const std::invalid_argument& e) {
+    throw InputError((dir / "ground").string() + ": " + e.what());
+  }
   std::ifstream f(ply);
   std::string word;
   size_t nv = 0, nf = 0;
@@ -339,6 +417,11 @@ std::shared_ptr<const Mesh> ReadTile(const fs::path& ply) {
   for (size_t i = 0; i < nv; ++i) {
     float x, y, z, u, v;
     if (!(f >> x >> y >> z >> u >> v)) return nullptr;
+    // Finite and within 10,000 km, as every pose (IsUsablePose): Embree gets these vertices.
+    const Eigen::Vector3f p(x, y, z);
+    if (!p.allFinite() || p.cwiseAbs().maxCoeff() > 1e7f || !std::isfinite(u) || !std::isfinite(v))
+      throw InputError(ply.string() + ": vertex " + std::to_string(i) +
+                       " is not finite or too far");
     mesh->positions.emplace_back(x, y, z);
     mesh->uvs.emplace_back(u, v);
   }
@@ -351,7 +434,17 @@ std::shared_ptr<const Mesh> ReadTile(const fs::path& ply) {
   }
   fs::path png = ply;
   png.replace_extension(".png");
-  const cv::Mat bgr = cv::imread(png.string(), cv::IMREAD_COLOR);
+  cv::Mat bgr;
+  std::error_code ec;
+  if (fs::exists(fs::symlink_status(png, ec))) {  // a tile may have no texture
+    try {
+      ConfinedFile(dir, "ground/" + png.filename().string());
+    } catch (const std::invalid_argument& e) {
+      throw InputError((dir / "ground").string() + ": " + e.what());
+    }
+    CheckTexture(png);
+    bgr = cv::imread(png.string(), cv::IMREAD_COLOR);
+  }
   if (!bgr.empty()) {
     auto tex = std::make_shared<Texture>();
     tex->width = bgr.cols;
@@ -389,26 +482,48 @@ void ReadMeta(const fs::path& dir, const std::string& dir_text, Recording* r) {
   r->source = meta.contains("source") && meta["source"].is_string()
                   ? meta["source"].get<std::string>()
                   : "";
-  try {
-    const json& c = meta.at("camera");
-    r->camera.K.fx = c.at("fx");
-    r->camera.K.fy = c.at("fy");
-    r->camera.K.cx = c.at("cx");
-    r->camera.K.cy = c.at("cy");
-    r->camera.K.width = c.at("width");
-    r->camera.K.height = c.at("height");
-    r->camera.distortion = {c.at("k1"), c.at("k2"), c.at("p1"), c.at("p2"), c.at("k3")};
-  } catch (const json::exception& e) {
-    throw InputError(meta_path.string() + ": camera: " + e.what());
-  }
+  // The camera sizes every trailing-view image and projects the ROV into it: each value is
+  // checked before use (issue 22: a size of 0 or 1e10, or fx = 0, used to reach a CHECK).
+  if (!meta.contains("camera") || !meta["camera"].is_object())
+    throw InputError(meta_path.string() + " has no 'camera' object");
+  const json& c = meta["camera"];
+  const auto number = [&](const char* key, double lo, double hi) {
+    if (!c.contains(key) || !c[key].is_number())
+      throw InputError(meta_path.string() + ": camera." + key + " is missing or not a number");
+    const double v = c[key].get<double>();
+    if (!(v >= lo && v <= hi)) {
+      char text[200];
+      std::snprintf(text, sizeof(text), ": camera.%s is %g; it must be within [%g, %g]", key, v, lo,
+                    hi);
+      throw InputError(meta_path.string() + text);
+    }
+    return v;
+  };
+  const auto side = [&](const char* key) {
+    if (!c.contains(key) || !c[key].is_number_integer())
+      throw InputError(meta_path.string() + ": camera." + key +
+                       " is missing or not a whole number");
+    return static_cast<int>(number(key, 16, kMaxImageSide));
+  };
+  PinholeIntrinsics& K = r->camera.K;
+  K.width = side("width");
+  K.height = side("height");
+  K.fx = number("fx", 1, 1e5);
+  K.fy = number("fy", 1, 1e5);
+  K.cx = number("cx", -K.width, 2.0 * K.width);
+  K.cy = number("cy", -K.height, 2.0 * K.height);
+  r->camera.distortion = {number("k1", -100, 100), number("k2", -100, 100), number("p1", -100, 100),
+                          number("p2", -100, 100), number("k3", -100, 100)};
 }
 
 // One frames.csv line's fields (throws std::invalid_argument naming what is wrong).
-RecordedFrame ParseFrameLine(const std::vector<std::string>& v, const fs::path& dir) {
+RecordedFrame ParseFrameLine(const std::vector<std::string>& v, const fs::path& dir,
+                             const PinholeIntrinsics& K, JpegCodec* codec) {
   if (v.size() != 22) throw std::invalid_argument("fields");
   RecordedFrame f;
   f.number = std::stoull(v[0]);
   f.t_s = std::stod(v[1]);
+  if (!std::isfinite(f.t_s)) throw std::invalid_argument("t_s is not finite");
   f.pose_valid = v[2] == "1";
   const auto tracking = proto::ParseSceneTracking(v[3]);
   if (!tracking) throw std::invalid_argument("unknown tracking state '" + v[3] + "'");
@@ -416,14 +531,20 @@ RecordedFrame ParseFrameLine(const std::vector<std::string>& v, const fs::path& 
   f.file = v[4];
   f.T_world_cam = PoseFrom(v, 5);
   f.T_world_body = PoseFrom(v, 12);
+  // Every view is drawn from these: a NaN or 1e300 used to reach LookAt's CHECK (issue 22).
+  if (!IsUsablePose(f.T_world_cam))
+    throw std::invalid_argument("the camera pose is not finite, too far or not a rotation");
+  if (!IsUsablePose(f.T_world_body))
+    throw std::invalid_argument("the vehicle pose is not finite, too far or not a rotation");
   if (!v[19].empty()) {
     f.altitude_m = std::stod(v[19]);
+    if (!std::isfinite(f.altitude_m)) throw std::invalid_argument("altitude_m is not finite");
     const auto source = proto::ParseAltitudeSource(v[20]);
     if (!source) throw std::invalid_argument("unknown altitude source '" + v[20] + "'");
     f.altitude_source = *source;
   }
   f.map_id = static_cast<uint32_t>(std::stoul(v[21]));
-  if (!fs::exists(dir / f.file)) throw std::invalid_argument("missing " + f.file);
+  CheckFrameFile(ConfinedFile(dir, f.file), f.file, K, codec);
   return f;
 }
 
@@ -436,9 +557,10 @@ void ReadFrames(const fs::path& dir, const std::string& dir_text, Recording* r) 
   std::getline(csv, line);  // header
   std::vector<std::string> lines;
   while (std::getline(csv, line)) lines.push_back(line);
+  JpegCodec codec;
   for (size_t i = 0; i < lines.size(); ++i) {
     try {
-      RecordedFrame f = ParseFrameLine(Split(lines[i]), dir);
+      RecordedFrame f = ParseFrameLine(Split(lines[i]), dir, r->camera.K, &codec);
       if (!r->frames.empty() && f.t_s < r->frames.back().t_s) throw std::invalid_argument("time");
       r->frames.push_back(std::move(f));
     } catch (const std::exception& e) {
@@ -475,7 +597,7 @@ void ReadGround(const fs::path& dir, Recording* r) {
   std::error_code ec;
   for (const auto& entry : fs::directory_iterator(dir / "ground", ec)) {
     if (entry.path().extension() != ".ply") continue;
-    if (auto mesh = ReadTile(entry.path())) {
+    if (auto mesh = ReadTile(dir, entry.path().filename().string())) {
       ground->triangles += mesh->num_triangles();
       const auto it = appear_s.find(entry.path().stem().string());
       const double t = it != appear_s.end() ? it->second : -INFINITY;

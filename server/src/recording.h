@@ -40,6 +40,8 @@
 namespace egoexo::server {
 
 constexpr int kRecordingVersion = 1;
+// The largest camera frame (JPEG file) a recording may hold.
+constexpr size_t kMaxRecordedFrameBytes = size_t{32} << 20;
 
 class Recorder {
  public:
@@ -103,8 +105,12 @@ struct Recording {
   size_t truncated_lines = 0;  // an incomplete last line (a recording cut off) is left out
 };
 
-// Reads DIR. Throws InputError naming the file and the problem (no meta.json, another format
-// or version, no frames, a malformed line before the last).
+// Reads DIR, an untrusted input (issue 22). Throws InputError naming the file and the problem:
+// no meta.json, another format or version, a camera outside sane limits (sides 16-8192 px,
+// fx and fy 1-1e5 px), no frames, a malformed line before the last (a pose that is not finite or
+// not a unit quaternion, a file outside DIR or not a regular file, a JPEG over 32 MiB or of
+// another size than the camera), a ground tile with a vertex beyond 1e7 m or a texture that
+// is not a PNG or states over 4096 px a side (checked before anything is decoded).
 Recording ReadRecording(const std::string& dir);
 
 }  // namespace egoexo::server

@@ -2,19 +2,21 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <tuple>
 
 #include "egoexo/common/time.h"
+#include "egoexo/common/transform.h"
 
 namespace egoexo::server {
 
-RenderCamera OrbitCamera(const proto::View& view, const SceneState& scene) {
+RenderCamera OrbitCamera(const proto::View& view, const Eigen::Vector3d& rov_world) {
   OrbitParams orbit;
   orbit.target_world = view.target_world
                            ? Eigen::Vector3d((*view.target_world)[0], (*view.target_world)[1],
                                              (*view.target_world)[2])
-                           : Eigen::Vector3d(scene.T_world_body.translation());
+                           : rov_world;
   orbit.yaw_deg = view.yaw_deg;
   orbit.pitch_deg = view.pitch_deg;
   orbit.distance_m = view.distance_m;
@@ -78,8 +80,24 @@ void RenderService::RenderBatch(const SceneState& scene, const std::vector<Rende
     orbit_cache_.clear();
     eob_cache_.clear();
     cache_version_ = scene.DrawnVersion();
-    // Once per drawn scene version, not per batch: moving the ROV re-commits Embree's top level.
-    renderer_->SetMeshPose(rov_handle_, scene.T_world_body);
+    // A vehicle pose that no view can be drawn from (NaN, 1e300, not a rotation: SLAM blowing
+    // up, a bad telemetry sample) is refused here, whatever its source, and said once: the ROV
+    // is hidden and orbits keep the last good target until a usable pose comes (issue 22).
+    const bool usable = IsUsablePose(scene.T_world_body);
+    if (usable != rov_pose_usable_) {
+      std::fprintf(stderr, usable
+                               ? "egoexo-server: render: the vehicle's pose is usable again\n"
+                               : "egoexo-server: render: the vehicle's pose is not finite or not a "
+                                 "rotation; the views show no vehicle until it is\n");
+      rov_pose_usable_ = usable;
+    }
+    if (usable) {
+      // Once per drawn scene version, not per batch: moving the ROV re-commits Embree's top level.
+      renderer_->SetMeshPose(rov_handle_, scene.T_world_body);
+      rov_world_ = scene.T_world_body.translation();
+    } else {
+      stats_.refused_poses++;
+    }
     SyncScene(scene);
   }
   auto& orbits = orbit_cache_;
@@ -100,14 +118,14 @@ void RenderService::RenderBatch(const SceneState& scene, const std::vector<Rende
       if (!slot) slot = RenderEob(scene, *ref, v);
       frame = slot;
     } else {
-      const RenderCamera camera = OrbitCamera(v, scene);
+      const RenderCamera camera = OrbitCamera(v, rov_world_);
       const Eigen::Vector3d& eye = camera.T_world_cam.translation();
       const Eigen::Vector3d z = camera.T_world_cam.linear().col(2);
       auto& slot = orbits[OrbitKey{eye.x(), eye.y(), eye.z(), z.x(), z.y(), z.z(), v.fov_deg,
                                    v.width, v.height, v.quality, v.show_rov, v.show_points}];
       if (!slot) {
         const double t0 = SteadySeconds();
-        renderer_->SetMeshVisible(rov_handle_, v.show_rov);
+        renderer_->SetMeshVisible(rov_handle_, v.show_rov && rov_pose_usable_);
         ShowPoints(scene, v.show_points);
         renderer_->Render(camera, &image_);
         slot = Encode(scene, v, SteadySeconds() - t0);
@@ -208,8 +226,11 @@ std::shared_ptr<const EncodedFrame> RenderService::RenderEob(const SceneState& s
   const double t0 = SteadySeconds();
   const ImageRgb8* past = DecodeCached(ref);
   if (!past) {
-    // A frame we encoded ourselves does not decode: a bug, but not one to take the server down.
+    // A frame that does not decode to the camera's size (a recording's file changed after it
+    // was checked; our own JPEG: a bug): a blank picture, not a server taken down.
     image_ = ImageRgb8(camera_.K.width, camera_.K.height);
+  } else if (!rov_pose_usable_ || !IsUsablePose(ref.T_world_cam)) {
+    image_ = *past;  // the past frame as it was: no vehicle drawn from a pose that is not one
   } else {
     eob_->Compose(*past, camera_, ref.T_world_cam, scene.T_world_body,
                   static_cast<float>(v.opacity), &image_);
@@ -222,7 +243,8 @@ const ImageRgb8* RenderService::DecodeCached(const CameraFrame& frame) {
     if (number == frame.number) return &image;
   }
   auto decoded = jpeg_.Decode(frame.jpeg->jpeg.data(), frame.jpeg->jpeg.size());
-  if (!decoded.ok()) return nullptr;
+  if (!decoded.ok() || decoded->width != camera_.K.width || decoded->height != camera_.K.height)
+    return nullptr;
   if (decoded_.size() >= 4) decoded_.pop_front();  // a slider being dragged: a few in use
   decoded_.emplace_back(frame.number, std::move(decoded).value());
   return &decoded_.back().second;

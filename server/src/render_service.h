@@ -22,10 +22,11 @@
 namespace egoexo::server {
 
 struct RenderStats {
-  std::atomic<uint64_t> renders{0};    // distinct images rendered
-  std::atomic<uint64_t> frames{0};     // frames delivered to sessions (shared ones count each)
-  std::atomic<uint64_t> render_us{0};  // total time rendering
-  std::atomic<uint64_t> encode_us{0};  // total time encoding
+  std::atomic<uint64_t> renders{0};        // distinct images rendered
+  std::atomic<uint64_t> frames{0};         // frames delivered to sessions (shared ones count each)
+  std::atomic<uint64_t> render_us{0};      // total time rendering
+  std::atomic<uint64_t> encode_us{0};      // total time encoding
+  std::atomic<uint64_t> refused_poses{0};  // drawn scene versions whose vehicle pose was unusable
 };
 
 class RenderService {
@@ -83,12 +84,14 @@ class RenderService {
   std::function<void()> on_frames_;
   JpegCodec jpeg_;
   ImageRgb8 image_;
+  bool rov_pose_usable_ = true;                          // the drawn scene's T_world_body
+  Eigen::Vector3d rov_world_ = Eigen::Vector3d::Zero();  // its last usable position (orbit target)
   RenderStats stats_;
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };
 
 // The orbit camera of a view: around its target, or around the ROV when it names none.
-RenderCamera OrbitCamera(const proto::View& view, const SceneState& scene);
+RenderCamera OrbitCamera(const proto::View& view, const Eigen::Vector3d& rov_world);
 
 }  // namespace egoexo::server

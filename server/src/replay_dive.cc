@@ -94,8 +94,18 @@ size_t ReplayDive::FrameAt(double dive_time_s) const {
 
 std::shared_ptr<const CameraFrame> ReplayDive::LoadFrame(size_t index) const {
   const RecordedFrame& r = recording_.frames[index];
-  std::ifstream in(std::filesystem::path(recording_.dir) / r.file, std::ios::binary);
-  std::vector<uint8_t> jpeg{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  // Checked when the recording was read (ReadRecording), but read at most kMaxRecordedFrameBytes
+  // here: a file replaced since (by a link to /dev/zero, say) must not exhaust the replay thread.
+  const std::filesystem::path path = std::filesystem::path(recording_.dir) / r.file;
+  std::error_code ec;
+  const uintmax_t size = std::filesystem::file_size(path, ec);
+  std::vector<uint8_t> jpeg;
+  if (!ec && size <= kMaxRecordedFrameBytes) {
+    jpeg.resize(static_cast<size_t>(size));
+    std::ifstream in(path, std::ios::binary);
+    in.read(reinterpret_cast<char*>(jpeg.data()), static_cast<std::streamsize>(jpeg.size()));
+    jpeg.resize(static_cast<size_t>(std::max<std::streamsize>(0, in.gcount())));
+  }
   pipeline::CameraFrameInfo info;
   info.number = r.number;
   info.t_s = r.t_s;

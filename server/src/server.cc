@@ -108,6 +108,10 @@ std::string RenderMetrics(const RenderStats& s, const std::string& labels) {
            s.render_us.load() * 1e-6)
       .Add("egoexo_encode_seconds_total", "counter", "Time spent JPEG-encoding.",
            s.encode_us.load() * 1e-6)
+      .Add("egoexo_refused_poses_total", "counter",
+           "Drawn scene versions whose vehicle pose no view could be drawn from (NaN, too far, "
+           "not a rotation): shown without the vehicle.",
+           static_cast<double>(s.refused_poses.load()))
       .Add("egoexo_renderer_info", "gauge", "The render backend.", 1, labels)
       .str();
 }

@@ -216,6 +216,35 @@ test('bad recordings and record folders get clear messages', async () => {
   const bad = await runServer(['--port', '0', '--replay', odd]);
   assert.equal(bad.code, 2);
   assert.match(bad.stderr, /frames\.csv line 3 is malformed \(unknown tracking state 'warp_drive'\)/);
+  // A recording is untrusted (issue 22): a crafted camera, pose or path is refused at start with
+  // a message, where it used to abort the server (SIGABRT) at the first view or leak a file.
+  const crafted = (name, edit) => {
+    const dir = path.join(OUT, `record-${name}`);
+    fs.rmSync(dir, { recursive: true, force: true });
+    fs.cpSync(rec, dir, { recursive: true });
+    edit(dir);
+    return runServer(['--port', '0', '--replay', dir]);
+  };
+  const editLine3 = (dir, column, value) => {
+    const rows = fs.readFileSync(path.join(dir, 'frames.csv'), 'utf8').split('\n');
+    const c = rows[2].split(',');
+    c[column] = value;
+    rows[2] = c.join(',');
+    fs.writeFileSync(path.join(dir, 'frames.csv'), rows.join('\n'));
+  };
+  const zeroWidth = await crafted('zero-width', (dir) => {
+    const m = JSON.parse(fs.readFileSync(path.join(dir, 'meta.json'), 'utf8'));
+    m.camera.width = 0;
+    fs.writeFileSync(path.join(dir, 'meta.json'), JSON.stringify(m));
+  });
+  assert.equal(zeroWidth.code, 2, zeroWidth.stderr);
+  assert.match(zeroWidth.stderr, /camera\.width is 0; it must be within \[16, 8192\]/);
+  const nanPose = await crafted('nan-pose', (dir) => editLine3(dir, 5, 'nan'));
+  assert.equal(nanPose.code, 2, nanPose.stderr);
+  assert.match(nanPose.stderr, /line 3 is malformed \(the camera pose is not finite/);
+  const passwd = await crafted('passwd', (dir) => editLine3(dir, 4, '/etc/passwd'));
+  assert.equal(passwd.code, 2, passwd.stderr);
+  assert.match(passwd.stderr, /line 3 is malformed \('\/etc\/passwd' is an absolute path\)/);
   const full = await runServer(['--demo', '--port', '0', '--record', rec]);
   assert.equal(full.code, 2);
   assert.match(full.stderr, /exists and is not an empty folder/);

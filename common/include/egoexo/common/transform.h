@@ -29,4 +29,10 @@ struct OrbitParams {
 // T_world_cam of the orbit camera. Pitch is clamped to (-89.9, 89.9) degrees.
 Isometry3 OrbitPose(const OrbitParams& orbit);
 
+// A pose a renderer can draw from (any T_a_b): every entry finite, the translation within
+// `max_translation_m` of the origin (beyond it a view's eye and target are no longer distinct in
+// double precision), and the linear part a rotation (orthonormal within 1e-6, determinant +1).
+// For data from outside (recordings, SLAM, telemetry), checked before it reaches LookAt's CHECK.
+bool IsUsablePose(const Isometry3& T, double max_translation_m = 1e7);
+
 }  // namespace egoexo

@@ -1,0 +1,31 @@
+#include "egoexo/common/files.h"
+
+#include <algorithm>
+#include <system_error>
+
+namespace egoexo {
+
+namespace fs = std::filesystem;
+
+Expected<fs::path> FileInside(const fs::path& dir, const std::string& relative) {
+  const fs::path rel(relative);
+  if (relative.empty()) return Error{"missing", "no file name"};
+  if (rel.is_absolute() || rel.has_root_name() || rel.has_root_directory())
+    return Error{"outside_folder", "'" + relative + "' is an absolute path"};
+  for (const auto& part : rel)
+    if (part == "..") return Error{"outside_folder", "'" + relative + "' leaves the folder (..)"};
+  const fs::path path = dir / rel;
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (ec || !fs::exists(st)) return Error{"missing", "missing " + relative};
+  if (!fs::is_regular_file(st)) return Error{"not_a_file", "'" + relative + "' is not a file"};
+  const fs::path real = fs::canonical(path, ec);
+  if (ec) return Error{"missing", "cannot resolve '" + relative + "'"};
+  const fs::path root = fs::canonical(dir, ec);
+  if (ec) return Error{"missing", "cannot resolve the folder of '" + relative + "'"};
+  if (std::mismatch(root.begin(), root.end(), real.begin(), real.end()).first != root.end())
+    return Error{"outside_folder", "'" + relative + "' leads out of the folder (a symlink)"};
+  return path;
+}
+
+}  // namespace egoexo

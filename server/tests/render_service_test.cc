@@ -1,0 +1,132 @@
+// The render thread refuses a vehicle pose no view can be drawn from, whatever its source (SLAM
+// blowing up, a bad telemetry sample): it keeps serving, without the vehicle, and draws it
+// again once the pose is usable (issue 22: a NaN pose used to reach LookAt's CHECK).
+#include "render_service.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "egoexo/pipeline/ingest_steps.h"
+#include "egoexo/renderer/procedural_rov.h"
+#include "frame_history.h"
+
+namespace egoexo::server {
+namespace {
+
+constexpr int kWidth = 96, kHeight = 72;
+
+struct Harness {
+  WakeSignal wake;
+  SessionTable sessions{&wake};
+  Snapshot<SceneState> scene;
+  std::unique_ptr<RenderService> service;
+  CameraModel camera;
+
+  Harness() {
+    camera.K = PinholeIntrinsics::FromHorizontalFov(80, kWidth, kHeight);
+    std::string reason;
+    auto renderer = CreateRenderer(RendererOptions{}, &reason);
+    const auto rov = MakeProceduralRov().mesh;
+    const int handle = renderer->AddMesh(rov, Isometry3::Identity(), Renderer::Motion::kMovable);
+    service = std::make_unique<RenderService>(
+        std::move(renderer), handle, std::make_unique<EobCompositor>(rov, RendererOptions{}),
+        camera, &sessions, &scene, &wake, [] {});
+  }
+
+  // A scene with the vehicle at `T_world_body` and one buffered camera frame taken from
+  // `T_world_cam` (grey), published as version `version`.
+  void Publish(uint64_t version, const Isometry3& T_world_body, const Isometry3& T_world_cam) {
+    auto s = std::make_shared<SceneState>();
+    s->version = version;
+    s->T_world_body = T_world_body;
+    JpegCodec codec;
+    ImageRgb8 grey(kWidth, kHeight);
+    std::fill(grey.rgb.begin(), grey.rgb.end(), uint8_t{90});
+    pipeline::CameraFrameInfo info;
+    info.number = version;
+    info.T_world_cam = T_world_cam;
+    info.quality = 90;
+    s->camera = pipeline::EncodeCameraFrame(codec, grey, info);
+    s->history = FrameHistory::Admit(nullptr, s->camera, FrameHistoryOptions{});
+    scene.Publish(std::move(s));
+    wake.Notify();
+  }
+
+  // The next frame for `id`, decoded (fails the test after 10 s).
+  ImageRgb8 Next(uint64_t id) {
+    JpegCodec codec;
+    for (int i = 0; i < 1000; ++i) {
+      if (auto f = sessions.TakeFrame(id)) {
+        auto image = codec.Decode(f->frame->jpeg.data(), f->frame->jpeg.size());
+        EXPECT_TRUE(image.ok());
+        return image.ok() ? std::move(image).value() : ImageRgb8();
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    ADD_FAILURE() << "no frame within 10 s";
+    return ImageRgb8();
+  }
+};
+
+double MeanAbsDifference(const ImageRgb8& a, const ImageRgb8& b) {
+  if (a.rgb.size() != b.rgb.size() || a.rgb.empty()) return -1;
+  double sum = 0;
+  for (size_t i = 0; i < a.rgb.size(); ++i) sum += std::abs(int(a.rgb[i]) - int(b.rgb[i]));
+  return sum / a.rgb.size();
+}
+
+TEST(RenderService, ANonFinitePoseIsRefusedAndTheViewsGoOnWithoutTheVehicle) {
+  Harness h;
+  // An orbit view and a trailing view of the newest frame (the ROV 1 m ahead of its camera).
+  const uint64_t orbit = h.sessions.Add(), eob = h.sessions.Add();
+  proto::View o;
+  o.seq = 1;
+  o.width = kWidth;
+  o.height = kHeight;
+  o.target_world = std::array<double, 3>{0, 0, 0};
+  o.distance_m = 1.2;  // the vehicle fills much of the picture
+  proto::View e = o;
+  e.mode = proto::ViewMode::kEob;
+  e.f = 0;
+  // And an orbit around the vehicle itself (no target): from a NaN pose, LookAt's CHECK.
+  const uint64_t around = h.sessions.Add();
+  proto::View a = o;
+  a.target_world.reset();
+  h.sessions.SetView(orbit, o, 0);
+  h.sessions.SetView(eob, e, 0);
+  h.sessions.SetView(around, a, 0);
+  h.service->Start();
+
+  Isometry3 body = Isometry3::Identity();  // at the origin
+  Isometry3 cam = Isometry3::Identity();   // 1 m behind it, looking along x
+  cam.translation() = Eigen::Vector3d(-1, 0, 0);
+  cam.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;  // x_cam = -y, y_cam = -z, z_cam = x
+  Isometry3 nan = body;
+  nan.translation().x() = NAN;
+
+  h.Publish(1, nan, cam);
+  const ImageRgb8 orbit_nan = h.Next(orbit), eob_nan = h.Next(eob);
+  EXPECT_FALSE(h.Next(around).rgb.empty());  // around the last usable position
+  EXPECT_GE(h.service->stats().refused_poses.load(), 1u);
+  h.Publish(2, body, cam);
+  const ImageRgb8 orbit_ok = h.Next(orbit), eob_ok = h.Next(eob);
+  // With a usable pose the vehicle is drawn, in both views; refused, it was not.
+  EXPECT_GT(MeanAbsDifference(orbit_nan, orbit_ok), 1.0);
+  EXPECT_GT(MeanAbsDifference(eob_nan, eob_ok), 1.0);
+  // The trailing view without the vehicle is the past frame as it was (grey 90).
+  double mean = 0;
+  for (uint8_t v : eob_nan.rgb) mean += v;
+  EXPECT_NEAR(mean / eob_nan.rgb.size(), 90, 3);
+  // A past frame whose pose is 1e300 away: the same, the server still serving.
+  Isometry3 far = cam;
+  far.translation().y() = 1e300;
+  h.Publish(3, body, far);
+  const ImageRgb8 eob_far = h.Next(eob);
+  EXPECT_LT(MeanAbsDifference(eob_far, eob_nan), 1.0);
+}
+
+}  // namespace
+}  // namespace egoexo::server
