@@ -47,7 +47,7 @@ add_test(NAME node_web_hud COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DI
 add_test(NAME node_docs_architecture
          COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/docs/architecture.test.mjs)
 # Each Node test file is one ctest test; they start their own egoexo-server on a free port.
-foreach(name integration/server integration/sessions integration/protocol integration/slam integration/ground integration/input integration/telemetry integration/record integration/backends integration/live e2e/page e2e/page_more e2e/page_pip e2e/page_replay)
+foreach(name integration/server integration/sessions integration/protocol integration/slam integration/ground integration/input integration/telemetry integration/record integration/security integration/backends integration/live e2e/page e2e/page_more e2e/page_pip e2e/page_replay)
   string(REPLACE "/" "_" test_name "${name}")
   add_test(NAME node_${test_name}
            COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/${name}.test.mjs)

@@ -81,7 +81,12 @@ FlagTable ServerFlags(ServerOptions* o) {
       .Text("--bind", &o->network.bind_address)
       .Int("--port", &o->network.port, 0, 65535)
       .Text("--web-root", &o->network.web_root)
-      .Int("--max-clients", &o->network.max_clients, 1, 10000)
+      .Int("--max-clients", &o->network.admission.max_clients, 1, 10000)
+      .Number("--hello-timeout", &o->network.admission.hello_timeout_s)
+      .Value("--allow-origin",
+             [o](const std::string&, const std::string& origin) {
+               o->network.admission.allowed_origins.push_back(origin);
+             })
       .Value("--renderer",
              [o](const std::string&, const std::string& name) {
                const auto backend = ParseRendererBackend(name);
@@ -147,7 +152,12 @@ Network:
   --bind ADDR            IPv4 address to listen on (default 127.0.0.1; 0.0.0.0 = all)
   --port N               HTTP and WebSocket port (default 8080; 0 = any free port)
   --web-root DIR         the web page (default: the source tree's web/)
-  --max-clients N        WebSocket clients at once (default 128)
+  --max-clients N        WebSocket clients at once (default 128; 2 of them only for a pilot or
+                         a trainer; when all are taken, the oldest one without a hello is closed)
+  --hello-timeout S      close a WebSocket that has not said hello within S s (default 10)
+  --allow-origin ORIGIN  also accept browser pages from ORIGIN (e.g. http://blueos.local for
+                         Cockpit; repeatable); pages from other origins are refused (they could
+                         watch the camera from any page the pilot has open)
 
 Vehicle:
   --rov-model FILE       the ROV's mesh (glTF/GLB, DAE, OBJ, STL, PLY; default: procedural)

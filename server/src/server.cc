@@ -19,11 +19,22 @@ namespace {
 std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop = true; }
 
+// A token set in the environment: at least kMinTokenLength characters (a short one is guessed;
+// the lockout only slows the guessing).
+std::string TokenFromEnv(const char* variable, const char* value) {
+  const std::string token(value);
+  if (token.size() < kMinTokenLength)
+    throw InputError(std::string(variable) + " is " + std::to_string(token.size()) +
+                     " characters long; a token needs at least " + std::to_string(kMinTokenLength) +
+                     " (or leave it unset for a random one)");
+  return token;
+}
+
 // A token from the environment, or a fresh random one (printed at start so the pilot can use it).
 std::string TokenFromEnvOrRandom(const char* variable, bool* generated) {
   if (const char* v = std::getenv(variable); v && *v) {
     *generated = false;
-    return v;
+    return TokenFromEnv(variable, v);
   }
   std::random_device random;
   char buf[17];
@@ -41,7 +52,8 @@ Tokens ChooseTokens(NetworkOptions* network) {
   Tokens t;
   network->pilot_token = TokenFromEnvOrRandom("EGOEXO_PILOT_TOKEN", &t.pilot_generated);
   network->trainer_token = TokenFromEnvOrRandom("EGOEXO_TRAINER_TOKEN", &t.trainer_generated);
-  if (const char* v = std::getenv("EGOEXO_OBSERVER_TOKEN")) network->observer_token = v;
+  if (const char* v = std::getenv("EGOEXO_OBSERVER_TOKEN"); v && *v)
+    network->observer_token = TokenFromEnv("EGOEXO_OBSERVER_TOKEN", v);
   return t;
 }
 

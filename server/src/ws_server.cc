@@ -34,7 +34,7 @@ void NetworkOptions::Check() const {
       throw InputError(std::string(what) + " '" + dir + "' is not a directory");
     }
   }
-  if (max_clients < 1 || max_clients > 10000) throw InputError("max clients must be 1-10000");
+  admission.Check();
   if (!(scene_json_hz > 0 && scene_json_hz <= 10))
     throw InputError("scene rate must be (0, 10] Hz");
 }
@@ -44,6 +44,7 @@ namespace {
 // Connection state, owned and touched by the network thread only.
 struct Connection {
   uint64_t session_id = 0;
+  std::string address;  // the peer's, for per-address limits and the log
   bool said_hello = false;
   proto::Role role = proto::Role::kObserver;
   std::string rx;  // the message being assembled from fragments
@@ -68,6 +69,14 @@ struct PerSession {
   std::string* body;  // HTTP API responses (/healthz)
   size_t body_sent;
 };
+
+// `text` for a log line or a close reason: printable ASCII kept, anything else (newlines, escape
+// sequences, bytes of other encodings) as '?', at most 64 characters.
+std::string Sanitized(const std::string& text) {
+  std::string out;
+  for (char ch : text.substr(0, 64)) out += (ch >= 0x20 && ch < 0x7f) ? ch : '?';
+  return out;
+}
 
 // Checks that the address and port can be bound, to say why not before lws tries.
 void CheckCanListen(const std::string& address, int port) {
@@ -103,7 +112,8 @@ struct WebSocketServer::Impl {
   lws_vhost* vhost = nullptr;
   int port = 0;
   std::unordered_map<uint64_t, lws*> wsi_by_session;
-  std::string scene_json;  // cached serialization of the newest scene
+  std::unique_ptr<Admission> admission;  // slots, hello timeout, token lockout (admission.h)
+  std::string scene_json;                // cached serialization of the newest scene
   std::shared_ptr<const std::vector<std::array<double, 3>>> scene_trajectory;
   uint64_t scene_trajectory_epoch = 0;
   std::shared_ptr<const PastMaps> scene_past;
@@ -164,8 +174,7 @@ struct WebSocketServer::Impl {
       case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION:
         return From(wsi)->Filter(wsi);
       case LWS_CALLBACK_ESTABLISHED:
-        From(wsi)->Open(wsi, pss);
-        return 0;
+        return From(wsi)->Open(wsi, pss);
       case LWS_CALLBACK_CLOSED:
         From(wsi)->Closed(pss);
         return 0;
@@ -198,21 +207,75 @@ struct WebSocketServer::Impl {
         std::strcmp(uri, "/ws") != 0) {
       return 1;  // WebSockets only at /ws
     }
-    if (static_cast<int>(wsi_by_session.size()) >= options.max_clients) {
-      lwsl_warn("refusing a WebSocket: %d clients already connected\n", options.max_clients);
-      return 1;
+    return 0;
+  }
+
+  // A header's value ("" when absent), at most 255 bytes.
+  static std::string Header(lws* wsi, lws_token_indexes token) {
+    char value[256] = {0};
+    if (lws_hdr_total_length(wsi, token) <= 0 || lws_hdr_copy(wsi, value, sizeof(value), token) < 0)
+      return "";
+    return value;
+  }
+
+  // Closes `wsi` with `reason` (a policy violation the client sees as the close reason).
+  static void CloseWith(lws* wsi, Connection* c, const std::string& reason) {
+    if (c) c->closing = true;
+    lws_close_reason(wsi, LWS_CLOSE_STATUS_POLICY_VIOLATION,
+                     reinterpret_cast<unsigned char*>(const_cast<char*>(reason.data())),
+                     std::min<size_t>(reason.size(), 120));
+    lws_callback_on_writable(wsi);
+  }
+
+  // The upgrade, accepted or refused with a reason: its Origin (browsers), then a slot.
+  int Open(lws* wsi, PerSession* pss) {
+    char peer[64] = {0};
+    lws_get_peer_simple(wsi, peer, sizeof(peer));
+    const std::string origin = Header(wsi, WSI_TOKEN_ORIGIN);
+    std::string refusal;
+    if (!OriginAllowed(origin, Header(wsi, WSI_TOKEN_HOST), options.admission.allowed_origins))
+      refusal = "origin " + Sanitized(origin) + " is not allowed (see --allow-origin)";
+    pss->conn = new Connection();
+    pss->conn->address = peer;
+    pss->conn->session_id = sessions->Add();
+    if (refusal.empty()) {
+      const Admission::Decision d =
+          admission->Connect(pss->conn->session_id, peer, SteadySeconds());
+      if (d.evict) {
+        if (const auto it = wsi_by_session.find(d.evict); it != wsi_by_session.end()) {
+          auto* other = static_cast<PerSession*>(lws_wsi_user(it->second));
+          CloseWith(it->second, other ? other->conn : nullptr,
+                    "closed to make room: no hello yet and the server is full");
+        }
+        admission->Closed(d.evict);  // its slot is given now, not when its close completes
+      }
+      if (!d.accept) refusal = d.reason;
+    }
+    wsi_by_session[pss->conn->session_id] = wsi;
+    if (!refusal.empty()) {
+      stats.clients_refused++;
+      lwsl_warn("refusing a WebSocket from %s: %s\n", peer, refusal.c_str());
+      CloseWith(wsi, pss->conn, refusal);
     }
     return 0;
   }
 
-  void Open(lws* wsi, PerSession* pss) {
-    pss->conn = new Connection();
-    pss->conn->session_id = sessions->Add();
-    wsi_by_session[pss->conn->session_id] = wsi;
+  // Closes connections whose hello is overdue (from the 100 ms timer).
+  void CloseSilent() {
+    for (uint64_t id : admission->Overdue(SteadySeconds())) {
+      admission->Closed(id);
+      const auto it = wsi_by_session.find(id);
+      if (it == wsi_by_session.end()) continue;
+      auto* pss = static_cast<PerSession*>(lws_wsi_user(it->second));
+      stats.clients_refused++;
+      CloseWith(it->second, pss ? pss->conn : nullptr,
+                "no hello within " + std::to_string(int(options.admission.hello_timeout_s)) + " s");
+    }
   }
 
   void Closed(PerSession* pss) {
     if (!pss || !pss->conn) return;
+    admission->Closed(pss->conn->session_id);
     sessions->Remove(pss->conn->session_id);
     wsi_by_session.erase(pss->conn->session_id);
     delete pss->conn;
@@ -293,19 +356,36 @@ struct WebSocketServer::Impl {
     const proto::ClientMessage& msg = parsed.value();
     if (const auto* hello = std::get_if<proto::Hello>(&msg)) {
       const std::string& needed = TokenFor(hello->role);
-      if (!needed.empty() && hello->token.value_or("") != needed) {
-        return SendError(wsi, c,
-                         {"forbidden", std::string("role '") + proto::RoleName(hello->role) +
-                                           "' needs its token (see the server's start-up "
-                                           "output or EGOEXO_PILOT_TOKEN / "
-                                           "EGOEXO_TRAINER_TOKEN)"});
+      if (!needed.empty()) {
+        const double now = SteadySeconds();
+        if (const auto left = admission->LockedOut(c->address, now)) {
+          return SendError(
+              wsi, c,
+              {"forbidden", "too many wrong tokens from " + c->address + "; try again in " +
+                                std::to_string(static_cast<int>(*left) + 1) + " s"});
+        }
+        if (!TokensEqual(hello->token.value_or(""), needed)) {
+          admission->TokenFailed(c->address, now);
+          return SendError(wsi, c,
+                           {"forbidden", std::string("role '") + proto::RoleName(hello->role) +
+                                             "' needs its token (see the server's start-up "
+                                             "output or EGOEXO_PILOT_TOKEN / "
+                                             "EGOEXO_TRAINER_TOKEN)"});
+        }
+      }
+      const Admission::Decision slot = admission->Hello(c->session_id, hello->role);
+      if (!slot.accept) {
+        stats.clients_refused++;
+        CloseWith(wsi, c, slot.reason);
+        return true;
       }
       c->said_hello = true;
       c->role = hello->role;
       sessions->SetRole(c->session_id, c->role);
-      lwsl_user("session %llu: hello from '%s' as %s\n",
-                static_cast<unsigned long long>(c->session_id), hello->name.c_str(),
-                proto::RoleName(hello->role));
+      // The name as the client sent it could forge log lines: printable ASCII only.
+      lwsl_user("session %llu: hello from '%s' as %s (%s)\n",
+                static_cast<unsigned long long>(c->session_id), Sanitized(hello->name).c_str(),
+                proto::RoleName(hello->role), c->address.c_str());
       return QueueText(wsi, c,
                        proto::SerializeWelcome(c->session_id, c->role, options.limits,
                                                static_cast<bool>(telemetry_handler))) &&
@@ -494,6 +574,7 @@ struct WebSocketServer::Impl {
   static void OnSceneTimer(lws_sorted_usec_list_t* sul) {
     Impl* self = reinterpret_cast<Timer*>(sul)->self;
     self->CheckBackpressure();
+    self->CloseSilent();
     self->BroadcastScene();
     lws_sul_schedule(self->context, 0, &self->scene_timer.sul, OnSceneTimer,
                      static_cast<lws_usec_t>(1e6 / self->options.scene_json_hz));
@@ -532,6 +613,10 @@ struct WebSocketServer::Impl {
         .Add("egoexo_clients_dropped_slow_total", "counter",
              "Clients closed because they stopped reading.",
              static_cast<double>(stats.clients_dropped_slow.load()))
+        .Add("egoexo_clients_refused_total", "counter",
+             "WebSocket clients refused or closed by the admission rules (server full, observer "
+             "slots full, origin, no hello in time).",
+             static_cast<double>(stats.clients_refused.load()))
         .Add("egoexo_scene_version", "gauge", "Version of the newest scene snapshot.",
              state ? static_cast<double>(state->version) : 0.0);
     if (metrics_source) out.Append(metrics_source());
@@ -593,6 +678,7 @@ WebSocketServer::WebSocketServer(const NetworkOptions& options, SessionTable* se
   s.options = options;
   s.sessions = sessions;
   s.scene = scene;
+  s.admission = std::make_unique<Admission>(options.admission);
 
   s.protocols[0] = {"egoexo", Impl::Callback, sizeof(PerSession), 4096, 0, nullptr, 0};
   // Longest mount point wins in lws, so the order here only chains them.

@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 
+#include "admission.h"
 #include "egoexo/common/error.h"
 #include "egoexo/common/snapshot.h"
 #include "egoexo/proto/messages.h"
@@ -23,7 +24,9 @@ struct NetworkOptions {
   std::string web_root;                    // served at /
   std::string proto_root;                  // served at /proto (the page's protocol module)
   proto::ViewLimits limits;
-  int max_clients = 128;        // further WebSocket upgrades are refused
+  // Connection slots (max clients, 2 kept for pilot and trainer), the hello timeout, connections
+  // per address before hello, token lockout and allowed origins (admission.h).
+  AdmissionOptions admission;
   size_t max_queued_text = 64;  // a client that lets more pile up is closed (flood)
   double scene_json_hz = 10.0;  // scene messages per second per client, at most
   // Tokens a hello must carry for each role; empty: none needed (observers by default).
@@ -37,6 +40,7 @@ struct NetworkOptions {
 struct NetworkStats {
   std::atomic<uint64_t> frames_sent{0}, bytes_sent{0}, errors_sent{0}, clients_closed{0};
   std::atomic<uint64_t> clients_dropped_slow{0};
+  std::atomic<uint64_t> clients_refused{0};  // at the upgrade or the hello (full, origin, token)
 };
 
 class WebSocketServer {

@@ -5,7 +5,7 @@ import { startServer } from '../lib/server.mjs';
 import { Client, connect } from '../lib/client.mjs';
 import { view, hello } from '../../proto/js/protocol.js';
 
-process.env.EGOEXO_PILOT_TOKEN = 'bench';
+process.env.EGOEXO_PILOT_TOKEN = 'bench-pilot-token';
 const server = await startServer();
 const settle = (ms) => new Promise((r) => setTimeout(r, ms));
 
@@ -21,7 +21,7 @@ const base = { width: 640, height: 480, quality: 80, max_fps: 30 };
 for (const n of [1, 4, 16, 64]) {
   const pilot = new Client(server.wsUrl);
   await pilot.open();
-  pilot.send(hello('pilot', 'pilot', 'bench'));
+  pilot.send(hello('pilot', 'pilot', 'bench-pilot-token'));
   await pilot.waitText('welcome');
   pilot.send(view({ seq: 1, ...base }));
   const followers = await Promise.all(Array.from({ length: n }, () => connect(server.wsUrl)));

@@ -385,12 +385,12 @@ test('a pilot\'s page inside Cockpit forwards the data lake\'s depth and attitud
   const dive = path.join(outputDir(), 'cockpit-dive');
   fs.rmSync(dive, { recursive: true, force: true });
   execFileSync(SIM_BIN, ['--path', 'lawnmower', '--frames', '150', '--out', dive], { stdio: 'ignore' });
-  process.env.EGOEXO_PILOT_TOKEN = 'cockpit-pilot';
+  process.env.EGOEXO_PILOT_TOKEN = 'cockpit-pilot-token';
   const own = await startServer(['--port', '0', '--images', path.join(dive, 'rgb.txt'), '--calib', path.join(dive, 'calib.yaml'), '--realtime', '--telemetry', 'page']);
   const page = await browser.newPage({ viewport: { width: 900, height: 560 } });
   try {
     await page.setContent(`<!doctype html><body style="margin:0">
-      <iframe id="w" src="${own.url}?compact=1&role=pilot&token=cockpit-pilot" width="480" height="360"></iframe>
+      <iframe id="w" src="${own.url}?compact=1&role=pilot&token=cockpit-pilot-token" width="480" height="360"></iframe>
       <script>
         const values = { Depth: 8.9, Heading: 101.5, Roll: 0.4, Pitch: -0.6 };
         const listened = new Set();

@@ -5,8 +5,9 @@ import jpeg from 'jpeg-js';
 import { parseFrame } from '../../proto/js/protocol.js';
 
 export class Client {
-  constructor(url) {
-    this.ws = new WebSocket(url);
+  // `options` go to the `ws` package's WebSocket (`origin`, `headers`, ...).
+  constructor(url, options = {}) {
+    this.ws = new WebSocket(url, options);
     this.ws.binaryType = 'nodebuffer';
     this.texts = [];    // parsed JSON messages, in order
     this.frames = [];   // {header, jpeg}

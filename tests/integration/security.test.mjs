@@ -1,0 +1,108 @@
+// Remote sessions (issue 22): connection slots, the hello timeout, Origin checks, token lockout,
+// token length and log hygiene. A real server, real WebSocket clients on loopback; each attack
+// as the issue found it (128 silent sockets locked the pilot out; any web page could connect).
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { startServer, runServer, DEMO_ARGS } from '../lib/server.mjs';
+import { Client } from '../lib/client.mjs';
+import { hello } from '../../proto/js/protocol.js';
+
+const PILOT_TOKEN = 'security-test-pilot';
+let server;
+before(async () => {
+  process.env.EGOEXO_PILOT_TOKEN = PILOT_TOKEN;
+  server = await startServer([...DEMO_ARGS, '--port', '0', '--max-clients', '6', '--hello-timeout', '2',
+    '--allow-origin', 'http://cockpit.example:8080']);
+});
+after(async () => { await server?.stop(); });
+
+async function open(options = {}) {
+  const c = new Client(server.wsUrl, options);
+  await c.open();
+  return c;
+}
+async function sayHello(c, role, token) {
+  c.send(hello(role, `${role}-${Math.random()}`, token));
+  return c.waitFor(() => c.texts.find((m) => m.type === 'welcome' || m.type === 'error') || c.closed, 'a welcome, an error or a close', 5000);
+}
+const closedWith = (c, what) => c.waitFor(() => c.closed, what, 8000);
+
+test('silent sockets cannot lock the pilot out; they are closed after the hello timeout', async () => {
+  const silent = [];
+  for (let i = 0; i < 6; ++i) silent.push(await open());  // every slot, none says hello
+  const pilot = await open();
+  const welcome = await sayHello(pilot, 'pilot', PILOT_TOKEN);
+  assert.equal(welcome.type, 'welcome', JSON.stringify(welcome));
+  const evicted = await closedWith(silent[0], 'the oldest silent socket closed');
+  assert.match(evicted.reason, /closed to make room/);
+  // The others go once their 2 s are up; the pilot stays.
+  const late = await closedWith(silent[5], 'the hello timeout');
+  assert.match(late.reason, /no hello within 2 s/);
+  assert.equal(pilot.closed, null);
+  pilot.close();
+});
+
+test('observers cannot take the slots kept for pilot and trainer', async () => {
+  const observers = [];
+  for (let i = 0; i < 4; ++i) {
+    const c = await open();
+    assert.equal((await sayHello(c, 'observer')).type, 'welcome');
+    observers.push(c);
+  }
+  const fifth = await open();
+  fifth.send(hello('observer', 'fifth'));
+  const refused = await closedWith(fifth, 'the fifth observer refused');
+  assert.match(refused.reason, /observer slots are full \(4; the other 2 are kept for pilot and trainer\)/);
+  const pilot = await open();
+  assert.equal((await sayHello(pilot, 'pilot', PILOT_TOKEN)).type, 'welcome');
+  for (const c of [...observers, pilot]) c.close();
+  await new Promise((r) => setTimeout(r, 300));
+});
+
+test('a page from another origin is refused; the own origin and --allow-origin are not', async () => {
+  const host = new URL(server.url).host;
+  const evil = await open({ origin: 'http://evil.example' });
+  const refused = await closedWith(evil, 'the forged origin refused');
+  assert.equal(refused.code, 1008);
+  assert.match(refused.reason, /origin http:\/\/evil\.example is not allowed/);
+  for (const origin of [`http://${host}`, 'http://cockpit.example:8080']) {
+    const c = await open({ origin });
+    assert.equal((await sayHello(c, 'observer')).type, 'welcome', origin);
+    c.close();
+  }
+  const metrics = await (await fetch(server.url + 'metrics')).text();
+  assert.match(metrics, /egoexo_clients_refused_total [1-9]/);
+});
+
+test('wrong tokens lock the address out for a while; names are logged sanitised', async () => {
+  const c = await open();
+  for (let i = 0; i < 5; ++i) {
+    const e = await sayHello(c, 'pilot', `wrong-token-${i}-xxxxxxxx`);
+    assert.equal(e.code, 'forbidden');
+    c.texts.length = 0;
+  }
+  // Now even the right token is refused from this address, with the time to wait.
+  const locked = await sayHello(c, 'pilot', PILOT_TOKEN);
+  assert.equal(locked.code, 'forbidden');
+  assert.match(locked.message, /too many wrong tokens from 127\.0\.0\.1; try again in \d+ s/);
+  // Observers need no token and still get in.
+  c.texts.length = 0;
+  c.send(hello('observer', 'forged\negoexo-server: session 1: hello from \'x\' as pilot'));
+  assert.equal((await c.waitText('welcome')).type, 'welcome');
+  await new Promise((r) => setTimeout(r, 200));
+  assert.doesNotMatch(server.stderr(), /\negoexo-server: session 1: hello from 'x' as pilot/);
+  assert.match(server.stderr(), /hello from 'forged\?egoexo-server/);
+  c.close();
+});
+
+test('a token set in the environment must be long enough', async () => {
+  const saved = process.env.EGOEXO_PILOT_TOKEN;
+  process.env.EGOEXO_PILOT_TOKEN = 'short';
+  try {
+    const r = await runServer([...DEMO_ARGS, '--port', '0']);
+    assert.equal(r.code, 2);
+    assert.match(r.stderr, /EGOEXO_PILOT_TOKEN is 5 characters long; a token needs at least 16/);
+  } finally {
+    process.env.EGOEXO_PILOT_TOKEN = saved;
+  }
+});
