@@ -19,13 +19,18 @@ Expected<fs::path> FileInside(const fs::path& dir, const std::string& relative) 
   const fs::file_status st = fs::status(path, ec);
   if (ec || !fs::exists(st)) return Error{"missing", "missing " + relative};
   if (!fs::is_regular_file(st)) return Error{"not_a_file", "'" + relative + "' is not a file"};
-  const fs::path real = fs::canonical(path, ec);
-  if (ec) return Error{"missing", "cannot resolve '" + relative + "'"};
-  const fs::path root = fs::canonical(dir, ec);
-  if (ec) return Error{"missing", "cannot resolve the folder of '" + relative + "'"};
-  if (std::mismatch(root.begin(), root.end(), real.begin(), real.end()).first != root.end())
+  if (!ResolvesInside(dir, path))
     return Error{"outside_folder", "'" + relative + "' leads out of the folder (a symlink)"};
   return path;
+}
+
+bool ResolvesInside(const fs::path& dir, const fs::path& path) {
+  std::error_code ec;
+  const fs::path root = fs::canonical(dir, ec);
+  if (ec) return false;
+  const fs::path real = fs::canonical(path, ec);
+  if (ec) return false;
+  return std::mismatch(root.begin(), root.end(), real.begin(), real.end()).first == root.end();
 }
 
 }  // namespace egoexo

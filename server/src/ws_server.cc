@@ -7,6 +7,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <deque>
@@ -16,6 +17,7 @@
 #include <variant>
 
 #include "egoexo/common/error.h"
+#include "egoexo/common/files.h"
 #include "egoexo/common/time.h"
 #include "egoexo/proto/frame_header.h"
 #include "prometheus_text.h"
@@ -32,6 +34,16 @@ void NetworkOptions::Check() const {
   for (const auto& [dir, what] : {std::pair{web_root, "web root"}, {proto_root, "proto root"}}) {
     if (!std::filesystem::is_directory(dir)) {
       throw InputError(std::string(what) + " '" + dir + "' is not a directory");
+    }
+    // libwebsockets follows symlinks when it serves a file: none may lead out of the folder,
+    // or any client could read what it points at (issue 22). Checked at start.
+    std::error_code ec;
+    for (auto it = std::filesystem::recursive_directory_iterator(dir, ec);
+         !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec)) {
+      if (it->is_symlink() && !ResolvesInside(dir, it->path()))
+        throw InputError(std::string(what) + " '" + dir + "' holds " + it->path().string() +
+                         ", a symlink that leads out of it (or nowhere); the server would serve "
+                         "what it points at");
     }
   }
   admission.Check();
@@ -623,33 +635,61 @@ struct WebSocketServer::Impl {
     return out.str();
   }
 
+  // The request's method's URI ("" when it is not that method).
+  static std::string Uri(lws* wsi, lws_token_indexes method) {
+    char uri[128] = {0};
+    if (lws_hdr_total_length(wsi, method) <= 0 || lws_hdr_copy(wsi, uri, sizeof(uri), method) < 0)
+      return "";
+    return uri;
+  }
+
   int Http(lws* wsi, PerSession* pss, const char* path) {
-    // Only /healthz and /metrics reach here (callback mounts); lws serves the files.
+    // /healthz and /metrics (callback mounts) reach here, and whatever lws's file mounts do not
+    // serve: another method, or a file that is not there. Those get 405 and 404 (issue 22: they
+    // used to get 200 and the health JSON).
     (void)path;
-    char uri[32] = {0};
-    lws_hdr_copy(wsi, uri, sizeof(uri), WSI_TOKEN_GET_URI);
-    const bool metrics = std::strncmp(uri, "/metrics", 8) == 0;
-    const auto state = scene->Get();
-    if (metrics) {
-      pss->body = new std::string(Metrics());
-    } else {
+    const std::string get = Uri(wsi, WSI_TOKEN_GET_URI), head = Uri(wsi, WSI_TOKEN_HEAD_URI);
+    const std::string& uri = get.empty() ? head : get;
+    if (uri.empty()) {
+      return Respond(wsi, pss, HTTP_STATUS_METHOD_NOT_ALLOWED, "text/plain",
+                     "method not allowed: this server answers GET and HEAD\n", false, true);
+    }
+    const bool head_only = get.empty();
+    if (uri == "/metrics") {
+      return Respond(wsi, pss, HTTP_STATUS_OK, "text/plain; version=0.0.4", Metrics(), head_only);
+    }
+    if (uri == "/healthz") {
+      const auto state = scene->Get();
       nlohmann::json j = {{"status", "ok"},
                           {"clients", wsi_by_session.size()},
                           {"scene_version", state ? state->version : 0},
                           {"frames_sent", stats.frames_sent.load()}};
-      pss->body = new std::string(j.dump() + "\n");
+      return Respond(wsi, pss, HTTP_STATUS_OK, "application/json", j.dump() + "\n", head_only);
     }
-    pss->body_sent = 0;
+    return Respond(wsi, pss, HTTP_STATUS_NOT_FOUND, "text/plain",
+                   "not found: " + Sanitized(uri) + "\n", head_only);
+  }
+
+  // Headers, then `body` from HttpWrite (none for HEAD: only its length is said).
+  int Respond(lws* wsi, PerSession* pss, unsigned status, const char* type, std::string body,
+              bool head_only, bool allow_header = false) {
     unsigned char headers[LWS_PRE + 512];
     unsigned char *p = headers + LWS_PRE, *end = headers + sizeof(headers) - 1;
-    const char* type = metrics ? "text/plain; version=0.0.4" : "application/json";
-    if (lws_add_http_common_headers(wsi, HTTP_STATUS_OK, type, pss->body->size(), &p, end) ||
+    static const char kAllow[] = "GET, HEAD";
+    if (lws_add_http_common_headers(wsi, status, type, body.size(), &p, end) ||
         lws_add_http_header_by_token(wsi, WSI_TOKEN_HTTP_CACHE_CONTROL,
                                      reinterpret_cast<const unsigned char*>("no-store"), 8, &p,
                                      end) ||
+        (allow_header &&
+         lws_add_http_header_by_token(wsi, WSI_TOKEN_HTTP_ALLOW,
+                                      reinterpret_cast<const unsigned char*>(kAllow),
+                                      sizeof(kAllow) - 1, &p, end)) ||
         lws_finalize_write_http_header(wsi, headers + LWS_PRE, &p, end)) {
       return 1;
     }
+    if (head_only) return lws_http_transaction_completed(wsi) ? -1 : 0;
+    pss->body = new std::string(std::move(body));
+    pss->body_sent = 0;
     lws_callback_on_writable(wsi);
     return 0;
   }

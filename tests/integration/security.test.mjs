@@ -1,13 +1,17 @@
 // Remote sessions (issue 22): connection slots, the hello timeout, Origin checks, token lockout,
-// token length and log hygiene. A real server, real WebSocket clients on loopback; each attack
+// token length, log hygiene and HTTP answers. A real server, real WebSocket clients on loopback; each attack
 // as the issue found it (128 silent sockets locked the pilot out; any web page could connect).
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { startServer, runServer, DEMO_ARGS } from '../lib/server.mjs';
+import fs from 'node:fs';
+import net from 'node:net';
+import path from 'node:path';
+import { startServer, runServer, DEMO_ARGS, SOURCE_DIR } from '../lib/server.mjs';
 import { Client } from '../lib/client.mjs';
 import { hello } from '../../proto/js/protocol.js';
 
 const PILOT_TOKEN = 'security-test-pilot';
+const OUT = process.env.EGOEXO_TEST_OUTPUT ?? '/tmp';
 let server;
 before(async () => {
   process.env.EGOEXO_PILOT_TOKEN = PILOT_TOKEN;
@@ -105,4 +109,47 @@ test('a token set in the environment must be long enough', async () => {
   } finally {
     process.env.EGOEXO_PILOT_TOKEN = saved;
   }
+});
+
+test('HTTP: 404 for unknown paths, 405 for other methods, HEAD without a body', async () => {
+  // These all used to answer 200 with the health JSON.
+  for (const p of ['nonexistent', 'healthzzz', 'proto/nonexistent.js']) {
+    const r = await fetch(server.url + p);
+    assert.equal(r.status, 404, p);
+    assert.match(await r.text(), /^not found: \//);
+  }
+  for (const method of ['POST', 'PUT', 'DELETE', 'PATCH']) {
+    const r = await fetch(server.url + 'healthz', { method });
+    assert.equal(r.status, 405, method);
+    assert.equal(r.headers.get('allow'), 'GET, HEAD');
+  }
+  assert.equal((await fetch(server.url + 'healthz')).status, 200);
+  // HEAD: the length of what GET would send, and nothing after the headers (a raw socket: an HTTP
+  // client would hide a body that should not be there).
+  const { port } = new URL(server.url);
+  for (const p of ['/metrics', '/healthz', '/index.html']) {
+    const raw = await new Promise((resolve, reject) => {
+      const socket = net.connect(Number(port), '127.0.0.1', () =>
+        socket.write(`HEAD ${p} HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n`));
+      let data = '';
+      socket.on('data', (d) => { data += d; });
+      socket.on('end', () => resolve(data));
+      socket.on('error', reject);
+      setTimeout(() => { socket.destroy(); resolve(data); }, 3000);
+    });
+    const [head, body] = raw.split('\r\n\r\n');
+    assert.match(head, /^HTTP\/1\.1 200/, p);
+    assert.match(head, /content-length: [1-9]/i, p);
+    assert.equal(body, '', `${p}: ${body.length} bytes after the headers`);
+  }
+});
+
+test('a web root holding a symlink out of it is refused at start', async () => {
+  const root = path.join(OUT, 'security-web-root');
+  fs.rmSync(root, { recursive: true, force: true });
+  fs.cpSync(path.join(SOURCE_DIR, 'web'), root, { recursive: true });
+  fs.symlinkSync('/etc/passwd', path.join(root, 'passwd.txt'));
+  const r = await runServer([...DEMO_ARGS, '--port', '0', '--web-root', root]);
+  assert.equal(r.code, 2);
+  assert.match(r.stderr, /passwd\.txt, a symlink that leads out of it/);
 });

@@ -18,4 +18,7 @@ namespace egoexo {
 Expected<std::filesystem::path> FileInside(const std::filesystem::path& dir,
                                            const std::string& relative);
 
+// Whether `path`, symlinks resolved, exists and lies inside `dir` (symlinks resolved too).
+bool ResolvesInside(const std::filesystem::path& dir, const std::filesystem::path& path);
+
 }  // namespace egoexo
