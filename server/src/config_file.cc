@@ -39,6 +39,16 @@ Eigen::Vector3d Vector3(const json& j, const std::string& key, const std::string
 }  // namespace
 
 void ApplyConfigFile(const std::string& path, ServerOptions* o) {
+  // A folder, a device or a huge file is a mistake to name, not something to read (issue 22: a
+  // folder ended the server with an uncaught std::ios_base::failure).
+  std::error_code ec;
+  const auto status = std::filesystem::status(path, ec);
+  if (ec || !std::filesystem::exists(status))
+    throw InputError("config file '" + path + "' does not exist");
+  if (!std::filesystem::is_regular_file(status))
+    throw InputError("config file '" + path + "' is not a file");
+  if (std::filesystem::file_size(path, ec) > (1u << 20))
+    throw InputError("config file '" + path + "' is over 1 MiB: not a config file");
   std::ifstream in(path);
   if (!in) throw InputError("cannot open config file '" + path + "'");
   json root = json::parse(in, nullptr, /*allow_exceptions=*/false, /*ignore_comments=*/true);

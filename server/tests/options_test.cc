@@ -97,7 +97,10 @@ TEST(ConfigFile, UnknownKeysAndBadValuesAreReported) {
   EXPECT_NE(ErrorOf({"--config", range}).find("fusion.cell_u must be > 0"), std::string::npos);
   const std::string broken = WriteTemp("egoexo_broken.json", "{");
   EXPECT_NE(ErrorOf({"--config", broken}).find("not valid JSON"), std::string::npos);
-  EXPECT_NE(ErrorOf({"--config", "/no/such.json"}).find("cannot open"), std::string::npos);
+  EXPECT_NE(ErrorOf({"--config", "/no/such.json"}).find("does not exist"), std::string::npos);
+  // A folder or a device: a message, not an uncaught std::ios_base::failure (issue 22).
+  EXPECT_NE(ErrorOf({"--config", "/tmp"}).find("'/tmp' is not a file"), std::string::npos);
+  EXPECT_NE(ErrorOf({"--config", "/dev/zero"}).find("is not a file"), std::string::npos);
   EXPECT_NE(ErrorOf({"--rov-model", "/no/such.glb"}).find("does not exist"), std::string::npos);
 }
 
