@@ -5,5 +5,8 @@ services:
       context: ..
       dockerfile: docker/Dockerfile
     ports:
-      - "8080:8080"
+      # Loopback only: the page and the tokens travel in clear over HTTP. To serve other
+      # machines, put a TLS proxy in front (docker/Caddyfile, docker/nginx.conf) or give the
+      # server --tls-cert/--tls-key, and publish that port instead (docs/SECURITY.md).
+      - "127.0.0.1:8080:8080"
     restart: unless-stopped

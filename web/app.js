@@ -18,6 +18,24 @@ const $ = (id) => document.getElementById(id);
 // URL parameters: mode, role, name, f, yaw, pitch, distance, fov, quality, compact, points,
 // depthVar, headingVar. A malformed number is reported and ignored, not turned into NaN.
 const params = new URLSearchParams(location.search);
+// Tokens leave the address bar and the history after the first load (issue 22: they stayed in
+// URLs, where a screenshot, a shared link or the browser's history gives them away). This tab's
+// sessionStorage keeps them, so that a reload still says hello with them.
+for (const key of ['token', 'observer_token']) {
+  try {
+    if (params.has(key)) sessionStorage.setItem(`egoexo.${key}`, params.get(key));
+    else if (sessionStorage.getItem(`egoexo.${key}`) !== null) params.set(key, sessionStorage.getItem(`egoexo.${key}`));
+  } catch { /* storage refused (a sandboxed frame): the token stays in memory only */ }
+}
+{
+  const shown = new URLSearchParams(location.search);
+  if (shown.has('token') || shown.has('observer_token')) {
+    shown.delete('token');
+    shown.delete('observer_token');
+    const query = shown.toString();
+    history.replaceState(history.state, '', `${location.pathname}${query ? `?${query}` : ''}${location.hash}`);
+  }
+}
 const badParams = [];
 function numberParam(key, fallback) {
   if (!params.has(key)) return fallback;

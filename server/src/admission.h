@@ -29,7 +29,7 @@ namespace egoexo::server {
 struct AdmissionOptions {
   int max_clients = 128;                     // connections in all (--max-clients)
   int reserved_slots = 2;                    // of those, kept for pilot and trainer
-  int max_pending_per_address = 16;          // connections without a hello, per remote address
+  int max_pending_per_address = 64;          // connections without a hello, per remote address
   double hello_timeout_s = 10;               // a connection without a hello is closed after this
   int max_token_failures = 5;                // wrong tokens from one address within the window ...
   double failure_window_s = 60;              // ...

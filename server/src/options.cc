@@ -81,8 +81,11 @@ FlagTable ServerFlags(ServerOptions* o) {
       .Text("--bind", &o->network.bind_address)
       .Int("--port", &o->network.port, 0, 65535)
       .Text("--web-root", &o->network.web_root)
+      .Text("--tls-cert", &o->network.tls_cert_path)
+      .Text("--tls-key", &o->network.tls_key_path)
       .Int("--max-clients", &o->network.admission.max_clients, 1, 10000)
       .Number("--hello-timeout", &o->network.admission.hello_timeout_s)
+      .Number("--observer-render-share", &o->render_service.observer_render_share)
       .Value("--allow-origin",
              [o](const std::string&, const std::string& origin) {
                o->network.admission.allowed_origins.push_back(origin);
@@ -152,9 +155,14 @@ Network:
   --bind ADDR            IPv4 address to listen on (default 127.0.0.1; 0.0.0.0 = all)
   --port N               HTTP and WebSocket port (default 8080; 0 = any free port)
   --web-root DIR         the web page (default: the source tree's web/)
+  --tls-cert FILE        serve HTTPS and WSS with this PEM certificate (chain) ...
+  --tls-key FILE         ... and its private key (docs/SECURITY.md; or a TLS proxy in front)
   --max-clients N        WebSocket clients at once (default 128; 2 of them only for a pilot or
                          a trainer; when all are taken, the oldest one without a hello is closed)
   --hello-timeout S      close a WebSocket that has not said hello within S s (default 10)
+  --observer-render-share F  observers' renders take at most this share of the render thread
+                         (default 0.5; 1 = no limit); pilot and trainer views go first.
+                         Observer views are capped at 1280x720 and 15 frames/s
   --allow-origin ORIGIN  also accept browser pages from ORIGIN (e.g. http://blueos.local for
                          Cockpit; repeatable); pages from other origins are refused (they could
                          watch the camera from any page the pilot has open)
@@ -183,6 +191,7 @@ Rendering:
 void ServerOptions::Check() const {
   network.Check();
   renderer.Check();
+  render_service.Check();
   demo_options.Check();
   source.Check();
   input.Check();

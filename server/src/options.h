@@ -7,6 +7,7 @@
 #include "egoexo/renderer/mesh_file.h"
 #include "egoexo/renderer/renderer.h"
 #include "input_dive.h"
+#include "render_service.h"
 #include "source_options.h"
 #include "ws_server.h"
 
@@ -19,7 +20,8 @@ struct ServerOptions {
   std::string replay_dir;    // --replay DIR: serve a recorded dive
   NetworkOptions network;    // --bind, --port, --web-root, --max-clients
   RendererOptions renderer;  // --render-threads
-  DemoOptions demo_options;  // --seed, --path, --camera-fps, --slam: the synthetic dive
+  RenderServiceOptions render_service;  // --observer-render-share
+  DemoOptions demo_options;             // --seed, --path, --camera-fps, --slam: the synthetic dive
   SourceOptions source;      // the camera mount, buffer and ground of every source (--config)
   std::string rov_model;     // --rov-model FILE; empty: the procedural vehicle
   MeshFileOptions rov_file;  // --rov-scale, and the config file's rov.rotate_deg

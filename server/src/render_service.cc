@@ -6,6 +6,7 @@
 #include <map>
 #include <tuple>
 
+#include "egoexo/common/error.h"
 #include "egoexo/common/time.h"
 #include "egoexo/common/transform.h"
 
@@ -26,11 +27,18 @@ RenderCamera OrbitCamera(const proto::View& view, const Eigen::Vector3d& rov_wor
   return camera;
 }
 
+void RenderServiceOptions::Check() const {
+  if (!(observer_render_share > 0 && observer_render_share <= 1))
+    throw InputError("--observer-render-share must be within (0, 1]");
+}
+
 RenderService::RenderService(std::unique_ptr<Renderer> renderer, int rov_handle,
                              std::unique_ptr<EobCompositor> eob, const CameraModel& camera,
                              SessionTable* sessions, const Snapshot<SceneState>* scene,
-                             WakeSignal* wake, std::function<void()> on_frames)
-    : renderer_(std::move(renderer)),
+                             WakeSignal* wake, std::function<void()> on_frames,
+                             RenderServiceOptions options)
+    : options_(options),
+      renderer_(std::move(renderer)),
       rov_handle_(rov_handle),
       eob_(std::move(eob)),
       camera_(camera),
@@ -62,9 +70,14 @@ void RenderService::Loop() {
       jobs = sessions_->CollectDue(versions, SteadySeconds(), &next_due_s);
     }
     if (!jobs.empty()) {
-      RenderBatch(*scene, jobs);
-      on_frames_();
-      continue;
+      const int delivered = RenderBatch(*scene, jobs);
+      if (delivered > 0) {
+        on_frames_();
+        continue;
+      }
+      // Only observers were due and their render budget is spent: wait for it to refill, not
+      // in a busy loop (they are collected again then).
+      next_due_s = std::min(next_due_s, SteadySeconds() + 0.02);
     }
     // Sleep until something changes or a paced session becomes due (at most 100 ms).
     const double wait_s = std::clamp(next_due_s - SteadySeconds(), 0.0, 0.1);
@@ -73,7 +86,16 @@ void RenderService::Loop() {
   }
 }
 
-void RenderService::RenderBatch(const SceneState& scene, const std::vector<RenderJob>& jobs) {
+bool RenderService::ObserverBudgetLeft(double now_s) {
+  // A bucket of render seconds: observers earn `observer_render_share` of each wall-clock second
+  // and spend what their renders take; at most 0.1 s is saved up (a burst of a few renders).
+  observer_budget_s_ = std::min(
+      0.1, observer_budget_s_ + (now_s - observer_budget_at_s_) * options_.observer_render_share);
+  observer_budget_at_s_ = now_s;
+  return observer_budget_s_ > 0;
+}
+
+int RenderService::RenderBatch(const SceneState& scene, const std::vector<RenderJob>& jobs) {
   // Identical requests share one render and one JPEG, also across batches of the same scene
   // version (a follower whose last frame was still being sent joins a later batch).
   if (scene.DrawnVersion() != cache_version_) {
@@ -102,8 +124,20 @@ void RenderService::RenderBatch(const SceneState& scene, const std::vector<Rende
   }
   auto& orbits = orbit_cache_;
   auto& eobs = eob_cache_;
+  int delivered = 0;
   for (const RenderJob& job : jobs) {
     const proto::View& v = job.view;
+    const bool observer = job.role == proto::Role::kObserver;
+    const double job_start_s = SteadySeconds();
+    if (!observer) last_priority_render_s_ = job_start_s;
+    // The budget binds only while a pilot or trainer is being served (rendered within the last
+    // second): alone, observers may have the whole render thread.
+    const bool priority_active = job_start_s - last_priority_render_s_ < 1.0;
+    if (observer && !ObserverBudgetLeft(job_start_s) && priority_active) {
+      sessions_->Postpone(job);
+      stats_.observer_postponed++;
+      continue;
+    }
     std::shared_ptr<const EncodedFrame> frame;
     if (v.mode == proto::ViewMode::kEgo) {
       // The camera's own JPEG, as it came: no render, no re-encode. CollectDue only offers
@@ -134,7 +168,10 @@ void RenderService::RenderBatch(const SceneState& scene, const std::vector<Rende
     }
     sessions_->Deliver(job.session_id, std::move(frame), v.seq, job.view_received_ns);
     stats_.frames++;
+    ++delivered;
+    if (observer) observer_budget_s_ -= SteadySeconds() - job_start_s;  // a shared one: ~0
   }
+  return delivered;
 }
 
 void RenderService::ShowPoints(const SceneState& scene, bool show) {

@@ -27,6 +27,16 @@ struct RenderStats {
   std::atomic<uint64_t> render_us{0};      // total time rendering
   std::atomic<uint64_t> encode_us{0};      // total time encoding
   std::atomic<uint64_t> refused_poses{0};  // drawn scene versions whose vehicle pose was unusable
+  std::atomic<uint64_t> observer_postponed{0};  // observer jobs deferred: their budget was spent
+};
+
+struct RenderServiceOptions {
+  // While a pilot or trainer is being served, observers' renders may take at most this share of
+  // the render thread's time (issue 22: sixteen observers with distinct views took the pilot from
+  // 30 to 0.6 fps). Pilot and trainer views are rendered first and are not counted; without
+  // them, observers may take it all. 1 = no limit.
+  double observer_render_share = 0.5;
+  void Check() const;  // throws InputError
 };
 
 class RenderService {
@@ -37,7 +47,7 @@ class RenderService {
   RenderService(std::unique_ptr<Renderer> renderer, int rov_handle,
                 std::unique_ptr<EobCompositor> eob, const CameraModel& camera,
                 SessionTable* sessions, const Snapshot<SceneState>* scene, WakeSignal* wake,
-                std::function<void()> on_frames);
+                std::function<void()> on_frames, RenderServiceOptions options = {});
   ~RenderService();  // stops and joins the thread
 
   void Start();
@@ -49,7 +59,10 @@ class RenderService {
   // trajectory line.
   void SyncScene(const SceneState& scene);
   void ShowPoints(const SceneState& scene, bool show);  // before an orbit render
-  void RenderBatch(const SceneState& scene, const std::vector<RenderJob>& jobs);
+  // Renders and delivers `jobs` (observers' only while their budget lasts; the others are
+  // postponed). Returns the frames delivered.
+  int RenderBatch(const SceneState& scene, const std::vector<RenderJob>& jobs);
+  bool ObserverBudgetLeft(double now_s);  // refills the bucket to now_s first
   std::shared_ptr<const EncodedFrame> RenderEob(const SceneState& scene, const CameraFrame& ref,
                                                 const proto::View& v);
   // image_ as a JPEG frame for `v`, with its timings.
@@ -57,6 +70,9 @@ class RenderService {
                                              double render_s);
   const ImageRgb8* DecodeCached(const CameraFrame& frame);  // null if it does not decode
 
+  RenderServiceOptions options_;
+  double observer_budget_s_ = 0.1, observer_budget_at_s_ = 0;  // render seconds; steady clock
+  double last_priority_render_s_ = -1e9;  // steady clock of the last pilot or trainer job
   std::unique_ptr<Renderer> renderer_;
   int rov_handle_;
   std::unique_ptr<EobCompositor> eob_;

@@ -104,7 +104,7 @@ std::unique_ptr<RenderService> MakeRenderService(const ServerOptions& options,
           : rov_mesh,
       renderer_options);
   return std::make_unique<RenderService>(std::move(renderer), rov, std::move(eob), camera, sessions,
-                                         scene, wake, std::move(on_frames));
+                                         scene, wake, std::move(on_frames), options.render_service);
 }
 
 // /metrics lines of the render thread.
@@ -120,6 +120,9 @@ std::string RenderMetrics(const RenderStats& s, const std::string& labels) {
            s.render_us.load() * 1e-6)
       .Add("egoexo_encode_seconds_total", "counter", "Time spent JPEG-encoding.",
            s.encode_us.load() * 1e-6)
+      .Add("egoexo_observer_renders_postponed_total", "counter",
+           "Observer views deferred because observers had used their share of render time.",
+           static_cast<double>(s.observer_postponed.load()))
       .Add("egoexo_refused_poses_total", "counter",
            "Drawn scene versions whose vehicle pose no view could be drawn from (NaN, too far, "
            "not a rotation): shown without the vehicle.",
@@ -132,9 +135,10 @@ void PrintUrls(const ServerOptions& options, const Tokens& tokens, const char* k
   const char* host = options.network.bind_address == "0.0.0.0"
                          ? "localhost"
                          : options.network.bind_address.c_str();
-  std::printf("egoexo-server: serving the %s at http://%s:%d/\n", kind, host, port);
-  std::printf("  pilot:   http://%s:%d/?role=pilot&token=%s%s\n  trainer: token %s%s\n", host, port,
-              options.network.pilot_token.c_str(),
+  const char* scheme = options.network.tls_cert_path.empty() ? "http" : "https";
+  std::printf("egoexo-server: serving the %s at %s://%s:%d/\n", kind, scheme, host, port);
+  std::printf("  pilot:   %s://%s:%d/?role=pilot&token=%s%s\n  trainer: token %s%s\n", scheme, host,
+              port, options.network.pilot_token.c_str(),
               tokens.pilot_generated ? " (generated; set EGOEXO_PILOT_TOKEN to choose)" : "",
               options.network.trainer_token.c_str(),
               tokens.trainer_generated ? " (generated; set EGOEXO_TRAINER_TOKEN to choose)" : "");

@@ -130,15 +130,40 @@ std::vector<RenderJob> SessionTable::CollectDue(const ContentVersions& versions,
       *next_due_s = std::min(*next_due_s, r.next_allowed_s);
       continue;
     }
+    r.previous_generation = r.rendered_generation;
+    r.previous_interactive = r.rendered_interactive;
+    r.previous_content_version = r.rendered_content_version;
+    r.previous_next_allowed_s = r.next_allowed_s;
     r.rendered_generation = generation;
     r.rendered_interactive = interactive;
     r.rendered_content_version = content;
     r.in_render = true;
     // Pace from the later of the due time and now, so that a late frame does not cause a burst.
     r.next_allowed_s = std::max(r.next_allowed_s + 1.0 / view.max_fps, now_s + 0.5 / view.max_fps);
-    jobs.push_back({id, view, r.view_received_ns});
+    jobs.push_back({id, view, r.view_received_ns, r.role, r.last_delivered_s});
   }
+  // Pilots and trainers first: in a batch, their frames do not wait behind observers'. Then
+  // observers, the one longest without a frame first: when their render budget runs out, the
+  // ones postponed are those served most recently (round robin, not the same ones every time).
+  std::stable_sort(jobs.begin(), jobs.end(), [](const RenderJob& a, const RenderJob& b) {
+    const bool a_first = a.role != proto::Role::kObserver,
+               b_first = b.role != proto::Role::kObserver;
+    if (a_first != b_first) return a_first;
+    return !a_first && a.last_delivered_s < b.last_delivered_s;
+  });
   return jobs;
+}
+
+void SessionTable::Postpone(const RenderJob& job) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = records_.find(job.session_id);
+  if (it == records_.end() || !it->second.in_render) return;
+  Record& r = it->second;
+  r.in_render = false;
+  r.rendered_generation = r.previous_generation;
+  r.rendered_interactive = r.previous_interactive;
+  r.rendered_content_version = r.previous_content_version;
+  r.next_allowed_s = r.previous_next_allowed_s;
 }
 
 void SessionTable::Deliver(uint64_t id, std::shared_ptr<const EncodedFrame> frame, uint32_t seq,
@@ -150,6 +175,7 @@ void SessionTable::Deliver(uint64_t id, std::shared_ptr<const EncodedFrame> fram
   r.in_render = false;
   const uint64_t now_ns = WallClockNs();
   const double now_s = SteadySeconds();
+  r.last_delivered_s = now_s;
   // The same bytes for every follower of this session: followers cost only bandwidth.
   for (auto& [fid, f] : records_) {
     if (fid == id || !f.view || f.view->mode != proto::ViewMode::kFollow) continue;

@@ -38,6 +38,8 @@ struct RenderJob {
   uint64_t session_id = 0;
   proto::View view;
   uint64_t view_received_ns = 0;
+  proto::Role role = proto::Role::kObserver;  // pilots and trainers first (CollectDue's order)
+  double last_delivered_s = -1e300;  // steady clock; observers longest without a frame first
 };
 
 // Interactive quality (as trame/ParaViewWeb do): while a client's view keeps changing, its
@@ -73,6 +75,9 @@ class SessionTable {
                                     double* next_due_s);
   void Deliver(uint64_t id, std::shared_ptr<const EncodedFrame> frame, uint32_t seq,
                uint64_t view_received_ns);
+  // A collected job not rendered now (the observers' render budget is spent): due again at the
+  // next CollectDue, as if it had never been collected.
+  void Postpone(const RenderJob& job);
 
  private:
   struct Record {
@@ -87,6 +92,11 @@ class SessionTable {
     std::optional<OutgoingFrame> pending;
     uint64_t frames = 0;
     double next_allowed_s = 0;
+    double last_delivered_s = -1e300;  // steady clock of the last frame delivered
+    // Before the last collection, for Postpone.
+    uint64_t previous_generation = 0, previous_content_version = 0;
+    bool previous_interactive = false;
+    double previous_next_allowed_s = 0;
   };
   // The followed session for `session` ("pilot": the first pilot), or null. Lock held.
   const Record* FollowTarget(uint64_t follower, const std::string& session) const;

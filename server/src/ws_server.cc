@@ -47,6 +47,14 @@ void NetworkOptions::Check() const {
     }
   }
   admission.Check();
+  if (tls_cert_path.empty() != tls_key_path.empty())
+    throw InputError("--tls-cert and --tls-key go together");
+  for (const auto& [file, flag] :
+       {std::pair{tls_cert_path, "--tls-cert"}, std::pair{tls_key_path, "--tls-key"}}) {
+    std::error_code ec;
+    if (!file.empty() && !std::filesystem::is_regular_file(file, ec))
+      throw InputError(std::string(flag) + " '" + file + "' is not a readable file");
+  }
   if (!(scene_json_hz > 0 && scene_json_hz <= 10))
     throw InputError("scene rate must be (0, 10] Hz");
 }
@@ -81,6 +89,19 @@ struct PerSession {
   std::string* body;  // HTTP API responses (/healthz)
   size_t body_sent;
 };
+
+// `view` within `limits`: scaled down to fit (aspect kept, as the page does with welcome's
+// limits) and its rate capped. Parsing already bounded it by the pilot's limits.
+proto::View CappedView(proto::View view, const proto::ViewLimits& limits) {
+  const double scale = std::min(
+      {1.0, double(limits.max_width) / view.width, double(limits.max_height) / view.height});
+  if (scale < 1) {
+    view.width = std::max(16, static_cast<int>(view.width * scale));
+    view.height = std::max(16, static_cast<int>(view.height * scale));
+  }
+  view.max_fps = std::min(view.max_fps, limits.max_fps);
+  return view;
+}
 
 // `text` for a log line or a close reason: printable ASCII kept, anything else (newlines, escape
 // sequences, bytes of other encodings) as '?', at most 64 characters.
@@ -399,7 +420,7 @@ struct WebSocketServer::Impl {
                 static_cast<unsigned long long>(c->session_id), Sanitized(hello->name).c_str(),
                 proto::RoleName(hello->role), c->address.c_str());
       return QueueText(wsi, c,
-                       proto::SerializeWelcome(c->session_id, c->role, options.limits,
+                       proto::SerializeWelcome(c->session_id, c->role, LimitsFor(c->role),
                                                static_cast<bool>(telemetry_handler))) &&
              SendSceneIfNew(wsi, c);
     }
@@ -440,8 +461,15 @@ struct WebSocketServer::Impl {
                                          "' to follow: give a connected client's session "
                                          "id or 'pilot' (followers cannot be followed)"});
     }
-    sessions->SetView(c->session_id, view, received_ns);
+    sessions->SetView(
+        c->session_id,
+        c->role == proto::Role::kObserver ? CappedView(view, options.observer_limits) : view,
+        received_ns);
     return true;
+  }
+
+  const proto::ViewLimits& LimitsFor(proto::Role role) const {
+    return role == proto::Role::kObserver ? options.observer_limits : options.limits;
   }
 
   bool WriteText(lws* wsi, Connection* c, const std::string& text) {
@@ -756,11 +784,21 @@ WebSocketServer::WebSocketServer(const NetworkOptions& options, SessionTable* se
   info.mounts = &s.mounts[0];
   info.user = &s;
   info.options = LWS_SERVER_OPTION_DISABLE_IPV6 | LWS_SERVER_OPTION_VALIDATE_UTF8;
+  const bool tls = !options.tls_cert_path.empty();
+  if (tls) {
+    info.options |= LWS_SERVER_OPTION_DO_SSL_GLOBAL_INIT;
+    info.ssl_cert_filepath = s.options.tls_cert_path.c_str();
+    info.ssl_private_key_filepath = s.options.tls_key_path.c_str();
+  }
   info.vhost_name = "egoexo";
   s.context = lws_create_context(&info);
   if (!s.context) {
-    throw InputError("cannot listen on " + options.bind_address + ":" +
-                     std::to_string(options.port) + " (libwebsockets could not start)");
+    throw InputError(tls ? "cannot serve TLS with --tls-cert '" + options.tls_cert_path +
+                               "' and --tls-key '" + options.tls_key_path +
+                               "' (not a PEM certificate and its key?) on " + options.bind_address +
+                               ":" + std::to_string(options.port)
+                         : "cannot listen on " + options.bind_address + ":" +
+                               std::to_string(options.port) + " (libwebsockets could not start)");
   }
   s.vhost = lws_get_vhost_by_name(s.context, "egoexo");
   s.port = s.vhost ? lws_get_vhost_listen_port(s.vhost) : -1;

@@ -21,9 +21,16 @@ namespace egoexo::server {
 struct NetworkOptions {
   std::string bind_address = "127.0.0.1";  // "0.0.0.0" listens on every interface
   int port = 8080;                         // 0: the kernel picks a free port
-  std::string web_root;                    // served at /
-  std::string proto_root;                  // served at /proto (the page's protocol module)
-  proto::ViewLimits limits;
+  // HTTPS and WSS (libwebsockets' OpenSSL): a PEM certificate (chain) and its private key; both
+  // empty: plain HTTP. Tokens cross the network in the hello, so remote sessions need one (or a
+  // TLS proxy in front, docs/SECURITY.md).
+  std::string tls_cert_path, tls_key_path;
+  std::string web_root;      // served at /
+  std::string proto_root;    // served at /proto (the page's protocol module)
+  proto::ViewLimits limits;  // pilot and trainer
+  // Observers (issue 22: four 1920x1080 observer views took the pilot from 30 to 4.6 fps): their
+  // views are scaled down to fit and their rate capped, and welcome tells them so.
+  proto::ViewLimits observer_limits{1280, 720, 15};
   // Connection slots (max clients, 2 kept for pilot and trainer), the hello timeout, connections
   // per address before hello, token lockout and allowed origins (admission.h).
   AdmissionOptions admission;

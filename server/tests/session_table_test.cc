@@ -84,5 +84,30 @@ TEST(SessionTable, EgoViewsFollowTheCameraFrameNotTheScene) {
   EXPECT_EQ(table.CollectDue({6, 2}, 1.0, &next_due).size(), 1u);
 }
 
+
+TEST(SessionTable, PilotsFirstThenObserversLongestWithoutAFrameAndPostponedJobsComeBack) {
+  WakeSignal wake;
+  SessionTable table(&wake);
+  const uint64_t a = table.Add(), b = table.Add(), pilot = table.Add();
+  table.SetRole(pilot, proto::Role::kPilot);
+  for (uint64_t id : {a, b, pilot}) table.SetView(id, OrbitView(1), 0);
+  double next_due = 0;
+  auto jobs = table.CollectDue({1, 0}, 0.0, &next_due);
+  ASSERT_EQ(jobs.size(), 3u);
+  EXPECT_EQ(jobs[0].session_id, pilot);  // added last, rendered first
+  EXPECT_EQ(jobs[1].session_id, a);
+  // `a` gets its frame; `b` is postponed (the observers' budget ran out): due again at once.
+  table.Deliver(pilot, std::make_shared<EncodedFrame>(), 1, 0);
+  table.Deliver(a, std::make_shared<EncodedFrame>(), 1, 0);
+  table.Postpone(jobs[2]);
+  table.TakeFrame(pilot);
+  table.TakeFrame(a);
+  jobs = table.CollectDue({2, 0}, 1.0, &next_due);
+  ASSERT_EQ(jobs.size(), 3u);
+  EXPECT_EQ(jobs[0].session_id, pilot);
+  EXPECT_EQ(jobs[1].session_id, b);  // it has waited longest: before `a` now
+  EXPECT_EQ(jobs[2].session_id, a);
+}
+
 }  // namespace
 }  // namespace egoexo::server

@@ -45,6 +45,12 @@ async function open(query) {
 test('the pilot pauses and seeks a replay; every page shows that dive time', async () => {
   const pilot = await open(`?role=pilot&token=${PILOT_TOKEN}&mode=ego`);
   await pilot.waitForFunction(() => document.getElementById('hud-role').textContent === 'pilot', null, WAIT);
+  // The token has left the address bar (issue 22); the rest of the query stays, and a reload
+  // is still the pilot (the tab's sessionStorage kept the token).
+  assert.doesNotMatch(pilot.url(), /token/);
+  assert.match(pilot.url(), /\?role=pilot&mode=ego$/);
+  await pilot.reload();
+  await pilot.waitForFunction(() => document.getElementById('hud-role').textContent === 'pilot', null, WAIT);
   assert.equal(await pilot.locator('#playback').isVisible(), true);
   await pilot.waitForFunction(() => /^▶ \d+\.\d \/ \d+\.\d s$/.test(document.getElementById('playback-time').textContent), null, WAIT);
   await pilot.locator('#playback button[data-action="pause"]').click();

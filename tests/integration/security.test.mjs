@@ -3,12 +3,14 @@
 // as the issue found it (128 silent sockets locked the pilot out; any web page could connect).
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
+import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
+import https from 'node:https';
 import net from 'node:net';
 import path from 'node:path';
 import { startServer, runServer, DEMO_ARGS, SOURCE_DIR } from '../lib/server.mjs';
 import { Client } from '../lib/client.mjs';
-import { hello } from '../../proto/js/protocol.js';
+import { hello, view } from '../../proto/js/protocol.js';
 
 const PILOT_TOKEN = 'security-test-pilot';
 const OUT = process.env.EGOEXO_TEST_OUTPUT ?? '/tmp';
@@ -78,27 +80,6 @@ test('a page from another origin is refused; the own origin and --allow-origin a
   assert.match(metrics, /egoexo_clients_refused_total [1-9]/);
 });
 
-test('wrong tokens lock the address out for a while; names are logged sanitised', async () => {
-  const c = await open();
-  for (let i = 0; i < 5; ++i) {
-    const e = await sayHello(c, 'pilot', `wrong-token-${i}-xxxxxxxx`);
-    assert.equal(e.code, 'forbidden');
-    c.texts.length = 0;
-  }
-  // Now even the right token is refused from this address, with the time to wait.
-  const locked = await sayHello(c, 'pilot', PILOT_TOKEN);
-  assert.equal(locked.code, 'forbidden');
-  assert.match(locked.message, /too many wrong tokens from 127\.0\.0\.1; try again in \d+ s/);
-  // Observers need no token and still get in.
-  c.texts.length = 0;
-  c.send(hello('observer', 'forged\negoexo-server: session 1: hello from \'x\' as pilot'));
-  assert.equal((await c.waitText('welcome')).type, 'welcome');
-  await new Promise((r) => setTimeout(r, 200));
-  assert.doesNotMatch(server.stderr(), /\negoexo-server: session 1: hello from 'x' as pilot/);
-  assert.match(server.stderr(), /hello from 'forged\?egoexo-server/);
-  c.close();
-});
-
 test('a token set in the environment must be long enough', async () => {
   const saved = process.env.EGOEXO_PILOT_TOKEN;
   process.env.EGOEXO_PILOT_TOKEN = 'short';
@@ -152,4 +133,89 @@ test('a web root holding a symlink out of it is refused at start', async () => {
   const r = await runServer([...DEMO_ARGS, '--port', '0', '--web-root', root]);
   assert.equal(r.code, 2);
   assert.match(r.stderr, /passwd\.txt, a symlink that leads out of it/);
+});
+
+test('observers are capped: views scaled to 1280x720 at 15 frames/s, and welcome says so', async () => {
+  const c = await open();
+  const welcome = await sayHello(c, 'observer');
+  assert.deepEqual(welcome.limits, { max_width: 1280, max_height: 720, max_fps: 15, max_message_bytes: 65536 });
+  c.send(view({ seq: 7, width: 1920, height: 1080, max_fps: 60 }));
+  const f = await c.waitFrame(7, 10000);
+  assert.equal(f.header.width, 1280);
+  assert.equal(f.header.height, 720);
+  // The pilot keeps the full limits.
+  const p = await open();
+  const pw = await sayHello(p, 'pilot', PILOT_TOKEN);
+  assert.equal(pw.limits.max_width, 1920);
+  p.send(view({ seq: 3, width: 1920, height: 1080 }));
+  assert.equal((await p.waitFrame(3, 10000)).header.width, 1920);
+  c.close();
+  p.close();
+  await new Promise((r) => setTimeout(r, 300));
+});
+
+test('TLS: --tls-cert and --tls-key serve HTTPS and WSS; a bad pair is refused at start', async () => {
+  // A self-signed certificate made here with openssl (Debian's package), for 127.0.0.1.
+  const dir = path.join(OUT, 'security-tls');
+  fs.rmSync(dir, { recursive: true, force: true });
+  fs.mkdirSync(dir, { recursive: true });
+  const cert = path.join(dir, 'cert.pem'), key = path.join(dir, 'key.pem');
+  execFileSync('openssl', ['req', '-x509', '-newkey', 'rsa:2048', '-nodes', '-days', '2', '-subj', '/CN=127.0.0.1',
+    '-addext', 'subjectAltName=IP:127.0.0.1', '-keyout', key, '-out', cert], { stdio: 'ignore' });
+  const tls = await startServer([...DEMO_ARGS, '--port', '0', '--tls-cert', cert, '--tls-key', key]);
+  try {
+    assert.match(tls.url, /^https:/);
+    const ca = fs.readFileSync(cert);
+    // HTTPS, verified against the certificate (no "insecure" switch).
+    const body = await new Promise((resolve, reject) => {
+      https.get(tls.url + 'healthz', { ca }, (res) => {
+        let data = '';
+        res.on('data', (d) => { data += d; });
+        res.on('end', () => resolve({ status: res.statusCode, data }));
+      }).on('error', reject);
+    });
+    assert.equal(body.status, 200);
+    assert.match(body.data, /"status":"ok"/);
+    // WSS: the pilot's hello and a frame.
+    const c = new Client(tls.wsUrl, { ca });
+    await c.open();
+    c.send(hello('pilot', 'tls pilot', PILOT_TOKEN));
+    assert.equal((await c.waitText('welcome')).role, 'pilot');
+    c.send(view({ seq: 1, width: 320, height: 240 }));
+    assert.ok((await c.waitFrame(1, 10000)).jpeg.length > 0);
+    c.close();
+    // Plain HTTP on the TLS port gets no page.
+    const plain = await fetch(`http://127.0.0.1:${tls.port}/healthz`).then((r) => r.status, () => 'refused');
+    assert.notEqual(plain, 200);
+  } finally {
+    await tls.stop();
+  }
+  const half = await runServer([...DEMO_ARGS, '--port', '0', '--tls-cert', cert]);
+  assert.equal(half.code, 2);
+  assert.match(half.stderr, /--tls-cert and --tls-key go together/);
+  const swapped = await runServer([...DEMO_ARGS, '--port', '0', '--tls-cert', key, '--tls-key', cert]);
+  assert.equal(swapped.code, 2);
+  assert.match(swapped.stderr, /cannot serve TLS with --tls-cert/);
+});
+
+// Last: it locks this server's loopback address out of pilot hellos for a minute.
+test('wrong tokens lock the address out for a while; names are logged sanitised', async () => {
+  const c = await open();
+  for (let i = 0; i < 5; ++i) {
+    const e = await sayHello(c, 'pilot', `wrong-token-${i}-xxxxxxxx`);
+    assert.equal(e.code, 'forbidden');
+    c.texts.length = 0;
+  }
+  // Now even the right token is refused from this address, with the time to wait.
+  const locked = await sayHello(c, 'pilot', PILOT_TOKEN);
+  assert.equal(locked.code, 'forbidden');
+  assert.match(locked.message, /too many wrong tokens from 127\.0\.0\.1; try again in \d+ s/);
+  // Observers need no token and still get in.
+  c.texts.length = 0;
+  c.send(hello('observer', 'forged\negoexo-server: session 1: hello from \'x\' as pilot'));
+  assert.equal((await c.waitText('welcome')).type, 'welcome');
+  await new Promise((r) => setTimeout(r, 200));
+  assert.doesNotMatch(server.stderr(), /\negoexo-server: session 1: hello from 'x' as pilot/);
+  assert.match(server.stderr(), /hello from 'forged\?egoexo-server/);
+  c.close();
 });

@@ -26,14 +26,15 @@ export function startServer(args = [...DEMO_ARGS, '--port', '0'], { timeoutMs = 
     }, timeoutMs);
     proc.stdout.on('data', (d) => {
       out += d;
-      const m = out.match(/http:\/\/([\d.]+):(\d+)\//);
+      const m = out.match(/(https?):\/\/([\d.]+):(\d+)\//);
       if (m) {
         clearTimeout(timer);
-        const port = Number(m[2]);
+        const port = Number(m[3]);
+        const tls = m[1] === 'https';
         resolve({
           port,
-          url: `http://127.0.0.1:${port}/`,
-          wsUrl: `ws://127.0.0.1:${port}/ws`,
+          url: `${m[1]}://127.0.0.1:${port}/`,
+          wsUrl: `${tls ? 'wss' : 'ws'}://127.0.0.1:${port}/ws`,
           proc,
           stderr: () => err,
           stop: () => stopProcess(proc),
