@@ -84,7 +84,6 @@ TEST(SessionTable, EgoViewsFollowTheCameraFrameNotTheScene) {
   EXPECT_EQ(table.CollectDue({6, 2}, 1.0, &next_due).size(), 1u);
 }
 
-
 TEST(SessionTable, PilotsFirstThenObserversLongestWithoutAFrameAndPostponedJobsComeBack) {
   WakeSignal wake;
   SessionTable table(&wake);
