@@ -114,12 +114,46 @@ set_tests_properties(node_telemetry_tlog PROPERTIES
 # Fuzz targets (issue 21): with clang and -DEGOEXO_LIBFUZZER=ON, libFuzzer binaries; otherwise
 # linked with the deterministic mutation driver and run by ctest on the real logs' frames.
 option(EGOEXO_LIBFUZZER "Build the fuzz targets for libFuzzer (clang only)" OFF)
-add_executable(fuzz_mavlink fuzz/fuzz_mavlink.cc $<$<NOT:$<BOOL:${EGOEXO_LIBFUZZER}>>:fuzz/fuzz_driver.cc>)
-target_link_libraries(fuzz_mavlink PRIVATE egoexo_telemetry)
-if(EGOEXO_LIBFUZZER)
-  target_compile_options(fuzz_mavlink PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_options(fuzz_mavlink PRIVATE -fsanitize=fuzzer,address,undefined)
-else()
-  add_test(NAME fuzz_mavlink_smoke COMMAND fuzz_mavlink --runs 300000
-           ${EGOEXO_DATA}/ardusub-tlog/small.tlog ${EGOEXO_DATA}/ardusub-tlog/static-2023-04-18.tlog)
-endif()
+# egoexo_fuzz(NAME [SANITIZED LIB] [LIBS ...] RUNS N [SEEDS file ...]): tests/fuzz/NAME.cc as a
+# libFuzzer binary, or with the driver and a ctest NAME_smoke of N mutated runs over the seed
+# files. SANITIZED: LIB's own sources are compiled into the target under AddressSanitizer and
+# UndefinedBehaviorSanitizer (GCC has both), so that the parser itself is checked, not only the
+# harness; a report ends the run with an error (issue 22: fuzzing in CI under ASan/UBSan).
+function(egoexo_fuzz name)
+  cmake_parse_arguments(F "" "RUNS;SANITIZED" "LIBS;SEEDS" ${ARGN})
+  add_executable(${name} fuzz/${name}.cc $<$<NOT:$<BOOL:${EGOEXO_LIBFUZZER}>>:fuzz/fuzz_driver.cc>)
+  target_link_libraries(${name} PRIVATE ${F_LIBS})
+  set(sanitizers address,undefined)
+  if(EGOEXO_LIBFUZZER)
+    set(sanitizers fuzzer,${sanitizers})
+  endif()
+  if(F_SANITIZED OR EGOEXO_LIBFUZZER)
+    target_compile_options(${name} PRIVATE -fsanitize=${sanitizers} -fno-sanitize-recover=undefined
+                           -fno-omit-frame-pointer)
+    target_link_options(${name} PRIVATE -fsanitize=${sanitizers})
+  endif()
+  if(F_SANITIZED)
+    get_target_property(sources ${F_SANITIZED} SOURCES)
+    get_target_property(dir ${F_SANITIZED} SOURCE_DIR)
+    list(TRANSFORM sources PREPEND ${dir}/)
+    target_sources(${name} PRIVATE ${sources})
+    target_include_directories(${name} PRIVATE
+                               $<TARGET_PROPERTY:${F_SANITIZED},INCLUDE_DIRECTORIES>)
+    target_link_libraries(${name} PRIVATE $<TARGET_PROPERTY:${F_SANITIZED},LINK_LIBRARIES>)
+  endif()
+  if(NOT EGOEXO_LIBFUZZER)
+    add_test(NAME ${name}_smoke COMMAND ${name} --runs ${F_RUNS} ${F_SEEDS})
+    # LeakSanitizer needs ptrace, which containers often refuse; leaks are not what this hunts.
+    set_tests_properties(${name}_smoke PROPERTIES ENVIRONMENT
+                         "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1;UBSAN_OPTIONS=print_stacktrace=1")
+  endif()
+endfunction()
+egoexo_fuzz(fuzz_mavlink SANITIZED egoexo_telemetry RUNS 300000
+            SEEDS ${EGOEXO_DATA}/ardusub-tlog/small.tlog
+                  ${EGOEXO_DATA}/ardusub-tlog/static-2023-04-18.tlog)
+# Issue 22: what clients send (messages, seeded with the protocol's examples), and recordings
+# (the reader under the sanitizers; the rest of the server library as it is).
+file(GLOB message_examples ${PROJECT_SOURCE_DIR}/proto/examples/valid/*.json
+     ${PROJECT_SOURCE_DIR}/proto/examples/invalid/*.json)
+egoexo_fuzz(fuzz_messages SANITIZED egoexo_proto RUNS 300000 SEEDS ${message_examples})
+egoexo_fuzz(fuzz_recording LIBS egoexo_server_lib RUNS 20000)
