@@ -60,6 +60,7 @@ void RenderService::Start() {
 void RenderService::Loop() {
   using Clock = std::chrono::steady_clock;
   while (!stop_) {
+    stats_.loop_us = static_cast<int64_t>(SteadySeconds() * 1e6);
     const std::shared_ptr<const SceneState> scene = scene_->Get();
     double next_due_s = INFINITY;
     std::vector<RenderJob> jobs;

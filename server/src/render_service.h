@@ -28,6 +28,9 @@ struct RenderStats {
   std::atomic<uint64_t> encode_us{0};      // total time encoding
   std::atomic<uint64_t> refused_poses{0};  // drawn scene versions whose vehicle pose was unusable
   std::atomic<uint64_t> observer_postponed{0};  // observer jobs deferred: their budget was spent
+  // Steady clock (µs) of the render loop's last turn: it turns at least every 100 ms when idle,
+  // so an old value means a render is stuck (/healthz says so).
+  std::atomic<int64_t> loop_us{0};
 };
 
 struct RenderServiceOptions {

@@ -6,6 +6,7 @@
 #include <random>
 #include <string>
 
+#include "egoexo/common/time.h"
 #include "egoexo/renderer/mesh_file.h"
 #include "egoexo/renderer/procedural_rov.h"
 #include "prometheus_text.h"
@@ -171,6 +172,10 @@ int RunServer(const ServerOptions& input_options) {
       &renderer_labels);
   network.SetMetricsSource(
       [&render, renderer_labels] { return RenderMetrics(render->stats(), renderer_labels); });
+  network.SetRenderProgressSource([&render] {
+    const int64_t loop_us = render->stats().loop_us.load();
+    return loop_us == 0 ? 0.0 : SteadySeconds() - loop_us * 1e-6;
+  });
   network.SetStatsSource([&render, &scene, &source] {
     const auto state = scene.Get();
     std::vector<std::pair<std::string, double>> stats{

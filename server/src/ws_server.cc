@@ -161,6 +161,8 @@ struct WebSocketServer::Impl {
   lws_http_mount mounts[4]{};
   std::function<std::string()> metrics_source;  // the other stages' lines for /metrics
   std::function<std::vector<std::pair<std::string, double>>()> stats_source;
+  std::function<double()> render_progress_source;
+  double scene_changed_s = 0;  // steady clock of the last new scene version (BroadcastScene)
   std::function<std::optional<Error>(const proto::Playback&)> playback_handler;
   std::function<std::optional<Error>(const proto::Telemetry&)> telemetry_handler;
   // Rates for the scene message: totals one second ago, and when.
@@ -623,6 +625,7 @@ struct WebSocketServer::Impl {
   void BroadcastScene() {
     const auto state = scene->Get();
     if (!state || state->version == scene_json_version) return;
+    scene_changed_s = SteadySeconds();
     UpdateRates();
     scene_json = proto::SerializeScene(
         SummarizeScene(*state, static_cast<int>(wsi_by_session.size()), rates));
@@ -687,12 +690,24 @@ struct WebSocketServer::Impl {
       return Respond(wsi, pss, HTTP_STATUS_OK, "text/plain; version=0.0.4", Metrics(), head_only);
     }
     if (uri == "/healthz") {
+      // Health that means something (issue 22): the render thread's progress (503 "stalled"
+      // when it has not turned for max_render_stall_s: a render stuck, every view frozen) and
+      // how long ago the scene last changed (a stopped input, or a paused replay).
       const auto state = scene->Get();
-      nlohmann::json j = {{"status", "ok"},
-                          {"clients", wsi_by_session.size()},
-                          {"scene_version", state ? state->version : 0},
-                          {"frames_sent", stats.frames_sent.load()}};
-      return Respond(wsi, pss, HTTP_STATUS_OK, "application/json", j.dump() + "\n", head_only);
+      const double render_s = render_progress_source ? render_progress_source() : 0.0;
+      const bool stalled = render_s > options.max_render_stall_s;
+      nlohmann::json j = {
+          {"status", stalled ? "stalled" : "ok"},
+          {"clients", wsi_by_session.size()},
+          {"scene_version", state ? state->version : 0},
+          {"frames_sent", stats.frames_sent.load()},
+          {"render_s_since_progress", render_s},
+          {"scene_s_since_change", scene_changed_s > 0 ? SteadySeconds() - scene_changed_s : -1}};
+      if (stalled)
+        j["problem"] = "the render thread has made no progress for " +
+                       std::to_string(static_cast<int>(render_s)) + " s";
+      return Respond(wsi, pss, stalled ? HTTP_STATUS_SERVICE_UNAVAILABLE : HTTP_STATUS_OK,
+                     "application/json", j.dump() + "\n", head_only);
     }
     return Respond(wsi, pss, HTTP_STATUS_NOT_FOUND, "text/plain",
                    "not found: " + Sanitized(uri) + "\n", head_only);
@@ -843,6 +858,10 @@ void WebSocketServer::SetTelemetryHandler(
 void WebSocketServer::SetPlaybackHandler(
     std::function<std::optional<Error>(const proto::Playback&)> handler) {
   impl_->playback_handler = std::move(handler);
+}
+
+void WebSocketServer::SetRenderProgressSource(std::function<double()> seconds_since_progress) {
+  impl_->render_progress_source = std::move(seconds_since_progress);
 }
 
 void WebSocketServer::SetStatsSource(

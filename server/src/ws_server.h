@@ -41,6 +41,7 @@ struct NetworkOptions {
   double max_stall_s = 5.0;           // a client unable to take data this long is closed
   int max_queued_bytes = 512 * 1024;  // no new frame while more than this waits unread
   double max_messages_per_s = 200;    // sustained rate of client messages; more is a flood
+  double max_render_stall_s = 5;      // /healthz: a render thread silent this long is stalled
   void Check() const;                 // throws InputError
 };
 
@@ -73,6 +74,9 @@ class WebSocketServer {
   // a handler they are answered `unsupported`.
   void SetTelemetryHandler(std::function<std::optional<Error>(const proto::Telemetry&)> handler);
   void SetStatsSource(std::function<std::vector<std::pair<std::string, double>>()> source);
+  // Seconds since the render thread last made progress (network thread calls it; it must only
+  // read atomics): /healthz answers 503 "stalled" beyond `max_render_stall_s`. Set before Run().
+  void SetRenderProgressSource(std::function<double()> seconds_since_progress);
   const NetworkStats& stats() const;
 
  private:

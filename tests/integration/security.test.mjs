@@ -105,6 +105,13 @@ test('HTTP: 404 for unknown paths, 405 for other methods, HEAD without a body', 
     assert.equal(r.headers.get('allow'), 'GET, HEAD');
   }
   assert.equal((await fetch(server.url + 'healthz')).status, 200);
+  // Health that means something: the render thread's progress and the scene's age (a stuck
+  // render answers 503 "stalled"; that cannot be provoked from outside, so only the healthy
+  // side is tested here).
+  const health = await (await fetch(server.url + 'healthz')).json();
+  assert.equal(health.status, 'ok');
+  assert.ok(health.render_s_since_progress >= 0 && health.render_s_since_progress < 2, JSON.stringify(health));
+  assert.ok(health.scene_s_since_change >= 0 && health.scene_s_since_change < 5, JSON.stringify(health));
   // HEAD: the length of what GET would send, and nothing after the headers (a raw socket: an HTTP
   // client would hide a body that should not be there).
   const { port } = new URL(server.url);
