@@ -157,3 +157,5 @@ file(GLOB message_examples ${PROJECT_SOURCE_DIR}/proto/examples/valid/*.json
      ${PROJECT_SOURCE_DIR}/proto/examples/invalid/*.json)
 egoexo_fuzz(fuzz_messages SANITIZED egoexo_proto RUNS 300000 SEEDS ${message_examples})
 egoexo_fuzz(fuzz_recording LIBS egoexo_server_lib RUNS 20000)
+# The files named at start: --config, --calib, a TUM trajectory.
+egoexo_fuzz(fuzz_files LIBS egoexo_server_lib egoexo_slam RUNS 20000)

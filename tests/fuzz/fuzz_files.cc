@@ -1,0 +1,88 @@
+// Fuzz target for the small files a user names at start (issue 22: every file input is
+// untrusted): the config file (--config, JSON), the calibration (--calib, ORB-SLAM3's YAML) and
+// a TUM trajectory (--poses FILE, egoexo-slam's ground truth). The first byte picks the reader,
+// the rest is the file. Each must read the file or throw InputError with a message: never crash,
+// abort, hang, or throw anything else.
+//
+// Seeds (FuzzSeeds): one good file of each kind. Without libFuzzer, fuzz_driver.cc mutates them
+// (ctest fuzz_files_smoke).
+#include <unistd.h>
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "config_file.h"
+#include "egoexo/common/error.h"
+#include "egoexo/slam/calibration.h"
+#include "egoexo/slam/trajectory.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+const fs::path& File() {
+  static const fs::path path =
+      fs::temp_directory_path() / ("egoexo_fuzz_files_" + std::to_string(getpid()));
+  static const struct Cleanup {
+    ~Cleanup() {
+      std::error_code ec;
+      fs::remove(path, ec);
+    }
+  } cleanup;
+  return path;
+}
+
+std::vector<uint8_t> Seed(uint8_t reader, const std::string& text) {
+  std::vector<uint8_t> s{reader};
+  s.insert(s.end(), text.begin(), text.end());
+  return s;
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  if (size == 0) return 0;
+  std::ofstream(File(), std::ios::binary | std::ios::trunc)
+      .write(reinterpret_cast<const char*>(data + 1), static_cast<std::streamsize>(size - 1));
+  try {
+    switch (data[0] % 3) {
+      case 0: {
+        egoexo::server::ServerOptions options;
+        egoexo::server::ApplyConfigFile(File().string(), &options);
+        break;
+      }
+      case 1: {
+        const auto calibration = egoexo::slam::LoadCalibration(File().string());
+        if (!(calibration.K.fx > 0) || calibration.K.width <= 0) __builtin_trap();
+        break;
+      }
+      case 2:
+        for (const auto& p : egoexo::slam::ReadTumTrajectory(File().string()))
+          if (!std::isfinite(p.t_s)) __builtin_trap();
+        break;
+    }
+  } catch (const egoexo::InputError&) {
+    // A clear refusal: what a bad file gets.
+  }
+  return 0;
+}
+
+std::vector<std::vector<uint8_t>> FuzzSeeds() {
+  return {
+      Seed(0, R"({"rov": {"scale": 1.0, "rotate_deg": [0, 0, 90]}, "buffer": {"frames": 300},
+                  "ground": {"plane.inlier_threshold_u": 0.1}})"),
+      Seed(1,
+           "%YAML:1.0\nCamera.type: \"PinHole\"\nCamera1.fx: 458.654\nCamera1.fy: 457.296\n"
+           "Camera1.cx: 367.215\nCamera1.cy: 248.375\nCamera1.k1: -0.28\nCamera1.k2: 0.07\n"
+           "Camera1.p1: 0.0002\nCamera1.p2: 0.00002\nCamera.width: 752\nCamera.height: 480\n"
+           "Camera.fps: 20\n"),
+      Seed(2,
+           "# timestamp tx ty tz qx qy qz qw\n0.0 0 0 0 0 0 0 1\n0.1 0.1 0 0 0 0 0.0499792 "
+           "0.9987503\n0.2 0.2 0.01 0 0 0 0.0998334 0.9950042\n"),
+  };
+}
