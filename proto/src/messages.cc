@@ -398,6 +398,12 @@ std::string SerializeScene(const SceneSummary& s) {
                            {"heading_deg", number(s.estimate_error->heading_deg)},
                            {"scale_percent", number(s.estimate_error->scale_percent)}};
   }
+  if (s.recording) {
+    j["recording"] = {{"state", s.recording->writing ? "writing" : "stopped"},
+                      {"frames_written", s.recording->frames_written},
+                      {"frames_lost", s.recording->frames_lost}};
+    if (!s.recording->problem.empty()) j["recording"]["problem"] = s.recording->problem;
+  }
   if (s.playback) {
     j["playback"] = {{"playing", s.playback->playing},
                      {"speed", s.playback->speed},

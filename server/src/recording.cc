@@ -1,9 +1,13 @@
 #include "recording.h"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -33,14 +37,52 @@ void AppendPose(std::string* line, const Isometry3& T) {
   *line += buf;
 }
 
-// Writes `path` through a temporary file and a rename: a reader never sees half a file.
+// Writes `path` through a temporary file and a rename: a reader never sees half a file, and a
+// failed write leaves no temporary behind (issue 22: a full disk left .tmp files).
 template <typename F>
 bool WriteAtomically(const fs::path& path, F&& write) {
   const fs::path tmp = path.string() + ".tmp";
-  if (!write(tmp)) return false;
   std::error_code ec;
+  if (!write(tmp)) {
+    fs::remove(tmp, ec);
+    return false;
+  }
   fs::rename(tmp, path, ec);
+  if (ec) fs::remove(tmp, ec);
   return !ec;
+}
+
+// `bytes` into `path`, every step checked (a full disk often fails only at the flush or the
+// close); a failed file is removed. errno says why.
+bool WriteFileChecked(const fs::path& path, const std::vector<uint8_t>& bytes) {
+  FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) return false;
+  bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
+  ok = std::fflush(f) == 0 && ok;
+  const int saved = errno;
+  ok = std::fclose(f) == 0 && ok;
+  if (!ok) {
+    if (saved) errno = saved;
+    const int why = errno;
+    std::error_code ec;
+    fs::remove(path, ec);
+    errno = why;
+  }
+  return ok;
+}
+
+// `text` appended to `f` as one line, all of it or none: on a failure the file is cut back to
+// where it was, so that a later line never follows half of one (a replay would refuse it).
+bool AppendLineChecked(FILE* f, const std::string& text) {
+  const long at = std::ftell(f);
+  const bool ok = std::fputs(text.c_str(), f) >= 0 && std::fflush(f) == 0;
+  if (!ok && at >= 0) {
+    const int why = errno;
+    std::clearerr(f);
+    if (ftruncate(fileno(f), at) == 0) std::fseek(f, at, SEEK_SET);
+    errno = why;
+  }
+  return ok;
 }
 
 // A tile: its mesh in the world frame (x y z u v, triangles) and its texture.
@@ -60,7 +102,8 @@ bool WriteTile(const fs::path& dir, int64_t key, const Mesh& mesh, const Isometr
         << '\n';
     }
     for (const auto& t : mesh.triangles) f << "3 " << t[0] << ' ' << t[1] << ' ' << t[2] << '\n';
-    return static_cast<bool>(f);
+    f.close();  // a full disk may fail only here
+    return !f.fail();
   });
   if (!ply_ok || !mesh.texture) return ply_ok;
   cv::Mat rgb(mesh.texture->height, mesh.texture->width, CV_8UC3,
@@ -70,7 +113,10 @@ bool WriteTile(const fs::path& dir, int64_t key, const Mesh& mesh, const Isometr
   // imwrite picks the format by the extension, so the temporary file keeps ".png".
   const fs::path tmp = dir / ("." + stem + ".tmp.png");
   std::error_code ec;
-  if (!cv::imwrite(tmp.string(), bgr)) return false;
+  if (!cv::imwrite(tmp.string(), bgr)) {
+    fs::remove(tmp, ec);
+    return false;
+  }
   fs::rename(tmp, dir / (stem + ".png"), ec);
   return !ec;
 }
@@ -174,21 +220,52 @@ void Recorder::Loop() {
   }
 }
 
+proto::SceneSummary::Recording Recorder::Status() const {
+  std::lock_guard<std::mutex> lock(status_mutex_);
+  return status_;
+}
+
+bool Recorder::Stopped(double now_s) {
+  std::lock_guard<std::mutex> lock(status_mutex_);
+  if (status_.writing || now_s >= retry_at_s_) return false;
+  ++status_.frames_lost;
+  return true;
+}
+
+void Recorder::Failed(const std::string& what, int error_number, double now_s) {
+  std::lock_guard<std::mutex> lock(status_mutex_);
+  ++status_.frames_lost;
+  retry_at_s_ = now_s + 5.0;
+  if (!status_.writing) return;  // said once, when it stopped
+  status_.writing = false;
+  status_.problem = "cannot write " + what + ": " + std::strerror(error_number);
+  std::fprintf(stderr,
+               "egoexo-server: recording stopped: %s; trying again every 5 s (frames meanwhile "
+               "are not kept; what is on disk replays)\n",
+               status_.problem.c_str());
+}
+
+void Recorder::Succeeded() {
+  std::lock_guard<std::mutex> lock(status_mutex_);
+  ++status_.frames_written;
+  if (status_.writing) return;
+  status_.writing = true;
+  status_.problem.clear();
+  std::fprintf(stderr, "egoexo-server: recording resumed (%llu frames were not kept)\n",
+               static_cast<unsigned long long>(status_.frames_lost));
+}
+
 void Recorder::WriteFrame(const SceneState& s) {
   const fs::path dir(dir_);
   const CameraFrame& f = *s.camera;
+  const double now_s = SteadySeconds();
+  if (Stopped(now_s)) return;  // the disk refused a write less than 5 s ago
   char name[32];
   std::snprintf(name, sizeof(name), "frames/%08llu.jpg", static_cast<unsigned long long>(f.number));
-  {
-    std::ofstream out(dir / name, std::ios::binary);
-    out.write(reinterpret_cast<const char*>(f.jpeg->jpeg.data()),
-              static_cast<std::streamsize>(f.jpeg->jpeg.size()));
-    if (!out) {
-      // No line for a frame whose JPEG is not on disk (a replay must find every file); the
-      // map and the ground are still kept.
-      std::fprintf(stderr, "egoexo-server: recording: cannot write %s (disk full?)\n", name);
-      return;
-    }
+  // No line for a frame whose JPEG is not on disk (a replay must find every file).
+  if (!WriteFileChecked(dir / name, f.jpeg->jpeg)) {
+    Failed(name, errno, now_s);
+    return;
   }
   char head[160];
   std::snprintf(head, sizeof(head), "%llu,%.6f,%d,%s,%s", static_cast<unsigned long long>(f.number),
@@ -206,15 +283,23 @@ void Recorder::WriteFrame(const SceneState& s) {
   line += ',';
   line += std::to_string(s.slam ? s.slam->map_id : 0u);
   line += '\n';
-  std::fputs(line.c_str(), frames_csv_);
-  std::fflush(frames_csv_);  // a crash loses no complete line
+  // Flushed per line: a crash loses no complete line; a refused one is cut back whole.
+  if (!AppendLineChecked(frames_csv_, line)) {
+    const int why = errno;
+    std::error_code ec;
+    fs::remove(dir / name, ec);
+    Failed("frames.csv", why, now_s);
+    return;
+  }
   if (f.pose_valid) {
     const Eigen::Quaterniond q(f.T_world_cam.linear());
     const Eigen::Vector3d t = f.T_world_cam.translation();
-    std::fprintf(trajectory_, "%.6f %.9g %.9g %.9g %.9g %.9g %.9g %.9g\n", f.t_s, t.x(), t.y(),
-                 t.z(), q.x(), q.y(), q.z(), q.w());
-    std::fflush(trajectory_);
+    char row[256];
+    std::snprintf(row, sizeof(row), "%.6f %.9g %.9g %.9g %.9g %.9g %.9g %.9g\n", f.t_s, t.x(),
+                  t.y(), t.z(), q.x(), q.y(), q.z(), q.w());
+    AppendLineChecked(trajectory_, row);  // derived from frames.csv: a lost row costs nothing
   }
+  Succeeded();
 }
 
 void Recorder::Write(const SceneState& s) {
@@ -234,8 +319,7 @@ void Recorder::Write(const SceneState& s) {
   }
   if (s.ground && s.ground->version != ground_version_) {
     ground_version_ = s.ground->version;
-    std::fputs(ground::MetricsCsvRow(s.ground->last).c_str(), ground_csv_);
-    std::fflush(ground_csv_);
+    AppendLineChecked(ground_csv_, ground::MetricsCsvRow(s.ground->last));
     // Tiles that left the snapshot (a new SLAM map dropped them) leave the recording too.
     for (auto it = tile_revisions_.begin(); it != tile_revisions_.end();) {
       if (s.ground->tiles.count(it->first)) {
@@ -252,14 +336,14 @@ void Recorder::Write(const SceneState& s) {
     for (const auto& [key, tile] : s.ground->tiles) {
       const auto it = tile_revisions_.find(key);
       if (it != tile_revisions_.end() && it->second == tile.revision) continue;
-      if (!WriteTile(dir / "ground", key, *tile.mesh, s.ground->T_world_ground)) {
-        std::fprintf(stderr, "egoexo-server: recording: cannot write ground tile\n");
-        continue;
-      }
+      // A tile that cannot be written now is written with its next change (or when the
+      // recording ends); the frames' stop line says why.
+      if (!WriteTile(dir / "ground", key, *tile.mesh, s.ground->T_world_ground)) continue;
       if (it == tile_revisions_.end()) {
-        std::fprintf(appear_csv_, "%.6f,%d,%d\n", s.camera ? s.camera->t_s : 0.0,
-                     static_cast<int32_t>(key >> 32), static_cast<int32_t>(key & 0xffffffff));
-        std::fflush(appear_csv_);
+        char row[96];
+        std::snprintf(row, sizeof(row), "%.6f,%d,%d\n", s.camera ? s.camera->t_s : 0.0,
+                      static_cast<int32_t>(key >> 32), static_cast<int32_t>(key & 0xffffffff));
+        AppendLineChecked(appear_csv_, row);
       }
       tile_revisions_[key] = tile.revision;
     }
@@ -280,7 +364,8 @@ void Recorder::WriteMap(const SceneMap& map) {
                             << T.translation().z() << ' ' << q.x() << ' ' << q.y() << ' ' << q.z()
                             << ' ' << q.w() << '\n';
                         }
-                        return static_cast<bool>(f);
+                        f.close();
+                        return !f.fail();
                       }) &&
       WriteAtomically(dir / "map.ply", [&](const fs::path& p) {
         std::ofstream f(p);
@@ -294,9 +379,10 @@ void Recorder::WriteMap(const SceneMap& map) {
           f << q.p_world.x() << ' ' << q.p_world.y() << ' ' << q.p_world.z() << ' ' << c.x() << ' '
             << c.y() << ' ' << c.z() << ' ' << q.observations << '\n';
         }
-        return static_cast<bool>(f);
+        f.close();
+        return !f.fail();
       });
-  if (!ok) std::fprintf(stderr, "egoexo-server: recording: cannot write the SLAM map\n");
+  (void)ok;  // rewritten whole every 2 s while the map changes: a refused one is not lost
 }
 
 namespace {

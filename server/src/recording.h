@@ -29,6 +29,7 @@
 #include <atomic>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -54,6 +55,10 @@ class Recorder {
   // States that bring none of those new are not queued (the demo publishes 30 poses a second).
   // From one publishing thread (each scene source has one).
   void Submit(std::shared_ptr<const SceneState> state);
+  // Whether it is writing, what it kept and lost, and why it stopped (any thread). A write the
+  // disk refuses (full, a file size limit) stops it with one line on stderr and nothing half
+  // written; it retries every 5 s and says so once when it resumes (issue 22).
+  proto::SceneSummary::Recording Status() const;
 
  private:
   void Loop();
@@ -76,6 +81,13 @@ class Recorder {
   double map_written_s_ = -1e9;
   void WriteMap(const SceneMap& map);
   std::map<int64_t, uint64_t> tile_revisions_;  // written tiles: key -> revision
+  // Disk trouble (writer thread; Status() reads under the mutex).
+  bool Stopped(double now_s);  // stopped and not yet due for a retry: the frame is lost
+  void Failed(const std::string& what, int error_number, double now_s);
+  void Succeeded();
+  mutable std::mutex status_mutex_;
+  proto::SceneSummary::Recording status_;
+  double retry_at_s_ = 0;
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };

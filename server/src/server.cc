@@ -172,6 +172,12 @@ int RunServer(const ServerOptions& input_options) {
       &renderer_labels);
   network.SetMetricsSource(
       [&render, renderer_labels] { return RenderMetrics(render->stats(), renderer_labels); });
+  if (recorder) {
+    network.SetRecordingSource(
+        [r = recorder.get()]() -> std::optional<proto::SceneSummary::Recording> {
+          return r->Status();
+        });
+  }
   network.SetRenderProgressSource([&render] {
     const int64_t loop_us = render->stats().loop_us.load();
     return loop_us == 0 ? 0.0 : SteadySeconds() - loop_us * 1e-6;
@@ -198,6 +204,9 @@ int RunServer(const ServerOptions& input_options) {
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   std::signal(SIGPIPE, SIG_IGN);
+  // A file size limit (ulimit -f) makes a write fail with EFBIG, which the recorder reports and
+  // survives, instead of ending the server.
+  std::signal(SIGXFSZ, SIG_IGN);
   source->Start();
   render->Start();
   PrintUrls(options, tokens, source->Kind(), network.port());

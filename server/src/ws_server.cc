@@ -162,6 +162,7 @@ struct WebSocketServer::Impl {
   std::function<std::string()> metrics_source;  // the other stages' lines for /metrics
   std::function<std::vector<std::pair<std::string, double>>()> stats_source;
   std::function<double()> render_progress_source;
+  std::function<std::optional<proto::SceneSummary::Recording>()> recording_source;
   double scene_changed_s = 0;  // steady clock of the last new scene version (BroadcastScene)
   std::function<std::optional<Error>(const proto::Playback&)> playback_handler;
   std::function<std::optional<Error>(const proto::Telemetry&)> telemetry_handler;
@@ -627,8 +628,10 @@ struct WebSocketServer::Impl {
     if (!state || state->version == scene_json_version) return;
     scene_changed_s = SteadySeconds();
     UpdateRates();
-    scene_json = proto::SerializeScene(
-        SummarizeScene(*state, static_cast<int>(wsi_by_session.size()), rates));
+    proto::SceneSummary summary =
+        SummarizeScene(*state, static_cast<int>(wsi_by_session.size()), rates);
+    if (recording_source) summary.recording = recording_source();
+    scene_json = proto::SerializeScene(summary);
     scene_trajectory = state->trajectory;
     scene_trajectory_epoch = state->trajectory_epoch;
     scene_past = state->past_maps;
@@ -858,6 +861,11 @@ void WebSocketServer::SetTelemetryHandler(
 void WebSocketServer::SetPlaybackHandler(
     std::function<std::optional<Error>(const proto::Playback&)> handler) {
   impl_->playback_handler = std::move(handler);
+}
+
+void WebSocketServer::SetRecordingSource(
+    std::function<std::optional<proto::SceneSummary::Recording>()> recording_status) {
+  impl_->recording_source = std::move(recording_status);
 }
 
 void WebSocketServer::SetRenderProgressSource(std::function<double()> seconds_since_progress) {

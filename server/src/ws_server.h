@@ -77,6 +77,10 @@ class WebSocketServer {
   // Seconds since the render thread last made progress (network thread calls it; it must only
   // read atomics): /healthz answers 503 "stalled" beyond `max_render_stall_s`. Set before Run().
   void SetRenderProgressSource(std::function<double()> seconds_since_progress);
+  // The recorder's status for the scene message's "recording" (network thread calls it; it
+  // must not block for long). Set before Run(); without one, scenes carry no "recording".
+  void SetRecordingSource(
+      std::function<std::optional<proto::SceneSummary::Recording>()> recording_status);
   const NetworkStats& stats() const;
 
  private:

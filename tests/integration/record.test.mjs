@@ -249,3 +249,42 @@ test('bad recordings and record folders get clear messages', async () => {
   assert.equal(full.code, 2);
   assert.match(full.stderr, /exists and is not an empty folder/);
 });
+
+test('a disk that refuses writes stops the recording with one line, tells the clients, and it resumes cleanly', async () => {
+  // A file size limit of 1 KiB (soft, so that it can be lifted from outside) makes every JPEG
+  // write fail as a full disk would (EFBIG; the server ignores SIGXFSZ). Before issue 22 this
+  // printed a line per frame, left empty JPEGs and .tmp files, and told no client.
+  const dir = path.join(OUT, 'record-full-disk');
+  fs.rmSync(dir, { recursive: true, force: true });
+  const server = await startServer(['--demo', '--poses', 'truth', '--port', '0', '--record', dir],
+    { wrapper: ['bash', '-c', 'ulimit -S -f 1; exec "$0" "$@"'] });
+  try {
+    const c = await connect(server.wsUrl);
+    const stopped = await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.recording?.state === 'stopped'), 'recording stopped in the scene', 15000);
+    assert.ok(validateScene(stopped), JSON.stringify(validateScene.errors));
+    assert.match(stopped.recording.problem, /cannot write frames\/\d+\.jpg: File too large/);
+    await new Promise((r) => setTimeout(r, 2000));
+    assert.equal((server.stderr().match(/recording stopped/g) ?? []).length, 1, server.stderr());
+    // Nothing half-written: no JPEG without its line, no empty file, no temporary.
+    const files = () => fs.readdirSync(path.join(dir, 'frames'));
+    assert.deepEqual(files(), []);
+    assert.deepEqual(fs.readdirSync(dir).filter((n) => n.includes('.tmp')), []);
+    // Space again: within the 5 s retry it writes, says so once, and the scene follows.
+    execFileSync('prlimit', ['--pid', String(server.proc.pid), '--fsize=unlimited:unlimited']);
+    c.texts.length = 0;
+    const writing = await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.recording?.state === 'writing' && m.recording.frames_written > 3), 'recording resumed in the scene', 15000);
+    assert.ok(writing.recording.frames_lost > 0);
+    assert.equal(writing.recording.problem, undefined);
+    assert.match(server.stderr(), /recording resumed \(\d+ frames were not kept\)/);
+    c.close();
+  } finally {
+    await server.stop();
+  }
+  // What it kept replays: every line's JPEG whole, no malformed line.
+  const rows = readFrames(dir);
+  assert.ok(rows.length > 3, `${rows.length} frames kept`);
+  for (const r of rows) assert.ok(fs.statSync(path.join(dir, r.file)).size > 1024, r.file);
+  assert.deepEqual(fs.readdirSync(dir).filter((n) => n.includes('.tmp')), []);
+  const replay = await startServer(['--port', '0', '--replay', dir]);
+  await replay.stop();
+});

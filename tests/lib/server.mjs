@@ -15,9 +15,13 @@ export const SIM_BIN = process.env.EGOEXO_SIM ?? path.join(SOURCE_DIR, 'build', 
 // is what is tested (integration/slam, integration/ground, e2e/page's metric-world test).
 export const DEMO_ARGS = ['--demo', '--poses', 'truth'];
 
-export function startServer(args = [...DEMO_ARGS, '--port', '0'], { timeoutMs = 30000 } = {}) {
+// `wrapper` ([command, ...args]) runs the server through another program (bash -c '...; exec
+// "$0" "$@"', say), which is given the server's path and arguments.
+export function startServer(args = [...DEMO_ARGS, '--port', '0'], { timeoutMs = 30000, wrapper = null } = {}) {
   return new Promise((resolve, reject) => {
-    const proc = spawn(SERVER_BIN, args, { stdio: ['ignore', 'pipe', 'pipe'] });
+    const proc = wrapper
+      ? spawn(wrapper[0], [...wrapper.slice(1), SERVER_BIN, ...args], { stdio: ['ignore', 'pipe', 'pipe'] })
+      : spawn(SERVER_BIN, args, { stdio: ['ignore', 'pipe', 'pipe'] });
     let out = '';
     let err = '';
     const timer = setTimeout(() => {

@@ -159,6 +159,14 @@ struct SceneSummary {
     double position_m = NAN, heading_deg = NAN, scale_percent = NAN;
   };
   std::optional<EstimateError> estimate_error;
+  // --record: "recording": {state ("writing" or "stopped": the disk refused a write; the server
+  // retries every 5 s), frames_written, frames_lost, problem (why it stopped, while stopped)}.
+  struct Recording {
+    bool writing = true;
+    uint64_t frames_written = 0, frames_lost = 0;
+    std::string problem;
+  };
+  std::optional<Recording> recording;
   // Earlier SLAM maps still drawn, dimmed, in this world ("past_maps": N; absent when none).
   int past_maps = 0;
   // Per-stage rates (per second, over the last second) and counts: "stats": {name: value}.
