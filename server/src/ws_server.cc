@@ -705,6 +705,8 @@ struct WebSocketServer::Impl {
           {"scene_version", state ? state->version : 0},
           {"frames_sent", stats.frames_sent.load()},
           {"render_s_since_progress", render_s},
+          // The input's state as the scene has it: tracking, lost, no_signal, ended, input_error...
+          {"input_state", state ? proto::ToString(state->tracking_state) : "no_scene"},
           {"scene_s_since_change", scene_changed_s > 0 ? SteadySeconds() - scene_changed_s : -1}};
       if (stalled)
         j["problem"] = "the render thread has made no progress for " +

@@ -112,6 +112,7 @@ test('HTTP: 404 for unknown paths, 405 for other methods, HEAD without a body', 
   assert.equal(health.status, 'ok');
   assert.ok(health.render_s_since_progress >= 0 && health.render_s_since_progress < 2, JSON.stringify(health));
   assert.ok(health.scene_s_since_change >= 0 && health.scene_s_since_change < 5, JSON.stringify(health));
+  assert.equal(health.input_state, 'ground_truth');  // the demo on its true poses
   // HEAD: the length of what GET would send, and nothing after the headers (a raw socket: an HTTP
   // client would hide a body that should not be there).
   const { port } = new URL(server.url);
