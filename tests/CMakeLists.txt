@@ -120,14 +120,20 @@ option(EGOEXO_LIBFUZZER "Build the fuzz targets for libFuzzer (clang only)" OFF)
 # UndefinedBehaviorSanitizer (GCC has both), so that the parser itself is checked, not only the
 # harness; a report ends the run with an error (issue 22: fuzzing in CI under ASan/UBSan).
 function(egoexo_fuzz name)
-  cmake_parse_arguments(F "" "RUNS;SANITIZED" "LIBS;SEEDS" ${ARGN})
+  cmake_parse_arguments(F "" "RUNS;SANITIZED" "LIBS;SEEDS;SANITIZED_SOURCES" ${ARGN})
   add_executable(${name} fuzz/${name}.cc $<$<NOT:$<BOOL:${EGOEXO_LIBFUZZER}>>:fuzz/fuzz_driver.cc>)
   target_link_libraries(${name} PRIVATE ${F_LIBS})
   set(sanitizers address,undefined)
   if(EGOEXO_LIBFUZZER)
     set(sanitizers fuzzer,${sanitizers})
   endif()
-  if(F_SANITIZED OR EGOEXO_LIBFUZZER)
+  # SANITIZED_SOURCES: single files (a reader inside a large library) compiled into the target
+  # under the sanitizers; their definitions win over the library's copies at link time.
+  if(F_SANITIZED_SOURCES)
+    list(TRANSFORM F_SANITIZED_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/)
+    target_sources(${name} PRIVATE ${F_SANITIZED_SOURCES})
+  endif()
+  if(F_SANITIZED OR F_SANITIZED_SOURCES OR EGOEXO_LIBFUZZER)
     target_compile_options(${name} PRIVATE -fsanitize=${sanitizers} -fno-sanitize-recover=undefined
                            -fno-omit-frame-pointer)
     target_link_options(${name} PRIVATE -fsanitize=${sanitizers})
@@ -156,6 +162,9 @@ egoexo_fuzz(fuzz_mavlink SANITIZED egoexo_telemetry RUNS 300000
 file(GLOB message_examples ${PROJECT_SOURCE_DIR}/proto/examples/valid/*.json
      ${PROJECT_SOURCE_DIR}/proto/examples/invalid/*.json)
 egoexo_fuzz(fuzz_messages SANITIZED egoexo_proto RUNS 300000 SEEDS ${message_examples})
-egoexo_fuzz(fuzz_recording LIBS egoexo_server_lib RUNS 20000)
+egoexo_fuzz(fuzz_recording LIBS egoexo_server_lib RUNS 20000
+            SANITIZED_SOURCES server/src/recording.cc common/src/files.cc)
 # The files named at start: --config, --calib, a TUM trajectory.
-egoexo_fuzz(fuzz_files LIBS egoexo_server_lib egoexo_slam RUNS 20000)
+egoexo_fuzz(fuzz_files LIBS egoexo_server_lib egoexo_slam RUNS 20000
+            SANITIZED_SOURCES server/src/config_file.cc slam/src/calibration.cc
+                              slam/src/trajectory.cc)
