@@ -57,18 +57,15 @@ bool WriteAtomically(const fs::path& path, F&& write) {
 bool WriteFileChecked(const fs::path& path, const std::vector<uint8_t>& bytes) {
   FILE* f = std::fopen(path.c_str(), "wb");
   if (!f) return false;
-  bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
-  ok = std::fflush(f) == 0 && ok;
-  const int saved = errno;
-  ok = std::fclose(f) == 0 && ok;
-  if (!ok) {
-    if (saved) errno = saved;
-    const int why = errno;
-    std::error_code ec;
-    fs::remove(path, ec);
-    errno = why;
-  }
-  return ok;
+  int why = 0;  // errno of the first step that failed
+  if (std::fwrite(bytes.data(), 1, bytes.size(), f) != bytes.size() || std::fflush(f) != 0)
+    why = errno;
+  if (std::fclose(f) != 0 && !why) why = errno;
+  if (!why) return true;
+  std::error_code ec;
+  fs::remove(path, ec);
+  errno = why;
+  return false;
 }
 
 // `text` appended to `f` as one line, all of it or none: on a failure the file is cut back to

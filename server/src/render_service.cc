@@ -170,7 +170,10 @@ int RenderService::RenderBatch(const SceneState& scene, const std::vector<Render
     sessions_->Deliver(job.session_id, std::move(frame), v.seq, job.view_received_ns);
     stats_.frames++;
     ++delivered;
-    if (observer) observer_budget_s_ -= SteadySeconds() - job_start_s;  // a shared one: ~0
+    // A shared render costs ~0. The debt is bounded as the savings are: observers alone for an
+    // hour must not owe the pilot's next minutes.
+    if (observer)
+      observer_budget_s_ = std::max(-0.1, observer_budget_s_ - (SteadySeconds() - job_start_s));
   }
   return delivered;
 }

@@ -6,8 +6,6 @@
 //
 // Seeds (FuzzSeeds): one good file of each kind. Without libFuzzer, fuzz_driver.cc mutates them
 // (ctest fuzz_files_smoke).
-#include <unistd.h>
-
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -20,21 +18,15 @@
 #include "egoexo/common/error.h"
 #include "egoexo/slam/calibration.h"
 #include "egoexo/slam/trajectory.h"
+#include "fuzz_scratch.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 
 const fs::path& File() {
-  static const fs::path path =
-      fs::temp_directory_path() / ("egoexo_fuzz_files_" + std::to_string(getpid()));
-  static const struct Cleanup {
-    ~Cleanup() {
-      std::error_code ec;
-      fs::remove(path, ec);
-    }
-  } cleanup;
-  return path;
+  static const egoexo::fuzz::ScratchPath scratch("egoexo_fuzz_files");
+  return scratch.path();
 }
 
 std::vector<uint8_t> Seed(uint8_t reader, const std::string& text) {

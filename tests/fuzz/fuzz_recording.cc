@@ -5,8 +5,6 @@
 //
 // Seeds (FuzzSeeds): a good recording's two files. Without libFuzzer, fuzz_driver.cc mutates
 // them (ctest fuzz_recording_smoke).
-#include <unistd.h>
-
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
@@ -17,6 +15,7 @@
 #include "egoexo/common/error.h"
 #include "egoexo/common/transform.h"
 #include "egoexo/renderer/jpeg.h"
+#include "fuzz_scratch.h"
 #include "recording.h"
 
 namespace {
@@ -34,9 +33,9 @@ const char kFrames[] =
 
 // The recording folder, made once per process: two 64x48 frames.
 const fs::path& Folder() {
-  static const fs::path dir = [] {
-    const fs::path d =
-        fs::temp_directory_path() / ("egoexo_fuzz_recording_" + std::to_string(getpid()));
+  static const egoexo::fuzz::ScratchPath scratch("egoexo_fuzz_recording");
+  static const bool made = [] {
+    const fs::path& d = scratch.path();
     fs::create_directories(d / "frames");
     fs::create_directories(d / "ground");
     egoexo::JpegCodec codec;
@@ -46,15 +45,10 @@ const fs::path& Folder() {
       std::ofstream(d / name, std::ios::binary)
           .write(reinterpret_cast<const char*>(jpeg.data()),
                  static_cast<std::streamsize>(jpeg.size()));
-    return d;
+    return true;
   }();
-  static const struct Cleanup {
-    ~Cleanup() {
-      std::error_code ec;
-      fs::remove_all(dir, ec);
-    }
-  } cleanup;
-  return dir;
+  (void)made;
+  return scratch.path();
 }
 
 }  // namespace
