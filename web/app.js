@@ -65,7 +65,12 @@ const state = {
   frameTimes: [],         // arrival times over the last second, for fps
   latencyMs: null,        // view -> first frame answering it, smoothed
   stats: { framesReceived: 0, framesDrawn: 0, lastSeq: 0, lastFrameSeq: 0, errors: [] },
+  // While the server renders no camera of our own (`busy`: its observers hold all the cameras it
+  // renders for them): { at, seq, fallback }, when it was refused, and the seq and kind of the
+  // stand-in view asked for instead ('follow' the pilot, or 'ego' when no pilot is there).
+  cameraBusy: null,
 };
+const BUSY_RETRY_MS = 5000;  // our own camera is asked for again this long after a refusal
 
 let pip = null;  // the picture-in-picture (below); null until it exists
 const painter = new FramePainter(canvas, state.stats, (text) => showError(text));  // main view
@@ -291,8 +296,29 @@ function viewSize() {
   return [w, h];
 }
 
+// The stand-in while our own camera is refused: the pilot's view, or the ROV's camera.
+function sendFallbackView(fallback) {
+  state.seq = (state.seq + 1) >>> 0;
+  state.cameraBusy.seq = state.seq;
+  state.cameraBusy.fallback = fallback;
+  link.send(view(fallback === 'follow' ? { seq: state.seq, mode: 'follow', session: 'pilot', max_fps: 30 }
+    : { seq: state.seq, mode: 'ego', max_fps: 30 }));
+  showCameraBusy();
+}
+
+function showCameraBusy() {
+  const box = $('camera-busy');
+  box.hidden = state.cameraBusy === null;
+  if (state.cameraBusy === null) return;
+  const shown = state.cameraBusy.fallback === 'follow' ? 'the pilot\'s view' : 'the ROV\'s camera';
+  box.textContent = `All ${state.limits.max_cameras ?? ''} observer cameras of the server are in use: ` +
+    `showing ${shown}; your own view is asked for again every ${BUSY_RETRY_MS / 1000} s`;
+}
+
 function sendView() {
   if (!link.isOpen || !state.session) return;
+  // Refused lately: keep the stand-in until the retry is due (the camera change stays pending).
+  if (state.cameraBusy && state.mode !== 'ego' && performance.now() - state.cameraBusy.at < BUSY_RETRY_MS) return;
   const [width, height] = viewSize();
   state.seq = (state.seq + 1) >>> 0;
   state.sentAt.set(state.seq, performance.now());
@@ -327,6 +353,11 @@ function onFrame(data) {
   state.frameTimes.push(now);
   while (state.frameTimes[0] < now - 1000) state.frameTimes.shift();
   state.stats.framesReceived++;
+  // A frame answering a view sent after the stand-in: the server renders our own camera again.
+  if (state.cameraBusy && frame.header.seq > state.cameraBusy.seq) {
+    state.cameraBusy = null;
+    showCameraBusy();
+  }
   state.stats.lastFrameSeq = frame.header.seq;
   $('hud-render').textContent = frame.header.renderMs.toFixed(1);
   $('hud-size').textContent = `${frame.header.width}×${frame.header.height}, ${(frame.jpeg.byteLength / 1024).toFixed(0)} KB`;
@@ -346,6 +377,8 @@ function onText(text) {
       // and the next tick sends them as this session's first view.
       state.session = msg.session;
       state.limits = msg.limits;
+      state.cameraBusy = null;  // a new session: our own camera is asked for first
+      showCameraBusy();
       state.role = msg.role;
       state.takesTelemetry = msg.takes_telemetry === true;
       state.stats.welcomes = (state.stats.welcomes ?? 0) + 1;  // sessions so far (ids restart with the server)
@@ -362,6 +395,16 @@ function onText(text) {
       break;
     case 'error':
       state.stats.errors.push(msg);
+      if (msg.code === 'busy') {  // our camera was refused: a stand-in, and a notice, not a toast
+        state.cameraBusy = { at: performance.now(), seq: 0, fallback: null };
+        sendFallbackView('follow');
+        state.dirty = true;  // our own view goes out again once the retry is due
+        break;
+      }
+      if (msg.code === 'not_found' && state.cameraBusy?.fallback === 'follow') {
+        sendFallbackView('ego');  // no pilot to follow
+        break;
+      }
       showError(`server: ${msg.message} (${msg.code})`);
       break;
     default:

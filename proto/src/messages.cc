@@ -315,6 +315,7 @@ std::string SerializeWelcome(uint64_t session_id, Role role, const ViewLimits& l
              {{"max_width", limits.max_width},
               {"max_height", limits.max_height},
               {"max_fps", limits.max_fps},
+              {"max_cameras", limits.max_cameras},
               {"max_message_bytes", kMaxTextMessageBytes}}}};
   return j.dump();
 }

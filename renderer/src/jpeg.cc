@@ -3,6 +3,7 @@
 #include <turbojpeg.h>
 
 #include <string>
+#include <vector>
 
 #include "egoexo/common/check.h"
 
@@ -11,6 +12,7 @@ namespace egoexo {
 struct JpegCodec::Impl {
   tjhandle compressor = tjInitCompress();
   tjhandle decompressor = tjInitDecompress();
+  std::vector<uint8_t> scratch;  // the worst case for the largest image so far
   ~Impl() {
     if (compressor) tjDestroy(compressor);
     if (decompressor) tjDestroy(decompressor);
@@ -27,17 +29,19 @@ JpegCodec::~JpegCodec() = default;
 
 void JpegCodec::Encode(const ImageRgb8& image, int quality, std::vector<uint8_t>* out) {
   EGOEXO_CHECK(quality >= 1 && quality <= 100 && image.width > 0 && image.height > 0);
-  // Compress straight into `out`: reserve the worst case so TurboJPEG never reallocates.
+  // Compress into the codec's scratch, sized for the worst case so that TurboJPEG never
+  // reallocates, then append only the bytes used: `out` is often kept (a cached or buffered
+  // frame), and compressing straight into it left each one holding the worst case's capacity,
+  // about 0.9 MB for a 640x480 frame of ~10 KB (issue 22: 700 cached orbit frames, 650 MB).
   const unsigned long bound = tjBufSize(image.width, image.height, TJSAMP_420);
-  const size_t offset = out->size();
-  out->resize(offset + bound);
-  unsigned char* dst = out->data() + offset;
+  if (impl_->scratch.size() < bound) impl_->scratch.resize(bound);
+  unsigned char* dst = impl_->scratch.data();
   unsigned long jpeg_size = bound;
   const int rc =
       tjCompress2(impl_->compressor, image.rgb.data(), image.width, 0, image.height, TJPF_RGB, &dst,
                   &jpeg_size, TJSAMP_420, quality, TJFLAG_NOREALLOC | TJFLAG_FASTDCT);
   EGOEXO_CHECK(rc == 0);  // only fails on bad arguments: a bug
-  out->resize(offset + jpeg_size);
+  out->insert(out->end(), impl_->scratch.data(), impl_->scratch.data() + jpeg_size);
 }
 
 Expected<std::pair<int, int>> JpegCodec::Size(const uint8_t* data, size_t size) {

@@ -86,6 +86,7 @@ FlagTable ServerFlags(ServerOptions* o) {
       .Int("--max-clients", &o->network.admission.max_clients, 1, 10000)
       .Number("--hello-timeout", &o->network.admission.hello_timeout_s)
       .Number("--observer-render-share", &o->render_service.observer_render_share)
+      .Int("--observer-cameras", &o->network.observer_limits.max_cameras, 0, 10000)
       .Value("--allow-origin",
              [o](const std::string&, const std::string& origin) {
                o->network.admission.allowed_origins.push_back(origin);
@@ -163,6 +164,9 @@ Network:
   --observer-render-share F  observers' renders take at most this share of the render thread
                          (default 0.5; 1 = no limit); pilot and trainer views go first.
                          Observer views are capped at 1280x720 and 15 frames/s
+  --observer-cameras N   distinct cameras rendered for observers at once (default 4; 0 = no
+                         limit); an observer asking for another gets `busy`, and the page then
+                         follows the pilot until one frees
   --allow-origin ORIGIN  also accept browser pages from ORIGIN (e.g. http://blueos.local for
                          Cockpit; repeatable); pages from other origins are refused (they could
                          watch the camera from any page the pilot has open)

@@ -96,6 +96,23 @@ bool RenderService::ObserverBudgetLeft(double now_s) {
   return observer_budget_s_ > 0;
 }
 
+namespace {
+
+// A scene version's frames are kept for sessions asking for the same camera in a later batch,
+// but not without bound: a replay paused at its end keeps one version for as long as it likes,
+// and a client sending a new yaw in every view would grow the cache without end (issue 22's
+// soak: 700 frames). Emptied when full: the cost is one render again for a shared camera.
+constexpr size_t kMaxCachedFrames = 64;  // per kind (orbit, trailing)
+
+// The slot for `key` in `cache`, which is emptied first when `key` is new and it is full.
+template <typename Map>
+typename Map::mapped_type& CacheSlot(Map* cache, const typename Map::key_type& key) {
+  if (cache->size() >= kMaxCachedFrames && !cache->count(key)) cache->clear();
+  return (*cache)[key];
+}
+
+}  // namespace
+
 int RenderService::RenderBatch(const SceneState& scene, const std::vector<RenderJob>& jobs) {
   // Identical requests share one render and one JPEG, also across batches of the same scene
   // version (a follower whose last frame was still being sent joins a later batch).
@@ -149,15 +166,16 @@ int RenderService::RenderBatch(const SceneState& scene, const std::vector<Render
       const CameraFrame* ref = v.back_s   ? scene.history->SecondsBack(*v.back_s)
                                : v.back_m ? scene.history->DistanceBack(*v.back_m)
                                           : scene.history->FramesBack(v.f.value_or(30));
-      auto& slot = eobs[EobKey{ref->number, v.quality, v.opacity}];
+      auto& slot = CacheSlot(&eobs, EobKey{ref->number, v.quality, v.opacity});
       if (!slot) slot = RenderEob(scene, *ref, v);
       frame = slot;
     } else {
       const RenderCamera camera = OrbitCamera(v, rov_world_);
       const Eigen::Vector3d& eye = camera.T_world_cam.translation();
       const Eigen::Vector3d z = camera.T_world_cam.linear().col(2);
-      auto& slot = orbits[OrbitKey{eye.x(), eye.y(), eye.z(), z.x(), z.y(), z.z(), v.fov_deg,
-                                   v.width, v.height, v.quality, v.show_rov, v.show_points}];
+      auto& slot =
+          CacheSlot(&orbits, OrbitKey{eye.x(), eye.y(), eye.z(), z.x(), z.y(), z.z(), v.fov_deg,
+                                      v.width, v.height, v.quality, v.show_rov, v.show_points});
       if (!slot) {
         const double t0 = SteadySeconds();
         renderer_->SetMeshVisible(rov_handle_, v.show_rov && rov_pose_usable_);
@@ -167,6 +185,7 @@ int RenderService::RenderBatch(const SceneState& scene, const std::vector<Render
       }
       frame = slot;
     }
+    UpdateCacheStats();
     sessions_->Deliver(job.session_id, std::move(frame), v.seq, job.view_received_ns);
     stats_.frames++;
     ++delivered;
@@ -188,6 +207,14 @@ void RenderService::ShowPoints(const SceneState& scene, bool show) {
     points_mesh_ = wanted;
   }
   if (points_handle_ >= 0) renderer_->SetMeshVisible(points_handle_, show);
+}
+
+void RenderService::UpdateCacheStats() {
+  uint64_t bytes = 0;
+  for (const auto& [key, frame] : orbit_cache_) bytes += frame ? frame->jpeg.capacity() : 0;
+  for (const auto& [key, frame] : eob_cache_) bytes += frame ? frame->jpeg.capacity() : 0;
+  stats_.cached_frames = orbit_cache_.size() + eob_cache_.size();
+  stats_.cached_bytes = bytes;
 }
 
 void RenderService::SyncScene(const SceneState& scene) {

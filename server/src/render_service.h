@@ -28,6 +28,8 @@ struct RenderStats {
   std::atomic<uint64_t> encode_us{0};      // total time encoding
   std::atomic<uint64_t> refused_poses{0};  // drawn scene versions whose vehicle pose was unusable
   std::atomic<uint64_t> observer_postponed{0};  // observer jobs deferred: their budget was spent
+  std::atomic<uint64_t> cached_frames{0};       // frames kept for identical views (bounded)
+  std::atomic<uint64_t> cached_bytes{0};        // the memory their JPEGs hold (capacity)
   // Steady clock (µs) of the render loop's last turn: it turns at least every 100 ms when idle,
   // so an old value means a render is stuck (/healthz says so).
   std::atomic<int64_t> loop_us{0};
@@ -66,6 +68,7 @@ class RenderService {
   // postponed). Returns the frames delivered.
   int RenderBatch(const SceneState& scene, const std::vector<RenderJob>& jobs);
   bool ObserverBudgetLeft(double now_s);  // refills the bucket to now_s first
+  void UpdateCacheStats();                // stats_.cached_frames and cached_bytes
   std::shared_ptr<const EncodedFrame> RenderEob(const SceneState& scene, const CameraFrame& ref,
                                                 const proto::View& v);
   // image_ as a JPEG frame for `v`, with its timings.

@@ -128,6 +128,11 @@ std::string RenderMetrics(const RenderStats& s, const std::string& labels) {
            "Drawn scene versions whose vehicle pose no view could be drawn from (NaN, too far, "
            "not a rotation): shown without the vehicle.",
            static_cast<double>(s.refused_poses.load()))
+      .Add("egoexo_render_cached_frames", "gauge",
+           "Frames kept for identical views of the drawn scene (at most 64 orbit and 64 trailing).",
+           static_cast<double>(s.cached_frames.load()))
+      .Add("egoexo_render_cached_bytes", "gauge", "The memory the kept frames' JPEGs hold.",
+           static_cast<double>(s.cached_bytes.load()))
       .Add("egoexo_renderer_info", "gauge", "The render backend.", 1, labels)
       .str();
 }

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cstdlib>
 #include <limits>
+#include <set>
+#include <tuple>
 
 #include "egoexo/common/time.h"
 
@@ -20,11 +22,79 @@ void SessionTable::Remove(uint64_t id) {
   records_.erase(id);
 }
 
-void SessionTable::SetView(uint64_t id, const proto::View& view, uint64_t received_ns) {
+namespace {
+
+// What makes two views one image: the render thread draws a camera once for every session that
+// holds it (render_service.cc's OrbitKey and EobKey). Fields a mode ignores are left out.
+using CameraKey = std::tuple<int, double, double, double, bool, double, double, double, double, int,
+                             int, int, bool, bool, int, double, double, double>;
+
+std::optional<CameraKey> RenderedCamera(const proto::View& v) {
+  if (v.mode == proto::ViewMode::kOrbit) {
+    const auto t = v.target_world.value_or(std::array<double, 3>{0, 0, 0});
+    return CameraKey{1,
+                     v.yaw_deg,
+                     v.pitch_deg,
+                     v.distance_m,
+                     v.target_world.has_value(),
+                     t[0],
+                     t[1],
+                     t[2],
+                     v.fov_deg,
+                     v.width,
+                     v.height,
+                     v.quality,
+                     v.show_rov,
+                     v.show_points,
+                     0,
+                     0,
+                     0,
+                     0};
+  }
+  if (v.mode == proto::ViewMode::kEob) {
+    return CameraKey{2,
+                     0,
+                     0,
+                     0,
+                     false,
+                     0,
+                     0,
+                     0,
+                     0,
+                     0,
+                     0,
+                     v.quality,
+                     false,
+                     false,
+                     v.f.value_or(-1),
+                     v.back_s.value_or(-1),
+                     v.back_m.value_or(-1),
+                     v.opacity};
+  }
+  return std::nullopt;  // ego: the camera's own frames; follow: the target's renders
+}
+
+}  // namespace
+
+bool SessionTable::SetView(uint64_t id, const proto::View& view, uint64_t received_ns,
+                           int max_role_cameras) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     auto it = records_.find(id);
-    if (it == records_.end()) return;
+    if (it == records_.end()) return true;
+    const std::optional<CameraKey> camera = RenderedCamera(view);
+    if (max_role_cameras > 0 && camera) {
+      // The role's cameras: those its other sessions hold that no session of another role does.
+      std::set<CameraKey> role_cameras, others_cameras;
+      for (const auto& [other_id, r] : records_) {
+        if (other_id == id || !r.view) continue;
+        if (const std::optional<CameraKey> other = RenderedCamera(*r.view))
+          (r.role == it->second.role ? role_cameras : others_cameras).insert(*other);
+      }
+      for (const CameraKey& key : others_cameras) role_cameras.erase(key);
+      const bool held = role_cameras.count(*camera) || others_cameras.count(*camera);
+      if (!held && static_cast<int>(role_cameras.size()) >= max_role_cameras) return false;
+    }
     // A change of camera (not merely a re-sent identical view) starts an interaction.
     const bool same = it->second.view && it->second.view->yaw_deg == view.yaw_deg &&
                       it->second.view->pitch_deg == view.pitch_deg &&
@@ -37,6 +107,7 @@ void SessionTable::SetView(uint64_t id, const proto::View& view, uint64_t receiv
     ++it->second.view_generation;
   }
   render_wake_->Notify();
+  return true;
 }
 
 void SessionTable::SetRole(uint64_t id, proto::Role role) {

@@ -59,7 +59,12 @@ class SessionTable {
   // Network thread.
   uint64_t Add();
   void Remove(uint64_t id);
-  void SetView(uint64_t id, const proto::View& view, uint64_t received_ns);
+  // Sets the session's view, unless the session's role may hold at most `max_role_cameras`
+  // distinct rendered cameras (0: no limit), they are all taken by its other sessions, and `view`
+  // is a new one: then it returns false and the session keeps its view. A camera another session
+  // already holds is free (one render serves both); ego and follow views are never counted.
+  bool SetView(uint64_t id, const proto::View& view, uint64_t received_ns,
+               int max_role_cameras = 0);
   void SetRole(uint64_t id, proto::Role role);
   // Whether `session` ("pilot" or a session id) names a client that could be followed now.
   bool CanFollow(uint64_t follower, const std::string& session) const;

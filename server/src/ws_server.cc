@@ -20,6 +20,7 @@
 #include "egoexo/common/files.h"
 #include "egoexo/common/time.h"
 #include "egoexo/proto/frame_header.h"
+#include "health.h"
 #include "prometheus_text.h"
 #include "scene_message.h"
 
@@ -464,10 +465,18 @@ struct WebSocketServer::Impl {
                                          "' to follow: give a connected client's session "
                                          "id or 'pilot' (followers cannot be followed)"});
     }
-    sessions->SetView(
-        c->session_id,
-        c->role == proto::Role::kObserver ? CappedView(view, options.observer_limits) : view,
-        received_ns);
+    const proto::ViewLimits& limits = LimitsFor(c->role);
+    if (!sessions->SetView(c->session_id,
+                           c->role == proto::Role::kObserver ? CappedView(view, limits) : view,
+                           received_ns, limits.max_cameras)) {
+      return SendError(wsi, c,
+                       {"busy", std::string(proto::RoleName(c->role)) + "s hold all " +
+                                    std::to_string(limits.max_cameras) +
+                                    " cameras the server renders for them: follow the pilot "
+                                    "(mode 'follow') or another client, or watch the camera "
+                                    "(mode 'ego'); a camera frees when its client leaves or "
+                                    "stops using it"});
+    }
     return true;
   }
 
@@ -697,22 +706,15 @@ struct WebSocketServer::Impl {
       // when it has not turned for max_render_stall_s: a render stuck, every view frozen) and
       // how long ago the scene last changed (a stopped input, or a paused replay).
       const auto state = scene->Get();
-      const double render_s = render_progress_source ? render_progress_source() : 0.0;
-      const bool stalled = render_s > options.max_render_stall_s;
-      nlohmann::json j = {
-          {"status", stalled ? "stalled" : "ok"},
-          {"clients", wsi_by_session.size()},
-          {"scene_version", state ? state->version : 0},
-          {"frames_sent", stats.frames_sent.load()},
-          {"render_s_since_progress", render_s},
-          // The input's state as the scene has it: tracking, lost, no_signal, ended, input_error...
-          {"input_state", state ? proto::ToString(state->tracking_state) : "no_scene"},
-          {"scene_s_since_change", scene_changed_s > 0 ? SteadySeconds() - scene_changed_s : -1}};
-      if (stalled)
-        j["problem"] = "the render thread has made no progress for " +
-                       std::to_string(static_cast<int>(render_s)) + " s";
-      return Respond(wsi, pss, stalled ? HTTP_STATUS_SERVICE_UNAVAILABLE : HTTP_STATUS_OK,
-                     "application/json", j.dump() + "\n", head_only);
+      HealthInputs in;
+      in.render_s_since_progress = render_progress_source ? render_progress_source() : 0.0;
+      in.clients = wsi_by_session.size();
+      in.scene_version = state ? state->version : 0;
+      in.frames_sent = stats.frames_sent.load();
+      if (state) in.input_state = proto::ToString(state->tracking_state);
+      in.scene_s_since_change = scene_changed_s > 0 ? SteadySeconds() - scene_changed_s : -1;
+      const HealthReport report = MakeHealthReport(in, options.max_render_stall_s);
+      return Respond(wsi, pss, report.http_status, "application/json", report.json, head_only);
     }
     return Respond(wsi, pss, HTTP_STATUS_NOT_FOUND, "text/plain",
                    "not found: " + Sanitized(uri) + "\n", head_only);

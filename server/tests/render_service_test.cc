@@ -5,8 +5,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <thread>
 
 #include "egoexo/pipeline/ingest_steps.h"
@@ -126,6 +128,40 @@ TEST(RenderService, ANonFinitePoseIsRefusedAndTheViewsGoOnWithoutTheVehicle) {
   h.Publish(3, body, far);
   const ImageRgb8 eob_far = h.Next(eob);
   EXPECT_LT(MeanAbsDifference(eob_far, eob_nan), 1.0);
+}
+
+// One scene version for as long as a client likes (a replay paused at its end) and a new camera
+// in every view: the frames kept for identical views stay bounded, and each holds about its
+// JPEG's size (issue 22's soak: ~700 kept frames of ~0.9 MB each, 650 MB).
+TEST(RenderService, FramesKeptForIdenticalViewsAreBoundedAndHoldOnlyTheirBytes) {
+  Harness h;
+  const uint64_t id = h.sessions.Add();
+  h.service->Start();
+  h.Publish(1, Isometry3::Identity(), Isometry3::Identity());
+  proto::View v;
+  v.width = 320;
+  v.height = 240;
+  size_t max_jpeg = 0;
+  for (int i = 0; i < 150; ++i) {
+    v.seq = static_cast<uint32_t>(i + 1);
+    v.yaw_deg = i * 2.0;  // a new camera each time
+    h.sessions.SetView(id, v, 0);
+    std::optional<OutgoingFrame> f;
+    for (int tries = 0; tries < 1000 && !(f && f->seq == v.seq); ++tries) {
+      if (auto next = h.sessions.TakeFrame(id))
+        f = std::move(next);
+      else
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    ASSERT_TRUE(f && f->seq == v.seq) << "no frame for view " << v.seq;
+    max_jpeg = std::max(max_jpeg, f->frame->jpeg.size());
+    EXPECT_LE(f->frame->jpeg.capacity(), f->frame->jpeg.size() + 64);
+  }
+  const RenderStats& stats = h.service->stats();
+  EXPECT_GE(stats.renders.load(), 150u);
+  EXPECT_LE(stats.cached_frames.load(), 64u);
+  EXPECT_GT(stats.cached_frames.load(), 0u);
+  EXPECT_LE(stats.cached_bytes.load(), 64 * (max_jpeg + 64));
 }
 
 }  // namespace

@@ -108,5 +108,47 @@ TEST(SessionTable, PilotsFirstThenObserversLongestWithoutAFrameAndPostponedJobsC
   EXPECT_EQ(jobs[2].session_id, a);
 }
 
+TEST(SessionTable, ARolesDistinctCamerasAreCappedSharedOnesAndEgoAndFollowAreFree) {
+  WakeSignal wake;
+  SessionTable table(&wake);
+  const uint64_t a = table.Add(), b = table.Add(), c = table.Add(), pilot = table.Add();
+  table.SetRole(pilot, proto::Role::kPilot);
+  auto at_yaw = [](double yaw_deg) {
+    proto::View v = OrbitView(1);
+    v.yaw_deg = yaw_deg;
+    return v;
+  };
+  constexpr int kCap = 2;
+  EXPECT_TRUE(table.SetView(a, at_yaw(10), 0, kCap));
+  EXPECT_TRUE(table.SetView(b, at_yaw(20), 0, kCap));
+  EXPECT_TRUE(table.SetView(pilot, at_yaw(40), 0));     // other roles do not count
+  EXPECT_FALSE(table.SetView(c, at_yaw(30), 0, kCap));  // a third camera
+  EXPECT_TRUE(table.SetView(c, at_yaw(20), 0, kCap));   // b's: one render serves both
+  EXPECT_TRUE(table.SetView(c, at_yaw(40), 0, kCap));   // the pilot's: rendered anyway
+  // A camera differs in anything drawn: the size is another image.
+  proto::View wide = at_yaw(10);
+  wide.width = 800;
+  EXPECT_FALSE(table.SetView(c, wide, 0, kCap));
+  // The refused view was not taken: c still shares the pilot's camera.
+  double next_due = 0;
+  for (const RenderJob& job : table.CollectDue({1, 1, 1}, 0.0, &next_due)) {
+    if (job.session_id == c) EXPECT_EQ(job.view.yaw_deg, 40);
+  }
+  // A holder moves its own camera freely; ego and follow views take none.
+  EXPECT_TRUE(table.SetView(a, at_yaw(15), 0, kCap));
+  proto::View ego, follow;
+  ego.mode = proto::ViewMode::kEgo;
+  follow.mode = proto::ViewMode::kFollow;
+  EXPECT_TRUE(table.SetView(c, ego, 0, kCap));
+  EXPECT_TRUE(table.SetView(c, follow, 0, kCap));
+  // A camera frees when its holder leaves.
+  EXPECT_FALSE(table.SetView(c, at_yaw(30), 0, kCap));
+  table.Remove(b);
+  EXPECT_TRUE(table.SetView(c, at_yaw(30), 0, kCap));
+  // No limit: any number.
+  EXPECT_TRUE(table.SetView(a, at_yaw(50), 0, 0));
+  EXPECT_TRUE(table.SetView(pilot, at_yaw(60), 0, 0));
+}
+
 }  // namespace
 }  // namespace egoexo::server

@@ -6,7 +6,8 @@ import { Client, connect } from '../lib/client.mjs';
 import { view, hello } from '../../proto/js/protocol.js';
 
 process.env.EGOEXO_PILOT_TOKEN = 'bench-pilot-token';
-const server = await startServer();
+// No observer camera cap: K distinct cameras are what is measured.
+const server = await startServer(['--demo', '--poses', 'truth', '--port', '0', '--observer-cameras', '0']);
 const settle = (ms) => new Promise((r) => setTimeout(r, ms));
 
 async function measure(clients, ms = 4000) {

@@ -26,7 +26,8 @@ const recorder = await startServer(['--demo', '--poses', 'truth', '--port', '0',
 await settle(20000);
 await recorder.stop();
 
-const server = await startServer(['--port', '0', '--replay', rec]);
+// No observer camera cap: every client orbits on a camera of its own (the worst case for memory).
+const server = await startServer(['--port', '0', '--replay', rec, '--observer-cameras', '0']);
 const pid = server.proc.pid;
 let errors = 0, unexpectedCloses = 0, sessions = 0, frames = 0;
 const end = Date.now() + minutes * 60000;

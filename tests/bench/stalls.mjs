@@ -12,7 +12,8 @@ import { view, hello } from '../../proto/js/protocol.js';
 
 process.env.EGOEXO_PILOT_TOKEN = 'bench-pilot-token';
 const settle = (ms) => new Promise((r) => setTimeout(r, ms));
-const server = await startServer();
+// No observer camera cap: every stalled client gets a camera of its own (the worst case).
+const server = await startServer(['--demo', '--poses', 'truth', '--port', '0', '--observer-cameras', '0']);
 const watcher = new Client(server.wsUrl);
 await watcher.open();
 watcher.send(hello('pilot', 'watcher', 'bench-pilot-token'));

@@ -5,7 +5,7 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import path from 'node:path';
-import { startServer, restartServerOnPort } from '../lib/server.mjs';
+import { startServer, restartServerOnPort, DEMO_ARGS } from '../lib/server.mjs';
 import { frameForLatestView, launchBrowser, outputDir } from '../lib/browser.mjs';
 
 const outDir = outputDir('e2e');
@@ -279,5 +279,39 @@ test('at 1280x720 and 1920x1080 the frame follows the viewport (capped at 1920x1
     await page.screenshot({ path: path.join(outDir, `size-${what}.png`) });
     assert.deepEqual(page.errors, []);
     await page.done();
+  }
+});
+
+test('when the observers\' cameras are all taken the page says so and shows the pilot\'s view, then its own once one frees', async () => {
+  const srv = await startServer([...DEMO_ARGS, '--port', '0', '--observer-cameras', '1']);
+  const pages = [];
+  try {
+    const first = await open('?yaw=100', { url: srv.url });  // holds the one observer camera
+    pages.push(first);
+    const pilot = await open(`?role=pilot&token=${PILOT_TOKEN}&yaw=250`, { url: srv.url });
+    pages.push(pilot);
+    const late = await open('?yaw=200', { url: srv.url });
+    pages.push(late);
+    // Refused: a notice (not a toast), and the pilot's frames for the stand-in view.
+    await late.waitForFunction(() => window.egoexo.state.cameraBusy?.fallback === 'follow' &&
+      window.egoexo.stats.drawnSeq === window.egoexo.state.cameraBusy.seq, null, WAIT);
+    assert.match(await late.locator('#camera-busy').innerText(), /All 1 observer cameras .* in use: showing the pilot's view/);
+    assert.equal(await late.locator('#toast').isVisible(), false);
+    assert.deepEqual((await late.evaluate(() => window.egoexo.stats.errors)).map((e) => e.code), ['busy']);
+    await late.screenshot({ path: path.join(outDir, 'cameras_busy.png') });
+    // No pilot to follow: the ROV's camera instead, at the next retry.
+    await pilot.done();
+    await late.waitForFunction(() => window.egoexo.state.cameraBusy?.fallback === 'ego', null, WAIT);
+    assert.match(await late.locator('#camera-busy').innerText(), /showing the ROV's camera/);
+    // The camera frees: at the next retry the page gets its own view, and the notice goes.
+    await first.done();
+    await late.waitForFunction(() => window.egoexo.state.cameraBusy === null, null, WAIT);
+    await frameForLatestView(late);
+    assert.equal(await late.locator('#camera-busy').isVisible(), false);
+    assert.equal(await late.evaluate(() => window.egoexo.controls.yaw), 200);
+    assert.deepEqual(late.errors, []);
+  } finally {
+    for (const p of pages) await p.done().catch(() => {});
+    await srv.stop();
   }
 });

@@ -18,7 +18,7 @@ let server;
 before(async () => {
   process.env.EGOEXO_PILOT_TOKEN = PILOT_TOKEN;
   server = await startServer([...DEMO_ARGS, '--port', '0', '--max-clients', '6', '--hello-timeout', '2',
-    '--allow-origin', 'http://cockpit.example:8080']);
+    '--allow-origin', 'http://cockpit.example:8080', '--observer-cameras', '2']);
 });
 after(async () => { await server?.stop(); });
 
@@ -146,7 +146,7 @@ test('a web root holding a symlink out of it is refused at start', async () => {
 test('observers are capped: views scaled to 1280x720 at 15 frames/s, and welcome says so', async () => {
   const c = await open();
   const welcome = await sayHello(c, 'observer');
-  assert.deepEqual(welcome.limits, { max_width: 1280, max_height: 720, max_fps: 15, max_message_bytes: 65536 });
+  assert.deepEqual(welcome.limits, { max_width: 1280, max_height: 720, max_fps: 15, max_cameras: 2, max_message_bytes: 65536 });
   c.send(view({ seq: 7, width: 1920, height: 1080, max_fps: 60 }));
   const f = await c.waitFrame(7, 10000);
   assert.equal(f.header.width, 1280);
@@ -159,6 +159,37 @@ test('observers are capped: views scaled to 1280x720 at 15 frames/s, and welcome
   assert.equal((await p.waitFrame(3, 10000)).header.width, 1920);
   c.close();
   p.close();
+  await new Promise((r) => setTimeout(r, 300));
+});
+
+test('observers hold at most --observer-cameras distinct cameras: another gets busy, a shared one is free', async () => {
+  const o = [];
+  for (let i = 0; i < 3; ++i) {
+    const c = await open();
+    assert.equal((await sayHello(c, 'observer')).type, 'welcome');
+    o.push(c);
+  }
+  const orbit = (seq, yaw) => view({ seq, yaw, width: 320, height: 240 });
+  o[0].send(orbit(1, 10));
+  o[1].send(orbit(1, 20));
+  await o[0].waitFrame(1, 10000);
+  await o[1].waitFrame(1, 10000);
+  o[2].send(orbit(1, 30));  // a third camera
+  const busy = await o[2].waitText('error');
+  assert.equal(busy.code, 'busy');
+  assert.match(busy.message, /observers hold all 2 cameras.*follow the pilot/);
+  o[2].send(orbit(2, 20));  // the second one's camera: one render serves both
+  await o[2].waitFrame(2, 10000);
+  assert.equal(o[2].frames.some((f) => f.header.seq === 1), false, 'the refused view was never rendered');
+  // The camera's own frames take no camera.
+  o[2].send(view({ seq: 3, mode: 'ego' }));
+  await o[2].waitFrame(3, 10000);
+  // A camera frees when its observer leaves.
+  o[0].close();
+  await new Promise((r) => setTimeout(r, 300));
+  o[2].send(orbit(4, 30));
+  await o[2].waitFrame(4, 10000);
+  for (const c of o.slice(1)) c.close();
   await new Promise((r) => setTimeout(r, 300));
 });
 

@@ -10,7 +10,9 @@ const PILOT_TOKEN = 'test-pilot-token';
 let server;
 before(async () => {
   process.env.EGOEXO_PILOT_TOKEN = PILOT_TOKEN;
-  server = await startServer();
+  // No observer camera cap (--observer-cameras 0): these tests are of the sessions' machinery
+  // with many distinct cameras; the cap itself is tested in security.test.mjs.
+  server = await startServer(['--demo', '--poses', 'truth', '--port', '0', '--observer-cameras', '0']);
 });
 after(async () => { await server?.stop(); });
 

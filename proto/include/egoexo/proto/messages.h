@@ -26,6 +26,9 @@ struct ViewLimits {
   int max_width = 1920;   // pixels
   int max_height = 1080;  // pixels
   int max_fps = 60;       // frames per second per client
+  // Distinct rendered cameras (orbit or trailing views that differ in what is drawn) the role's
+  // sessions may hold at once; 0: no limit. A view that would exceed it gets `busy`.
+  int max_cameras = 0;
 };
 
 enum class Role { kPilot, kObserver, kTrainer };
