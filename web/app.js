@@ -11,6 +11,7 @@ import { StripPlot } from './plot.js';
 import { listenToCockpit } from './cockpit.js';
 import { Pip } from './pip.js';
 import { FramePainter } from './frame_painter.js';
+import { ServerClock, FrameRate, LinkStatus, STALE_AFTER_MS } from './link_status.js';
 
 const canvas = document.getElementById('view');
 const $ = (id) => document.getElementById(id);
@@ -62,7 +63,11 @@ const state = {
   dirty: true,            // the camera changed since the last view we sent
   limits: { max_width: 1920, max_height: 1080 },
   session: null,
-  frameTimes: [],         // arrival times over the last second, for fps
+  frameRate: new FrameRate(),  // frames over the last second (0 once they stop)
+  clock: new ServerClock(),    // the server's clock from ping/pong: the picture's age
+  linkStatus: new LinkStatus(),  // the session's state and its banner
+  lastCaptureNs: null,    // the drawn picture's capture time (server Unix ns)
+  pictureAgeMs: null,     // its age now
   latencyMs: null,        // view -> first frame answering it, smoothed
   stats: { framesReceived: 0, framesDrawn: 0, lastSeq: 0, lastFrameSeq: 0, errors: [] },
   // While the server renders no camera of our own (`busy`: its observers hold all the cameras it
@@ -350,8 +355,11 @@ function onFrame(data) {
     state.latencyMs = state.latencyMs === null ? ms : 0.8 * state.latencyMs + 0.2 * ms;
     state.sentAt.delete(frame.header.seq);
   }
-  state.frameTimes.push(now);
-  while (state.frameTimes[0] < now - 1000) state.frameTimes.shift();
+  state.frameRate.add(now);
+  state.lastCaptureNs = frame.header.captureTimeNs;
+  // The age at arrival, for the tests: within a few ms of the header's sent - capture on loopback.
+  state.stats.arrivalAgeMs = state.clock.ageMs(frame.header.captureTimeNs, now);
+  state.stats.headerAgeMs = (frame.header.sentNs - frame.header.captureTimeNs) / 1e6;
   state.stats.framesReceived++;
   // A frame answering a view sent after the stand-in: the server renders our own camera again.
   if (state.cameraBusy && frame.header.seq > state.cameraBusy.seq) {
@@ -373,6 +381,8 @@ function onText(text) {
   }
   switch (msg.type) {
     case 'welcome':
+      state.linkStatus.welcomed(performance.now());
+      showLink();
       // After a reconnect too: the mode and the camera are still in `state` and `controls`,
       // and the next tick sends them as this session's first view.
       state.session = msg.session;
@@ -391,10 +401,18 @@ function onText(text) {
       onScene(msg);
       break;
     case 'pong':
-      if (typeof msg.t === 'number') $('hud-rtt').textContent = (performance.now() - msg.t).toFixed(1);
+      if (typeof msg.t === 'number') {
+        $('hud-rtt').textContent = (performance.now() - msg.t).toFixed(1);
+        state.clock.addPong(msg.t, msg.server_time_ns, performance.now());
+      }
       break;
     case 'error':
       state.stats.errors.push(msg);
+      if (msg.code === 'forbidden' && !state.session) {  // the hello was refused: a banner that stays
+        state.linkStatus.refused(msg.message, performance.now());
+        showLink();
+        break;
+      }
       if (msg.code === 'busy') {  // our camera was refused: a stand-in, and a notice, not a toast
         state.cameraBusy = { at: performance.now(), seq: 0, fallback: null };
         sendFallbackView('follow');
@@ -486,25 +504,44 @@ const link = new Link({
     params.get('token') ?? undefined),
   onText: (text) => onText(text),
   onFrame: (data) => onFrame(data),
-  onChange: (linkState) => {
-    if (linkState === 'connecting') $('hud-link').textContent = 'connecting…';
-    if (linkState === 'open') $('hud-link').textContent = 'connected';
+  onChange: (linkState, closeReason) => {
+    const now = performance.now();
+    if (linkState === 'connecting') state.linkStatus.connecting(now);
+    if (linkState === 'open') state.linkStatus.opened(now);
     if (linkState === 'lost') {
       state.session = null;
       state.stats.disconnects = (state.stats.disconnects ?? 0) + 1;
+      state.linkStatus.lost(closeReason, link.retryAt, now);
     }
-    showRetry();
+    showLink();
   },
 });
-function showRetry() {
+
+// The link as it is, four times a second: the HUD's link row, a banner for as long as the page
+// is not live (refused, closed, lost, no session), the frame rate (0 once frames stop) and the
+// picture's age, with a red edge when it is stale (issue 23).
+function showLink() {
+  const now = performance.now();
+  const status = state.linkStatus;
+  $('hud-link').textContent = status.text(now);
+  const text = status.banner(now);
   const banner = $('banner');
-  if (link.retryAt === null) { banner.hidden = true; return; }
-  const s = Math.max(0, Math.ceil((link.retryAt - performance.now()) / 1000));
-  banner.textContent = s > 0 ? `connection lost — retrying in ${s} s` : 'connection lost — retrying now';
-  banner.hidden = false;
-  $('hud-link').textContent = s > 0 ? `lost; retrying in ${s} s` : 'connecting…';
+  banner.hidden = text === null;
+  if (text !== null) banner.textContent = text;
+  banner.dataset.state = status.state;
+  $('hud-fps').textContent = String(state.frameRate.fps(now));
+  state.pictureAgeMs = state.lastCaptureNs === null ? null : state.clock.ageMs(state.lastCaptureNs, now);
+  const paused = state.scene?.playback?.playing === false;
+  const stale = !status.ok || (state.pictureAgeMs !== null && state.pictureAgeMs > STALE_AFTER_MS && !paused);
+  $('hud-age').textContent = state.pictureAgeMs === null ? '–' : ageText(state.pictureAgeMs) + (paused ? ' (paused)' : '');
+  $('hud-age-row').classList.toggle('alert', stale);
+  canvas.classList.toggle('stale', stale);
+  state.stats.stale = stale;
 }
-setInterval(showRetry, 250);
+function ageText(ms) {
+  return ms < 10000 ? `${Math.max(0, ms).toFixed(0)} ms` : `${(ms / 1000).toFixed(0)} s`;
+}
+setInterval(showLink, 250);
 
 {
   const v = {};
@@ -517,7 +554,6 @@ setInterval(() => {
   link.send(ping(performance.now()));
   setText('hud-tracking', tracking.text(performance.now()));  // the "lost for N s" clock
   showViewStatus(tracking.state);
-  $('hud-fps').textContent = state.frameTimes.length;
   $('hud-latency').textContent = state.latencyMs === null ? '–' : state.latencyMs.toFixed(1);
 }, 1000);
 // Views go out at most once per display frame, and only when the camera changed.

@@ -7,7 +7,8 @@ export const BACKOFF_MAX_MS = 8000;
 
 export class Link {
   // hello(): the hello message to send on each open; onText(text) and onFrame(arrayBuffer): what
-  // the server sent; onChange(state): 'connecting', 'open' or 'lost' (retryAt says when next).
+  // the server sent; onChange(state, closeReason): 'connecting', 'open' or 'lost' (retryAt says
+  // when next; closeReason is the server's reason for closing, '' when the socket just broke).
   constructor({ hello, onText, onFrame, onChange = () => {} }) {
     this.hello = hello;
     this.onText = onText;
@@ -64,12 +65,12 @@ export class Link {
       if (typeof e.data === 'string') this.onText(e.data);
       else this.onFrame(e.data);
     };
-    ws.onclose = () => {
+    ws.onclose = (e) => {
       if (this.ws !== ws) return;  // closed on purpose (stop) or replaced
       const delay = this.delayMs;
       this.retryAt = performance.now() + delay;
       this.delayMs = Math.min(BACKOFF_MAX_MS, delay * 2);
-      this.onChange('lost');
+      this.onChange('lost', typeof e.reason === 'string' ? e.reason : '');
       this.timer = setTimeout(() => { if (this.running && this.ws === ws) this.#connect(); }, delay);
     };
   }

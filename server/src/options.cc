@@ -81,6 +81,7 @@ FlagTable ServerFlags(ServerOptions* o) {
       .Text("--bind", &o->network.bind_address)
       .Int("--port", &o->network.port, 0, 65535)
       .Text("--web-root", &o->network.web_root)
+      .Text("--tokens", &o->tokens_file)
       .Text("--tls-cert", &o->network.tls_cert_path)
       .Text("--tls-key", &o->network.tls_key_path)
       .Int("--max-clients", &o->network.admission.max_clients, 1, 10000)
@@ -156,6 +157,8 @@ Network:
   --bind ADDR            IPv4 address to listen on (default 127.0.0.1; 0.0.0.0 = all)
   --port N               HTTP and WebSocket port (default 8080; 0 = any free port)
   --web-root DIR         the web page (default: the source tree's web/)
+  --tokens FILE          the pilot's and trainer's tokens (and an observer one) from a JSON
+                         file, created with new ones if missing, so URLs survive restarts
   --tls-cert FILE        serve HTTPS and WSS with this PEM certificate (chain) ...
   --tls-key FILE         ... and its private key (docs/SECURITY.md; or a TLS proxy in front)
   --max-clients N        WebSocket clients at once (default 128; 2 of them only for a pilot or

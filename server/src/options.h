@@ -17,6 +17,7 @@ struct ServerOptions {
   bool demo = true;          // --demo: the embedded synthetic dive (unless an input is given)
   InputOptions input;        // --images / --video, --calib, --fps, --poses, --realtime, ...
   std::string record_dir;    // --record DIR: keep the dive (recording.h)
+  std::string tokens_file;   // --tokens FILE: role tokens kept across restarts (tokens.h)
   std::string replay_dir;    // --replay DIR: serve a recorded dive
   NetworkOptions network;    // --bind, --port, --web-root, --max-clients
   RendererOptions renderer;  // --render-threads

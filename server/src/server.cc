@@ -3,7 +3,6 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
-#include <random>
 #include <string>
 
 #include "egoexo/common/time.h"
@@ -13,50 +12,13 @@
 #include "recording.h"
 #include "render_service.h"
 #include "scene_source.h"
+#include "tokens.h"
 
 namespace egoexo::server {
 namespace {
 
 std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop = true; }
-
-// A token set in the environment: at least kMinTokenLength characters (a short one is guessed;
-// the lockout only slows the guessing).
-std::string TokenFromEnv(const char* variable, const char* value) {
-  const std::string token(value);
-  if (token.size() < kMinTokenLength)
-    throw InputError(std::string(variable) + " is " + std::to_string(token.size()) +
-                     " characters long; a token needs at least " + std::to_string(kMinTokenLength) +
-                     " (or leave it unset for a random one)");
-  return token;
-}
-
-// A token from the environment, or a fresh random one (printed at start so the pilot can use it).
-std::string TokenFromEnvOrRandom(const char* variable, bool* generated) {
-  if (const char* v = std::getenv(variable); v && *v) {
-    *generated = false;
-    return TokenFromEnv(variable, v);
-  }
-  std::random_device random;
-  char buf[17];
-  std::snprintf(buf, sizeof(buf), "%08x%08x", random(), random());
-  *generated = true;
-  return buf;
-}
-
-struct Tokens {
-  bool pilot_generated = false, trainer_generated = false;
-};
-
-// The role tokens: from the environment, or generated.
-Tokens ChooseTokens(NetworkOptions* network) {
-  Tokens t;
-  network->pilot_token = TokenFromEnvOrRandom("EGOEXO_PILOT_TOKEN", &t.pilot_generated);
-  network->trainer_token = TokenFromEnvOrRandom("EGOEXO_TRAINER_TOKEN", &t.trainer_generated);
-  if (const char* v = std::getenv("EGOEXO_OBSERVER_TOKEN"); v && *v)
-    network->observer_token = TokenFromEnv("EGOEXO_OBSERVER_TOKEN", v);
-  return t;
-}
 
 // --record DIR: every state the source publishes goes to the writer thread (a bounded queue).
 std::unique_ptr<Recorder> StartRecorder(const ServerOptions& options, SceneSource* source) {
@@ -137,17 +99,29 @@ std::string RenderMetrics(const RenderStats& s, const std::string& labels) {
       .str();
 }
 
-void PrintUrls(const ServerOptions& options, const Tokens& tokens, const char* kind, int port) {
+void PrintUrls(const ServerOptions& options, const RoleTokens& tokens, const char* kind, int port) {
   const char* host = options.network.bind_address == "0.0.0.0"
                          ? "localhost"
                          : options.network.bind_address.c_str();
   const char* scheme = options.network.tls_cert_path.empty() ? "http" : "https";
+  // Where a role's token came from, and how to keep it across restarts.
+  auto from = [&](const std::string& source, const char* variable) -> std::string {
+    if (source == "generated")
+      return std::string(" (generated; --tokens FILE or ") + variable + " keeps it)";
+    if (source == "file")
+      return " (" + options.tokens_file + (tokens.file_created ? ", new)" : ")");
+    return "";
+  };
   std::printf("egoexo-server: serving the %s at %s://%s:%d/\n", kind, scheme, host, port);
-  std::printf("  pilot:   %s://%s:%d/?role=pilot&token=%s%s\n  trainer: token %s%s\n", scheme, host,
-              port, options.network.pilot_token.c_str(),
-              tokens.pilot_generated ? " (generated; set EGOEXO_PILOT_TOKEN to choose)" : "",
-              options.network.trainer_token.c_str(),
-              tokens.trainer_generated ? " (generated; set EGOEXO_TRAINER_TOKEN to choose)" : "");
+  std::printf("  pilot:    %s://%s:%d/?role=pilot&token=%s%s\n", scheme, host, port,
+              tokens.pilot.c_str(), from(tokens.pilot_from, "EGOEXO_PILOT_TOKEN").c_str());
+  std::printf("  trainer:  %s://%s:%d/?role=trainer&token=%s%s\n", scheme, host, port,
+              tokens.trainer.c_str(), from(tokens.trainer_from, "EGOEXO_TRAINER_TOKEN").c_str());
+  if (tokens.observer.empty()) {
+    std::printf("  observer: %s://%s:%d/\n", scheme, host, port);
+  } else {
+    std::printf("  observer: %s://%s:%d/?token=%s\n", scheme, host, port, tokens.observer.c_str());
+  }
   std::fflush(stdout);
 }
 
@@ -155,7 +129,10 @@ void PrintUrls(const ServerOptions& options, const Tokens& tokens, const char* k
 
 int RunServer(const ServerOptions& input_options) {
   ServerOptions options = input_options;
-  const Tokens tokens = ChooseTokens(&options.network);
+  const RoleTokens tokens = ChooseTokens(options.tokens_file);
+  options.network.pilot_token = tokens.pilot;
+  options.network.trainer_token = tokens.trainer;
+  options.network.observer_token = tokens.observer;
   Snapshot<SceneState> scene;  // scene source -> render + network threads
   WakeSignal render_wake;      // views, scene updates and freed frame slots wake the renderer
   SessionTable sessions(&render_wake);

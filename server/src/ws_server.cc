@@ -405,9 +405,9 @@ struct WebSocketServer::Impl {
           admission->TokenFailed(c->address, now);
           return SendError(wsi, c,
                            {"forbidden", std::string("role '") + proto::RoleName(hello->role) +
-                                             "' needs its token (see the server's start-up "
-                                             "output or EGOEXO_PILOT_TOKEN / "
-                                             "EGOEXO_TRAINER_TOKEN)"});
+                                             "' needs its token (the server prints its URL "
+                                             "at start; --tokens FILE or EGOEXO_PILOT_TOKEN / "
+                                             "EGOEXO_TRAINER_TOKEN keep it across restarts)"});
         }
       }
       const Admission::Decision slot = admission->Hello(c->session_id, hello->role);

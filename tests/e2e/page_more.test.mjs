@@ -437,7 +437,7 @@ test('a lost connection shows a countdown banner; the reconnected page gets its 
 
     await own.stop();
     await page.waitForFunction(() => !document.getElementById('banner').hidden, null, WAIT);
-    assert.match(await page.locator('#banner').textContent(), /^connection lost — retrying (in \d+ s|now)$/);
+    assert.match(await page.locator('#banner').textContent(), /^Connection lost — retrying (in \d+ s|now)\. The picture is not live\.$/);
     await page.screenshot({ path: path.join(outDir, 'reconnect-banner.png') });
 
     own = await restartServerOnPort(port);

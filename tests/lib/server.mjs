@@ -78,12 +78,12 @@ export function stopProcess(proc) {
   });
 }
 
-// Starts a demo server on `port` again after one there stopped: the port may linger briefly after
-// the old process exits, so it tries a few times.
-export async function restartServerOnPort(port, attempts = 6) {
+// Starts a demo server (with `extraArgs`) on `port` again after one there stopped: the port may
+// linger briefly after the old process exits, so it tries a few times.
+export async function restartServerOnPort(port, attempts = 6, extraArgs = []) {
   for (let attempt = 0; ; ++attempt) {
     try {
-      return await startServer([...DEMO_ARGS, '--port', String(port)]);
+      return await startServer([...DEMO_ARGS, ...extraArgs, '--port', String(port)]);
     } catch (e) {
       if (attempt + 1 >= attempts) throw e;
       await new Promise((r) => setTimeout(r, 1000));
