@@ -11,6 +11,6 @@ target_link_libraries(egoexo_server_lib
 add_executable(egoexo-server src/main.cc)
 target_link_libraries(egoexo-server PRIVATE egoexo_server_lib)
 
-egoexo_test(server_test SOURCES tests/session_table_test.cc tests/options_test.cc tests/recording_test.cc tests/render_service_test.cc tests/admission_test.cc tests/health_test.cc tests/tokens_test.cc
+egoexo_test(server_test SOURCES tests/session_table_test.cc tests/options_test.cc tests/recording_test.cc tests/render_service_test.cc tests/admission_test.cc tests/health_test.cc tests/tokens_test.cc tests/scene_message_test.cc
             tests/frame_history_test.cc
             LIBS egoexo_server_lib nlohmann_json::nlohmann_json)

@@ -12,11 +12,12 @@ import { listenToCockpit } from './cockpit.js';
 import { Pip } from './pip.js';
 import { FramePainter } from './frame_painter.js';
 import { ServerClock, FrameRate, LinkStatus, STALE_AFTER_MS } from './link_status.js';
+import { instrumentFields, alarms } from './instruments.js';
 
 const canvas = document.getElementById('view');
 const $ = (id) => document.getElementById(id);
 
-// URL parameters: mode, role, name, f, yaw, pitch, distance, fov, quality, compact, points,
+// URL parameters: mode, role, name, f, yaw, pitch, distance, fov, quality, compact, points, clearance,
 // depthVar, headingVar. A malformed number is reported and ignored, not turned into NaN.
 const params = new URLSearchParams(location.search);
 // Tokens leave the address bar and the history after the first load (issue 22: they stayed in
@@ -49,6 +50,9 @@ function numberParam(key, fallback) {
 }
 if (params.has('mode') && !['orbit', 'ego', 'eob'].includes(params.get('mode'))) badParams.push(`mode=${params.get('mode')}`);
 const quality = Math.min(100, Math.max(1, Math.round(numberParam('quality', 80))));  // JPEG
+// ?clearance=M: this page's own clearance alarm (metres), when it should warn earlier than the
+// server's (--clearance-m).
+const pageClearanceM = params.has('clearance') ? Math.min(100, Math.max(0, numberParam('clearance', NaN))) : null;
 const state = {
   mode: ['orbit', 'ego', 'eob'].includes(params.get('mode')) ? params.get('mode') : 'orbit',
   eobF: Math.min(100, Math.max(0, Math.round(numberParam('f', 40)))),  // EOB distance: buffered frames back
@@ -430,6 +434,20 @@ function onText(text) {
   }
 }
 
+// The instruments line and the alarms, at every scene message (issue 23).
+function showInstruments(msg) {
+  for (const f of instrumentFields(msg, state.cockpit.depth)) setText(`inst-${f.id}`, f.text);
+  const now = alarms(msg, pageClearanceM);
+  state.alarms = now.map((a) => a.id);
+  const box = $('alarm');
+  box.hidden = now.length === 0;
+  box.textContent = now.map((a) => a.text).join(' · ');
+  document.body.classList.toggle('alarm', now.length > 0);
+  // For the tests: what each scene said and what the page showed at once (the last 64).
+  state.stats.alarmLog = [...(state.stats.alarmLog ?? []).slice(-63),
+    { version: msg.version, clearance: msg.alarm?.clearance === true, shown: !box.hidden, altitude: msg.altitude_m }];
+}
+
 // Every field but rov_pose may be missing (older servers, no tracker): those show "–".
 function showViewStatus(state) {
   const text = viewStatus(state, tracking.text(performance.now()));
@@ -462,6 +480,7 @@ function onScene(msg) {
   $('hud-error-row').hidden = !msg.estimate_error;
   setText('hud-error', errorText(msg.estimate_error));
   showViewStatus(msg.tracking_state);
+  showInstruments(msg);
   // Shown once the server has them (ground fusion, SLAM); until then marked unavailable.
   const inliers = msg.ground?.metrics?.inlier_fraction;
   setText('hud-inliers', typeof inliers === 'number' ? `${(100 * inliers).toFixed(1)} %` : 'n/a');

@@ -7,8 +7,8 @@ namespace egoexo::pipeline {
 
 namespace {
 
-std::shared_ptr<const CameraFrame> MakeCameraFrame(std::vector<uint8_t> jpeg, int width, int height,
-                                                   float encode_ms, const CameraFrameInfo& info) {
+std::shared_ptr<CameraFrame> MakeCameraFrame(std::vector<uint8_t> jpeg, int width, int height,
+                                             float encode_ms, const CameraFrameInfo& info) {
   auto encoded = std::make_shared<EncodedFrame>();
   encoded->jpeg = std::move(jpeg);
   encoded->width = width;
@@ -40,7 +40,9 @@ std::shared_ptr<const CameraFrame> EncodeCameraFrame(JpegCodec& codec, const Ima
   const double t0 = SteadySeconds();
   codec.Encode(image, info.quality, &jpeg);
   const auto encode_ms = static_cast<float>((SteadySeconds() - t0) * 1e3);
-  return MakeCameraFrame(std::move(jpeg), image.width, image.height, encode_ms, info);
+  auto frame = MakeCameraFrame(std::move(jpeg), image.width, image.height, encode_ms, info);
+  frame->exposure = ClassifyExposure(image);  // a white or black picture is an alarm (issue 23)
+  return frame;
 }
 
 proto::SceneTracking SceneTrackingOf(slam::TrackingState state) {

@@ -339,7 +339,17 @@ std::string SerializeScene(const SceneSummary& s) {
             {"rov_pose",
              {{"position", s.rov_position_world},
               {"orientation_xyzw", s.rov_orientation_world},
-              {"heading_deg", s.rov_heading_deg}}},
+              {"heading_deg", s.rov_heading_deg},
+              {"compass_deg", s.rov_compass_deg},
+              {"heading_reference", s.heading_reference},
+              {"pitch_deg", s.rov_pitch_deg},
+              {"roll_deg", s.rov_roll_deg}}},
+            {"dive_s", s.dive_s},
+            {"alarm",
+             {{"active", s.alarm.active()},
+              {"clearance", s.alarm.clearance},
+              {"clearance_m", s.alarm.clearance_m},
+              {"camera", s.alarm.camera}}},
             {"clients", s.clients},
             {"tracking_state", s.tracking_state}};
   if (!s.stats.empty()) {
@@ -347,6 +357,7 @@ std::string SerializeScene(const SceneSummary& s) {
     for (const auto& [name, value] : s.stats) stats[name] = value;
     j["stats"] = stats;
   }
+  if (s.depth_m) j["depth_m"] = *s.depth_m;
   if (s.altitude_m) {
     j["altitude_m"] = *s.altitude_m;
     j["altitude_source"] = s.altitude_source;

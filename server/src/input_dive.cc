@@ -219,7 +219,9 @@ void InputDive::Publish(proto::SceneTracking tracking_state) {
     scale.stale = world_->stale();
     state->scale = scale;
     state->world_up_source = pipeline::ToString(w.up_source);
+    state->heading_north = w.heading_from_compass;
   }
+  if (last_depth_m_) state->depth_m = *last_depth_m_;
   state->estimate_error = truth_error_;
   state->past_maps = past_;
   const Eigen::Vector3d c = (T_world_body_ * T_body_cam_).translation();

@@ -88,6 +88,7 @@ FlagTable ServerFlags(ServerOptions* o) {
       .Number("--hello-timeout", &o->network.admission.hello_timeout_s)
       .Number("--observer-render-share", &o->render_service.observer_render_share)
       .Int("--observer-cameras", &o->network.observer_limits.max_cameras, 0, 10000)
+      .Number("--clearance-m", &o->network.clearance_m)
       .Value("--allow-origin",
              [o](const std::string&, const std::string& origin) {
                o->network.admission.allowed_origins.push_back(origin);
@@ -167,6 +168,8 @@ Network:
   --observer-render-share F  observers' renders take at most this share of the render thread
                          (default 0.5; 1 = no limit); pilot and trainer views go first.
                          Observer views are capped at 1280x720 and 15 frames/s
+  --clearance-m M        the scene's clearance alarm: the camera less than M metres above the
+                         ground (default 0.5; a page may warn earlier with ?clearance=M)
   --observer-cameras N   distinct cameras rendered for observers at once (default 4; 0 = no
                          limit); an observer asking for another gets `busy`, and the page then
                          follows the pilot until one frees

@@ -1,5 +1,6 @@
 #include "scene_message.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace egoexo::server {
@@ -22,7 +23,8 @@ proto::SceneSummary::Ground SummarizeGround(const ground::GroundSnapshot& g) {
 }  // namespace
 
 proto::SceneSummary SummarizeScene(const SceneState& state, int clients,
-                                   std::vector<std::pair<std::string, double>> stats) {
+                                   std::vector<std::pair<std::string, double>> stats,
+                                   double clearance_m) {
   proto::SceneSummary s;
   s.version = state.version;
   s.capture_time_ns = state.capture_time_ns;
@@ -33,6 +35,20 @@ proto::SceneSummary SummarizeScene(const SceneState& state, int clients,
   // Heading: the body's x axis about world z, from world x towards world y (degrees).
   const Eigen::Vector3d x_body = state.T_world_body.linear().col(0);
   s.rov_heading_deg = std::atan2(x_body.y(), x_body.x()) * 180.0 / M_PI;
+  // The instruments: a compass heading (clockwise from world y) and the body's pitch and roll
+  // (FLU body: pitch = asin(x_body.z), roll = atan2(y_body.z, z_body.z), right side down +).
+  const Eigen::Matrix3d R_world_body = state.T_world_body.linear();
+  s.rov_compass_deg = std::fmod(450.0 - s.rov_heading_deg, 360.0);
+  s.heading_reference = state.heading_north ? "north" : "map";
+  s.rov_pitch_deg = std::asin(std::clamp(x_body.z(), -1.0, 1.0)) * 180.0 / M_PI;
+  s.rov_roll_deg = std::atan2(R_world_body(2, 1), R_world_body(2, 2)) * 180.0 / M_PI;
+  if (std::isfinite(state.depth_m)) s.depth_m = state.depth_m;
+  s.dive_s = state.playback ? state.playback->t_s : state.dive_time_s;
+  // The clearance alarm only in metres: an altitude in SLAM units (no scale) says nothing.
+  const bool metric = !state.scale || state.scale->source != "none";
+  s.alarm.clearance_m = clearance_m;
+  s.alarm.clearance = metric && std::isfinite(state.altitude_m) && state.altitude_m < clearance_m;
+  if (state.camera) s.alarm.camera = pipeline::ToString(state.camera->exposure);
   s.clients = clients;
   s.tracking_state = proto::ToString(state.tracking_state);
   s.stats = std::move(stats);

@@ -14,8 +14,10 @@
 
 namespace egoexo::server {
 
-// `clients`: connected sessions; `stats`: per-stage rates and counts for the "stats" object.
+// `clients`: connected sessions; `stats`: per-stage rates and counts for the "stats" object;
+// `clearance_m`: the clearance alarm's altitude (metres above the ground).
 proto::SceneSummary SummarizeScene(const SceneState& state, int clients,
-                                   std::vector<std::pair<std::string, double>> stats);
+                                   std::vector<std::pair<std::string, double>> stats,
+                                   double clearance_m = 0.5);
 
 }  // namespace egoexo::server

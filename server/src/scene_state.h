@@ -73,6 +73,10 @@ struct SceneState {
   // clients then get it whole again.
   uint64_t trajectory_epoch = 0;
   double altitude_m = NAN;  // camera centre above the ground (NaN: unknown)
+  double depth_m = NAN;     // below the surface, from the vehicle's telemetry (NaN: unknown)
+  // World x east and y north (the heading from the compass, docs/TELEMETRY.md); else the world's
+  // x is the first camera's (a map frame) and a heading is relative to it.
+  bool heading_north = false;
   proto::AltitudeSource altitude_source = proto::AltitudeSource::kUnknown;
   // How the pose was obtained (SLAM's state, an external pose, the truth) or why there is none.
   proto::SceneTracking tracking_state = proto::SceneTracking::kInitializing;

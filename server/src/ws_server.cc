@@ -28,6 +28,8 @@ namespace egoexo::server {
 
 void NetworkOptions::Check() const {
   if (port < 0 || port > 65535) throw InputError("--port must be within [0, 65535]");
+  if (!(clearance_m >= 0 && clearance_m <= 100))
+    throw InputError("--clearance-m must be within [0, 100] metres");
   in_addr addr{};
   if (inet_pton(AF_INET, bind_address.c_str(), &addr) != 1) {
     throw InputError("--bind '" + bind_address + "' is not an IPv4 address (e.g. 127.0.0.1)");
@@ -638,7 +640,7 @@ struct WebSocketServer::Impl {
     scene_changed_s = SteadySeconds();
     UpdateRates();
     proto::SceneSummary summary =
-        SummarizeScene(*state, static_cast<int>(wsi_by_session.size()), rates);
+        SummarizeScene(*state, static_cast<int>(wsi_by_session.size()), rates, options.clearance_m);
     if (recording_source) summary.recording = recording_source();
     scene_json = proto::SerializeScene(summary);
     scene_trajectory = state->trajectory;

@@ -38,6 +38,9 @@ struct NetworkOptions {
   AdmissionOptions admission;
   size_t max_queued_text = 64;  // a client that lets more pile up is closed (flood)
   double scene_json_hz = 10.0;  // scene messages per second per client, at most
+  // The scene's clearance alarm: the camera closer than this to the ground (metres; issue 23:
+  // the dive demo's camera whites out 0.14 m above the floor). A page may warn earlier.
+  double clearance_m = 0.5;
   // Tokens a hello must carry for each role; empty: none needed (observers by default).
   std::string pilot_token, trainer_token, observer_token;
   double max_stall_s = 5.0;           // a client unable to take data this long is closed

@@ -7,6 +7,7 @@
 
 #include "egoexo/common/transform.h"
 #include "egoexo/pipeline/encoded_frame.h"
+#include "egoexo/pipeline/exposure.h"
 
 namespace egoexo::pipeline {
 
@@ -16,6 +17,7 @@ struct CameraFrame {
   bool pose_valid = true;  // false while tracking is lost (never buffered then)
   Isometry3 T_world_cam = Isometry3::Identity();
   std::shared_ptr<const EncodedFrame> jpeg;
+  Exposure exposure = Exposure::kUnknown;  // of the image (exposure.h); unknown for a replay
 };
 
 }  // namespace egoexo::pipeline

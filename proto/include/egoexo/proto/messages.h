@@ -102,7 +102,24 @@ struct SceneSummary {
   uint64_t capture_time_ns = 0;                             // wall clock, Unix ns
   std::array<double, 3> rov_position_world{};               // metres
   std::array<double, 4> rov_orientation_world{0, 0, 0, 1};  // quaternion x, y, z, w (body->world)
-  double rov_heading_deg = 0;        // body x about world z, from world x to world y
+  double rov_heading_deg = 0;  // body x about world z, from world x to world y
+  // The instruments (issue 23). Compass: clockwise from world y, 0-360 (north when
+  // heading_reference is "north": the world's heading came from the compass; "map": it is the
+  // first camera's). Pitch: nose up positive; roll: right side down positive (ArduSub's signs).
+  double rov_compass_deg = 0;
+  std::string heading_reference = "map";
+  double rov_pitch_deg = 0, rov_roll_deg = 0;
+  std::optional<double> depth_m;  // below the surface, from the vehicle's telemetry
+  double dive_s = 0;              // since the dive started (a replay's: its dive time)
+  // "alarm": {active, clearance (the altitude is below clearance_m: metres only, never in SLAM
+  // units), clearance_m, camera ("ok", "blown_out", "black", "unknown")}.
+  struct Alarm {
+    bool clearance = false;
+    double clearance_m = 0;
+    std::string camera = "unknown";
+    bool active() const { return clearance || camera == "blown_out" || camera == "black"; }
+  };
+  Alarm alarm;
   std::optional<double> altitude_m;  // camera above the ground, metres
   std::string altitude_source;       // "simulator" (truth) or "ground" (estimated)
   std::string tracking_state;        // "ground_truth", "tracking", "lost", ...
