@@ -398,7 +398,7 @@ function onText(text) {
       state.stats.welcomes = (state.stats.welcomes ?? 0) + 1;  // sessions so far (ids restart with the server)
       setText('hud-session', msg.session ?? NONE);
       setText('hud-role', msg.role ?? NONE);
-      $('playback').hidden = !['pilot', 'trainer'].includes(msg.role);
+      showPlaybackBar();
       state.dirty = true;
       break;
     case 'scene':
@@ -432,6 +432,12 @@ function onText(text) {
     default:
       break;
   }
+}
+
+// Playback controls: for a pilot or trainer, and only on a recorded dive (on a live one every
+// button could only be refused).
+function showPlaybackBar() {
+  $('playback').hidden = !['pilot', 'trainer'].includes(state.role) || !state.scene?.playback;
 }
 
 // The instruments line and the alarms, at every scene message (issue 23).
@@ -469,6 +475,7 @@ function onScene(msg) {
   setText('hud-clients', Number.isFinite(msg.clients) ? String(msg.clients) : NONE);
   // A replayed recording's clock, the same for every client; "live" otherwise.
   const pb = msg.playback;
+  showPlaybackBar();
   setText('playback-time', pb ? `${pb.playing ? '▶' : '❚❚'} ${pb.t_s.toFixed(1)} / ${pb.duration_s.toFixed(1)} s` : 'live');
   tracking.update(msg.tracking_state, performance.now());
   setText('hud-tracking', tracking.text(performance.now()));

@@ -29,6 +29,7 @@ export function instrumentFields(scene, cockpitDepth) {
   const pose = scene?.rov_pose;
   const depth = finite(scene?.depth_m) ? scene.depth_m : finite(cockpitDepth) ? cockpitDepth : null;
   const rec = scene?.recording;
+  const pb = scene?.playback;
   return [
     { id: 'heading', text: headingText(pose) },
     { id: 'depth', text: `DEPTH ${depth === null ? NONE : `${depth.toFixed(1)} m`}` },
@@ -36,6 +37,8 @@ export function instrumentFields(scene, cockpitDepth) {
     { id: 'attitude', text: `PITCH ${signed(pose?.pitch_deg)} ROLL ${signed(pose?.roll_deg)}` },
     { id: 'clock', text: `DIVE ${clockText(scene?.dive_s)}` },
     { id: 'rec', text: rec ? (rec.state === 'writing' ? 'REC' : 'REC STOPPED') : '' },
+    // A replay: for everyone, whether it plays (and how fast) or is paused by a pilot or trainer.
+    { id: 'playback', text: !pb ? '' : !pb.playing ? 'PAUSED' : pb.speed !== 1 ? `REPLAY ${pb.speed}×` : 'REPLAY' },
   ];
 }
 

@@ -152,45 +152,17 @@ test('PiP reconnects after the server restarts, like the main view', async () =>
   }
 });
 
-test('playback controls: shown to pilot and trainer, each sends `playback`; the live dive\'s `unsupported` is shown', async () => {
-  for (const [role, token] of [['pilot', PILOT_TOKEN], ['trainer', TRAINER_TOKEN]]) {
+test('playback controls are hidden on a live dive, where every button could only be refused, for every role', async () => {
+  // (A replay shows them to pilot and trainer: page_replay.test.mjs.)
+  for (const [role, token] of [['pilot', PILOT_TOKEN], ['trainer', TRAINER_TOKEN], ['observer', '']]) {
     const page = await open(`?role=${role}&token=${token}`);
     await page.waitForFunction((r) => document.getElementById('hud-role').textContent === r, role, WAIT);
-    assert.equal(await page.locator('#playback').isVisible(), true, `${role}: controls shown`);
-    const actions = [
-      ['play', () => page.locator('#playback button[data-action="play"]').click()],
-      ['pause', () => page.locator('#playback button[data-action="pause"]').click()],
-      ['seek', async () => {
-        await page.locator('#seek-t').fill('12');
-        await page.locator('#playback button[data-action="seek"]').click();
-      }],
-      ['speed', () => page.locator('#playback-speed').selectOption('2')],
-    ];
-    for (const [action, act] of actions) {
-      const before = await page.evaluate(() => window.egoexo.stats.errors.length);
-      await act();
-      await page.waitForFunction((n) => window.egoexo.stats.errors.length > n, before, WAIT);
-      const error = await page.evaluate(() => window.egoexo.stats.errors.at(-1));
-      assert.equal(error.code, 'unsupported', `${role} ${action}: ${JSON.stringify(error)}`);
-      assert.equal(await page.locator('#toast').isVisible(), true, `${role} ${action}: toast`);
-      assert.match(await page.locator('#toast').textContent(), /\(unsupported\)/);
-    }
-    assert.equal(await page.evaluate(() => window.egoexo.stats.playbackSent), 4);
-    // Typing into the seek field does not switch the mode.
-    await page.locator('#seek-t').fill('');
-    await page.locator('#seek-t').type('2');
-    assert.equal(await page.evaluate(() => window.egoexo.state.mode), 'orbit');
-    // The toast sits below the controls in the top-right column, overlapping neither.
-    assert.ok(!overlap(await box(page, '#toast'), await box(page, '#modes')));
-    assert.ok(!overlap(await box(page, '#toast'), await box(page, '#playback')));
-    await page.screenshot({ path: path.join(outDir, `playback-${role}.png`) });
+    await page.waitForFunction(() => window.egoexo.state.scene?.dive_s > 0, null, WAIT);
+    assert.equal(await page.locator('#playback').isVisible(), false, `${role}: no controls on a live dive`);
+    assert.equal(await page.locator('#inst-playback').isVisible(), false, `${role}: no replay state`);
     assert.deepEqual(page.errors, []);
     await page.done();
   }
-  const observer = await open('?role=observer');
-  await observer.waitForFunction(() => document.getElementById('hud-role').textContent === 'observer', null, WAIT);
-  assert.equal(await observer.locator('#playback').isVisible(), false, 'observers get no playback controls');
-  await observer.done();
 });
 
 // Sends a CDP touch event with the given points ([x, y] CSS px).

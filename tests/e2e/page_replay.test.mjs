@@ -64,6 +64,10 @@ test('the pilot pauses and seeks a replay; every page shows that dive time', asy
   const observer = await open('');  // orbit: rendered for every scene version, paused or not
   await observer.waitForFunction(() => Math.abs(window.egoexo.state.scene?.playback?.t_s - 1) < 1e-6, null, WAIT);
   assert.equal(await observer.locator('#playback').isVisible(), false);
+  // Students see the dive clock and that it is paused (issue 23).
+  await observer.waitForFunction(() => document.getElementById('inst-playback').textContent === 'PAUSED', null, WAIT);
+  assert.equal(await observer.locator('#inst-clock').textContent(), 'DIVE 0:01');
+  assert.equal(await pilot.locator('#inst-playback').textContent(), 'PAUSED');
   await pilot.screenshot({ path: path.join(outDir, 'replay-pilot.png') });
   assert.deepEqual(pilot.errors, []);
   assert.deepEqual(observer.errors, []);

@@ -22,11 +22,15 @@ test('the dive clock, and every field with its unit or a dash', () => {
   assert.equal(clockText(undefined), NONE);
   const f = Object.fromEntries(instrumentFields(scene({ depth_m: 12.34, recording: { state: 'writing' } })).map((x) => [x.id, x.text]));
   assert.deepEqual(f, { heading: 'HDG 080° (map)', depth: 'DEPTH 12.3 m', altitude: 'ALT 0.82 m',
-    attitude: 'PITCH −60° ROLL +0°', clock: 'DIVE 1:02:05', rec: 'REC' });
+    attitude: 'PITCH −60° ROLL +0°', clock: 'DIVE 1:02:05', rec: 'REC', playback: '' });
   // No depth in the scene: Cockpit's, else a dash; no recording: nothing.
   const g = Object.fromEntries(instrumentFields(scene(), 7.25).map((x) => [x.id, x.text]));
   assert.equal(g.depth, 'DEPTH 7.3 m');
   assert.equal(g.rec, '');
+  const replay = (playback) => instrumentFields(scene({ playback })).find((x) => x.id === 'playback').text;
+  assert.equal(replay({ playing: false, speed: 1, t_s: 3, duration_s: 20 }), 'PAUSED');
+  assert.equal(replay({ playing: true, speed: 2, t_s: 3, duration_s: 20 }), 'REPLAY 2×');
+  assert.equal(replay({ playing: true, speed: 1, t_s: 3, duration_s: 20 }), 'REPLAY');
   assert.equal(Object.fromEntries(instrumentFields({}).map((x) => [x.id, x.text])).depth, `DEPTH ${NONE}`);
 });
 
