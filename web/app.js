@@ -48,13 +48,15 @@ function numberParam(key, fallback) {
   }
   return v;
 }
-if (params.has('mode') && !['orbit', 'ego', 'eob'].includes(params.get('mode'))) badParams.push(`mode=${params.get('mode')}`);
+const MODES = ['orbit', 'ego', 'eob', 'follow'];
+if (params.has('mode') && !MODES.includes(params.get('mode'))) badParams.push(`mode=${params.get('mode')}`);
 const quality = Math.min(100, Math.max(1, Math.round(numberParam('quality', 80))));  // JPEG
 // ?clearance=M: this page's own clearance alarm (metres), when it should warn earlier than the
 // server's (--clearance-m).
 const pageClearanceM = params.has('clearance') ? Math.min(100, Math.max(0, numberParam('clearance', NaN))) : null;
 const state = {
-  mode: ['orbit', 'ego', 'eob'].includes(params.get('mode')) ? params.get('mode') : 'orbit',
+  mode: MODES.includes(params.get('mode')) ? params.get('mode') : 'orbit',
+  followMissingAt: null,  // follow mode: when the server said there was no pilot to follow
   eobF: Math.min(100, Math.max(0, Math.round(numberParam('f', 40)))),  // EOB distance: buffered frames back
   eobUnit: 'frames',  // or 'seconds': the slider then means seconds back (0-30, the view's back_s)
   points: params.get('points') === '1',  // orbit view: draw the sparse map points (M)
@@ -103,7 +105,8 @@ function setMode(mode) {
   const button = document.querySelector(`#modes button[data-mode="${mode}"]`);
   if (!button || button.disabled) return;
   state.mode = mode;
-  $('mode').textContent = { ego: 'camera', eob: eobLabel(), orbit: 'orbit' }[mode];
+  $('mode').textContent = { ego: 'camera', eob: eobLabel(), orbit: 'orbit', follow: "pilot's view" }[mode];
+  state.followMissingAt = null;
   $('eob-control').hidden = mode !== 'eob';
   $('presets').hidden = mode !== 'orbit';
   for (const b of document.querySelectorAll('#modes button[data-mode]')) {
@@ -227,6 +230,7 @@ bindKeys(window, {
   'mode-orbit': () => setMode('orbit'),
   'mode-ego': () => setMode('ego'),
   'mode-eob': () => setMode('eob'),
+  'mode-follow': () => setMode('follow'),
   pip: togglePip,
   'yaw-left': () => controls.orbitBy(5, 0),    // as a drag to the left
   'yaw-right': () => controls.orbitBy(-5, 0),
@@ -327,12 +331,14 @@ function showCameraBusy() {
 function sendView() {
   if (!link.isOpen || !state.session) return;
   // Refused lately: keep the stand-in until the retry is due (the camera change stays pending).
-  if (state.cameraBusy && state.mode !== 'ego' && performance.now() - state.cameraBusy.at < BUSY_RETRY_MS) return;
+  const ownCamera = state.mode === 'orbit' || state.mode === 'eob';
+  if (state.cameraBusy && ownCamera && performance.now() - state.cameraBusy.at < BUSY_RETRY_MS) return;
   const [width, height] = viewSize();
   state.seq = (state.seq + 1) >>> 0;
   state.sentAt.set(state.seq, performance.now());
   if (state.sentAt.size > 256) state.sentAt.delete(state.sentAt.keys().next().value);
   link.send(view(state.mode === 'ego' ? { seq: state.seq, mode: 'ego', max_fps: 30 }
+    : state.mode === 'follow' ? { seq: state.seq, mode: 'follow', session: 'pilot', max_fps: 30 }
     : state.mode === 'eob' ? { seq: state.seq, mode: 'eob', quality, max_fps: 30,
       ...(state.eobUnit === 'seconds' ? { back_s: state.eobF } : { f: state.eobF }) }
     : {
@@ -399,6 +405,9 @@ function onText(text) {
       setText('hud-session', msg.session ?? NONE);
       setText('hud-role', msg.role ?? NONE);
       showPlaybackBar();
+      // A pilot has no pilot to follow (its own view is the one followed).
+      $('modes').querySelector('button[data-mode="follow"]').hidden = msg.role === 'pilot';
+      if (msg.role === 'pilot' && state.mode === 'follow') setMode('orbit');
       state.dirty = true;
       break;
     case 'scene':
@@ -421,6 +430,12 @@ function onText(text) {
         state.cameraBusy = { at: performance.now(), seq: 0, fallback: null };
         sendFallbackView('follow');
         state.dirty = true;  // our own view goes out again once the retry is due
+        break;
+      }
+      if (msg.code === 'not_found' && state.mode === 'follow' && !state.cameraBusy) {
+        // No pilot yet: say so once, and ask again every few seconds (follow mode's own retry).
+        if (state.followMissingAt === null) showError('no pilot is connected: the pilot\'s view starts when one is');
+        state.followMissingAt = performance.now();
         break;
       }
       if (msg.code === 'not_found' && state.cameraBusy?.fallback === 'follow') {
@@ -581,6 +596,9 @@ setInterval(() => {
   setText('hud-tracking', tracking.text(performance.now()));  // the "lost for N s" clock
   showViewStatus(tracking.state);
   $('hud-latency').textContent = state.latencyMs === null ? '–' : state.latencyMs.toFixed(1);
+  if (state.mode === 'follow' && state.followMissingAt !== null && performance.now() - state.followMissingAt > 4000) {
+    state.dirty = true;  // ask again: a pilot may have connected
+  }
 }, 1000);
 // Views go out at most once per display frame, and only when the camera changed.
 (function tick() {

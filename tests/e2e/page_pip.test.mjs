@@ -27,13 +27,13 @@ after(async () => {
 });
 
 // Opens the page (in a new context with `options`) and waits for its first frames.
-async function open(query = '', { viewport = { width: 960, height: 600 }, url = server.url, ...options } = {}) {
+async function open(query = '', { viewport = { width: 960, height: 600 }, url = server.url, frames = true, ...options } = {}) {
   const context = await browser.newContext({ viewport, ...options });
   const page = await context.newPage();
   page.errors = [];
   page.on('pageerror', (e) => page.errors.push(e.message));
   await page.goto(url + query);
-  await page.waitForFunction(() => window.egoexo?.stats.framesDrawn >= 2 && window.egoexo.state.scene, null, WAIT);
+  if (frames) await page.waitForFunction(() => window.egoexo?.stats.framesDrawn >= 2 && window.egoexo.state.scene, null, WAIT);
   page.done = () => context.close();
   return page;
 }
@@ -285,5 +285,32 @@ test('when the observers\' cameras are all taken the page says so and shows the 
   } finally {
     for (const p of pages) await p.done().catch(() => {});
     await srv.stop();
+  }
+});
+
+test('?mode=follow and the "Pilot\'s view" button show exactly the pilot\'s frames; a pilot has no such button', async () => {
+  const pages = [];
+  try {
+    const follower = await open('?mode=follow', { frames: false });  // before any pilot: says so, then waits
+    pages.push(follower);
+    await follower.waitForFunction(() => window.egoexo.stats.errors.some((e) => e.code === 'not_found'), null, WAIT);
+    const pilot = await open(`?role=pilot&token=${PILOT_TOKEN}&mode=ego`);
+    pages.push(pilot);
+    assert.equal(await pilot.locator('#modes button[data-mode="follow"]').isVisible(), false);
+    // The follower asks again and gets the pilot's own camera frames (mode ego), not an orbit.
+    await follower.waitForFunction(() => window.egoexo.stats.framesDrawn >= 3 && window.egoexo.stats.drawnMode === 'ego', null, WAIT);
+    assert.equal(await follower.locator('#mode').textContent(), "pilot's view");
+    assert.equal(await follower.locator('#modes button[data-mode="follow"]').getAttribute('aria-pressed'), 'true');
+    // The pilot switches to orbit: the follower's picture follows.
+    await pilot.keyboard.press('1');
+    await follower.waitForFunction(() => window.egoexo.stats.drawnMode === 'orbit', null, WAIT);
+    // The button (key 4) from another mode.
+    const other = await open('?mode=ego');
+    pages.push(other);
+    await other.locator('#modes button[data-mode="follow"]').click();
+    await other.waitForFunction(() => window.egoexo.state.mode === 'follow' && window.egoexo.stats.drawnMode === 'orbit', null, WAIT);
+    for (const p of pages) assert.deepEqual(p.errors, []);
+  } finally {
+    for (const p of pages) await p.done();
   }
 });
