@@ -6,6 +6,7 @@
 
 #include <vector>
 
+#include "egoexo/pipeline/ingest_steps.h"
 #include "egoexo/renderer/jpeg.h"
 #include "egoexo/sim/dive.h"
 #include "frame_history.h"
@@ -23,16 +24,15 @@ const std::vector<std::shared_ptr<const CameraFrame>>& Frames() {
     std::vector<std::shared_ptr<const CameraFrame>> out;
     for (int k = 0; k < 400; ++k) {
       const sim::DiveFrame f = sim.Render(k);
-      auto encoded = std::make_shared<EncodedFrame>();
-      jpeg.Encode(f.image, 85, &encoded->jpeg);
-      encoded->jpeg.shrink_to_fit();
-      encoded->width = f.image.width;
-      encoded->height = f.image.height;
-      auto frame = std::make_shared<CameraFrame>();
-      frame->number = k + 1;
-      frame->t_s = f.t_s;
-      frame->T_world_cam = f.T_world_cam;
-      frame->jpeg = std::move(encoded);
+      // The server's own path (EncodeCameraFrame), so that what is measured is what it keeps:
+      // until 2026-12-22 this benchmark shrank each JPEG itself while the server's kept the
+      // encoder's worst-case capacity (0.9 MB a frame), which it therefore never saw.
+      pipeline::CameraFrameInfo info;
+      info.number = static_cast<uint64_t>(k + 1);
+      info.t_s = f.t_s;
+      info.T_world_cam = f.T_world_cam;
+      info.quality = 85;
+      auto frame = pipeline::EncodeCameraFrame(jpeg, f.image, info);
       out.push_back(std::move(frame));
     }
     return out;

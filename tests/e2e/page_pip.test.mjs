@@ -213,9 +213,8 @@ test('at 1280x720 and 1920x1080 the frame follows the viewport (capped at 1920x1
   ];
   for (const [viewport, deviceScaleFactor, expected] of cases) {
     const what = `${viewport.width}x${viewport.height}@${deviceScaleFactor}`;
-    // As a pilot, so that the playback controls show too; with the inset open.
+    // As a pilot, with the inset open (a live dive: no playback controls).
     const page = await open(`?role=pilot&token=${PILOT_TOKEN}`, { viewport, deviceScaleFactor });
-    await page.waitForFunction(() => !document.getElementById('playback').hidden, null, WAIT);
     await frameForLatestView(page);
     await page.waitForFunction((e) => document.getElementById('view').width === e[0] &&
         document.getElementById('view').height === e[1], expected, WAIT);
@@ -228,7 +227,7 @@ test('at 1280x720 and 1920x1080 the frame follows the viewport (capped at 1920x1
       await page.keyboard.press(mode);
       const bar = await box(page, '#modes');
       assert.ok(bar.x >= 0 && bar.x + bar.width <= viewport.width && bar.y >= 0, `${what}: mode bar ${JSON.stringify(bar)}`);
-      const panels = ['#hud', '#presets', '#playback', '#help', '#plot-box', '#minimap-box', '#pip-box'];
+      const panels = ['#hud', '#presets', '#playback', '#help', '#plot-box', '#minimap-box', '#pip-box', '#instruments'];
       for (const sel of panels) {
         if (!(await page.locator(sel).isVisible())) continue;
         const b = await box(page, sel);
