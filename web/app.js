@@ -57,8 +57,11 @@ const pageClearanceM = params.has('clearance') ? Math.min(100, Math.max(0, numbe
 const state = {
   mode: MODES.includes(params.get('mode')) ? params.get('mode') : 'orbit',
   followMissingAt: null,  // follow mode: when the server said there was no pilot to follow
-  eobF: Math.min(100, Math.max(0, Math.round(numberParam('f', 40)))),  // EOB distance: buffered frames back
-  eobUnit: 'frames',  // or 'seconds': the slider then means seconds back (0-30, the view's back_s)
+  // The trailing view's distance back (issue 23: f = 0-10 showed a blank frame or the vehicle's
+  // body): metres travelled (the view's back_m) by default, or frames (f), seconds (back_s), or
+  // auto; eobF is the current unit's value. ?f=N, ?back_m=M, ?back_s=S or ?auto=1 choose one.
+  eobUnit: params.has('f') ? 'frames' : params.has('back_s') ? 'seconds' : params.get('auto') === '1' ? 'auto' : 'metres',
+  eobF: 0,
   points: params.get('points') === '1',  // orbit view: draw the sparse map points (M)
   role: null,             // as the server granted it in welcome
   scene: null,            // the latest scene message
@@ -89,6 +92,7 @@ const controls = new OrbitControls(canvas, () => {
   if (state.mode === 'orbit') state.dirty = true;
   if (state.mode === 'ego') pip?.invalidate();  // the inset shows the orbit view
   $('hud-follow').textContent = controls.following ? 'on' : 'off';
+  document.querySelector('#presets button[data-action="follow"]')?.setAttribute('aria-pressed', String(controls.following));
 });
 const tracking = new TrackingClock();
 const minimap = new Minimap($('minimap'), (x, y) => {
@@ -118,24 +122,52 @@ function setMode(mode) {
 }
 for (const b of document.querySelectorAll('#modes button[data-mode]')) b.addEventListener('click', () => setMode(b.dataset.mode));
 const eobSlider = $('eob-f');
-eobSlider.value = String(state.eobF);
-$('eob-f-value').textContent = String(state.eobF);
+// Each unit's range (the minimum keeps the past camera out of the vehicle) and remembered value.
+const EOB_UNITS = {
+  metres: { min: 0.5, max: 10, step: 0.1, value: numberParam('back_m', 1.5) },
+  frames: { min: 10, max: 100, step: 1, value: Math.round(numberParam('f', 40)) },
+  seconds: { min: 0.5, max: 30, step: 0.5, value: numberParam('back_s', 2) },
+  auto: { min: 0, max: 0, step: 1, value: 0 },
+};
+for (const u of Object.values(EOB_UNITS)) u.value = Math.min(u.max, Math.max(u.min, u.value));
+function applyEobUnit() {
+  const u = EOB_UNITS[state.eobUnit];
+  Object.assign(eobSlider, { min: String(u.min), max: String(u.max), step: String(u.step) });
+  eobSlider.hidden = state.eobUnit === 'auto';
+  $('eob-f-value').hidden = state.eobUnit === 'auto';
+  state.eobF = u.value;
+  eobSlider.value = String(u.value);
+  $('eob-f-value').textContent = String(u.value);
+  $('eob-unit').value = state.eobUnit;
+}
+applyEobUnit();
 function eobLabel() {
-  return state.eobUnit === 'seconds' ? `trailing, ${state.eobF} s back` : `trailing, f = ${state.eobF}`;
+  switch (state.eobUnit) {
+    case 'seconds': return `trailing, ${state.eobF} s back`;
+    case 'frames': return `trailing, f = ${state.eobF}`;
+    case 'auto': return 'trailing, auto';
+    default: return `trailing, ${state.eobF} m back`;
+  }
+}
+// What the view asks for: back_m, f, back_s or auto.
+function eobReference() {
+  switch (state.eobUnit) {
+    case 'seconds': return { back_s: state.eobF };
+    case 'frames': return { f: state.eobF };
+    case 'auto': return { auto: true };
+    default: return { back_m: state.eobF };
+  }
 }
 eobSlider.addEventListener('input', () => {
   state.eobF = Number(eobSlider.value);
+  EOB_UNITS[state.eobUnit].value = state.eobF;
   $('eob-f-value').textContent = String(state.eobF);
   $('mode').textContent = eobLabel();
   state.dirty = true;
 });
-// The slider counts buffered frames (the paper's f) or seconds back (0-30 s).
 $('eob-unit').addEventListener('change', () => {
   state.eobUnit = $('eob-unit').value;
-  eobSlider.max = state.eobUnit === 'seconds' ? '30' : '100';
-  state.eobF = Math.min(state.eobF, Number(eobSlider.max));
-  eobSlider.value = String(state.eobF);
-  $('eob-f-value').textContent = String(state.eobF);
+  applyEobUnit();
   $('mode').textContent = eobLabel();
   state.dirty = true;
 });
@@ -220,12 +252,24 @@ function toggleFollow() {
 function togglePoints() {
   state.points = !state.points;
   $('hud-points').textContent = state.points ? 'on' : 'off';
+  document.querySelector('#presets button[data-action="points"]').setAttribute('aria-pressed', String(state.points));
   state.dirty = true;
 }
 $('hud-points').textContent = state.points ? 'on' : 'off';
+document.querySelector('#presets button[data-action="points"]').setAttribute('aria-pressed', String(state.points));
 
 const helpOverlay = $('help-overlay');
 renderHelp(helpOverlay);
+// Touch users have no keys: buttons for what the keys do (issue 23).
+$('help-toggle').addEventListener('click', () => { helpOverlay.hidden = !helpOverlay.hidden; });
+$('details-toggle').addEventListener('click', () => {
+  const on = !$('hud').classList.contains('details');
+  $('hud').classList.toggle('details', on);
+  $('details-toggle').setAttribute('aria-pressed', String(on));
+});
+for (const [action, run] of [['reset', () => resetCamera()], ['follow', () => toggleFollow()], ['points', () => togglePoints()]]) {
+  document.querySelector(`#presets button[data-action="${action}"]`).addEventListener('click', run);
+}
 bindKeys(window, {
   'mode-orbit': () => setMode('orbit'),
   'mode-ego': () => setMode('ego'),
@@ -340,7 +384,7 @@ function sendView() {
   link.send(view(state.mode === 'ego' ? { seq: state.seq, mode: 'ego', max_fps: 30 }
     : state.mode === 'follow' ? { seq: state.seq, mode: 'follow', session: 'pilot', max_fps: 30 }
     : state.mode === 'eob' ? { seq: state.seq, mode: 'eob', quality, max_fps: 30,
-      ...(state.eobUnit === 'seconds' ? { back_s: state.eobF } : { f: state.eobF }) }
+      ...eobReference() }
     : {
       seq: state.seq, mode: 'orbit', yaw: controls.yaw, pitch: controls.pitch,
       distance: controls.distance, target: controls.target, fov: controls.fov,

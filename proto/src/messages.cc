@@ -90,10 +90,10 @@ Expected<ClientMessage> ParseHello(const json& msg) {
 }
 
 Expected<ClientMessage> ParseView(const json& msg, const ViewLimits& limits) {
-  if (auto e =
-          RejectUnknownKeys(msg, {"type", "seq", "mode", "yaw", "pitch", "distance", "target",
-                                  "fov", "width", "height", "quality", "max_fps", "f", "back_s",
-                                  "back_m", "opacity", "session", "rov", "points"})) {
+  if (auto e = RejectUnknownKeys(
+          msg, {"type",   "seq",   "mode",    "yaw",     "pitch",   "distance", "target",
+                "fov",    "width", "height",  "quality", "max_fps", "f",        "back_s",
+                "back_m", "auto",  "opacity", "session", "rov",     "points"})) {
     return *e;
   }
   View v;
@@ -162,8 +162,12 @@ Expected<ClientMessage> ParseView(const json& msg, const ViewLimits& limits) {
     if (auto e = ReadNumber(msg, "back_m", 0.0, 10000.0, &back)) return *e;
     v.back_m = back;
   }
-  if ((v.f.has_value() + v.back_s.has_value() + v.back_m.has_value()) > 1) {
-    return BadField("give at most one of 'f', 'back_s' and 'back_m'");
+  if (const auto it = msg.find("auto"); it != msg.end()) {
+    if (!it->is_boolean()) return BadField("'auto' must be true or false");
+    v.back_auto = it->get<bool>();
+  }
+  if ((v.f.has_value() + v.back_s.has_value() + v.back_m.has_value() + v.back_auto) > 1) {
+    return BadField("give at most one of 'f', 'back_s', 'back_m' and 'auto'");
   }
   if (auto e = ReadNumber(msg, "opacity", 0.1, 1.0, &v.opacity)) return *e;
   if (auto e = ReadString(msg, "session", 32, &v.follow_session)) return *e;

@@ -38,6 +38,8 @@ class FrameHistory {
       const std::function<Isometry3(const Isometry3&)>& repose);
 
   size_t size() const { return frames_.size(); }
+  // Every frame, oldest first.
+  const std::vector<std::shared_ptr<const CameraFrame>>& frames() const { return frames_; }
   // The frame `f` admissions back (0: the newest), clamped to the oldest; null when empty.
   const CameraFrame* FramesBack(int f) const;
   // The newest frame at least `seconds` older than the newest (else the oldest).

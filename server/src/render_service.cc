@@ -9,6 +9,7 @@
 #include "egoexo/common/error.h"
 #include "egoexo/common/time.h"
 #include "egoexo/common/transform.h"
+#include "trailing_choice.h"
 
 namespace egoexo::server {
 
@@ -165,7 +166,11 @@ int RenderService::RenderBatch(const SceneState& scene, const std::vector<Render
       // CollectDue only offers eob jobs once the buffer holds a frame.
       const CameraFrame* ref = v.back_s   ? scene.history->SecondsBack(*v.back_s)
                                : v.back_m ? scene.history->DistanceBack(*v.back_m)
-                                          : scene.history->FramesBack(v.f.value_or(30));
+                                          : nullptr;
+      if (!ref && v.back_auto) {
+        ref = AutoTrailingFrame(*scene.history, scene.T_world_body, rov_box_body_, camera_.K);
+      }
+      if (!ref) ref = scene.history->FramesBack(v.f.value_or(30));
       auto& slot = CacheSlot(&eobs, EobKey{ref->number, v.quality, v.opacity});
       if (!slot) slot = RenderEob(scene, *ref, v);
       frame = slot;

@@ -55,6 +55,9 @@ class RenderService {
                 std::function<void()> on_frames, RenderServiceOptions options = {});
   ~RenderService();  // stops and joins the thread
 
+  // The vehicle's bounding box (body frame, metres), for the trailing view's "auto" frame
+  // (trailing_choice.h). Before Start(); without one "auto" is f = 30.
+  void SetVehicleBox(const Eigen::AlignedBox3d& box_body) { rov_box_body_ = box_body; }
   void Start();
   const RenderStats& stats() const { return stats_; }
 
@@ -83,6 +86,7 @@ class RenderService {
   int rov_handle_;
   std::unique_ptr<EobCompositor> eob_;
   CameraModel camera_;
+  Eigen::AlignedBox3d rov_box_body_;                    // empty: unknown
   std::deque<std::pair<uint64_t, ImageRgb8>> decoded_;  // recent past frames, by number
   // Frames of the current drawn scene version, keyed on everything that changes them.
   using OrbitKey =

@@ -66,8 +66,13 @@ std::unique_ptr<RenderService> MakeRenderService(const ServerOptions& options,
           ? std::make_shared<const Mesh>(SamplePointCloud(*rov_mesh, options.rov_points, 0.004f))
           : rov_mesh,
       renderer_options);
-  return std::make_unique<RenderService>(std::move(renderer), rov, std::move(eob), camera, sessions,
-                                         scene, wake, std::move(on_frames), options.render_service);
+  Eigen::AlignedBox3d box_body;
+  for (const Eigen::Vector3f& p : rov_mesh->positions) box_body.extend(p.cast<double>());
+  auto service =
+      std::make_unique<RenderService>(std::move(renderer), rov, std::move(eob), camera, sessions,
+                                      scene, wake, std::move(on_frames), options.render_service);
+  service->SetVehicleBox(box_body);  // the trailing view's "auto" frame
+  return service;
 }
 
 // /metrics lines of the render thread.

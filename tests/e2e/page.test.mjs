@@ -111,7 +111,7 @@ test('the page loads, streams frames, shows fps and latency, and a drag orbits t
   await page.close();
 });
 
-test('keys switch between the orbit view, the ROV camera and the trailing view; the slider sets f', async () => {
+test('keys switch between the orbit view, the ROV camera and the trailing view; metres back by default, auto, frames and seconds', async () => {
   const page = await browser.newPage({ viewport: { width: 800, height: 500 } });
   const errors = [];
   page.on('pageerror', (e) => errors.push(e.message));
@@ -133,6 +133,23 @@ test('keys switch between the orbit view, the ROV camera and the trailing view; 
   // Trailing view: the slider appears; moving it asks for another past frame.
   await page.keyboard.press('3');
   assert.equal(await page.locator('#eob-control').isVisible(), true);
+  seq = await page.evaluate(() => window.egoexo.stats.lastSeq);
+  await drawnFor(seq);
+  // By distance travelled, by default, never under 0.5 m (inside the vehicle).
+  assert.equal(await page.evaluate(() => window.egoexo.state.eobUnit), 'metres');
+  assert.match(await page.locator('#mode').textContent(), /^trailing, 1\.5 m back$/);
+  assert.equal(await page.locator('#eob-f').getAttribute('min'), '0.5');
+  // Auto: the newest frame that shows the whole vehicle; the slider goes.
+  await page.locator('#eob-unit').selectOption('auto');
+  assert.equal(await page.locator('#eob-f').isVisible(), false);
+  seq = await page.evaluate(() => window.egoexo.stats.lastSeq);
+  await drawnFor(seq);
+  assert.match(await page.locator('#mode').textContent(), /^trailing, auto$/);
+  await page.screenshot({ path: path.join(outDir, 'trailing-auto.png') });
+  // Frames: 40 by default, at least 10.
+  await page.locator('#eob-unit').selectOption('frames');
+  assert.equal(await page.locator('#eob-f-value').textContent(), '40');
+  assert.equal(await page.locator('#eob-f').getAttribute('min'), '10');
   seq = await page.evaluate(() => window.egoexo.stats.lastSeq);
   await drawnFor(seq);
   const near = await snapshot(page);

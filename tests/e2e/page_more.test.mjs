@@ -459,3 +459,36 @@ test('a lost connection shows a countdown banner; the reconnected page gets its 
     await own.stop();
   }
 });
+
+test('touch users get buttons for what keys do: help, reset, follow, map points, and the HUD\'s details', async () => {
+  const page = await open('?yaw=100&pitch=30&distance=5', { width: 1024, height: 768 });
+  // The debug rows are behind "details"; the link, the picture's age and the altitude are not.
+  assert.equal(await page.locator('#hud-fps').isVisible(), false);
+  assert.equal(await page.locator('#hud-age').isVisible(), true);
+  await page.locator('#details-toggle').click();
+  assert.equal(await page.locator('#hud-fps').isVisible(), true);
+  assert.equal(await page.locator('#details-toggle').getAttribute('aria-pressed'), 'true');
+  // ? opens the keys and gestures.
+  await page.locator('#help-toggle').click();
+  assert.equal(await page.locator('#help-overlay').isVisible(), true);
+  await page.locator('#help-toggle').click();
+  assert.equal(await page.locator('#help-overlay').isVisible(), false);
+  // Follow off fixes the target; on again follows; reset goes back behind the ROV.
+  const follow = page.locator('#presets button[data-action="follow"]');
+  await follow.click();
+  assert.equal(await page.locator('#hud-follow').textContent(), 'off');
+  assert.equal(await follow.getAttribute('aria-pressed'), 'false');
+  await follow.click();
+  assert.equal(await page.locator('#hud-follow').textContent(), 'on');
+  await page.locator('#presets button[data-action="reset"]').click();
+  const c = await camera(page);
+  assert.deepEqual([c.pitch, c.distance, c.target], [25, 3, null]);
+  // Map points: the next view asks for them, and the server answers it.
+  const points = page.locator('#presets button[data-action="points"]');
+  await points.click();
+  assert.equal(await points.getAttribute('aria-pressed'), 'true');
+  assert.equal(await page.locator('#hud-points').textContent(), 'on');
+  await frameForLatestView(page);
+  assert.deepEqual(page.errors, []);
+  await page.close();
+});

@@ -56,9 +56,12 @@ struct View {
   bool show_rov = true;      // "rov": draw the vehicle model
   bool show_points = false;  // "points": draw the sparse map points (orbit views)
   // eob: the past frame to draw the ROV into, by one of (default f = 30):
-  std::optional<int> f;                       // "f": buffered frames back, [0, 10000]
-  std::optional<double> back_s;               // "back_s": seconds back, [0, 3600]
-  std::optional<double> back_m;               // "back_m": metres travelled back, [0, 10000]
+  std::optional<int> f;          // "f": buffered frames back, [0, 10000]
+  std::optional<double> back_s;  // "back_s": seconds back, [0, 3600]
+  std::optional<double> back_m;  // "back_m": metres travelled back, [0, 10000]
+  // "auto": true: the newest buffered frame in which the whole vehicle is in view at a useful
+  // size (server/src/trailing_choice.h), else f = 30.
+  bool back_auto = false;
   double opacity = 1.0;                       // "opacity": of the drawn ROV, [0.1, 1]
   std::optional<std::string> follow_session;  // "session": follow mode (issue 7)
 };
