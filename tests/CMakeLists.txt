@@ -42,12 +42,14 @@ else()
   message(STATUS "Node ${EGOEXO_NODE_VERSION}: no syntax detection to turn off")
 endif()
 add_test(NAME node_node18 COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/lib/node18.test.mjs)
-# docs/ARCHITECTURE.md names files that exist; no doc points outside the repository (issue 20).
 add_test(NAME node_web_hud COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/web/hud.test.mjs)
 add_test(NAME node_web_link_status COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/web/link_status.test.mjs)
 add_test(NAME node_web_instruments COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/web/instruments.test.mjs)
+# docs/ARCHITECTURE.md names files that exist; no doc points outside the repository (issue 20).
 add_test(NAME node_docs_architecture
          COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/docs/architecture.test.mjs)
+# The README's keys and URL parameters tables name what the page does (issue 23).
+add_test(NAME node_docs_page COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/docs/page.test.mjs)
 # Each Node test file is one ctest test; they start their own egoexo-server on a free port.
 foreach(name integration/server integration/sessions integration/protocol integration/slam integration/ground integration/input integration/telemetry integration/record integration/security integration/backends integration/live e2e/page e2e/page_more e2e/page_pip e2e/page_replay e2e/page_link e2e/page_instruments)
   string(REPLACE "/" "_" test_name "${name}")

@@ -8,7 +8,7 @@ export const KEYS = [
   { action: 'mode-ego', keys: ['2'], label: "the ROV's camera" },
   { action: 'mode-eob', keys: ['3'], label: 'trailing view (past camera frame)' },
   { action: 'mode-follow', keys: ['4'], label: "the pilot's view (exactly what the pilot sees)" },
-  { action: 'pip', keys: ['4', 'p', 'P'], label: 'picture-in-picture on/off (the camera beside orbit or trailing, orbit beside the camera)', show: '4 / P' },
+  { action: 'pip', keys: ['p', 'P'], label: 'picture-in-picture on/off (the camera beside orbit or trailing, orbit beside the camera)', show: 'P' },
   { action: 'yaw-left', keys: ['ArrowLeft'], label: 'orbit left 5°', show: '←' },
   { action: 'yaw-right', keys: ['ArrowRight'], label: 'orbit right 5°', show: '→' },
   { action: 'pitch-up', keys: ['ArrowUp'], label: 'look from 5° higher', show: '↑' },
