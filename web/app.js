@@ -231,7 +231,7 @@ function applyPreset(name) {
   if (h === null) return showError('no ROV heading yet: presets need a scene from the server');
   controls.set({ yaw: h + PRESETS[name].yaw, pitch: PRESETS[name].pitch });
 }
-for (const b of document.querySelectorAll('#presets button')) {
+for (const b of document.querySelectorAll('#presets button[data-preset]')) {
   b.addEventListener('click', () => applyPreset(b.dataset.preset));
 }
 
@@ -260,6 +260,29 @@ document.querySelector('#presets button[data-action="points"]').setAttribute('ar
 
 const helpOverlay = $('help-overlay');
 renderHelp(helpOverlay);
+// Pilot and trainer: who is connected and what each views (the server's `clients` message).
+$('clients-toggle').addEventListener('click', () => {
+  const on = $('clients-panel').hidden;
+  $('clients-panel').hidden = !on;
+  $('clients-toggle').setAttribute('aria-pressed', String(on));
+});
+function showClients(clients) {
+  if (!Array.isArray(clients)) return;
+  state.clients = clients;
+  const body = $('clients-list');
+  body.replaceChildren(...clients.map((c) => {
+    const tr = document.createElement('tr');
+    const views = c.mode === 'follow' ? `follows ${c.follows === 'pilot' ? 'the pilot' : `session ${c.follows}`}`
+      : { orbit: 'orbit', ego: 'camera', eob: 'trailing' }[c.mode] ?? '–';
+    for (const text of [`${c.name}${c.session === state.session ? ' (you)' : ''}`, c.role, views]) {
+      const td = document.createElement('td');
+      td.textContent = text;  // names are the clients' own words: text, never HTML
+      tr.append(td);
+    }
+    return tr;
+  }));
+}
+
 // Touch users have no keys: buttons for what the keys do (issue 23).
 $('help-toggle').addEventListener('click', () => { helpOverlay.hidden = !helpOverlay.hidden; });
 $('details-toggle').addEventListener('click', () => {
@@ -449,6 +472,8 @@ function onText(text) {
       setText('hud-session', msg.session ?? NONE);
       setText('hud-role', msg.role ?? NONE);
       showPlaybackBar();
+      $('clients-toggle').hidden = !['pilot', 'trainer'].includes(msg.role);
+      if ($('clients-toggle').hidden) $('clients-panel').hidden = true;
       // A pilot has no pilot to follow (its own view is the one followed).
       $('modes').querySelector('button[data-mode="follow"]').hidden = msg.role === 'pilot';
       if (msg.role === 'pilot' && state.mode === 'follow') setMode('orbit');
@@ -456,6 +481,9 @@ function onText(text) {
       break;
     case 'scene':
       onScene(msg);
+      break;
+    case 'clients':
+      showClients(msg.clients);
       break;
     case 'pong':
       if (typeof msg.t === 'number') {
@@ -530,7 +558,7 @@ function onScene(msg) {
     controls.yaw = (pose.heading_deg + 180 + 360) % 360;
     state.dirty = true;
   }
-  for (const b of document.querySelectorAll('#presets button')) b.disabled = heading() === null;
+  for (const b of document.querySelectorAll('#presets button[data-preset]')) b.disabled = heading() === null;
   setText('hud-clients', Number.isFinite(msg.clients) ? String(msg.clients) : NONE);
   // A replayed recording's clock, the same for every client; "live" otherwise.
   const pb = msg.playback;

@@ -330,6 +330,18 @@ std::string SerializeError(const Error& error) {
       -1, ' ', false, json::error_handler_t::replace);
 }
 
+std::string SerializeClients(const std::vector<ClientInfo>& clients) {
+  json list = json::array();
+  for (const ClientInfo& c : clients) {
+    json j = {{"session", std::to_string(c.session)}, {"name", c.name}, {"role", RoleName(c.role)}};
+    if (c.mode) j["mode"] = ModeName(*c.mode);
+    if (c.mode == ViewMode::kFollow) j["follows"] = c.follows;
+    list.push_back(std::move(j));
+  }
+  return json{{"type", "clients"}, {"clients", list}}.dump(-1, ' ', false,
+                                                           json::error_handler_t::replace);
+}
+
 std::string SerializePong(std::optional<double> t, uint64_t server_time_ns) {
   json j = {{"type", "pong"}, {"server_time_ns", server_time_ns}};
   if (t) j["t"] = *t;

@@ -144,6 +144,19 @@ bool SessionTable::CanFollow(uint64_t follower, const std::string& session) cons
   return FollowTarget(follower, session) != nullptr;
 }
 
+std::map<uint64_t, SessionTable::ViewSummary> SessionTable::Views() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::map<uint64_t, ViewSummary> out;
+  for (const auto& [id, r] : records_) {
+    ViewSummary& v = out[id];
+    if (!r.view) continue;
+    v.mode = r.view->mode;
+    if (r.view->mode == proto::ViewMode::kFollow)
+      v.follows = r.view->follow_session.value_or("pilot");
+  }
+  return out;
+}
+
 std::optional<OutgoingFrame> SessionTable::TakeFrame(uint64_t id) {
   std::optional<OutgoingFrame> out;
   {

@@ -69,6 +69,12 @@ class SessionTable {
   // Whether `session` ("pilot" or a session id) names a client that could be followed now.
   bool CanFollow(uint64_t follower, const std::string& session) const;
   std::optional<OutgoingFrame> TakeFrame(uint64_t id);
+  // Each session's view mode (none before its first view) and, when following, whom.
+  struct ViewSummary {
+    std::optional<proto::ViewMode> mode;
+    std::string follows;
+  };
+  std::map<uint64_t, ViewSummary> Views() const;
   std::vector<uint64_t> SessionsWithFrames() const;
   size_t size() const;
 

@@ -70,7 +70,9 @@ struct Connection {
   std::string address;  // the peer's, for per-address limits and the log
   bool said_hello = false;
   proto::Role role = proto::Role::kObserver;
-  std::string rx;  // the message being assembled from fragments
+  std::string name;          // from its hello, sanitised
+  std::string clients_sent;  // the last `clients` message it got (pilots and trainers)
+  std::string rx;            // the message being assembled from fragments
   bool rx_too_large = false;
   bool rx_binary = false;
   std::deque<std::string> text_out;
@@ -167,6 +169,7 @@ struct WebSocketServer::Impl {
   std::function<double()> render_progress_source;
   std::function<std::optional<proto::SceneSummary::Recording>()> recording_source;
   double scene_changed_s = 0;  // steady clock of the last new scene version (BroadcastScene)
+  double clients_sent_s = 0;   // steady clock of the last BroadcastClients
   std::function<std::optional<Error>(const proto::Playback&)> playback_handler;
   std::function<std::optional<Error>(const proto::Telemetry&)> telemetry_handler;
   // Rates for the scene message: totals one second ago, and when.
@@ -420,6 +423,7 @@ struct WebSocketServer::Impl {
       }
       c->said_hello = true;
       c->role = hello->role;
+      c->name = Sanitized(hello->name);
       sessions->SetRole(c->session_id, c->role);
       // The name as the client sent it could forge log lines: printable ASCII only.
       lwsl_user("session %llu: hello from '%s' as %s (%s)\n",
@@ -630,6 +634,7 @@ struct WebSocketServer::Impl {
     self->CheckBackpressure();
     self->CloseSilent();
     self->BroadcastScene();
+    self->BroadcastClients();
     lws_sul_schedule(self->context, 0, &self->scene_timer.sul, OnSceneTimer,
                      static_cast<lws_usec_t>(1e6 / self->options.scene_json_hz));
   }
@@ -650,6 +655,36 @@ struct WebSocketServer::Impl {
     for (auto& [id, wsi] : wsi_by_session) {
       auto* pss = static_cast<PerSession*>(lws_wsi_user(wsi));
       if (pss && pss->conn) SendSceneIfNew(wsi, pss->conn);
+    }
+  }
+
+  // Who is connected, to pilots and trainers when it changed (issue 23), at most 2 Hz.
+  void BroadcastClients() {
+    const double now = SteadySeconds();
+    if (now - clients_sent_s < 0.5) return;
+    clients_sent_s = now;
+    const auto views = sessions->Views();
+    std::vector<proto::ClientInfo> list;
+    for (const auto& [id, wsi] : wsi_by_session) {
+      auto* pss = static_cast<PerSession*>(lws_wsi_user(wsi));
+      if (!pss || !pss->conn || !pss->conn->said_hello) continue;
+      proto::ClientInfo info{id, pss->conn->name, pss->conn->role, std::nullopt, ""};
+      if (const auto it = views.find(id); it != views.end()) {
+        info.mode = it->second.mode;
+        info.follows = it->second.follows;
+      }
+      list.push_back(std::move(info));
+    }
+    std::sort(list.begin(), list.end(),
+              [](const auto& a, const auto& b) { return a.session < b.session; });
+    const std::string text = proto::SerializeClients(list);
+    for (const auto& [id, wsi] : wsi_by_session) {
+      auto* pss = static_cast<PerSession*>(lws_wsi_user(wsi));
+      if (!pss || !pss->conn) continue;
+      Connection* c = pss->conn;
+      if (!c->said_hello || c->role == proto::Role::kObserver || c->clients_sent == text) continue;
+      c->clients_sent = text;
+      QueueText(wsi, c, text);
     }
   }
 

@@ -313,3 +313,25 @@ test('?mode=follow and the "Pilot\'s view" button show exactly the pilot\'s fram
     for (const p of pages) await p.done();
   }
 });
+
+test('a trainer sees who is connected and what each views; an observer has no such list', async () => {
+  const pages = [];
+  try {
+    const trainer = await open(`?role=trainer&token=${TRAINER_TOKEN}&name=teacher`);
+    pages.push(trainer);
+    const student = await open('?name=student-7&mode=ego');
+    pages.push(student);
+    assert.equal(await student.locator('#clients-toggle').isVisible(), false);
+    await trainer.locator('#clients-toggle').click();
+    await trainer.waitForFunction(() => [...document.querySelectorAll('#clients-list tr')]
+      .some((tr) => tr.textContent === 'student-7observercamera'), null, WAIT);
+    const rows = await trainer.evaluate(() => [...document.querySelectorAll('#clients-list tr')].map((tr) =>
+      [...tr.children].map((td) => td.textContent)));
+    assert.ok(rows.some((r) => r[0] === 'teacher (you)' && r[1] === 'trainer' && r[2] === 'orbit'), JSON.stringify(rows));
+    await trainer.screenshot({ path: path.join(outDir, 'clients-list.png') });
+    assert.equal(await student.evaluate(() => window.egoexo.state.clients), undefined);
+    for (const p of pages) assert.deepEqual(p.errors, []);
+  } finally {
+    for (const p of pages) await p.done();
+  }
+});

@@ -30,7 +30,7 @@ before(async () => { server = await startServer(); });
 after(async () => { await server?.stop(); });
 
 test('every message type has a schema, and the valid examples pass it', () => {
-  for (const type of ['hello', 'view', 'ping', 'playback', 'telemetry', 'welcome', 'scene', 'pong', 'error']) {
+  for (const type of ['hello', 'view', 'ping', 'playback', 'telemetry', 'welcome', 'scene', 'pong', 'error', 'clients']) {
     assert.ok(validators[type], `schema for ${type}`);
   }
   const files = fs.readdirSync(path.join(exampleDir, 'valid'));

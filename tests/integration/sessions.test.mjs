@@ -56,6 +56,42 @@ test('pilot and trainer need their token; observers may not control playback', a
   o.close();
 });
 
+test('pilots and trainers are told who is connected and what each views; observers are not', async () => {
+  const pilot = new Client(server.wsUrl);
+  await pilot.open();
+  pilot.send(hello('pilot', 'the pilot', PILOT_TOKEN));
+  const me = (await pilot.waitText('welcome')).session;
+  pilot.send(view({ seq: 1, width: 64, height: 48 }));
+  const a = new Client(server.wsUrl);
+  await a.open();
+  a.send(hello('observer', 'student\nforged'));
+  const aId = (await a.waitText('welcome')).session;
+  a.send(view({ seq: 1, mode: 'follow', session: 'pilot' }));
+  const b = new Client(server.wsUrl);
+  await b.open();
+  b.send(hello('observer', 'camera watcher'));
+  const bId = (await b.waitText('welcome')).session;
+  b.send(view({ seq: 1, mode: 'ego' }));
+  const list = await pilot.waitFor(() => {
+    const m = pilot.texts.filter((t) => t.type === 'clients').at(-1);
+    return m && m.clients.length >= 3 && m.clients.find((c) => c.session === bId)?.mode === 'ego' ? m : null;
+  }, 'a clients list with all three', 10000);
+  const byId = Object.fromEntries(list.clients.map((c) => [c.session, c]));
+  assert.deepEqual(byId[me], { session: me, name: 'the pilot', role: 'pilot', mode: 'orbit' });
+  assert.deepEqual(byId[aId], { session: aId, name: 'student?forged', role: 'observer', mode: 'follow', follows: 'pilot' });
+  assert.deepEqual(byId[bId], { session: bId, name: 'camera watcher', role: 'observer', mode: 'ego' });
+  // One leaves: the list says so. Observers never get one.
+  b.close();
+  await pilot.waitFor(() => {
+    const m = pilot.texts.filter((t) => t.type === 'clients').at(-1);
+    return m && !m.clients.some((c) => c.session === bId);
+  }, 'the list without the one who left', 10000);
+  assert.equal(a.texts.some((t) => t.type === 'clients'), false);
+  pilot.close();
+  a.close();
+  await new Promise((r) => setTimeout(r, 300));
+});
+
 test('20 clients with different views all get frames of the size they asked for', async () => {
   const clients = await Promise.all(Array.from({ length: 20 }, () => connect(server.wsUrl)));
   clients.forEach((c, i) => c.send(view({ seq: 1, yaw: i * 18, width: 80 + 8 * i, height: 60 + 4 * i })));

@@ -97,6 +97,17 @@ Expected<ClientMessage> ParseClientMessage(std::string_view text, const ViewLimi
 std::string SerializeWelcome(uint64_t session_id, Role role, const ViewLimits& limits,
                              bool takes_telemetry = false);
 std::string SerializeError(const Error& error);
+
+// Who is connected (issue 23), for pilots and trainers: "clients": [{session, name, role, mode,
+// follows}] (mode absent before a client's first view; follows only for mode "follow").
+struct ClientInfo {
+  uint64_t session = 0;
+  std::string name;  // as its hello gave it, printable ASCII
+  Role role = Role::kObserver;
+  std::optional<ViewMode> mode;
+  std::string follows;  // "pilot" or a session id
+};
+std::string SerializeClients(const std::vector<ClientInfo>& clients);
 std::string SerializePong(std::optional<double> t, uint64_t server_time_ns);
 
 // The part of the scene a client needs to aim its camera (issue 7 extends it).
