@@ -606,6 +606,7 @@ function onScene(msg) {
 }
 
 function drawMinimap() {
+  minimap.upLabel = state.scene?.rov_pose?.heading_reference === 'north' ? 'N' : 'map ↑';
   minimap.draw(state.scene?.rov_pose?.position ?? null, heading(), controls.target);
 }
 

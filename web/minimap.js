@@ -96,7 +96,10 @@ export class Minimap {
     ctx.stroke();
     ctx.font = '10px system-ui, sans-serif';
     ctx.fillText(`${bar} m`, 8, h - 12);
-    ctx.fillText('N', w - 14, 14);
+    // Up is world +y: north only when the world's heading came from the compass.
+    ctx.textAlign = 'right';
+    ctx.fillText(this.upLabel ?? 'N', w - 6, 14);
+    ctx.textAlign = 'left';
 
     for (const path of this.pastPaths) {  // earlier maps: dimmed, as in the 3D views
       if (path.length < 2) continue;
