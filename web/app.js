@@ -1,7 +1,7 @@
 // The EgoExo page: connects to /ws, asks for the orbit view the controls describe, draws each
 // JPEG frame, and shows frame rate, latency, the dive's state, a minimap and an altitude plot.
 // Test hooks live in window.egoexo. Angles in degrees, distances in metres, world z up.
-import { parseFrame, hello, view, ping, playback, telemetry } from './proto/protocol.js';
+import { parseFrame, hello, view, ping, playback, telemetry, pushView } from './proto/protocol.js';
 import { Link } from './link.js';
 import { OrbitControls } from './orbit.js';
 import { bindKeys, renderHelp } from './keys.js';
@@ -105,9 +105,12 @@ const minimap = new Minimap($('minimap'), (x, y) => {
 const plot = new StripPlot($('plot'), { windowS: 120, label: 'altitude', unit: 'm' });
 
 // View modes: buttons and keys 1/2/3.
-function setMode(mode) {
+function setMode(mode, { force = false } = {}) {
   const button = document.querySelector(`#modes button[data-mode="${mode}"]`);
-  if (!button || button.disabled) return;
+  if (!button || (button.disabled && !force)) return;
+  // Locked by the trainer: only its view (the server refuses the others).
+  if (state.locked && !force) return showError(`locked to ${state.locked.name}'s view until the trainer releases it`);
+  if (!state.locked) state.followSession = 'pilot';
   state.mode = mode;
   $('mode').textContent = { ego: 'camera', eob: eobLabel(), orbit: 'orbit', follow: "pilot's view" }[mode];
   state.followMissingAt = null;
@@ -260,6 +263,39 @@ document.querySelector('#presets button[data-action="points"]').setAttribute('ar
 
 const helpOverlay = $('help-overlay');
 renderHelp(helpOverlay);
+// Trainer: bring the class to this view, or lock it there (the server's push_view); observers
+// take a pushed view and, locked, follow the trainer until released.
+$('push-view').addEventListener('click', () => link.send(pushView()));
+$('lock-class').addEventListener('click', () => {
+  const locking = $('lock-class').getAttribute('aria-pressed') !== 'true';
+  link.send(pushView(locking ? { lock: true } : { release: true }));
+  $('lock-class').setAttribute('aria-pressed', String(locking));
+  $('lock-class').textContent = locking ? 'release' : 'lock';
+});
+function onPushedView(msg) {
+  if (msg.released) {
+    if (state.locked?.from !== msg.from) return;
+    state.locked = null;
+    showError('the trainer released the class: your own view again');
+    setMode(state.lockedFrom ?? 'orbit');
+    return;
+  }
+  const v = msg.view ?? {};
+  controls.set({ yaw: v.yaw, pitch: v.pitch, distance: v.distance, target: v.target ?? null });
+  if (Number.isFinite(v.fov)) controls.fov = v.fov;
+  if (msg.lock) {
+    if (!state.locked) state.lockedFrom = ['orbit', 'ego', 'eob'].includes(v.mode) ? v.mode : 'orbit';
+    state.locked = { from: msg.from, name: msg.name };
+    state.followSession = msg.from;
+    setMode('follow', { force: true });
+  } else {
+    state.locked = null;
+    setMode(['orbit', 'ego', 'eob'].includes(v.mode) ? v.mode : 'orbit');
+  }
+  state.stats.pushed = (state.stats.pushed ?? 0) + 1;
+  $('mode').textContent = msg.lock ? `${msg.name}'s view (locked)` : $('mode').textContent;
+}
+
 // Pilot and trainer: who is connected and what each views (the server's `clients` message).
 $('clients-toggle').addEventListener('click', () => {
   const on = $('clients-panel').hidden;
@@ -405,7 +441,7 @@ function sendView() {
   state.sentAt.set(state.seq, performance.now());
   if (state.sentAt.size > 256) state.sentAt.delete(state.sentAt.keys().next().value);
   link.send(view(state.mode === 'ego' ? { seq: state.seq, mode: 'ego', max_fps: 30 }
-    : state.mode === 'follow' ? { seq: state.seq, mode: 'follow', session: 'pilot', max_fps: 30 }
+    : state.mode === 'follow' ? { seq: state.seq, mode: 'follow', session: state.followSession ?? 'pilot', max_fps: 30 }
     : state.mode === 'eob' ? { seq: state.seq, mode: 'eob', quality, max_fps: 30,
       ...eobReference() }
     : {
@@ -465,6 +501,10 @@ function onText(text) {
       state.session = msg.session;
       state.limits = msg.limits;
       state.cameraBusy = null;  // a new session: our own camera is asked for first
+      if (state.locked) {  // a lock ends with its session; a class still locked says so next
+        state.locked = null;
+        setMode(state.lockedFrom ?? 'orbit');
+      }
       showCameraBusy();
       state.role = msg.role;
       state.takesTelemetry = msg.takes_telemetry === true;
@@ -473,6 +513,7 @@ function onText(text) {
       setText('hud-role', msg.role ?? NONE);
       showPlaybackBar();
       $('clients-toggle').hidden = !['pilot', 'trainer'].includes(msg.role);
+      $('push-view').hidden = $('lock-class').hidden = msg.role !== 'trainer';
       if ($('clients-toggle').hidden) $('clients-panel').hidden = true;
       // A pilot has no pilot to follow (its own view is the one followed).
       $('modes').querySelector('button[data-mode="follow"]').hidden = msg.role === 'pilot';
@@ -484,6 +525,9 @@ function onText(text) {
       break;
     case 'clients':
       showClients(msg.clients);
+      break;
+    case 'pushed_view':
+      onPushedView(msg);
       break;
     case 'pong':
       if (typeof msg.t === 'number') {

@@ -79,3 +79,9 @@ export function telemetry(fields) {
 export function ping(t) {
   return JSON.stringify({ type: 'ping', t });
 }
+
+// Trainer: bring every observer to this page's current view; `lock`: they may only follow it
+// until `release`.
+export function pushView({ lock = false, release = false } = {}) {
+  return JSON.stringify({ type: 'push_view', ...(lock ? { lock: true } : {}), ...(release ? { release: true } : {}) });
+}

@@ -304,6 +304,18 @@ Expected<ClientMessage> ParseClientMessage(std::string_view text, const ViewLimi
   if (t == "ping") return ParsePing(msg);
   if (t == "playback") return ParsePlayback(msg);
   if (t == "telemetry") return ParseTelemetry(msg);
+  if (t == "push_view") {
+    if (auto e = RejectUnknownKeys(msg, {"type", "lock", "release"})) return *e;
+    PushView p;
+    for (const auto& [key, slot] : {std::pair{"lock", &p.lock}, {"release", &p.release}}) {
+      if (const auto it = msg.find(key); it != msg.end()) {
+        if (!it->is_boolean()) return BadField(std::string("'") + key + "' must be true or false");
+        *slot = it->get<bool>();
+      }
+    }
+    if (p.lock && p.release) return BadField("'lock' and 'release' together");
+    return ClientMessage{p};
+  }
   return Error{"bad_type", "unknown message type '" + t.substr(0, 32) + "'"};
 }
 
@@ -340,6 +352,31 @@ std::string SerializeClients(const std::vector<ClientInfo>& clients) {
   }
   return json{{"type", "clients"}, {"clients", list}}.dump(-1, ' ', false,
                                                            json::error_handler_t::replace);
+}
+
+std::string SerializePushedView(uint64_t from_session, const std::string& from_name, bool lock,
+                                const View& v) {
+  json view = {{"mode", ModeName(v.mode)},
+               {"yaw", v.yaw_deg},
+               {"pitch", v.pitch_deg},
+               {"distance", v.distance_m},
+               {"fov", v.fov_deg}};
+  view["target"] = v.target_world ? json(*v.target_world) : json(nullptr);
+  if (v.f) view["f"] = *v.f;
+  if (v.back_s) view["back_s"] = *v.back_s;
+  if (v.back_m) view["back_m"] = *v.back_m;
+  if (v.back_auto) view["auto"] = true;
+  return json{{"type", "pushed_view"},
+              {"from", std::to_string(from_session)},
+              {"name", from_name},
+              {"lock", lock},
+              {"view", view}}
+      .dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+std::string SerializeViewReleased(uint64_t from_session) {
+  return json{{"type", "pushed_view"}, {"from", std::to_string(from_session)}, {"released", true}}
+      .dump();
 }
 
 std::string SerializePong(std::optional<double> t, uint64_t server_time_ns) {

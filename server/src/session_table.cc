@@ -157,6 +157,12 @@ std::map<uint64_t, SessionTable::ViewSummary> SessionTable::Views() const {
   return out;
 }
 
+std::optional<proto::View> SessionTable::ViewOf(uint64_t id) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = records_.find(id);
+  return it == records_.end() ? std::nullopt : it->second.view;
+}
+
 std::optional<OutgoingFrame> SessionTable::TakeFrame(uint64_t id) {
   std::optional<OutgoingFrame> out;
   {

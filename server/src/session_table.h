@@ -75,6 +75,7 @@ class SessionTable {
     std::string follows;
   };
   std::map<uint64_t, ViewSummary> Views() const;
+  std::optional<proto::View> ViewOf(uint64_t id) const;  // none before its first view
   std::vector<uint64_t> SessionsWithFrames() const;
   size_t size() const;
 

@@ -170,6 +170,12 @@ struct WebSocketServer::Impl {
   std::function<std::optional<proto::SceneSummary::Recording>()> recording_source;
   double scene_changed_s = 0;  // steady clock of the last new scene version (BroadcastScene)
   double clients_sent_s = 0;   // steady clock of the last BroadcastClients
+  // Observers locked to a trainer's view (PushView with lock): who, and what they were sent.
+  struct ClassLock {
+    uint64_t from_session = 0;
+    std::string from_name, text;
+  };
+  std::optional<ClassLock> lock;
   std::function<std::optional<Error>(const proto::Playback&)> playback_handler;
   std::function<std::optional<Error>(const proto::Telemetry&)> telemetry_handler;
   // Rates for the scene message: totals one second ago, and when.
@@ -317,6 +323,7 @@ struct WebSocketServer::Impl {
 
   void Closed(PerSession* pss) {
     if (!pss || !pss->conn) return;
+    if (lock && lock->from_session == pss->conn->session_id) ReleaseLock();
     admission->Closed(pss->conn->session_id);
     sessions->Remove(pss->conn->session_id);
     wsi_by_session.erase(pss->conn->session_id);
@@ -429,15 +436,19 @@ struct WebSocketServer::Impl {
       lwsl_user("session %llu: hello from '%s' as %s (%s)\n",
                 static_cast<unsigned long long>(c->session_id), Sanitized(hello->name).c_str(),
                 proto::RoleName(hello->role), c->address.c_str());
-      return QueueText(wsi, c,
-                       proto::SerializeWelcome(c->session_id, c->role, LimitsFor(c->role),
-                                               static_cast<bool>(telemetry_handler))) &&
-             SendSceneIfNew(wsi, c);
+      if (!QueueText(wsi, c,
+                     proto::SerializeWelcome(c->session_id, c->role, LimitsFor(c->role),
+                                             static_cast<bool>(telemetry_handler))))
+        return false;
+      // A class locked to the trainer's view: a late observer joins it.
+      if (lock && c->role == proto::Role::kObserver && !QueueText(wsi, c, lock->text)) return false;
+      return SendSceneIfNew(wsi, c);
     }
     if (const auto* ping = std::get_if<proto::Ping>(&msg)) {
       return QueueText(wsi, c, proto::SerializePong(ping->t, WallClockNs()));
     }
     if (!c->said_hello) return SendError(wsi, c, {"bad_state", "send 'hello' first"});
+    if (const auto* push = std::get_if<proto::PushView>(&msg)) return PushView(wsi, c, *push);
     if (std::holds_alternative<proto::Playback>(msg)) {
       if (c->role == proto::Role::kObserver) {
         return SendError(wsi, c, {"not_allowed", "only a pilot or a trainer may control playback"});
@@ -464,6 +475,16 @@ struct WebSocketServer::Impl {
       return true;
     }
     const auto& view = std::get<proto::View>(msg);
+    if (lock && c->role == proto::Role::kObserver &&
+        !(view.mode == proto::ViewMode::kFollow &&
+          view.follow_session == std::to_string(lock->from_session))) {
+      return SendError(
+          wsi, c,
+          {"not_allowed", "the trainer (" + lock->from_name +
+                              ") has locked observers to their view: follow "
+                              "session " +
+                              std::to_string(lock->from_session) + " until they release it"});
+    }
     if (view.mode == proto::ViewMode::kFollow &&
         !sessions->CanFollow(c->session_id, view.follow_session.value_or("pilot"))) {
       return SendError(wsi, c,
@@ -655,6 +676,49 @@ struct WebSocketServer::Impl {
     for (auto& [id, wsi] : wsi_by_session) {
       auto* pss = static_cast<PerSession*>(lws_wsi_user(wsi));
       if (pss && pss->conn) SendSceneIfNew(wsi, pss->conn);
+    }
+  }
+
+  // "Bring everyone to my view" (issue 23): a trainer's current view to every observer, and with
+  // `lock` observers may only follow the trainer until it releases them or leaves.
+  bool PushView(lws* wsi, Connection* c, const proto::PushView& push) {
+    if (c->role != proto::Role::kTrainer)
+      return SendError(wsi, c, {"not_allowed", "only a trainer brings everyone to their view"});
+    if (push.release) {
+      if (lock && lock->from_session == c->session_id) ReleaseLock();
+      return true;
+    }
+    const std::optional<proto::View> view = sessions->ViewOf(c->session_id);
+    if (!view || view->mode == proto::ViewMode::kFollow) {
+      return SendError(wsi, c,
+                       {"bad_state",
+                        "send a view of your own first (not a follow): that is "
+                        "the view everyone is brought to"});
+    }
+    const std::string text = proto::SerializePushedView(c->session_id, c->name, push.lock, *view);
+    if (push.lock) {
+      lock = ClassLock{c->session_id, c->name, text};
+    } else if (lock && lock->from_session == c->session_id) {
+      lock.reset();  // pushed again without a lock: the class is free
+    }
+    ForEachObserver([&](lws* owsi, Connection* o) { QueueText(owsi, o, text); });
+    lwsl_user("session %llu: the trainer brought the observers to its view%s\n",
+              static_cast<unsigned long long>(c->session_id), push.lock ? " (locked)" : "");
+    return true;
+  }
+
+  void ReleaseLock() {
+    const std::string text = proto::SerializeViewReleased(lock->from_session);
+    lock.reset();
+    ForEachObserver([&](lws* owsi, Connection* o) { QueueText(owsi, o, text); });
+  }
+
+  template <typename F>
+  void ForEachObserver(F&& f) {
+    for (const auto& [id, owsi] : wsi_by_session) {
+      auto* pss = static_cast<PerSession*>(lws_wsi_user(owsi));
+      if (pss && pss->conn && pss->conn->said_hello && pss->conn->role == proto::Role::kObserver)
+        f(owsi, pss->conn);
     }
   }
 

@@ -335,3 +335,41 @@ test('a trainer sees who is connected and what each views; an observer has no su
     for (const p of pages) await p.done();
   }
 });
+
+test('a trainer brings 5 observers to its view, locks them to it (they show its frames) and releases them', async () => {
+  const pages = [];
+  try {
+    const trainer = await open(`?role=trainer&token=${TRAINER_TOKEN}&name=teacher&yaw=222&pitch=40&distance=6`);
+    pages.push(trainer);
+    const students = [];
+    for (let i = 0; i < 5; ++i) students.push(await open(`?name=student-${i}&yaw=${10 * i}`, { viewport: { width: 480, height: 320 } }));
+    pages.push(...students);
+    assert.equal(await students[0].locator('#push-view').isVisible(), false);
+    await trainer.locator('#push-view').click();
+    for (const s of students) {
+      await s.waitForFunction(() => window.egoexo.stats.pushed >= 1, null, WAIT);
+      const c = await s.evaluate(() => ({ yaw: window.egoexo.controls.yaw, pitch: window.egoexo.controls.pitch, distance: window.egoexo.controls.distance, mode: window.egoexo.state.mode }));
+      assert.deepEqual(c, { yaw: 222, pitch: 40, distance: 6, mode: 'orbit' });
+      await frameForLatestView(s);
+    }
+    // Locked: they follow the trainer; their own mode keys are refused with a toast.
+    await trainer.locator('#lock-class').click();
+    for (const s of students) {
+      await s.waitForFunction(() => window.egoexo.state.locked && window.egoexo.state.mode === 'follow', null, WAIT);
+      await frameForLatestView(s);
+    }
+    assert.match(await students[0].locator('#mode').textContent(), /^teacher's view \(locked\)$/);
+    await students[0].keyboard.press('2');
+    assert.equal(await students[0].evaluate(() => window.egoexo.state.mode), 'follow');
+    assert.match(await students[0].locator('#toast').textContent(), /locked to teacher's view/);
+    await students[0].screenshot({ path: path.join(outDir, 'class-locked.png') });
+    // Released: their own view again.
+    await trainer.locator('#lock-class').click();
+    for (const s of students) await s.waitForFunction(() => !window.egoexo.state.locked && window.egoexo.state.mode === 'orbit', null, WAIT);
+    await students[1].keyboard.press('2');
+    assert.equal(await students[1].evaluate(() => window.egoexo.state.mode), 'ego');
+    for (const p of pages) assert.deepEqual(p.errors, []);
+  } finally {
+    for (const p of pages) await p.done();
+  }
+});

@@ -4,12 +4,14 @@ import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { startServer } from '../lib/server.mjs';
 import { Client, connect, decodeJpeg } from '../lib/client.mjs';
-import { view, hello, playback } from '../../proto/js/protocol.js';
+import { view, hello, playback, pushView } from '../../proto/js/protocol.js';
 
 const PILOT_TOKEN = 'test-pilot-token';
+const TRAINER_TOKEN = 'test-trainer-token';
 let server;
 before(async () => {
   process.env.EGOEXO_PILOT_TOKEN = PILOT_TOKEN;
+  process.env.EGOEXO_TRAINER_TOKEN = TRAINER_TOKEN;
   // No observer camera cap (--observer-cameras 0): these tests are of the sessions' machinery
   // with many distinct cameras; the cap itself is tested in security.test.mjs.
   server = await startServer(['--demo', '--poses', 'truth', '--port', '0', '--observer-cameras', '0']);
@@ -89,6 +91,49 @@ test('pilots and trainers are told who is connected and what each views; observe
   assert.equal(a.texts.some((t) => t.type === 'clients'), false);
   pilot.close();
   a.close();
+  await new Promise((r) => setTimeout(r, 300));
+});
+
+test('a trainer brings every observer to its view, locks them to it and releases them', async () => {
+  const trainer = new Client(server.wsUrl);
+  await trainer.open();
+  trainer.send(hello('trainer', 'teacher', TRAINER_TOKEN));
+  const tId = (await trainer.waitText('welcome')).session;
+  trainer.send(pushView());  // no view yet: nothing to bring them to
+  assert.equal((await trainer.waitText('error')).code, 'bad_state');
+  trainer.send(view({ seq: 1, yaw: 123, pitch: 33, distance: 4.5, width: 64, height: 48 }));
+  await trainer.waitFrame(1, 10000);
+  const students = await Promise.all(Array.from({ length: 5 }, () => connect(server.wsUrl)));
+  students[0].send(pushView());
+  assert.equal((await students[0].waitText('error')).code, 'not_allowed');  // observers may not
+  trainer.send(pushView());
+  for (const s of students) {
+    const m = await s.waitText('pushed_view');
+    assert.deepEqual([m.from, m.name, m.lock, m.view.mode, m.view.yaw, m.view.pitch, m.view.distance], [tId, 'teacher', false, 'orbit', 123, 33, 4.5]);
+  }
+  // Locked: only following the trainer; another view is refused, and a late student is locked too.
+  trainer.send(pushView({ lock: true }));
+  for (const s of students) await s.waitFor(() => s.texts.some((m) => m.type === 'pushed_view' && m.lock), 'the lock', 5000);
+  const before = students[1].texts.length;
+  students[1].send(view({ seq: 2, yaw: 10, width: 64, height: 48 }));
+  const refused = await students[1].waitText('error', { after: before });
+  assert.equal(refused.code, 'not_allowed');
+  assert.match(refused.message, /locked observers to their view/);
+  students[1].send(view({ seq: 3, mode: 'follow', session: tId }));
+  trainer.send(view({ seq: 4, yaw: 124, width: 64, height: 48 }));
+  await students[1].waitFrame(3, 10000);  // the trainer's frames
+  const late = await connect(server.wsUrl);
+  await late.waitFor(() => late.texts.some((m) => m.type === 'pushed_view' && m.lock && m.from === tId), 'the lock for a late student', 5000);
+  // Released: views of their own again. The trainer leaving releases too.
+  trainer.send(pushView({ release: true }));
+  for (const s of [...students, late]) await s.waitFor(() => s.texts.some((m) => m.type === 'pushed_view' && m.released), 'the release', 5000);
+  students[2].send(view({ seq: 5, yaw: 50, width: 64, height: 48 }));
+  await students[2].waitFrame(5, 10000);
+  trainer.send(pushView({ lock: true }));
+  await late.waitFor(() => late.texts.filter((m) => m.type === 'pushed_view' && m.lock).length >= 2, 'locked again', 5000);
+  trainer.close();
+  await late.waitFor(() => late.texts.filter((m) => m.type === 'pushed_view' && m.released).length >= 2, 'released when the trainer left', 5000);
+  for (const s of [...students, late]) s.close();
   await new Promise((r) => setTimeout(r, 300));
 });
 

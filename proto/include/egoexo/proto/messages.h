@@ -87,7 +87,14 @@ struct Telemetry {
   bool altitude_no_echo = false;              // "altitude_m": null
 };
 
-using ClientMessage = std::variant<Hello, View, Ping, Playback, Telemetry>;
+// "Bring everyone to my view" (trainer only, issue 23): the trainer's current view goes to every
+// observer; with `lock`, observers may only follow the trainer until `release`.
+struct PushView {
+  bool lock = false;
+  bool release = false;  // end a lock (no view is pushed)
+};
+
+using ClientMessage = std::variant<Hello, View, Ping, Playback, Telemetry, PushView>;
 
 // Parses one text message. `limits` bounds the view's size and rate.
 Expected<ClientMessage> ParseClientMessage(std::string_view text, const ViewLimits& limits);
@@ -108,6 +115,12 @@ struct ClientInfo {
   std::string follows;  // "pilot" or a session id
 };
 std::string SerializeClients(const std::vector<ClientInfo>& clients);
+
+// To observers: the trainer's view ("pushed_view": {from, name, lock, view {mode, yaw, pitch,
+// distance, target, fov, f | back_s | back_m | auto}}), or the end of a lock ({released: true}).
+std::string SerializePushedView(uint64_t from_session, const std::string& from_name, bool lock,
+                                const View& view);
+std::string SerializeViewReleased(uint64_t from_session);
 std::string SerializePong(std::optional<double> t, uint64_t server_time_ns);
 
 // The part of the scene a client needs to aim its camera (issue 7 extends it).
