@@ -310,7 +310,9 @@ test('compact mode (?compact=1 or a narrow viewport) keeps the picture and hides
     for (const id of ['#minimap-box', '#plot-box', '#help', '#hud-fps']) {
       assert.equal(await page.locator(id).isVisible(), false, `${id} hidden (${query} ${viewport.width} px)`);
     }
-    for (const id of ['#view', '#hud', '#hud-link', '#hud-altitude']) {
+    // The HUD in 3 rows (link, picture age, tracking): the instruments line has the altitude.
+    assert.equal(await page.locator('#hud-altitude').isVisible(), false);
+    for (const id of ['#view', '#hud', '#hud-link', '#hud-age', '#hud-tracking', '#inst-altitude']) {
       assert.equal(await page.locator(id).isVisible(), true, `${id} shown (${query} ${viewport.width} px)`);
     }
     await frameForLatestView(page);
@@ -491,4 +493,32 @@ test('touch users get buttons for what keys do: help, reset, follow, map points,
   await frameForLatestView(page);
   assert.deepEqual(page.errors, []);
   await page.close();
+});
+
+test('no panel overlaps another or leaves the viewport at a phone, a tablet and a 400x300 Cockpit frame', async () => {
+  const panels = ['#hud', '#modes', '#presets', '#instruments', '#help', '#plot-box', '#minimap-box'];
+  const overlapping = (a, b) => a.x < b.x + b.width && b.x < a.x + a.width && a.y < b.y + b.height && b.y < a.y + a.height;
+  for (const [query, viewport, maxCover] of [['', { width: 390, height: 844 }, 0.25], ['', { width: 1024, height: 768 }, 0.3],
+    ['?compact=1', { width: 400, height: 300 }, 0.45]]) {
+    const what = `${viewport.width}x${viewport.height}${query}`;
+    const page = await open(query, viewport);
+    await frameForLatestView(page);
+    const boxes = [];
+    for (const sel of panels) {
+      if (await page.locator(sel).isVisible()) boxes.push([sel, await page.locator(sel).boundingBox()]);
+    }
+    assert.ok(boxes.some(([s]) => s === '#instruments') && boxes.some(([s]) => s === '#modes'), `${what}: ${boxes.map(([s]) => s)}`);
+    let covered = 0;
+    for (const [i, [sel, b]] of boxes.entries()) {
+      assert.ok(b.x >= 0 && b.y >= 0 && b.x + b.width <= viewport.width + 0.5 && b.y + b.height <= viewport.height + 0.5,
+        `${what}: ${sel} ${JSON.stringify(b)} leaves the viewport`);
+      for (const [other, c] of boxes.slice(i + 1)) assert.ok(!overlapping(b, c), `${what}: ${sel} overlaps ${other}`);
+      covered += b.width * b.height;
+    }
+    // The picture stays mostly visible (the issue found panels over 35-56 % of it).
+    assert.ok(covered / (viewport.width * viewport.height) <= maxCover, `${what}: panels cover ${(100 * covered / (viewport.width * viewport.height)).toFixed(0)} %`);
+    await page.screenshot({ path: path.join(outDir, `layout-${what.replace('?compact=1', '-compact')}.png`) });
+    assert.deepEqual(page.errors, []);
+    await page.close();
+  }
 });
