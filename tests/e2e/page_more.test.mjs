@@ -368,7 +368,9 @@ test('inside Cockpit\'s IFrame widget: asks for Depth and Heading and shows what
   assert.equal(await frame.locator('#hud-depth').textContent(), '12.3');
   assert.equal(await frame.locator('#hud-heading').textContent(), '271.46');
   assert.equal(await frame.locator('#hud-depth').isVisible(), true);
-  assert.equal(await frame.locator('#hud-altitude').isVisible(), true, 'our altitude beside them');
+  // Compact: our altitude, and Cockpit's depth with its unit, are in the instruments line.
+  assert.equal(await frame.locator('#inst-altitude').isVisible(), true, 'our altitude beside them');
+  await frame.locator('#inst-depth').filter({ hasText: 'DEPTH 12.3 m' }).waitFor(WAIT);
   const inner = page.frames().find((f) => f.url().startsWith(server.url));
   await inner.waitForFunction(() => window.egoexo?.stats.framesDrawn >= 2, null, WAIT);
   await page.screenshot({ path: path.join(outDir, 'cockpit-iframe.png') });
