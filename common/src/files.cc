@@ -1,6 +1,8 @@
 #include "egoexo/common/files.h"
 
 #include <algorithm>
+#include <cerrno>
+#include <cstdio>
 #include <system_error>
 
 namespace egoexo {
@@ -31,6 +33,19 @@ bool ResolvesInside(const fs::path& dir, const fs::path& path) {
   const fs::path real = fs::canonical(path, ec);
   if (ec) return false;
   return std::mismatch(root.begin(), root.end(), real.begin(), real.end()).first == root.end();
+}
+
+bool WriteFileChecked(const fs::path& path, const void* data, size_t size) {
+  FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) return false;
+  int why = 0;  // errno of the first step that failed
+  if (std::fwrite(data, 1, size, f) != size || std::fflush(f) != 0) why = errno;
+  if (std::fclose(f) != 0 && !why) why = errno;
+  if (!why) return true;
+  std::error_code ec;
+  fs::remove(path, ec);
+  errno = why;
+  return false;
 }
 
 }  // namespace egoexo

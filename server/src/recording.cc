@@ -37,37 +37,6 @@ void AppendPose(std::string* line, const Isometry3& T) {
   *line += buf;
 }
 
-// Writes `path` through a temporary file and a rename: a reader never sees half a file, and a
-// failed write leaves no temporary behind (issue 22: a full disk left .tmp files).
-template <typename F>
-bool WriteAtomically(const fs::path& path, F&& write) {
-  const fs::path tmp = path.string() + ".tmp";
-  std::error_code ec;
-  if (!write(tmp)) {
-    fs::remove(tmp, ec);
-    return false;
-  }
-  fs::rename(tmp, path, ec);
-  if (ec) fs::remove(tmp, ec);
-  return !ec;
-}
-
-// `bytes` into `path`, every step checked (a full disk often fails only at the flush or the
-// close); a failed file is removed. errno says why.
-bool WriteFileChecked(const fs::path& path, const std::vector<uint8_t>& bytes) {
-  FILE* f = std::fopen(path.c_str(), "wb");
-  if (!f) return false;
-  int why = 0;  // errno of the first step that failed
-  if (std::fwrite(bytes.data(), 1, bytes.size(), f) != bytes.size() || std::fflush(f) != 0)
-    why = errno;
-  if (std::fclose(f) != 0 && !why) why = errno;
-  if (!why) return true;
-  std::error_code ec;
-  fs::remove(path, ec);
-  errno = why;
-  return false;
-}
-
 // `text` appended to `f` as one line, all of it or none: on a failure the file is cut back to
 // where it was, so that a later line never follows half of one (a replay would refuse it).
 bool AppendLineChecked(FILE* f, const std::string& text) {
@@ -260,7 +229,7 @@ void Recorder::WriteFrame(const SceneState& s) {
   char name[32];
   std::snprintf(name, sizeof(name), "frames/%08llu.jpg", static_cast<unsigned long long>(f.number));
   // No line for a frame whose JPEG is not on disk (a replay must find every file).
-  if (!WriteFileChecked(dir / name, f.jpeg->jpeg)) {
+  if (!WriteFileChecked(dir / name, f.jpeg->jpeg.data(), f.jpeg->jpeg.size())) {
     Failed(name, errno, now_s);
     return;
   }

@@ -190,7 +190,6 @@ int RenderService::RenderBatch(const SceneState& scene, const std::vector<Render
       }
       frame = slot;
     }
-    UpdateCacheStats();
     sessions_->Deliver(job.session_id, std::move(frame), v.seq, job.view_received_ns);
     stats_.frames++;
     ++delivered;
@@ -199,6 +198,7 @@ int RenderService::RenderBatch(const SceneState& scene, const std::vector<Render
     if (observer)
       observer_budget_s_ = std::max(-0.1, observer_budget_s_ - (SteadySeconds() - job_start_s));
   }
+  UpdateCacheStats();  // once per batch, not per frame
   return delivered;
 }
 

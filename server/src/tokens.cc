@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "admission.h"  // kMinTokenLength
+#include "egoexo/common/files.h"
 
 namespace egoexo::server {
 namespace {
@@ -38,26 +39,17 @@ std::string FromEnv(const char* variable) {
   return token;
 }
 
-// Writes `text` to `path` readable by its owner only, all or nothing (a temporary, renamed).
+// Writes `text` to `path` readable by its owner only, all or nothing.
 void WritePrivateFile(const std::filesystem::path& path, const std::string& text) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
   const mode_t old_mask = umask(077);
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    out << text;
-    out.close();
-    if (!out) {
-      umask(old_mask);
-      std::error_code ec;
-      std::filesystem::remove(tmp, ec);
-      throw InputError("--tokens: cannot write " + path.string() +
-                       " (is its folder there and writable?)");
-    }
-  }
+  const bool ok = WriteAtomically(path, [&](const std::filesystem::path& tmp) {
+    return WriteFileChecked(tmp, text.data(), text.size());
+  });
   umask(old_mask);
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw InputError("--tokens: cannot write " + path.string() + ": " + ec.message());
+  if (!ok) {
+    throw InputError("--tokens: cannot write " + path.string() +
+                     " (is its folder there and writable?)");
+  }
 }
 
 }  // namespace

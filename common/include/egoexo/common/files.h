@@ -4,8 +4,10 @@
 // Threading: free functions; any thread.
 #pragma once
 
+#include <cstddef>
 #include <filesystem>
 #include <string>
+#include <system_error>
 
 #include "egoexo/common/error.h"
 
@@ -20,5 +22,25 @@ Expected<std::filesystem::path> FileInside(const std::filesystem::path& dir,
 
 // Whether `path`, symlinks resolved, exists and lies inside `dir` (symlinks resolved too).
 bool ResolvesInside(const std::filesystem::path& dir, const std::filesystem::path& path);
+
+// `size` bytes into `path`, every step checked (a full disk often fails only at the flush or
+// the close); a failed file is removed. errno says why.
+bool WriteFileChecked(const std::filesystem::path& path, const void* data, size_t size);
+
+// Writes `path` through a temporary file (`write(tmp)` returns whether it succeeded) and a
+// rename: a reader never sees half a file, and a failed write leaves no temporary behind
+// (issue 22: a full disk left .tmp files).
+template <typename F>
+bool WriteAtomically(const std::filesystem::path& path, F&& write) {
+  const std::filesystem::path tmp = path.string() + ".tmp";
+  std::error_code ec;
+  if (!write(tmp)) {
+    std::filesystem::remove(tmp, ec);
+    return false;
+  }
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) std::filesystem::remove(tmp, ec);
+  return !ec;
+}
 
 }  // namespace egoexo
