@@ -332,6 +332,7 @@ std::string SerializeWelcome(uint64_t session_id, Role role, const ViewLimits& l
               {"max_height", limits.max_height},
               {"max_fps", limits.max_fps},
               {"max_cameras", limits.max_cameras},
+              {"max_mbit_s", limits.max_mbit_s},
               {"max_message_bytes", kMaxTextMessageBytes}}}};
   return j.dump();
 }

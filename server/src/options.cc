@@ -88,6 +88,30 @@ FlagTable ServerFlags(ServerOptions* o) {
       .Number("--hello-timeout", &o->network.admission.hello_timeout_s)
       .Number("--observer-render-share", &o->render_service.observer_render_share)
       .Int("--observer-cameras", &o->network.observer_limits.max_cameras, 0, 10000)
+      .Value("--observer-size",
+             [o](const std::string& flag, const std::string& v) {
+               int w = 0, h = 0;
+               char end = 0;
+               if (std::sscanf(v.c_str(), "%dx%d%c", &w, &h, &end) != 2 || w < 16 || h < 16 ||
+                   w > 1920 || h > 1080)
+                 throw InputError(flag +
+                                  " must be WIDTHxHEIGHT within 16x16 and 1920x1080 "
+                                  "(e.g. 1280x720), got '" +
+                                  v + "'");
+               o->network.observer_limits.max_width = w;
+               o->network.observer_limits.max_height = h;
+             })
+      .Int("--observer-fps", &o->network.observer_limits.max_fps, 1, 60)
+      .Value("--observer-mbit-s",
+             [o](const std::string& flag, const std::string& v) {
+               const double mbit_s = ParseNumber(flag, v);
+               if (!(mbit_s >= 0 && mbit_s <= 100000))
+                 throw InputError(flag +
+                                  " must be within [0, 100000] megabits per second "
+                                  "(0: no limit), got '" +
+                                  v + "'");
+               o->network.observer_limits.max_mbit_s = mbit_s;
+             })
       .Number("--clearance-m", &o->network.clearance_m)
       .Value("--allow-origin",
              [o](const std::string&, const std::string& origin) {
@@ -166,8 +190,12 @@ Network:
                          a trainer; when all are taken, the oldest one without a hello is closed)
   --hello-timeout S      close a WebSocket that has not said hello within S s (default 10)
   --observer-render-share F  observers' renders take at most this share of the render thread
-                         (default 0.5; 1 = no limit); pilot and trainer views go first.
-                         Observer views are capped at 1280x720 and 15 frames/s
+                         (default 0.5; 1 = no limit); pilot and trainer views go first
+  --observer-size WxH    observers' views are scaled down to fit (default 1280x720)
+  --observer-fps N       and their frame rate capped (default 15)
+  --observer-mbit-s M    frame bandwidth of all observers together, megabits per second,
+                         shared evenly (default 24, a class of 20 on one Wi-Fi link; 0 = no
+                         limit)
   --clearance-m M        the scene's clearance alarm: the camera less than M metres above the
                          ground (default 0.5; a page may warn earlier with ?clearance=M)
   --observer-cameras N   distinct cameras rendered for observers at once (default 4; 0 = no

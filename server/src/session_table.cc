@@ -116,6 +116,20 @@ void SessionTable::SetRole(uint64_t id, proto::Role role) {
   if (it != records_.end()) it->second.role = role;
 }
 
+void SessionTable::SetRoleBandwidth(proto::Role role, double bytes_per_s) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  role_bytes_per_s_[role] = bytes_per_s;
+}
+
+void SessionTable::PaceBandwidth(Record* r, size_t bytes, double now_s) const {
+  const auto budget = role_bytes_per_s_.find(r->role);
+  if (budget == role_bytes_per_s_.end() || !(budget->second > 0)) return;
+  size_t sharing = 0;
+  for (const auto& [id, other] : records_) sharing += other.role == r->role && other.view;
+  const double share_bytes_per_s = budget->second / std::max<size_t>(1, sharing);
+  r->next_allowed_s = std::max(r->next_allowed_s, now_s + bytes / share_bytes_per_s);
+}
+
 const SessionTable::Record* SessionTable::FollowTarget(uint64_t follower,
                                                        const std::string& session) const {
   const Record* target = nullptr;
@@ -274,6 +288,7 @@ void SessionTable::Deliver(uint64_t id, std::shared_ptr<const EncodedFrame> fram
     // Half a period: the target is paced already, so this only thins a faster target's frames
     // for a slower follower, without dropping every other frame to the target's jitter.
     f.next_allowed_s = now_s + 0.5 / f.view->max_fps;
+    PaceBandwidth(&f, proto::kFrameHeaderBytes + frame->jpeg.size(), now_s);
     OutgoingFrame copy;
     copy.frame = frame;
     copy.seq = f.view->seq;
@@ -282,6 +297,7 @@ void SessionTable::Deliver(uint64_t id, std::shared_ptr<const EncodedFrame> fram
     copy.sent_ns = now_ns;
     f.pending = std::move(copy);  // latest wins
   }
+  PaceBandwidth(&r, proto::kFrameHeaderBytes + frame->jpeg.size(), now_s);
   OutgoingFrame out;
   out.frame = std::move(frame);
   out.seq = seq;

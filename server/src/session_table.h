@@ -66,6 +66,10 @@ class SessionTable {
   bool SetView(uint64_t id, const proto::View& view, uint64_t received_ns,
                int max_role_cameras = 0);
   void SetRole(uint64_t id, proto::Role role);
+  // The frame bandwidth a role's sessions together may receive (bytes per second; 0, the
+  // default: no limit), shared evenly by those that have a view: after a frame of B bytes, a
+  // session's next one waits B / share seconds (issue 23: a class of 20 on one Wi-Fi link).
+  void SetRoleBandwidth(proto::Role role, double bytes_per_s);
   // Whether `session` ("pilot" or a session id) names a client that could be followed now.
   bool CanFollow(uint64_t follower, const std::string& session) const;
   std::optional<OutgoingFrame> TakeFrame(uint64_t id);
@@ -112,10 +116,14 @@ class SessionTable {
   };
   // The followed session for `session` ("pilot": the first pilot), or null. Lock held.
   const Record* FollowTarget(uint64_t follower, const std::string& session) const;
+  // Holds `r`'s next frame back until its share of its role's bandwidth has paid for `bytes`
+  // sent at `now_s`. Lock held.
+  void PaceBandwidth(Record* r, size_t bytes, double now_s) const;
 
   mutable std::mutex mutex_;
   std::map<uint64_t, Record> records_;
   uint64_t next_id_ = 1;
+  std::map<proto::Role, double> role_bytes_per_s_;
   WakeSignal* render_wake_;
   AdaptiveQuality adaptive_;
 };

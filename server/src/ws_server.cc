@@ -50,6 +50,10 @@ void NetworkOptions::Check() const {
     }
   }
   admission.Check();
+  for (const proto::ViewLimits* l : {&limits, &observer_limits}) {
+    if (!(l->max_mbit_s >= 0 && l->max_mbit_s <= 100000))
+      throw InputError("a role's frame bandwidth must be within [0, 100000] Mbit/s (0: no limit)");
+  }
   if (tls_cert_path.empty() != tls_key_path.empty())
     throw InputError("--tls-cert and --tls-key go together");
   for (const auto& [file, flag] :
@@ -868,6 +872,9 @@ WebSocketServer::WebSocketServer(const NetworkOptions& options, SessionTable* se
   Impl& s = *impl_;
   s.options = options;
   s.sessions = sessions;
+  for (const proto::Role role :
+       {proto::Role::kPilot, proto::Role::kTrainer, proto::Role::kObserver})
+    sessions->SetRoleBandwidth(role, s.LimitsFor(role).max_mbit_s * 1e6 / 8);  // bytes/s
   s.scene = scene;
   s.admission = std::make_unique<Admission>(options.admission);
 

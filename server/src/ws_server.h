@@ -30,9 +30,10 @@ struct NetworkOptions {
   proto::ViewLimits limits;  // pilot and trainer
   // Observers (issue 22: four 1920x1080 observer views took the pilot from 30 to 4.6 fps): their
   // views are scaled down to fit and their rate capped, and together they hold at most 4
-  // distinct rendered cameras (a class orbiting one dive: the rest follow or share a view);
-  // welcome tells them so.
-  proto::ViewLimits observer_limits{1280, 720, 15, 4};
+  // distinct rendered cameras (a class orbiting one dive: the rest follow or share a view) and
+  // receive at most 24 Mbit/s of frames (issue 23: a class of 20 sharing one Wi-Fi link, about
+  // a quarter of a busy 802.11ac access point's real throughput); welcome tells them so.
+  proto::ViewLimits observer_limits{1280, 720, 15, 4, 24};
   // Connection slots (max clients, 2 kept for pilot and trainer), the hello timeout, connections
   // per address before hello, token lockout and allowed origins (admission.h).
   AdmissionOptions admission;

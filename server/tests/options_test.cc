@@ -41,6 +41,13 @@ TEST(ServerOptions, ParsesFlags) {
   EXPECT_EQ(o.network.port, 0);
   EXPECT_EQ(o.network.bind_address, "0.0.0.0");
   EXPECT_EQ(o.renderer.num_threads, 2);
+  const ServerOptions c =
+      Parse({"--observer-size", "640x360", "--observer-fps", "10", "--observer-mbit-s", "8.5"});
+  EXPECT_EQ(c.network.observer_limits.max_width, 640);
+  EXPECT_EQ(c.network.observer_limits.max_height, 360);
+  EXPECT_EQ(c.network.observer_limits.max_fps, 10);
+  EXPECT_EQ(c.network.observer_limits.max_mbit_s, 8.5);
+  EXPECT_EQ(Parse({}).network.observer_limits.max_mbit_s, 24);  // the documented default
 }
 
 TEST(ServerOptions, BadInputNamesTheProblem) {
@@ -50,6 +57,10 @@ TEST(ServerOptions, BadInputNamesTheProblem) {
   EXPECT_NE(ErrorOf({"--port"}).find("needs a value"), std::string::npos);
   EXPECT_NE(ErrorOf({"--bind", "example.org"}).find("not an IPv4 address"), std::string::npos);
   EXPECT_NE(ErrorOf({"--web-root", "/no/such/dir"}).find("/no/such/dir"), std::string::npos);
+  for (const char* size : {"1280", "1280x", "8x8", "4000x720", "1280x720x3", "axb"})
+    EXPECT_NE(ErrorOf({"--observer-size", size}).find("WIDTHxHEIGHT"), std::string::npos) << size;
+  EXPECT_NE(ErrorOf({"--observer-mbit-s", "-1"}).find("megabits"), std::string::npos);
+  EXPECT_NE(ErrorOf({"--observer-fps", "0"}).find("--observer-fps"), std::string::npos);
 }
 
 }  // namespace

@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <set>
+
+#include "egoexo/common/time.h"
+
 namespace egoexo::server {
 namespace {
 
@@ -132,7 +136,9 @@ TEST(SessionTable, ARolesDistinctCamerasAreCappedSharedOnesAndEgoAndFollowAreFre
   // The refused view was not taken: c still shares the pilot's camera.
   double next_due = 0;
   for (const RenderJob& job : table.CollectDue({1, 1, 1}, 0.0, &next_due)) {
-    if (job.session_id == c) EXPECT_EQ(job.view.yaw_deg, 40);
+    if (job.session_id == c) {
+      EXPECT_EQ(job.view.yaw_deg, 40);
+    }
   }
   // A holder moves its own camera freely; ego and follow views take none.
   EXPECT_TRUE(table.SetView(a, at_yaw(15), 0, kCap));
@@ -148,6 +154,52 @@ TEST(SessionTable, ARolesDistinctCamerasAreCappedSharedOnesAndEgoAndFollowAreFre
   // No limit: any number.
   EXPECT_TRUE(table.SetView(a, at_yaw(50), 0, 0));
   EXPECT_TRUE(table.SetView(pilot, at_yaw(60), 0, 0));
+}
+
+TEST(SessionTable, ARolesBandwidthIsSharedEvenlyAndPacesItsFramesAndFollowersOthersAreFree) {
+  WakeSignal wake;
+  SessionTable table(&wake);
+  constexpr double kObserverBytesPerS = 100000;
+  table.SetRoleBandwidth(proto::Role::kObserver, kObserverBytesPerS);
+  const uint64_t a = table.Add(), b = table.Add(), pilot = table.Add();
+  table.SetRole(pilot, proto::Role::kPilot);
+  table.SetView(a, OrbitView(1, /*max_fps=*/60), 0);
+  table.SetView(b, OrbitView(1, 60), 0);
+  table.SetView(pilot, OrbitView(1, 60), 0);
+  // 50,000 bytes on the wire (header and JPEG): two observers share 100 kB/s, so each waits 1 s.
+  auto frame = std::make_shared<EncodedFrame>();
+  frame->jpeg.resize(50000 - proto::kFrameHeaderBytes);
+  double next_due = 0;
+  const double t0 = SteadySeconds();
+  ASSERT_EQ(table.CollectDue({1, 0}, t0, &next_due).size(), 3u);
+  for (const uint64_t id : {a, b, pilot}) {
+    table.Deliver(id, frame, 1, 0);
+    table.TakeFrame(id);
+  }
+  auto due_ids = [&](double now_s) {
+    std::set<uint64_t> ids;
+    for (const RenderJob& job : table.CollectDue({2, 0}, now_s, &next_due))
+      ids.insert(job.session_id);
+    return ids;
+  };
+  // Half a second later only the pilot (no limit) is due again; the observers at 1 s.
+  EXPECT_EQ(due_ids(t0 + 0.5), std::set<uint64_t>{pilot});
+  EXPECT_GT(next_due, t0 + 0.99);
+  EXPECT_LT(next_due, SteadySeconds() + 1.01);
+  const auto later = due_ids(SteadySeconds() + 1.01);
+  EXPECT_EQ(later, (std::set<uint64_t>{a, b}));
+  // A follower is an observer with a view too: three share it now, and one frame of the pilot's
+  // holds its next one back 1.5 s.
+  const uint64_t c = table.Add();
+  proto::View follow = OrbitView(1, 60);
+  follow.mode = proto::ViewMode::kFollow;
+  table.SetView(c, follow, 0);
+  table.Deliver(pilot, frame, 1, 0);
+  table.TakeFrame(pilot);
+  EXPECT_TRUE(table.TakeFrame(c).has_value());
+  ASSERT_EQ(table.CollectDue({3, 0}, SteadySeconds() + 1.0, &next_due).size(), 1u);  // the pilot
+  table.Deliver(pilot, frame, 1, 0);
+  EXPECT_FALSE(table.TakeFrame(c).has_value());  // within c's 1.5 s
 }
 
 }  // namespace

@@ -146,7 +146,7 @@ test('a web root holding a symlink out of it is refused at start', async () => {
 test('observers are capped: views scaled to 1280x720 at 15 frames/s, and welcome says so', async () => {
   const c = await open();
   const welcome = await sayHello(c, 'observer');
-  assert.deepEqual(welcome.limits, { max_width: 1280, max_height: 720, max_fps: 15, max_cameras: 2, max_message_bytes: 65536 });
+  assert.deepEqual(welcome.limits, { max_width: 1280, max_height: 720, max_fps: 15, max_cameras: 2, max_mbit_s: 24, max_message_bytes: 65536 });
   c.send(view({ seq: 7, width: 1920, height: 1080, max_fps: 60 }));
   const f = await c.waitFrame(7, 10000);
   assert.equal(f.header.width, 1280);
@@ -191,6 +191,52 @@ test('observers hold at most --observer-cameras distinct cameras: another gets b
   await o[2].waitFrame(4, 10000);
   for (const c of o.slice(1)) c.close();
   await new Promise((r) => setTimeout(r, 300));
+});
+
+test('observers share --observer-mbit-s evenly: 5 of them together stay under it, the pilot does not count', async () => {
+  // 1 Mbit/s for the class: 125,000 bytes/s shared by 5 observers, 25,000 each. One 640x480
+  // orbit frame is 20-60 kB, so each observer may get a frame every 1-2 s instead of 15 a second.
+  const capped = await startServer([...DEMO_ARGS, '--port', '0', '--observer-mbit-s', '1']);
+  const connect = async (role, token) => {
+    const c = new Client(capped.wsUrl);
+    await c.open();
+    c.send(hello(role, `${role}-bandwidth`, token));
+    const welcome = await c.waitText('welcome', { timeoutMs: 10000 });
+    return { c, welcome };
+  };
+  try {
+    const observers = [];
+    for (let i = 0; i < 5; ++i) observers.push(await connect('observer'));
+    assert.equal(observers[0].welcome.limits.max_mbit_s, 1);
+    const pilot = await connect('pilot', PILOT_TOKEN);
+    assert.equal(pilot.welcome.limits.max_mbit_s, 0, 'no limit for the pilot');
+    // The same camera for the observers (one render), another for the pilot; the scene moves, so
+    // every session would get 15 frames/s without the cap.
+    const orbit = (seq, yaw) => view({ seq, yaw, width: 640, height: 480, max_fps: 15 });
+    for (const { c } of observers) c.send(orbit(1, 30));
+    pilot.c.send(orbit(1, 60));
+    for (const { c } of [...observers, pilot]) await c.waitFrame(1, 15000);
+    const bytes = (c) => c.frames.reduce((sum, f) => sum + 72 + f.header.jpegBytes, 0);
+    const largest = Math.max(...observers.map(({ c }) => Math.max(...c.frames.map((f) => 72 + f.header.jpegBytes))));
+    const before = observers.map(({ c }) => bytes(c));
+    const pilotBefore = bytes(pilot.c);
+    const t0 = performance.now();
+    await new Promise((r) => setTimeout(r, 6000));
+    const seconds = (performance.now() - t0) / 1000;
+    const observerBytes = observers.reduce((sum, { c }, i) => sum + bytes(c) - before[i], 0);
+    const pilotBytes = bytes(pilot.c) - pilotBefore;
+    const rate = observerBytes / seconds;
+    console.log(`observers together: ${(rate * 8 / 1e6).toFixed(3)} Mbit/s over ${seconds.toFixed(1)} s ` +
+      `(cap 1); the pilot: ${(pilotBytes / seconds * 8 / 1e6).toFixed(3)} Mbit/s`);
+    // A token bucket's bound: the budget over the window plus one frame each already paid for.
+    assert.ok(observerBytes <= 125000 * seconds + observers.length * 2 * largest,
+      `observers received ${observerBytes} bytes in ${seconds.toFixed(1)} s, over the 1 Mbit/s cap`);
+    observers.forEach(({ c }, i) => assert.ok(bytes(c) > before[i], `observer ${i} still gets frames`));
+    assert.ok(pilotBytes > 125000 * seconds / observers.length, 'the pilot is not held to an observer\'s share');
+    for (const { c } of [...observers, pilot]) c.close();
+  } finally {
+    await capped.stop();
+  }
 });
 
 test('TLS: --tls-cert and --tls-key serve HTTPS and WSS; a bad pair is refused at start', async () => {

@@ -29,6 +29,10 @@ struct ViewLimits {
   // Distinct rendered cameras (orbit or trailing views that differ in what is drawn) the role's
   // sessions may hold at once; 0: no limit. A view that would exceed it gets `busy`.
   int max_cameras = 0;
+  // Frame bandwidth all the role's sessions together may receive, megabits per second (10^6
+  // bit/s); 0: no limit. Shared evenly by the role's sessions that have a view: a session's
+  // next frame waits until its share has paid for its last one.
+  double max_mbit_s = 0;
 };
 
 enum class Role { kPilot, kObserver, kTrainer };
