@@ -175,21 +175,32 @@ Expected<ClientMessage> ParseView(const json& msg, const ViewLimits& limits) {
 }
 
 Expected<ClientMessage> ParsePlayback(const json& msg) {
-  if (auto e = RejectUnknownKeys(msg, {"type", "action", "t", "speed"})) return *e;
+  if (auto e = RejectUnknownKeys(msg, {"type", "action", "t", "speed", "label", "id"})) return *e;
   Playback p;
   std::optional<std::string> action;
   if (auto e = ReadString(msg, "action", 16, &action)) return *e;
   if (!action) return BadField("'playback' needs an 'action'");
-  if (*action == "play")
-    p.action = Playback::Action::kPlay;
-  else if (*action == "pause")
-    p.action = Playback::Action::kPause;
-  else if (*action == "seek")
-    p.action = Playback::Action::kSeek;
-  else if (*action == "speed")
-    p.action = Playback::Action::kSpeed;
-  else
-    return BadField("'action' must be play, pause, seek or speed");
+  bool known = false;
+  for (const auto a : {Playback::Action::kPlay, Playback::Action::kPause, Playback::Action::kSeek,
+                       Playback::Action::kSpeed, Playback::Action::kBookmark,
+                       Playback::Action::kUnbookmark, Playback::Action::kJump}) {
+    if (*action == PlaybackActionName(a)) {
+      p.action = a;
+      known = true;
+    }
+  }
+  if (!known)
+    return BadField("'action' must be play, pause, seek, speed, bookmark, unbookmark or jump");
+  if (auto e = ReadString(msg, "label", 64, &p.label)) return *e;
+  if (msg.contains("id")) {
+    int64_t id = 0;
+    if (auto e = ReadInt(msg, "id", 1, 1000000000, &id)) return *e;
+    p.id = static_cast<int>(id);
+  }
+  if (p.action == Playback::Action::kBookmark && !p.label)
+    return BadField("'bookmark' needs a 'label'");
+  if ((p.action == Playback::Action::kUnbookmark || p.action == Playback::Action::kJump) && !p.id)
+    return BadField(std::string("'") + *action + "' needs the bookmark's 'id'");
   double v = 0;
   if (msg.contains("t")) {
     if (auto e = ReadNumber(msg, "t", 0.0, 1e7, &v)) return *e;
@@ -275,6 +286,26 @@ const char* ModeName(ViewMode mode) {
       return "follow";
   }
   return "orbit";
+}
+
+const char* PlaybackActionName(Playback::Action action) {
+  switch (action) {
+    case Playback::Action::kPlay:
+      return "play";
+    case Playback::Action::kPause:
+      return "pause";
+    case Playback::Action::kSeek:
+      return "seek";
+    case Playback::Action::kSpeed:
+      return "speed";
+    case Playback::Action::kBookmark:
+      return "bookmark";
+    case Playback::Action::kUnbookmark:
+      return "unbookmark";
+    case Playback::Action::kJump:
+      return "jump";
+  }
+  return "play";
 }
 
 Expected<ClientMessage> ParseClientMessage(std::string_view text, const ViewLimits& limits) {
@@ -474,7 +505,12 @@ std::string SerializeScene(const SceneSummary& s) {
     j["playback"] = {{"playing", s.playback->playing},
                      {"speed", s.playback->speed},
                      {"t_s", s.playback->t_s},
-                     {"duration_s", s.playback->duration_s}};
+                     {"duration_s", s.playback->duration_s},
+                     {"bookmarks_version", s.playback->bookmarks_version}};
+    if (!s.playback->by.empty()) {
+      j["playback"]["by"] = s.playback->by;
+      j["playback"]["action"] = s.playback->action;
+    }
   }
   return j.dump();
 }
@@ -484,6 +520,15 @@ std::string WithPastPaths(const std::string& scene_json,
   if (scene_json.size() < 2) return scene_json;
   return scene_json.substr(0, scene_json.size() - 1) + ",\"past_paths\":" + json(paths).dump() +
          "}";
+}
+
+std::string WithBookmarks(const std::string& scene_json, const std::vector<Bookmark>& bookmarks) {
+  if (scene_json.size() < 2) return scene_json;
+  json list = json::array();
+  for (const Bookmark& b : bookmarks)
+    list.push_back({{"id", b.id}, {"t_s", b.t_s}, {"label", b.label}, {"by", b.by}});
+  return scene_json.substr(0, scene_json.size() - 1) +
+         ",\"bookmarks\":" + list.dump(-1, ' ', false, json::error_handler_t::replace) + "}";
 }
 
 std::string WithTrajectory(const std::string& scene_json, size_t start,

@@ -13,8 +13,14 @@ namespace egoexo::server {
 
 ReplayDive::ReplayDive(const std::string& dir, const SourceOptions& common,
                        Snapshot<SceneState>* scene, WakeSignal* wake)
-    : recording_(ReadRecording(dir)), common_(common), scene_(scene), wake_(wake) {
-  duration_s_ = recording_.frames.back().t_s - recording_.frames.front().t_s;
+    : recording_(ReadRecording(dir)),
+      common_(common),
+      scene_(scene),
+      wake_(wake),
+      duration_s_(recording_.frames.back().t_s - recording_.frames.front().t_s),
+      bookmarks_(std::filesystem::path(dir) / "bookmarks.json", duration_s_) {
+  bookmarks_shown_ =
+      std::make_shared<PlaybackStatus::Bookmarks>(PlaybackStatus::Bookmarks{1, bookmarks_.list()});
   // The path as the live source made it (PathMoved), restarted with each SLAM map.
   for (size_t i = 0; i < recording_.frames.size(); ++i) {
     const RecordedFrame& f = recording_.frames[i];
@@ -51,8 +57,36 @@ std::string ReplayDive::Describe() const {
   return text;
 }
 
-std::optional<Error> ReplayDive::Control(const proto::Playback& request) {
+void ReplayDive::BookmarksChanged() {
+  bookmarks_shown_ = std::make_shared<PlaybackStatus::Bookmarks>(
+      PlaybackStatus::Bookmarks{bookmarks_shown_->version + 1, bookmarks_.list()});
+}
+
+std::optional<Error> ReplayDive::Control(const proto::Playback& request, const std::string& by) {
   std::lock_guard<std::mutex> lock(mutex_);
+  using Action = proto::Playback::Action;
+  if (request.action == Action::kBookmark || request.action == Action::kUnbookmark) {
+    if (request.action == Action::kBookmark) {
+      const Expected<int> id = bookmarks_.Add(request.t_s.value_or(t_s_), *request.label, by);
+      if (!id.ok()) return id.error();
+    } else if (!bookmarks_.Remove(*request.id)) {
+      return Error{"not_found", "no bookmark " + std::to_string(*request.id)};
+    }
+    BookmarksChanged();
+    // Kept for this run either way; the class is told when the file could not keep it.
+    if (const auto problem = bookmarks_.Save())
+      return Error{"not_saved", "the bookmarks are kept until the server stops, but " + *problem};
+    return std::nullopt;
+  }
+  if (request.action == Action::kJump) {
+    const std::optional<Bookmark> mark = bookmarks_.Find(*request.id);
+    if (!mark) return Error{"not_found", "no bookmark " + std::to_string(*request.id)};
+    t_s_ = mark->t_s;
+    seeked_ = true;
+    by_ = by;
+    action_ = "jump";
+    return std::nullopt;
+  }
   switch (request.action) {
     case proto::Playback::Action::kPlay:
       if (t_s_ >= duration_s_) t_s_ = 0;  // play at the end starts again
@@ -74,7 +108,11 @@ std::optional<Error> ReplayDive::Control(const proto::Playback& request) {
     case proto::Playback::Action::kSpeed:
       if (request.speed) speed_ = *request.speed;
       break;
+    default:
+      break;
   }
+  by_ = by;
+  action_ = proto::PlaybackActionName(request.action);
   return std::nullopt;
 }
 
@@ -126,6 +164,9 @@ ReplayDive::Clock ReplayDive::Advance(double dt_s) {
   c.playing = playing_;
   c.speed = speed_;
   c.t_s = t_s_;
+  c.by = by_;
+  c.action = action_;
+  c.bookmarks = bookmarks_shown_;
   return c;
 }
 
@@ -222,7 +263,8 @@ void ReplayDive::Loop() {
     if (redraw) drawn_version = version;
     state->drawn_version = drawn_version;
     state->ground = shown.ground;
-    state->playback = PlaybackStatus{clock.playing, clock.speed, clock.t_s, duration_s_};
+    state->playback = PlaybackStatus{clock.playing, clock.speed,  clock.t_s,      duration_s_,
+                                     clock.by,      clock.action, clock.bookmarks};
     scene_->Publish(std::move(state));
     wake_->Notify();
   }

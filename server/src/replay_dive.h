@@ -14,6 +14,7 @@
 #include <string>
 #include <thread>
 
+#include "bookmarks.h"
 #include "egoexo/common/error.h"
 #include "egoexo/common/snapshot.h"
 #include "egoexo/common/wake_signal.h"
@@ -38,14 +39,17 @@ class ReplayDive : public SceneSource {
   const char* Kind() const override { return "replayed dive"; }
   bool HasPlayback() const override { return true; }
   // A playback request (network thread): applied at the next clock tick. An error for a seek
-  // outside the recording.
-  std::optional<Error> Control(const proto::Playback& request) override;
+  // outside the recording, a bad bookmark, or one that could not be saved (it is kept until the
+  // server stops, and said so).
+  std::optional<Error> Control(const proto::Playback& request, const std::string& by) override;
 
  private:
   // The dive clock after `dt_s` seconds of wall time (playing, speed, seeks since the last tick).
   struct Clock {
     bool playing = false, seeked = false;
     double speed = 1, t_s = 0;
+    std::string by, action;
+    std::shared_ptr<const PlaybackStatus::Bookmarks> bookmarks;
   };
   // What the loop thread shows now (that thread only).
   struct Shown {
@@ -79,7 +83,12 @@ class ReplayDive : public SceneSource {
   bool playing_ = true;
   bool seeked_ = false;  // a seek since the last tick: rebuild the buffer from scratch
   double speed_ = 1.0;
-  double t_s_ = 0;  // dive time (seconds since the first frame)
+  double t_s_ = 0;           // dive time (seconds since the first frame)
+  std::string by_, action_;  // who last used a clock control, and which
+  Bookmarks bookmarks_;      // in the recording's folder (bookmarks.json)
+  std::shared_ptr<const PlaybackStatus::Bookmarks> bookmarks_shown_;  // bookmarks_, published
+  // Publishes bookmarks_ as a new version. Lock held.
+  void BookmarksChanged();
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };

@@ -63,7 +63,9 @@ proto::SceneSummary SummarizeScene(const SceneState& state, int clients,
   }
   if (state.playback) {
     const PlaybackStatus& pb = *state.playback;
-    s.playback = proto::SceneSummary::Playback{pb.playing, pb.speed, pb.t_s, pb.duration_s};
+    s.playback = proto::SceneSummary::Playback{
+        pb.playing, pb.speed, pb.t_s, pb.duration_s, pb.bookmarks ? pb.bookmarks->version : 0,
+        pb.by,      pb.action};
   }
   if (state.ground) s.ground = SummarizeGround(*state.ground);
   s.scale = state.scale;

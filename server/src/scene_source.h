@@ -40,8 +40,10 @@ class SceneSource {
   virtual void SetObserver(Observer observer) { (void)observer; }
   // Playback control: only sources with a dive clock (replays) have it.
   virtual bool HasPlayback() const { return false; }
-  virtual std::optional<Error> Control(const proto::Playback& request) {
+  // `by` names who asked ("trainer Ana"), for every client to see.
+  virtual std::optional<Error> Control(const proto::Playback& request, const std::string& by) {
     (void)request;
+    (void)by;
     return Error{"unsupported", "this dive has no playback control"};
   }
   // The pilot page's telemetry (--telemetry page): only sources that take it.

@@ -10,6 +10,7 @@
 #include <optional>
 #include <vector>
 
+#include "bookmarks.h"
 #include "egoexo/common/transform.h"
 #include "egoexo/ground/ground_fusion.h"
 #include "egoexo/pipeline/camera_frame.h"
@@ -38,8 +39,16 @@ struct SceneMap {
 struct PlaybackStatus {
   bool playing = false;
   double speed = 1;
-  double t_s = 0;         // dive time, seconds from the recording's first frame
-  double duration_s = 0;  // of the recording
+  double t_s = 0;          // dive time, seconds from the recording's first frame
+  double duration_s = 0;   // of the recording
+  std::string by, action;  // who last played, paused, sought, jumped or set the speed, and what
+  // The recording's bookmarks (issue 23), replaced as a whole when they change; `version` tells
+  // the network thread which clients have the newest.
+  struct Bookmarks {
+    uint64_t version = 0;
+    std::vector<Bookmark> list;
+  };
+  std::shared_ptr<const Bookmarks> bookmarks;
 };
 
 // Earlier SLAM maps placed in the current world (docs/TELEMETRY.md "Nothing the pilot saw is

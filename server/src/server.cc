@@ -184,8 +184,9 @@ int RunServer(const ServerOptions& input_options) {
         [&source](const proto::Telemetry& t) { return source->PushTelemetry(t); });
   }
   if (source->HasPlayback()) {
-    network.SetPlaybackHandler(
-        [&source](const proto::Playback& request) { return source->Control(request); });
+    network.SetPlaybackHandler([&source](const proto::Playback& request, const std::string& by) {
+      return source->Control(request, by);
+    });
   }
 
   std::signal(SIGINT, OnSignal);

@@ -82,14 +82,15 @@ struct Connection {
   std::deque<std::string> text_out;
   std::vector<uint8_t> tx;  // reused: LWS_PRE + payload
   uint64_t scene_version_sent = 0;
-  size_t trajectory_sent = 0;     // trajectory points this client has (deltas after the first)
-  uint64_t trajectory_epoch = 0;  // of the path those points belong to
-  uint64_t past_version = 0;      // of the earlier maps' paths this client has
-  double stalled_since_s = 0;     // steady clock; 0: writing normally
-  bool throttled = false;         // a frame waits because the client is behind
-  double bucket = 1e9;            // flood control tokens (clamped to the burst on first use)
-  double bucket_s = 0;            // steady clock of the last refill
-  bool scene_pending = false;     // the newest scene JSON is due (latest wins, never queued)
+  size_t trajectory_sent = 0;      // trajectory points this client has (deltas after the first)
+  uint64_t trajectory_epoch = 0;   // of the path those points belong to
+  uint64_t past_version = 0;       // of the earlier maps' paths this client has
+  uint64_t bookmarks_version = 0;  // of the replay's bookmarks this client has
+  double stalled_since_s = 0;      // steady clock; 0: writing normally
+  bool throttled = false;          // a frame waits because the client is behind
+  double bucket = 1e9;             // flood control tokens (clamped to the burst on first use)
+  double bucket_s = 0;             // steady clock of the last refill
+  bool scene_pending = false;      // the newest scene JSON is due (latest wins, never queued)
   bool closing = false;
 };
 
@@ -159,6 +160,7 @@ struct WebSocketServer::Impl {
   std::shared_ptr<const std::vector<std::array<double, 3>>> scene_trajectory;
   uint64_t scene_trajectory_epoch = 0;
   std::shared_ptr<const PastMaps> scene_past;
+  std::shared_ptr<const PlaybackStatus::Bookmarks> scene_bookmarks;  // replays only
   uint64_t scene_json_version = 0;
   // The 100 ms timer: lws hands back the list node, the first member of this standard-layout
   // struct, so the struct (and the server) is found without offsetof on Impl.
@@ -180,7 +182,8 @@ struct WebSocketServer::Impl {
     std::string from_name, text;
   };
   std::optional<ClassLock> lock;
-  std::function<std::optional<Error>(const proto::Playback&)> playback_handler;
+  std::function<std::optional<Error>(const proto::Playback&, const std::string& by)>
+      playback_handler;
   std::function<std::optional<Error>(const proto::Telemetry&)> telemetry_handler;
   // Rates for the scene message: totals one second ago, and when.
   std::vector<std::pair<std::string, double>> rate_base, rates;
@@ -462,7 +465,8 @@ struct WebSocketServer::Impl {
             wsi, c,
             {"unsupported", "this dive is live: playback controls recorded dives (--replay DIR)"});
       }
-      if (const auto error = playback_handler(std::get<proto::Playback>(msg)))
+      const std::string by = std::string(proto::RoleName(c->role)) + " " + c->name;
+      if (const auto error = playback_handler(std::get<proto::Playback>(msg), by))
         return SendError(wsi, c, *error);
       return true;
     }
@@ -576,6 +580,10 @@ struct WebSocketServer::Impl {
           for (const auto& m : scene_past->maps) paths.push_back(m.path);
         text = proto::WithPastPaths(text, paths);
       }
+      if (scene_bookmarks && c->bookmarks_version != scene_bookmarks->version) {
+        c->bookmarks_version = scene_bookmarks->version;
+        text = proto::WithBookmarks(text, scene_bookmarks->list);
+      }
       if (scene_trajectory && scene_trajectory->size() > c->trajectory_sent) {
         text = proto::WithTrajectory(text, c->trajectory_sent, *scene_trajectory);
         c->trajectory_sent = scene_trajectory->size();
@@ -676,6 +684,7 @@ struct WebSocketServer::Impl {
     scene_trajectory = state->trajectory;
     scene_trajectory_epoch = state->trajectory_epoch;
     scene_past = state->past_maps;
+    scene_bookmarks = state->playback ? state->playback->bookmarks : nullptr;
     scene_json_version = state->version;
     for (auto& [id, wsi] : wsi_by_session) {
       auto* pss = static_cast<PerSession*>(lws_wsi_user(wsi));
@@ -971,7 +980,7 @@ void WebSocketServer::SetTelemetryHandler(
 }
 
 void WebSocketServer::SetPlaybackHandler(
-    std::function<std::optional<Error>(const proto::Playback&)> handler) {
+    std::function<std::optional<Error>(const proto::Playback&, const std::string& by)> handler) {
   impl_->playback_handler = std::move(handler);
 }
 

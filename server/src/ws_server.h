@@ -73,9 +73,11 @@ class WebSocketServer {
   void SetMetricsSource(std::function<std::string()> source);
   // Counters of the other stages (name, running total) for the scene message's per-second rates
   // (network thread calls it; it must only read atomics). Set before Run().
-  // Playback requests of pilots and trainers (network thread; it must not block). Without one,
+  // Playback requests of pilots and trainers, with who asked ("trainer Ana") (network thread; it
+  // must not block: a replay's bookmarks write one small file, without fsync). Without one,
   // they are answered `unsupported` (a live dive). Set before Run().
-  void SetPlaybackHandler(std::function<std::optional<Error>(const proto::Playback&)> handler);
+  void SetPlaybackHandler(
+      std::function<std::optional<Error>(const proto::Playback&, const std::string& by)> handler);
   // The pilot's `telemetry` messages (called on the network thread; it must not block). Without
   // a handler they are answered `unsupported`.
   void SetTelemetryHandler(std::function<std::optional<Error>(const proto::Telemetry&)> handler);

@@ -150,6 +150,85 @@ test('record a dive, replay it: same poses, seeks land on the right frame', asyn
   }
 });
 
+test('a class in a replay: one clock for every student, who paused it, bookmarks kept in the recording', async () => {
+  // `rec` was made by the first test; a copy, so that its bookmarks stay this test's own.
+  const dir = path.join(OUT, 'record-class');
+  fs.rmSync(dir, { recursive: true, force: true });
+  fs.cpSync(rec, dir, { recursive: true });
+  process.env.EGOEXO_TRAINER_TOKEN = 'record-test-trainer-token';
+  const scenes = (c, since) => c.texts.filter((m) => m.type === 'scene' && m.version > since);
+  const newest = (c) => c.texts.filter((m) => m.type === 'scene').at(-1)?.version ?? 0;
+  let replay = await startServer(['--port', '0', '--replay', dir]);
+  try {
+    const trainer = await connect(replay.wsUrl, 'trainer', 'record-test-trainer-token');
+    const students = [];
+    for (let i = 0; i < 5; ++i) students.push(await connect(replay.wsUrl));
+    const everyone = [trainer, ...students];
+    // Every student sees the trainer's pause, and who it was.
+    let since = Math.max(...everyone.map(newest));
+    trainer.send(JSON.stringify({ type: 'playback', action: 'pause' }));
+    for (const c of everyone) {
+      const m = await c.waitFor(() => scenes(c, since).find((s) => s.playback && !s.playback.playing), 'paused', 5000);
+      assert.equal(m.playback.by, 'trainer test');
+      assert.equal(m.playback.action, 'pause');
+    }
+    // A seek moves every student's clock.
+    since = Math.max(...everyone.map(newest));
+    trainer.send(JSON.stringify({ type: 'playback', action: 'seek', t: 2 }));
+    for (const c of students) {
+      const m = await c.waitFor(() => scenes(c, since).find((s) => s.playback && s.playback.t_s === 2), 'the seek', 5000);
+      assert.equal(m.dive_s, 2);
+      assert.equal(m.playback.action, 'seek');
+    }
+    // A bookmark at 3 s reaches everyone, once: later scenes do not repeat the list.
+    trainer.send(JSON.stringify({ type: 'playback', action: 'bookmark', t: 3, label: 'over the pipeline' }));
+    for (const c of everyone) {
+      const m = await c.waitFor(() => c.texts.find((s) => s.type === 'scene' && s.bookmarks?.length === 1), 'the bookmark', 5000);
+      assert.deepEqual(m.bookmarks.map(({ t_s, label, by }) => ({ t_s, label, by })), [{ t_s: 3, label: 'over the pipeline', by: 'trainer test' }]);
+      assert.equal(validateScene(m), true, JSON.stringify(validateScene.errors));
+    }
+    await new Promise((r) => setTimeout(r, 500));
+    assert.equal(students[0].texts.filter((m) => m.type === 'scene' && m.bookmarks?.length > 0).length, 1, 'bookmarks sent once');
+    const id = students[0].texts.find((m) => m.bookmarks?.length > 0).bookmarks[0].id;
+    // A jump to it moves everyone there.
+    since = Math.max(...everyone.map(newest));
+    trainer.send(JSON.stringify({ type: 'playback', action: 'jump', id }));
+    for (const c of students) {
+      const m = await c.waitFor(() => scenes(c, since).find((s) => s.playback && s.playback.t_s === 3), 'the jump', 5000);
+      assert.equal(m.playback.action, 'jump');
+    }
+    // Students may not set or jump; bad requests get reasons.
+    students[1].send(JSON.stringify({ type: 'playback', action: 'bookmark', label: 'mine' }));
+    assert.equal((await students[1].waitText('error', { timeoutMs: 5000 })).code, 'not_allowed');
+    trainer.send(JSON.stringify({ type: 'playback', action: 'jump', id: 999 }));
+    assert.match((await trainer.waitText('error', { timeoutMs: 5000 })).message, /no bookmark 999/);
+    trainer.send(JSON.stringify({ type: 'playback', action: 'bookmark', label: 'a\nb' }));
+    await trainer.waitFor(() => trainer.texts.filter((m) => m.type === 'error').length === 2, 'a second error', 5000);
+    assert.match(trainer.texts.filter((m) => m.type === 'error')[1].message, /printable/);
+    for (const c of everyone) c.close();
+  } finally {
+    await replay.stop();
+  }
+  // The bookmark is in the recording's folder and comes back with it.
+  const file = JSON.parse(fs.readFileSync(path.join(dir, 'bookmarks.json'), 'utf8'));
+  assert.equal(file.bookmarks[0].label, 'over the pipeline');
+  replay = await startServer(['--port', '0', '--replay', dir]);
+  try {
+    const late = await connect(replay.wsUrl);
+    const m = await late.waitFor(() => late.texts.find((s) => s.type === 'scene' && s.bookmarks), 'the bookmarks', 5000);
+    assert.equal(m.bookmarks[0].label, 'over the pipeline');
+    late.close();
+  } finally {
+    await replay.stop();
+  }
+  // A damaged bookmarks file stops the replay with its name; it is not overwritten.
+  fs.writeFileSync(path.join(dir, 'bookmarks.json'), '{"bookmarks": [{"id": 1}]}');
+  const bad = await runServer(['--port', '0', '--replay', dir]);
+  assert.notEqual(bad.code, 0);
+  assert.match(bad.stderr, /bookmarks\.json: bookmark 1: needs an integer 'id', a number 't_s' and a string 'label'/);
+  assert.equal(fs.readFileSync(path.join(dir, 'bookmarks.json'), 'utf8'), '{"bookmarks": [{"id": 1}]}');
+});
+
 test('a recording is an input too: its camera frames run through our SLAM again', async () => {
   // `rec` was made by the first test (node --test runs a file's tests in order).
   const again = await startServer(['--port', '0', '--images', rec, '--calib', path.join(dive, 'calib.yaml')]);

@@ -74,11 +74,24 @@ struct Ping {
   std::optional<double> t;  // echoed in the pong, any number (client's clock)
 };
 
-// Controls of a recorded dive (pilot and trainer only).
+// Controls of a recorded dive (pilot and trainer only): its shared clock, and its bookmarks
+// (issue 23: `bookmark` at `t`, or now, with a `label`; `unbookmark` and `jump` by `id`).
 struct Playback {
-  enum class Action { kPlay, kPause, kSeek, kSpeed } action = Action::kPlay;
-  std::optional<double> t_s;    // "t": seek target, seconds from the start, [0, 1e7]
-  std::optional<double> speed;  // "speed": playback rate, [0.1, 16]
+  enum class Action { kPlay, kPause, kSeek, kSpeed, kBookmark, kUnbookmark, kJump };
+  Action action = Action::kPlay;
+  std::optional<double> t_s;         // "t": seek or bookmark time, seconds from the start, [0, 1e7]
+  std::optional<double> speed;       // "speed": playback rate, [0.1, 16]
+  std::optional<std::string> label;  // "label": a bookmark's, at most 64 bytes
+  std::optional<int> id;             // "id": the bookmark to remove or jump to
+};
+const char* PlaybackActionName(Playback::Action action);
+
+// A replay's bookmark as every client gets it ("bookmarks": [...], when they changed).
+struct Bookmark {
+  int id = 0;         // unique within the recording, from 1
+  double t_s = 0;     // dive time, seconds from the recording's first frame
+  std::string label;  // printable, at most 64 bytes
+  std::string by;     // who set it: "trainer Ana"
 };
 
 // The vehicle's sensors as a pilot's page read them (Cockpit's data lake; pilot only, and only
@@ -185,10 +198,13 @@ struct SceneSummary {
     GroundSummary summary;
   };
   std::optional<Ground> ground;
-  // A replayed recording's clock: "playback": {playing, speed, t_s, duration_s}.
+  // A replayed recording's clock: "playback": {playing, speed, t_s, duration_s, bookmarks_version,
+  // and once someone used a control, by ("trainer Ana") and action ("pause")}.
   struct Playback {
     bool playing = false;
     double speed = 1, t_s = 0, duration_s = 0;
+    uint64_t bookmarks_version = 0;  // changes whenever the bookmarks do
+    std::string by, action;          // who last played, paused, sought, jumped or set the speed
   };
   std::optional<Playback> playback;
   // The scene world from the vehicle's sensors (docs/TELEMETRY.md): "scale": {value (metres per
@@ -231,6 +247,9 @@ std::string SerializeScene(const SceneSummary& scene);
 // ...], ...] (sent to a client when they changed since it last got them).
 std::string WithPastPaths(const std::string& scene_json,
                           const std::vector<std::vector<std::array<double, 3>>>& paths);
+// The scene message with a replay's bookmarks appended as "bookmarks": [{id, t_s, label, by}]
+// (sent to a client when they changed since it last got them).
+std::string WithBookmarks(const std::string& scene_json, const std::vector<Bookmark>& bookmarks);
 std::string WithTrajectory(const std::string& scene_json, size_t start,
                            const std::vector<std::array<double, 3>>& points);
 
