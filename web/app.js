@@ -13,6 +13,7 @@ import { Pip } from './pip.js';
 import { FramePainter } from './frame_painter.js';
 import { ServerClock, FrameRate, LinkStatus, STALE_AFTER_MS } from './link_status.js';
 import { instrumentFields, alarms } from './instruments.js';
+import { Timeline } from './timeline.js';
 
 const canvas = document.getElementById('view');
 const $ = (id) => document.getElementById(id);
@@ -198,13 +199,19 @@ function togglePip() {
 }
 $('pip-toggle').addEventListener('click', togglePip);
 
-// Playback (pilot and trainer only; the live demo answers `unsupported`, shown as the toast).
+// The replay's timeline (everyone sees it; pilot and trainer control it, and the server refuses
+// anyone else; a live dive has none).
 function sendPlayback(action, fields = {}) {
   if (!link.isOpen || !state.session) return showError('not connected: playback not sent');
   link.send(playback(action, fields));
   state.stats.playbackSent = (state.stats.playbackSent ?? 0) + 1;
 }
-for (const b of document.querySelectorAll('#playback button')) {
+const timeline = new Timeline({
+  panel: $('playback'), time: $('playback-time'), by: $('playback-by'), scrub: $('scrub'),
+  marks: $('bookmark-marks'), list: $('bookmarks'), label: $('bookmark-label'),
+  add: $('bookmark-add'), jump: $('bookmark-jump'), remove: $('bookmark-remove'),
+}, sendPlayback, (text) => showError(text));
+for (const b of document.querySelectorAll('#playback button[data-action]')) {
   b.addEventListener('click', () => {
     if (b.dataset.action !== 'seek') return sendPlayback(b.dataset.action);
     const t = Number($('seek-t').value);
@@ -511,7 +518,7 @@ function onText(text) {
       state.stats.welcomes = (state.stats.welcomes ?? 0) + 1;  // sessions so far (ids restart with the server)
       setText('hud-session', msg.session ?? NONE);
       setText('hud-role', msg.role ?? NONE);
-      showPlaybackBar();
+      timeline.update(state.scene, state.role);
       $('clients-toggle').hidden = !['pilot', 'trainer'].includes(msg.role);
       $('push-view').hidden = $('lock-class').hidden = msg.role !== 'trainer';
       if ($('clients-toggle').hidden) $('clients-panel').hidden = true;
@@ -565,12 +572,6 @@ function onText(text) {
   }
 }
 
-// Playback controls: for a pilot or trainer, and only on a recorded dive (on a live one every
-// button could only be refused).
-function showPlaybackBar() {
-  $('playback').hidden = !['pilot', 'trainer'].includes(state.role) || !state.scene?.playback;
-}
-
 // The instruments line and the alarms, at every scene message (issue 23).
 function showInstruments(msg) {
   for (const f of instrumentFields(msg, state.cockpit.depth)) setText(`inst-${f.id}`, f.text);
@@ -604,10 +605,8 @@ function onScene(msg) {
   }
   for (const b of document.querySelectorAll('#presets button[data-preset]')) b.disabled = heading() === null;
   setText('hud-clients', Number.isFinite(msg.clients) ? String(msg.clients) : NONE);
-  // A replayed recording's clock, the same for every client; "live" otherwise.
-  const pb = msg.playback;
-  showPlaybackBar();
-  setText('playback-time', pb ? `${pb.playing ? '▶' : '❚❚'} ${pb.t_s.toFixed(1)} / ${pb.duration_s.toFixed(1)} s` : 'live');
+  // A replayed recording's clock, the same for every client (hidden on a live dive).
+  timeline.update(msg, state.role);
   tracking.update(msg.tracking_state, performance.now());
   setText('hud-tracking', tracking.text(performance.now()));
   setText('hud-altitude', num(msg.altitude_m, 2, 'm'));

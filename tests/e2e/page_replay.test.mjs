@@ -52,23 +52,52 @@ test('the pilot pauses and seeks a replay; every page shows that dive time', asy
   await pilot.reload();
   await pilot.waitForFunction(() => document.getElementById('hud-role').textContent === 'pilot', null, WAIT);
   assert.equal(await pilot.locator('#playback').isVisible(), true);
-  await pilot.waitForFunction(() => /^▶ \d+\.\d \/ \d+\.\d s$/.test(document.getElementById('playback-time').textContent), null, WAIT);
+  await pilot.waitForFunction(() => /^▶ \d+:\d\d \/ \d+:\d\d$/.test(document.getElementById('playback-time').textContent), null, WAIT);
   await pilot.locator('#playback button[data-action="pause"]').click();
   await pilot.waitForFunction(() => window.egoexo.state.scene.playback?.playing === false, null, WAIT);
   await pilot.locator('#seek-t').fill('1');
   await pilot.locator('#playback button[data-action="seek"]').click();
   await pilot.waitForFunction(() => Math.abs(window.egoexo.state.scene.playback.t_s - 1) < 1e-6, null, WAIT);
-  assert.match(await pilot.locator('#playback-time').textContent(), /^❚❚ 1\.0 \/ /);
+  assert.match(await pilot.locator('#playback-time').textContent(), /^❚❚ 0:01 \/ /);
   await frameForLatestView(pilot);
-  // An observer sees the same paused dive time, and has no controls.
+  // An observer sees the same paused dive time and who moved it, on the timeline, without its
+  // controls (issue 23: students saw neither).
   const observer = await open('');  // orbit: rendered for every scene version, paused or not
   await observer.waitForFunction(() => Math.abs(window.egoexo.state.scene?.playback?.t_s - 1) < 1e-6, null, WAIT);
-  assert.equal(await observer.locator('#playback').isVisible(), false);
+  assert.equal(await observer.locator('#playback').isVisible(), true);
+  assert.match(await observer.locator('#playback-time').textContent(), /^❚❚ 0:01 \/ /);
+  assert.match(await observer.locator('#playback-by').textContent(), /^moved by pilot /);
+  assert.equal(await observer.locator('#scrub').isDisabled(), true);
+  for (const id of ['#playback button[data-action="play"]', '#bookmark-add', '#bookmark-jump', '#seek-t'])
+    assert.equal(await observer.locator(id).isVisible(), false, `${id} is the pilot's and trainer's`);
+  assert.equal(await pilot.locator('#scrub').isDisabled(), false);
   // Students see the dive clock and that it is paused (issue 23).
   await observer.waitForFunction(() => document.getElementById('inst-playback').textContent === 'PAUSED', null, WAIT);
   assert.equal(await observer.locator('#inst-clock').textContent(), 'DIVE 0:01');
   assert.equal(await pilot.locator('#inst-playback').textContent(), 'PAUSED');
+  // The pilot bookmarks this moment: both pages list it and mark it on the bar; from the start,
+  // a click on the mark moves everyone back to it.
+  await pilot.locator('#bookmark-label').fill('first metre');
+  await pilot.locator('#bookmark-add').click();
+  for (const page of [pilot, observer]) {
+    await page.waitForFunction(() => document.querySelectorAll('#bookmark-marks .mark').length === 1 &&
+      [...document.querySelectorAll('#bookmarks option')].some((o) => / first metre \(pilot /.test(o.textContent)), null, WAIT);
+  }
+  await pilot.locator('#seek-t').fill('0');
+  await pilot.locator('#playback button[data-action="seek"]').click();
+  await observer.waitForFunction(() => window.egoexo.state.scene.playback.t_s === 0, null, WAIT);
+  await observer.locator('#bookmark-marks .mark').click();  // a student's click does nothing
+  await new Promise((r) => setTimeout(r, 500));
+  assert.equal(await observer.evaluate(() => window.egoexo.state.scene.playback.t_s), 0);
+  await pilot.locator('#bookmark-marks .mark').click();
+  await observer.waitForFunction(() => Math.abs(window.egoexo.state.scene.playback.t_s - 1) < 1e-6 &&
+    /^jumped by pilot /.test(document.getElementById('playback-by').textContent), null, WAIT);
+  // The scrub bar moves everyone too.
+  await pilot.locator('#scrub').fill('2');
+  await observer.waitForFunction(() => Math.abs(window.egoexo.state.scene.playback.t_s - 2) < 1e-6, null, WAIT);
+  assert.match(await observer.locator('#playback-time').textContent(), /^❚❚ 0:02 \/ /);
   await pilot.screenshot({ path: path.join(outDir, 'replay-pilot.png') });
+  await observer.screenshot({ path: path.join(outDir, 'replay-observer.png') });
   assert.deepEqual(pilot.errors, []);
   assert.deepEqual(observer.errors, []);
   await pilot.close();
