@@ -1,7 +1,7 @@
 // The EgoExo page: connects to /ws, asks for the orbit view the controls describe, draws each
 // JPEG frame, and shows frame rate, latency, the dive's state, a minimap and an altitude plot.
 // Test hooks live in window.egoexo. Angles in degrees, distances in metres, world z up.
-import { parseFrame, hello, view, ping, playback, telemetry, pushView } from './proto/protocol.js';
+import { parseFrame, hello, view, ping, playback, record, telemetry, pushView } from './proto/protocol.js';
 import { Link } from './link.js';
 import { OrbitControls } from './orbit.js';
 import { bindKeys, renderHelp } from './keys.js';
@@ -206,6 +206,17 @@ function sendPlayback(action, fields = {}) {
   link.send(playback(action, fields));
   state.stats.playbackSent = (state.stats.playbackSent ?? 0) + 1;
 }
+// Recording from the page (pilot and trainer; issue 23): the button starts or stops it, and the
+// scene's `recording` (for every client) says whether it runs.
+function showRecButton(recording) {
+  const b = $('rec-toggle');
+  b.setAttribute('aria-pressed', String(Boolean(recording)));
+  b.textContent = recording ? '■ stop rec' : '● rec';
+}
+$('rec-toggle').addEventListener('click', () => {
+  if (!link.isOpen || !state.session) return showError('not connected: recording not started or stopped');
+  link.send(record(state.scene?.recording ? 'stop' : 'start'));
+});
 const timeline = new Timeline({
   panel: $('playback'), time: $('playback-time'), by: $('playback-by'), scrub: $('scrub'),
   marks: $('bookmark-marks'), list: $('bookmarks'), label: $('bookmark-label'),
@@ -521,6 +532,7 @@ function onText(text) {
       timeline.update(state.scene, state.role);
       $('clients-toggle').hidden = !['pilot', 'trainer'].includes(msg.role);
       $('push-view').hidden = $('lock-class').hidden = msg.role !== 'trainer';
+      $('rec-toggle').hidden = msg.can_record !== true;
       if ($('clients-toggle').hidden) $('clients-panel').hidden = true;
       // A pilot has no pilot to follow (its own view is the one followed).
       $('modes').querySelector('button[data-mode="follow"]').hidden = msg.role === 'pilot';
@@ -607,6 +619,7 @@ function onScene(msg) {
   setText('hud-clients', Number.isFinite(msg.clients) ? String(msg.clients) : NONE);
   // A replayed recording's clock, the same for every client (hidden on a live dive).
   timeline.update(msg, state.role);
+  showRecButton(msg.recording);
   tracking.update(msg.tracking_state, performance.now());
   setText('hud-tracking', tracking.text(performance.now()));
   setText('hud-altitude', num(msg.altitude_m, 2, 'm'));

@@ -36,7 +36,7 @@ export function instrumentFields(scene, cockpitDepth) {
     { id: 'altitude', text: `ALT ${finite(scene?.altitude_m) ? `${scene.altitude_m.toFixed(2)} m` : NONE}` },
     { id: 'attitude', text: `PITCH ${signed(pose?.pitch_deg)} ROLL ${signed(pose?.roll_deg)}` },
     { id: 'clock', text: `DIVE ${clockText(scene?.dive_s)}` },
-    { id: 'rec', text: rec ? (rec.state === 'writing' ? 'REC' : 'REC STOPPED') : '' },
+    { id: 'rec', text: rec ? (rec.state === 'writing' ? `REC ${clockText(rec.elapsed_s ?? 0)}` : 'REC STOPPED') : '' },
     // A replay: for everyone, whether it plays (and how fast) or is paused by a pilot or trainer.
     { id: 'playback', text: !pb ? '' : !pb.playing ? 'PAUSED' : pb.speed !== 1 ? `REPLAY ${pb.speed}×` : 'REPLAY' },
   ];

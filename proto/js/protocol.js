@@ -76,6 +76,11 @@ export function telemetry(fields) {
   return JSON.stringify(out);
 }
 
+// Pilot and trainer: start a new recording of the dive, or stop the one being written.
+export function record(action) {
+  return JSON.stringify({ type: 'record', action });
+}
+
 export function ping(t) {
   return JSON.stringify({ type: 'ping', t });
 }

@@ -335,6 +335,14 @@ Expected<ClientMessage> ParseClientMessage(std::string_view text, const ViewLimi
   if (t == "ping") return ParsePing(msg);
   if (t == "playback") return ParsePlayback(msg);
   if (t == "telemetry") return ParseTelemetry(msg);
+  if (t == "record") {
+    if (auto e = RejectUnknownKeys(msg, {"type", "action"})) return *e;
+    std::optional<std::string> action;
+    if (auto e = ReadString(msg, "action", 16, &action)) return *e;
+    if (!action || (*action != "start" && *action != "stop"))
+      return BadField("'record' needs an 'action': start or stop");
+    return ClientMessage{Record{*action == "start"}};
+  }
   if (t == "push_view") {
     if (auto e = RejectUnknownKeys(msg, {"type", "lock", "release"})) return *e;
     PushView p;
@@ -351,9 +359,10 @@ Expected<ClientMessage> ParseClientMessage(std::string_view text, const ViewLimi
 }
 
 std::string SerializeWelcome(uint64_t session_id, Role role, const ViewLimits& limits,
-                             bool takes_telemetry) {
+                             bool takes_telemetry, bool can_record) {
   json j = {{"type", "welcome"},
             {"takes_telemetry", takes_telemetry},
+            {"can_record", can_record},
             {"session", std::to_string(session_id)},
             {"role", RoleName(role)},
             {"roles", {"pilot", "observer", "trainer"}},
@@ -498,7 +507,10 @@ std::string SerializeScene(const SceneSummary& s) {
   if (s.recording) {
     j["recording"] = {{"state", s.recording->writing ? "writing" : "stopped"},
                       {"frames_written", s.recording->frames_written},
-                      {"frames_lost", s.recording->frames_lost}};
+                      {"frames_lost", s.recording->frames_lost},
+                      {"elapsed_s", s.recording->elapsed_s},
+                      {"folder", s.recording->folder},
+                      {"by", s.recording->by}};
     if (!s.recording->problem.empty()) j["recording"]["problem"] = s.recording->problem;
   }
   if (s.playback) {

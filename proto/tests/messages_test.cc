@@ -125,7 +125,7 @@ TEST(Messages, ValidExamplesParse) {
     const std::string text = ReadAll(entry.path());
     const auto type = nlohmann::json::parse(text)["type"].get<std::string>();
     if (type != "hello" && type != "view" && type != "ping" && type != "playback" &&
-        type != "telemetry" && type != "push_view")
+        type != "telemetry" && type != "push_view" && type != "record")
       continue;
     const auto r = ParseClientMessage(text, kLimits);
     EXPECT_TRUE(r.ok()) << entry.path() << ": " << (r.ok() ? "" : r.error().message);

@@ -72,6 +72,7 @@ FlagTable ServerFlags(ServerOptions* o) {
                 o->source.mount.tilt_down_deg = 0.0;
               })
       .Text("--record", &o->record_dir)
+      .Text("--recordings", &o->recordings_dir)
       .Text("--replay", &o->replay_dir)
       // Applied before the other flags (ParseCommandLine), so that they override it.
       .Value("--config", [](const std::string&, const std::string&) {})
@@ -176,7 +177,10 @@ Input:
                          telemetry, else SLAM units)
   --record DIR           keep the dive as it is served: camera JPEGs, poses, states, ground
                          (DIR must be new or empty; formats in server/src/recording.h)
-  --replay DIR           serve a recorded dive; pilots and trainers play, pause, seek, set speed
+  --recordings DIR       where the REC button of a pilot's or trainer's page records, a new
+                         folder per recording (default: $HOME/egoexo-recordings)
+  --replay DIR           serve a recorded dive; pilots and trainers play, pause, seek, set
+                         speed and bookmark it (bookmarks.json in DIR)
 
 Network:
   --bind ADDR            IPv4 address to listen on (default 127.0.0.1; 0.0.0.0 = all)

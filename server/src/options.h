@@ -14,9 +14,12 @@
 namespace egoexo::server {
 
 struct ServerOptions {
-  bool demo = true;          // --demo: the embedded synthetic dive (unless an input is given)
-  InputOptions input;        // --images / --video, --calib, --fps, --poses, --realtime, ...
-  std::string record_dir;    // --record DIR: keep the dive (recording.h)
+  bool demo = true;        // --demo: the embedded synthetic dive (unless an input is given)
+  InputOptions input;      // --images / --video, --calib, --fps, --poses, --realtime, ...
+  std::string record_dir;  // --record DIR: keep the dive (recording.h) from the start
+  // --recordings DIR: where the REC button of a pilot's or trainer's page records, a folder per
+  // recording named by its UTC start time; empty (the default): $HOME/egoexo-recordings.
+  std::string recordings_dir;
   std::string tokens_file;   // --tokens FILE: role tokens kept across restarts (tokens.h)
   std::string replay_dir;    // --replay DIR: serve a recorded dive
   NetworkOptions network;    // --bind, --port, --web-root, --max-clients

@@ -9,7 +9,7 @@
 #include "egoexo/renderer/mesh_file.h"
 #include "egoexo/renderer/procedural_rov.h"
 #include "prometheus_text.h"
-#include "recording.h"
+#include "recording_control.h"
 #include "render_service.h"
 #include "scene_source.h"
 #include "tokens.h"
@@ -21,15 +21,27 @@ std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop = true; }
 
 // --record DIR: every state the source publishes goes to the writer thread (a bounded queue).
-std::unique_ptr<Recorder> StartRecorder(const ServerOptions& options, SceneSource* source) {
-  if (options.record_dir.empty()) return nullptr;
-  auto recorder =
-      std::make_unique<Recorder>(options.record_dir, source->Describe(), source->camera());
+// The recordings (issue 23): --record DIR from the start, and the pages' REC button into
+// --recordings (default $HOME/egoexo-recordings). None for a replay: it is a recording already.
+std::unique_ptr<RecordingControl> MakeRecordingControl(const ServerOptions& options,
+                                                       SceneSource* source) {
+  if (source->HasPlayback()) return nullptr;
+  std::string recordings = options.recordings_dir;
+  if (recordings.empty()) {
+    const char* home = std::getenv("HOME");
+    recordings = std::string(home && *home ? home : ".") + "/egoexo-recordings";
+  }
+  auto control =
+      std::make_unique<RecordingControl>(recordings, source->Describe(), source->camera());
   source->SetObserver(
-      [r = recorder.get()](const std::shared_ptr<const SceneState>& state) { r->Submit(state); });
-  recorder->Start();
-  std::fprintf(stderr, "recording into %s\n", options.record_dir.c_str());
-  return recorder;
+      [c = control.get()](const std::shared_ptr<const SceneState>& state) { c->Submit(state); });
+  if (!options.record_dir.empty()) {
+    // A folder that cannot be recorded into is a start-up error, as before the REC button.
+    if (const auto error = control->Start(options.record_dir, "--record"))
+      throw InputError(error->message);
+  }
+  std::fprintf(stderr, "recordings from the page (REC): %s\n", recordings.c_str());
+  return control;
 }
 
 // The render thread: the orbit renderer (the ROV as a moving instance; the render thread adds
@@ -145,12 +157,12 @@ int RunServer(const ServerOptions& input_options) {
   // Network thread (this one) owns every socket. Bound first, so a port in use fails at once.
   WebSocketServer network(options.network, &sessions, &scene);
 
-  // Scene source: a recorded dive, a file or live input, or the synthetic one. The recorder is
-  // declared before it: the source feeds it, so it must outlive the source (also when unwinding).
-  std::unique_ptr<Recorder> recorder;
+  // Scene source: a recorded dive, a file or live input, or the synthetic one. The recordings
+  // are declared before it: the source feeds them, so they must outlive it (also when unwinding).
+  std::unique_ptr<RecordingControl> recordings;
   std::unique_ptr<SceneSource> source = OpenSceneSource(options, &scene, &render_wake);
   std::fprintf(stderr, "input: %s\n", source->Describe().c_str());
-  recorder = StartRecorder(options, source.get());
+  recordings = MakeRecordingControl(options, source.get());
 
   // Render thread: wakes the network thread when frames are ready.
   std::string renderer_labels;
@@ -159,10 +171,19 @@ int RunServer(const ServerOptions& input_options) {
       &renderer_labels);
   network.SetMetricsSource(
       [&render, renderer_labels] { return RenderMetrics(render->stats(), renderer_labels); });
-  if (recorder) {
+  if (recordings) {
     network.SetRecordingSource(
-        [r = recorder.get()]() -> std::optional<proto::SceneSummary::Recording> {
+        [r = recordings.get()]() -> std::optional<proto::SceneSummary::Recording> {
           return r->Status();
+        });
+    network.SetRecordHandler(
+        [r = recordings.get()](bool start, const std::string& by) -> std::optional<Error> {
+          if (start) return r->Start("", by);
+          const Expected<std::string> stopped = r->Stop();
+          if (!stopped.ok()) return stopped.error();
+          std::fprintf(stderr, "egoexo-server: recording into %s stopped by %s\n",
+                       stopped.value().c_str(), by.c_str());
+          return std::nullopt;
         });
   }
   network.SetRenderProgressSource([&render] {
@@ -202,10 +223,7 @@ int RunServer(const ServerOptions& input_options) {
 
   // The source first (it feeds the recorder), then the recorder (it writes what is queued).
   source.reset();
-  if (recorder) {
-    recorder.reset();
-    std::fprintf(stderr, "egoexo-server: recording in %s closed\n", options.record_dir.c_str());
-  }
+  recordings.reset();
   std::fprintf(stderr, "egoexo-server: stopping (%llu frames sent)\n",
                static_cast<unsigned long long>(network.stats().frames_sent.load()));
   return 0;

@@ -174,6 +174,7 @@ struct WebSocketServer::Impl {
   std::function<std::vector<std::pair<std::string, double>>()> stats_source;
   std::function<double()> render_progress_source;
   std::function<std::optional<proto::SceneSummary::Recording>()> recording_source;
+  std::function<std::optional<Error>(bool start, const std::string& by)> record_handler;
   double scene_changed_s = 0;  // steady clock of the last new scene version (BroadcastScene)
   double clients_sent_s = 0;   // steady clock of the last BroadcastClients
   // Observers locked to a trainer's view (PushView with lock): who, and what they were sent.
@@ -445,7 +446,8 @@ struct WebSocketServer::Impl {
                 proto::RoleName(hello->role), c->address.c_str());
       if (!QueueText(wsi, c,
                      proto::SerializeWelcome(c->session_id, c->role, LimitsFor(c->role),
-                                             static_cast<bool>(telemetry_handler))))
+                                             static_cast<bool>(telemetry_handler),
+                                             record_handler && c->role != proto::Role::kObserver)))
         return false;
       // A class locked to the trainer's view: a late observer joins it.
       if (lock && c->role == proto::Role::kObserver && !QueueText(wsi, c, lock->text)) return false;
@@ -456,6 +458,17 @@ struct WebSocketServer::Impl {
     }
     if (!c->said_hello) return SendError(wsi, c, {"bad_state", "send 'hello' first"});
     if (const auto* push = std::get_if<proto::PushView>(&msg)) return PushView(wsi, c, *push);
+    if (const auto* record = std::get_if<proto::Record>(&msg)) {
+      if (c->role == proto::Role::kObserver)
+        return SendError(wsi, c, {"not_allowed", "only a pilot or a trainer may record"});
+      if (!record_handler)
+        return SendError(wsi, c,
+                         {"unsupported", "this server does not record (a replay is a recording)"});
+      const std::string by = std::string(proto::RoleName(c->role)) + " " + c->name;
+      if (const auto error = record_handler(record->start, by)) return SendError(wsi, c, *error);
+      scene_json_version = 0;  // every client sees REC (or its end) with the next scene message
+      return true;
+    }
     if (std::holds_alternative<proto::Playback>(msg)) {
       if (c->role == proto::Role::kObserver) {
         return SendError(wsi, c, {"not_allowed", "only a pilot or a trainer may control playback"});
@@ -977,6 +990,11 @@ void WebSocketServer::SetMetricsSource(std::function<std::string()> source) {
 void WebSocketServer::SetTelemetryHandler(
     std::function<std::optional<Error>(const proto::Telemetry&)> handler) {
   impl_->telemetry_handler = std::move(handler);
+}
+
+void WebSocketServer::SetRecordHandler(
+    std::function<std::optional<Error>(bool start, const std::string& by)> handler) {
+  impl_->record_handler = std::move(handler);
 }
 
 void WebSocketServer::SetPlaybackHandler(

@@ -76,6 +76,11 @@ class WebSocketServer {
   // Playback requests of pilots and trainers, with who asked ("trainer Ana") (network thread; it
   // must not block: a replay's bookmarks write one small file, without fsync). Without one,
   // they are answered `unsupported` (a live dive). Set before Run().
+  // `record` requests of pilots and trainers: start (true) or stop, with who asked (network
+  // thread; it must not block). Without one, they are answered `unsupported`, and welcome's
+  // `can_record` is false. Set before Run().
+  void SetRecordHandler(
+      std::function<std::optional<Error>(bool start, const std::string& by)> handler);
   void SetPlaybackHandler(
       std::function<std::optional<Error>(const proto::Playback&, const std::string& by)> handler);
   // The pilot's `telemetry` messages (called on the network thread; it must not block). Without

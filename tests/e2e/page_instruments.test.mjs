@@ -4,15 +4,21 @@
 // message. Screenshots go to $EGOEXO_TEST_OUTPUT/e2e.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
+import fs from 'node:fs';
 import path from 'node:path';
 import { startServer, DEMO_ARGS } from '../lib/server.mjs';
 import { connect } from '../lib/client.mjs';
 import { launchBrowser, outputDir } from '../lib/browser.mjs';
 
 const outDir = outputDir('e2e');
+const PILOT_TOKEN = 'instruments-pilot-token';
+const recordings = path.join(outDir, 'instruments-recordings');
 let server, browser;
 before(async () => {
-  server = await startServer([...DEMO_ARGS, '--path', 'dive', '--clearance-m', '1', '--port', '0']);
+  process.env.EGOEXO_PILOT_TOKEN = PILOT_TOKEN;
+  fs.rmSync(recordings, { recursive: true, force: true });
+  server = await startServer([...DEMO_ARGS, '--path', 'dive', '--clearance-m', '1', '--port', '0',
+    '--recordings', recordings]);
   browser = await launchBrowser();
 });
 after(async () => {
@@ -55,4 +61,38 @@ test('the dive demo drives the altitude below the clearance: the scene\'s alarm 
   assert.deepEqual(errors, []);
   watcher.close();
   await page.close();
+});
+
+test('REC from the pilot\'s page: every page shows REC and its time until the pilot stops it', async () => {
+  const open = async (query) => {
+    const page = await browser.newPage({ viewport: { width: 960, height: 600 } });
+    page.errors = [];
+    page.on('pageerror', (e) => page.errors.push(e.message));
+    await page.goto(server.url + query);
+    await page.waitForFunction(() => window.egoexo?.state.scene && window.egoexo.state.session, null, { timeout: 20000 });
+    return page;
+  };
+  const pilot = await open(`?role=pilot&token=${PILOT_TOKEN}`);
+  const observer = await open('');
+  await pilot.waitForFunction(() => !document.getElementById('rec-toggle').hidden, null, { timeout: 10000 });
+  assert.equal(await observer.locator('#rec-toggle').isVisible(), false, 'observers cannot record');
+  assert.equal(await observer.locator('#inst-rec').textContent(), '');
+  await pilot.locator('#rec-toggle').click();
+  for (const page of [pilot, observer]) {
+    await page.waitForFunction(() => /^REC 0:0[2-9]$/.test(document.getElementById('inst-rec').textContent), null, { timeout: 15000 });
+  }
+  assert.equal(await pilot.locator('#rec-toggle').textContent(), '■ stop rec');
+  assert.equal(await pilot.locator('#rec-toggle').getAttribute('aria-pressed'), 'true');
+  await observer.screenshot({ path: path.join(outDir, 'rec-observer.png') });
+  await pilot.locator('#rec-toggle').click();
+  await observer.waitForFunction(() => document.getElementById('inst-rec').textContent === '', null, { timeout: 10000 });
+  assert.equal(await pilot.locator('#rec-toggle').textContent(), '● rec');
+  // One recording folder, with the frames of those seconds.
+  const folders = fs.readdirSync(recordings);
+  assert.equal(folders.length, 1);
+  assert.ok(fs.readFileSync(path.join(recordings, folders[0], 'frames.csv'), 'utf8').split('\n').length > 20);
+  assert.deepEqual(pilot.errors, []);
+  assert.deepEqual(observer.errors, []);
+  await pilot.close();
+  await observer.close();
 });

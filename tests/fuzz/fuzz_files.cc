@@ -1,6 +1,7 @@
 // Fuzz target for the small files a user names at start (issue 22: every file input is
-// untrusted): the config file (--config, JSON), the calibration (--calib, ORB-SLAM3's YAML) and
-// a TUM trajectory (--poses FILE, egoexo-slam's ground truth). The first byte picks the reader,
+// untrusted): the config file (--config, JSON), the calibration (--calib, ORB-SLAM3's YAML), a
+// TUM trajectory (--poses FILE, egoexo-slam's ground truth) and a replay's bookmarks.json
+// (issue 23). The first byte picks the reader,
 // the rest is the file. Each must read the file or throw InputError with a message: never crash,
 // abort, hang, or throw anything else.
 //
@@ -14,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "bookmarks.h"
 #include "config_file.h"
 #include "egoexo/common/error.h"
 #include "egoexo/slam/calibration.h"
@@ -42,7 +44,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::ofstream(File(), std::ios::binary | std::ios::trunc)
       .write(reinterpret_cast<const char*>(data + 1), static_cast<std::streamsize>(size - 1));
   try {
-    switch (data[0] % 3) {
+    switch (data[0] % 4) {
       case 0: {
         egoexo::server::ServerOptions options;
         egoexo::server::ApplyConfigFile(File().string(), &options);
@@ -57,6 +59,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         for (const auto& p : egoexo::slam::ReadTumTrajectory(File().string()))
           if (!std::isfinite(p.t_s)) __builtin_trap();
         break;
+      case 3: {
+        const egoexo::server::Bookmarks bookmarks(File(), 120.0);
+        for (const auto& b : bookmarks.list())
+          if (!(b.t_s >= 0 && b.t_s <= 120.0 + 1e-6) || b.label.empty() || b.label.size() > 64)
+            __builtin_trap();
+        break;
+      }
     }
   } catch (const egoexo::InputError&) {
     // A clear refusal: what a bad file gets.
@@ -76,5 +85,7 @@ std::vector<std::vector<uint8_t>> FuzzSeeds() {
       Seed(2,
            "# timestamp tx ty tz qx qy qz qw\n0.0 0 0 0 0 0 0 1\n0.1 0.1 0 0 0 0 0.0499792 "
            "0.9987503\n0.2 0.2 0.01 0 0 0 0.0998334 0.9950042\n"),
+      Seed(3, R"({"bookmarks": [{"id": 1, "t_s": 3.5, "label": "descent", "by": "trainer Ana"},
+                                {"id": 4, "t_s": 61, "label": "the pipeline", "by": ""}]})"),
   };
 }

@@ -229,6 +229,53 @@ test('a class in a replay: one clock for every student, who paused it, bookmarks
   assert.equal(fs.readFileSync(path.join(dir, 'bookmarks.json'), 'utf8'), '{"bookmarks": [{"id": 1}]}');
 });
 
+test('REC from a page: a pilot starts and stops a recording, every client sees it, and it replays', async () => {
+  const root = path.join(OUT, 'record-from-page');
+  fs.rmSync(root, { recursive: true, force: true });
+  const live = await startServer(['--demo', '--poses', 'truth', '--port', '0', '--recordings', root]);
+  let folder;
+  try {
+    const p = await pilot(live.wsUrl);
+    const o = await connect(live.wsUrl);
+    assert.equal(p.texts.find((m) => m.type === 'welcome').can_record, true);
+    assert.equal(o.texts.find((m) => m.type === 'welcome').can_record, false);
+    assert.equal(o.texts.some((m) => m.type === 'scene' && m.recording), false, 'nothing recorded before REC');
+    o.send(JSON.stringify({ type: 'record', action: 'start' }));
+    assert.equal((await o.waitText('error', { timeoutMs: 5000 })).code, 'not_allowed');
+    p.send(JSON.stringify({ type: 'record', action: 'start' }));
+    const rec = await o.waitFor(() => o.texts.find((m) => m.type === 'scene' && m.recording), 'REC seen by the observer', 5000);
+    assert.equal(rec.recording.by, 'pilot test');
+    assert.equal(rec.recording.state, 'writing');
+    assert.equal(validateScene(rec), true, JSON.stringify(validateScene.errors));
+    folder = rec.recording.folder;
+    assert.match(folder, /^\d{8}-\d{6}$/);
+    p.send(JSON.stringify({ type: 'record', action: 'start' }));
+    assert.equal((await p.waitText('error', { timeoutMs: 5000 })).code, 'busy');
+    const later = await o.waitFor(() => o.texts.find((m) => m.type === 'scene' && m.recording?.elapsed_s > 2 && m.recording.frames_written > 20), 'two seconds recorded', 10000);
+    assert.ok(later.recording.elapsed_s < 10, `${later.recording.elapsed_s} s`);
+    p.send(JSON.stringify({ type: 'record', action: 'stop' }));
+    const stoppedAt = o.texts.length;
+    await o.waitFor(() => o.texts.slice(stoppedAt).some((m) => m.type === 'scene' && !m.recording), 'the end of REC', 5000);
+    p.close();
+    o.close();
+  } finally {
+    await live.stop();
+  }
+  // The folder is a recording like --record's: it replays.
+  const dir = path.join(root, folder);
+  assert.ok(readFrames(dir).length > 20, 'frames kept');
+  const replay = await startServer(['--port', '0', '--replay', dir]);
+  try {
+    const c = await connect(replay.wsUrl);
+    const m = await c.waitFor(() => c.texts.find((s) => s.type === 'scene' && s.playback), 'the replay', 5000);
+    assert.ok(m.playback.duration_s > 1.5, `${m.playback.duration_s} s`);
+    assert.equal(c.texts.find((x) => x.type === 'welcome').can_record, false, 'no REC in a replay');
+    c.close();
+  } finally {
+    await replay.stop();
+  }
+});
+
 test('a recording is an input too: its camera frames run through our SLAM again', async () => {
   // `rec` was made by the first test (node --test runs a file's tests in order).
   const again = await startServer(['--port', '0', '--images', rec, '--calib', path.join(dive, 'calib.yaml')]);

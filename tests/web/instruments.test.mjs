@@ -20,9 +20,9 @@ test('the dive clock, and every field with its unit or a dash', () => {
   assert.equal(clockText(65.2), '1:05');
   assert.equal(clockText(3725.9), '1:02:05');
   assert.equal(clockText(undefined), NONE);
-  const f = Object.fromEntries(instrumentFields(scene({ depth_m: 12.34, recording: { state: 'writing' } })).map((x) => [x.id, x.text]));
+  const f = Object.fromEntries(instrumentFields(scene({ depth_m: 12.34, recording: { state: 'writing', elapsed_s: 83.4 } })).map((x) => [x.id, x.text]));
   assert.deepEqual(f, { heading: 'HDG 080° (map)', depth: 'DEPTH 12.3 m', altitude: 'ALT 0.82 m',
-    attitude: 'PITCH −60° ROLL +0°', clock: 'DIVE 1:02:05', rec: 'REC', playback: '' });
+    attitude: 'PITCH −60° ROLL +0°', clock: 'DIVE 1:02:05', rec: 'REC 1:23', playback: '' });
   // No depth in the scene: Cockpit's, else a dash; no recording: nothing.
   const g = Object.fromEntries(instrumentFields(scene(), 7.25).map((x) => [x.id, x.text]));
   assert.equal(g.depth, 'DEPTH 7.3 m');

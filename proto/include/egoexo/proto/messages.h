@@ -111,15 +111,23 @@ struct PushView {
   bool release = false;  // end a lock (no view is pushed)
 };
 
-using ClientMessage = std::variant<Hello, View, Ping, Playback, Telemetry, PushView>;
+// Recording from the page (pilot and trainer, issue 23): start a new recording of the dive, or
+// stop the one being written.
+struct Record {
+  bool start = true;  // "action": "start" or "stop"
+};
+
+using ClientMessage = std::variant<Hello, View, Ping, Playback, Telemetry, PushView, Record>;
 
 // Parses one text message. `limits` bounds the view's size and rate.
 Expected<ClientMessage> ParseClientMessage(std::string_view text, const ViewLimits& limits);
 
 // Server -> client messages, serialized as compact JSON.
 // `takes_telemetry`: the server uses the pilot's `telemetry` messages (--telemetry page).
+// `can_record`: this client may start and stop recordings (`record`: a pilot or trainer, on a
+// server that records; not a replay).
 std::string SerializeWelcome(uint64_t session_id, Role role, const ViewLimits& limits,
-                             bool takes_telemetry = false);
+                             bool takes_telemetry = false, bool can_record = false);
 std::string SerializeError(const Error& error);
 
 // Who is connected (issue 23), for pilots and trainers: "clients": [{session, name, role, mode,
@@ -232,6 +240,9 @@ struct SceneSummary {
     bool writing = true;
     uint64_t frames_written = 0, frames_lost = 0;
     std::string problem;
+    double elapsed_s = 0;  // since it started
+    std::string folder;    // its folder's name (not the server's path to it)
+    std::string by;        // who started it: "pilot Bo", or "--record" for the command line
   };
   std::optional<Recording> recording;
   // Earlier SLAM maps still drawn, dimmed, in this world ("past_maps": N; absent when none).
