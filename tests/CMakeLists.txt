@@ -46,6 +46,7 @@ add_test(NAME node_web_hud COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DI
 add_test(NAME node_web_link_status COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/web/link_status.test.mjs)
 add_test(NAME node_web_instruments COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/web/instruments.test.mjs)
 add_test(NAME node_web_timeline COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/web/timeline.test.mjs)
+add_test(NAME node_web_cues COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/web/cues.test.mjs)
 # docs/ARCHITECTURE.md names files that exist; no doc points outside the repository (issue 20).
 add_test(NAME node_docs_architecture
          COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/docs/architecture.test.mjs)

@@ -14,6 +14,7 @@ import { FramePainter } from './frame_painter.js';
 import { ServerClock, FrameRate, LinkStatus, STALE_AFTER_MS } from './link_status.js';
 import { instrumentFields, alarms } from './instruments.js';
 import { Timeline } from './timeline.js';
+import { drawCues, legendText } from './cues.js';
 
 const canvas = document.getElementById('view');
 const $ = (id) => document.getElementById(id);
@@ -64,6 +65,8 @@ const state = {
   eobUnit: params.has('f') ? 'frames' : params.has('back_s') ? 'seconds' : params.get('auto') === '1' ? 'auto' : 'metres',
   eobF: 0,
   points: params.get('points') === '1',  // orbit view: draw the sparse map points (M)
+  grid: params.get('grid') === '1',      // orbit view: the seabed grid and range rings (G)
+  cuesHeader: null,       // the header of the frame the cues were last drawn for
   role: null,             // as the server granted it in welcome
   scene: null,            // the latest scene message
   compact: false,
@@ -88,7 +91,26 @@ const state = {
 const BUSY_RETRY_MS = 5000;  // our own camera is asked for again this long after a refusal
 
 let pip = null;  // the picture-in-picture (below); null until it exists
-const painter = new FramePainter(canvas, state.stats, (text) => showError(text));  // main view
+const painter = new FramePainter(canvas, state.stats, (text) => showError(text), (frame) => showCues(frame.header));  // main view
+
+// The orbit cues over the frame just drawn, from the camera that drew it (web/cues.js); other
+// modes have none. The drop line always; the grid and rings with G.
+function showCues(header) {
+  state.cuesHeader = header;
+  const cues = $('cues');
+  if (cues.width !== header.width || cues.height !== header.height) {
+    cues.width = header.width;
+    cues.height = header.height;
+  }
+  const camera = header.mode === 'orbit' ? header.camera : null;
+  const show = { grid: state.grid, rings: state.grid };
+  const drawn = drawCues(cues.getContext('2d'), camera, show);
+  $('cues-legend').hidden = camera === null;
+  if (camera) setText('cues-legend', legendText(drawn, show));
+  state.stats.cues = drawn && { spacing: drawn.spacing, segments: drawn.segments.length,
+    drop: drawn.segments.filter((s) => s.kind === 'drop').map((s) => [s.from, s.to]),
+    labels: drawn.labels.map((l) => l.text) };
+}
 const controls = new OrbitControls(canvas, () => {
   if (state.mode === 'orbit') state.dirty = true;
   if (state.mode === 'ego') pip?.invalidate();  // the inset shows the orbit view
@@ -279,6 +301,14 @@ function togglePoints() {
 $('hud-points').textContent = state.points ? 'on' : 'off';
 document.querySelector('#presets button[data-action="points"]').setAttribute('aria-pressed', String(state.points));
 
+// G: the seabed grid and range rings over the orbit view (drawn by the page: no new render).
+function toggleGrid() {
+  state.grid = !state.grid;
+  document.querySelector('#presets button[data-action="grid"]').setAttribute('aria-pressed', String(state.grid));
+  if (state.cuesHeader) showCues(state.cuesHeader);
+}
+document.querySelector('#presets button[data-action="grid"]').setAttribute('aria-pressed', String(state.grid));
+
 const helpOverlay = $('help-overlay');
 renderHelp(helpOverlay);
 // Trainer: bring the class to this view, or lock it there (the server's push_view); observers
@@ -344,7 +374,7 @@ $('details-toggle').addEventListener('click', () => {
   $('hud').classList.toggle('details', on);
   $('details-toggle').setAttribute('aria-pressed', String(on));
 });
-for (const [action, run] of [['reset', () => resetCamera()], ['follow', () => toggleFollow()], ['points', () => togglePoints()]]) {
+for (const [action, run] of [['reset', () => resetCamera()], ['follow', () => toggleFollow()], ['points', () => togglePoints()], ['grid', () => toggleGrid()]]) {
   document.querySelector(`#presets button[data-action="${action}"]`).addEventListener('click', run);
 }
 bindKeys(window, {
@@ -362,6 +392,7 @@ bindKeys(window, {
   reset: resetCamera,
   follow: toggleFollow,
   points: togglePoints,
+  grid: toggleGrid,
   help: () => { helpOverlay.hidden = !helpOverlay.hidden; },
   close: () => { helpOverlay.hidden = true; },
 });

@@ -3,12 +3,14 @@
 // Shared by the main view and the picture-in-picture inset. Updates `stats` (the test hooks):
 // framesDrawn, drawnSeq, drawnMode (the mode the server rendered it in) and drawnWelcome (which
 // session's frame: stats.welcomes when it was drawn).
+// `onDrawn(frame)`, when given, runs after each frame is drawn (the orbit cues).
 export class FramePainter {
-  constructor(canvas, stats, onError) {
+  constructor(canvas, stats, onError, onDrawn = null) {
     this.canvas = canvas;
     this.ctx = canvas.getContext('2d');
     this.stats = stats;
     this.onError = onError;
+    this.onDrawn = onDrawn;
     this.pending = null;
     this.drawing = false;
   }
@@ -35,6 +37,7 @@ export class FramePainter {
       this.stats.drawnSeq = frame.header.seq;
       this.stats.drawnMode = frame.header.mode;
       this.stats.drawnWelcome = this.stats.welcomes;
+      if (this.onDrawn) this.onDrawn(frame);
     } catch (e) {
       this.onError(`could not decode a frame: ${e.message}`);
     } finally {

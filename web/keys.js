@@ -18,6 +18,7 @@ export const KEYS = [
   { action: 'zoom-out', keys: ['-', '_'], label: 'zoom out', show: '−' },
   { action: 'reset', keys: ['r', 'R'], label: 'reset the orbit camera (behind the ROV, pitch 25°, 3 m)', show: 'R' },
   { action: 'points', keys: ['m', 'M'], label: 'map points in the orbit view on/off', show: 'M' },
+  { action: 'grid', keys: ['g', 'G'], label: 'the seabed grid and range rings in the orbit view on/off', show: 'G' },
   { action: 'follow', keys: ['f', 'F'], label: 'follow the ROV on/off (off: orbit the point where it is now)', show: 'F' },
   { action: 'help', keys: ['?'], label: 'this help' },
   { action: 'close', keys: ['Escape'], label: 'close this help', show: 'Esc' },

@@ -3,8 +3,9 @@
 // proto/include/egoexo/proto/{frame_header,messages}.h. Keep the three in step.
 
 export const FRAME_MAGIC = 0x46584745; // "EGXF" little-endian
-export const FRAME_VERSION = 1;
-export const FRAME_HEADER_BYTES = 72;
+export const FRAME_VERSION = 2;
+export const FRAME_HEADER_BYTES = 132;
+export const FRAME_FLAG_CAMERA = 1;  // flags bit 0: header.camera is valid
 export const MODES = ['ego', 'eob', 'orbit', 'follow'];
 
 // Byte offsets of the little-endian header fields.
@@ -12,6 +13,7 @@ export const OFFSETS = Object.freeze({
   magic: 0, version: 4, headerBytes: 6, seq: 8, mode: 12, quality: 13, flags: 14,
   frameNumber: 16, sceneVersion: 24, captureTimeNs: 32, viewReceivedNs: 40, sentNs: 48,
   renderMs: 56, encodeMs: 60, width: 64, height: 66, jpegBytes: 68,
+  cameraPosition: 72, cameraOrientation: 84, intrinsics: 100, rovPosition: 116, altitude: 128,
 });
 
 // Parses one binary message (ArrayBuffer, or a Node Buffer/Uint8Array).
@@ -27,6 +29,9 @@ export function parseFrame(data) {
   if (v.getUint32(OFFSETS.magic, le) !== FRAME_MAGIC) throw new Error('bad frame magic');
   const version = v.getUint16(OFFSETS.version, le);
   if (version !== FRAME_VERSION) throw new Error(`frame version ${version}, expected ${FRAME_VERSION}`);
+  if (v.getUint16(OFFSETS.headerBytes, le) !== FRAME_HEADER_BYTES) throw new Error('header size field disagrees with the version');
+  const f32s = (o, n) => Array.from({ length: n }, (_, i) => v.getFloat32(o + 4 * i, le));
+  const flags = v.getUint16(OFFSETS.flags, le);
   const u64 = (o) => Number(v.getBigUint64(o, le));  // ns since 1970 fit a double to ~0.25 us
   const header = {
     seq: v.getUint32(OFFSETS.seq, le),
@@ -42,6 +47,17 @@ export function parseFrame(data) {
     width: v.getUint16(OFFSETS.width, le),
     height: v.getUint16(OFFSETS.height, le),
     jpegBytes: v.getUint32(OFFSETS.jpegBytes, le),
+    flags,
+    // The camera that drew the frame (orbit frames): pose in the world (OpenCV axes: x right,
+    // y down, z forward; world z up, metres), intrinsics in this image's pixels, the ROV's
+    // position and the camera's altitude (NaN: unknown); null when the frame has none.
+    camera: (flags & FRAME_FLAG_CAMERA) === 0 ? null : {
+      p_world_cam: f32s(OFFSETS.cameraPosition, 3),
+      q_world_cam_xyzw: f32s(OFFSETS.cameraOrientation, 4),
+      intrinsics: f32s(OFFSETS.intrinsics, 4),  // fx, fy, cx, cy
+      p_world_rov: f32s(OFFSETS.rovPosition, 3),
+      altitude_m: v.getFloat32(OFFSETS.altitude, le),
+    },
   };
   if (bytes.byteLength - FRAME_HEADER_BYTES !== header.jpegBytes) {
     throw new Error(`jpeg_bytes ${header.jpegBytes} but ${bytes.byteLength - FRAME_HEADER_BYTES} follow`);

@@ -47,6 +47,13 @@ void SerializeFrameHeader(const FrameHeader& h, uint8_t* out) {
   Store<uint16_t>(out, kWidth, h.width);
   Store<uint16_t>(out, kHeight, h.height);
   Store<uint32_t>(out, kJpegBytes, h.jpeg_bytes);
+  const FrameHeader::Camera& c = h.camera;
+  for (int i = 0; i < 3; ++i) Store<float>(out, kCameraPosition + 4 * i, c.p_world_cam[i]);
+  for (int i = 0; i < 4; ++i) Store<float>(out, kCameraOrientation + 4 * i, c.q_world_cam_xyzw[i]);
+  const float intrinsics[4] = {c.fx, c.fy, c.cx, c.cy};
+  for (int i = 0; i < 4; ++i) Store<float>(out, kIntrinsics + 4 * i, intrinsics[i]);
+  for (int i = 0; i < 3; ++i) Store<float>(out, kRovPosition + 4 * i, c.p_world_rov[i]);
+  Store<float>(out, kAltitude, c.altitude_m);
 }
 
 Expected<FrameHeader> ParseFrameHeader(const uint8_t* data, size_t size) {
@@ -62,7 +69,7 @@ Expected<FrameHeader> ParseFrameHeader(const uint8_t* data, size_t size) {
                                   std::to_string(kFrameVersion)};
   }
   if (Load<uint16_t>(data, kHeaderBytes) != kFrameHeaderBytes) {
-    return Error{"bad_frame", "header size field disagrees with version 1"};
+    return Error{"bad_frame", "header size field disagrees with version 2"};
   }
   FrameHeader h;
   h.seq = Load<uint32_t>(data, kSeq);
@@ -81,6 +88,15 @@ Expected<FrameHeader> ParseFrameHeader(const uint8_t* data, size_t size) {
   h.width = Load<uint16_t>(data, kWidth);
   h.height = Load<uint16_t>(data, kHeight);
   h.jpeg_bytes = Load<uint32_t>(data, kJpegBytes);
+  FrameHeader::Camera& c = h.camera;
+  for (int i = 0; i < 3; ++i) c.p_world_cam[i] = Load<float>(data, kCameraPosition + 4 * i);
+  for (int i = 0; i < 4; ++i) c.q_world_cam_xyzw[i] = Load<float>(data, kCameraOrientation + 4 * i);
+  c.fx = Load<float>(data, kIntrinsics);
+  c.fy = Load<float>(data, kIntrinsics + 4);
+  c.cx = Load<float>(data, kIntrinsics + 8);
+  c.cy = Load<float>(data, kIntrinsics + 12);
+  for (int i = 0; i < 3; ++i) c.p_world_rov[i] = Load<float>(data, kRovPosition + 4 * i);
+  c.altitude_m = Load<float>(data, kAltitude);
   if (size - kFrameHeaderBytes != h.jpeg_bytes) {
     return Error{"bad_frame", "jpeg_bytes " + std::to_string(h.jpeg_bytes) + " but " +
                                   std::to_string(size - kFrameHeaderBytes) + " bytes follow"};

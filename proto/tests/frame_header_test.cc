@@ -22,6 +22,13 @@ FrameHeader Example() {
   h.width = 640;
   h.height = 480;
   h.jpeg_bytes = 3;
+  h.flags = kFrameFlagCamera;
+  h.camera.p_world_cam[2] = -2.5f;
+  h.camera.q_world_cam_xyzw[0] = 0.5f;
+  h.camera.fx = 500;
+  h.camera.cy = 239.5f;
+  h.camera.p_world_rov[1] = 7.25f;
+  h.camera.altitude_m = 1.5f;
   return h;
 }
 
@@ -38,13 +45,20 @@ TEST(FrameHeader, RoundTrips) {
   EXPECT_EQ(parsed->width, 640);
   EXPECT_EQ(parsed->height, 480);
   EXPECT_EQ(parsed->quality, 85);
+  EXPECT_EQ(parsed->flags, kFrameFlagCamera);
+  EXPECT_EQ(parsed->camera.p_world_cam[2], -2.5f);
+  EXPECT_EQ(parsed->camera.q_world_cam_xyzw[0], 0.5f);
+  EXPECT_EQ(parsed->camera.fx, 500);
+  EXPECT_EQ(parsed->camera.cy, 239.5f);
+  EXPECT_EQ(parsed->camera.p_world_rov[1], 7.25f);
+  EXPECT_EQ(parsed->camera.altitude_m, 1.5f);
 }
 
 TEST(FrameHeader, IsLittleEndianAtTheDocumentedOffsets) {
   std::vector<uint8_t> buf(kFrameHeaderBytes + 3);
   SerializeFrameHeader(Example(), buf.data());
   EXPECT_EQ(std::string(buf.begin(), buf.begin() + 4), "EGXF");
-  EXPECT_EQ(buf[offsets::kVersion], 1);
+  EXPECT_EQ(buf[offsets::kVersion], 2);
   EXPECT_EQ(buf[offsets::kHeaderBytes], kFrameHeaderBytes);
   EXPECT_EQ(buf[offsets::kSeq + 0], 0xD4);  // least significant byte first
   EXPECT_EQ(buf[offsets::kSeq + 3], 0xA1);

@@ -13,6 +13,27 @@
 
 namespace egoexo::server {
 
+// The frame header's camera (protocol version 2): what a page needs to draw cues registered
+// with the picture.
+proto::FrameHeader::Camera HeaderCamera(const RenderCamera& camera,
+                                        const Eigen::Vector3d& p_world_rov, double altitude_m) {
+  proto::FrameHeader::Camera c;
+  const Eigen::Vector3d p = camera.T_world_cam.translation();
+  const Eigen::Quaterniond q(camera.T_world_cam.linear());
+  for (int i = 0; i < 3; ++i) {
+    c.p_world_cam[i] = static_cast<float>(p[i]);
+    c.p_world_rov[i] = static_cast<float>(p_world_rov[i]);
+  }
+  const double q_xyzw[4] = {q.x(), q.y(), q.z(), q.w()};
+  for (int i = 0; i < 4; ++i) c.q_world_cam_xyzw[i] = static_cast<float>(q_xyzw[i]);
+  c.fx = static_cast<float>(camera.K.fx);
+  c.fy = static_cast<float>(camera.K.fy);
+  c.cx = static_cast<float>(camera.K.cx);
+  c.cy = static_cast<float>(camera.K.cy);
+  c.altitude_m = static_cast<float>(altitude_m);  // NaN: unknown
+  return c;
+}
+
 RenderCamera OrbitCamera(const proto::View& view, const Eigen::Vector3d& rov_world) {
   OrbitParams orbit;
   orbit.target_world = view.target_world
@@ -186,7 +207,9 @@ int RenderService::RenderBatch(const SceneState& scene, const std::vector<Render
         renderer_->SetMeshVisible(rov_handle_, v.show_rov && rov_pose_usable_);
         ShowPoints(scene, v.show_points);
         renderer_->Render(camera, &image_);
-        slot = Encode(scene, v, SteadySeconds() - t0);
+        auto encoded = Encode(scene, v, SteadySeconds() - t0);
+        encoded->camera = HeaderCamera(camera, rov_world_, scene.altitude_m);
+        slot = std::move(encoded);
       }
       frame = slot;
     }
@@ -323,8 +346,8 @@ const ImageRgb8* RenderService::DecodeCached(const CameraFrame& frame) {
   return &decoded_.back().second;
 }
 
-std::shared_ptr<const EncodedFrame> RenderService::Encode(const SceneState& scene,
-                                                          const proto::View& v, double render_s) {
+std::shared_ptr<EncodedFrame> RenderService::Encode(const SceneState& scene, const proto::View& v,
+                                                    double render_s) {
   auto frame = std::make_shared<EncodedFrame>();
   const double t0 = SteadySeconds();
   jpeg_.Encode(image_, v.quality, &frame->jpeg);

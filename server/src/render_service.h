@@ -75,8 +75,8 @@ class RenderService {
   std::shared_ptr<const EncodedFrame> RenderEob(const SceneState& scene, const CameraFrame& ref,
                                                 const proto::View& v);
   // image_ as a JPEG frame for `v`, with its timings.
-  std::shared_ptr<const EncodedFrame> Encode(const SceneState& scene, const proto::View& v,
-                                             double render_s);
+  std::shared_ptr<EncodedFrame> Encode(const SceneState& scene, const proto::View& v,
+                                       double render_s);
   const ImageRgb8* DecodeCached(const CameraFrame& frame);  // null if it does not decode
 
   RenderServiceOptions options_;

@@ -548,6 +548,10 @@ struct WebSocketServer::Impl {
     h.frame_number = out.frame_number;
     h.scene_version = f.scene_version;
     h.capture_time_ns = f.capture_time_ns;
+    if (f.camera) {
+      h.flags |= proto::kFrameFlagCamera;
+      h.camera = *f.camera;
+    }
     h.view_received_ns = out.view_received_ns;
     h.sent_ns = out.sent_ns;
     h.render_ms = f.render_ms;

@@ -7,11 +7,11 @@
 //   node tests/bench/class.mjs        (prints markdown table rows)
 import { startServer } from '../lib/server.mjs';
 import { Client, connect } from '../lib/client.mjs';
-import { view, hello } from '../../proto/js/protocol.js';
+import { view, hello, FRAME_HEADER_BYTES } from '../../proto/js/protocol.js';
 
 process.env.EGOEXO_PILOT_TOKEN = 'bench-pilot-token';
 const settle = (ms) => new Promise((r) => setTimeout(r, ms));
-const bytes = (c) => c.frames.reduce((sum, f) => sum + 72 + f.header.jpegBytes, 0);
+const bytes = (c) => c.frames.reduce((sum, f) => sum + FRAME_HEADER_BYTES + f.header.jpegBytes, 0);
 const median = (xs) => [...xs].sort((a, b) => a - b)[Math.floor(xs.length / 2)] ?? 0;
 
 console.log('| --observer-mbit-s | observers\' Mbit/s, all 20 | pilot fps | observer fps, median (own camera / following) | pilot Mbit/s |');

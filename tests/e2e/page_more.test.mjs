@@ -141,6 +141,45 @@ test('keys orbit, zoom, reset and toggle follow; each change gets a frame; ? ope
   await page.close();
 });
 
+test('orbit cues: the drop line hangs from the ROV in the picture with its altitude; G toggles the grid and rings', async () => {
+  const page = await open('?grid=1');
+  await page.waitForFunction(() => window.egoexo.stats.cues?.segments > 40, null, WAIT);
+  const cues = await page.evaluate(() => window.egoexo.stats.cues);
+  const size = await page.evaluate(() => [document.getElementById('cues').width, document.getElementById('cues').height]);
+  // The orbit camera looks at the ROV (follow on): the line's top is the picture's centre, as
+  // the server drew it; the ground is below it on screen (the camera is above the vehicle).
+  const [[top, bottom]] = cues.drop;
+  assert.ok(Math.abs(top[0] - size[0] / 2) < 3 && Math.abs(top[1] - size[1] / 2) < 3, `top ${top} in ${size}`);
+  assert.ok(bottom[1] > top[1] + 5, `bottom ${bottom} below top ${top}`);
+  const altitude = await page.evaluate(() => window.egoexo.state.scene.altitude_m);
+  assert.ok(cues.labels.includes(`${altitude.toFixed(2)} m`) || cues.labels.some((t) => /^\d+\.\d\d m$/.test(t)), cues.labels.join(' | '));
+  assert.ok(cues.labels.includes(`${cues.spacing} m`), 'the first ring is labelled with the spacing');
+  assert.match(await page.locator('#cues-legend').textContent(), new RegExp(`^grid ${cues.spacing} m · rings .* · dark gaps in the ground: no data$`));
+  // Drawn, not only computed: the line's middle is painted on the overlay.
+  const painted = await page.evaluate(([a, b]) => {
+    const ctx = document.getElementById('cues').getContext('2d');
+    const x = Math.round((a[0] + b[0]) / 2), y = Math.round((a[1] + b[1]) / 2);
+    let alpha = 0;
+    for (let dy = -4; dy <= 4; ++dy) alpha = Math.max(alpha, ...ctx.getImageData(x - 2, y + dy, 5, 1).data.filter((_, i) => i % 4 === 3));
+    return alpha;
+  }, [top, bottom]);
+  assert.ok(painted > 100, `alpha ${painted} on the drop line`);
+  await page.screenshot({ path: path.join(outDir, 'orbit-cues.png') });
+  // G: the grid and rings off at once (no new frame needed), the drop line stays.
+  await page.keyboard.press('g');
+  await page.waitForFunction(() => window.egoexo.stats.cues.segments === 1, null, WAIT);
+  assert.equal(await page.locator('#presets button[data-action="grid"]').getAttribute('aria-pressed'), 'false');
+  assert.equal(await page.locator('#cues-legend').textContent(), 'dark gaps in the ground: no data');
+  await page.locator('#presets button[data-action="grid"]').click();
+  await page.waitForFunction(() => window.egoexo.stats.cues.segments > 40, null, WAIT);
+  // The camera's own view has none.
+  await page.keyboard.press('2');
+  await page.waitForFunction(() => window.egoexo.stats.drawnMode === 'ego' && document.getElementById('cues-legend').hidden, null, WAIT);
+  assert.equal(await page.evaluate(() => window.egoexo.stats.cues), null);
+  assert.deepEqual(page.errors, []);
+  await page.close();
+});
+
 test('orbit presets set the yaw relative to the ROV heading and show only in orbit mode', async () => {
   const page = await open();
   assert.equal(await page.locator('#presets').isVisible(), true);

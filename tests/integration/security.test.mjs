@@ -10,7 +10,7 @@ import net from 'node:net';
 import path from 'node:path';
 import { startServer, runServer, DEMO_ARGS, SOURCE_DIR } from '../lib/server.mjs';
 import { Client } from '../lib/client.mjs';
-import { hello, view } from '../../proto/js/protocol.js';
+import { hello, view, FRAME_HEADER_BYTES } from '../../proto/js/protocol.js';
 
 const PILOT_TOKEN = 'security-test-pilot';
 const OUT = process.env.EGOEXO_TEST_OUTPUT ?? '/tmp';
@@ -216,8 +216,8 @@ test('observers share --observer-mbit-s evenly: 5 of them together stay under it
     for (const { c } of observers) c.send(orbit(1, 30));
     pilot.c.send(orbit(1, 60));
     for (const { c } of [...observers, pilot]) await c.waitFrame(1, 15000);
-    const bytes = (c) => c.frames.reduce((sum, f) => sum + 72 + f.header.jpegBytes, 0);
-    const largest = Math.max(...observers.map(({ c }) => Math.max(...c.frames.map((f) => 72 + f.header.jpegBytes))));
+    const bytes = (c) => c.frames.reduce((sum, f) => sum + FRAME_HEADER_BYTES + f.header.jpegBytes, 0);
+    const largest = Math.max(...observers.map(({ c }) => Math.max(...c.frames.map((f) => FRAME_HEADER_BYTES + f.header.jpegBytes))));
     const before = observers.map(({ c }) => bytes(c));
     const pilotBefore = bytes(pilot.c);
     const t0 = performance.now();

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "egoexo/proto/frame_header.h"
@@ -14,6 +15,8 @@ struct EncodedFrame {
   float render_ms = 0, encode_ms = 0;
   uint64_t scene_version = 0, capture_time_ns = 0;
   proto::ViewMode mode = proto::ViewMode::kOrbit;
+  // The camera that drew it (orbit frames; the frame header's camera, protocol version 2).
+  std::optional<proto::FrameHeader::Camera> camera;
 };
 
 }  // namespace egoexo::pipeline

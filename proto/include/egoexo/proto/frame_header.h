@@ -13,7 +13,10 @@
 namespace egoexo::proto {
 
 inline constexpr uint32_t kFrameMagic = 0x46584745;  // bytes "EGXF" in little-endian order
-inline constexpr uint16_t kFrameVersion = 1;
+// Version 2 (issue 23) appends the camera that drew the frame, so that a page can draw orbit
+// cues (grid, rings, drop line) registered with the picture.
+inline constexpr uint16_t kFrameVersion = 2;
+inline constexpr uint16_t kFrameFlagCamera = 1;  // flags bit 0: `camera` below is valid
 
 // View modes, as sent in the header's `mode` byte.
 enum class ViewMode : uint8_t { kEgo = 0, kEob = 1, kOrbit = 2, kFollow = 3 };
@@ -32,6 +35,17 @@ struct FrameHeader {
   float encode_ms = 0;             // time spent JPEG-encoding it
   uint16_t width = 0, height = 0;  // image size, pixels
   uint32_t jpeg_bytes = 0;         // bytes of JPEG after the header
+  // The camera that drew this frame (flags & kFrameFlagCamera; orbit frames): its pose in the
+  // world (OpenCV axes: x right, y down, z forward; world z up, metres), its pinhole intrinsics
+  // in this image's pixels, the ROV's position it drew, and the camera's altitude above the
+  // ground then (metres, NaN when unknown).
+  struct Camera {
+    float p_world_cam[3] = {0, 0, 0};
+    float q_world_cam_xyzw[4] = {0, 0, 0, 1};  // camera -> world rotation
+    float fx = 0, fy = 0, cx = 0, cy = 0;      // pixels
+    float p_world_rov[3] = {0, 0, 0};
+    float altitude_m = 0;
+  } camera;
 };
 
 // Byte offsets of each field in the serialized header (little-endian).
@@ -53,12 +67,18 @@ inline constexpr size_t kEncodeMs = 60;        // f32
 inline constexpr size_t kWidth = 64;           // u16
 inline constexpr size_t kHeight = 66;          // u16
 inline constexpr size_t kJpegBytes = 68;       // u32
-inline constexpr size_t kEnd = 72;
+// Version 2: the camera (f32 each).
+inline constexpr size_t kCameraPosition = 72;     // 3 x f32, p_world_cam
+inline constexpr size_t kCameraOrientation = 84;  // 4 x f32, q_world_cam (x, y, z, w)
+inline constexpr size_t kIntrinsics = 100;        // 4 x f32, fx fy cx cy
+inline constexpr size_t kRovPosition = 116;       // 3 x f32, p_world_rov
+inline constexpr size_t kAltitude = 128;          // f32, metres (NaN: unknown)
+inline constexpr size_t kEnd = 132;
 }  // namespace offsets
 
-inline constexpr size_t kFrameHeaderBytes = 72;
+inline constexpr size_t kFrameHeaderBytes = 132;
 static_assert(offsets::kEnd == kFrameHeaderBytes, "header layout and size disagree");
-static_assert(offsets::kJpegBytes + sizeof(uint32_t) == offsets::kEnd, "last field must end it");
+static_assert(offsets::kAltitude + sizeof(float) == offsets::kEnd, "last field must end it");
 
 // Writes the header into `out[0, kFrameHeaderBytes)`.
 void SerializeFrameHeader(const FrameHeader& header, uint8_t* out);
