@@ -1,7 +1,7 @@
 // The EgoExo page: connects to /ws, asks for the orbit view the controls describe, draws each
 // JPEG frame, and shows frame rate, latency, the dive's state, a minimap and an altitude plot.
 // Test hooks live in window.egoexo. Angles in degrees, distances in metres, world z up.
-import { parseFrame, hello, view, ping, playback, record, telemetry, pushView } from './proto/protocol.js';
+import { parseFrame, hello, view, ping, playback, record, telemetry, pushView, FRAME_FLAG_VEHICLE_HIDDEN } from './proto/protocol.js';
 import { Link } from './link.js';
 import { OrbitControls } from './orbit.js';
 import { bindKeys, renderHelp } from './keys.js';
@@ -14,7 +14,7 @@ import { FramePainter } from './frame_painter.js';
 import { ServerClock, FrameRate, LinkStatus, STALE_AFTER_MS } from './link_status.js';
 import { instrumentFields, alarms } from './instruments.js';
 import { Timeline } from './timeline.js';
-import { drawCues, legendText } from './cues.js';
+import { drawCues, legendText, toCamera, pixelOf } from './cues.js';
 
 const canvas = document.getElementById('view');
 const $ = (id) => document.getElementById(id);
@@ -67,6 +67,7 @@ const state = {
   points: params.get('points') === '1',  // orbit view: draw the sparse map points (M)
   grid: params.get('grid') === '1',      // orbit view: the seabed grid and range rings (G)
   cuesHeader: null,       // the header of the frame the cues were last drawn for
+  pictureShiftPx: 0,      // the trailing view's picture, moved down below the controls
   role: null,             // as the server granted it in welcome
   scene: null,            // the latest scene message
   compact: false,
@@ -96,6 +97,12 @@ const painter = new FramePainter(canvas, state.stats, (text) => showError(text),
 // The orbit cues over the frame just drawn, from the camera that drew it (web/cues.js); other
 // modes have none. The drop line always; the grid and rings with G.
 function showCues(header) {
+  keepVehicleClear(header);
+  const hidden = header.mode === 'eob' && (header.flags & FRAME_FLAG_VEHICLE_HIDDEN) !== 0;
+  if (hidden !== state.vehicleHidden) {
+    state.vehicleHidden = hidden;
+    showViewStatus(tracking.state);
+  }
   state.cuesHeader = header;
   const cues = $('cues');
   if (cues.width !== header.width || cues.height !== header.height) {
@@ -300,6 +307,38 @@ function togglePoints() {
 }
 $('hud-points').textContent = state.points ? 'on' : 'off';
 document.querySelector('#presets button[data-action="points"]').setAttribute('aria-pressed', String(state.points));
+
+// The trailing view draws the vehicle high in the picture (the past camera looks down at it; on
+// small screens it sat under the mode bar, issue 23): there the picture moves down until the
+// vehicle is below the controls above it, its bottom edge (the near seabed, behind the
+// instruments line) cut off. Where the ROV is comes from the frame's own camera.
+function keepVehicleClear(header) {
+  let shift = 0;
+  state.stats.rovOnScreen = null;
+  const camera = header.mode === 'eob' ? header.camera : null;
+  const c = camera && toCamera(camera, camera.p_world_rov);
+  if (c && c[2] > 0.05) {
+    const [u, v] = pixelOf(camera, c);
+    const W = window.innerWidth, H = window.innerHeight;
+    const scale = Math.min(W / header.width, H / header.height);  // object-fit: contain
+    const x = (W - header.width * scale) / 2 + u * scale;
+    const y = (H - header.height * scale) / 2 + v * scale;
+    const r = 0.12 * header.height * scale;  // about the vehicle's half size at 1.5 m back
+    let bottom = 0;
+    for (const el of document.querySelectorAll('#hud, #top-right > :not([hidden]):not(#toast), #clients-panel:not([hidden])')) {
+      const b = el.getBoundingClientRect();
+      if (b.width > 0 && b.left < x + r && b.right > x - r) bottom = Math.max(bottom, b.bottom);
+    }
+    shift = Math.min(0.45 * H, Math.max(0, bottom + 6 - (y - r)));
+    // Small moves of the vehicle do not make the picture jump.
+    if (Math.abs(shift - state.pictureShiftPx) <= 6 && shift > 0) shift = state.pictureShiftPx;
+    state.stats.rovOnScreen = { x, y: y + shift, r };
+  }
+  if (shift !== state.pictureShiftPx) {
+    state.pictureShiftPx = shift;
+    for (const el of [canvas, $('cues')]) el.style.top = `${shift}px`;
+  }
+}
 
 // G: the seabed grid and range rings over the orbit view (drawn by the page: no new render).
 function toggleGrid() {
@@ -630,8 +669,8 @@ function showInstruments(msg) {
 }
 
 // Every field but rov_pose may be missing (older servers, no tracker): those show "–".
-function showViewStatus(state) {
-  const text = viewStatus(state, tracking.text(performance.now()));
+function showViewStatus(trackingState) {
+  const text = viewStatus(trackingState, tracking.text(performance.now()), state.vehicleHidden === true);
   $('view-status').hidden = text === null;
   if (text !== null) setText('view-status', text);
 }

@@ -65,7 +65,9 @@ export function errorText(error) {
 
 // What the view says over itself when the pose is not tracked (the views then hold the last
 // tracked pose, or have none): null while tracking.
-export function viewStatus(state, trackingText) {
+// `vehicleHidden`: the trailing frame shown has no vehicle drawn (not far enough back yet).
+export function viewStatus(state, trackingText, vehicleHidden = false) {
+  if (vehicleHidden) return 'trailing view: not far enough back yet to see the vehicle from behind (it is drawn once the buffer reaches back far enough)';
   if (state === 'lost') return `SLAM ${trackingText}: the views show the last tracked pose`;
   if (state === 'initializing') return 'SLAM initialising: no pose yet, the views wait for the first map';
   return null;

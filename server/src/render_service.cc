@@ -321,17 +321,30 @@ std::shared_ptr<const EncodedFrame> RenderService::RenderEob(const SceneState& s
                                                              const proto::View& v) {
   const double t0 = SteadySeconds();
   const ImageRgb8* past = DecodeCached(ref);
+  bool hidden = false;
   if (!past) {
     // A frame that does not decode to the camera's size (a recording's file changed after it
     // was checked; our own JPEG: a bug): a blank picture, not a server taken down.
     image_ = ImageRgb8(camera_.K.width, camera_.K.height);
   } else if (!rov_pose_usable_ || !IsUsablePose(ref.T_world_cam)) {
     image_ = *past;  // the past frame as it was: no vehicle drawn from a pose that is not one
+  } else if (CameraInsideVehicle(rov_box_body_, scene.T_world_body, ref.T_world_cam, camera_.K)) {
+    image_ = *past;  // not far enough back yet: the vehicle would be a wall of its own body
+    hidden = true;
   } else {
     eob_->Compose(*past, camera_, ref.T_world_cam, scene.T_world_body,
                   static_cast<float>(v.opacity), &image_);
   }
-  return Encode(scene, v, SteadySeconds() - t0);
+  auto encoded = Encode(scene, v, SteadySeconds() - t0);
+  if (hidden) encoded->flags |= proto::kFrameFlagVehicleHidden;
+  // The past camera: the page keeps the vehicle it drew clear of its controls.
+  if (past && rov_pose_usable_ && IsUsablePose(ref.T_world_cam)) {
+    RenderCamera past_camera;
+    past_camera.T_world_cam = ref.T_world_cam;
+    past_camera.K = camera_.K;
+    encoded->camera = HeaderCamera(past_camera, scene.T_world_body.translation(), scene.altitude_m);
+  }
+  return encoded;
 }
 
 const ImageRgb8* RenderService::DecodeCached(const CameraFrame& frame) {

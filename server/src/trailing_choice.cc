@@ -52,4 +52,11 @@ const CameraFrame* AutoTrailingFrame(const FrameHistory& history, const Isometry
   return nullptr;
 }
 
+bool CameraInsideVehicle(const Eigen::AlignedBox3d& box_body, const Isometry3& T_world_body,
+                         const Isometry3& T_world_cam, const PinholeIntrinsics& K) {
+  if (box_body.isEmpty()) return false;
+  Eigen::Vector2d min_uv, max_uv;
+  return !ProjectBox(box_body, T_world_body, T_world_cam, K, &min_uv, &max_uv);
+}
+
 }  // namespace egoexo::server

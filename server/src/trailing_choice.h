@@ -27,6 +27,12 @@ bool ProjectBox(const Eigen::AlignedBox3d& box_body, const Isometry3& T_world_bo
                 const Isometry3& T_world_cam, const PinholeIntrinsics& K, Eigen::Vector2d* min_uv,
                 Eigen::Vector2d* max_uv);
 
+// Whether a camera at `T_world_cam` is inside or right beside the vehicle's box at
+// `T_world_body` (a corner behind the camera): drawn into that frame, the vehicle would be a
+// wall of its own body (issue 23). False when the box is empty (unknown).
+bool CameraInsideVehicle(const Eigen::AlignedBox3d& box_body, const Isometry3& T_world_body,
+                         const Isometry3& T_world_cam, const PinholeIntrinsics& K);
+
 // The newest frame of `history` in which the box is wholly inside the picture (with the margin)
 // and its height within the bounds; null when none is.
 const CameraFrame* AutoTrailingFrame(const FrameHistory& history, const Isometry3& T_world_body,

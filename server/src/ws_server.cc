@@ -548,6 +548,7 @@ struct WebSocketServer::Impl {
     h.frame_number = out.frame_number;
     h.scene_version = f.scene_version;
     h.capture_time_ns = f.capture_time_ns;
+    h.flags = f.flags;
     if (f.camera) {
       h.flags |= proto::kFrameFlagCamera;
       h.camera = *f.camera;

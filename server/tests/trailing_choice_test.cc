@@ -74,6 +74,18 @@ TEST(AutoTrailing, NoneWhenEveryFrameIsTooCloseOrLooksAway) {
   EXPECT_EQ(AutoTrailingFrame(*history, body, Eigen::AlignedBox3d(), K), nullptr);  // no box
 }
 
+TEST(AutoTrailing, ACameraInsideOrBesideTheVehicleIsTooClose) {
+  const PinholeIntrinsics K = PinholeIntrinsics::FromHorizontalFov(80, 640, 480);
+  const Eigen::AlignedBox3d box(Eigen::Vector3d(-0.23, -0.17, -0.13),
+                                Eigen::Vector3d(0.23, 0.17, 0.13));
+  Isometry3 body = Isometry3::Identity();
+  body.translation() = Eigen::Vector3d(2.0, 0, 0);
+  EXPECT_TRUE(CameraInsideVehicle(box, body, CameraAt(2.0), K));   // at its centre
+  EXPECT_TRUE(CameraInsideVehicle(box, body, CameraAt(1.9), K));   // its back half around it
+  EXPECT_FALSE(CameraInsideVehicle(box, body, CameraAt(1.5), K));  // 0.5 m back: behind it
+  EXPECT_FALSE(CameraInsideVehicle(Eigen::AlignedBox3d(), body, CameraAt(2.0), K));  // unknown
+}
+
 TEST(AutoTrailing, OptionsAreChecked) {
   AutoTrailingOptions o;
   EXPECT_NO_THROW(o.Check());

@@ -536,11 +536,57 @@ test('touch users get buttons for what keys do: help, reset, follow, map points,
   await page.close();
 });
 
+test('the trailing view\'s vehicle is never under the controls: on small screens the picture moves down', async () => {
+  for (const [query, viewport] of [['?mode=eob', { width: 960, height: 600 }], ['?mode=eob', { width: 390, height: 844 }],
+    ['?mode=eob&compact=1', { width: 400, height: 300 }]]) {
+    const what = `${viewport.width}x${viewport.height}${query}`;
+    const page = await open(query, viewport);
+    await page.waitForFunction(() => window.egoexo.stats.drawnMode === 'eob' && window.egoexo.stats.rovOnScreen, null, WAIT);
+    await frameForLatestView(page);
+    await page.waitForFunction((n) => window.egoexo.stats.framesDrawn > n, await page.evaluate(() => window.egoexo.stats.framesDrawn), WAIT);
+    const { rov, shift, controls } = await page.evaluate(() => ({
+      rov: window.egoexo.stats.rovOnScreen,
+      shift: window.egoexo.state.pictureShiftPx,
+      controls: [...document.querySelectorAll('#hud, #modes, #presets, #cues-legend')]
+        .filter((el) => el.getBoundingClientRect().width > 0).map((el) => [el.id, el.getBoundingClientRect().toJSON()]),
+    }));
+    // The vehicle's upper half (a box of its size around where the frame's camera puts it).
+    const box = { left: rov.x - rov.r, right: rov.x + rov.r, top: rov.y - rov.r, bottom: rov.y };
+    for (const [id, b] of controls) {
+      const over = b.left < box.right && b.right > box.left && b.top < box.bottom && b.bottom > box.top;
+      assert.ok(!over, `${what}: #${id} ${JSON.stringify(b)} over the vehicle ${JSON.stringify(box)} (shift ${shift})`);
+    }
+    assert.ok(rov.y < viewport.height, `${what}: the vehicle at ${rov.y} is on screen`);
+    console.log(`${what}: vehicle at ${rov.x.toFixed(0)}, ${rov.y.toFixed(0)}; picture moved ${shift.toFixed(0)} px`);
+    await page.screenshot({ path: path.join(outDir, `trailing-${what.replace(/\?.*compact=1/, '-compact').replace(/\?.*$/, '')}.png`) });
+    assert.deepEqual(page.errors, []);
+    await page.close();
+  }
+});
+
+test('the trailing view before the vehicle has gone far enough: the past frame without the vehicle, and a notice', async () => {
+  const fresh = await startServer();  // a dive that has just begun
+  try {
+    const page = await open('?mode=eob', { width: 960, height: 600 }, fresh.url);
+    await page.waitForFunction(() => window.egoexo.state.vehicleHidden === true, null, WAIT);
+    assert.match(await page.locator('#view-status').textContent(), /not far enough back yet/);
+    assert.equal(await page.locator('#view-status').isVisible(), true);
+    // Once the buffer reaches 1.5 m back, the vehicle is drawn and the notice goes.
+    await page.waitForFunction(() => window.egoexo.state.vehicleHidden === false && document.getElementById('view-status').hidden,
+      null, { timeout: 40000 });
+    assert.deepEqual(page.errors, []);
+    await page.close();
+  } finally {
+    await fresh.stop();
+  }
+});
+
 test('no panel overlaps another or leaves the viewport at a phone, a tablet and a 400x300 Cockpit frame', async () => {
   const panels = ['#hud', '#modes', '#presets', '#instruments', '#help', '#plot-box', '#minimap-box'];
   const overlapping = (a, b) => a.x < b.x + b.width && b.x < a.x + a.width && a.y < b.y + b.height && b.y < a.y + a.height;
   for (const [query, viewport, maxCover] of [['', { width: 390, height: 844 }, 0.25], ['', { width: 1024, height: 768 }, 0.3],
-    ['?compact=1', { width: 400, height: 300 }, 0.45]]) {
+    ['?compact=1', { width: 400, height: 300 }, 0.45], ['?compact=1&mode=eob', { width: 400, height: 300 }, 0.5],
+    ['?mode=eob', { width: 390, height: 844 }, 0.25]]) {
     const what = `${viewport.width}x${viewport.height}${query}`;
     const page = await open(query, viewport);
     await frameForLatestView(page);
@@ -558,7 +604,7 @@ test('no panel overlaps another or leaves the viewport at a phone, a tablet and 
     }
     // The picture stays mostly visible (the issue found panels over 35-56 % of it).
     assert.ok(covered / (viewport.width * viewport.height) <= maxCover, `${what}: panels cover ${(100 * covered / (viewport.width * viewport.height)).toFixed(0)} %`);
-    await page.screenshot({ path: path.join(outDir, `layout-${what.replace('?compact=1', '-compact')}.png`) });
+    await page.screenshot({ path: path.join(outDir, `layout-${what.replace('?compact=1', '-compact').replace(/[?&]mode=/, '-')}.png`) });
     assert.deepEqual(page.errors, []);
     await page.close();
   }

@@ -15,6 +15,7 @@ struct EncodedFrame {
   float render_ms = 0, encode_ms = 0;
   uint64_t scene_version = 0, capture_time_ns = 0;
   proto::ViewMode mode = proto::ViewMode::kOrbit;
+  uint16_t flags = 0;  // the frame header's (proto::kFrameFlag*), but for the camera bit
   // The camera that drew it (orbit frames; the frame header's camera, protocol version 2).
   std::optional<proto::FrameHeader::Camera> camera;
 };

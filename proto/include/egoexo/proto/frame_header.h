@@ -17,6 +17,9 @@ inline constexpr uint32_t kFrameMagic = 0x46584745;  // bytes "EGXF" in little-e
 // cues (grid, rings, drop line) registered with the picture.
 inline constexpr uint16_t kFrameVersion = 2;
 inline constexpr uint16_t kFrameFlagCamera = 1;  // flags bit 0: `camera` below is valid
+// Bit 1: a trailing frame whose past camera is inside or beside the vehicle (the buffer holds no
+// frame far enough back yet): the past frame is shown without the vehicle drawn into it.
+inline constexpr uint16_t kFrameFlagVehicleHidden = 2;
 
 // View modes, as sent in the header's `mode` byte.
 enum class ViewMode : uint8_t { kEgo = 0, kEob = 1, kOrbit = 2, kFollow = 3 };
@@ -35,7 +38,8 @@ struct FrameHeader {
   float encode_ms = 0;             // time spent JPEG-encoding it
   uint16_t width = 0, height = 0;  // image size, pixels
   uint32_t jpeg_bytes = 0;         // bytes of JPEG after the header
-  // The camera that drew this frame (flags & kFrameFlagCamera; orbit frames): its pose in the
+  // The camera that drew this frame (flags & kFrameFlagCamera; orbit frames, and trailing frames:
+  // the past camera, its intrinsics before lens distortion): its pose in the
   // world (OpenCV axes: x right, y down, z forward; world z up, metres), its pinhole intrinsics
   // in this image's pixels, the ROV's position it drew, and the camera's altitude above the
   // ground then (metres, NaN when unknown).
