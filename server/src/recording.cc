@@ -663,6 +663,61 @@ void ReadGround(const fs::path& dir, Recording* r) {
   if (!ground->tiles.empty()) r->ground = std::move(ground);
 }
 
+// ground.csv (optional: a recording without a ground has none): the metrics of each ground
+// keyframe. NaN is written as "nan" and read back as NaN; anything else must be finite. A damaged
+// last line is left out, another damaged line is an error naming it.
+void ReadGroundMetrics(const fs::path& dir, Recording* r) {
+  std::ifstream csv(dir / "ground.csv");
+  if (!csv) return;
+  std::string line;
+  std::getline(csv, line);
+  const std::string path = (dir / "ground.csv").string();
+  std::string header = ground::MetricsCsvHeader();
+  header.pop_back();  // its newline
+  if (line != header) throw InputError(path + " does not start with the ground metrics' header");
+  std::vector<std::string> lines;
+  while (std::getline(csv, line)) lines.push_back(line);
+  for (size_t i = 0; i < lines.size(); ++i) {
+    const auto v = Split(lines[i]);
+    try {
+      if (v.size() != 21) throw std::invalid_argument(std::to_string(v.size()) + " fields, not 21");
+      const auto number = [&v](size_t k, bool nan_ok) {
+        const double x = std::stod(v[k]);
+        if (!std::isfinite(x) && !(nan_ok && std::isnan(x)))
+          throw std::invalid_argument("field " + std::to_string(k + 1) + " is not finite");
+        return x;
+      };
+      ground::FrameMetrics m;
+      m.frame_index = std::stoull(v[0]);
+      m.t_s = number(1, false);
+      m.map_id = static_cast<uint32_t>(std::stoul(v[2]));
+      m.points = std::stoi(v[3]);
+      m.candidates = std::stoi(v[4]);
+      m.success = v[5] == "1";
+      m.inliers = std::stoi(v[6]);
+      m.inlier_fraction = number(7, true);
+      if (m.inlier_fraction < 0 || m.inlier_fraction > 1)
+        throw std::invalid_argument("inlier_fraction outside [0, 1]");
+      m.rmse_u = number(8, true);
+      m.normal_drift_deg = number(9, true);
+      m.altitude_u = number(10, true);
+      m.altitude_drift_u = number(11, true);
+      m.ms = number(16, false);
+      if (!r->ground_metrics.empty() && m.t_s < r->ground_metrics.back().t_s)
+        throw std::invalid_argument("time goes back");
+      // The recorder writes the latest keyframe's row whenever the ground changes: once each.
+      if (!r->ground_metrics.empty() && r->ground_metrics.back().frame_index == m.frame_index)
+        r->ground_metrics.back() = m;
+      else
+        r->ground_metrics.push_back(m);
+    } catch (const std::exception& e) {
+      if (i + 1 == lines.size()) break;  // a recording cut off mid-line
+      throw InputError(path + " line " + std::to_string(i + 2) + " is malformed (" + e.what() +
+                       ")");
+    }
+  }
+}
+
 }  // namespace
 
 Recording ReadRecording(const std::string& dir_text) {
@@ -672,6 +727,7 @@ Recording ReadRecording(const std::string& dir_text) {
   ReadMeta(dir, dir_text, &r);
   ReadFrames(dir, dir_text, &r);
   ReadGround(dir, &r);
+  ReadGroundMetrics(dir, &r);
   return r;
 }
 

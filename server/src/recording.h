@@ -114,6 +114,9 @@ struct Recording {
   std::shared_ptr<const ground::GroundSnapshot> ground;  // the last state of every tile
   // The same tiles with the frame time at which each first appeared, in that order.
   std::vector<std::pair<double, ground::GroundTileMesh>> ground_by_time;
+  // ground.csv: each ground keyframe's metrics (the paper's Eqs. 7-10), in time order, one per
+  // keyframe; a replay shows them as they were live (issue 23: they were not replayed).
+  std::vector<ground::FrameMetrics> ground_metrics;
   size_t truncated_lines = 0;  // an incomplete last line (a recording cut off) is left out
 };
 

@@ -215,15 +215,27 @@ bool ReplayDive::ShowGround(double t_s, Shown* shown) const {
       std::upper_bound(recording_.ground_by_time.begin(), recording_.ground_by_time.end(),
                        t_s + 1e-9, [](double t, const auto& tile) { return t < tile.first; }) -
       recording_.ground_by_time.begin();
-  if (shown->ground && tiles == shown->ground_tiles) return false;
+  // And its metrics as they were then: the latest keyframe's, and the means so far.
+  const auto& metrics = recording_.ground_metrics;
+  const size_t keyframes =
+      std::upper_bound(metrics.begin(), metrics.end(), t_s + 1e-9,
+                       [](double t, const ground::FrameMetrics& m) { return t < m.t_s; }) -
+      metrics.begin();
+  if (shown->ground && tiles == shown->ground_tiles && keyframes == shown->ground_keyframes)
+    return false;
   auto g = std::make_shared<ground::GroundSnapshot>();
   g->version = ++shown->ground_version;
   for (size_t i = 0; i < tiles; ++i) {
     g->tiles[static_cast<int64_t>(i)] = recording_.ground_by_time[i].second;
     g->triangles += recording_.ground_by_time[i].second.mesh->num_triangles();
   }
+  if (keyframes > 0) {
+    g->last = metrics[keyframes - 1];
+    g->summary = ground::Summarize({metrics.begin(), metrics.begin() + keyframes});
+  }
   shown->ground = std::move(g);
   shown->ground_tiles = tiles;
+  shown->ground_keyframes = keyframes;
   return true;
 }
 

@@ -61,6 +61,7 @@ class ReplayDive : public SceneSource {
     uint64_t trajectory_epoch = 0;              // increased when the path is replaced, not extended
     std::shared_ptr<const ground::GroundSnapshot> ground;
     size_t ground_tiles = 0;
+    size_t ground_keyframes = 0;  // of recording_.ground_metrics, shown
     uint64_t ground_version = 0;
   };
   Clock Advance(double dt_s);

@@ -113,6 +113,17 @@ test('record a dive, replay it: same poses, seeks land on the right frame', asyn
     const tilesEarly = early.ground?.tiles ?? 0;
     assert.ok(late.ground.tiles > tilesEarly, `tiles at the start ${tilesEarly}, at the end ${late.ground.tiles}`);
     assert.equal(late.ground.tiles, fs.readdirSync(path.join(rec, 'ground')).filter((n) => n.endsWith('.ply')).length);
+    // The ground's metrics are replayed as they were live (issue 23): the last keyframe's at the
+    // end, and fewer keyframes at the start.
+    const rows = fs.readFileSync(path.join(rec, 'ground.csv'), 'utf8').trim().split('\n').slice(1).map((l) => l.split(','));
+    const keyframes = new Map(rows.map((r) => [r[0], r]));
+    assert.ok(keyframes.size >= 3, `${keyframes.size} ground keyframes recorded`);
+    assert.equal(late.ground.keyframes, keyframes.size);
+    const last = [...keyframes.values()].at(-1);
+    assert.ok(Math.abs(late.ground.metrics.inlier_fraction - Number(last[7])) < 1e-6, `${late.ground.metrics.inlier_fraction} vs ${last[7]}`);
+    assert.equal(late.ground.metrics.success, last[5] === '1');
+    assert.ok((early.ground?.keyframes ?? 0) < keyframes.size, 'fewer keyframes at the start');
+    assert.ok(late.ground.summary.success_rate > 0, JSON.stringify(late.ground.summary));
     // Observers may not control it; a seek past the end is refused with a reason.
     o.send(JSON.stringify({ type: 'playback', action: 'play' }));
     const denied = await o.waitText('error', { timeoutMs: 5000 });
