@@ -5,7 +5,7 @@ find_package(embree 3 REQUIRED)
 find_package(TBB REQUIRED)
 find_package(assimp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d videoio)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d videoio objdetect)
 find_package(Ceres REQUIRED)
 # The EGL render backend: headless EGL and OpenGL ES 3 (libegl-dev, libgles-dev; Mesa at run time).
 find_package(PkgConfig REQUIRED)

@@ -20,8 +20,8 @@ if (( with_tests )); then
   packages+=(chromium)
   # The live-stream test sends H.264 over RTP with gst-launch-1.0 (x264enc is in -ugly).
   packages+=(gstreamer1.0-tools gstreamer1.0-plugins-ugly)
-  # The TLS test makes its own certificate.
-  packages+=(openssl)
+  # The TLS test makes its own certificate; the terminal's QR code is read back with zbarimg.
+  packages+=(openssl zbar-tools)
   command -v node >/dev/null || packages+=(nodejs npm)
 fi
 

@@ -73,6 +73,13 @@ FlagTable ServerFlags(ServerOptions* o) {
               })
       .Text("--record", &o->record_dir)
       .Text("--recordings", &o->recordings_dir)
+      .Value("--qr",
+             [o](const std::string& flag, const std::string& v) {
+               if (v != "auto" && v != "observer" && v != "trainer" && v != "pilot" && v != "none")
+                 throw InputError(flag + " must be observer, trainer, pilot, none or auto, got '" +
+                                  v + "'");
+               o->qr = v;
+             })
       .Text("--replay", &o->replay_dir)
       // Applied before the other flags (ParseCommandLine), so that they override it.
       .Value("--config", [](const std::string&, const std::string&) {})
@@ -190,6 +197,9 @@ Network:
                          file, created with new ones if missing, so URLs survive restarts
   --tls-cert FILE        serve HTTPS and WSS with this PEM certificate (chain) ...
   --tls-key FILE         ... and its private key (docs/SECURITY.md; or a TLS proxy in front)
+  --qr ROLE              print that role's URL as a QR code for a phone: observer, trainer,
+                         pilot or none (default: the observers' when stdout is a terminal and
+                         the server listens beyond loopback)
   --max-clients N        WebSocket clients at once (default 128; 2 of them only for a pilot or
                          a trainer; when all are taken, the oldest one without a hello is closed)
   --hello-timeout S      close a WebSocket that has not said hello within S s (default 10)

@@ -20,6 +20,9 @@ struct ServerOptions {
   // --recordings DIR: where the REC button of a pilot's or trainer's page records, a folder per
   // recording named by its UTC start time; empty (the default): $HOME/egoexo-recordings.
   std::string recordings_dir;
+  // --qr ROLE: print that role's URL as a QR code (observer, trainer, pilot or none); auto, the
+  // default: the observers' when stdout is a terminal and the server is reachable from others.
+  std::string qr = "auto";
   std::string tokens_file;   // --tokens FILE: role tokens kept across restarts (tokens.h)
   std::string replay_dir;    // --replay DIR: serve a recorded dive
   NetworkOptions network;    // --bind, --port, --web-root, --max-clients

@@ -1,9 +1,12 @@
 #include "server.h"
 
+#include <unistd.h>
+
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include "egoexo/common/time.h"
 #include "egoexo/renderer/mesh_file.h"
@@ -12,6 +15,7 @@
 #include "recording_control.h"
 #include "render_service.h"
 #include "scene_source.h"
+#include "terminal_qr.h"
 #include "tokens.h"
 
 namespace egoexo::server {
@@ -116,6 +120,37 @@ std::string RenderMetrics(const RenderStats& s, const std::string& labels) {
       .str();
 }
 
+// --qr ROLE: that role's URL as a QR code, for a phone to scan (students: the observers' page).
+// A phone cannot reach 127.0.0.1, so the code names this machine's network address when the
+// server listens on every interface, and is left out (with the reason) on loopback.
+void PrintQr(const ServerOptions& options, const RoleTokens& tokens, const char* scheme, int port) {
+  std::string role = options.qr;
+  if (role == "auto") role = isatty(STDOUT_FILENO) ? "observer" : "none";
+  if (role == "none") return;
+  const std::string& bind = options.network.bind_address;
+  if (bind.rfind("127.", 0) == 0) {
+    if (options.qr != "auto")
+      std::printf(
+          "  (no QR code: the server listens on %s, which a phone cannot reach; "
+          "--bind 0.0.0.0 serves the network)\n",
+          bind.c_str());
+    return;
+  }
+  const std::string host = bind == "0.0.0.0" ? FirstLanAddress() : bind;
+  if (host.empty()) {
+    std::printf("  (no QR code: this machine has no network address but loopback)\n");
+    return;
+  }
+  std::string url = std::string(scheme) + "://" + host + ":" + std::to_string(port) + "/";
+  if (role == "pilot") url += "?role=pilot&token=" + tokens.pilot;
+  if (role == "trainer") url += "?role=trainer&token=" + tokens.trainer;
+  if (role == "observer" && !tokens.observer.empty()) url += "?token=" + tokens.observer;
+  const std::vector<std::string> lines = TerminalQr(url);
+  if (lines.empty()) return;
+  std::printf("  scan for the %s's page (%s):\n", role.c_str(), url.c_str());
+  for (const std::string& line : lines) std::printf("    %s\n", line.c_str());
+}
+
 void PrintUrls(const ServerOptions& options, const RoleTokens& tokens, const char* kind, int port) {
   const char* host = options.network.bind_address == "0.0.0.0"
                          ? "localhost"
@@ -139,6 +174,7 @@ void PrintUrls(const ServerOptions& options, const RoleTokens& tokens, const cha
   } else {
     std::printf("  observer: %s://%s:%d/?token=%s\n", scheme, host, port, tokens.observer.c_str());
   }
+  PrintQr(options, tokens, scheme, port);
   std::fflush(stdout);
 }
 
