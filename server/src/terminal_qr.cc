@@ -10,7 +10,12 @@
 
 namespace egoexo::server {
 
+constexpr size_t kMaxQrBytes = 1024;
+
 std::vector<std::vector<bool>> QrModules(const std::string& text) {
+  // Debian's OpenCV 4.6 encoder crashes on texts beyond what a code holds (2331 bytes at level
+  // M): refused here, well below that. A URL is about 100.
+  if (text.empty() || text.size() > kMaxQrBytes) return {};
   cv::QRCodeEncoder::Params params;
   params.correction_level = cv::QRCodeEncoder::CORRECT_LEVEL_M;  // a screen photographed askew
   params.mode = cv::QRCodeEncoder::MODE_BYTE;

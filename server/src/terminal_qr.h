@@ -11,8 +11,8 @@
 
 namespace egoexo::server {
 
-// The code's modules, row by row (true: dark), without a quiet zone; empty when `text` cannot
-// be encoded (too long).
+// The code's modules, row by row (true: dark), without a quiet zone; empty when `text` is empty
+// or over 1024 bytes.
 std::vector<std::vector<bool>> QrModules(const std::string& text);
 
 // The code as terminal lines with a 4-module quiet zone: light modules are drawn (U+2580,

@@ -65,8 +65,11 @@ TEST(TerminalQr, ThePrintedCodeDecodesToTheUrl) {
   EXPECT_EQ(decoded, url + "\n");
 }
 
-TEST(TerminalQr, TextTooLongForAnyVersionGivesNone) {
-  EXPECT_TRUE(TerminalQr(std::string(4000, 'x')).empty());
+TEST(TerminalQr, TooLongOrEmptyTextGivesNone) {
+  EXPECT_TRUE(TerminalQr(std::string(4000, 'x')).empty());  // OpenCV's encoder would crash
+  EXPECT_TRUE(TerminalQr(std::string(1025, 'x')).empty());
+  EXPECT_TRUE(TerminalQr("").empty());
+  EXPECT_FALSE(TerminalQr(std::string(1024, 'x')).empty());
 }
 
 }  // namespace
