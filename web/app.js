@@ -1,7 +1,7 @@
 // The EgoExo page: connects to /ws, asks for the orbit view the controls describe, draws each
 // JPEG frame, and shows frame rate, latency, the dive's state, a minimap and an altitude plot.
 // Test hooks live in window.egoexo. Angles in degrees, distances in metres, world z up.
-import { parseFrame, hello, view, ping, playback, record, telemetry, pushView, FRAME_FLAG_VEHICLE_HIDDEN } from './proto/protocol.js';
+import { parseFrame, hello, view, ping, playback, record, telemetry, pushView, FRAME_FLAG_VEHICLE_HIDDEN, FRAME_FLAG_REDUCED } from './proto/protocol.js';
 import { Link } from './link.js';
 import { OrbitControls } from './orbit.js';
 import { bindKeys, renderHelp } from './keys.js';
@@ -569,7 +569,9 @@ function onFrame(data) {
   }
   state.stats.lastFrameSeq = frame.header.seq;
   $('hud-render').textContent = frame.header.renderMs.toFixed(1);
-  $('hud-size').textContent = `${frame.header.width}×${frame.header.height}, ${(frame.jpeg.byteLength / 1024).toFixed(0)} KB`;
+  const reduced = (frame.header.flags & FRAME_FLAG_REDUCED) !== 0;  // dynamic resolution (issue 24)
+  $('hud-size').textContent = `${frame.header.width}×${frame.header.height}${reduced ? ' (reduced while moving)' : ''}, ${(frame.jpeg.byteLength / 1024).toFixed(0)} KB`;
+  if (reduced) state.stats.reducedFrames = (state.stats.reducedFrames ?? 0) + 1;
   painter.show(frame);
 }
 

@@ -7,6 +7,7 @@ export const FRAME_VERSION = 2;
 export const FRAME_HEADER_BYTES = 132;
 export const FRAME_FLAG_CAMERA = 1;  // flags bit 0: header.camera is valid
 export const FRAME_FLAG_VEHICLE_HIDDEN = 2;  // bit 1: a trailing frame without the vehicle (too close)
+export const FRAME_FLAG_REDUCED = 4;  // bit 2: fewer pixels than asked (a moving view, a busy server)
 export const MODES = ['ego', 'eob', 'orbit', 'follow'];
 
 // Byte offsets of the little-endian header fields.

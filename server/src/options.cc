@@ -95,6 +95,18 @@ FlagTable ServerFlags(ServerOptions* o) {
       .Int("--max-clients", &o->network.admission.max_clients, 1, 10000)
       .Number("--hello-timeout", &o->network.admission.hello_timeout_s)
       .Number("--observer-render-share", &o->render_service.observer_render_share)
+      .Value("--interactive-scale",
+             [o](const std::string& flag, const std::string& v) {
+               auto& r = o->render_service.resolution;
+               if (v == "auto") {
+                 r.mode = ResolutionBudgetOptions::Mode::kAuto;
+               } else if (v == "off") {
+                 r.mode = ResolutionBudgetOptions::Mode::kOff;
+               } else {
+                 r.mode = ResolutionBudgetOptions::Mode::kFixed;
+                 r.fixed_scale = ParseNumber(flag, v);
+               }
+             })
       .Int("--observer-cameras", &o->network.observer_limits.max_cameras, 0, 10000)
       .Value("--observer-size",
              [o](const std::string& flag, const std::string& v) {
@@ -205,6 +217,10 @@ Network:
   --hello-timeout S      close a WebSocket that has not said hello within S s (default 10)
   --observer-render-share F  observers' renders take at most this share of the render thread
                          (default 0.5; 1 = no limit); pilot and trainer views go first
+  --interactive-scale S  orbit views that move while the render thread is behind are drawn
+                         with fewer pixels (each side down to 0.5; observers first), the still
+                         frame after at full resolution: auto (default), off, or a fixed scale
+                         in (0, 1] for every moving view
   --observer-size WxH    observers' views are scaled down to fit (default 1280x720)
   --observer-fps N       and their frame rate capped (default 15)
   --observer-mbit-s M    frame bandwidth of all observers together, megabits per second,

@@ -50,6 +50,7 @@ RenderCamera OrbitCamera(const proto::View& view, const Eigen::Vector3d& rov_wor
 }
 
 void RenderServiceOptions::Check() const {
+  resolution.Check();
   if (!(observer_render_share > 0 && observer_render_share <= 1))
     throw InputError("--observer-render-share must be within (0, 1]");
 }
@@ -60,6 +61,7 @@ RenderService::RenderService(std::unique_ptr<Renderer> renderer, int rov_handle,
                              WakeSignal* wake, std::function<void()> on_frames,
                              RenderServiceOptions options)
     : options_(options),
+      resolution_(options.resolution),
       renderer_(std::move(renderer)),
       rov_handle_(rov_handle),
       eob_(std::move(eob)),
@@ -162,6 +164,7 @@ int RenderService::RenderBatch(const SceneState& scene, const std::vector<Render
     }
     SyncScene(scene);
   }
+  const double batch_start_s = SteadySeconds();
   auto& orbits = orbit_cache_;
   auto& eobs = eob_cache_;
   int delivered = 0;
@@ -196,12 +199,21 @@ int RenderService::RenderBatch(const SceneState& scene, const std::vector<Render
       if (!slot) slot = RenderEob(scene, *ref, v);
       frame = slot;
     } else {
-      const RenderCamera camera = OrbitCamera(v, rov_world_);
+      // A moving view when the thread cannot keep up: fewer pixels, the same picture (the page
+      // scales it up); its still frame comes at full resolution (ResolutionBudget).
+      proto::View drawn = v;
+      const double scale = job.interactive ? resolution_.scale(observer) : 1.0;
+      const bool reduced = scale < 0.999;
+      if (reduced) {
+        drawn.width = std::max(16, static_cast<int>(std::lround(v.width * scale)));
+        drawn.height = std::max(16, static_cast<int>(std::lround(v.height * scale)));
+      }
+      const RenderCamera camera = OrbitCamera(drawn, rov_world_);
       const Eigen::Vector3d& eye = camera.T_world_cam.translation();
       const Eigen::Vector3d z = camera.T_world_cam.linear().col(2);
-      auto& slot =
-          CacheSlot(&orbits, OrbitKey{eye.x(), eye.y(), eye.z(), z.x(), z.y(), z.z(), v.fov_deg,
-                                      v.width, v.height, v.quality, v.show_rov, v.show_points});
+      auto& slot = CacheSlot(
+          &orbits, OrbitKey{eye.x(), eye.y(), eye.z(), z.x(), z.y(), z.z(), v.fov_deg, drawn.width,
+                            drawn.height, v.quality, v.show_rov, v.show_points});
       if (!slot) {
         const double t0 = SteadySeconds();
         renderer_->SetMeshVisible(rov_handle_, v.show_rov && rov_pose_usable_);
@@ -209,10 +221,12 @@ int RenderService::RenderBatch(const SceneState& scene, const std::vector<Render
         renderer_->Render(camera, &image_);
         auto encoded = Encode(scene, v, SteadySeconds() - t0);
         encoded->camera = HeaderCamera(camera, rov_world_, scene.altitude_m);
+        if (reduced) encoded->flags |= proto::kFrameFlagReduced;
         slot = std::move(encoded);
       }
       frame = slot;
     }
+    if (frame->flags & proto::kFrameFlagReduced) stats_.reduced_frames++;
     sessions_->Deliver(job.session_id, std::move(frame), v.seq, job.view_received_ns);
     stats_.frames++;
     ++delivered;
@@ -222,6 +236,12 @@ int RenderService::RenderBatch(const SceneState& scene, const std::vector<Render
       observer_budget_s_ = std::max(-0.1, observer_budget_s_ - (SteadySeconds() - job_start_s));
   }
   UpdateCacheStats();  // once per batch, not per frame
+  const double batch_end_s = SteadySeconds();
+  resolution_.AddWork(batch_end_s, batch_end_s - batch_start_s);
+  resolution_.Update(batch_end_s);
+  stats_.load_permille = static_cast<int>(std::lround(resolution_.load() * 1000));
+  stats_.observer_scale_permille = static_cast<int>(std::lround(resolution_.scale(true) * 1000));
+  stats_.priority_scale_permille = static_cast<int>(std::lround(resolution_.scale(false) * 1000));
   return delivered;
 }
 

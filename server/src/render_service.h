@@ -16,6 +16,7 @@
 #include "egoexo/renderer/eob.h"
 #include "egoexo/renderer/jpeg.h"
 #include "egoexo/renderer/renderer.h"
+#include "resolution_budget.h"
 #include "scene_state.h"
 #include "session_table.h"
 
@@ -30,6 +31,11 @@ struct RenderStats {
   std::atomic<uint64_t> observer_postponed{0};  // observer jobs deferred: their budget was spent
   std::atomic<uint64_t> cached_frames{0};       // frames kept for identical views (bounded)
   std::atomic<uint64_t> cached_bytes{0};        // the memory their JPEGs hold (capacity)
+  // Dynamic resolution: each side's scale of moving orbit views (per mille) for observers and
+  // for pilot and trainer, the render thread's busy share (per mille), and frames sent reduced.
+  std::atomic<int> observer_scale_permille{1000}, priority_scale_permille{1000};
+  std::atomic<int> load_permille{0};
+  std::atomic<uint64_t> reduced_frames{0};
   // Steady clock (µs) of the render loop's last turn: it turns at least every 100 ms when idle,
   // so an old value means a render is stuck (/healthz says so).
   std::atomic<int64_t> loop_us{0};
@@ -41,6 +47,8 @@ struct RenderServiceOptions {
   // 30 to 0.6 fps). Pilot and trainer views are rendered first and are not counted; without
   // them, observers may take it all. 1 = no limit.
   double observer_render_share = 0.5;
+  ResolutionBudgetOptions
+      resolution;      // dynamic resolution of moving orbit views (--interactive-scale)
   void Check() const;  // throws InputError
 };
 
@@ -80,6 +88,7 @@ class RenderService {
   const ImageRgb8* DecodeCached(const CameraFrame& frame);  // null if it does not decode
 
   RenderServiceOptions options_;
+  ResolutionBudget resolution_;
   double observer_budget_s_ = 0.1, observer_budget_at_s_ = 0;  // render seconds; steady clock
   double last_priority_render_s_ = -1e9;  // steady clock of the last pilot or trainer job
   std::unique_ptr<Renderer> renderer_;

@@ -116,6 +116,20 @@ std::string RenderMetrics(const RenderStats& s, const std::string& labels) {
            static_cast<double>(s.cached_frames.load()))
       .Add("egoexo_render_cached_bytes", "gauge", "The memory the kept frames' JPEGs hold.",
            static_cast<double>(s.cached_bytes.load()))
+      .Add("egoexo_render_load", "gauge",
+           "The render thread's busy share of the last 0.5 s (dynamic resolution steps down above "
+           "0.85).",
+           s.load_permille.load() / 1000.0)
+      .Add("egoexo_render_scale_observers", "gauge",
+           "Each side's scale of observers' moving orbit views (1: full resolution).",
+           s.observer_scale_permille.load() / 1000.0)
+      .Add("egoexo_render_scale_priority", "gauge",
+           "Each side's scale of the pilot's and trainer's moving orbit views.",
+           s.priority_scale_permille.load() / 1000.0)
+      .Add("egoexo_render_reduced_frames_total", "counter",
+           "Orbit frames rendered with fewer pixels than asked (the view moved while the render "
+           "thread was behind).",
+           static_cast<double>(s.reduced_frames.load()))
       .Add("egoexo_renderer_info", "gauge", "The render backend.", 1, labels)
       .str();
 }

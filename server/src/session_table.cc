@@ -234,6 +234,9 @@ std::vector<RenderJob> SessionTable::CollectDue(const ContentVersions& versions,
       *next_due_s = std::min(*next_due_s, r.next_allowed_s);
       continue;
     }
+    // Dynamic resolution only while the view keeps moving (the previous frame was interactive
+    // too): a single change gets its frame at full resolution.
+    const bool moving = interactive && r.rendered_interactive;
     r.previous_generation = r.rendered_generation;
     r.previous_interactive = r.rendered_interactive;
     r.previous_content_version = r.rendered_content_version;
@@ -244,7 +247,7 @@ std::vector<RenderJob> SessionTable::CollectDue(const ContentVersions& versions,
     r.in_render = true;
     // Pace from the later of the due time and now, so that a late frame does not cause a burst.
     r.next_allowed_s = std::max(r.next_allowed_s + 1.0 / view.max_fps, now_s + 0.5 / view.max_fps);
-    jobs.push_back({id, view, r.view_received_ns, r.role, r.last_delivered_s});
+    jobs.push_back({id, view, r.view_received_ns, r.role, r.last_delivered_s, moving});
   }
   // Pilots and trainers first: in a batch, their frames do not wait behind observers'. Then
   // observers, the one longest without a frame first: when their render budget runs out, the

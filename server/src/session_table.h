@@ -40,6 +40,9 @@ struct RenderJob {
   uint64_t view_received_ns = 0;
   proto::Role role = proto::Role::kObserver;  // pilots and trainers first (CollectDue's order)
   double last_delivered_s = -1e300;  // steady clock; observers longest without a frame first
+  // The view keeps changing (this frame and the last one while it changed): it may be drawn
+  // with fewer pixels (ResolutionBudget).
+  bool interactive = false;
 };
 
 // Interactive quality (as trame/ParaViewWeb do): while a client's view keeps changing, its

@@ -27,7 +27,7 @@ struct Harness {
   std::unique_ptr<RenderService> service;
   CameraModel camera;
 
-  Harness() {
+  explicit Harness(RenderServiceOptions options = {}) {
     camera.K = PinholeIntrinsics::FromHorizontalFov(80, kWidth, kHeight);
     std::string reason;
     auto renderer = CreateRenderer(RendererOptions{}, &reason);
@@ -35,7 +35,7 @@ struct Harness {
     const int handle = renderer->AddMesh(rov, Isometry3::Identity(), Renderer::Motion::kMovable);
     service = std::make_unique<RenderService>(
         std::move(renderer), handle, std::make_unique<EobCompositor>(rov, RendererOptions{}),
-        camera, &sessions, &scene, &wake, [] {});
+        camera, &sessions, &scene, &wake, [] {}, options);
   }
 
   // A scene with the vehicle at `T_world_body` and one buffered camera frame taken from
@@ -162,6 +162,49 @@ TEST(RenderService, FramesKeptForIdenticalViewsAreBoundedAndHoldOnlyTheirBytes) 
   EXPECT_LE(stats.cached_frames.load(), 64u);
   EXPECT_GT(stats.cached_frames.load(), 0u);
   EXPECT_LE(stats.cached_bytes.load(), 64 * (max_jpeg + 64));
+}
+
+TEST(RenderService, AMovingViewMayComeWithFewerPixelsItsStillFrameAtFullResolution) {
+  RenderServiceOptions options;
+  options.resolution.mode = ResolutionBudgetOptions::Mode::kFixed;  // as if always behind
+  options.resolution.fixed_scale = 0.5;
+  Harness h(options);
+  const uint64_t id = h.sessions.Add();
+  h.service->Start();
+  h.Publish(1, Isometry3::Identity(), Isometry3::Identity());
+  proto::View v;
+  v.width = 320;
+  v.height = 240;
+  v.seq = 1;
+  std::vector<OutgoingFrame> frames;
+  auto take = [&](size_t n) {
+    for (int tries = 0; tries < 500 && frames.size() < n; ++tries) {
+      if (auto f = h.sessions.TakeFrame(id))
+        frames.push_back(std::move(*f));
+      else
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  };
+  h.sessions.SetView(id, v, 0);  // a single change: its frame at full resolution
+  take(1);
+  v.seq = 2;
+  v.yaw_deg = 10;
+  h.sessions.SetView(id, v, 0);  // and another within 0.15 s: the view keeps moving
+  take(3);
+  ASSERT_EQ(frames.size(), 3u) << "the first change's frame, the moving one and the still one";
+  EXPECT_EQ(frames[0].frame->width, 320);
+  EXPECT_FALSE(frames[0].frame->flags & proto::kFrameFlagReduced);
+  const EncodedFrame& moving = *frames[1].frame;
+  EXPECT_EQ(moving.width, 160);
+  EXPECT_EQ(moving.height, 120);
+  EXPECT_TRUE(moving.flags & proto::kFrameFlagReduced);
+  ASSERT_TRUE(moving.camera.has_value());
+  EXPECT_NEAR(moving.camera->cx, 80, 1);         // the intrinsics are the small image's
+  const EncodedFrame& still = *frames[2].frame;  // 0.15 s after the last change
+  EXPECT_EQ(still.width, 320);
+  EXPECT_EQ(still.height, 240);
+  EXPECT_FALSE(still.flags & proto::kFrameFlagReduced);
+  EXPECT_EQ(h.service->stats().reduced_frames.load(), 1u);
 }
 
 }  // namespace

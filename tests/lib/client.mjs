@@ -10,11 +10,11 @@ export class Client {
     this.ws = new WebSocket(url, options);
     this.ws.binaryType = 'nodebuffer';
     this.texts = [];    // parsed JSON messages, in order
-    this.frames = [];   // {header, jpeg}
+    this.frames = [];   // {header, jpeg, receivedAt (performance.now(), ms)}
     this.waiters = [];
     this.closed = null; // {code, reason} once closed
     this.ws.on('message', (data, isBinary) => {
-      if (isBinary) this.frames.push(parseFrame(data));
+      if (isBinary) this.frames.push({ ...parseFrame(data), receivedAt: performance.now() });
       else this.texts.push(JSON.parse(data.toString()));
       this.#poke();
     });

@@ -20,6 +20,9 @@ inline constexpr uint16_t kFrameFlagCamera = 1;  // flags bit 0: `camera` below 
 // Bit 1: a trailing frame whose past camera is inside or beside the vehicle (the buffer holds no
 // frame far enough back yet): the past frame is shown without the vehicle drawn into it.
 inline constexpr uint16_t kFrameFlagVehicleHidden = 2;
+// Bit 2: rendered with fewer pixels than the view asked for (dynamic resolution: the server was
+// behind while the view moved; width and height say how many). A still view's frame never is.
+inline constexpr uint16_t kFrameFlagReduced = 4;
 
 // View modes, as sent in the header's `mode` byte.
 enum class ViewMode : uint8_t { kEgo = 0, kEob = 1, kOrbit = 2, kFollow = 3 };
