@@ -7,6 +7,7 @@
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -232,7 +233,13 @@ class EmbreeRenderer final : public Renderer {
 
   void Render(const RenderCamera& camera, ImageRgb8* out) override {
     background_ = nullptr;
-    RenderImpl(camera, out);
+    RenderImpl(camera, out, nullptr);
+  }
+
+  bool RenderUnless(const RenderCamera& camera, ImageRgb8* out,
+                    const std::function<bool()>& cancelled) override {
+    background_ = nullptr;
+    return RenderImpl(camera, out, &cancelled);
   }
 
   void RenderOver(const RenderCamera& camera, const ImageRgb8& background, float opacity,
@@ -241,11 +248,13 @@ class EmbreeRenderer final : public Renderer {
     EGOEXO_CHECK(&background != out);
     background_ = &background;
     opacity_ = std::clamp(opacity, 0.0f, 1.0f);
-    RenderImpl(camera, out);
+    RenderImpl(camera, out, nullptr);
     background_ = nullptr;
   }
 
-  void RenderImpl(const RenderCamera& camera, ImageRgb8* out) {
+  // False when `cancelled` said so between tiles (the rest of the tiles are skipped).
+  bool RenderImpl(const RenderCamera& camera, ImageRgb8* out,
+                  const std::function<bool()>* cancelled) {
     CommitIfDirty();
     const PinholeIntrinsics& K = camera.K;
     out->Resize(K.width, K.height);
@@ -279,14 +288,21 @@ class EmbreeRenderer final : public Renderer {
         R.col(2) - static_cast<float>(K.cx) * ray_dir_dx_ - static_cast<float>(K.cy) * ray_dir_dy_;
     const int tile = options_.tile_px;
     const int tiles_x = (K.width + tile - 1) / tile, tiles_y = (K.height + tile - 1) / tile;
+    std::atomic<bool> stop{false};
     arena_.execute([&] {
       tbb::parallel_for(tbb::blocked_range<int>(0, tiles_x * tiles_y),
                         [&](const tbb::blocked_range<int>& range) {
                           for (int t = range.begin(); t != range.end(); ++t) {
+                            if (stop.load(std::memory_order_relaxed)) return;
+                            if (cancelled && (*cancelled)()) {
+                              stop = true;
+                              return;
+                            }
                             RenderTile(camera, (t % tiles_x) * tile, (t / tiles_x) * tile, out);
                           }
                         });
     });
+    return !stop.load();
   }
 
  private:

@@ -20,6 +20,13 @@ void RendererOptions::Check() const {
   }
 }
 
+bool Renderer::RenderUnless(const RenderCamera& camera, ImageRgb8* out,
+                            const std::function<bool()>& cancelled) {
+  (void)cancelled;
+  Render(camera, out);
+  return true;
+}
+
 void Renderer::Submit(const RenderCamera& camera) {
   EGOEXO_CHECK(submitted_.size() < 2);  // Collect() the older view first
   submitted_.emplace_back();

@@ -218,7 +218,24 @@ int RenderService::RenderBatch(const SceneState& scene, const std::vector<Render
         const double t0 = SteadySeconds();
         renderer_->SetMeshVisible(rov_handle_, v.show_rov && rov_pose_usable_);
         ShowPoints(scene, v.show_points);
-        renderer_->Render(camera, &image_);
+        // A view replaced while it renders is abandoned between tiles and its session is due
+        // again at once with the new one (issue 24: a view arriving during another render
+        // waited for it). Not twice in a row for a session, so that one that changes its view
+        // faster than a render still gets frames.
+        const bool may_cancel = !cancelled_last_.count(job.session_id);
+        if (may_cancel && !renderer_->RenderUnless(
+                              camera, &image_, [this, &job] { return sessions_->Replaced(job); })) {
+          if (cancelled_last_.size() > 1024) cancelled_last_.clear();  // sessions that left
+          cancelled_last_.insert(job.session_id);
+          stats_.cancelled_renders++;
+          sessions_->Postpone(job);
+          if (observer)  // the time was spent all the same
+            observer_budget_s_ =
+                std::max(-0.1, observer_budget_s_ - (SteadySeconds() - job_start_s));
+          continue;
+        }
+        if (!may_cancel) renderer_->Render(camera, &image_);
+        cancelled_last_.erase(job.session_id);
         auto encoded = Encode(scene, v, SteadySeconds() - t0);
         encoded->camera = HeaderCamera(camera, rov_world_, scene.altitude_m);
         if (reduced) encoded->flags |= proto::kFrameFlagReduced;

@@ -8,6 +8,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <set>
 #include <thread>
 #include <tuple>
 
@@ -36,6 +37,7 @@ struct RenderStats {
   std::atomic<int> observer_scale_permille{1000}, priority_scale_permille{1000};
   std::atomic<int> load_permille{0};
   std::atomic<uint64_t> reduced_frames{0};
+  std::atomic<uint64_t> cancelled_renders{0};  // abandoned: the view was replaced meanwhile
   // Steady clock (µs) of the render loop's last turn: it turns at least every 100 ms when idle,
   // so an old value means a render is stuck (/healthz says so).
   std::atomic<int64_t> loop_us{0};
@@ -89,6 +91,7 @@ class RenderService {
 
   RenderServiceOptions options_;
   ResolutionBudget resolution_;
+  std::set<uint64_t> cancelled_last_;  // sessions whose last render was abandoned
   double observer_budget_s_ = 0.1, observer_budget_at_s_ = 0;  // render seconds; steady clock
   double last_priority_render_s_ = -1e9;  // steady clock of the last pilot or trainer job
   std::unique_ptr<Renderer> renderer_;

@@ -130,6 +130,9 @@ std::string RenderMetrics(const RenderStats& s, const std::string& labels) {
            "Orbit frames rendered with fewer pixels than asked (the view moved while the render "
            "thread was behind).",
            static_cast<double>(s.reduced_frames.load()))
+      .Add("egoexo_render_cancelled_total", "counter",
+           "Orbit renders abandoned between tiles because their view was replaced meanwhile.",
+           static_cast<double>(s.cancelled_renders.load()))
       .Add("egoexo_renderer_info", "gauge", "The render backend.", 1, labels)
       .str();
 }

@@ -105,6 +105,7 @@ bool SessionTable::SetView(uint64_t id, const proto::View& view, uint64_t receiv
     it->second.view = view;
     it->second.view_received_ns = received_ns;
     ++it->second.view_generation;
+    view_changes_.fetch_add(1, std::memory_order_relaxed);
   }
   render_wake_->Notify();
   return true;
@@ -247,7 +248,8 @@ std::vector<RenderJob> SessionTable::CollectDue(const ContentVersions& versions,
     r.in_render = true;
     // Pace from the later of the due time and now, so that a late frame does not cause a burst.
     r.next_allowed_s = std::max(r.next_allowed_s + 1.0 / view.max_fps, now_s + 0.5 / view.max_fps);
-    jobs.push_back({id, view, r.view_received_ns, r.role, r.last_delivered_s, moving});
+    jobs.push_back({id, view, r.view_received_ns, r.role, r.last_delivered_s, moving, generation,
+                    view_changes_.load(std::memory_order_relaxed)});
   }
   // Pilots and trainers first: in a batch, their frames do not wait behind observers'. Then
   // observers, the one longest without a frame first: when their render budget runs out, the
@@ -259,6 +261,13 @@ std::vector<RenderJob> SessionTable::CollectDue(const ContentVersions& versions,
     return !a_first && a.last_delivered_s < b.last_delivered_s;
   });
   return jobs;
+}
+
+bool SessionTable::Replaced(const RenderJob& job) const {
+  if (view_changes_.load(std::memory_order_relaxed) == job.view_changes) return false;
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = records_.find(job.session_id);
+  return it == records_.end() || it->second.view_generation != job.generation;
 }
 
 void SessionTable::Postpone(const RenderJob& job) {

@@ -4,6 +4,7 @@
 // method (one mutex; every operation is short).
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -43,6 +44,8 @@ struct RenderJob {
   // The view keeps changing (this frame and the last one while it changed): it may be drawn
   // with fewer pixels (ResolutionBudget).
   bool interactive = false;
+  uint64_t generation = 0;    // of the session's view: a later SetView replaces it
+  uint64_t view_changes = 0;  // the table's SetView count when collected (Replaced's fast path)
 };
 
 // Interactive quality (as trame/ParaViewWeb do): while a client's view keeps changing, its
@@ -97,6 +100,9 @@ class SessionTable {
   // A collected job not rendered now (the observers' render budget is spent): due again at the
   // next CollectDue, as if it had never been collected.
   void Postpone(const RenderJob& job);
+  // Any thread (the render's workers, between tiles): whether `job`'s view has been replaced
+  // (or its session has left) since it was collected. Cheap while no view changed anywhere.
+  bool Replaced(const RenderJob& job) const;
 
  private:
   struct Record {
@@ -124,6 +130,7 @@ class SessionTable {
   void PaceBandwidth(Record* r, size_t bytes, double now_s) const;
 
   mutable std::mutex mutex_;
+  std::atomic<uint64_t> view_changes_{0};  // SetView calls, for Replaced's fast path
   std::map<uint64_t, Record> records_;
   uint64_t next_id_ = 1;
   std::map<proto::Role, double> role_bytes_per_s_;

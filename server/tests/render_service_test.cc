@@ -6,8 +6,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <optional>
 #include <thread>
 
@@ -27,10 +29,13 @@ struct Harness {
   std::unique_ptr<RenderService> service;
   CameraModel camera;
 
-  explicit Harness(RenderServiceOptions options = {}) {
+  // `wrap`, when given, wraps the renderer (a test's stand-in that watches or delays it).
+  explicit Harness(RenderServiceOptions options = {},
+                   std::function<std::unique_ptr<Renderer>(std::unique_ptr<Renderer>)> wrap = {}) {
     camera.K = PinholeIntrinsics::FromHorizontalFov(80, kWidth, kHeight);
     std::string reason;
     auto renderer = CreateRenderer(RendererOptions{}, &reason);
+    if (wrap) renderer = wrap(std::move(renderer));
     const auto rov = MakeProceduralRov().mesh;
     const int handle = renderer->AddMesh(rov, Isometry3::Identity(), Renderer::Motion::kMovable);
     service = std::make_unique<RenderService>(
@@ -205,6 +210,77 @@ TEST(RenderService, AMovingViewMayComeWithFewerPixelsItsStillFrameAtFullResoluti
   EXPECT_EQ(still.height, 240);
   EXPECT_FALSE(still.flags & proto::kFrameFlagReduced);
   EXPECT_EQ(h.service->stats().reduced_frames.load(), 1u);
+}
+
+// Embree underneath; its first RenderUnless waits, once started, until the test lets it go.
+class GatedRenderer : public Renderer {
+ public:
+  explicit GatedRenderer(std::unique_ptr<Renderer> inner) : inner_(std::move(inner)) {}
+  int AddMesh(std::shared_ptr<const Mesh> mesh, const Isometry3& T, Motion motion) override {
+    return inner_->AddMesh(std::move(mesh), T, motion);
+  }
+  void SetMeshPose(int handle, const Isometry3& T) override { inner_->SetMeshPose(handle, T); }
+  void RemoveMesh(int handle) override { inner_->RemoveMesh(handle); }
+  void SetMeshVisible(int handle, bool visible) override {
+    inner_->SetMeshVisible(handle, visible);
+  }
+  void SetShading(const Shading& shading) override { inner_->SetShading(shading); }
+  std::optional<float> Intersect(const Eigen::Vector3f& o, const Eigen::Vector3f& d) override {
+    return inner_->Intersect(o, d);
+  }
+  void Render(const RenderCamera& camera, ImageRgb8* out) override { inner_->Render(camera, out); }
+  void RenderOver(const RenderCamera& camera, const ImageRgb8& background, float opacity,
+                  ImageRgb8* out) override {
+    inner_->RenderOver(camera, background, opacity, out);
+  }
+  bool RenderUnless(const RenderCamera& camera, ImageRgb8* out,
+                    const std::function<bool()>& cancelled) override {
+    if (!gated_once_.exchange(true)) {
+      started_ = true;
+      while (!go_) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    return inner_->RenderUnless(camera, out, cancelled);
+  }
+  std::string name() const override { return inner_->name(); }
+  std::string device() const override { return inner_->device(); }
+
+  std::atomic<bool> started_{false}, go_{false};
+
+ private:
+  std::unique_ptr<Renderer> inner_;
+  std::atomic<bool> gated_once_{false};
+};
+
+TEST(RenderService, ARenderWhoseViewIsReplacedIsAbandonedAndNeverReachesTheClient) {
+  GatedRenderer* gate = nullptr;
+  Harness h({}, [&gate](std::unique_ptr<Renderer> inner) {
+    auto gated = std::make_unique<GatedRenderer>(std::move(inner));
+    gate = gated.get();
+    return gated;
+  });
+  const uint64_t id = h.sessions.Add();
+  h.service->Start();
+  h.Publish(1, Isometry3::Identity(), Isometry3::Identity());
+  proto::View v;
+  v.width = 320;
+  v.height = 240;
+  v.seq = 1;
+  h.sessions.SetView(id, v, 0);
+  for (int i = 0; i < 2000 && !gate->started_; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  ASSERT_TRUE(gate->started_) << "the first render never began";
+  v.seq = 2;  // replaced while it renders
+  v.yaw_deg = 45;
+  h.sessions.SetView(id, v, 0);
+  gate->go_ = true;
+  std::optional<OutgoingFrame> first;
+  for (int i = 0; i < 2000 && !first; ++i) {
+    first = h.sessions.TakeFrame(id);
+    if (!first) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  ASSERT_TRUE(first.has_value());
+  EXPECT_EQ(first->seq, 2u) << "the replaced view's frame reached the client";
+  EXPECT_EQ(h.service->stats().cancelled_renders.load(), 1u);
 }
 
 }  // namespace

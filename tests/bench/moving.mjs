@@ -14,8 +14,8 @@ import { view, FRAME_FLAG_REDUCED } from '../../proto/js/protocol.js';
 const settle = (ms) => new Promise((r) => setTimeout(r, ms));
 const pct = (xs, p) => { const s = [...xs].sort((a, b) => a - b); return s[Math.min(s.length - 1, Math.floor(p * s.length))] ?? NaN; };
 
-console.log('| --interactive-scale | clients x size | fps, median / min | mean scale | view → frame p50 / p95, ms | full resolution after stopping, ms |');
-console.log('| --- | --- | --- | --- | --- | --- |');
+console.log('| --interactive-scale | clients x size | fps, median / min | mean scale | view → frame p50 / p95, ms | full resolution after stopping, ms | renders abandoned (replaced views) |');
+console.log('| --- | --- | --- | --- | --- | --- | --- |');
 for (const mode of ['off', 'auto']) {
   for (const [w, h] of [[640, 480], [1280, 720]]) {
     for (const n of [1, 4]) {
@@ -58,9 +58,11 @@ for (const mode of ['off', 'auto']) {
       const full = await Promise.all(clients.map((c, i) => c.waitFor(() => c.frames.find((f) => f.header.seq === last[i] &&
         (f.header.flags & FRAME_FLAG_REDUCED) === 0 && f.header.width === w), 'the full-resolution still frame', 5000)
         .then((f) => f.receivedAt - stopAt).catch(() => NaN)));
+      const metrics = await (await fetch(new URL('/metrics', server.url))).text();
+      const cancelled = Number(metrics.match(/^egoexo_render_cancelled_total (\S+)/m)?.[1] ?? NaN);
       console.log(`| ${mode} | ${n} x ${w}x${h} | ${pct(fps, 0.5).toFixed(1)} / ${Math.min(...fps).toFixed(1)} | ` +
         `${(scales.reduce((a, b) => a + b, 0) / Math.max(1, scales.length)).toFixed(2)} | ${pct(latencies, 0.5).toFixed(0)} / ${pct(latencies, 0.95).toFixed(0)} | ` +
-        `${Math.max(...full).toFixed(0)} |`);
+        `${Math.max(...full).toFixed(0)} | ${cancelled} |`);
       clients.forEach((c) => c.close());
       await server.stop();
     }

@@ -11,6 +11,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -100,6 +101,12 @@ class Renderer {
 
   // Renders the scene into `out` (resized to the camera's size).
   virtual void Render(const RenderCamera& camera, ImageRgb8* out) = 0;
+  // The same, abandoned between tiles once `cancelled()` (called from the render's worker
+  // threads: it must be thread-safe and cheap) returns true: then false, and `out` holds a
+  // partial image that must not be shown (issue 24: a render whose view has been replaced). The
+  // default (EGL: one draw call) renders whole and returns true.
+  virtual bool RenderUnless(const RenderCamera& camera, ImageRgb8* out,
+                            const std::function<bool()>& cancelled);
 
   // Draws the scene over `background` (the camera's size): pixels whose ray hits nothing keep
   // the background; hits are blended with it at `opacity` (1: opaque). The EOB composite uses
