@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
+
 #include "egoexo/common/error.h"
 #include "egoexo/renderer/procedural_rov.h"
 #include "test_util.h"
@@ -68,6 +70,25 @@ TEST(EmbreeRenderer, OneAndTwoThreadsGiveIdenticalImages) {
     renderer->Render(cam, opts == &one ? &a : &b);
   }
   EXPECT_EQ(a.rgb, b.rgb);
+}
+
+TEST(EmbreeRenderer, ARenderStopsBetweenTilesWhenCancelledAndIsWholeOtherwise) {
+  auto renderer = CreateEmbreeRenderer({});
+  renderer->AddMesh(MakeProceduralRov().mesh, Isometry3::Identity(), Renderer::Motion::kMovable);
+  const RenderCamera cam = CameraLookingAt({1.5, -1.2, 0.8}, {0, 0, 0});
+  ImageRgb8 whole, unless, cancelled;
+  renderer->Render(cam, &whole);
+  std::atomic<int> asked{0};
+  EXPECT_TRUE(renderer->RenderUnless(cam, &unless, [&asked] {
+    ++asked;
+    return false;
+  }));
+  EXPECT_EQ(unless.rgb, whole.rgb);
+  EXPECT_GT(asked.load(), 1);  // once per tile
+  // Cancelled after the third tile: the rest is skipped, and the caller is told.
+  std::atomic<int> tiles{0};
+  EXPECT_FALSE(renderer->RenderUnless(cam, &cancelled, [&tiles] { return ++tiles > 3; }));
+  EXPECT_LT(tiles.load(), asked.load());
 }
 
 TEST(EmbreeRenderer, RejectsBadOptions) {
