@@ -261,6 +261,39 @@ test('a flood of messages closes only the flooder; a burst of views just takes t
   [watcher, burst].forEach((c) => c.close());
 });
 
+test('the pilot\'s rate holds while 6 observers orbit at 1280x720: their views give way, not the pilot\'s rate', async () => {
+  const p = await pilot();
+  p.send(view({ seq: 1, width: 640, height: 480, quality: 80, max_fps: 30 }));
+  await p.waitFrame(1, 10000);
+  const rate = async (c, ms) => {
+    const n = c.frames.length;
+    await new Promise((r) => setTimeout(r, ms));
+    return (c.frames.length - n) / (ms / 1000);
+  };
+  const alone = await rate(p, 3000);
+  // Six observers, each turning its own 1280x720 camera with a new view every 33 ms.
+  const observers = await Promise.all(Array.from({ length: 6 }, () => connect(server.wsUrl)));
+  let seq = 1;
+  const t0 = performance.now();
+  const timer = setInterval(() => observers.forEach((o, i) => o.send(view({ seq: ++seq, yaw: 60 * i + (performance.now() - t0) / 30,
+    width: 1280, height: 720, quality: 80, max_fps: 30 }))), 33);
+  try {
+    await new Promise((r) => setTimeout(r, 1500));
+    const loaded = await rate(p, 4000);
+    const observerFrames = observers.reduce((n, o) => n + o.frames.length, 0);
+    const reduced = observers.reduce((n, o) => n + o.frames.filter((f) => f.header.flags & 4).length, 0);
+    console.log(`pilot ${alone.toFixed(1)} fps alone, ${loaded.toFixed(1)} with 6 moving observers ` +
+      `(${observerFrames} observer frames, ${reduced} at reduced resolution)`);
+    assert.ok(observers.every((o) => o.frames.length > 0), 'every observer got frames');
+    assert.ok(loaded >= 0.75 * alone, `the pilot fell from ${alone.toFixed(1)} to ${loaded.toFixed(1)} fps`);
+    assert.ok(p.frames.slice(-20).every((f) => (f.header.flags & 4) === 0 && f.header.width === 640), 'the pilot\'s still view stays full size');
+  } finally {
+    clearInterval(timer);
+    observers.forEach((o) => o.close());
+    p.close();
+  }
+});
+
 test('after all of that, no session is left behind', async () => {
   // Every client above closed (or was closed): the server's count returns to zero.
   const deadline = Date.now() + 20000;
