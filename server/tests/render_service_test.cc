@@ -62,6 +62,14 @@ struct Harness {
     wake.Notify();
   }
 
+  // Starts the service with the vehicle at the origin published and one session; its id.
+  uint64_t StartWithOneSession() {
+    const uint64_t id = sessions.Add();
+    service->Start();
+    Publish(1, Isometry3::Identity(), Isometry3::Identity());
+    return id;
+  }
+
   // The next frame for `id`, decoded (fails the test after 10 s).
   ImageRgb8 Next(uint64_t id) {
     JpegCodec codec;
@@ -77,6 +85,13 @@ struct Harness {
     return ImageRgb8();
   }
 };
+
+proto::View OrbitView320() {
+  proto::View v;
+  v.width = 320;
+  v.height = 240;
+  return v;
+}
 
 double MeanAbsDifference(const ImageRgb8& a, const ImageRgb8& b) {
   if (a.rgb.size() != b.rgb.size() || a.rgb.empty()) return -1;
@@ -140,12 +155,8 @@ TEST(RenderService, ANonFinitePoseIsRefusedAndTheViewsGoOnWithoutTheVehicle) {
 // JPEG's size (issue 22's soak: ~700 kept frames of ~0.9 MB each, 650 MB).
 TEST(RenderService, FramesKeptForIdenticalViewsAreBoundedAndHoldOnlyTheirBytes) {
   Harness h;
-  const uint64_t id = h.sessions.Add();
-  h.service->Start();
-  h.Publish(1, Isometry3::Identity(), Isometry3::Identity());
-  proto::View v;
-  v.width = 320;
-  v.height = 240;
+  const uint64_t id = h.StartWithOneSession();
+  proto::View v = OrbitView320();
   size_t max_jpeg = 0;
   for (int i = 0; i < 150; ++i) {
     v.seq = static_cast<uint32_t>(i + 1);
@@ -174,12 +185,8 @@ TEST(RenderService, AMovingViewMayComeWithFewerPixelsItsStillFrameAtFullResoluti
   options.resolution.mode = ResolutionBudgetOptions::Mode::kFixed;  // as if always behind
   options.resolution.fixed_scale = 0.5;
   Harness h(options);
-  const uint64_t id = h.sessions.Add();
-  h.service->Start();
-  h.Publish(1, Isometry3::Identity(), Isometry3::Identity());
-  proto::View v;
-  v.width = 320;
-  v.height = 240;
+  const uint64_t id = h.StartWithOneSession();
+  proto::View v = OrbitView320();
   v.seq = 1;
   std::vector<OutgoingFrame> frames;
   auto take = [&](size_t n) {
@@ -258,12 +265,8 @@ TEST(RenderService, ARenderWhoseViewIsReplacedIsAbandonedAndNeverReachesTheClien
     gate = gated.get();
     return gated;
   });
-  const uint64_t id = h.sessions.Add();
-  h.service->Start();
-  h.Publish(1, Isometry3::Identity(), Isometry3::Identity());
-  proto::View v;
-  v.width = 320;
-  v.height = 240;
+  const uint64_t id = h.StartWithOneSession();
+  proto::View v = OrbitView320();
   v.seq = 1;
   h.sessions.SetView(id, v, 0);
   for (int i = 0; i < 2000 && !gate->started_; ++i)
