@@ -1,5 +1,6 @@
-// View-to-frame latency on loopback: one client changes its orbit camera N times, waiting for
-// the frame answering each view; prints p50/p95/max and the frame rate of an idle stream.
+// View-to-frame latency on loopback: one client (the pilot: observers are capped at 15 fps, which
+// would measure the cap) changes its orbit camera N times, waiting for the frame answering each
+// view; prints p50/p95/max and the frame rate of an idle stream.
 //   node tests/bench/latency.mjs [--views 100] [--width 640] [--height 480]
 import { startServer } from '../lib/server.mjs';
 import { connect } from '../lib/client.mjs';
@@ -13,8 +14,9 @@ const views = arg('views', 100);
 const width = arg('width', 640);
 const height = arg('height', 480);
 
+process.env.EGOEXO_PILOT_TOKEN = 'bench-pilot-token';
 const server = await startServer();
-const c = await connect(server.wsUrl);
+const c = await connect(server.wsUrl, 'pilot', 'bench-pilot-token');
 await c.waitText('scene');
 const latencies = [];
 const renderMs = [];
