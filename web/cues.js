@@ -18,10 +18,19 @@ export function rotationFromQuaternion([x, y, z, w]) {
   ];
 }
 
+// The rotation of a header's camera, computed once per camera (toCamera runs for every point
+// of every cue of every frame).
+const rotations = new WeakMap();
+function rotationOf(camera) {
+  let R = rotations.get(camera);
+  if (!R) rotations.set(camera, (R = rotationFromQuaternion(camera.q_world_cam_xyzw)));
+  return R;
+}
+
 // p_cam = R_world_cam^T (p_world - p_world_cam): a world point in the camera's axes (OpenCV:
 // x right, y down, z forward).
 export function toCamera(camera, p) {
-  const R = rotationFromQuaternion(camera.q_world_cam_xyzw);
+  const R = rotationOf(camera);
   const d = [0, 1, 2].map((i) => p[i] - camera.p_world_cam[i]);
   return [0, 1, 2].map((j) => R[0][j] * d[0] + R[1][j] * d[1] + R[2][j] * d[2]);
 }

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
+#include <fstream>
+#include <sstream>
 #include <system_error>
 
 namespace egoexo {
@@ -46,6 +48,20 @@ bool WriteFileChecked(const fs::path& path, const void* data, size_t size) {
   fs::remove(path, ec);
   errno = why;
   return false;
+}
+
+Expected<std::string> ReadSmallFile(const std::filesystem::path& path, uintmax_t max_bytes) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    return Error{"not_a_file", path.string() + " is not a regular file"};
+  const uintmax_t size = std::filesystem::file_size(path, ec);
+  if (ec || size > max_bytes)
+    return Error{"too_large", path.string() + " is over " + std::to_string(max_bytes) + " bytes"};
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  if (!in) return Error{"unreadable", path.string() + " cannot be read"};
+  return text.str();
 }
 
 }  // namespace egoexo

@@ -4,9 +4,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
-#include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
 #include "egoexo/common/files.h"
 
@@ -49,14 +47,12 @@ Bookmarks::Bookmarks(std::filesystem::path path, double duration_s)
   if (!std::filesystem::exists(path_, ec)) return;
   const std::string where = path_.string() + ": ";
   const std::string fix = " (fix or remove it: it is not overwritten while it is unreadable)";
-  if (!std::filesystem::is_regular_file(path_, ec) ||
-      std::filesystem::file_size(path_, ec) > kMaxFileBytes || ec)
-    throw InputError(where + "not a regular file of at most 1 MiB" + fix);
-  std::ifstream in(path_);
-  std::stringstream text;
-  text << in.rdbuf();
-  if (!in) throw InputError(where + "cannot be read: " + std::strerror(errno));
-  const json j = json::parse(text.str(), nullptr, /*allow_exceptions=*/false);
+  errno = 0;
+  const Expected<std::string> text = ReadSmallFile(path_, kMaxFileBytes);
+  if (!text.ok() && text.error().code == "unreadable")
+    throw InputError(where + "cannot be read: " + std::strerror(errno));
+  if (!text.ok()) throw InputError(where + "not a regular file of at most 1 MiB" + fix);
+  const json j = json::parse(text.value(), nullptr, /*allow_exceptions=*/false);
   if (!j.is_object() || !j.contains("bookmarks") || !j["bookmarks"].is_array())
     throw InputError(where + "not a bookmarks file (a JSON object with a 'bookmarks' array)" + fix);
   if (j["bookmarks"].size() > kMaxBookmarks)

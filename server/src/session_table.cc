@@ -122,13 +122,22 @@ void SessionTable::SetRoleBandwidth(proto::Role role, double bytes_per_s) {
   role_bytes_per_s_[role] = bytes_per_s;
 }
 
-void SessionTable::PaceBandwidth(Record* r, size_t bytes, double now_s) const {
-  const auto budget = role_bytes_per_s_.find(r->role);
-  if (budget == role_bytes_per_s_.end() || !(budget->second > 0)) return;
-  size_t sharing = 0;
-  for (const auto& [id, other] : records_) sharing += other.role == r->role && other.view;
-  const double share_bytes_per_s = budget->second / std::max<size_t>(1, sharing);
-  r->next_allowed_s = std::max(r->next_allowed_s, now_s + bytes / share_bytes_per_s);
+std::map<proto::Role, double> SessionTable::RoleShares() const {
+  std::map<proto::Role, double> shares;
+  if (role_bytes_per_s_.empty()) return shares;
+  std::map<proto::Role, size_t> sharing;
+  for (const auto& [id, r] : records_) sharing[r.role] += r.view.has_value();
+  for (const auto& [role, budget] : role_bytes_per_s_) {
+    if (budget > 0) shares[role] = budget / std::max<size_t>(1, sharing[role]);
+  }
+  return shares;
+}
+
+void SessionTable::PaceBandwidth(Record* r, size_t bytes, double now_s,
+                                 const std::map<proto::Role, double>& shares) {
+  const auto share = shares.find(r->role);
+  if (share == shares.end()) return;
+  r->next_allowed_s = std::max(r->next_allowed_s, now_s + bytes / share->second);
 }
 
 const SessionTable::Record* SessionTable::FollowTarget(uint64_t follower,
@@ -292,6 +301,8 @@ void SessionTable::Deliver(uint64_t id, std::shared_ptr<const EncodedFrame> fram
   const uint64_t now_ns = WallClockNs();
   const double now_s = SteadySeconds();
   r.last_delivered_s = now_s;
+  const std::map<proto::Role, double> shares = RoleShares();  // once, not per follower
+  const size_t bytes = proto::kFrameHeaderBytes + frame->jpeg.size();
   // The same bytes for every follower of this session: followers cost only bandwidth.
   for (auto& [fid, f] : records_) {
     if (fid == id || !f.view || f.view->mode != proto::ViewMode::kFollow) continue;
@@ -300,7 +311,7 @@ void SessionTable::Deliver(uint64_t id, std::shared_ptr<const EncodedFrame> fram
     // Half a period: the target is paced already, so this only thins a faster target's frames
     // for a slower follower, without dropping every other frame to the target's jitter.
     f.next_allowed_s = now_s + 0.5 / f.view->max_fps;
-    PaceBandwidth(&f, proto::kFrameHeaderBytes + frame->jpeg.size(), now_s);
+    PaceBandwidth(&f, bytes, now_s, shares);
     OutgoingFrame copy;
     copy.frame = frame;
     copy.seq = f.view->seq;
@@ -309,7 +320,7 @@ void SessionTable::Deliver(uint64_t id, std::shared_ptr<const EncodedFrame> fram
     copy.sent_ns = now_ns;
     f.pending = std::move(copy);  // latest wins
   }
-  PaceBandwidth(&r, proto::kFrameHeaderBytes + frame->jpeg.size(), now_s);
+  PaceBandwidth(&r, bytes, now_s, shares);
   OutgoingFrame out;
   out.frame = std::move(frame);
   out.seq = seq;

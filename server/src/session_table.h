@@ -125,9 +125,13 @@ class SessionTable {
   };
   // The followed session for `session` ("pilot": the first pilot), or null. Lock held.
   const Record* FollowTarget(uint64_t follower, const std::string& session) const;
-  // Holds `r`'s next frame back until its share of its role's bandwidth has paid for `bytes`
-  // sent at `now_s`. Lock held.
-  void PaceBandwidth(Record* r, size_t bytes, double now_s) const;
+  // Each limited role's bandwidth share per session with a view (bytes/s), counted in one pass
+  // over the sessions. Lock held.
+  std::map<proto::Role, double> RoleShares() const;
+  // Holds `r`'s next frame back until its share (`shares`, RoleShares) has paid for `bytes` sent
+  // at `now_s`.
+  static void PaceBandwidth(Record* r, size_t bytes, double now_s,
+                            const std::map<proto::Role, double>& shares);
 
   mutable std::mutex mutex_;
   std::atomic<uint64_t> view_changes_{0};  // SetView calls, for Replaced's fast path

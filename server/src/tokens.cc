@@ -5,10 +5,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <random>
-#include <sstream>
 
 #include "admission.h"  // kMinTokenLength
 #include "egoexo/common/files.h"
@@ -112,16 +110,13 @@ RoleTokens ChooseTokens(const std::string& tokens_file) {
                        nlohmann::json{{"pilot", t.pilot}, {"trainer", t.trainer}}.dump(2) + "\n");
       return t;
     }
-    if (!std::filesystem::is_regular_file(path, ec) ||
-        std::filesystem::file_size(path, ec) > 64 * 1024) {
+    const Expected<std::string> text = ReadSmallFile(path, 64 * 1024);
+    if (!text.ok() && text.error().code == "unreadable")
+      throw InputError("--tokens: cannot read " + tokens_file);
+    if (!text.ok())
       throw InputError("--tokens " + tokens_file +
                        " is not a token file (a folder, a device, or over 64 KiB)");
-    }
-    std::ifstream in(path);
-    std::stringstream text;
-    text << in.rdbuf();
-    if (!in) throw InputError("--tokens: cannot read " + tokens_file);
-    auto parsed = ParseTokenFile(text.str(), "--tokens " + tokens_file);
+    auto parsed = ParseTokenFile(text.value(), "--tokens " + tokens_file);
     if (!parsed.ok()) throw InputError(parsed.error().message);
     struct stat st {};
     if (stat(tokens_file.c_str(), &st) == 0 && (st.st_mode & 077)) {

@@ -113,6 +113,11 @@ proto::View CappedView(proto::View view, const proto::ViewLimits& limits) {
   return view;
 }
 
+// Who a client is, as every other client sees it in the scene ("trainer Ana").
+std::string WhoIs(const Connection& c) {
+  return std::string(proto::RoleName(c.role)) + " " + c.name;
+}
+
 // `text` for a log line or a close reason: printable ASCII kept, anything else (newlines, escape
 // sequences, bytes of other encodings) as '?', at most 64 characters.
 std::string Sanitized(const std::string& text) {
@@ -464,8 +469,8 @@ struct WebSocketServer::Impl {
       if (!record_handler)
         return SendError(wsi, c,
                          {"unsupported", "this server does not record (a replay is a recording)"});
-      const std::string by = std::string(proto::RoleName(c->role)) + " " + c->name;
-      if (const auto error = record_handler(record->start, by)) return SendError(wsi, c, *error);
+      if (const auto error = record_handler(record->start, WhoIs(*c)))
+        return SendError(wsi, c, *error);
       scene_json_version = 0;  // every client sees REC (or its end) with the next scene message
       return true;
     }
@@ -478,8 +483,7 @@ struct WebSocketServer::Impl {
             wsi, c,
             {"unsupported", "this dive is live: playback controls recorded dives (--replay DIR)"});
       }
-      const std::string by = std::string(proto::RoleName(c->role)) + " " + c->name;
-      if (const auto error = playback_handler(std::get<proto::Playback>(msg), by))
+      if (const auto error = playback_handler(std::get<proto::Playback>(msg), WhoIs(*c)))
         return SendError(wsi, c, *error);
       return true;
     }

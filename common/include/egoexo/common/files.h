@@ -23,6 +23,11 @@ Expected<std::filesystem::path> FileInside(const std::filesystem::path& dir,
 // Whether `path`, symlinks resolved, exists and lies inside `dir` (symlinks resolved too).
 bool ResolvesInside(const std::filesystem::path& dir, const std::filesystem::path& path);
 
+// The whole of a small untrusted file (a token file, a replay's bookmarks): its text, or an
+// Error whose code says why not: "not_a_file" (missing, a folder, a device), "too_large" (over
+// `max_bytes`) or "unreadable"; the message names `path`.
+Expected<std::string> ReadSmallFile(const std::filesystem::path& path, uintmax_t max_bytes);
+
 // `size` bytes into `path`, every step checked (a full disk often fails only at the flush or
 // the close); a failed file is removed. errno says why.
 bool WriteFileChecked(const std::filesystem::path& path, const void* data, size_t size);
