@@ -3,7 +3,7 @@
 # (egoexo_eob_eval_smoke failed in a fresh build when it ran before every Node test).
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/test-output)
 add_executable(bench_render bench/bench_render.cc)
-target_link_libraries(bench_render PRIVATE egoexo_renderer egoexo_sim embree benchmark::benchmark)
+target_link_libraries(bench_render PRIVATE egoexo_renderer egoexo_sim egoexo_ground embree benchmark::benchmark)
 
 add_executable(bench_backends bench/bench_backends.cc)
 target_link_libraries(bench_backends PRIVATE egoexo_renderer egoexo_sim benchmark::benchmark)

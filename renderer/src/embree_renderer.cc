@@ -1,6 +1,10 @@
-// Embree 3 backend: one Embree scene per mesh, instanced into a top-level scene so that moving a
-// mesh (the ROV) is a transform update, not a BVH rebuild. Rays are traced in 4x4 packets
-// (rtcIntersect16: 3-5x faster than rtcIntersect1 here, measured before any code was written).
+// Embree 3 backend. Static meshes are baked in world coordinates into one scene (`world_`);
+// each movable mesh has a scene of its own, instanced into a second scene (`objects_`), so that
+// moving one (the ROV) is a transform update, not a BVH rebuild. Rays are traced in 4x4 packets
+// (rtcIntersect16: 3-5x faster than rtcIntersect1 here, measured before any code was written):
+// every packet against the world, and against the objects only where their boxes project: the
+// ROV covers a small part of an orbit view, and tracing every packet through its instance cost
+// 1.7 ms of a 14 ms frame (docs/BENCHMARKS.md).
 #include <embree3/rtcore.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -17,6 +21,7 @@
 #include "egoexo/common/error.h"
 #include "egoexo/renderer/renderer.h"
 #include "packet_shader.h"
+#include "primary_packet.h"
 #include "ray_table.h"
 #include "texture_sampler.h"
 
@@ -31,6 +36,7 @@ using render_internal::FloorLog2;
 using render_internal::MipChain;
 using render_internal::PacketRays;
 using render_internal::PacketScene;
+using render_internal::PixelRect;
 using render_internal::SampleBilinear;
 using render_internal::ShadePacket;
 using render_internal::Transmission;
@@ -43,12 +49,16 @@ struct Instance {
   RTCScene scene = nullptr;                    // the mesh's own BVH (movable meshes only)
   unsigned geom_id = RTC_INVALID_GEOMETRY_ID;  // its instance in the top-level scene
   Eigen::Matrix3f R_world_mesh = Eigen::Matrix3f::Identity();  // rotates normals to world
+  Isometry3 T_world_mesh = Isometry3::Identity();
+  Eigen::Vector3f box_min_mesh = Eigen::Vector3f::Zero(), box_max_mesh = Eigen::Vector3f::Zero();
   std::vector<Eigen::Vector3f> face_normals;  // mesh frame, used when the mesh has no normals
   bool visible = true;
-  bool movable = false;  // an instance (else: world-space geometry in top)
+  bool movable = false;  // an instance in objects_ (else: world-space geometry in world_)
   bool removed = false;  // a free slot (RemoveMesh)
   // The packet shader takes meshes with vertex normals and one non-emissive material.
   bool packet_shadable = false;
+  std::vector<render_internal::TriangleRecord> triangles;  // packet-shadable meshes only
+  std::vector<float> materials;  // PacketScene::materials (packet-shadable meshes only)
 };
 
 class EmbreeRenderer final : public Renderer {
@@ -62,9 +72,14 @@ class EmbreeRenderer final : public Renderer {
       throw InputError("Embree could not start (rtcNewDevice failed, error " +
                        std::to_string(rtcGetDeviceError(nullptr)) + ")");
     }
-    top_ = rtcNewScene(device_);
-    rtcSetSceneFlags(top_, RTC_SCENE_FLAG_DYNAMIC);
-    rtcSetSceneBuildQuality(top_, RTC_BUILD_QUALITY_LOW);
+    // The world is built once (static meshes are placed once: one BVH over all their
+    // triangles, 2-3 % faster to trace than a dynamic scene's BVH per mesh); the objects change
+    // at run time (ground tiles come and go, the ROV moves): a dynamic scene, which rebuilds only
+    // what changed.
+    world_ = rtcNewScene(device_);
+    objects_ = rtcNewScene(device_);
+    rtcSetSceneFlags(objects_, RTC_SCENE_FLAG_DYNAMIC);
+    rtcSetSceneBuildQuality(objects_, RTC_BUILD_QUALITY_LOW);
     transmission_.Set(shading_.beta_per_m);
   }
 
@@ -72,7 +87,8 @@ class EmbreeRenderer final : public Renderer {
     for (auto& inst : instances_) {
       if (inst.scene) rtcReleaseScene(inst.scene);
     }
-    rtcReleaseScene(top_);
+    rtcReleaseScene(objects_);
+    rtcReleaseScene(world_);
     rtcReleaseDevice(device_);
   }
 
@@ -86,7 +102,7 @@ class EmbreeRenderer final : public Renderer {
     auto* vertices = static_cast<float*>(
         rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
                                 3 * sizeof(float), mesh->positions.size()));
-    // Static meshes go straight into the top-level scene, in world coordinates: one BVH level
+    // Static meshes go straight into the world scene, in world coordinates: one BVH level
     // less to traverse (instancing cost ~25 % of the trace time of the demo's seabed).
     const Eigen::Matrix3f R = T_world_mesh.linear().cast<float>();
     const Eigen::Vector3f t = T_world_mesh.translation().cast<float>();
@@ -111,21 +127,40 @@ class EmbreeRenderer final : public Renderer {
       rtcAttachGeometry(inst.scene, geom);
       rtcCommitScene(inst.scene);
     } else {
-      inst.geom_id = rtcAttachGeometry(top_, geom);
+      inst.geom_id = rtcAttachGeometry(world_, geom);
       inst.R_world_mesh = R;
+      inst.T_world_mesh = T_world_mesh;
       dirty_ = true;
+    }
+    inst.box_min_mesh = inst.box_max_mesh = Eigen::Vector3f::Zero();
+    if (!mesh->positions.empty()) {
+      inst.box_min_mesh = inst.box_max_mesh = mesh->positions[0];
+      for (const Eigen::Vector3f& p : mesh->positions) {
+        inst.box_min_mesh = inst.box_min_mesh.cwiseMin(p);
+        inst.box_max_mesh = inst.box_max_mesh.cwiseMax(p);
+      }
     }
     rtcReleaseGeometry(geom);
 
     if (mesh->texture && mesh->uvs.size() == mesh->positions.size() && !mesh->triangles.empty()) {
       inst.mips = std::make_shared<const MipChain>(BuildMipChain(*mesh));
     }
+    // The packet shader takes meshes with vertex normals whose materials are all plain, or
+    // which have one textured material (with its mip levels).
     const bool one_material =
         std::all_of(mesh->material_ids.begin(), mesh->material_ids.end(),
                     [&](uint16_t id) { return id == mesh->material_ids.front(); });
-    const Material& first = mesh->materials[mesh->material_ids.empty() ? 0 : mesh->material_ids[0]];
-    inst.packet_shadable = mesh->normals.size() == mesh->positions.size() && one_material &&
-                           first.emission == 0 && (!first.textured || inst.mips);
+    const bool textured = std::any_of(mesh->materials.begin(), mesh->materials.end(),
+                                      [](const Material& m) { return m.textured; });
+    inst.packet_shadable = mesh->normals.size() == mesh->positions.size() &&
+                           (!textured || (one_material && inst.mips));
+    if (inst.packet_shadable) {
+      inst.triangles = render_internal::BuildTriangleRecords(*mesh);
+      for (const Material& m : mesh->materials) {
+        inst.materials.insert(inst.materials.end(),
+                              {m.albedo.x(), m.albedo.y(), m.albedo.z(), m.emission});
+      }
+    }
     if (mesh->normals.size() != mesh->positions.size()) {
       inst.face_normals.reserve(mesh->triangles.size());
       for (const auto& t : mesh->triangles) {
@@ -137,16 +172,17 @@ class EmbreeRenderer final : public Renderer {
     if (inst.movable) {
       RTCGeometry instance = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_INSTANCE);
       rtcSetGeometryInstancedScene(instance, inst.scene);
-      inst.geom_id = rtcAttachGeometry(top_, instance);
+      inst.geom_id = rtcAttachGeometry(objects_, instance);
       rtcReleaseGeometry(instance);
     }
+    std::vector<int>& geom_to_instance = GeomToInstance(inst.movable);
     int handle = static_cast<int>(instances_.size());
     if (!free_handles_.empty()) {
       handle = free_handles_.back();
       free_handles_.pop_back();
     }
-    if (geom_to_instance_.size() <= inst.geom_id) geom_to_instance_.resize(inst.geom_id + 1, -1);
-    geom_to_instance_[inst.geom_id] = handle;
+    if (geom_to_instance.size() <= inst.geom_id) geom_to_instance.resize(inst.geom_id + 1, -1);
+    geom_to_instance[inst.geom_id] = handle;
     const bool movable = inst.movable;
     if (handle == static_cast<int>(instances_.size())) {
       instances_.push_back(std::move(inst));
@@ -162,10 +198,11 @@ class EmbreeRenderer final : public Renderer {
     Instance& inst = instances_[handle];
     EGOEXO_CHECK(inst.movable && !inst.removed);  // static meshes are baked into the world
     const Eigen::Matrix<float, 3, 4> m = T_world_mesh.matrix().topRows<3>().cast<float>();
-    RTCGeometry geom = rtcGetGeometry(top_, inst.geom_id);
+    RTCGeometry geom = rtcGetGeometry(objects_, inst.geom_id);
     rtcSetGeometryTransform(geom, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, m.data());
     rtcCommitGeometry(geom);
     inst.R_world_mesh = m.leftCols<3>();
+    inst.T_world_mesh = T_world_mesh;
     dirty_ = true;
   }
 
@@ -173,8 +210,8 @@ class EmbreeRenderer final : public Renderer {
     EGOEXO_CHECK(handle >= 0 && static_cast<size_t>(handle) < instances_.size());
     Instance& inst = instances_[handle];
     EGOEXO_CHECK(!inst.removed);
-    rtcDetachGeometry(top_, inst.geom_id);
-    geom_to_instance_[inst.geom_id] = -1;
+    rtcDetachGeometry(SceneOf(inst), inst.geom_id);
+    GeomToInstance(inst.movable)[inst.geom_id] = -1;
     if (inst.scene) rtcReleaseScene(inst.scene);
     // The slot stays (packet scenes are indexed by handle) with an empty mesh until reused.
     static const auto kEmpty = std::make_shared<const Mesh>();
@@ -189,7 +226,7 @@ class EmbreeRenderer final : public Renderer {
     EGOEXO_CHECK(handle >= 0 && static_cast<size_t>(handle) < instances_.size());
     Instance& inst = instances_[handle];
     if (inst.visible == visible) return;
-    RTCGeometry geom = rtcGetGeometry(top_, inst.geom_id);
+    RTCGeometry geom = rtcGetGeometry(SceneOf(inst), inst.geom_id);
     if (visible)
       rtcEnableGeometry(geom);
     else
@@ -226,7 +263,9 @@ class EmbreeRenderer final : public Renderer {
     rh.ray.mask = 0xFFFFFFFFu;
     rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
     rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-    rtcIntersect1(top_, &context, &rh);
+    // The world, then the objects up to the world's hit (tfar is its distance then).
+    rtcIntersect1(world_, &context, &rh);
+    rtcIntersect1(objects_, &context, &rh);
     if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
     return rh.ray.tfar;
   }
@@ -278,14 +317,11 @@ class EmbreeRenderer final : public Renderer {
       FillPacketScene(instances_[h], &packet_scenes_[h]);
     // Ray through pixel (x, y): R * ((x - cx) / fx, (y - cy) / fy, 1), linear in x and y; with
     // distortion, R * table[x, y] (the undistorted rays, cached per camera model).
-    const Eigen::Matrix3f R = camera.T_world_cam.linear().cast<float>();
-    R_world_cam_ = R;
+    R_world_cam_ = camera.T_world_cam.linear().cast<float>();
     use_ray_table_ = !camera.distortion.IsZero();
     if (use_ray_table_) ray_table_.Update(camera.K, camera.distortion);
-    ray_dir_dx_ = R.col(0) * static_cast<float>(1.0 / K.fx);
-    ray_dir_dy_ = R.col(1) * static_cast<float>(1.0 / K.fy);
-    ray_dir_origin_ =
-        R.col(2) - static_cast<float>(K.cx) * ray_dir_dx_ - static_cast<float>(K.cy) * ray_dir_dy_;
+    pinhole_ = render_internal::MakePinholeRays(camera.T_world_cam, K, shading_.max_distance_m);
+    FindObjectRects(camera);
     const int tile = options_.tile_px;
     const int tiles_x = (K.width + tile - 1) / tile, tiles_y = (K.height + tile - 1) / tile;
     std::atomic<bool> stop{false};
@@ -306,73 +342,114 @@ class EmbreeRenderer final : public Renderer {
   }
 
  private:
+  // Where the visible movable meshes can be on screen this render (object_rects_), and whether
+  // there is any static geometry to trace (world_visible_). A distorted camera's rays are not
+  // the pinhole's: its objects are looked for everywhere.
+  void FindObjectRects(const RenderCamera& camera) {
+    const PinholeIntrinsics& K = camera.K;
+    object_rects_.clear();
+    world_visible_ = false;
+    for (const Instance& inst : instances_) {
+      if (inst.removed || !inst.visible) continue;
+      if (!inst.movable) {
+        world_visible_ = true;
+        continue;
+      }
+      const PixelRect r = use_ray_table_ ? PixelRect{0, 0, K.width, K.height}
+                                         : render_internal::ScreenRectOfBox(
+                                               inst.box_min_mesh, inst.box_max_mesh,
+                                               inst.T_world_mesh, camera.T_world_cam, K);
+      if (r.x0 < r.x1 && r.y0 < r.y1) object_rects_.push_back(r);
+    }
+    // Many objects (ground tiles): one rectangle around them all, tested per packet at no cost.
+    constexpr size_t kMaxRects = 16;
+    if (object_rects_.size() > kMaxRects) {
+      PixelRect all = object_rects_[0];
+      for (const PixelRect& r : object_rects_) {
+        all.x0 = std::min(all.x0, r.x0), all.y0 = std::min(all.y0, r.y0);
+        all.x1 = std::max(all.x1, r.x1), all.y1 = std::max(all.y1, r.y1);
+      }
+      object_rects_.assign(1, all);
+    }
+  }
+
   void RenderTile(const RenderCamera& camera, int x0, int y0, ImageRgb8* out) const {
     const PinholeIntrinsics& K = camera.K;
-    const Eigen::Vector3f origin = camera.T_world_cam.translation().cast<float>();
     const int x_end = std::min(x0 + options_.tile_px, K.width);
     const int y_end = std::min(y0 + options_.tile_px, K.height);
+    // The objects that may be seen in this tile.
+    PixelRect rects[16];
+    int num_rects = 0;
+    for (const PixelRect& r : object_rects_) {
+      if (r.Overlaps(x0, y0, x_end - x0, y_end - y0)) rects[num_rects++] = r;
+    }
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     // Primary rays of a 4x4 pixel block are coherent. Embree's default (incoherent) makes
     // rtcIntersect16 about 2x slower here, even on a one-triangle scene.
     context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    alignas(64) RTCRayHit16 packet;
-    alignas(64) int valid[16];
+    // The world is traced a chunk of packets at a time (a ray stream, rtcIntersectNM): Embree
+    // traverses a coherent stream's packets together, which cut the demo scene's tracing from
+    // 7.0 to 6.4 ms per 640x480 frame here, under BM_TraceOnly's one packet at a time (6.6).
+    constexpr int kChunk = 16;  // a 16x16-pixel tile
+    alignas(64) RTCRayHit16 packets[kChunk];
+    alignas(64) int valid[kChunk][16];
+    int chunk_x[kChunk], chunk_y[kChunk], n = 0;
+    auto flush = [&] {
+      if (world_visible_) {
+        rtcIntersectNM(world_, &context, reinterpret_cast<RTCRayHitN*>(packets), 16, n,
+                       sizeof(RTCRayHit16));
+      }
+      // The objects after the world: tfar is now the world's hit, so only nearer objects hit.
+      // Where they may be in every packet (the fused ground's tiles are objects), as a stream too.
+      bool objects[kChunk], all = num_rects > 0;
+      for (int p = 0; p < n; ++p) {
+        objects[p] = false;
+        for (int r = 0; r < num_rects && !objects[p]; ++r)
+          objects[p] = rects[r].Overlaps(chunk_x[p], chunk_y[p], kPacket, kPacket);
+        all &= objects[p];
+      }
+      if (all) {
+        rtcIntersectNM(objects_, &context, reinterpret_cast<RTCRayHitN*>(packets), 16, n,
+                       sizeof(RTCRayHit16));
+      }
+      for (int p = 0; p < n; ++p) {
+        if (objects[p] && !all) rtcIntersect16(valid[p], objects_, &context, &packets[p]);
+        ShadeHits(packets[p], valid[p], chunk_x[p], chunk_y[p], out);
+      }
+      n = 0;
+    };
     for (int py = y0; py < y_end; py += kPacket) {
       for (int px = x0; px < x_end; px += kPacket) {
-        // Structure-of-arrays loops over the 16 lanes (vectorised by the compiler).
-        float xs[16], ys[16];
+        render_internal::MakePinholePacket(pinhole_, px, py, x_end, y_end, &packets[n], valid[n]);
+        if (use_ray_table_) TableRays(K, px, py, &packets[n], valid[n], out);
+        // A stream takes no valid mask: a lane without a ray is inactive (tfar < tnear). (Set
+        // here, not as a select in MakePinholePacket: that made the whole trace 20 % slower.)
         for (int i = 0; i < 16; ++i) {
-          const int x = px + (i & 3), y = py + (i >> 2);
-          valid[i] = (x < x_end && y < y_end) ? -1 : 0;
-          xs[i] = static_cast<float>(x);
-          ys[i] = static_cast<float>(y);
+          if (!valid[n][i]) packets[n].ray.tfar[i] = -std::numeric_limits<float>::infinity();
         }
-        if (use_ray_table_) {
-          for (int i = 0; i < 16; ++i) {
-            const int x = std::min(px + (i & 3), K.width - 1),
-                      y = std::min(py + (i >> 2), K.height - 1);
-            const size_t at = static_cast<size_t>(y) * K.width + x;
-            if (valid[i] && !ray_table_.valid[at]) {
-              valid[i] = 0;  // a pixel outside the calibrated field: sees nothing
-              PutNoRay(x, y, out);
-            }
-            const Eigen::Vector3f d = R_world_cam_ * ray_table_.rays[at];
-            packet.ray.dir_x[i] = d.x();
-            packet.ray.dir_y[i] = d.y();
-            packet.ray.dir_z[i] = d.z();
-          }
-        } else {
-          // Unnormalised direction R * K^-1 [x, y, 1]: Embree needs no unit vectors.
-          for (int i = 0; i < 16; ++i) {
-            packet.ray.dir_x[i] =
-                ray_dir_origin_.x() + xs[i] * ray_dir_dx_.x() + ys[i] * ray_dir_dy_.x();
-            packet.ray.dir_y[i] =
-                ray_dir_origin_.y() + xs[i] * ray_dir_dx_.y() + ys[i] * ray_dir_dy_.y();
-            packet.ray.dir_z[i] =
-                ray_dir_origin_.z() + xs[i] * ray_dir_dx_.z() + ys[i] * ray_dir_dy_.z();
-          }
-        }
-        for (int i = 0; i < 16; ++i) {
-          const float len2 = packet.ray.dir_x[i] * packet.ray.dir_x[i] +
-                             packet.ray.dir_y[i] * packet.ray.dir_y[i] +
-                             packet.ray.dir_z[i] * packet.ray.dir_z[i];
-          packet.ray.org_x[i] = origin.x();
-          packet.ray.org_y[i] = origin.y();
-          packet.ray.org_z[i] = origin.z();
-          packet.ray.tnear[i] = 0.0f;
-          // tfar is in units of |dir|; the maximum distance is in metres.
-          packet.ray.tfar[i] = shading_.max_distance_m / std::sqrt(len2);
-          packet.ray.time[i] = 0.0f;
-          packet.ray.mask[i] = 0xFFFFFFFFu;
-          packet.ray.id[i] = static_cast<unsigned>(i);
-          packet.ray.flags[i] = 0;
-          packet.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
-          packet.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
-        }
-        rtcIntersect16(valid, top_, &context, &packet);
-        ShadeHits(packet, valid, px, py, out);
+        chunk_x[n] = px, chunk_y[n] = py;
+        if (++n == kChunk) flush();
       }
+    }
+    if (n > 0) flush();
+  }
+
+  // A distorted camera's rays from the table (MakePinholePacket set the rest of the packet).
+  void TableRays(const PinholeIntrinsics& K, int px, int py, RTCRayHit16* packet, int* valid,
+                 ImageRgb8* out) const {
+    for (int i = 0; i < 16; ++i) {
+      const int x = std::min(px + (i & 3), K.width - 1), y = std::min(py + (i >> 2), K.height - 1);
+      const size_t at = static_cast<size_t>(y) * K.width + x;
+      if (valid[i] && !ray_table_.valid[at]) {
+        valid[i] = 0;  // a pixel outside the calibrated field: sees nothing
+        PutNoRay(x, y, out);
+      }
+      const Eigen::Vector3f d = R_world_cam_ * ray_table_.rays[at];
+      packet->ray.dir_x[i] = d.x();
+      packet->ray.dir_y[i] = d.y();
+      packet->ray.dir_z[i] = d.z();
+      packet->ray.tfar[i] = shading_.max_distance_m / d.norm();  // in units of |dir|
     }
   }
 
@@ -381,99 +458,90 @@ class EmbreeRenderer final : public Renderer {
   void ShadeHits(const RTCRayHit16& packet, const int* valid, int px, int py,
                  ImageRgb8* out) const {
     PacketRays rays;
+    render_internal::PacketHitsToRays(packet, &rays);
     int handle_of[16];
+    // The mesh most lanes hit: usually all 16 hit the same (the seabed, a tile), found at once.
     int counts_best = 0, best = -1;
+    bool same = true;
     for (int i = 0; i < 16; ++i) {
-      const float dx = packet.ray.dir_x[i], dy = packet.ray.dir_y[i], dz = packet.ray.dir_z[i];
-      const float inv_len = 1.0f / std::sqrt(dx * dx + dy * dy + dz * dz);
-      rays.dir[0][i] = dx * inv_len;
-      rays.dir[1][i] = dy * inv_len;
-      rays.dir[2][i] = dz * inv_len;
-      rays.distance_m[i] = packet.ray.tfar[i] / inv_len;
-      const unsigned g = TopLevelId(packet, i);
-      handle_of[i] = (valid[i] && packet.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID &&
-                      g < geom_to_instance_.size())
-                         ? geom_to_instance_[g]
-                         : -1;
+      same &= (valid[i] != 0) & (packet.hit.geomID[i] == packet.hit.geomID[0]) &
+              (packet.hit.instID[0][i] == packet.hit.instID[0][0]);
     }
-    // The mesh most lanes hit (usually all 16 hit the seabed).
-    for (int i = 0; i < 16; ++i) {
+    if (same) {
+      const int h = HandleOf(packet, 0);
+      for (int i = 0; i < 16; ++i) handle_of[i] = h;
+      if (h >= 0 && instances_[h].packet_shadable) best = h, counts_best = 16;
+    } else {
+      for (int i = 0; i < 16; ++i) handle_of[i] = valid[i] ? HandleOf(packet, i) : -1;
+    }
+    for (int i = 0; i < 16 && !same && counts_best < 16 - i; ++i) {
       const int h = handle_of[i];
       if (h < 0 || h == best || !instances_[h].packet_shadable) continue;
       int n = 0;
-      for (int j = 0; j < 16; ++j) n += handle_of[j] == h;
+      for (int j = i; j < 16; ++j) n += handle_of[j] == h;
       if (n > counts_best) counts_best = n, best = h;
+    }
+    float rgb[3][16];
+    bool write[16], hit[16], any_water = false;
+    for (int i = 0; i < 16; ++i) {
+      write[i] = valid[i] != 0;
+      hit[i] = handle_of[i] >= 0;
+      any_water |= write[i] & !hit[i];
     }
     bool done[16] = {};
     // The packet shader carries at most kMaxPacketSpots lamps; more go the scalar way.
     if (options_.packet_shading && best >= 0 && counts_best >= 4 &&
         spots_.size() <= static_cast<size_t>(render_internal::kMaxPacketSpots)) {
-      int first = 0;
-      while (handle_of[first] != best) ++first;
-      for (int i = 0; i < 16; ++i) {
-        // Lanes of other meshes borrow a valid lane's hit (their result is discarded).
-        const int src = handle_of[i] == best ? i : first;
-        rays.u[i] = packet.hit.u[src];
-        rays.v[i] = packet.hit.v[src];
-        rays.prim[i] = static_cast<int>(packet.hit.primID[src]);
-        if (src != i) rays.distance_m[i] = rays.distance_m[first];
+      if (counts_best < 16) {
+        int first = 0;
+        while (handle_of[first] != best) ++first;
+        for (int i = 0; i < 16; ++i) {
+          if (handle_of[i] == best) continue;
+          // Lanes of other meshes borrow a valid lane's hit (their result is discarded).
+          rays.u[i] = rays.u[first];
+          rays.v[i] = rays.v[first];
+          rays.prim[i] = rays.prim[first];
+          rays.distance_m[i] = rays.distance_m[first];
+        }
       }
-      float rgb[3][16];
       ShadePacket(packet_scenes_[best], rays, rgb);
-      for (int i = 0; i < 16; ++i) {
-        if (handle_of[i] != best) continue;
-        Put(px + i % kPacket, py + i / kPacket, rgb[0][i], rgb[1][i], rgb[2][i], true, out);
-        done[i] = true;
-      }
+      for (int i = 0; i < 16; ++i) done[i] = handle_of[i] == best;
     }
     for (int i = 0; i < 16; ++i) {
-      if (!valid[i] || done[i]) continue;
-      const float d = packet.ray.tfar[i];
+      if (!hit[i] || done[i]) continue;
       const Eigen::Vector3f dir(packet.ray.dir_x[i], packet.ray.dir_y[i], packet.ray.dir_z[i]);
       const float inv_len = 1.0f / dir.norm();
-      const Eigen::Vector3f c = Shade(packet, i, dir * inv_len, d / inv_len);
-      Put(px + i % kPacket, py + i / kPacket, c[0], c[1], c[2], handle_of[i] >= 0, out);
+      const Eigen::Vector3f c = Shade(packet, i, dir * inv_len, packet.ray.tfar[i] / inv_len);
+      for (int k = 0; k < 3; ++k) rgb[k][i] = c[k];
+    }
+    if (any_water) render_internal::FillWater(shading_.water_rgb.data(), rays, hit, rgb);
+    if (background_) {
+      render_internal::BlendPacket(rgb, write, hit, *background_, opacity_, px, py, out);
+    } else {
+      render_internal::StorePacket(rgb, write, px, py, out);
     }
   }
 
   // A pixel with no ray (outside a distorted camera's field): the background image, or the water
   // along the optical axis.
   void PutNoRay(int x, int y, ImageRgb8* out) const {
+    uint8_t* p = out->Pixel(x, y);
     if (background_) {
-      std::memcpy(out->Pixel(x, y), background_->Pixel(x, y), 3);
+      std::memcpy(p, background_->Pixel(x, y), 3);
       return;
     }
     const Eigen::Vector3f c = Background(R_world_cam_.col(2));
-    Put(x, y, c[0], c[1], c[2], false, out);
-  }
-
-  // Writes a shaded pixel, or, over a background, blends hits into it and keeps it for misses.
-  void Put(int x, int y, float r, float g, float b, bool hit, ImageRgb8* out) const {
-    uint8_t* p = out->Pixel(x, y);
-    const float c[3] = {r, g, b};
-    if (background_) {
-      const uint8_t* q = background_->Pixel(x, y);
-      for (int k = 0; k < 3; ++k) {
-        p[k] = hit ? static_cast<uint8_t>(opacity_ * Clamp01(c[k]) * 255.0f +
-                                          (1.0f - opacity_) * q[k] + 0.5f)
-                   : q[k];
-      }
-      return;
-    }
     for (int k = 0; k < 3; ++k) p[k] = static_cast<uint8_t>(Clamp01(c[k]) * 255.0f + 0.5f);
   }
 
   void FillPacketScene(const Instance& inst, PacketScene* s) const {
     const Mesh& mesh = *inst.mesh;
-    s->triangles = reinterpret_cast<const int*>(mesh.triangles.data());
-    s->normals =
-        mesh.normals.empty() ? nullptr : reinterpret_cast<const float*>(mesh.normals.data());
-    s->uvs = mesh.uvs.empty() ? nullptr : reinterpret_cast<const float*>(mesh.uvs.data());
+    s->triangles = inst.triangles.data();
+    s->materials = inst.materials.data();
     const Material& mat = mesh.materials[mesh.material_ids.empty() ? 0 : mesh.material_ids[0]];
     s->mips = mat.textured ? inst.mips.get() : nullptr;
     for (int r = 0; r < 3; ++r) {
       for (int c = 0; c < 3; ++c) s->R_world_mesh[3 * r + c] = inst.R_world_mesh(r, c);
-      s->albedo[r] = mat.albedo[r];
       s->light_dir[r] = light_dir_[r];
       s->water[r] = shading_.water_rgb[r];
       s->camera_origin[r] = camera_origin_[r];
@@ -496,15 +564,25 @@ class EmbreeRenderer final : public Renderer {
     s->metres_per_pixel_per_m = metres_per_pixel_per_m_;
   }
 
-  // The id in the top-level scene of what lane i hit: its instance, or a static geometry.
-  static unsigned TopLevelId(const RTCRayHit16& packet, int i) {
-    const unsigned inst = packet.hit.instID[0][i];
-    return inst != RTC_INVALID_GEOMETRY_ID ? inst : packet.hit.geomID[i];
+  // The instance lane i hit (-1: none): an object (its instance in objects_) or world geometry.
+  int HandleOf(const RTCRayHit16& packet, int i) const {
+    if (packet.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) return -1;
+    const unsigned object = packet.hit.instID[0][i];
+    const bool movable = object != RTC_INVALID_GEOMETRY_ID;
+    const std::vector<int>& map = movable ? object_geom_to_instance_ : world_geom_to_instance_;
+    const unsigned id = movable ? object : packet.hit.geomID[i];
+    return id < map.size() ? map[id] : -1;
+  }
+
+  RTCScene SceneOf(const Instance& inst) const { return inst.movable ? objects_ : world_; }
+  std::vector<int>& GeomToInstance(bool movable) {
+    return movable ? object_geom_to_instance_ : world_geom_to_instance_;
   }
 
   void CommitIfDirty() {
     if (dirty_) {
-      rtcCommitScene(top_);
+      rtcCommitScene(world_);
+      rtcCommitScene(objects_);
       dirty_ = false;
     }
   }
@@ -528,18 +606,15 @@ class EmbreeRenderer final : public Renderer {
   }
 
   Eigen::Vector3f Background(const Eigen::Vector3f& dir_world) const {
-    // Brighter toward the surface, darker toward the depths.
-    return shading_.water_rgb * (0.75f + 0.35f * dir_world.z());
+    return shading_.water_rgb * render_internal::WaterBrightness(dir_world.z());
   }
 
   // `dir` is the unit ray direction, `distance_m` the distance to the hit (inf on a miss).
   Eigen::Vector3f Shade(const RTCRayHit16& packet, int i, const Eigen::Vector3f& dir,
                         float distance_m) const {
-    const unsigned inst_geom = TopLevelId(packet, i);
-    if (packet.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID || inst_geom >= geom_to_instance_.size()) {
-      return Background(dir);
-    }
-    const Instance& inst = instances_[geom_to_instance_[inst_geom]];
+    const int handle = HandleOf(packet, i);
+    if (handle < 0) return Background(dir);
+    const Instance& inst = instances_[handle];
     const Mesh& mesh = *inst.mesh;
     const unsigned prim = packet.hit.primID[i];
     const float u = packet.hit.u[i], v = packet.hit.v[i], w = 1.0f - u - v;
@@ -582,15 +657,18 @@ class EmbreeRenderer final : public Renderer {
   RendererOptions options_;
   tbb::task_arena arena_;
   RTCDevice device_ = nullptr;
-  RTCScene top_ = nullptr;
+  RTCScene world_ = nullptr;    // static meshes, in world coordinates
+  RTCScene objects_ = nullptr;  // movable meshes, instanced
   std::vector<Instance> instances_;
-  std::vector<int> geom_to_instance_;
+  std::vector<int> world_geom_to_instance_, object_geom_to_instance_;  // Embree id -> handle
   std::vector<int> free_handles_;  // removed slots, reused by AddMesh
   Shading shading_;
   Transmission transmission_;
-  Eigen::Vector3f light_dir_ = Eigen::Vector3f::UnitZ();      // normalised, per Render()
-  float metres_per_pixel_per_m_ = 0;                          // per Render()
-  Eigen::Vector3f ray_dir_origin_, ray_dir_dx_, ray_dir_dy_;  // world ray of pixel (0,0), steps
+  Eigen::Vector3f light_dir_ = Eigen::Vector3f::UnitZ();  // normalised, per Render()
+  float metres_per_pixel_per_m_ = 0;                      // per Render()
+  render_internal::PinholeRays pinhole_;                  // per Render()
+  std::vector<PixelRect> object_rects_;                   // where objects may be seen, per Render()
+  bool world_visible_ = false;                            // any static mesh to trace, per Render()
   Eigen::Matrix3f R_world_cam_ = Eigen::Matrix3f::Identity();
   Eigen::Vector3f camera_origin_ = Eigen::Vector3f::Zero();
   bool use_ray_table_ = false;

@@ -16,7 +16,26 @@ void Transmission::Set(float beta_per_m) {
   for (int i = 0; i <= kEntries; ++i) table_[i] = std::exp(-beta_per_m * i * step_m_);
 }
 
+std::vector<TriangleRecord> BuildTriangleRecords(const Mesh& mesh) {
+  std::vector<TriangleRecord> records(mesh.triangles.size());
+  const bool uvs = mesh.uvs.size() == mesh.positions.size();
+  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+    TriangleRecord& r = records[t];
+    r.material = mesh.material_ids.empty() ? 0.0f : static_cast<float>(mesh.material_ids[t]);
+    for (int c = 0; c < 3; ++c) {
+      const int v = mesh.triangles[t][c];
+      for (int k = 0; k < 3; ++k) r.normal[c][k] = mesh.normals[v][k];
+      for (int k = 0; k < 2; ++k) r.uv[c][k] = uvs ? mesh.uvs[v][k] : 0.0f;
+    }
+  }
+  return records;
+}
+
 namespace {
+
+// 16 lanes in GCC's vector extension (AVX-512, two AVX2 or four SSE registers, per clone).
+typedef float F16 __attribute__((vector_size(64)));
+typedef int32_t I16 __attribute__((vector_size(64)));
 
 // Value selects, not std::min/max (which return references: GCC will not vectorise a loop
 // that picks between two addresses).
@@ -55,33 +74,77 @@ inline int FloorLog2Fast(float x) {  // as FloorLog2, branch-free
 
 // Phases alternate: scalar loops gather what each lane needs (vertex attributes, texels), then
 // straight-line loops over the 16 lanes do the arithmetic, which the compiler vectorises.
-__attribute__((target_clones("avx2", "default"))) void ShadePacket(const PacketScene& s,
-                                                                   const PacketRays& r,
-                                                                   float rgb[3][16]) {
-  // Gather: the hit triangle's vertex normals and uvs.
-  float nv[9][16], uvv[6][16];
-  for (int i = 0; i < 16; ++i) {
-    const int* tri = s.triangles + 3 * r.prim[i];
-    for (int c = 0; c < 3; ++c) {
-      const float* n = s.normals + 3 * tri[c];
-      nv[3 * c][i] = n[0];
-      nv[3 * c + 1][i] = n[1];
-      nv[3 * c + 2][i] = n[2];
-      if (s.mips) {
-        uvv[2 * c][i] = s.uvs[2 * tri[c]];
-        uvv[2 * c + 1][i] = s.uvs[2 * tri[c] + 1];
+__attribute__((target_clones("arch=x86-64-v4", "avx2", "default"))) void ShadePacket(
+    const PacketScene& s, const PacketRays& r, float rgb[3][16]) {
+  // Gather and interpolate: the mesh-frame normal m and the uv at each lane's hit. A packet
+  // usually hits few triangles (near the camera one covers many packets: the demo's seabed's are
+  // ~25 px across at 2.5 m), so up to kGroups of them are read once each and interpolated for
+  // their lanes in vector loops; lanes left over (far away, many small triangles) interpolate
+  // their own in scalar code (a per-lane transpose through memory stalls the vector loads that
+  // follow it, and AVX-512 gathers were no faster here).
+  constexpr int kGroups = 2;
+  // Far away every lane may hit a triangle of its own, whose record is rarely in cache: ask for
+  // all 16 lines first, so that their loads overlap the work on the first groups.
+  for (int i = 0; i < 16; ++i) __builtin_prefetch(&s.triangles[r.prim[i]]);
+  // attr: the normal m (0-2), the uv (3-4), the material (5). The groups are written with GCC's
+  // vector types: as plain loops with selects, GCC turned them back into branches and scalar
+  // code.
+  float attr[6][16];
+  uint32_t todo = 0xFFFF;
+  {
+    F16 u, v, out[6] = {};
+    I16 prims;
+    std::memcpy(&u, r.u, sizeof(u));
+    std::memcpy(&v, r.v, sizeof(v));
+    std::memcpy(&prims, r.prim, sizeof(prims));
+    const F16 w = 1.0f - u - v;
+    for (int group = 0; group < kGroups && todo; ++group) {
+      const int prim = r.prim[__builtin_ctz(todo)];
+      const TriangleRecord& t = s.triangles[prim];
+      const I16 mine = prims == prim;
+      for (int k = 0; k < 5; ++k) {
+        const float* a = k < 3 ? &t.normal[0][k] : &t.uv[0][k - 3];
+        const int step = k < 3 ? 3 : 2;  // between the vertices' values
+        const F16 value = w * a[0] + u * a[step] + v * a[2 * step];
+        out[k] = mine ? value : out[k];
       }
+      out[5] = mine ? F16{} + t.material : out[5];
+      for (int i = 0; i < 16; ++i) todo &= ~(static_cast<uint32_t>(mine[i] != 0) << i);
+    }
+    std::memcpy(attr, out, sizeof(attr));
+  }
+  for (; todo; todo &= todo - 1) {
+    const int i = __builtin_ctz(todo);
+    const TriangleRecord& t = s.triangles[r.prim[i]];
+    const float w = 1.0f - r.u[i] - r.v[i], u = r.u[i], v = r.v[i];
+    for (int k = 0; k < 3; ++k)
+      attr[k][i] = w * t.normal[0][k] + u * t.normal[1][k] + v * t.normal[2][k];
+    for (int k = 0; k < 2; ++k) attr[3 + k][i] = w * t.uv[0][k] + u * t.uv[1][k] + v * t.uv[2][k];
+    attr[5][i] = t.material;
+  }
+  // The lanes' materials: albedo and emission (self-lit: the light is the emission).
+  float base[3][16], emission[16];
+  bool one_material = true;
+  for (int i = 1; i < 16; ++i) one_material &= attr[5][i] == attr[5][0];
+  if (one_material) {
+    const float* p = s.materials + 4 * static_cast<int>(attr[5][0]);
+    for (int i = 0; i < 16; ++i) {
+      for (int k = 0; k < 3; ++k) base[k][i] = p[k];
+      emission[i] = p[3];
+    }
+  } else {
+    for (int i = 0; i < 16; ++i) {
+      const float* p = s.materials + 4 * static_cast<int>(attr[5][i]);
+      for (int k = 0; k < 3; ++k) base[k][i] = p[k];
+      emission[i] = p[3];
     }
   }
-  // Normals: interpolated, rotated to the world, normalised, turned toward the camera (two
+  // Normals: rotated to the world, normalised, turned toward the camera (two
   // sided). Then the light: ambient + downwelling + headlight.
   float n[3][16], light[16];
   const float* R = s.R_world_mesh;
   for (int i = 0; i < 16; ++i) {
-    const float w = 1.0f - r.u[i] - r.v[i];
-    const float m0 = w * nv[0][i] + r.u[i] * nv[3][i] + r.v[i] * nv[6][i];
-    const float m1 = w * nv[1][i] + r.u[i] * nv[4][i] + r.v[i] * nv[7][i];
-    const float m2 = w * nv[2][i] + r.u[i] * nv[5][i] + r.v[i] * nv[8][i];
+    const float m0 = attr[0][i], m1 = attr[1][i], m2 = attr[2][i];
     const float q0 = R[0] * m0 + R[1] * m1 + R[2] * m2;
     const float q1 = R[3] * m0 + R[4] * m1 + R[5] * m2;
     const float q2 = R[6] * m0 + R[7] * m1 + R[8] * m2;
@@ -121,9 +184,8 @@ __attribute__((target_clones("avx2", "default"))) void ShadePacket(const PacketS
     float tu[16], tv[16], fx[16], fy[16];
     int level[16];
     for (int i = 0; i < 16; ++i) {
-      const float w = 1.0f - r.u[i] - r.v[i];
-      tu[i] = Clamp01(w * uvv[0][i] + r.u[i] * uvv[2][i] + r.v[i] * uvv[4][i]);
-      tv[i] = Clamp01(w * uvv[1][i] + r.u[i] * uvv[3][i] + r.v[i] * uvv[5][i]);
+      tu[i] = Clamp01(attr[3][i]);
+      tv[i] = Clamp01(attr[4][i]);
       level[i] = MinI(
           FloorLog2Fast(r.distance_m[i] * s.metres_per_pixel_per_m * chain.texels_per_m), last);
     }
@@ -153,22 +215,31 @@ __attribute__((target_clones("avx2", "default"))) void ShadePacket(const PacketS
                         w10 * static_cast<float>((t10[i] >> sh) & 0xFF) +
                         w01 * static_cast<float>((t01[i] >> sh) & 0xFF) +
                         w11 * static_cast<float>((t11[i] >> sh) & 0xFF);
-        albedo[k][i] = s.albedo[k] * c * (1.0f / 255.0f);
+        albedo[k][i] = base[k][i] * c * (1.0f / 255.0f);
       }
     }
   } else {
     for (int k = 0; k < 3; ++k) {
-      for (int i = 0; i < 16; ++i) albedo[k][i] = s.albedo[k];
+      for (int i = 0; i < 16; ++i) albedo[k][i] = base[k][i];
     }
   }
   // Water: I = J e^(-beta d) + B (1 - e^(-beta d)); B brighter toward the surface.
   for (int i = 0; i < 16; ++i) {
     const float d = Min(r.distance_m[i], s.max_distance_m);  // a miss is at infinity
     const float tr = ExpNeg(-beta * d) * static_cast<float>(d < s.max_distance_m);
-    const float bg = 0.75f + 0.35f * r.dir[2][i];
+    const float bg = WaterBrightness(r.dir[2][i]);
+    const float lit = emission[i] > 0.0f ? emission[i] : light[i];
     for (int k = 0; k < 3; ++k) {
-      rgb[k][i] = tr * albedo[k][i] * light[i] + (1.0f - tr) * s.water[k] * bg;
+      rgb[k][i] = tr * albedo[k][i] * lit + (1.0f - tr) * s.water[k] * bg;
     }
+  }
+}
+
+__attribute__((target_clones("arch=x86-64-v4", "avx2", "default"))) void FillWater(
+    const float water_rgb[3], const PacketRays& r, const bool hit[16], float rgb[3][16]) {
+  for (int i = 0; i < 16; ++i) {
+    const float bg = WaterBrightness(r.dir[2][i]);
+    for (int k = 0; k < 3; ++k) rgb[k][i] = hit[i] ? rgb[k][i] : water_rgb[k] * bg;
   }
 }
 

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 #include "texture_sampler.h"
 
@@ -34,15 +35,26 @@ class Transmission {
 
 constexpr int kMaxPacketSpots = 4;
 
+// What the shader reads of one triangle, in one cache line: its vertex normals (mesh frame) and
+// uvs. Read through the mesh's index and vertex arrays, a lane's hit touched up to 7 lines
+// scattered over megabytes (the demo's seabed: 1.7 MB of normals, 1.1 MB of uvs): these loads
+// were half of the packet shader's time.
+struct alignas(64) TriangleRecord {
+  float normal[3][3];  // per vertex
+  float uv[3][2];      // per vertex (0 without uvs)
+  float material;      // index into the mesh's materials (a small integer, exact as a float)
+};
+
+// The records of a mesh with vertex normals (packet_shadable meshes), one per triangle.
+std::vector<TriangleRecord> BuildTriangleRecords(const Mesh& mesh);
+
 // Everything a packet's shading reads, as plain arrays (no Eigen: vectorisable loops).
 struct PacketScene {
   // The mesh that every lane hit.
-  const int* triangles;   // 3 vertex indices per triangle
-  const float* normals;   // 3 per vertex, mesh frame
-  const float* uvs;       // 2 per vertex (textured only)
-  const MipChain* mips;   // null: untextured
-  float R_world_mesh[9];  // row-major, rotates normals to world
-  float albedo[3];        // material albedo (multiplies the texture)
+  const TriangleRecord* triangles;  // per triangle
+  const MipChain* mips;             // null: untextured (a textured mesh has one material)
+  const float* materials;           // per material: albedo r, g, b (times the texture), emission
+  float R_world_mesh[9];            // row-major, rotates normals to world
   // Lighting (renderer.h Shading), world frame.
   float light_dir[3];  // normalised
   float ambient, diffuse, headlight;
@@ -63,6 +75,15 @@ struct PacketRays {
   float distance_m[16];  // to the hit
   float dir[3][16];      // unit ray directions, world frame
 };
+
+// The water's brightness along a unit ray with world z component `dir_z`: brighter toward the
+// surface, darker toward the depths (the background, and the backscatter B, is water_rgb times
+// this).
+inline float WaterBrightness(float dir_z) { return 0.75f + 0.35f * dir_z; }
+
+// The water seen by the lanes without hit[lane] (rays that hit nothing), into rgb[channel][lane].
+void FillWater(const float water_rgb[3], const PacketRays& rays, const bool hit[16],
+               float rgb[3][16]);
 
 // Shades the 16 lanes into rgb[channel][lane] (linear, [0, 1] after clamping by the caller).
 void ShadePacket(const PacketScene& scene, const PacketRays& rays, float rgb[3][16]);

@@ -167,6 +167,19 @@ TEST(EmbreeRenderer, RemovedMeshesVanishAndTheirHandlesAreReused) {
 
 namespace egoexo {
 namespace {
+// `mesh` alone, by the scalar shader (images[0]) and the packet shader (images[1]).
+void RenderScalarAndPacket(const std::shared_ptr<const Mesh>& mesh, Renderer::Motion motion,
+                           const Shading& shading, const RenderCamera& cam, ImageRgb8 images[2]) {
+  for (int packet = 0; packet < 2; ++packet) {
+    RendererOptions o;
+    o.packet_shading = packet == 1;
+    auto r = CreateEmbreeRenderer(o);
+    r->AddMesh(mesh, Isometry3::Identity(), motion);
+    r->SetShading(shading);
+    r->Render(cam, &images[packet]);
+  }
+}
+
 // The packet shader and the scalar one implement the same equations: on a textured, lit,
 // foggy scene (a terrain-like sheet, lamps) they agree to a level or two of 255.
 TEST(EmbreeRenderer, PacketShadingMatchesTheScalarReference) {
@@ -207,14 +220,7 @@ TEST(EmbreeRenderer, PacketShadingMatchesTheScalarReference) {
   shading.spots[1].position_world.x() = 0.5f;
   const RenderCamera cam = CameraLookingAt({0, -3, 1.8}, {0, 0, 0});
   ImageRgb8 images[2];
-  for (int packet = 0; packet < 2; ++packet) {
-    RendererOptions o;
-    o.packet_shading = packet == 1;
-    auto r = CreateEmbreeRenderer(o);
-    r->AddMesh(mesh, Isometry3::Identity(), Renderer::Motion::kStatic);
-    r->SetShading(shading);
-    r->Render(cam, &images[packet]);
-  }
+  RenderScalarAndPacket(mesh, Renderer::Motion::kStatic, shading, cam, images);
   double sum = 0;
   int max_diff = 0;
   for (size_t i = 0; i < images[0].rgb.size(); ++i) {
@@ -244,5 +250,67 @@ TEST(SamplePointCloud, PointsLieOnTheSurfaceDeterministically) {
     EXPECT_TRUE((c.cwiseAbs().array() <= half.array() + 1e-5f).all());
   }
 }
+}  // namespace
+}  // namespace egoexo
+
+namespace egoexo {
+namespace {
+
+// Pixels whose channels differ by more than `threshold` between two images of one size.
+int PixelsDiffering(const ImageRgb8& a, const ImageRgb8& b, int threshold) {
+  int n = 0;
+  for (size_t i = 0; i < a.rgb.size(); i += 3) {
+    int d = 0;
+    for (int k = 0; k < 3; ++k) d = std::max(d, std::abs(a.rgb[i + k] - b.rgb[i + k]));
+    n += d > threshold;
+  }
+  return n;
+}
+
+// Movable meshes are traced only in the packets their box projects to. Wherever the ROV is (in
+// view, across the image's edge, straddling the camera's plane, behind it, filling the view), a
+// movable ROV must look as the same ROV placed as a static mesh, which every ray traces.
+TEST(EmbreeRenderer, MovableMeshesAreDrawnWhereverTheyAreOnScreen) {
+  const std::shared_ptr<const Mesh> rov = MakeProceduralRov().mesh;
+  const auto floor = std::make_shared<const Mesh>(MakeBox({8, 8, 0.1f}, {}));
+  const RenderCamera cam = CameraLookingAt({0, -2, 0.5}, {0, 0, 0});
+  const Eigen::Vector3d eye = cam.T_world_cam.translation();
+  const Eigen::Vector3d forward = cam.T_world_cam.linear().col(2);
+  const Eigen::Vector3d right = cam.T_world_cam.linear().col(0);
+  const std::vector<Eigen::Vector3d> places = {
+      {0, 0, 0},                           // in the middle
+      eye + 1.2 * forward + 0.75 * right,  // across the right edge
+      eye + 0.1 * forward,                 // around the camera: fills the view
+      eye + 0.05 * forward + 0.2 * right,  // straddling the camera's plane
+      eye - 1.0 * forward,                 // behind the camera
+  };
+  for (size_t i = 0; i < places.size(); ++i) {
+    ImageRgb8 image[2];
+    for (int movable = 0; movable < 2; ++movable) {
+      auto renderer = CreateEmbreeRenderer({});
+      renderer->AddMesh(floor, At({0, 0, -0.3}), Renderer::Motion::kStatic);
+      renderer->AddMesh(rov, At(places[i]),
+                        movable ? Renderer::Motion::kMovable : Renderer::Motion::kStatic);
+      renderer->Render(cam, &image[movable]);
+    }
+    // An instance and baked vertices round differently: a few silhouette pixels may differ; a
+    // skipped packet would differ in blocks of 16.
+    EXPECT_LE(PixelsDiffering(image[0], image[1], 8), 12) << "place " << i;
+  }
+}
+
+// The packet shader takes meshes of several plain materials, self-lit ones included (the
+// ROV and its lamps): it agrees with the scalar reference.
+TEST(EmbreeRenderer, PacketShadingOfTheRovMatchesTheScalarReference) {
+  const std::shared_ptr<const Mesh> rov = MakeProceduralRov().mesh;
+  const RenderCamera cam = CameraLookingAt({0.6, -0.9, 0.4}, {0, 0, 0});
+  ImageRgb8 image[2];
+  RenderScalarAndPacket(rov, Renderer::Motion::kMovable, Shading{}, cam, image);
+  ImageRgb8 water;
+  CreateEmbreeRenderer({})->Render(cam, &water);
+  EXPECT_GT(PixelsDiffering(image[0], water, 8), 320 * 240 / 10);  // the ROV fills the view
+  EXPECT_EQ(PixelsDiffering(image[0], image[1], 2), 0);
+}
+
 }  // namespace
 }  // namespace egoexo

@@ -9,12 +9,15 @@
 // count is a flag of this program, applied to both backends (run it once per count):
 //   build/bin/bench_backends --threads 1
 //   build/bin/bench_backends --threads 2
+// On a machine with a GPU, `--egl-platform device` insists on its EGL device (the default, auto,
+// takes a device where its driver is installed, else llvmpipe).
 // Each EGL row also reports `vs_embree`: its time over the Embree row of the same scene, measured
 // in this process.
 #include <benchmark/benchmark.h>
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <map>
@@ -30,6 +33,7 @@ namespace egoexo {
 namespace {
 
 int g_threads = 0;                          // --threads (0: all cores)
+std::string g_egl_platform = "auto";        // --egl-platform (RendererOptions::egl_platform)
 std::map<std::string, double> g_embree_ms;  // per scene, for the ratio
 
 std::shared_ptr<const Texture> TerrainTexture() {
@@ -73,6 +77,7 @@ std::unique_ptr<Renderer> MakeRenderer(RendererBackend backend, benchmark::State
   RendererOptions options;
   options.backend = backend;
   options.num_threads = g_threads;
+  options.egl_platform = g_egl_platform;
   std::string why;
   auto r = CreateRenderer(options, &why);
   if (backend == RendererBackend::kEgl && r->name() != "egl") {
@@ -292,14 +297,25 @@ BENCHMARK(BM_FourViewsEncoded)
 }  // namespace egoexo
 
 int main(int argc, char** argv) {
-  // --threads N: this program's own flag (before Google Benchmark sees the rest).
-  for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--threads") == 0 && i + 1 < argc) {
-      egoexo::g_threads = std::atoi(argv[i + 1]);
-      for (int j = i; j + 2 <= argc; ++j) argv[j] = argv[j + 2];
-      argc -= 2;
-      break;
+  // --threads N and --egl-platform auto|device|surfaceless: this program's own flags (taken out
+  // before Google Benchmark sees the rest).
+  for (int i = 1; i < argc;) {
+    const bool threads = std::strcmp(argv[i], "--threads") == 0;
+    const bool platform = std::strcmp(argv[i], "--egl-platform") == 0;
+    if (!(threads || platform) || i + 1 >= argc) {
+      ++i;
+      continue;
     }
+    if (threads) egoexo::g_threads = std::atoi(argv[i + 1]);
+    if (platform) egoexo::g_egl_platform = argv[i + 1];
+    for (int j = i; j + 2 <= argc; ++j) argv[j] = argv[j + 2];
+    argc -= 2;
+  }
+  if (egoexo::g_egl_platform != "auto" && egoexo::g_egl_platform != "device" &&
+      egoexo::g_egl_platform != "surfaceless") {
+    std::fprintf(stderr, "--egl-platform must be auto, device or surfaceless, not '%s'\n",
+                 egoexo::g_egl_platform.c_str());
+    return 2;
   }
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
