@@ -17,6 +17,9 @@ target_link_libraries(bench_slam PRIVATE egoexo_slam egoexo_sim benchmark::bench
 add_executable(bench_ground bench/bench_ground.cc)
 target_link_libraries(bench_ground PRIVATE egoexo_ground_slam egoexo_pipeline egoexo_sim egoexo_renderer benchmark::benchmark)
 
+add_executable(bench_record bench/bench_record.cc)
+target_link_libraries(bench_record PRIVATE egoexo_server_lib egoexo_sim benchmark::benchmark)
+
 add_executable(bench_buffer bench/bench_buffer.cc)
 target_link_libraries(bench_buffer PRIVATE egoexo_server_lib egoexo_sim benchmark::benchmark)
 
@@ -53,18 +56,19 @@ add_test(NAME node_docs_architecture
 # The README's keys and URL parameters tables name what the page does (issue 23).
 add_test(NAME node_docs_page COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/docs/page.test.mjs)
 # Each Node test file is one ctest test; they start their own egoexo-server on a free port.
-foreach(name integration/server integration/sessions integration/protocol integration/slam integration/ground integration/input integration/telemetry integration/record integration/security integration/backends integration/live e2e/page e2e/page_more e2e/page_pip e2e/page_replay e2e/page_link e2e/page_instruments)
+foreach(name integration/server integration/sessions integration/protocol integration/slam integration/ground integration/input integration/telemetry integration/record integration/mcap integration/security integration/backends integration/live e2e/page e2e/page_more e2e/page_pip e2e/page_replay e2e/page_link e2e/page_instruments)
   string(REPLACE "/" "_" test_name "${name}")
   add_test(NAME node_${test_name}
            COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/${name}.test.mjs)
   set_tests_properties(node_${test_name} PROPERTIES
-    ENVIRONMENT "EGOEXO_SERVER=$<TARGET_FILE:egoexo-server>;EGOEXO_SIM=$<TARGET_FILE:egoexo-sim>;EGOEXO_TEST_OUTPUT=${CMAKE_BINARY_DIR}/test-output"
+    ENVIRONMENT "EGOEXO_SERVER=$<TARGET_FILE:egoexo-server>;EGOEXO_SIM=$<TARGET_FILE:egoexo-sim>;EGOEXO_EXPORT=$<TARGET_FILE:egoexo-export>;EGOEXO_TEST_OUTPUT=${CMAKE_BINARY_DIR}/test-output"
     TIMEOUT 300 RUN_SERIAL TRUE)
 endforeach()
 # A smoke run of the benchmark so that it cannot rot (times are not asserted).
 add_test(NAME bench_render_smoke COMMAND bench_render --benchmark_filter=BM_Render/w:640/h:480/threads:1 --benchmark_min_time=0.01)
 add_test(NAME bench_backends_smoke COMMAND bench_backends --threads 1 --benchmark_filter=BM_Orbit/egl:./tris:50000/w:640 --benchmark_min_time=0.01)
 add_test(NAME bench_slam_smoke COMMAND bench_slam --benchmark_filter=BM_GapBridgeLocate --benchmark_min_time=0.01)
+add_test(NAME bench_record_smoke COMMAND bench_record --benchmark_min_time=0.01)
 
 # SLAM accuracy against ground truth: synthetic dives and the real sequences in ../shared/data.
 egoexo_test(slam_accuracy_test SOURCES slam/slam_accuracy_test.cc LIBS egoexo_slam egoexo_sim)

@@ -72,6 +72,7 @@ FlagTable ServerFlags(ServerOptions* o) {
                 o->source.mount.tilt_down_deg = 0.0;
               })
       .Text("--record", &o->record_dir)
+      .Text("--record-mcap", &o->record_mcap)
       .Text("--recordings", &o->recordings_dir)
       .Value("--qr",
              [o](const std::string& flag, const std::string& v) {
@@ -196,6 +197,8 @@ Input:
                          telemetry, else SLAM units)
   --record DIR           keep the dive as it is served: camera JPEGs, poses, states, ground
                          (DIR must be new or empty; formats in server/src/recording.h)
+  --record-mcap FILE     with --record: the same dive live as MCAP for Foxglove (FILE must be
+                         new; complete when the recording stops; proto/MCAP.md)
   --recordings DIR       where the REC button of a pilot's or trainer's page records, a new
                          folder per recording (default: $HOME/egoexo-recordings)
   --replay DIR           serve a recorded dive; pilots and trainers play, pause, seek, set
@@ -301,6 +304,10 @@ ServerOptions ParseCommandLine(int argc, char** argv) {
     throw InputError("--replay serves a recording: no --images or --video with it");
   if (!o.replay_dir.empty() && !o.record_dir.empty())
     throw InputError("--record keeps a live or file dive, not a replay");
+  if (!o.record_mcap.empty() && o.record_dir.empty())
+    throw InputError(
+        "--record-mcap FILE writes the dive beside --record DIR (the folder is the crash-safe "
+        "copy): give --record DIR too");
   if (o.input.empty() && (!o.input.calib.empty() || !o.input.poses.empty() || o.input.realtime))
     throw InputError(
         "--calib, --poses and --realtime need an input: --images, --video, --gst, --bluerov2 or "

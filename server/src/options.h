@@ -17,6 +17,7 @@ struct ServerOptions {
   bool demo = true;        // --demo: the embedded synthetic dive (unless an input is given)
   InputOptions input;      // --images / --video, --calib, --fps, --poses, --realtime, ...
   std::string record_dir;  // --record DIR: keep the dive (recording.h) from the start
+  std::string record_mcap;  // --record-mcap FILE: the same dive as MCAP, beside DIR (issue 25)
   // --recordings DIR: where the REC button of a pilot's or trainer's page records, a folder per
   // recording named by its UTC start time; empty (the default): $HOME/egoexo-recordings.
   std::string recordings_dir;

@@ -22,6 +22,8 @@
 #include "egoexo/common/time.h"
 #include "egoexo/common/transform.h"
 #include "egoexo/renderer/jpeg.h"
+#include "mcap_export.h"
+#include "mcap_writer.h"
 
 namespace egoexo::server {
 namespace fs = std::filesystem;
@@ -89,7 +91,8 @@ bool WriteTile(const fs::path& dir, int64_t key, const Mesh& mesh, const Isometr
 
 }  // namespace
 
-Recorder::Recorder(const std::string& dir, const std::string& source, const CameraModel& camera)
+Recorder::Recorder(const std::string& dir, const std::string& source, const CameraModel& camera,
+                   const std::string& mcap_path)
     : dir_(dir) {
   std::error_code exists_ec;
   if (fs::exists(dir, exists_ec) &&
@@ -98,10 +101,18 @@ Recorder::Recorder(const std::string& dir, const std::string& source, const Came
                      "' exists and is not an empty folder (nothing already "
                      "recorded is overwritten)");
   }
+  if (!mcap_path.empty()) {
+    mcap_ = std::make_unique<McapWriter>();
+    if (!mcap_->Open(mcap_path)) throw InputError("--record-mcap: " + mcap_->error());
+    mcap_dive_ = std::make_unique<McapDive>(mcap_.get(), camera);
+  }
   std::error_code ec;
   fs::create_directories(fs::path(dir) / "frames", ec);
   fs::create_directories(fs::path(dir) / "ground", ec);
-  if (ec) throw InputError("cannot create '" + dir + "': " + ec.message());
+  if (ec) {
+    if (mcap_) std::remove(mcap_path.c_str());  // only its header: nothing recorded yet
+    throw InputError("cannot create '" + dir + "': " + ec.message());
+  }
   const auto& K = camera.K;
   const auto& d = camera.distortion;
   const json meta = {{"format", "egoexo-recording"},
@@ -149,6 +160,62 @@ Recorder::~Recorder() {
   }
   for (FILE* f : {frames_csv_, trajectory_, ground_csv_, appear_csv_}) {
     if (f) std::fclose(f);
+  }
+  CloseMcap();
+}
+
+void Recorder::CloseMcap() {
+  if (!mcap_) return;
+  if (mcap_dive_) mcap_dive_->Finish();
+  if (mcap_->Close()) {
+    std::fprintf(stderr, "egoexo-server: recording: the MCAP is complete (%llu messages)\n",
+                 static_cast<unsigned long long>(mcap_->messages()));
+  } else {
+    std::fprintf(stderr, "egoexo-server: recording: the MCAP is incomplete: %s\n",
+                 mcap_->error().c_str());
+  }
+  mcap_dive_.reset();
+  mcap_.reset();
+}
+
+void Recorder::WriteMcap(const SceneState& s, bool new_frame) {
+  if (!mcap_dive_) return;
+  if (new_frame) {
+    const CameraFrame& f = *s.camera;
+    RecordedFrame r;
+    r.number = f.number;
+    r.t_s = f.t_s;
+    r.pose_valid = f.pose_valid;
+    r.tracking_state = s.tracking_state;
+    r.T_world_cam = f.T_world_cam;
+    r.T_world_body = s.T_world_body;
+    r.map_id = s.slam ? s.slam->map_id : 0u;
+    // The JPEG as it is (no copy of it per frame): base64 reads it in place.
+    const auto& bytes = f.jpeg->jpeg;
+    mcap_dive_->Frame(r,
+                      std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+  } else if (s.ground) {
+    const double t_s = s.camera ? s.camera->t_s : 0.0;
+    mcap_dive_->Metrics(s.ground->last);
+    for (auto it = mcap_tiles_.begin(); it != mcap_tiles_.end();) {
+      if (s.ground->tiles.count(it->first)) {
+        ++it;
+        continue;
+      }
+      mcap_dive_->RemoveTile(t_s, TileId(it->first));
+      it = mcap_tiles_.erase(it);
+    }
+    for (const auto& [key, tile] : s.ground->tiles) {
+      const auto it = mcap_tiles_.find(key);
+      if (it != mcap_tiles_.end() && it->second == tile.revision) continue;
+      mcap_dive_->Tile(t_s, TileId(key), *tile.mesh, s.ground->T_world_ground);
+      mcap_tiles_[key] = tile.revision;
+    }
+  }
+  if (!mcap_->error().empty()) {
+    std::fprintf(stderr, "egoexo-server: recording: the MCAP stopped (%s); the folder goes on\n",
+                 mcap_->error().c_str());
+    mcap_dive_.reset();  // Close() reports it again at the end
   }
 }
 
@@ -266,6 +333,7 @@ void Recorder::WriteFrame(const SceneState& s) {
     AppendLineChecked(trajectory_, row);  // derived from frames.csv: a lost row costs nothing
   }
   Succeeded();
+  WriteMcap(s, true);
 }
 
 void Recorder::Write(const SceneState& s) {
@@ -286,6 +354,7 @@ void Recorder::Write(const SceneState& s) {
   if (s.ground && s.ground->version != ground_version_) {
     ground_version_ = s.ground->version;
     AppendLineChecked(ground_csv_, ground::MetricsCsvRow(s.ground->last));
+    WriteMcap(s, false);
     // Tiles that left the snapshot (a new SLAM map dropped them) leave the recording too.
     for (auto it = tile_revisions_.begin(); it != tile_revisions_.end();) {
       if (s.ground->tiles.count(it->first)) {

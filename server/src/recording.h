@@ -39,6 +39,11 @@
 #include "scene_state.h"
 
 namespace egoexo::server {
+class McapWriter;
+class McapDive;
+}  // namespace egoexo::server
+
+namespace egoexo::server {
 
 constexpr int kRecordingVersion = 1;
 // The largest camera frame (JPEG file) a recording may hold.
@@ -46,8 +51,11 @@ constexpr size_t kMaxRecordedFrameBytes = size_t{32} << 20;
 
 class Recorder {
  public:
-  // Creates DIR (it must be empty or new) and writes meta.json. Throws InputError.
-  Recorder(const std::string& dir, const std::string& source, const CameraModel& camera);
+  // Creates DIR (it must be empty or new) and writes meta.json; with `mcap_path`, also that MCAP
+  // file (it must not exist), the same dive live (mcap_export.h), complete when the recorder is
+  // destroyed. Throws InputError.
+  Recorder(const std::string& dir, const std::string& source, const CameraModel& camera,
+           const std::string& mcap_path = "");
   ~Recorder();  // writes what is queued, then stops
 
   void Start();
@@ -81,6 +89,13 @@ class Recorder {
   double map_written_s_ = -1e9;
   void WriteMap(const SceneMap& map);
   std::map<int64_t, uint64_t> tile_revisions_;  // written tiles: key -> revision
+  // The live MCAP (--record-mcap): writer thread only. A failed write stops it (said once);
+  // the folder goes on.
+  std::unique_ptr<McapWriter> mcap_;
+  std::unique_ptr<McapDive> mcap_dive_;
+  std::map<int64_t, uint64_t> mcap_tiles_;  // tiles sent: key -> revision
+  void WriteMcap(const SceneState& state, bool new_frame);
+  void CloseMcap();
   // Disk trouble (writer thread; Status() reads under the mutex).
   bool Stopped(double now_s);  // stopped and not yet due for a retry: the frame is lost
   void Failed(const std::string& what, int error_number, double now_s);

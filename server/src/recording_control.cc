@@ -54,7 +54,8 @@ std::string RecordingControl::NewFolder() const {
   return (std::filesystem::path(recordings_dir_) / folder).string();
 }
 
-std::optional<Error> RecordingControl::Start(const std::string& dir, const std::string& by) {
+std::optional<Error> RecordingControl::Start(const std::string& dir, const std::string& by,
+                                             const std::string& mcap) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (recorder_)
     return Error{"busy", "already recording into " + FolderName(dir_) + " (started by " + by_ +
@@ -64,7 +65,7 @@ std::optional<Error> RecordingControl::Start(const std::string& dir, const std::
   const std::string target = dir.empty() ? NewFolder() : dir;
   try {
     // Creating the folder and meta.json: a few small writes, no more.
-    auto recorder = std::make_unique<Recorder>(target, source_, camera_);
+    auto recorder = std::make_unique<Recorder>(target, source_, camera_, mcap);
     recorder->Start();
     recorder_ = std::move(recorder);
   } catch (const InputError& e) {

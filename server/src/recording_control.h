@@ -35,7 +35,9 @@ class RecordingControl {
   // Starts recording into `dir` (empty: a new folder in recordings_dir); `by` says who asked
   // ("pilot Bo", "--record"). Errors: `busy` (already recording), `unsupported` (no
   // recordings_dir), `io_error` (the folder cannot be made or is not empty).
-  std::optional<Error> Start(const std::string& dir, const std::string& by);
+  // `mcap`: an MCAP file written beside the folder (--record-mcap), or empty.
+  std::optional<Error> Start(const std::string& dir, const std::string& by,
+                             const std::string& mcap = "");
   // Stops the recording (`not_recording` when there is none); its folder, for the log.
   Expected<std::string> Stop();
 

@@ -41,7 +41,7 @@ std::unique_ptr<RecordingControl> MakeRecordingControl(const ServerOptions& opti
       [c = control.get()](const std::shared_ptr<const SceneState>& state) { c->Submit(state); });
   if (!options.record_dir.empty()) {
     // A folder that cannot be recorded into is a start-up error, as before the REC button.
-    if (const auto error = control->Start(options.record_dir, "--record"))
+    if (const auto error = control->Start(options.record_dir, "--record", options.record_mcap))
       throw InputError(error->message);
   }
   std::fprintf(stderr, "recordings from the page (REC): %s\n", recordings.c_str());

@@ -10,6 +10,7 @@ import path from 'node:path';
 import { execFileSync } from 'node:child_process';
 import { startServer, runServer, SIM_BIN as SIM } from '../lib/server.mjs';
 import { connect, decodeJpeg } from '../lib/client.mjs';
+import { recordInput } from '../lib/recording.mjs';
 
 const OUT = process.env.EGOEXO_TEST_OUTPUT ?? '/tmp';
 const PILOT_TOKEN = 'backends-test-pilot';
@@ -17,16 +18,7 @@ const dive = path.join(OUT, 'backends-dive');
 const rec = path.join(OUT, 'backends-rec');
 const recTrue = path.join(OUT, 'backends-rec-true');
 
-async function record(out, extra) {
-  const live = await startServer(['--port', '0', '--images', path.join(dive, 'rgb.txt'), '--calib', path.join(dive, 'calib.yaml'), ...extra, '--record', out]);
-  try {
-    const c = await connect(live.wsUrl);
-    await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.tracking_state === 'ended'), 'the end of the input', 60000);
-    c.close();
-  } finally {
-    await live.stop();
-  }
-}
+const record = (out, extra) => recordInput(dive, out, extra);
 
 test.before(async () => {
   process.env.EGOEXO_PILOT_TOKEN = PILOT_TOKEN;

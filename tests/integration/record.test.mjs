@@ -10,6 +10,7 @@ import { execFileSync } from 'node:child_process';
 import Ajv from 'ajv';
 import { startServer, runServer, SOURCE_DIR, SIM_BIN as SIM } from '../lib/server.mjs';
 import { connect, decodeJpeg } from '../lib/client.mjs';
+import { recordInput, readFrames } from '../lib/recording.mjs';
 
 const OUT = process.env.EGOEXO_TEST_OUTPUT ?? '/tmp';
 const PILOT_TOKEN = 'record-test-pilot';
@@ -25,24 +26,10 @@ test.before(() => {
   execFileSync(SIM, ['--path', 'lawnmower', '--frames', '120', '--out', dive], { stdio: 'ignore' });
 });
 
-// frames.csv rows as objects (numbers parsed).
-function readFrames(dir) {
-  const [header, ...rows] = fs.readFileSync(path.join(dir, 'frames.csv'), 'utf8').trim().split('\n');
-  const keys = header.split(',');
-  return rows.map((r) => Object.fromEntries(r.split(',').map((v, i) => [keys[i], Number.isNaN(Number(v)) ? v : Number(v)])));
-}
-
 const pilot = (url) => connect(url, 'pilot', PILOT_TOKEN);
 
 test('record a dive, replay it: same poses, seeks land on the right frame', async () => {
-  const live = await startServer(['--port', '0', '--images', path.join(dive, 'rgb.txt'), '--calib', path.join(dive, 'calib.yaml'), '--record', rec]);
-  try {
-    const c = await connect(live.wsUrl);
-    await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.tracking_state === 'ended'), 'the end of the input', 60000);
-    c.close();
-  } finally {
-    await live.stop();
-  }
+  await recordInput(dive, rec);
   const meta = JSON.parse(fs.readFileSync(path.join(rec, 'meta.json'), 'utf8'));
   assert.equal(meta.format, 'egoexo-recording');
   assert.equal(meta.version, 1);

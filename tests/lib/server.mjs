@@ -7,6 +7,7 @@ const here = path.dirname(fileURLToPath(import.meta.url));
 export const SOURCE_DIR = path.resolve(here, '..', '..');
 export const SERVER_BIN = process.env.EGOEXO_SERVER ?? path.join(SOURCE_DIR, 'build', 'bin', 'egoexo-server');
 export const SIM_BIN = process.env.EGOEXO_SIM ?? path.join(SOURCE_DIR, 'build', 'bin', 'egoexo-sim');
+export const EXPORT_BIN = process.env.EGOEXO_EXPORT ?? path.join(SOURCE_DIR, 'build', 'bin', 'egoexo-export');
 
 // Resolves to {port, url, proc, stderr(), stop()} once the server prints its URL.
 // The default is the demo on its true poses: the tests of the page, the network and the

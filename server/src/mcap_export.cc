@@ -1,0 +1,330 @@
+#include "mcap_export.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "mcap_writer.h"
+
+namespace egoexo::server {
+namespace {
+
+using nlohmann::json;
+
+// Minimal JSON schemas of the Foxglove types used (Foxglove recognises them by name; the schema
+// text tells other readers the fields).
+json Object(const json& properties) { return {{"type", "object"}, {"properties", properties}}; }
+const json kTime = Object({{"sec", {{"type", "integer"}}}, {"nsec", {{"type", "integer"}}}});
+const json kVec3 =
+    Object({{"x", {{"type", "number"}}}, {"y", {{"type", "number"}}}, {"z", {{"type", "number"}}}});
+const json kQuat = Object({{"x", {{"type", "number"}}},
+                           {"y", {{"type", "number"}}},
+                           {"z", {{"type", "number"}}},
+                           {"w", {{"type", "number"}}}});
+const json kPose = Object({{"position", kVec3}, {"orientation", kQuat}});
+const json kString = {{"type", "string"}};
+const json kNumbers = {{"type", "array"}, {"items", {{"type", "number"}}}};
+
+uint64_t Nanoseconds(double t_s) {
+  return t_s <= 0 ? 0 : static_cast<uint64_t>(std::llround(t_s * 1e9));
+}
+// Foxglove's time: whole seconds and nanoseconds, from the same rounding as the log time.
+json TimeOf(double t_s) {
+  const uint64_t ns = Nanoseconds(t_s);
+  return {{"sec", ns / 1000000000}, {"nsec", ns % 1000000000}};
+}
+json Vec3(const Eigen::Vector3d& v) { return {{"x", v.x()}, {"y", v.y()}, {"z", v.z()}}; }
+json Quat(const Eigen::Quaterniond& q) {
+  return {{"x", q.x()}, {"y", q.y()}, {"z", q.z()}, {"w", q.w()}};
+}
+json PoseOf(const Isometry3& T) {
+  return {{"position", Vec3(T.translation())},
+          {"orientation", Quat(Eigen::Quaterniond(T.linear()).normalized())}};
+}
+
+std::string ReadFile(const std::string& path, std::string* error) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  if (!in.good() && !in.eof()) *error = "cannot read " + path;
+  return s.str();
+}
+
+// A tile as a triangle list: its vertices (placed in `world` by T_world_mesh), the texture's
+// colour at each vertex.
+json TileEntity(const std::string& id, double t_s, const Mesh& mesh,
+                const Isometry3& T_world_mesh) {
+  json points = json::array(), colors = json::array(), indices = json::array();
+  const bool textured = mesh.texture && mesh.uvs.size() == mesh.positions.size() &&
+                        mesh.texture->width > 0 && mesh.texture->height > 0;
+  for (size_t i = 0; i < mesh.positions.size(); ++i) {
+    const Eigen::Vector3f& p = mesh.positions[i];
+    points.push_back({{"x", p.x()}, {"y", p.y()}, {"z", p.z()}});
+    Eigen::Vector3f rgb(0.6f, 0.6f, 0.6f);
+    if (textured) {
+      const Texture& tex = *mesh.texture;
+      const int x = std::clamp(static_cast<int>(mesh.uvs[i].x() * tex.width), 0, tex.width - 1);
+      const int y = std::clamp(static_cast<int>(mesh.uvs[i].y() * tex.height), 0, tex.height - 1);
+      const uint8_t* c = &tex.rgb[(static_cast<size_t>(y) * tex.width + x) * 3];
+      rgb = Eigen::Vector3f(c[0], c[1], c[2]) / 255.0f;
+    }
+    colors.push_back({{"r", rgb.x()}, {"g", rgb.y()}, {"b", rgb.z()}, {"a", 1.0}});
+  }
+  for (const Eigen::Vector3i& t : mesh.triangles) {
+    for (int k = 0; k < 3; ++k) indices.push_back(t[k]);
+  }
+  json triangles = {{"pose", PoseOf(T_world_mesh)},
+                    {"points", points},
+                    {"color", {{"r", 0.6}, {"g", 0.6}, {"b", 0.6}, {"a", 1.0}}},
+                    {"colors", colors},
+                    {"indices", indices}};
+  return {{"timestamp", TimeOf(t_s)},
+          {"frame_id", "world"},
+          {"id", id},
+          {"lifetime", {{"sec", 0}, {"nsec", 0}}},  // until replaced
+          {"frame_locked", true},
+          {"metadata", json::array()},
+          {"arrows", json::array()},
+          {"cubes", json::array()},
+          {"spheres", json::array()},
+          {"cylinders", json::array()},
+          {"lines", json::array()},
+          {"triangles", json::array({triangles})},
+          {"texts", json::array()},
+          {"models", json::array()}};
+}
+
+json MetricsJson(const ground::FrameMetrics& m) {
+  const auto number = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  return {{"t_s", m.t_s},
+          {"success", m.success},
+          {"inlier_fraction", number(m.inlier_fraction)},
+          {"rmse_u", number(m.rmse_u)},
+          {"normal_drift_deg", number(m.normal_drift_deg)},
+          {"altitude_u", number(m.altitude_u)}};
+}
+
+}  // namespace
+
+std::string Base64(std::string_view bytes) {
+  static const char kAlphabet[] =
+      "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((bytes.size() + 2) / 3 * 4);
+  size_t i = 0;
+  for (; i + 2 < bytes.size(); i += 3) {
+    const uint32_t v = (static_cast<uint8_t>(bytes[i]) << 16) |
+                       (static_cast<uint8_t>(bytes[i + 1]) << 8) |
+                       static_cast<uint8_t>(bytes[i + 2]);
+    for (int k = 3; k >= 0; --k) out.push_back(kAlphabet[(v >> (6 * k)) & 63]);
+  }
+  if (i < bytes.size()) {
+    const bool two = i + 1 < bytes.size();
+    const uint32_t v = (static_cast<uint8_t>(bytes[i]) << 16) |
+                       (two ? static_cast<uint8_t>(bytes[i + 1]) << 8 : 0);
+    out.push_back(kAlphabet[(v >> 18) & 63]);
+    out.push_back(kAlphabet[(v >> 12) & 63]);
+    out.push_back(two ? kAlphabet[(v >> 6) & 63] : '=');
+    out.push_back('=');
+  }
+  return out;
+}
+
+std::string TileId(int64_t key) {
+  return "tile_" + std::to_string(static_cast<int32_t>(key >> 32)) + "_" +
+         std::to_string(static_cast<int32_t>(key & 0xFFFFFFFF));
+}
+
+McapDive::McapDive(McapWriter* writer, const CameraModel& camera) : w_(writer), camera_(camera) {
+  auto channel = [&](const std::string& schema, const json& fields, const std::string& topic) {
+    return w_->AddChannel(w_->AddSchema(schema, "jsonschema", Object(fields).dump()), topic,
+                          "json");
+  };
+  image_ = channel("foxglove.CompressedImage",
+                   {{"timestamp", kTime},
+                    {"frame_id", kString},
+                    {"data", {{"type", "string"}, {"contentEncoding", "base64"}}},
+                    {"format", kString}},
+                   "/camera/image");
+  calibration_ = channel("foxglove.CameraCalibration",
+                         {{"timestamp", kTime},
+                          {"frame_id", kString},
+                          {"width", {{"type", "integer"}}},
+                          {"height", {{"type", "integer"}}},
+                          {"distortion_model", kString},
+                          {"D", kNumbers},
+                          {"K", kNumbers},
+                          {"R", kNumbers},
+                          {"P", kNumbers}},
+                         "/camera/calibration");
+  tf_ = channel("foxglove.FrameTransform",
+                {{"timestamp", kTime},
+                 {"parent_frame_id", kString},
+                 {"child_frame_id", kString},
+                 {"translation", kVec3},
+                 {"rotation", kQuat}},
+                "/tf");
+  pose_ = channel("foxglove.PoseInFrame",
+                  {{"timestamp", kTime}, {"frame_id", kString}, {"pose", kPose}}, "/vehicle/pose");
+  path_ = channel("foxglove.PosesInFrame",
+                  {{"timestamp", kTime},
+                   {"frame_id", kString},
+                   {"poses", {{"type", "array"}, {"items", kPose}}}},
+                  "/vehicle/path");
+  tiles_ = channel("foxglove.SceneUpdate",
+                   {{"deletions", {{"type", "array"}}}, {"entities", {{"type", "array"}}}},
+                   "/ground/tiles");
+  tracking_ = channel("egoexo.Tracking", {{"state", kString}, {"map_id", {{"type", "integer"}}}},
+                      "/egoexo/tracking");
+  metrics_ = channel("egoexo.GroundMetrics",
+                     {{"t_s", {{"type", "number"}}},
+                      {"success", {{"type", "boolean"}}},
+                      {"inlier_fraction", {{"type", "number"}}},
+                      {"rmse_u", {{"type", "number"}}},
+                      {"normal_drift_deg", {{"type", "number"}}},
+                      {"altitude_u", {{"type", "number"}}}},
+                     "/egoexo/ground_metrics");
+}
+
+void McapDive::Put(uint16_t channel, double t_s, const nlohmann::json& message) {
+  w_->Write(channel, Nanoseconds(t_s), Nanoseconds(t_s), message.dump());
+}
+
+void McapDive::Frame(const RecordedFrame& f, std::string_view jpeg) {
+  if (frames_ == 0) {  // the calibration once, at the first frame's time
+    const CameraModel& cam = camera_;
+    const auto& d = cam.distortion;
+    Put(calibration_, f.t_s,
+        {{"timestamp", TimeOf(f.t_s)},
+         {"frame_id", "camera"},
+         {"width", cam.K.width},
+         {"height", cam.K.height},
+         {"distortion_model", "plumb_bob"},
+         {"D", {d.k1, d.k2, d.p1, d.p2, d.k3}},
+         {"K", {cam.K.fx, 0, cam.K.cx, 0, cam.K.fy, cam.K.cy, 0, 0, 1}},
+         {"R", {1, 0, 0, 0, 1, 0, 0, 0, 1}},
+         {"P", {cam.K.fx, 0, cam.K.cx, 0, 0, cam.K.fy, cam.K.cy, 0, 0, 0, 1, 0}}});
+  }
+  ++frames_;
+  Put(image_, f.t_s,
+      {{"timestamp", TimeOf(f.t_s)},
+       {"frame_id", "camera"},
+       {"data", Base64(jpeg)},
+       {"format", "jpeg"}});
+  if (static_cast<int>(f.tracking_state) != last_state_) {
+    last_state_ = static_cast<int>(f.tracking_state);
+    Put(tracking_, f.t_s, {{"state", proto::ToString(f.tracking_state)}, {"map_id", f.map_id}});
+  }
+  if (f.pose_valid) {
+    const auto transform = [&](const char* parent, const char* child, const Isometry3& T) {
+      Put(tf_, f.t_s,
+          {{"timestamp", TimeOf(f.t_s)},
+           {"parent_frame_id", parent},
+           {"child_frame_id", child},
+           {"translation", Vec3(T.translation())},
+           {"rotation", Quat(Eigen::Quaterniond(T.linear()).normalized())}});
+    };
+    transform("world", "base_link", f.T_world_body);
+    transform("base_link", "camera", f.T_world_body.inverse() * f.T_world_cam);
+    Put(pose_, f.t_s,
+        {{"timestamp", TimeOf(f.t_s)}, {"frame_id", "world"}, {"pose", PoseOf(f.T_world_body)}});
+    path_poses_.push_back(PoseOf(f.T_world_body));
+  }
+  last_t_s_ = f.t_s;
+  if (f.t_s - path_sent_s_ >= 5.0) Path();
+}
+
+void McapDive::Path() {
+  Put(path_, last_t_s_,
+      {{"timestamp", TimeOf(last_t_s_)}, {"frame_id", "world"}, {"poses", path_poses_}});
+  path_sent_s_ = last_t_s_;
+}
+
+void McapDive::Tile(double t_s, const std::string& id, const Mesh& mesh,
+                    const Isometry3& T_world_mesh) {
+  Put(tiles_, t_s,
+      {{"deletions", json::array()},
+       {"entities", json::array({TileEntity(id, t_s, mesh, T_world_mesh)})}});
+  ++tiles_written_;
+}
+
+void McapDive::RemoveTile(double t_s, const std::string& id) {
+  // SceneEntityDeletion: type 0 = the entity with this id.
+  Put(tiles_, t_s,
+      {{"deletions", json::array({{{"timestamp", TimeOf(t_s)}, {"type", 0}, {"id", id}}})},
+       {"entities", json::array()}});
+}
+
+void McapDive::Metrics(const ground::FrameMetrics& m) { Put(metrics_, m.t_s, MetricsJson(m)); }
+
+void McapDive::Finish() {
+  if (frames_ > 0 && path_sent_s_ != last_t_s_) Path();
+}
+
+std::optional<std::string> ExportMcap(const Recording& rec, const std::string& path,
+                                      McapExportStats* stats,
+                                      const std::function<void(int, int)>& progress) {
+  if (std::ifstream(path).good())
+    return path + " exists: choose another name (nothing overwritten)";
+  const std::string partial = path + ".partial";
+  McapWriter w;
+  if (!w.Open(partial)) return w.error();
+  // Any failure removes the partial file; its name says it was never complete anyway.
+  const auto fail = [&](const std::string& why) -> std::optional<std::string> {
+    std::remove(partial.c_str());
+    return why;
+  };
+  McapDive dive(&w, rec.camera);
+  // Tiles by the time they first appeared, named by their key in the last snapshot.
+  std::map<const Mesh*, std::string> tile_names;
+  if (rec.ground) {
+    for (const auto& [key, tile] : rec.ground->tiles) tile_names[tile.mesh.get()] = TileId(key);
+  }
+  size_t next_tile = 0, next_metrics = 0;
+  const int total = static_cast<int>(rec.frames.size());
+  for (int i = 0; i < total && w.error().empty(); ++i) {
+    const RecordedFrame& f = rec.frames[i];
+    // What happened up to this frame first: messages in time order.
+    for (; next_tile < rec.ground_by_time.size() && rec.ground_by_time[next_tile].first <= f.t_s;
+         ++next_tile) {
+      const auto& [t_s, tile] = rec.ground_by_time[next_tile];
+      const auto name = tile_names.find(tile.mesh.get());
+      dive.Tile(t_s, name != tile_names.end() ? name->second : "tile_" + std::to_string(next_tile),
+                *tile.mesh, Isometry3::Identity());  // recorded tiles are in world coordinates
+    }
+    for (;
+         next_metrics < rec.ground_metrics.size() && rec.ground_metrics[next_metrics].t_s <= f.t_s;
+         ++next_metrics)
+      dive.Metrics(rec.ground_metrics[next_metrics]);
+    std::string why;
+    const std::string jpeg = ReadFile(rec.dir + "/" + f.file, &why);
+    if (!why.empty()) return fail(why);
+    dive.Frame(f, jpeg);
+    if (progress) progress(i + 1, total);
+  }
+  for (; next_metrics < rec.ground_metrics.size(); ++next_metrics)
+    dive.Metrics(rec.ground_metrics[next_metrics]);
+  dive.Finish();
+  if (!w.Close()) return fail(w.error());
+  // link() fails where `path` appeared meanwhile: still nothing overwritten.
+  if (::link(partial.c_str(), path.c_str()) != 0)
+    return fail("cannot create " + path + ": " + std::strerror(errno));
+  std::remove(partial.c_str());
+  if (stats) {
+    stats->messages = w.messages();
+    stats->bytes = w.bytes_written();
+    stats->frames = dive.frames();
+    stats->tiles = dive.tiles();
+  }
+  return std::nullopt;
+}
+
+}  // namespace egoexo::server
