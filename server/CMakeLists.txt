@@ -1,5 +1,5 @@
 add_library(egoexo_server_lib STATIC
-  src/session_table.cc src/resolution_budget.cc src/bookmarks.cc src/admission.cc src/health.cc src/tokens.cc src/terminal_qr.cc src/trailing_choice.cc src/frame_history.cc src/scene_source.cc src/source_options.cc src/demo_dive.cc src/ground_worker.cc src/input_dive.cc src/mavlink2rest.cc src/recording.cc src/mcap_writer.cc src/mcap_export.cc src/recording_control.cc src/replay_dive.cc src/render_service.cc src/ws_server.cc src/prometheus_text.cc src/scene_message.cc src/options.cc src/config_file.cc
+  src/session_table.cc src/resolution_budget.cc src/bookmarks.cc src/admission.cc src/health.cc src/tokens.cc src/terminal_qr.cc src/trailing_choice.cc src/frame_history.cc src/scene_source.cc src/source_options.cc src/demo_dive.cc src/ground_worker.cc src/input_dive.cc src/mavlink2rest.cc src/recording.cc src/mcap_writer.cc src/mcap_export.cc src/mcap_reader.cc src/mcap_recording.cc src/recording_control.cc src/replay_dive.cc src/render_service.cc src/ws_server.cc src/prometheus_text.cc src/scene_message.cc src/options.cc src/config_file.cc
   src/server.cc)
 target_include_directories(egoexo_server_lib PUBLIC src)
 target_compile_definitions(egoexo_server_lib PRIVATE EGOEXO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,5 +1,7 @@
 #include "egoexo/pipeline/pose_source.h"
 
+#include <cstdio>
+
 #include "egoexo/common/check.h"
 #include "egoexo/ground/slam_input.h"
 
@@ -41,14 +43,30 @@ class External : public PoseSource {
     PoseResult out;
     out.T_world_cam = poses_.PoseAt(frame.t_s, max_dt_s_);
     out.state = out.T_world_cam ? proto::SceneTracking::kExternal : proto::SceneTracking::kNoPose;
+    posed_ += out.T_world_cam.has_value();
+    // A trajectory in another clock (ORB-SLAM3 writes the images' own timestamps; a video's
+    // frames count from 0) gives no frame a pose: said once, with both time ranges, rather than
+    // a dive that silently has no views.
+    if (++frames_ == kFramesBeforeWarning && posed_ == 0 && !poses_.poses().empty()) {
+      std::fprintf(stderr,
+                   "egoexo-server: --poses %s covers t = %.3f to %.3f s, but none of the first %d "
+                   "frames (t = %.3f to %.3f s) lies within %.3f s of a pose: are the "
+                   "trajectory's times the images' timestamps?\n",
+                   path_.c_str(), poses_.poses().front().t_s, poses_.poses().back().t_s,
+                   kFramesBeforeWarning, first_t_s_, frame.t_s, max_dt_s_);
+    }
+    if (frames_ == 1) first_t_s_ = frame.t_s;
     return out;
   }
   std::string Describe() const override { return "poses " + path_; }
 
  private:
+  static constexpr int kFramesBeforeWarning = 10;
   slam::ExternalPoses poses_;
   std::string path_;
   double max_dt_s_;
+  int frames_ = 0, posed_ = 0;
+  double first_t_s_ = 0;
 };
 
 class Truth : public PoseSource {

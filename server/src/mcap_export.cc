@@ -4,12 +4,15 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 
 #include "mcap_writer.h"
@@ -102,9 +105,44 @@ json TileEntity(const std::string& id, double t_s, const Mesh& mesh,
           {"models", json::array()}};
 }
 
+// A pose as its 3x4 matrix [R | t], row by row: exact in JSON (each double prints in full), so a
+// replay of the MCAP draws from the very poses the folder holds (a quaternion would round).
+json Matrix34(const Isometry3& T) {
+  json m = json::array();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) m.push_back(T.matrix()(r, c));
+  return m;
+}
+
+// A tile's texture as PNG (lossless), and its uvs, for the replay (Foxglove draws the colours).
+json TextureJson(const std::string& id, const Mesh& mesh) {
+  json uvs = json::array();
+  for (const Eigen::Vector2f& uv : mesh.uvs) {
+    uvs.push_back(uv.x());
+    uvs.push_back(uv.y());
+  }
+  std::string png;
+  if (mesh.texture && mesh.texture->width > 0 && mesh.texture->height > 0) {
+    const Texture& tex = *mesh.texture;
+    const cv::Mat rgb(tex.height, tex.width, CV_8UC3, const_cast<uint8_t*>(tex.rgb.data()));
+    cv::Mat bgr;
+    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+    std::vector<uint8_t> bytes;
+    if (cv::imencode(".png", bgr, bytes)) png.assign(bytes.begin(), bytes.end());
+  }
+  return {{"id", id}, {"uvs", uvs}, {"png", Base64(png)}};
+}
+
 json MetricsJson(const ground::FrameMetrics& m) {
   const auto number = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
-  return {{"t_s", m.t_s},
+  return {{"frame_index", m.frame_index},
+          {"t_s", m.t_s},
+          {"map_id", m.map_id},
+          {"points", m.points},
+          {"candidates", m.candidates},
+          {"inliers", m.inliers},
+          {"altitude_drift_u", number(m.altitude_drift_u)},
+          {"ms", m.ms},
           {"success", m.success},
           {"inlier_fraction", number(m.inlier_fraction)},
           {"rmse_u", number(m.rmse_u)},
@@ -141,6 +179,21 @@ std::string Base64(std::string_view bytes) {
 std::string TileId(int64_t key) {
   return "tile_" + std::to_string(static_cast<int32_t>(key >> 32)) + "_" +
          std::to_string(static_cast<int32_t>(key & 0xFFFFFFFF));
+}
+
+std::optional<int64_t> TileKeyOf(std::string_view id) {
+  if (id.substr(0, 5) == "tile_") id.remove_prefix(5);
+  const size_t sep = id.find('_', 1);
+  if (sep == std::string_view::npos) return std::nullopt;
+  const auto whole = [](std::string_view text) -> std::optional<int32_t> {
+    int32_t v = 0;
+    const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+    if (ec != std::errc() || end != text.data() + text.size() || text.empty()) return std::nullopt;
+    return v;
+  };
+  const auto tx = whole(id.substr(0, sep)), ty = whole(id.substr(sep + 1));
+  if (!tx || !ty) return std::nullopt;
+  return (static_cast<int64_t>(*tx) << 32) | static_cast<uint32_t>(*ty);
 }
 
 McapDive::McapDive(McapWriter* writer, const CameraModel& camera) : w_(writer), camera_(camera) {
@@ -182,6 +235,22 @@ McapDive::McapDive(McapWriter* writer, const CameraModel& camera) : w_(writer), 
   tiles_ = channel("foxglove.SceneUpdate",
                    {{"deletions", {{"type", "array"}}}, {"entities", {{"type", "array"}}}},
                    "/ground/tiles");
+  frame_ = channel("egoexo.Frame",
+                   {{"number", {{"type", "integer"}}},
+                    {"t_s", {{"type", "number"}}},
+                    {"pose_valid", {{"type", "boolean"}}},
+                    {"tracking_state", kString},
+                    {"T_world_cam", kNumbers},
+                    {"T_world_body", kNumbers},
+                    {"altitude_m", {{"type", {"number", "null"}}}},
+                    {"altitude_source", kString},
+                    {"map_id", {{"type", "integer"}}}},
+                   "/egoexo/frame");
+  texture_ = channel("egoexo.GroundTexture",
+                     {{"id", kString},
+                      {"uvs", kNumbers},
+                      {"png", {{"type", "string"}, {"contentEncoding", "base64"}}}},
+                     "/egoexo/ground_texture");
   tracking_ = channel("egoexo.Tracking", {{"state", kString}, {"map_id", {{"type", "integer"}}}},
                       "/egoexo/tracking");
   metrics_ = channel("egoexo.GroundMetrics",
@@ -219,6 +288,16 @@ void McapDive::Frame(const RecordedFrame& f, std::string_view jpeg) {
        {"frame_id", "camera"},
        {"data", Base64(jpeg)},
        {"format", "jpeg"}});
+  Put(frame_, f.t_s,
+      {{"number", f.number},
+       {"t_s", f.t_s},
+       {"pose_valid", f.pose_valid},
+       {"tracking_state", proto::ToString(f.tracking_state)},
+       {"T_world_cam", Matrix34(f.T_world_cam)},
+       {"T_world_body", Matrix34(f.T_world_body)},
+       {"altitude_m", std::isfinite(f.altitude_m) ? json(f.altitude_m) : json(nullptr)},
+       {"altitude_source", proto::ToString(f.altitude_source)},
+       {"map_id", f.map_id}});
   if (static_cast<int>(f.tracking_state) != last_state_) {
     last_state_ = static_cast<int>(f.tracking_state);
     Put(tracking_, f.t_s, {{"state", proto::ToString(f.tracking_state)}, {"map_id", f.map_id}});
@@ -253,6 +332,7 @@ void McapDive::Tile(double t_s, const std::string& id, const Mesh& mesh,
   Put(tiles_, t_s,
       {{"deletions", json::array()},
        {"entities", json::array({TileEntity(id, t_s, mesh, T_world_mesh)})}});
+  Put(texture_, t_s, TextureJson(id, mesh));
   ++tiles_written_;
 }
 

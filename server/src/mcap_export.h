@@ -10,6 +10,9 @@
 //   /ground/tiles        foxglove.SceneUpdate       each fused tile (its last state) when it first
 //                                                   appeared: one entity per tile, vertex colours
 //                                                   from its texture
+//   /egoexo/frame        egoexo.Frame               the frame's line of frames.csv, exactly (a
+//                                                   replay of the file is the folder's replay)
+//   /egoexo/ground_texture egoexo.GroundTexture     each tile's texture (PNG) and uvs, with it
 //   /egoexo/tracking     egoexo.Tracking            SLAM's state, when it changes
 //   /egoexo/ground_metrics egoexo.GroundMetrics     each ground keyframe's metrics (Eqs. 7-10)
 // Times are the recording's dive clock (t_s) in nanoseconds. Frames: `world` is the scene's (z
@@ -55,7 +58,7 @@ class McapDive {
   void Path();
   McapWriter* w_;
   CameraModel camera_;
-  uint16_t image_, calibration_, tf_, pose_, path_, tiles_, tracking_, metrics_;
+  uint16_t image_, calibration_, tf_, pose_, path_, tiles_, frame_, texture_, tracking_, metrics_;
   int frames_ = 0, tiles_written_ = 0, last_state_ = -1;
   nlohmann::json path_poses_ = nlohmann::json::array();
   double path_sent_s_ = -1e9, last_t_s_ = 0;
@@ -63,6 +66,8 @@ class McapDive {
 
 // The entity id of the tile with packed key `key` (ground::TileKey::Packed): "tile_TX_TY".
 std::string TileId(int64_t key);
+// The packed key of a tile id ("tile_TX_TY"), or of a recording's tile file stem ("TX_TY").
+std::optional<int64_t> TileKeyOf(std::string_view id);
 
 // Writes `recording` to `path` (which must not exist: it is written as `path`.partial and renamed
 // when complete, so a failed export leaves no file that looks whole). `progress(done, total)`

@@ -8,27 +8,12 @@
 #include <cerrno>
 #include <cstring>
 
+#include "mcap_format.h"
+
 namespace egoexo::server {
 namespace {
 
-// The format's magic (spec: "Magic"), at both ends of the file.
-constexpr char kMagic[] = "\x89MCAP0\r\n";
-constexpr size_t kMagicSize = 8;
-
-// Record opcodes (spec: "Records").
-enum Op : uint8_t {
-  kHeader = 0x01,
-  kFooter = 0x02,
-  kSchema = 0x03,
-  kChannel = 0x04,
-  kMessage = 0x05,
-  kChunk = 0x06,
-  kMessageIndex = 0x07,
-  kChunkIndex = 0x08,
-  kStatistics = 0x0B,
-  kSummaryOffset = 0x0E,
-  kDataEnd = 0x0F,
-};
+using namespace mcap;  // NOLINT: the format's constants
 
 // Little-endian serialisation of the spec's field types.
 class Bytes {

@@ -201,8 +201,10 @@ Input:
                          new; complete when the recording stops; proto/MCAP.md)
   --recordings DIR       where the REC button of a pilot's or trainer's page records, a new
                          folder per recording (default: $HOME/egoexo-recordings)
-  --replay DIR           serve a recorded dive; pilots and trainers play, pause, seek, set
-                         speed and bookmark it (bookmarks.json in DIR)
+  --replay DIR|FILE.mcap serve a recorded dive (a recording folder, or an MCAP file: ours or
+                         another system's, proto/MCAP.md "Replay"); pilots and trainers play,
+                         pause, seek, set speed and bookmark it (DIR/bookmarks.json, or
+                         FILE.mcap.bookmarks.json)
 
 Network:
   --bind ADDR            IPv4 address to listen on (default 127.0.0.1; 0.0.0.0 = all)

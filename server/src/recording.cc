@@ -11,6 +11,7 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -468,45 +469,37 @@ std::vector<uint8_t> Head(const fs::path& path, size_t n) {
   return bytes;
 }
 
-// A recorded camera frame must be a JPEG of the camera's size: the trailing view composes the
-// renderer's picture over it pixel for pixel. Throws std::invalid_argument.
-void CheckFrameFile(const fs::path& path, const std::string& name, const PinholeIntrinsics& K,
-                    JpegCodec* codec) {
+// The frame header is in the first kilobytes of our own JPEGs; a file with a large EXIF block
+// first is read whole (within the size limit).
+void CheckFrameFile(const fs::path& path, const std::string& name, const PinholeIntrinsics& K) {
   const uintmax_t bytes = fs::file_size(path);
   if (bytes > kMaxRecordedFrameBytes)
     throw std::invalid_argument(name + " is " + std::to_string(bytes >> 20) +
                                 " MiB; a frame may be at most 32 MiB");
-  // The frame header is in the first kilobytes of our own JPEGs; a file with a large EXIF block
-  // first is read whole (within the size limit above).
   std::vector<uint8_t> head = Head(path, 64 << 10);
-  auto size = codec->Size(head.data(), head.size());
-  if (!size.ok() && head.size() < bytes) {
+  try {
+    CheckFrameJpeg(head.data(), head.size(), name, K);
+  } catch (const std::invalid_argument&) {
+    if (head.size() == bytes) throw;
     head = Head(path, static_cast<size_t>(bytes));
-    size = codec->Size(head.data(), head.size());
+    CheckFrameJpeg(head.data(), head.size(), name, K);
   }
-  if (!size.ok()) throw std::invalid_argument(name + ": " + size.error().message);
-  const auto [w, h] = size.value();
-  if (w != K.width || h != K.height)
-    throw std::invalid_argument(name + " is " + std::to_string(w) + "x" + std::to_string(h) +
-                                ", but meta.json's camera is " + std::to_string(K.width) + "x" +
-                                std::to_string(K.height));
 }
 
-// A ground tile's texture: a PNG whose header (signature, then IHDR's big-endian width and
-// height) states at most kMaxTextureSide a side. Throws InputError naming the file.
-void CheckTexture(const fs::path& png) {
-  const std::vector<uint8_t> h = Head(png, 24);
+// A PNG whose header (signature, then IHDR's big-endian width and height) states at most
+// kMaxTextureSide a side. Throws InputError naming `name`.
+void CheckPngHeader(const uint8_t* h, size_t size, const std::string& name) {
   static const uint8_t kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  if (h.size() < 24 || !std::equal(kSignature, kSignature + 8, h.begin()) ||
-      std::string(h.begin() + 12, h.begin() + 16) != "IHDR")
-    throw InputError(png.string() + " is not a PNG");
+  if (size < 24 || !std::equal(kSignature, kSignature + 8, h) ||
+      std::string(h + 12, h + 16) != "IHDR")
+    throw InputError(name + " is not a PNG");
   const auto be32 = [&](size_t at) {
     return (uint32_t(h[at]) << 24) | (uint32_t(h[at + 1]) << 16) | (uint32_t(h[at + 2]) << 8) |
            uint32_t(h[at + 3]);
   };
   const uint32_t w = be32(16), hh = be32(20);
   if (w == 0 || hh == 0 || w > kMaxTextureSide || hh > kMaxTextureSide)
-    throw InputError(png.string() + " is a " + std::to_string(w) + "x" + std::to_string(hh) +
+    throw InputError(name + " is a " + std::to_string(w) + "x" + std::to_string(hh) +
                      " texture; a ground tile's may be at most 4096x4096");
 }
 
@@ -555,7 +548,6 @@ std::shared_ptr<const Mesh> ReadTile(const fs::path& dir, const std::string& nam
   }
   fs::path png = ply;
   png.replace_extension(".png");
-  cv::Mat bgr;
   std::error_code ec;
   if (fs::exists(fs::symlink_status(png, ec))) {  // a tile may have no texture
     try {
@@ -563,21 +555,11 @@ std::shared_ptr<const Mesh> ReadTile(const fs::path& dir, const std::string& nam
     } catch (const std::invalid_argument& e) {
       throw InputError((dir / "ground").string() + ": " + e.what());
     }
-    CheckTexture(png);
-    bgr = cv::imread(png.string(), cv::IMREAD_COLOR);
-  }
-  if (!bgr.empty()) {
-    auto tex = std::make_shared<Texture>();
-    tex->width = bgr.cols;
-    tex->height = bgr.rows;
-    tex->rgb.resize(static_cast<size_t>(bgr.cols) * bgr.rows * 3);
-    cv::Mat rgb(bgr.rows, bgr.cols, CV_8UC3, tex->rgb.data());
-    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-    mesh->texture = std::move(tex);
-    Material m;
-    m.albedo = Eigen::Vector3f::Ones();
-    m.textured = true;
-    mesh->materials = {m};
+    const std::vector<uint8_t> head = Head(png, 24);
+    CheckPngHeader(head.data(), head.size(), png.string());
+    std::ifstream in(png, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    SetTileTexture(bytes, png.string(), mesh.get());
   }
   mesh->ComputeVertexNormals();
   return mesh;
@@ -603,43 +585,81 @@ void ReadMeta(const fs::path& dir, const std::string& dir_text, Recording* r) {
   r->source = meta.contains("source") && meta["source"].is_string()
                   ? meta["source"].get<std::string>()
                   : "";
-  // The camera sizes every trailing-view image and projects the ROV into it: each value is
-  // checked before use (issue 22: a size of 0 or 1e10, or fx = 0, used to reach a CHECK).
   if (!meta.contains("camera") || !meta["camera"].is_object())
     throw InputError(meta_path.string() + " has no 'camera' object");
-  const json& c = meta["camera"];
+  r->camera = CameraFromJson(meta["camera"], meta_path.string());
+}
+
+}  // namespace
+
+// The camera sizes every trailing-view image and projects the ROV into it: each value is
+// checked before use (issue 22: a size of 0 or 1e10, or fx = 0, used to reach a CHECK).
+CameraModel CameraFromJson(const json& c, const std::string& where) {
   const auto number = [&](const char* key, double lo, double hi) {
     if (!c.contains(key) || !c[key].is_number())
-      throw InputError(meta_path.string() + ": camera." + key + " is missing or not a number");
+      throw InputError(where + ": camera." + key + " is missing or not a number");
     const double v = c[key].get<double>();
     if (!(v >= lo && v <= hi)) {
       char text[200];
       std::snprintf(text, sizeof(text), ": camera.%s is %g; it must be within [%g, %g]", key, v, lo,
                     hi);
-      throw InputError(meta_path.string() + text);
+      throw InputError(where + text);
     }
     return v;
   };
   const auto side = [&](const char* key) {
     if (!c.contains(key) || !c[key].is_number_integer())
-      throw InputError(meta_path.string() + ": camera." + key +
-                       " is missing or not a whole number");
+      throw InputError(where + ": camera." + key + " is missing or not a whole number");
     return static_cast<int>(number(key, 16, kMaxImageSide));
   };
-  PinholeIntrinsics& K = r->camera.K;
+  CameraModel camera;
+  PinholeIntrinsics& K = camera.K;
   K.width = side("width");
   K.height = side("height");
   K.fx = number("fx", 1, 1e5);
   K.fy = number("fy", 1, 1e5);
   K.cx = number("cx", -K.width, 2.0 * K.width);
   K.cy = number("cy", -K.height, 2.0 * K.height);
-  r->camera.distortion = {number("k1", -100, 100), number("k2", -100, 100), number("p1", -100, 100),
-                          number("p2", -100, 100), number("k3", -100, 100)};
+  camera.distortion = {number("k1", -100, 100), number("k2", -100, 100), number("p1", -100, 100),
+                       number("p2", -100, 100), number("k3", -100, 100)};
+  return camera;
 }
+
+void CheckFrameJpeg(const uint8_t* jpeg, size_t size, const std::string& name,
+                    const PinholeIntrinsics& K) {
+  thread_local JpegCodec codec;
+  const auto wh = codec.Size(jpeg, size);
+  if (!wh.ok()) throw std::invalid_argument(name + ": " + wh.error().message);
+  const auto [w, h] = wh.value();
+  if (w != K.width || h != K.height)
+    throw std::invalid_argument(name + " is " + std::to_string(w) + "x" + std::to_string(h) +
+                                ", but the recording's camera is " + std::to_string(K.width) + "x" +
+                                std::to_string(K.height));
+}
+
+void SetTileTexture(const std::string& png, const std::string& name, Mesh* mesh) {
+  CheckPngHeader(reinterpret_cast<const uint8_t*>(png.data()), png.size(), name);
+  const cv::Mat bytes(1, static_cast<int>(png.size()), CV_8U, const_cast<char*>(png.data()));
+  const cv::Mat bgr = cv::imdecode(bytes, cv::IMREAD_COLOR);
+  if (bgr.empty()) return;  // a damaged texture: the tile is drawn untextured
+  auto tex = std::make_shared<Texture>();
+  tex->width = bgr.cols;
+  tex->height = bgr.rows;
+  tex->rgb.resize(static_cast<size_t>(bgr.cols) * bgr.rows * 3);
+  cv::Mat rgb(bgr.rows, bgr.cols, CV_8UC3, tex->rgb.data());
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  mesh->texture = std::move(tex);
+  Material m;
+  m.albedo = Eigen::Vector3f::Ones();
+  m.textured = true;
+  mesh->materials = {m};
+}
+
+namespace {
 
 // One frames.csv line's fields (throws std::invalid_argument naming what is wrong).
 RecordedFrame ParseFrameLine(const std::vector<std::string>& v, const fs::path& dir,
-                             const PinholeIntrinsics& K, JpegCodec* codec) {
+                             const PinholeIntrinsics& K) {
   if (v.size() != 22) throw std::invalid_argument("fields");
   RecordedFrame f;
   f.number = std::stoull(v[0]);
@@ -665,7 +685,7 @@ RecordedFrame ParseFrameLine(const std::vector<std::string>& v, const fs::path& 
     f.altitude_source = *source;
   }
   f.map_id = static_cast<uint32_t>(std::stoul(v[21]));
-  CheckFrameFile(ConfinedFile(dir, f.file), f.file, K, codec);
+  CheckFrameFile(ConfinedFile(dir, f.file), f.file, K);
   return f;
 }
 
@@ -678,10 +698,9 @@ void ReadFrames(const fs::path& dir, const std::string& dir_text, Recording* r) 
   std::getline(csv, line);  // header
   std::vector<std::string> lines;
   while (std::getline(csv, line)) lines.push_back(line);
-  JpegCodec codec;
   for (size_t i = 0; i < lines.size(); ++i) {
     try {
-      RecordedFrame f = ParseFrameLine(Split(lines[i]), dir, r->camera.K, &codec);
+      RecordedFrame f = ParseFrameLine(Split(lines[i]), dir, r->camera.K);
       if (!r->frames.empty() && f.t_s < r->frames.back().t_s) throw std::invalid_argument("time");
       r->frames.push_back(std::move(f));
     } catch (const std::exception& e) {
@@ -714,17 +733,23 @@ void ReadGround(const fs::path& dir, Recording* r) {
       }
     }
   }
-  int64_t index = 0;
+  int64_t other = 0;  // keys for files not named TX_TY, after every tile key
   std::error_code ec;
+  // By name, so that the tiles' order (and a replay's pixels) does not depend on the file system.
+  std::vector<fs::path> plys;
   for (const auto& entry : fs::directory_iterator(dir / "ground", ec)) {
-    if (entry.path().extension() != ".ply") continue;
-    if (auto mesh = ReadTile(dir, entry.path().filename().string())) {
+    if (entry.path().extension() == ".ply") plys.push_back(entry.path());
+  }
+  std::sort(plys.begin(), plys.end());
+  for (const fs::path& ply : plys) {
+    if (auto mesh = ReadTile(dir, ply.filename().string())) {
       ground->triangles += mesh->num_triangles();
-      const auto it = appear_s.find(entry.path().stem().string());
+      const auto it = appear_s.find(ply.stem().string());
       const double t = it != appear_s.end() ? it->second : -INFINITY;
-      ground::GroundTileMesh tile{static_cast<uint64_t>(index) + 1, mesh};
+      ground::GroundTileMesh tile{1, mesh};
       r->ground_by_time.emplace_back(t, tile);
-      ground->tiles[index++] = std::move(tile);
+      const std::optional<int64_t> key = TileKeyOf(ply.stem().string());
+      ground->tiles[key ? *key : INT64_MAX - other++] = std::move(tile);
     }
   }
   std::stable_sort(r->ground_by_time.begin(), r->ground_by_time.end(),
@@ -793,6 +818,7 @@ Recording ReadRecording(const std::string& dir_text) {
   const fs::path dir(dir_text);
   Recording r;
   r.dir = dir_text;
+  r.bookmarks_path = (dir / "bookmarks.json").string();
   ReadMeta(dir, dir_text, &r);
   ReadFrames(dir, dir_text, &r);
   ReadGround(dir, &r);

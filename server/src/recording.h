@@ -30,12 +30,14 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "egoexo/common/bounded_queue.h"
 #include "egoexo/common/camera.h"
+#include "mcap_reader.h"
 #include "scene_state.h"
 
 namespace egoexo::server {
@@ -119,10 +121,13 @@ struct RecordedFrame {
   double altitude_m = NAN;  // NaN: unknown
   proto::AltitudeSource altitude_source = proto::AltitudeSource::kUnknown;
   uint32_t map_id = 0;
+  McapReader::Location mcap_at;  // the frame's message, in a replayed MCAP (Recording::mcap)
 };
 
 struct Recording {
-  std::string dir;
+  std::string dir;  // the folder, or the MCAP file (then `mcap` reads its frames)
+  std::shared_ptr<McapReader> mcap;
+  std::string bookmarks_path;  // DIR/bookmarks.json, or FILE.mcap.bookmarks.json
   std::string source;
   CameraModel camera;
   std::vector<RecordedFrame> frames;                     // in time order
@@ -132,7 +137,8 @@ struct Recording {
   // ground.csv: each ground keyframe's metrics (the paper's Eqs. 7-10), in time order, one per
   // keyframe; a replay shows them as they were live (issue 23: they were not replayed).
   std::vector<ground::FrameMetrics> ground_metrics;
-  size_t truncated_lines = 0;  // an incomplete last line (a recording cut off) is left out
+  size_t truncated_lines = 0;      // an incomplete last line (a recording cut off) is left out
+  std::vector<std::string> notes;  // what a replay should say at start-up (skipped channels...)
 };
 
 // Reads DIR, an untrusted input (issue 22). Throws InputError naming the file and the problem:
@@ -142,5 +148,15 @@ struct Recording {
 // another size than the camera), a ground tile with a vertex beyond 1e7 m or a texture that
 // is not a PNG or states over 4096 px a side (checked before anything is decoded).
 Recording ReadRecording(const std::string& dir);
+
+// The checks ReadRecording applies, for other readers of recorded dives (mcap_recording.h).
+// A camera from meta.json's "camera" object; throws InputError naming `where`.
+CameraModel CameraFromJson(const nlohmann::json& camera, const std::string& where);
+// A frame must be a JPEG of the camera's size (throws std::invalid_argument naming `name`).
+void CheckFrameJpeg(const uint8_t* jpeg, size_t size, const std::string& name,
+                    const PinholeIntrinsics& K);
+// A tile's texture from PNG bytes: at most 4096 px a side, checked before decoding (throws
+// InputError naming `name`); RGB, with the tile's single textured material, into `mesh`.
+void SetTileTexture(const std::string& png, const std::string& name, Mesh* mesh);
 
 }  // namespace egoexo::server

@@ -8,17 +8,30 @@
 #include <iterator>
 
 #include "egoexo/common/time.h"
+#include "mcap_recording.h"
 
 namespace egoexo::server {
 
+namespace {
+
+// A folder recording, or an MCAP file (mcap_recording.h).
+Recording ReadAnyRecording(const std::string& path, const SourceOptions& common) {
+  std::error_code ec;
+  if (std::filesystem::is_regular_file(path, ec))
+    return ReadMcapRecording(path, common.mount.T_body_cam());
+  return ReadRecording(path);
+}
+
+}  // namespace
+
 ReplayDive::ReplayDive(const std::string& dir, const SourceOptions& common,
                        Snapshot<SceneState>* scene, WakeSignal* wake)
-    : recording_(ReadRecording(dir)),
+    : recording_(ReadAnyRecording(dir, common)),
       common_(common),
       scene_(scene),
       wake_(wake),
       duration_s_(recording_.frames.back().t_s - recording_.frames.front().t_s),
-      bookmarks_(std::filesystem::path(dir) / "bookmarks.json", duration_s_) {
+      bookmarks_(recording_.bookmarks_path, duration_s_) {
   bookmarks_shown_ =
       std::make_shared<PlaybackStatus::Bookmarks>(PlaybackStatus::Bookmarks{1, bookmarks_.list()});
   // The path as the live source made it (PathMoved), restarted with each SLAM map.
@@ -31,6 +44,8 @@ ReplayDive::ReplayDive(const std::string& dir, const SourceOptions& common,
       path_.push_back({i, {p.x(), p.y(), p.z()}});
     }
   }
+  for (const std::string& note : recording_.notes)
+    std::fprintf(stderr, "egoexo-server: %s\n", note.c_str());
   if (recording_.truncated_lines > 0) {
     std::fprintf(stderr,
                  "egoexo-server: %s ends in an incomplete line (a recording cut off): replaying "
@@ -134,15 +149,25 @@ std::shared_ptr<const CameraFrame> ReplayDive::LoadFrame(size_t index) const {
   const RecordedFrame& r = recording_.frames[index];
   // Checked when the recording was read (ReadRecording), but read at most kMaxRecordedFrameBytes
   // here: a file replaced since (by a link to /dev/zero, say) must not exhaust the replay thread.
-  const std::filesystem::path path = std::filesystem::path(recording_.dir) / r.file;
-  std::error_code ec;
-  const uintmax_t size = std::filesystem::file_size(path, ec);
   std::vector<uint8_t> jpeg;
-  if (!ec && size <= kMaxRecordedFrameBytes) {
-    jpeg.resize(static_cast<size_t>(size));
-    std::ifstream in(path, std::ios::binary);
-    in.read(reinterpret_cast<char*>(jpeg.data()), static_cast<std::streamsize>(jpeg.size()));
-    jpeg.resize(static_cast<size_t>(std::max<std::streamsize>(0, in.gcount())));
+  if (recording_.mcap) {
+    Expected<std::string> bytes = McapFrameJpeg(recording_, r);
+    if (bytes.ok()) {
+      jpeg.assign(bytes->begin(), bytes->end());
+    } else if (!mcap_failed_) {  // said once: the file changed under the replay
+      mcap_failed_ = true;
+      std::fprintf(stderr, "egoexo-server: %s\n", bytes.error().message.c_str());
+    }
+  } else {
+    const std::filesystem::path path = std::filesystem::path(recording_.dir) / r.file;
+    std::error_code ec;
+    const uintmax_t size = std::filesystem::file_size(path, ec);
+    if (!ec && size <= kMaxRecordedFrameBytes) {
+      jpeg.resize(static_cast<size_t>(size));
+      std::ifstream in(path, std::ios::binary);
+      in.read(reinterpret_cast<char*>(jpeg.data()), static_cast<std::streamsize>(jpeg.size()));
+      jpeg.resize(static_cast<size_t>(std::max<std::streamsize>(0, in.gcount())));
+    }
   }
   pipeline::CameraFrameInfo info;
   info.number = r.number;

@@ -1,8 +1,8 @@
-// The scene source for a recorded dive (--replay DIR, issue 9): plays the recording's camera
-// frames, poses and tracking states on a dive clock that a pilot or trainer controls (play,
-// pause, seek, speed); every client sees the same dive time. The EOB buffer is rebuilt from the
-// recorded frames before the current one; the ground shows the recording's fused tiles, each from
-// the frame time it first appeared (with its final content).
+// The scene source for a recorded dive (--replay DIR, issue 9, or --replay FILE.mcap, issue 25):
+// plays the recording's camera frames, poses and tracking states on a dive clock that a pilot or
+// trainer controls (play, pause, seek, speed); every client sees the same dive time. The EOB buffer
+// is rebuilt from the recorded frames before the current one; the ground shows the recording's
+// fused tiles, each from the frame time it first appeared (with its final content).
 //
 // Threading: Control() from the network thread; the clock runs on the source's own thread.
 #pragma once
@@ -28,7 +28,7 @@ namespace egoexo::server {
 
 class ReplayDive : public SceneSource {
  public:
-  // Reads the recording (throws InputError naming what is wrong).
+  // Reads the recording, a folder or an MCAP file (throws InputError naming what is wrong).
   ReplayDive(const std::string& dir, const SourceOptions& common, Snapshot<SceneState>* scene,
              WakeSignal* wake);
   ~ReplayDive() override;
@@ -72,6 +72,7 @@ class ReplayDive : public SceneSource {
   void Loop();
   size_t FrameAt(double dive_time_s) const;  // the last frame at or before that time
   std::shared_ptr<const CameraFrame> LoadFrame(size_t index) const;
+  mutable bool mcap_failed_ = false;  // a frame could not be read again (said once; loop thread)
 
   Recording recording_;
   SourceOptions common_;

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "mcap_export.h"
+#include "mcap_reader.h"
 #include "mcap_writer.h"
 
 namespace egoexo::server {
@@ -26,6 +27,30 @@ TEST(Base64, MatchesRfc4648) {
   EXPECT_EQ(Base64("fooba"), "Zm9vYmE=");
   EXPECT_EQ(Base64("foobar"), "Zm9vYmFy");
   EXPECT_EQ(Base64(std::string("\xff\x00\x80", 3)), "/wCA");
+}
+
+TEST(Base64, DecodesWhatItEncodesAndRejectsWhatIsNotBase64) {
+  std::string all;
+  for (int i = 0; i < 256; ++i) all.push_back(static_cast<char>(i));
+  for (size_t n : {0, 1, 2, 3, 4, 255, 256}) {
+    const std::string bytes = all.substr(0, n);
+    EXPECT_EQ(FromBase64(Base64(bytes)).value_or("?"), bytes) << n;
+  }
+  EXPECT_FALSE(FromBase64("Zg="));       // not a multiple of 4
+  EXPECT_FALSE(FromBase64("Z!=="));      // not in the alphabet
+  EXPECT_FALSE(FromBase64("Zg==Zm9v"));  // data after the padding
+  EXPECT_FALSE(FromBase64("Z=g="));
+}
+
+TEST(TileKeyOf, ReadsTheIdsTileIdWrites) {
+  for (const int64_t key :
+       {int64_t{0}, (int64_t{3} << 32) | 7u, (int64_t{-2} << 32) | uint32_t(-5)}) {
+    EXPECT_EQ(TileKeyOf(TileId(key)), key) << TileId(key);
+  }
+  EXPECT_EQ(TileKeyOf("-2_-5"), (int64_t{-2} << 32) | uint32_t(-5));  // a recording's file stem
+  EXPECT_FALSE(TileKeyOf("tile_3"));
+  EXPECT_FALSE(TileKeyOf("tile_3_x"));
+  EXPECT_FALSE(TileKeyOf("rocks"));
 }
 
 std::string Slurp(const std::string& path) {
@@ -75,6 +100,113 @@ TEST(McapWriter, WritesTheMagicChunksAndAFooterThatFindsTheSummary) {
   EXPECT_FALSE(again.Open(path));
   EXPECT_NE(again.error().find("cannot create"), std::string::npos);
   std::remove(path.c_str());
+}
+
+// A file of `n` messages on one channel, a chunk every `chunk_bytes`.
+std::string WriteTestFile(const std::string& name, int n, size_t chunk_bytes) {
+  const std::string path = ::testing::TempDir() + "/" + name;
+  std::remove(path.c_str());
+  McapWriter::Options options;
+  options.chunk_bytes = chunk_bytes;
+  McapWriter w(options);
+  EXPECT_TRUE(w.Open(path)) << w.error();
+  const uint16_t c = w.AddChannel(w.AddSchema("egoexo.Test", "jsonschema", "{}"), "/t", "json");
+  for (int i = 0; i < n; ++i)
+    EXPECT_TRUE(w.Write(c, 1000 * i, 1000 * i, "{\"i\":" + std::to_string(i) + "}"));
+  EXPECT_TRUE(w.Close()) << w.error();
+  return path;
+}
+
+struct ReadBack {
+  std::vector<std::string> data;
+  std::vector<McapReader::Location> where;
+  McapReader::Scan scan;
+  std::string error;
+};
+ReadBack ReadTestFile(const std::string& path) {
+  ReadBack out;
+  auto reader = McapReader::Open(path);
+  if (!reader.ok()) {
+    out.error = reader.error().message;
+    return out;
+  }
+  auto scan = reader.value()->ReadAll([&](const McapReader::Message& m) {
+    out.data.emplace_back(m.data);
+    out.where.push_back(m.where);
+  });
+  if (!scan.ok()) {
+    out.error = scan.error().message;
+    return out;
+  }
+  out.scan = scan.value();
+  // Every message again from where it was found (how the replay loads frames).
+  for (size_t i = 0; i < out.where.size(); ++i) {
+    auto again = reader.value()->MessageAt(out.where[i]);
+    EXPECT_TRUE(again.ok());
+    if (again.ok()) {
+      EXPECT_EQ(again.value(), out.data[i]);
+    }
+  }
+  return out;
+}
+
+TEST(McapReader, ReadsBackEveryMessageTheWriterWrote) {
+  for (const size_t chunk_bytes : {size_t{1}, size_t{64}, size_t{1} << 20}) {
+    const ReadBack r = ReadTestFile(WriteTestFile("reader_test.mcap", 20, chunk_bytes));
+    ASSERT_EQ(r.error, "");
+    EXPECT_TRUE(r.scan.complete);
+    ASSERT_EQ(r.data.size(), 20u);
+    for (int i = 0; i < 20; ++i) EXPECT_EQ(r.data[i], "{\"i\":" + std::to_string(i) + "}");
+  }
+}
+
+TEST(McapReader, ACutOffFileReadsUpToItsLastCompleteChunk) {
+  const std::string path = WriteTestFile("cut_test.mcap", 20, 1);  // a chunk per message
+  const std::string bytes = Slurp(path);
+  // Cut in the middle of the data: the complete chunks before the cut are read.
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes.substr(0, bytes.size() / 3);
+  const ReadBack r = ReadTestFile(path);
+  ASSERT_EQ(r.error, "");
+  EXPECT_FALSE(r.scan.complete);
+  EXPECT_NE(r.scan.ended_early.find("cut off"), std::string::npos) << r.scan.ended_early;
+  EXPECT_GT(r.data.size(), 2u);
+  EXPECT_LT(r.data.size(), 20u);
+  for (size_t i = 0; i < r.data.size(); ++i)
+    EXPECT_EQ(r.data[i], "{\"i\":" + std::to_string(i) + "}");
+}
+
+TEST(McapReader, ADamagedChunkIsAnErrorNamingItsCrc) {
+  const std::string path = WriteTestFile("crc_test.mcap", 20, size_t{1} << 20);
+  std::string bytes = Slurp(path);
+  const size_t at = bytes.find("{\"i\":7}");
+  ASSERT_NE(at, std::string::npos);
+  bytes[at + 5] = '8';  // one byte of one message
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
+  const ReadBack r = ReadTestFile(path);
+  EXPECT_NE(r.error.find("fails its CRC-32"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find(path), std::string::npos) << r.error;
+}
+
+TEST(McapReader, NamesWhatIsNotAnMcapFile) {
+  const std::string path = ::testing::TempDir() + "/not.mcap";
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << "frame,t_s\n";
+  EXPECT_NE(ReadTestFile(path).error.find("is not an MCAP file"), std::string::npos);
+  EXPECT_NE(ReadTestFile(::testing::TempDir()).error.find("not a regular file"), std::string::npos);
+  // A record whose length claims more than the file: cut off, not a crash or a huge allocation.
+  std::string bytes = Slurp(WriteTestFile("huge.mcap", 3, 1));
+  size_t chunk = 8;  // the first chunk record, walking the records from the magic
+  while (chunk + 9 <= bytes.size() && bytes[chunk] != '\x06') {
+    uint64_t length = 0;
+    for (int i = 0; i < 8; ++i) length |= uint64_t(uint8_t(bytes[chunk + 1 + i])) << (8 * i);
+    chunk += 9 + length;
+  }
+  ASSERT_LT(chunk + 9, bytes.size());
+  for (int i = 0; i < 8; ++i) bytes[chunk + 1 + i] = '\x7f';
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
+  const ReadBack r = ReadTestFile(path);
+  ASSERT_EQ(r.error, "");
+  EXPECT_FALSE(r.scan.complete);
+  EXPECT_TRUE(r.data.empty());
 }
 
 }  // namespace

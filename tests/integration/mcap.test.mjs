@@ -3,13 +3,17 @@
 // and the message indexes, and the stream reader over every record, CRCs checked), plus this
 // file's own CRC-32 of the data section and the summary. The decoded messages are compared with
 // the recording's files: the same JPEG bytes, the same poses, the camera's calibration.
+// MCAP replay: the exported file replays frame for frame as its folder does; a file written by
+// another writer (@mcap/core's) replays; damaged and foreign files are named.
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
 import { execFileSync, spawnSync } from 'node:child_process';
-import { McapIndexedReader, McapStreamReader } from '@mcap/core';
-import { SIM_BIN as SIM, EXPORT_BIN, runServer } from '../lib/server.mjs';
+import { McapIndexedReader, McapStreamReader, McapWriter, TempBuffer } from '@mcap/core';
+import { SIM_BIN as SIM, SERVER_BIN, EXPORT_BIN, runServer, startServer } from '../lib/server.mjs';
+import { connect } from '../lib/client.mjs';
+import { replayViews, compareViews } from '../lib/replay_frames.mjs';
 import { recordInput, readFrames } from '../lib/recording.mjs';
 
 const OUT = process.env.EGOEXO_TEST_OUTPUT ?? '/tmp';
@@ -201,4 +205,144 @@ test('--record-mcap writes the same dive live beside the folder: the frames and 
   assert.equal(lone.code, 2);
   assert.match(lone.stderr, /give --record DIR too/);
   assert.ok(!fs.existsSync(path.join(OUT, 'mcap-alone.mcap')));
+});
+
+test('--replay FILE.mcap serves byte for byte the frames --replay DIR serves', async () => {
+  const fromFolder = await replayViews(SERVER_BIN, rec);
+  const fromMcap = await replayViews(SERVER_BIN, mcap);
+  const lines = [];
+  const differ = compareViews(fromFolder, fromMcap, (l) => lines.push(l));
+  assert.equal(fromFolder.length, 12);
+  assert.equal(differ, 0, lines.join('\n'));
+  // The views differ from each other (the comparison is not of blank frames).
+  assert.ok(!fromFolder[0].jpeg.equals(fromFolder[1].jpeg) && !fromFolder[2].jpeg.equals(fromFolder[3].jpeg));
+});
+
+// An MCAP from another writer: @mcap/core's, chunked, with the recording's JPEGs as
+// foxglove.CompressedImage, its vehicle poses as foxglove.FrameTransform world -> base_link (no
+// base_link -> camera: the server's mount), its calibration, and a channel it does not read.
+async function writeForeignMcap(file, { imageEncoding = 'json' } = {}) {
+  const buffer = new TempBuffer();
+  const w = new McapWriter({ writable: buffer, useChunks: true, chunkSize: 256 * 1024 });
+  await w.start({ profile: '', library: 'mcap-test-writer' });
+  const enc = new TextEncoder();
+  const schema = (name) => w.registerSchema({ name, encoding: 'jsonschema', data: enc.encode('{"type":"object"}') });
+  const image = await w.registerChannel({ topic: '/rov/camera/compressed', schemaId: await schema('foxglove.CompressedImage'), messageEncoding: imageEncoding, metadata: new Map() });
+  const calib = await w.registerChannel({ topic: '/rov/camera/calibration', schemaId: await schema('foxglove.CameraCalibration'), messageEncoding: 'json', metadata: new Map() });
+  const tf = await w.registerChannel({ topic: '/tf', schemaId: await schema('foxglove.FrameTransform'), messageEncoding: 'json', metadata: new Map() });
+  const imuSchema = await w.registerSchema({ name: 'sensor_msgs/msg/Imu', encoding: 'ros2msg', data: enc.encode('float64 x') });
+  const imu = await w.registerChannel({ topic: '/imu', schemaId: imuSchema, messageEncoding: 'cdr', metadata: new Map() });
+  const meta = JSON.parse(fs.readFileSync(path.join(rec, 'meta.json'), 'utf8')).camera;
+  const frames = readFrames(rec);
+  const t0 = 1766000000;  // Unix seconds, as another system logs
+  const ns = (t) => BigInt(Math.round((t0 + t) * 1e3)) * 1000000n;
+  const stamp = (t) => ({ sec: Math.floor(t0 + t), nsec: Math.round(((t0 + t) % 1) * 1e9) });
+  let seq = 0;
+  const put = (channelId, t, msg) => w.addMessage({ channelId, sequence: seq++, logTime: ns(t), publishTime: ns(t), data: typeof msg === 'string' ? enc.encode(msg) : enc.encode(JSON.stringify(msg)) });
+  await put(calib, frames[0].t_s, { timestamp: stamp(frames[0].t_s), frame_id: 'camera', width: meta.width, height: meta.height, distortion_model: 'plumb_bob', D: [meta.k1, meta.k2, meta.p1, meta.p2, meta.k3], K: [meta.fx, 0, meta.cx, 0, meta.fy, meta.cy, 0, 0, 1], R: [1, 0, 0, 0, 1, 0, 0, 0, 1], P: [meta.fx, 0, meta.cx, 0, 0, meta.fy, meta.cy, 0, 0, 0, 1, 0] });
+  for (const f of frames) {
+    if (f.pose_valid === 1)
+      await put(tf, f.t_s, { timestamp: stamp(f.t_s), parent_frame_id: 'world', child_frame_id: 'base_link', translation: { x: f.body_tx, y: f.body_ty, z: f.body_tz }, rotation: { x: f.body_qx, y: f.body_qy, z: f.body_qz, w: f.body_qw } });
+    await put(image, f.t_s, { timestamp: stamp(f.t_s), frame_id: 'camera', format: 'jpeg', data: fs.readFileSync(path.join(rec, f.file)).toString('base64') });
+    await put(imu, f.t_s, 'not json at all');
+  }
+  await w.end();
+  fs.writeFileSync(file, buffer.get());
+  return frames;
+}
+
+test('--replay of an MCAP another writer made (@mcap/core): its frames and poses replay; unread channels are named', async () => {
+  const file = path.join(OUT, 'mcap-foreign.mcap');
+  fs.rmSync(`${file}.bookmarks.json`, { force: true });
+  const frames = await writeForeignMcap(file);
+  process.env.EGOEXO_PILOT_TOKEN = 'mcap-test-pilot-token';
+  const server = await startServer(['--port', '0', '--replay', file]);
+  try {
+    assert.match(server.stderr(), /skipped channels this server does not read: \/imu \(sensor_msgs\/msg\/Imu, cdr\)/);
+    const c = await connect(server.wsUrl, 'pilot', 'mcap-test-pilot-token');
+    const first = await c.waitText('scene', { timeoutMs: 10000 });
+    const duration = frames.at(-1).t_s - frames[0].t_s;
+    assert.ok(Math.abs(first.playback.duration_s - duration) < 1e-3, `${first.playback.duration_s} s against ${duration}`);
+    // Paused half way: the vehicle is where frames.csv has it at that frame.
+    c.send(JSON.stringify({ type: 'playback', action: 'pause' }));
+    const i = frames.findIndex((f, k) => k > FRAMES / 2 && f.pose_valid === 1);
+    const t = frames[i].t_s - frames[0].t_s;
+    c.send(JSON.stringify({ type: 'playback', action: 'seek', t }));
+    const at = await c.waitFor(() => c.texts.find((m) => m.type === 'scene' && m.playback && !m.playback.playing && Math.abs(m.playback.t_s - t) < 1e-6 && m.rov_pose), 'the seek', 10000);
+    const p = at.rov_pose.position;
+    assert.ok(Math.hypot(p[0] - frames[i].body_tx, p[1] - frames[i].body_ty, p[2] - frames[i].body_tz) < 1e-6, `${p} against frame ${i}`);
+    assert.equal(at.tracking_state, 'external');
+    // The camera view: a JPEG of the recording's size.
+    c.send(JSON.stringify({ type: 'view', seq: 1, mode: 'ego' }));
+    const frame = await c.waitFor(() => c.frames.find((f) => f.header.seq === 1), 'a camera frame', 10000);
+    assert.ok(frame.jpeg.length > 1000);
+    c.close();
+  } finally {
+    await server.stop();
+  }
+});
+
+test('--replay names a damaged or foreign MCAP: cut off (replays what is whole), a bad CRC, another encoding, no calibration', async () => {
+  const bytes = fs.readFileSync(mcap);
+  // Cut off two thirds in, as a crash leaves a live MCAP: the complete chunks replay, said so.
+  const cut = path.join(OUT, 'mcap-cut.mcap');
+  fs.writeFileSync(cut, bytes.subarray(0, Math.floor(bytes.length * 2 / 3)));
+  const server = await startServer(['--port', '0', '--replay', cut]);
+  try {
+    await new Promise((r) => setTimeout(r, 200));
+    assert.match(server.stderr(), /mcap-cut\.mcap: the (file ends|record at byte \d+ runs past the end).*cut off.*replaying its (\d+) complete frames/);
+    const n = Number(server.stderr().match(/replaying its (\d+) complete frames/)[1]);
+    assert.ok(n > 10 && n < FRAMES, `${n} frames`);
+  } finally {
+    await server.stop();
+  }
+  // One byte of one JPEG changed inside a chunk: the chunk's CRC names the damage.
+  const bad = path.join(OUT, 'mcap-badcrc.mcap');
+  const damaged = Buffer.from(bytes);
+  const at = damaged.indexOf('"data":"', 2000) + 100;
+  damaged[at] = damaged[at] === 0x41 ? 0x42 : 0x41;
+  fs.writeFileSync(bad, damaged);
+  const crc = await runServer(['--port', '0', '--replay', bad]);
+  assert.equal(crc.code, 2, crc.stderr);
+  assert.match(crc.stderr, /mcap-badcrc\.mcap: byte \d+: a chunk fails its CRC-32 \(stored [0-9a-f]{8}, computed [0-9a-f]{8}\)/);
+  // The camera channel in another encoding.
+  const proto = path.join(OUT, 'mcap-protobuf.mcap');
+  await writeForeignMcap(proto, { imageEncoding: 'protobuf' });
+  const enc = await runServer(['--port', '0', '--replay', proto]);
+  assert.equal(enc.code, 2, enc.stderr);
+  assert.match(enc.stderr, /channel \/rov\/camera\/compressed \(foxglove\.CompressedImage\) is 'protobuf' encoded; this server reads JSON-encoded channels/);
+  // Not an MCAP at all, and an MCAP with frames but no calibration.
+  const csv = path.join(OUT, 'mcap-not.mcap');
+  fs.copyFileSync(path.join(rec, 'frames.csv'), csv);
+  const not = await runServer(['--port', '0', '--replay', csv]);
+  assert.equal(not.code, 2);
+  assert.match(not.stderr, /mcap-not\.mcap is not an MCAP file/);
+  const buffer = new TempBuffer();
+  const w = new McapWriter({ writable: buffer });
+  await w.start({ profile: '', library: 'test' });
+  const ch = await w.registerChannel({ topic: '/camera/image', schemaId: await w.registerSchema({ name: 'foxglove.CompressedImage', encoding: 'jsonschema', data: new Uint8Array() }), messageEncoding: 'json', metadata: new Map() });
+  const jpeg = fs.readFileSync(path.join(rec, readFrames(rec)[0].file)).toString('base64');
+  await w.addMessage({ channelId: ch, sequence: 0, logTime: 1n, publishTime: 1n, data: new TextEncoder().encode(JSON.stringify({ format: 'jpeg', data: jpeg })) });
+  await w.end();
+  const nocal = path.join(OUT, 'mcap-nocal.mcap');
+  fs.writeFileSync(nocal, buffer.get());
+  const none = await runServer(['--port', '0', '--replay', nocal]);
+  assert.equal(none.code, 2);
+  assert.match(none.stderr, /mcap-nocal\.mcap has no foxglove\.CameraCalibration message/);
+});
+
+test('--poses whose times miss every image is named (no silent dive without views)', async () => {
+  // The dive's true trajectory shifted by 1000 s: another clock.
+  const shifted = path.join(OUT, 'mcap-shifted-poses.txt');
+  const truth = fs.readFileSync(path.join(dive, 'groundtruth.txt'), 'utf8').trim().split('\n').filter((l) => !l.startsWith('#'));
+  fs.writeFileSync(shifted, truth.map((l) => { const v = l.split(/\s+/); v[0] = String(Number(v[0]) + 1000); return v.join(' '); }).join('\n') + '\n');
+  const server = await startServer(['--port', '0', '--images', path.join(dive, 'rgb.txt'), '--calib', path.join(dive, 'calib.yaml'), '--poses', shifted]);
+  try {
+    const c = await connect(server.wsUrl);
+    await c.waitFor(() => /none of the first 10 frames/.test(server.stderr()), 'the message', 20000);
+    c.close();
+    assert.match(server.stderr(), /--poses .*mcap-shifted-poses\.txt covers t = 100\d\.\d+ to 10\d\d\.\d+ s, but none of the first 10 frames \(t = \d+\.\d+ to \d+\.\d+ s\)/);
+  } finally {
+    await server.stop();
+  }
 });
