@@ -174,6 +174,9 @@ file(GLOB message_examples ${PROJECT_SOURCE_DIR}/proto/examples/valid/*.json
 egoexo_fuzz(fuzz_messages SANITIZED egoexo_proto RUNS 300000 SEEDS ${message_examples})
 egoexo_fuzz(fuzz_recording LIBS egoexo_server_lib RUNS 20000
             SANITIZED_SOURCES server/src/recording.cc common/src/files.cc)
+# MCAP replay (issue 25): the reader and the channel conventions under the sanitizers.
+egoexo_fuzz(fuzz_mcap LIBS egoexo_server_lib RUNS 20000
+            SANITIZED_SOURCES server/src/mcap_reader.cc server/src/mcap_recording.cc)
 # The files named at start: --config, --calib, a TUM trajectory.
 egoexo_fuzz(fuzz_files LIBS egoexo_server_lib egoexo_slam RUNS 20000
             SANITIZED_SOURCES server/src/config_file.cc slam/src/calibration.cc

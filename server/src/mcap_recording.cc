@@ -462,6 +462,11 @@ Recording ReadMcapRecording(const std::string& path, const Isometry3& T_body_cam
         f.T_world_body = *T_wc * T_body_cam.inverse();
         f.pose_valid = true;
       }
+      // Each transform is usable; their product may still not be (translations near the limit).
+      if (f.pose_valid && (!IsUsablePose(f.T_world_cam) || !IsUsablePose(f.T_world_body))) {
+        f.pose_valid = false;
+        f.T_world_cam = f.T_world_body = Isometry3::Identity();
+      }
       f.tracking_state =
           f.pose_valid ? proto::SceneTracking::kExternal : proto::SceneTracking::kNoPose;
     }
