@@ -21,6 +21,7 @@ add_library(egoexo_slam
   src/slam_system.cc
   src/slam_initialize.cc
   src/slam_tracking.cc
+  src/slam_given_poses.cc
   src/slam_bridging.cc
   src/gap_bridge.cc
 )

@@ -112,7 +112,7 @@ add_test(NAME node_ground_tool
          COMMAND ${EGOEXO_NODE_TEST} ${CMAKE_CURRENT_SOURCE_DIR}/ground/ground_tool.test.mjs)
 set_tests_properties(node_ground_tool PROPERTIES
   ENVIRONMENT "EGOEXO_GROUND=$<TARGET_FILE:egoexo-ground>;EGOEXO_TEST_OUTPUT=${CMAKE_BINARY_DIR}/test-output"
-  TIMEOUT 300)
+  TIMEOUT 600)
 
 # The MAVLink decoder against an independent reader on the real ArduSub logs (issue 21).
 add_test(NAME node_telemetry_tlog

@@ -34,6 +34,7 @@
 #include "egoexo/sim/telemetry.h"
 #include "egoexo/slam/calibration.h"
 #include "egoexo/slam/evaluation.h"
+#include "egoexo/slam/external_poses.h"
 #include "egoexo/slam/image_source.h"
 #include "egoexo/slam/slam_system.h"
 
@@ -45,12 +46,17 @@ constexpr const char* kUsage =
     R"(Usage: egoexo-ground (--sim PATH | --images DIR|LIST --calib FILE) --out DIR [options]
 
 The EgoExo++ ground surface over a dive: per-keyframe plane, patch and fusion, with the paper's
-metrics. Writes DIR/metrics.csv (one row per keyframe), DIR/summary.json and DIR/ground.ply
-(the fused cells, coloured; holes left out).
+metrics. Writes DIR/metrics.csv (one row per keyframe), DIR/summary.json, DIR/ground.ply
+(the fused cells, coloured; holes left out) and, with SLAM or external poses,
+DIR/trajectory.txt (TUM: the poses the ground was fused along); on a synthetic dive,
+DIR/truth.txt (TUM: the true T_world_cam of every frame).
 
   --sim PATH         synthetic dive: lawnmower, cave, hover, dive
-  --poses truth|slam synthetic poses and points: the simulator's (true points at detected
-                     corners), or our monocular SLAM's (default truth)
+  --poses truth|slam|FILE
+                     the poses and points: the simulator's (true points at detected corners),
+                     our monocular SLAM's (default truth), or an external SLAM's TUM trajectory
+                     FILE (T_world_cam; with --sim or --images) with our ORB points mapped along
+                     it, its poses held fixed (issue 25)
   --flat             synthetic seabed without relief, ripples or rocks
   --seed N           world seed (default 7)
   --frames K         frames (default 450)
@@ -79,6 +85,7 @@ struct Args {
 
 Args Parse(int argc, char** argv) {
   Args a;
+  bool external = false;
   FlagTable()
       .Help(kUsage)
       .Text("--sim", &a.sim_path)
@@ -109,11 +116,11 @@ Args Parse(int argc, char** argv) {
     throw InputError("give either --sim PATH or --images DIR|LIST (see --help)");
   if (!a.images.empty() && a.calib.empty()) throw InputError("--images needs --calib FILE");
   if (!a.mask.empty() && a.images.empty()) throw InputError("--mask is for --images");
-  if (a.poses != "truth" && a.poses != "slam") throw InputError("--poses must be truth or slam");
-  if (!a.images.empty()) a.poses = "slam";
+  external = a.poses != "truth" && a.poses != "slam";
+  if (!a.images.empty() && !external) a.poses = "slam";
   if (a.out.empty()) throw InputError("--out DIR is required");
   if (!a.telemetry.empty() && a.poses != "slam")
-    throw InputError("--telemetry is for SLAM poses (--poses slam or --images)");
+    throw InputError("--telemetry is for our SLAM's poses (--poses slam or --images)");
   if (a.telemetry == "sim" && a.sim_path.empty())
     throw InputError("--telemetry sim needs --sim PATH");
   if (a.frames < 10) throw InputError("--frames must be >= 10");
@@ -222,6 +229,12 @@ int Run(const Args& a) {
     so.sync_mapping = true;
     so.mask_path = a.mask;
     poses = pipeline::SlamPoses(calib, so, /*ground_input=*/true);
+  } else if (a.poses != "truth") {
+    slam::SlamOptions so;
+    so.sync_mapping = true;
+    so.mask_path = a.mask;
+    poses = pipeline::ExternalPosesMapped(slam::ExternalPoses::Load(a.poses), a.poses,
+                                          0.5 / calib.fps, calib, so);
   } else {
     poses = pipeline::TruePoses(dive.get(), a.every);
   }
@@ -290,6 +303,11 @@ int Run(const Args& a) {
   csv.flush();
   if (!csv) throw InputError("cannot write " + a.out + "/metrics.csv");
   WritePly(a.out + "/ground.ply", fusion.map());
+  // The trajectory the ground was fused along (TUM, T_world_cam in the pose source's world), to
+  // run it again as external poses (--poses FILE).
+  if (slam_system)
+    slam::WriteTumTrajectory(a.out + "/trajectory.txt", slam_system->FinalTrajectory());
+  if (!truth.empty()) slam::WriteTumTrajectory(a.out + "/truth.txt", truth);
 
   const ground::MetricsSummary s = ground::Summarize(fusion.history());
   TruthCheck check;

@@ -69,6 +69,32 @@ class External : public PoseSource {
   double first_t_s_ = 0;
 };
 
+// External poses with our points mapped along them (TrackWithPose).
+class ExternalMapped : public PoseSource {
+ public:
+  ExternalMapped(slam::ExternalPoses poses, std::string path, double max_dt_s,
+                 const slam::Calibration& calib, const slam::SlamOptions& options)
+      : external_(std::move(poses), std::move(path), max_dt_s), slam_(calib, options) {}
+
+  PoseResult Pose(const Frame& frame) override {
+    PoseResult out = external_.Pose(frame);
+    if (!out.T_world_cam) return out;
+    const slam::FrameResult r = slam_.TrackWithPose(frame.image_bgr, frame.t_s, *out.T_world_cam);
+    out.keyframe = r.keyframe;
+    out.map = slam_.Map();
+    if (r.keyframe) out.ground = ground::KeyframeInput(out.map.get(), r, frame.image_bgr);
+    return out;
+  }
+  std::string Describe() const override {
+    return external_.Describe() + ", our ORB points mapped along them";
+  }
+  slam::SlamSystem* slam() override { return &slam_; }
+
+ private:
+  External external_;
+  slam::SlamSystem slam_;
+};
+
 class Truth : public PoseSource {
  public:
   // A ground keyframe every `every_frames` frames, or (every_frames 0) at most every `every_s`
@@ -134,6 +160,12 @@ std::unique_ptr<PoseSource> SlamPoses(const slam::Calibration& calib,
 std::unique_ptr<PoseSource> ExternalPoseSource(slam::ExternalPoses poses, std::string path,
                                                double max_dt_s) {
   return std::make_unique<External>(std::move(poses), std::move(path), max_dt_s);
+}
+std::unique_ptr<PoseSource> ExternalPosesMapped(slam::ExternalPoses poses, std::string path,
+                                                double max_dt_s, const slam::Calibration& calib,
+                                                const slam::SlamOptions& options) {
+  return std::make_unique<ExternalMapped>(std::move(poses), std::move(path), max_dt_s, calib,
+                                          options);
 }
 std::unique_ptr<PoseSource> TruePoses(sim::DiveSimulator* sim, int ground_every_frames) {
   EGOEXO_CHECK(ground_every_frames >= 1);

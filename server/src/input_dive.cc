@@ -130,14 +130,19 @@ void InputDive::OpenPoses() {
   world.metric = options_.metric;
   world.manual_scale = options_.map_scale_m;
   world_ = std::make_unique<pipeline::SceneWorld>(world, T_body_cam_, telemetry_.get());
-  if (!options_.poses.empty()) {
-    poses_ = pipeline::ExternalPoseSource(slam::ExternalPoses::Load(options_.poses), options_.poses,
-                                          0.5 / std::max(1.0, calib_.fps));
-    return;
-  }
   slam::SlamOptions slam_options;
   slam_options.sync_mapping = !paced_;
-  poses_ = pipeline::SlamPoses(calib_, slam_options, common_.ground);
+  if (!options_.poses.empty()) {
+    const double max_dt_s = 0.5 / std::max(1.0, calib_.fps);
+    slam::ExternalPoses poses = slam::ExternalPoses::Load(options_.poses);
+    // With the ground on, our ORB points are mapped along the external poses for it (issue 25).
+    poses_ = common_.ground
+                 ? pipeline::ExternalPosesMapped(std::move(poses), options_.poses, max_dt_s, calib_,
+                                                 slam_options)
+                 : pipeline::ExternalPoseSource(std::move(poses), options_.poses, max_dt_s);
+  } else {
+    poses_ = pipeline::SlamPoses(calib_, slam_options, common_.ground);
+  }
   if (common_.ground) {
     // The paper's ground lengths are in SLAM units: at a manual scale they are worth that many
     // metres, so the same frames give the same planes and tiles whatever --map-scale says.
@@ -449,9 +454,9 @@ void InputDive::ProcessFrame(const pipeline::IngestStep& step) {
         *T_slam_cam, telemetry_ ? telemetry_->At(frame.t_s).depth_m : std::optional<double>());
   }
   if (world_step.fixed_now && ended_) PlaceEndedMap(world);
-  if (pose.slam) {
+  if (pose.map) {  // our SLAM's map, or our points mapped along external poses
     const auto& map = pose.map;
-    if (observer_ && pose.keyframe && map && map->map_id == pose.map_id) {
+    if (observer_ && pose.keyframe && map->map_id == pose.map_id) {
       auto scene_map = std::make_shared<SceneMap>();
       scene_map->map_id = map->map_id;
       for (const auto& k : map->keyframes)

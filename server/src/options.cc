@@ -176,8 +176,10 @@ Input:
   --camera N             a live V4L2 camera (/dev/videoN)
   --calib FILE           the camera's calibration (ORB-SLAM3 settings; pinhole radial-tangential)
   --fps F                frame rate of an image folder, or to override a video's
-  --poses FILE           poses from an external SLAM (TUM trajectory, T_world_cam) instead of
-                         ours (no ground then: it needs map points)
+  --poses FILE           poses from an external SLAM (TUM trajectory, T_world_cam; seconds, or
+                         nanoseconds as ORB-SLAM3's EuRoC files) instead of ours; the ground is
+                         fused from our ORB points mapped along them (README "Use ORB-SLAM3's
+                         trajectory")
   --realtime             feed the frames at their timestamps (default: as fast as SLAM tracks)
   --telemetry FILE       the dive's telemetry: a QGroundControl/MAVProxy .tlog or a CSV
                          (t_s,depth_m,roll_deg,pitch_deg,yaw_deg,altitude_m): world up from the

@@ -207,7 +207,21 @@ void LocalMapper::CullRecentPoints(Map* map, KeyFrame* kf) {
 }
 
 void LocalMapper::CreateNewPoints(Map* map, KeyFrame* kf) {
-  const std::vector<KeyFrame*> neighbours = kf->BestCovisible(options_.triangulation_neighbours);
+  std::vector<KeyFrame*> neighbours = kf->BestCovisible(options_.triangulation_neighbours);
+  if (kf->pose_given) {
+    // The keyframes just before it in time too: with given poses a new map starts without
+    // points, so covisibility cannot find its first partners (nor one after a turn).
+    std::lock_guard<std::mutex> lock(map->mutex);
+    int added = 0;
+    for (auto it = map->keyframes.rbegin();
+         it != map->keyframes.rend() && added < options_.triangulation_neighbours; ++it) {
+      KeyFrame* other = it->get();
+      if (other == kf || other->bad) continue;
+      if (std::find(neighbours.begin(), neighbours.end(), other) == neighbours.end())
+        neighbours.push_back(other);
+      ++added;
+    }
+  }
   const Features& f1 = *kf->features;
   const Eigen::Vector3d O1 = kf->Centre();
   const Isometry3 T1 = kf->T_cam_world;

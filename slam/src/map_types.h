@@ -114,7 +114,10 @@ struct KeyFrame {
   KeyFrameWeights connections;  // covisibility weights (shared points)
   cv::Mat thumbnail;            // small blurred grey image for relocalisation
   bool bad = false;
-  bool fixed = false;  // the gauge: the map's first keyframe
+  bool fixed = false;  // the gauge: the map's first keyframe (every keyframe when pose_given)
+  // Its pose came from outside (SlamSystem::TrackWithPose): fixed, and triangulated with the
+  // keyframes just before it as well as its covisible ones (a new map has no covisibility yet).
+  bool pose_given = false;
   // Set when culled (ORB-SLAM's spanning-tree parent): its best covisible keyframe then and the
   // pose relative to it, so that frames tracked against this keyframe follow what the bundle
   // adjustment later does to the map (this keyframe's own pose is no longer optimised).

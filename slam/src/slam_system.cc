@@ -217,25 +217,7 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
     s.clock_t_s = t_s;
   }
   s.clock_last_t_s = t_s;
-  cv::Mat gray, bgr;
-  if (image.channels() == 3) {
-    bgr = image;
-    cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
-  } else if (image.channels() == 4) {
-    cv::cvtColor(image, bgr, cv::COLOR_BGRA2BGR);
-    cv::cvtColor(image, gray, cv::COLOR_BGRA2GRAY);
-  } else {
-    gray = image;
-  }
-  Frame cur;
-  cur.id = s.frame_count++;
-  cur.t_s = t_s;
-  // The gap bridge's AKAZE looks at the image the ORB features came from: in dim water the
-  // equalised one (the raw one gave the synthetic dives too few blobs to match at all).
-  cur.features = s.extractor->Extract(gray, bgr, s.mask, &cur.feature_gray);
-  cur.gray = gray;
-  cur.Reset(cur.features->size());
-  s.records.push_back({t_s, s.map->map_id, nullptr, Isometry3::Identity()});
+  Frame cur = s.NewFrame(image, t_s);
 
   FrameResult result;
   result.frame_index = cur.id;
@@ -386,6 +368,35 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
   result.track_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() -
       mapping_wait_ms;
+  s.Count(cur, result);
+  return result;
+}
+
+Frame SlamSystem::Impl::NewFrame(const cv::Mat& image, double t_s) {
+  cv::Mat gray, bgr;
+  if (image.channels() == 3) {
+    bgr = image;
+    cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+  } else if (image.channels() == 4) {
+    cv::cvtColor(image, bgr, cv::COLOR_BGRA2BGR);
+    cv::cvtColor(image, gray, cv::COLOR_BGRA2GRAY);
+  } else {
+    gray = image;
+  }
+  Frame cur;
+  cur.id = frame_count++;
+  cur.t_s = t_s;
+  // The gap bridge's AKAZE looks at the image the ORB features came from: in dim water the
+  // equalised one (the raw one gave the synthetic dives too few blobs to match at all).
+  cur.features = extractor->Extract(gray, bgr, mask, &cur.feature_gray);
+  cur.gray = gray;
+  cur.Reset(cur.features->size());
+  records.push_back({t_s, map->map_id, nullptr, Isometry3::Identity()});
+  return cur;
+}
+
+void SlamSystem::Impl::Count(const Frame& cur, const FrameResult& result) {
+  Impl& s = *this;
   {
     std::lock_guard<std::mutex> lock(s.stats_mutex);
     ++s.stats.frames;
@@ -407,7 +418,6 @@ FrameResult SlamSystem::Track(const cv::Mat& image, double t_s) {
     if (cur.features && cur.features->equalised) ++s.stats.frames_equalised;
     s.track_ms.push_back(result.track_ms);
   }
-  return result;
 }
 
 std::shared_ptr<const MapSnapshot> SlamSystem::Map() const {

@@ -4,6 +4,7 @@
 //   slam_initialize.cc  the two-view start of a map, and its placement into a continued map
 //   slam_tracking.cc    motion model, reference keyframe, local map, relocalisation
 //   slam_bridging.cc    the AKAZE gap bridge in tracking: lost frames, checked steps, restarts
+//   slam_given_poses.cc TrackWithPose(): mapping with every pose given (an external SLAM's)
 // Everything here belongs to the tracking thread (the one that calls SlamSystem::Track), except
 // `stats` (stats_mutex) and what LocalMapper shares through its own locks.
 #pragma once
@@ -153,10 +154,19 @@ struct SlamSystem::Impl {
   Isometry3 PlacedPose(const PlacedFrame& f) const {
     return f.reference ? f.T_cam_ref * f.reference->CurrentPose() : f.T_cam_ref;
   }
-  int TrackLocalMap(Frame& cur, bool just_relocalized);
+  // `optimise_pose` false (TrackWithPose): the pose stays as given, and a match is an outlier
+  // by its reprojection error at that pose (chi² 2 DoF at 95 %).
+  int TrackLocalMap(Frame& cur, bool just_relocalized, bool optimise_pose = true);
   int OptimizeFramePose(Frame& cur);
+  int ClassifyAtPose(Frame& cur);  // OptimizeFramePose's outliers without moving the pose
   bool NeedKeyFrame(const Frame& cur, int tracked) const;
   KeyFrame* MakeKeyFrame(const Frame& frame);
+  // The next frame: grey and colour images, features, and its record for the final trajectory.
+  Frame NewFrame(const cv::Mat& image, double t_s);
+  // The frame's result into the statistics (stats_mutex).
+  void Count(const Frame& cur, const FrameResult& result);
+  // TrackWithPose's keyframe choice (slam_given_poses.cc). Map lock held.
+  bool NeedKeyFrameAtPose(const Frame& cur, int tracked) const;
 };
 
 // A normalised 64x48 thumbnail of the image (relocalisation's keyframe candidates).

@@ -27,10 +27,12 @@ cv::Mat Thumbnail(const cv::Mat& gray) {
   return f;
 }
 
-int SlamSystem::Impl::OptimizeFramePose(Frame& cur) {
-  std::vector<PoseObservation> obs;
-  std::vector<int> index;
-  const Features& f = *cur.features;
+namespace {
+
+// Calls fn(i, point) for each keypoint matched to a map point, dropping the matches to points
+// culled since.
+template <typename Fn>
+void ForEachMatch(Frame& cur, Fn fn) {
   for (size_t i = 0; i < cur.points.size(); ++i) {
     const MapPointPtr& p = cur.points[i];
     if (!p) continue;
@@ -38,12 +40,38 @@ int SlamSystem::Impl::OptimizeFramePose(Frame& cur) {
       cur.points[i] = nullptr;
       continue;
     }
-    obs.push_back({p->p_world, f.un[i], pyramid.inv_sigma2[f.keypoints[i].octave]});
-    index.push_back(static_cast<int>(i));
+    fn(i, *p);
   }
+}
+
+}  // namespace
+
+int SlamSystem::Impl::OptimizeFramePose(Frame& cur) {
+  std::vector<PoseObservation> obs;
+  std::vector<int> index;
+  const Features& f = *cur.features;
+  ForEachMatch(cur, [&](size_t i, const MapPoint& p) {
+    obs.push_back({p.p_world, f.un[i], pyramid.inv_sigma2[f.keypoints[i].octave]});
+    index.push_back(static_cast<int>(i));
+  });
   std::vector<bool> outlier;
   const int inliers = OptimizePose(K, obs, PoseOptimizationOptions{}, &cur.T_cam_world, &outlier);
   for (size_t k = 0; k < index.size(); ++k) cur.outlier[index[k]] = outlier[k];
+  return inliers;
+}
+
+int SlamSystem::Impl::ClassifyAtPose(Frame& cur) {
+  const PoseOptimizationOptions chi2;
+  const Features& f = *cur.features;
+  int inliers = 0;
+  ForEachMatch(cur, [&](size_t i, const MapPoint& p) {
+    const Eigen::Vector3d p_cam = cur.T_cam_world * p.p_world;
+    const double e2 = p_cam.z() > 0 ? (K.Project(p_cam) - f.un[i]).squaredNorm() *
+                                          pyramid.inv_sigma2[f.keypoints[i].octave]
+                                    : INFINITY;
+    cur.outlier[i] = !(e2 <= chi2.chi2_threshold);
+    inliers += !cur.outlier[i];
+  });
   return inliers;
 }
 
@@ -242,7 +270,7 @@ bool SlamSystem::Impl::Relocalize(Frame& cur) {
   return false;
 }
 
-int SlamSystem::Impl::TrackLocalMap(Frame& cur, bool just_relocalized) {
+int SlamSystem::Impl::TrackLocalMap(Frame& cur, bool just_relocalized, bool optimise_pose) {
   // Local keyframes: those sharing points with the frame, and their best neighbours.
   KeyFrameWeights counts;
   for (const auto& p : cur.points) {
@@ -304,7 +332,7 @@ int SlamSystem::Impl::TrackLocalMap(Frame& cur, bool just_relocalized) {
   const int found =
       SearchByProjection(K, pyramid, queries, just_relocalized ? 2.0 : 1.0, 0.8, false, &cur);
 
-  const int inliers = OptimizeFramePose(cur);
+  const int inliers = optimise_pose ? OptimizeFramePose(cur) : ClassifyAtPose(cur);
   const bool debug = DebugLog();
   if (debug) {
     std::fprintf(

@@ -39,6 +39,13 @@ std::vector<StampedPose> ReadTumTrajectory(const std::string& path) {
     p.T_world_cam.translation() = Eigen::Vector3d(v[1], v[2], v[3]);
     poses.push_back(p);
   }
+  // Nanoseconds: ORB-SLAM3's SaveTrajectoryEuRoC (CameraTrajectory.txt of its EuRoC examples)
+  // writes 1e9 t. A first time of 1e14 or more cannot be seconds (3 million years) but is 28
+  // hours of nanoseconds; Unix times in nanoseconds are about 1.7e18.
+  constexpr double kNanosecondsFrom = 1e14;
+  if (!poses.empty() && poses.front().t_s >= kNanosecondsFrom) {
+    for (StampedPose& p : poses) p.t_s *= 1e-9;
+  }
   return poses;
 }
 

@@ -28,6 +28,20 @@ TEST(TumTrajectory, RoundTripsPoses) {
   EXPECT_TRUE(read[1].T_world_cam.isApprox(poses[1].T_world_cam, 1e-8));
 }
 
+TEST(TumTrajectory, ReadsNanosecondTimesAsOrbSlam3WritesThemForEuroc) {
+  // SaveTrajectoryEuRoC: fixed, 6 decimals of 1e9 t, then the camera's position and quaternion.
+  const std::string path = TempPath("nanoseconds.txt");
+  std::ofstream(path) << "1403636579763555584.000000 0.1 0.2 0.3 0 0 0 1\n"
+                         "1403636579813555456.000000 0.2 0.2 0.3 0 0 0 1\n";
+  const auto read = ReadTumTrajectory(path);
+  ASSERT_EQ(read.size(), 2u);
+  EXPECT_NEAR(read[0].t_s, 1403636579.763555584, 1e-6);
+  EXPECT_NEAR(read[1].t_s - read[0].t_s, 0.05, 1e-6);
+  // Seconds stay seconds, however late (a Unix time, or a long dive counted from 0).
+  std::ofstream(path, std::ios::trunc) << "1403636579.763555 0 0 0 0 0 0 1\n";
+  EXPECT_DOUBLE_EQ(ReadTumTrajectory(path)[0].t_s, 1403636579.763555);
+}
+
 TEST(TumTrajectory, ReadsTheSharedEurocGroundTruth) {
   // The shared data sits beside the checkout (../shared/data, see its README).
   const char* source = std::getenv("EGOEXO_SOURCE_DIR");

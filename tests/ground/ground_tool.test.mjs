@@ -81,3 +81,31 @@ test('SLAM poses in the metric world from the simulated telemetry: the ground is
   const unitsPercent = (100 * units.truth.height_rmse_m) / units.truth.mean_altitude_m;
   assert.ok(percent < unitsPercent, `metres ${percent.toFixed(2)} % against SLAM units ${unitsPercent.toFixed(2)} %`);
 });
+
+test('external poses (issue 25): our ORB points mapped along another SLAM\'s trajectory give the ground our SLAM gives', () => {
+  // Our SLAM's own run (written by the test above, or here), then its trajectory read back as an
+  // external TUM file, and the simulator's true trajectory as one: each maps our ORB points with
+  // the poses held fixed. Compared in square metres (cells of 0.04 units, times the Sim(3) scale to
+  // the truth) and by the fused height's RMSE against the true seabed.
+  const slamOut = path.join(OUT, 'ground-slam-units');
+  const ours = fs.existsSync(path.join(slamOut, 'trajectory.txt'))
+    ? JSON.parse(fs.readFileSync(path.join(slamOut, 'summary.json'), 'utf8'))
+    : run('slam-units', ['--sim', 'lawnmower', '--poses', 'slam']);
+  const area = (s) => s.truth.drawn_cells * (0.04 * s.truth.scale_to_truth) ** 2;
+  for (const [name, file] of [['ext-slam', 'trajectory.txt'], ['ext-truth', 'truth.txt']]) {
+    const s = run(name, ['--sim', 'lawnmower', '--poses', path.join(slamOut, file)]);
+    assert.equal(s.poses, path.join(slamOut, file));
+    assert.ok(s.success_rate > 0.95 && s.keyframes > 50, `${name}: ${s.keyframes} keyframes, success ${s.success_rate}`);
+    const ratio = area(s) / area(ours);
+    assert.ok(Math.abs(ratio - 1) < 0.1, `${name}: ${area(s).toFixed(1)} m² fused against our SLAM's ${area(ours).toFixed(1)} m²`);
+    assert.ok(s.truth.height_rmse_m < 1.1 * ours.truth.height_rmse_m,
+      `${name}: height RMSE ${s.truth.height_rmse_m.toFixed(4)} m against our SLAM's ${ours.truth.height_rmse_m.toFixed(4)} m`);
+    console.log(`# ${name}: ${area(s).toFixed(1)} m² (ours ${area(ours).toFixed(1)}), height RMSE ${(100 * s.truth.height_rmse_m).toFixed(2)} cm (ours ${(100 * ours.truth.height_rmse_m).toFixed(2)})`);
+  }
+  // The true poses are metric: the Sim(3) to the truth is the identity.
+  const truthRun = JSON.parse(fs.readFileSync(path.join(OUT, 'ground-ext-truth', 'summary.json'), 'utf8'));
+  assert.ok(Math.abs(truthRun.truth.scale_to_truth - 1) < 1e-6);
+  const bad = spawnSync(BIN, ['--sim', 'lawnmower', '--poses', path.join(OUT, 'no-such-trajectory.txt'), '--out', path.join(OUT, 'ground-bad')], { encoding: 'utf8' });
+  assert.equal(bad.status, 2);
+  assert.match(bad.stderr, /no-such-trajectory\.txt/);
+});

@@ -97,7 +97,7 @@ test('a calibration for another camera stops the input, not the server', async (
   }
 });
 
-test('--poses: an external SLAM\'s TUM trajectory poses the frames instead of ours', async () => {
+test('--poses: an external SLAM\'s TUM trajectory poses the frames instead of ours, and the ground is fused along it', async () => {
   // Our own SLAM's trajectory stands in for ORB-SLAM3's (same convention: the first camera's
   // frame as the world); written by the video test above, or here.
   const traj = path.join(OUT, 'input-frames.txt');
@@ -110,9 +110,18 @@ test('--poses: an external SLAM\'s TUM trajectory poses the frames instead of ou
     const states = new Set(c.texts.filter((m) => m.type === 'scene').map((m) => m.tracking_state));
     assert.ok(states.has('external'), `states ${[...states]}`);
     assert.equal(ended.slam, undefined, 'our SLAM did not run');
+    // Issue 25: the ground is fused from our ORB points mapped along the external poses.
+    const ground = c.texts.filter((m) => m.type === 'scene' && m.ground).at(-1)?.ground;
+    assert.ok(ground && ground.tiles > 0 && ground.keyframes > 5, `ground ${JSON.stringify(ground)}`);
     // The last pose is the trajectory's last one, turned into the z-up scene frame (x = camera
-    // z, y = -camera x, z = -camera y), at --map-scale 1.
-    const [, tx, ty, tz] = tum.at(-1).split(/\s+/).map(Number);
+    // z, y = -camera x, z = -camera y), at --map-scale 1, and levelled through the default
+    // mount's 20° tilt (up from the body: the world is fixed at the fifth keyframe, which the
+    // points mapped along the poses now make; issue 21's tilt fix).
+    const [, cx, cy, cz] = tum.at(-1).split(/\s+/).map(Number);
+    const tilt = (20 * Math.PI) / 180;
+    const tz = cz * Math.cos(tilt) - cy * Math.sin(tilt);
+    const tx = cx;
+    const ty = cz * Math.sin(tilt) + cy * Math.cos(tilt);
     c.send(JSON.stringify({ type: 'view', seq: 1, mode: 'eob', f: 5 }));
     assert.equal(decodeJpeg((await c.waitFrame(1, 10000)).jpeg).width, 640);
     const body = ended.rov_pose.position;

@@ -8,9 +8,11 @@
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <random>
+#include <set>
 
 #include "egoexo/sim/dive.h"
 #include "egoexo/sim/output.h"
@@ -29,6 +31,20 @@ std::string DataDir() {
     ADD_FAILURE() << "test data folder " << dir << " is missing (see ../shared/data/README.md)";
   }
   return dir;
+}
+
+// The synthetic lawnmower dive (the default world), rendered on the calling thread.
+sim::DiveOptions Lawnmower() {
+  sim::DiveOptions o;
+  o.path = "lawnmower";
+  o.render_threads = 0;
+  return o;
+}
+// Offline processing: results independent of the machine's speed.
+SlamOptions Offline() {
+  SlamOptions options;
+  options.sync_mapping = true;
+  return options;
 }
 
 struct SlamRun {
@@ -234,13 +250,9 @@ namespace {
 // tracking is lost, then relocalised in the same map, with poses that still agree with the
 // truth. A camera that then shows another place for long starts a new map and says so.
 TEST(SlamSynthetic, RelocalisesAfterLossThenStartsANewMapAnnounced) {
-  sim::DiveOptions o;
-  o.path = "lawnmower";
-  o.render_threads = 0;
+  const sim::DiveOptions o = Lawnmower();
   sim::DiveSimulator dive(o);
-  SlamOptions options;
-  options.sync_mapping = true;
-  SlamSystem slam(CalibrationFromCameraModel(dive.camera(), o.camera.fps), options);
+  SlamSystem slam(CalibrationFromCameraModel(dive.camera(), o.camera.fps), Offline());
   std::vector<StampedPose> truth, live;
   double t = 0;
   const double dt = 1.0 / o.camera.fps;
@@ -295,6 +307,76 @@ TEST(SlamSynthetic, RelocalisesAfterLossThenStartsANewMapAnnounced) {
   EXPECT_TRUE(announced);
   EXPECT_EQ(map_id, 1u);
   EXPECT_EQ(slam.Stats().maps_started, 2u);
+}
+
+// Each map point against the true surfaces (the seabed, its rocks, the pipe and the guideline),
+// along the ray from a keyframe that sees it: |distance to the point - distance to the first
+// surface hit| in metres, the map taken into the true world by `to_true` (a point's error is
+// along its viewing ray, where a monocular depth is uncertain).
+std::vector<double> DepthErrors(const MapSnapshot& map, const Sim3& to_true,
+                                sim::DiveSimulator& dive) {
+  std::map<uint64_t, Eigen::Vector3d> p_true;
+  for (const MapPointInfo& p : map.points) p_true[p.id] = to_true.Apply(p.p_world);
+  std::set<uint64_t> seen;
+  std::vector<double> error_m;
+  for (const KeyFrameInfo& kf : map.keyframes) {
+    const Eigen::Vector3d c = to_true.Apply(kf.T_world_cam.translation());
+    for (const uint64_t id : kf.point_ids) {
+      const auto it = p_true.find(id);
+      if (it == p_true.end() || !seen.insert(id).second) continue;
+      const Eigen::Vector3d ray = it->second - c;
+      const auto t = dive.renderer().Intersect(c.cast<float>(), ray.normalized().cast<float>());
+      if (t) error_m.push_back(std::abs(ray.norm() - *t));
+    }
+  }
+  std::sort(error_m.begin(), error_m.end());
+  return error_m;
+}
+
+// Mapping with the poses held fixed (issue 25): with the synthetic dive's true poses given, every
+// pose stays as given, and the points are as close to the true surfaces as our own SLAM's map
+// (aligned to the truth by the Sim(3) of its trajectory) on the same frames.
+TEST(SlamSynthetic, TrackWithPoseMapsAsWellAsOurSlamAlongTheGivenPoses) {
+  const sim::DiveOptions o = Lawnmower();
+  sim::DiveSimulator dive(o);
+  const Calibration calib = CalibrationFromCameraModel(dive.camera(), o.camera.fps);
+  SlamSystem given(calib, Offline()), ours(calib, Offline());
+  std::vector<StampedPose> truth;
+  int keyframes = 0;
+  for (int k = 0; k < 150; ++k) {
+    const sim::DiveFrame f = dive.Render(k);
+    const cv::Mat bgr = sim::ToBgr(f.image);
+    const FrameResult r = given.TrackWithPose(bgr, f.t_s, f.T_world_cam);
+    ASSERT_TRUE(r.has_pose);
+    EXPECT_TRUE(r.T_world_cam.isApprox(f.T_world_cam, 1e-12));
+    keyframes += r.keyframe;
+    ours.Track(bgr, f.t_s);
+    truth.push_back({f.t_s, f.T_world_cam});
+  }
+  EXPECT_GE(keyframes, 10);
+  // The final trajectory is the given one (no keyframe moved).
+  const std::vector<StampedPose> final_poses = given.FinalTrajectory();
+  ASSERT_EQ(final_poses.size(), truth.size());
+  for (size_t i = 0; i < truth.size(); ++i)
+    EXPECT_LT(
+        (final_poses[i].T_world_cam.translation() - truth[i].T_world_cam.translation()).norm(),
+        1e-9);
+  const std::vector<double> e_given = DepthErrors(*given.Map(), Sim3{}, dive);
+  const Sim3 ours_to_true = ComputeAte(truth, ours.FinalTrajectory(), 0.005, true).alignment;
+  const std::vector<double> e_ours = DepthErrors(*ours.Map(), ours_to_true, dive);
+  ASSERT_GE(e_given.size(), 500u);
+  ASSERT_GE(e_ours.size(), 100u);
+  const auto at = [](const std::vector<double>& e, double q) {
+    return e[size_t(q * (e.size() - 1))];
+  };
+  std::printf(
+      "TrackWithPose: %d keyframes, %zu points; depth error median %.4f m, p75 %.4f; our SLAM's "
+      "map: %zu points, median %.4f m, p75 %.4f\n",
+      keyframes, e_given.size(), at(e_given, 0.5), at(e_given, 0.75), e_ours.size(),
+      at(e_ours, 0.5), at(e_ours, 0.75));
+  EXPECT_LT(at(e_given, 0.5), 1.1 * at(e_ours, 0.5));
+  EXPECT_LT(at(e_given, 0.75), 1.1 * at(e_ours, 0.75));
+  EXPECT_GE(e_given.size(), e_ours.size() * 9 / 10);  // as many points
 }
 
 }  // namespace

@@ -49,6 +49,12 @@ std::unique_ptr<PoseSource> SlamPoses(const slam::Calibration& calib,
 // An external SLAM's poses: the one nearest each frame's time within `max_dt_s`.
 std::unique_ptr<PoseSource> ExternalPoseSource(slam::ExternalPoses poses, std::string path,
                                                double max_dt_s);
+// The same poses, and a map of our ORB points triangulated along them with the poses held fixed
+// (slam::SlamSystem::TrackWithPose, issue 25): each keyframe's pose and points as ground input,
+// so that the ground works on another SLAM's trajectory. Frames without a pose are not mapped.
+std::unique_ptr<PoseSource> ExternalPosesMapped(slam::ExternalPoses poses, std::string path,
+                                                double max_dt_s, const slam::Calibration& calib,
+                                                const slam::SlamOptions& options);
 // The simulator's true poses (frames from SimulatedFrames), and every `ground_every_frames`-th
 // frame a ground keyframe from the true points (TrueGroundInput); `sim` renders the points.
 std::unique_ptr<PoseSource> TruePoses(sim::DiveSimulator* sim, int ground_every_frames);

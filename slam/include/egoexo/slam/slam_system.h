@@ -173,6 +173,13 @@ class SlamSystem {
 
   // Tracks one frame (BGR or grey, the calibration's size; the caller checks). `t_s` seconds.
   FrameResult Track(const cv::Mat& image, double t_s);
+  // Mapping with the poses held fixed (issue 25): the frame's pose is given (another SLAM's
+  // T_world_cam, in its world and units) and only the map is estimated. Keyframes are chosen as
+  // tracking chooses them (and every third of keyframe_max_interval while there is nothing to
+  // track); points are triangulated between keyframes and refined by bundle adjustment with
+  // every keyframe's pose fixed. The result's pose is the given one; its point ids are the map
+  // points the frame sees. A SlamSystem takes either Track() or TrackWithPose(), not both.
+  FrameResult TrackWithPose(const cv::Mat& image, double t_s, const Isometry3& T_world_cam);
 
   std::shared_ptr<const MapSnapshot> Map() const;
   SlamStats Stats() const;

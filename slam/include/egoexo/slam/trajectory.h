@@ -17,7 +17,9 @@ struct StampedPose {
   Isometry3 T_world_cam = Isometry3::Identity();
 };
 
-// Throws InputError naming the file, the line and the problem.
+// Throws InputError naming the file, the line and the problem. Times in nanoseconds (a first
+// timestamp of 1e14 or more, as ORB-SLAM3's EuRoC-format CameraTrajectory.txt) are converted to
+// seconds.
 std::vector<StampedPose> ReadTumTrajectory(const std::string& path);
 // Writes with 9 decimals (nanosecond timestamps); throws InputError if the file cannot be written.
 void WriteTumTrajectory(const std::string& path, const std::vector<StampedPose>& poses);
