@@ -251,6 +251,15 @@ McapDive::McapDive(McapWriter* writer, const CameraModel& camera) : w_(writer), 
                       {"uvs", kNumbers},
                       {"png", {{"type", "string"}, {"contentEncoding", "base64"}}}},
                      "/egoexo/ground_texture");
+  telemetry_ = channel("egoexo.Telemetry",
+                       {{"t_s", {{"type", "number"}}},
+                        {"depth_m", {{"type", {"number", "null"}}}},
+                        {"altitude_m", {{"type", {"number", "null"}}}},
+                        {"altitude_source", kString},
+                        {"world_up_source", kString},
+                        {"heading_north", {{"type", "boolean"}}},
+                        {"scale", {{"type", {"object", "null"}}}}},
+                       "/egoexo/telemetry");
   tracking_ = channel("egoexo.Tracking", {{"state", kString}, {"map_id", {{"type", "integer"}}}},
                       "/egoexo/tracking");
   metrics_ = channel("egoexo.GroundMetrics",
@@ -344,6 +353,26 @@ void McapDive::RemoveTile(double t_s, const std::string& id) {
 }
 
 void McapDive::Metrics(const ground::FrameMetrics& m) { Put(metrics_, m.t_s, MetricsJson(m)); }
+
+void McapDive::Telemetry(const TelemetrySample& t) {
+  const auto number = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  json m = {{"t_s", t.t_s},
+            {"depth_m", number(t.depth_m)},
+            {"altitude_m", number(t.altitude_m)},
+            {"altitude_source", proto::ToString(t.altitude_source)},
+            {"world_up_source", t.world_up_source},
+            {"heading_north", t.heading_north}};
+  if (t.scale) {
+    m["scale"] = {{"m_per_unit", t.scale->value},
+                  {"source", t.scale->source},
+                  {"confidence", t.scale->confidence},
+                  {"samples", t.scale->samples},
+                  {"fixed", t.scale->fixed}};
+  } else {
+    m["scale"] = nullptr;
+  }
+  Put(telemetry_, t.t_s, m);
+}
 
 void McapDive::Finish() {
   if (frames_ > 0 && path_sent_s_ != last_t_s_) Path();

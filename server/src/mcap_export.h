@@ -15,6 +15,8 @@
 //   /egoexo/ground_texture egoexo.GroundTexture     each tile's texture (PNG) and uvs, with it
 //   /egoexo/tracking     egoexo.Tracking            SLAM's state, when it changes
 //   /egoexo/ground_metrics egoexo.GroundMetrics     each ground keyframe's metrics (Eqs. 7-10)
+//   /egoexo/telemetry    egoexo.Telemetry           live only: depth, altitude, the world's scale
+//                                                   and up, per frame
 // Times are the recording's dive clock (t_s) in nanoseconds. Frames: `world` is the scene's (z
 // up; metres, or SLAM units where the recording had no scale), `base_link` the vehicle's body
 // (x forward, y left, z up), `camera` OpenCV's (x right, y down, z forward).
@@ -49,6 +51,17 @@ class McapDive {
   void Tile(double t_s, const std::string& id, const Mesh& mesh, const Isometry3& T_world_mesh);
   void RemoveTile(double t_s, const std::string& id);  // a tile a new SLAM map dropped
   void Metrics(const ground::FrameMetrics& metrics);
+  // What the vehicle's telemetry gave the scene at a frame (the live recorder only: a recording
+  // folder keeps no telemetry of its own). NaN: unknown.
+  struct TelemetrySample {
+    double t_s = 0;
+    double depth_m = NAN, altitude_m = NAN;
+    proto::AltitudeSource altitude_source = proto::AltitudeSource::kUnknown;
+    std::optional<proto::SceneSummary::Scale> scale;
+    std::string world_up_source;
+    bool heading_north = false;
+  };
+  void Telemetry(const TelemetrySample& t);
   void Finish();  // the path's last message
   int frames() const { return frames_; }
   int tiles() const { return tiles_written_; }
@@ -58,7 +71,8 @@ class McapDive {
   void Path();
   McapWriter* w_;
   CameraModel camera_;
-  uint16_t image_, calibration_, tf_, pose_, path_, tiles_, frame_, texture_, tracking_, metrics_;
+  uint16_t image_, calibration_, tf_, pose_, path_, tiles_, frame_, texture_, tracking_, metrics_,
+      telemetry_;
   int frames_ = 0, tiles_written_ = 0, last_state_ = -1;
   nlohmann::json path_poses_ = nlohmann::json::array();
   double path_sent_s_ = -1e9, last_t_s_ = 0;

@@ -39,6 +39,7 @@ Role RoleOf(const std::string& schema, const std::string& topic) {
       {"egoexo.GroundTexture", Role::kTexture},
       {"egoexo.GroundMetrics", Role::kMetrics},
       {"egoexo.Tracking", Role::kDerived},
+      {"egoexo.Telemetry", Role::kDerived},
       {"foxglove.PoseInFrame", Role::kDerived},
       {"foxglove.PosesInFrame", Role::kDerived},
   };

@@ -191,10 +191,23 @@ void Recorder::WriteMcap(const SceneState& s, bool new_frame) {
     r.T_world_cam = f.T_world_cam;
     r.T_world_body = s.T_world_body;
     r.map_id = s.slam ? s.slam->map_id : 0u;
+    if (std::isfinite(s.altitude_m)) {  // as frames.csv has it
+      r.altitude_m = s.altitude_m;
+      r.altitude_source = s.altitude_source;
+    }
     // The JPEG as it is (no copy of it per frame): base64 reads it in place.
     const auto& bytes = f.jpeg->jpeg;
     mcap_dive_->Frame(r,
                       std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+    McapDive::TelemetrySample t;
+    t.t_s = f.t_s;
+    t.depth_m = s.depth_m;
+    t.altitude_m = s.altitude_m;
+    t.altitude_source = s.altitude_source;
+    t.scale = s.scale;
+    t.world_up_source = s.world_up_source;
+    t.heading_north = s.heading_north;
+    mcap_dive_->Telemetry(t);
   } else if (s.ground) {
     const double t_s = s.camera ? s.camera->t_s : 0.0;
     mcap_dive_->Metrics(s.ground->last);

@@ -190,6 +190,16 @@ test('--record-mcap writes the same dive live beside the folder: the frames and 
     const q = p.json.pose.position;
     assert.ok(Math.hypot(q.x - posed[i].body_tx, q.y - posed[i].body_ty, q.z - posed[i].body_tz) < 1e-6, `pose ${i}`);
   });
+  // The telemetry the scene had at each frame (live only): the altitude frames.csv has.
+  const telemetry = byTopic['/egoexo/telemetry'];
+  assert.equal(telemetry.length, frames.length, 'a telemetry message per frame');
+  telemetry.forEach((m, i) => {
+    const want = frames[i].altitude_m;
+    if (typeof want === 'number') assert.ok(Math.abs(m.json.altitude_m - want) < 1e-5, `altitude ${i}: ${m.json.altitude_m} against ${want}`);
+    else assert.equal(m.json.altitude_m, null);
+    assert.ok('depth_m' in m.json && 'scale' in m.json && 'world_up_source' in m.json);
+  });
+  assert.ok(telemetry.some((m) => typeof m.json.altitude_m === 'number'), 'some frames have an altitude');
   // Live, a tile is sent at each change (the export sends each one once, its last state).
   const ids = new Set((byTopic['/ground/tiles'] ?? []).flatMap((m) => m.json.entities.map((e) => e.id)));
   const plys = fs.readdirSync(path.join(rec2, 'ground')).filter((f) => f.endsWith('.ply'));
