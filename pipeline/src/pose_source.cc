@@ -20,6 +20,7 @@ class Slam : public PoseSource {
     if (r.has_pose) out.T_world_cam = r.T_world_cam;
     out.map_id = r.map_id;
     out.keyframe = r.keyframe;
+    out.map_id = r.map_id;
     out.map = slam_.Map();
     out.slam = SlamStatusOf(r, out.map.get());
     if (ground_input_ && r.keyframe)
@@ -81,6 +82,7 @@ class ExternalMapped : public PoseSource {
     if (!out.T_world_cam) return out;
     const slam::FrameResult r = slam_.TrackWithPose(frame.image_bgr, frame.t_s, *out.T_world_cam);
     out.keyframe = r.keyframe;
+    out.map_id = r.map_id;
     out.map = slam_.Map();
     if (r.keyframe) out.ground = ground::KeyframeInput(out.map.get(), r, frame.image_bgr);
     return out;

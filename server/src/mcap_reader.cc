@@ -193,7 +193,7 @@ Expected<McapReader::Scan> McapReader::ReadAll(
     const uint8_t op = static_cast<uint8_t>(head[0]);
     const uint64_t length = Le64(head, 1);
     if (op == kDataEnd || op == kFooter) {
-      if (op == kDataEnd && ReadAt(at + kRecordHead, 4, &content)) {
+      if (op == kDataEnd && length >= 4 && ReadAt(at + kRecordHead, 4, &content)) {
         const uint32_t stored = static_cast<uint32_t>(Le64(content + std::string(4, '\0'), 0));
         if (stored != 0 && stored != data_crc)
           return Damaged(at, "the data section fails its CRC-32: the file is damaged");

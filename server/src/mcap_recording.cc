@@ -59,11 +59,57 @@ double TimeOf(const json& m, uint64_t log_time_ns) {
   return static_cast<double>(log_time_ns) * 1e-9;
 }
 
+// A JSON text nested deeper than this is refused before it is parsed: nlohmann's parser is
+// iterative, but copying a value recurses once per level (a message of "[[[[..." would overflow
+// the stack), and no message of the read schemas nests deeper than 8.
+constexpr int kMaxJsonDepth = 64;
+// The largest message read, but for the camera's (a 32 MiB JPEG in base64, with its fields).
+constexpr size_t kMaxMessageBytes = size_t{48} << 20;
+
+// Whether `text`'s arrays and objects nest at most `max_depth` deep (strings skipped).
+bool NestsAtMost(std::string_view text, int max_depth) {
+  int depth = 0;
+  bool in_string = false, escaped = false;
+  for (const char c : text) {
+    if (in_string) {
+      if (escaped)
+        escaped = false;
+      else if (c == '\\')
+        escaped = true;
+      else if (c == '"')
+        in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > max_depth) return false;
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+  return true;
+}
+
 double Number(const json& o, const char* key) {
   if (!o.is_object() || !o.contains(key) || !o[key].is_number())
     throw std::invalid_argument(std::string("no number '") + key + "'");
   return o[key].get<double>();
 }
+// A map id: a whole number that fits 32 bits (else 0, the first map).
+uint32_t MapIdOf(const json& o) {
+  if (!o.contains("map_id") || !o["map_id"].is_number_unsigned()) return 0;
+  const uint64_t v = o["map_id"].get<uint64_t>();
+  if (v > UINT32_MAX) throw std::invalid_argument("map_id beyond 32 bits");
+  return static_cast<uint32_t>(v);
+}
+
+// A float from a JSON number, which must be finite as a float.
+float FiniteFloat(const json& v, const char* what) {
+  if (!v.is_number()) throw std::invalid_argument(std::string(what) + " is not a number");
+  const double d = v.get<double>();
+  if (!(std::abs(d) <= 3e38)) throw std::invalid_argument(std::string(what) + " is not finite");
+  return static_cast<float>(d);
+}
+
 // null (or absent) is NaN.
 double NumberOrNan(const json& o, const char* key) {
   return o.is_object() && o.contains(key) && o[key].is_number() ? o[key].get<double>() : NAN;
@@ -134,17 +180,19 @@ std::shared_ptr<const Mesh> TileMesh(const std::string& id, const TileState& sta
     throw InputError(where + ": tile " + id + " is not an indexed triangle list");
   Isometry3 T_world_mesh = Isometry3::Identity();
   if (tri.contains("pose") && tri["pose"].is_object())
-    T_world_mesh = PoseOf(tri["pose"]["position"], tri["pose"]["orientation"]);
+    T_world_mesh =
+        PoseOf(tri["pose"].value("position", json()), tri["pose"].value("orientation", json()));
+  if (!IsUsablePose(T_world_mesh))
+    throw InputError(where + ": tile " + id + "'s pose is not finite, too far or not a rotation");
   const bool identity = T_world_mesh.matrix() == Eigen::Matrix4d::Identity();
   auto mesh = std::make_shared<Mesh>();
   for (const json& p : tri["points"]) {
     const Eigen::Vector3d p_mesh(Number(p, "x"), Number(p, "y"), Number(p, "z"));
     // As the folder's tiles (recording.cc ReadTile): finite and within 10,000 km.
-    const Eigen::Vector3f p_world =
-        (identity ? p_mesh : Eigen::Vector3d(T_world_mesh * p_mesh)).cast<float>();
-    if (!p_world.allFinite() || p_world.cwiseAbs().maxCoeff() > 1e7f)
+    const Eigen::Vector3d p_world = identity ? p_mesh : Eigen::Vector3d(T_world_mesh * p_mesh);
+    if (!p_world.allFinite() || p_world.cwiseAbs().maxCoeff() > 1e7)
       throw InputError(where + ": tile " + id + " has a vertex that is not finite or too far");
-    mesh->positions.push_back(p_world);
+    mesh->positions.push_back(p_world.cast<float>());
   }
   const size_t n = mesh->positions.size();
   const json& idx = tri["indices"];
@@ -161,11 +209,8 @@ std::shared_ptr<const Mesh> TileMesh(const std::string& id, const TileState& sta
   if (tex.is_object() && tex.contains("uvs") && tex["uvs"].is_array() &&
       tex["uvs"].size() == 2 * n && tex.contains("png") && tex["png"].is_string()) {
     for (size_t i = 0; i < n; ++i) {
-      const json& u = tex["uvs"][2 * i];
-      const json& v = tex["uvs"][2 * i + 1];
-      if (!u.is_number() || !v.is_number())
-        throw InputError(where + ": tile " + id + "'s uvs are not numbers");
-      mesh->uvs.emplace_back(u.get<float>(), v.get<float>());
+      mesh->uvs.emplace_back(FiniteFloat(tex["uvs"][2 * i], "a uv"),
+                             FiniteFloat(tex["uvs"][2 * i + 1], "a uv"));
     }
     const auto png = FromBase64(tex["png"].get<std::string>());
     if (!png) throw InputError(where + ": tile " + id + "'s texture is not base64");
@@ -198,11 +243,10 @@ std::shared_ptr<const Mesh> TileMesh(const std::string& id, const TileState& sta
 
 ground::FrameMetrics MetricsOf(const json& m) {
   ground::FrameMetrics out;
-  out.frame_index =
-      static_cast<uint64_t>(NumberOrNan(m, "frame_index") >= 0 ? Number(m, "frame_index") : 0);
+  const double frame_index = NumberOrNan(m, "frame_index");
+  out.frame_index = frame_index >= 0 && frame_index < 1e18 ? static_cast<uint64_t>(frame_index) : 0;
   out.t_s = Number(m, "t_s");
-  out.map_id =
-      m.contains("map_id") && m["map_id"].is_number_unsigned() ? m["map_id"].get<uint32_t>() : 0;
+  out.map_id = MapIdOf(m);
   const auto integer = [&](const char* key) {
     return m.contains(key) && m[key].is_number_integer() ? m[key].get<int>() : 0;
   };
@@ -247,8 +291,7 @@ RecordedFrame FrameOf(const json& m) {
     if (!source) throw std::invalid_argument("no known altitude_source");
     f.altitude_source = *source;
   }
-  if (m.contains("map_id") && m["map_id"].is_number_unsigned())
-    f.map_id = m["map_id"].get<uint32_t>();
+  f.map_id = MapIdOf(m);
   return f;
 }
 
@@ -258,129 +301,16 @@ std::string Seconds(double t_s) {
   return text;
 }
 
-}  // namespace
-
-Recording ReadMcapRecording(const std::string& path, const Isometry3& T_body_cam) {
-  auto opened = McapReader::Open(path);
-  if (!opened.ok()) throw InputError(opened.error().message);
-  std::shared_ptr<McapReader> reader = std::move(opened).value();
-
-  std::map<uint16_t, Role> roles;
-  std::set<std::string> skipped;
-  std::map<uint16_t, std::vector<Image>> images_of;  // by channel: one is the camera
-  std::optional<json> calibration;
-  std::map<uint64_t, RecordedFrame> exact;                           // egoexo.Frame by log time
-  std::map<std::pair<std::string, std::string>, Series> transforms;  // (parent, child)
-  std::map<std::string, TileState> tiles;                            // by entity id
-  std::vector<ground::FrameMetrics> metrics;
-  JpegCodec codec;
-
-  const auto role_of = [&](uint16_t channel_id) {
-    const auto known = roles.find(channel_id);
-    if (known != roles.end()) return known->second;
-    const McapReader::Channel& ch = reader->channels().at(channel_id);
-    const auto schema = reader->schemas().find(ch.schema_id);
-    const std::string schema_name = schema != reader->schemas().end() ? schema->second.name : "";
-    Role role = RoleOf(schema_name, ch.topic);
-    if (role != Role::kSkip && role != Role::kDerived && ch.message_encoding != "json") {
-      throw InputError(path + ": channel " + ch.topic + " (" + schema_name + ") is '" +
-                       ch.message_encoding +
-                       "' encoded; this server reads JSON-encoded channels (proto/MCAP.md)");
-    }
-    if (role == Role::kSkip)
-      skipped.insert(ch.topic + " (" + (schema_name.empty() ? "no schema" : schema_name) + ", " +
-                     ch.message_encoding + ")");
-    roles[channel_id] = role;
-    return role;
-  };
-
-  const auto on_message = [&](const McapReader::Message& m) {
-    const Role role = role_of(m.channel_id);
-    if (role == Role::kSkip || role == Role::kDerived) return;
-    const std::string& topic = reader->channels().at(m.channel_id).topic;
-    const json msg = json::parse(m.data.begin(), m.data.end(), nullptr, false);
-    const double t_s = TimeOf(msg, m.log_time_ns);
-    const auto where = [&] { return path + ": " + topic + " at " + Seconds(t_s); };
-    if (msg.is_discarded() || !msg.is_object())
-      throw InputError(where() + ": a message that is not a JSON object");
-    try {
-      switch (role) {
-        case Role::kImage: {
-          const std::string format = msg.value("format", "");
-          if (format != "jpeg" && format != "jpg")
-            throw std::invalid_argument("a '" + format +
-                                        "' image; this server replays JPEG frames");
-          if (!msg.contains("data") || !msg["data"].is_string())
-            throw std::invalid_argument("no base64 'data'");
-          const auto jpeg = FromBase64(msg["data"].get<std::string>());
-          if (!jpeg) throw std::invalid_argument("'data' is not base64");
-          if (jpeg->size() > kMaxRecordedFrameBytes)
-            throw std::invalid_argument("a frame over 32 MiB");
-          const auto size =
-              codec.Size(reinterpret_cast<const uint8_t*>(jpeg->data()), jpeg->size());
-          if (!size.ok()) throw std::invalid_argument(size.error().message);
-          images_of[m.channel_id].push_back(
-              {t_s, m.log_time_ns, m.where, size.value().first, size.value().second});
-          break;
-        }
-        case Role::kCalibration:
-          if (!calibration) calibration = msg;
-          break;
-        case Role::kFrame:
-          exact[m.log_time_ns] = FrameOf(msg);
-          break;
-        case Role::kTransform:
-        case Role::kTransforms: {
-          const json list = role == Role::kTransform ? json::array({msg})
-                                                     : msg.value("transforms", json::array());
-          for (const json& tf : list) {
-            const std::string parent = tf.value("parent_frame_id", "");
-            const std::string child = tf.value("child_frame_id", "");
-            const Isometry3 T =
-                PoseOf(tf.value("translation", json()), tf.value("rotation", json()));
-            if (!IsUsablePose(T)) throw std::invalid_argument("a transform too far");
-            transforms[{parent, child}].push_back({TimeOf(tf, m.log_time_ns), T});
-          }
-          break;
-        }
-        case Role::kTiles:
-          for (const json& d : msg.value("deletions", json::array())) {
-            if (d.value("type", -1) == 0) {
-              const auto it = tiles.find(d.value("id", ""));
-              if (it != tiles.end()) it->second.entity = nullptr;
-            } else if (d.value("type", -1) == 1) {
-              for (auto& [id, tile] : tiles) tile.entity = nullptr;  // all
-            }
-          }
-          for (const json& e : msg.value("entities", json::array())) {
-            const std::string id = e.value("id", "");
-            auto [it, added] = tiles.try_emplace(id);
-            if (added || it->second.entity.is_null()) it->second.appear_s = t_s;
-            it->second.entity = e;
-          }
-          break;
-        case Role::kTexture:
-          tiles[msg.value("id", "")].texture = msg;
-          break;
-        case Role::kMetrics: {
-          const ground::FrameMetrics g = MetricsOf(msg);
-          if (!metrics.empty() && g.t_s < metrics.back().t_s)
-            throw std::invalid_argument("ground metrics going back in time");
-          metrics.push_back(g);
-          break;
-        }
-        default:
-          break;
-      }
-    } catch (const InputError&) {
-      throw;
-    } catch (const std::exception& e) {  // json's type errors, stod, ours
-      throw InputError(where() + ": " + e.what());
-    }
-  };
-  const auto scan = reader->ReadAll(on_message);
-  if (!scan.ok()) throw InputError(scan.error().message);
-
+// The messages read, as a Recording (ReadMcapRecording's second half).
+Recording ToRecording(const std::string& path, std::shared_ptr<McapReader> reader,
+                      std::optional<json> calibration,
+                      std::map<uint16_t, std::vector<Image>> images_of,
+                      const std::map<uint64_t, RecordedFrame>& exact,
+                      std::map<std::pair<std::string, std::string>, Series> transforms,
+                      const std::map<std::string, TileState>& tiles,
+                      std::vector<ground::FrameMetrics> metrics, std::set<std::string> skipped,
+                      const McapReader::Scan& scan_result, const Isometry3& T_body_cam) {
+  const McapReader::Scan* scan = &scan_result;
   Recording r;
   r.dir = path;
   r.bookmarks_path = path + ".bookmarks.json";
@@ -395,6 +325,7 @@ Recording ReadMcapRecording(const std::string& path, const Isometry3& T_body_cam
     const json D = c.value("D", json::array());
     if (!K.is_array() || K.size() != 9)
       throw InputError(path + ": the camera calibration's K is not 9 numbers");
+    if (!D.is_array()) throw InputError(path + ": the camera calibration's D is not a list");
     const std::string model = c.value("distortion_model", "");
     if (!D.empty() && model != "plumb_bob" && model != "rational_polynomial")
       throw InputError(path + ": the camera calibration's distortion model '" + model +
@@ -518,6 +449,149 @@ Recording ReadMcapRecording(const std::string& path, const Isometry3& T_body_cam
   }
   r.mcap = std::move(reader);
   return r;
+}
+
+}  // namespace
+
+Recording ReadMcapRecording(const std::string& path, const Isometry3& T_body_cam) {
+  auto opened = McapReader::Open(path);
+  if (!opened.ok()) throw InputError(opened.error().message);
+  std::shared_ptr<McapReader> reader = std::move(opened).value();
+
+  std::map<uint16_t, Role> roles;
+  std::set<std::string> skipped;
+  std::map<uint16_t, std::vector<Image>> images_of;  // by channel: one is the camera
+  std::optional<json> calibration;
+  std::map<uint64_t, RecordedFrame> exact;                           // egoexo.Frame by log time
+  std::map<std::pair<std::string, std::string>, Series> transforms;  // (parent, child)
+  std::map<std::string, TileState> tiles;                            // by entity id
+  std::vector<ground::FrameMetrics> metrics;
+  JpegCodec codec;
+
+  const auto role_of = [&](uint16_t channel_id) {
+    const auto known = roles.find(channel_id);
+    if (known != roles.end()) return known->second;
+    const McapReader::Channel& ch = reader->channels().at(channel_id);
+    const auto schema = reader->schemas().find(ch.schema_id);
+    const std::string schema_name = schema != reader->schemas().end() ? schema->second.name : "";
+    Role role = RoleOf(schema_name, ch.topic);
+    if (role != Role::kSkip && role != Role::kDerived && ch.message_encoding != "json") {
+      throw InputError(path + ": channel " + ch.topic + " (" + schema_name + ") is '" +
+                       ch.message_encoding +
+                       "' encoded; this server reads JSON-encoded channels (proto/MCAP.md)");
+    }
+    if (role == Role::kSkip)
+      skipped.insert(ch.topic + " (" + (schema_name.empty() ? "no schema" : schema_name) + ", " +
+                     ch.message_encoding + ")");
+    roles[channel_id] = role;
+    return role;
+  };
+
+  const auto on_message = [&](const McapReader::Message& m) {
+    const Role role = role_of(m.channel_id);
+    if (role == Role::kSkip || role == Role::kDerived) return;
+    const std::string& topic = reader->channels().at(m.channel_id).topic;
+    const auto where_early = [&] {
+      return path + ": " + topic + " at " + Seconds(static_cast<double>(m.log_time_ns) * 1e-9);
+    };
+    if (role != Role::kImage && m.data.size() > kMaxMessageBytes)
+      throw InputError(where_early() + ": a message of " + std::to_string(m.data.size() >> 20) +
+                       " MiB; at most 48 MiB are read");
+    if (!NestsAtMost(m.data, kMaxJsonDepth))
+      throw InputError(where_early() + ": a message nested deeper than 64 levels");
+    json msg = json::parse(m.data.begin(), m.data.end(), nullptr, false);
+    const double t_s = TimeOf(msg, m.log_time_ns);
+    const auto where = [&] { return path + ": " + topic + " at " + Seconds(t_s); };
+    if (msg.is_discarded() || !msg.is_object())
+      throw InputError(where() + ": a message that is not a JSON object");
+    try {
+      switch (role) {
+        case Role::kImage: {
+          const std::string format = msg.value("format", "");
+          if (format != "jpeg" && format != "jpg")
+            throw std::invalid_argument("a '" + format +
+                                        "' image; this server replays JPEG frames");
+          if (!msg.contains("data") || !msg["data"].is_string())
+            throw std::invalid_argument("no base64 'data'");
+          const auto jpeg = FromBase64(msg["data"].get<std::string>());
+          if (!jpeg) throw std::invalid_argument("'data' is not base64");
+          if (jpeg->size() > kMaxRecordedFrameBytes)
+            throw std::invalid_argument("a frame over 32 MiB");
+          const auto size =
+              codec.Size(reinterpret_cast<const uint8_t*>(jpeg->data()), jpeg->size());
+          if (!size.ok()) throw std::invalid_argument(size.error().message);
+          images_of[m.channel_id].push_back(
+              {t_s, m.log_time_ns, m.where, size.value().first, size.value().second});
+          break;
+        }
+        case Role::kCalibration:
+          if (!calibration) calibration = std::move(msg);
+          break;
+        case Role::kFrame:
+          exact[m.log_time_ns] = FrameOf(msg);
+          break;
+        case Role::kTransform:
+        case Role::kTransforms: {
+          const json list = role == Role::kTransform ? json::array({msg})
+                                                     : msg.value("transforms", json::array());
+          for (const json& tf : list) {
+            const std::string parent = tf.value("parent_frame_id", "");
+            const std::string child = tf.value("child_frame_id", "");
+            const Isometry3 T =
+                PoseOf(tf.value("translation", json()), tf.value("rotation", json()));
+            if (!IsUsablePose(T)) throw std::invalid_argument("a transform too far");
+            transforms[{parent, child}].push_back({TimeOf(tf, m.log_time_ns), T});
+          }
+          break;
+        }
+        case Role::kTiles:
+          for (const json& d : msg.value("deletions", json::array())) {
+            if (d.value("type", -1) == 0) {
+              const auto it = tiles.find(d.value("id", ""));
+              if (it != tiles.end()) it->second.entity = nullptr;
+            } else if (d.value("type", -1) == 1) {
+              for (auto& [id, tile] : tiles) tile.entity = nullptr;  // all
+            }
+          }
+          for (const json& e : msg.value("entities", json::array())) {
+            const std::string id = e.value("id", "");
+            auto [it, added] = tiles.try_emplace(id);
+            if (added || it->second.entity.is_null()) it->second.appear_s = t_s;
+            it->second.entity = e;
+          }
+          break;
+        case Role::kTexture: {
+          const std::string id = msg.value("id", "");
+          tiles[id].texture = std::move(msg);
+        } break;
+        case Role::kMetrics: {
+          const ground::FrameMetrics g = MetricsOf(msg);
+          if (!metrics.empty() && g.t_s < metrics.back().t_s)
+            throw std::invalid_argument("ground metrics going back in time");
+          metrics.push_back(g);
+          break;
+        }
+        default:
+          break;
+      }
+    } catch (const InputError&) {
+      throw;
+    } catch (const std::exception& e) {  // json's type errors, stod, ours
+      throw InputError(where() + ": " + e.what());
+    }
+  };
+  const auto scan = reader->ReadAll(on_message);
+  if (!scan.ok()) throw InputError(scan.error().message);
+
+  // What is left only converts what was read; a JSON type error in it (a field of another type
+  // than the schema's) is the file's problem, named as such.
+  try {
+    return ToRecording(path, reader, std::move(calibration), std::move(images_of), exact,
+                       std::move(transforms), tiles, std::move(metrics), std::move(skipped), *scan,
+                       T_body_cam);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path + ": " + e.what());
+  }
 }
 
 Expected<std::string> McapFrameJpeg(const Recording& recording, const RecordedFrame& frame) {

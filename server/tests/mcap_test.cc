@@ -4,8 +4,10 @@
 #include <fstream>
 #include <sstream>
 
+#include "egoexo/renderer/jpeg.h"
 #include "mcap_export.h"
 #include "mcap_reader.h"
+#include "mcap_recording.h"
 #include "mcap_writer.h"
 
 namespace egoexo::server {
@@ -207,6 +209,82 @@ TEST(McapReader, NamesWhatIsNotAnMcapFile) {
   ASSERT_EQ(r.error, "");
   EXPECT_FALSE(r.scan.complete);
   EXPECT_TRUE(r.data.empty());
+}
+
+// A file of one channel of `schema` whose only message is `data`.
+std::string OneMessageFile(const std::string& name, const std::string& schema,
+                           const std::string& data) {
+  const std::string path = ::testing::TempDir() + "/" + name;
+  std::remove(path.c_str());
+  McapWriter w;
+  EXPECT_TRUE(w.Open(path));
+  const uint16_t c = w.AddChannel(w.AddSchema(schema, "jsonschema", "{}"), "/x", "json");
+  EXPECT_TRUE(w.Write(c, 1, 1, data));
+  EXPECT_TRUE(w.Close());
+  return path;
+}
+
+std::string ReplayError(const std::string& path) {
+  try {
+    ReadMcapRecording(path, Isometry3::Identity());
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(ReadMcapRecording, RefusesMessagesThatWouldExhaustTheStackOrHaveFieldsOfAnotherType) {
+  // 100,000 nested arrays: copying such a value recurses once per level.
+  const std::string deep = std::string(100000, '[') + std::string(100000, ']');
+  EXPECT_NE(ReplayError(OneMessageFile("deep.mcap", "foxglove.CameraCalibration", deep))
+                .find("nested deeper than 64 levels"),
+            std::string::npos);
+  // Fields of other types than the schema's: named, never a crash (json's type errors).
+  for (const std::string& calibration :
+       {std::string(R"({"width":64,"height":48,"K":[40,0,32,0,40,24,0,0,1],"D":7,)"
+                    R"("distortion_model":"plumb_bob"})"),
+        std::string(R"({"width":64,"height":48,"K":[40,0,32,0,40,24,0,0,1],"D":["a"]})"),
+        std::string(R"({"width":"64","height":48,"K":[40,0,32,0,40,24,0,0,1]})"),
+        std::string(R"({"width":64,"height":48,"K":7})")}) {
+    const std::string error =
+        ReplayError(OneMessageFile("types.mcap", "foxglove.CameraCalibration", calibration));
+    EXPECT_NE(error.find("types.mcap"), std::string::npos) << calibration << ": " << error;
+  }
+}
+
+TEST(ReadMcapRecording, NamesATileThatIsNotUsable) {
+  // A whole file (a calibration, a frame) and one bad tile on /ground/tiles.
+  const std::string path = ::testing::TempDir() + "/tiles.mcap";
+  JpegCodec codec;
+  std::vector<uint8_t> jpeg;
+  codec.Encode(ImageRgb8(64, 48), 80, &jpeg);
+  const std::string calibration =
+      R"({"width":64,"height":48,"K":[40,0,32,0,40,24,0,0,1],"D":[0,0,0,0,0],)"
+      R"("distortion_model":"plumb_bob"})";
+  const std::string frame =
+      R"({"format":"jpeg","data":")" + Base64(std::string(jpeg.begin(), jpeg.end())) + R"("})";
+  for (const std::string& tile :
+       {std::string(R"({"entities":[{"id":"tile_0_0","triangles":[{"points":[{"x":1e39,"y":0,)"
+                    R"("z":0}],"indices":[0,0,0]}]}]})"),
+        std::string(R"({"entities":[{"id":"tile_0_0","triangles":[{"points":[{"x":0,"y":0,)"
+                    R"("z":0}],"indices":[0,0,1]}]}]})"),
+        std::string(R"({"entities":[{"id":"tile_0_0","triangles":[{"pose":{"position":7},)"
+                    R"("points":[],"indices":[]}]}]})")}) {
+    std::remove(path.c_str());
+    McapWriter w;
+    ASSERT_TRUE(w.Open(path));
+    const auto channel = [&](const char* schema, const char* topic) {
+      return w.AddChannel(w.AddSchema(schema, "jsonschema", "{}"), topic, "json");
+    };
+    const uint16_t cal = channel("foxglove.CameraCalibration", "/camera/calibration");
+    const uint16_t img = channel("foxglove.CompressedImage", "/camera/image");
+    const uint16_t tiles = channel("foxglove.SceneUpdate", "/ground/tiles");
+    ASSERT_TRUE(w.Write(cal, 1, 1, calibration) && w.Write(img, 2, 2, frame) &&
+                w.Write(tiles, 3, 3, tile));
+    ASSERT_TRUE(w.Close());
+    const std::string error = ReplayError(path);
+    EXPECT_NE(error.find("tile tile_0_0"), std::string::npos) << tile << ": " << error;
+  }
 }
 
 }  // namespace

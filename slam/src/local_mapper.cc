@@ -212,9 +212,12 @@ void LocalMapper::CreateNewPoints(Map* map, KeyFrame* kf) {
     // The keyframes just before it in time too: with given poses a new map starts without
     // points, so covisibility cannot find its first partners (nor one after a turn).
     std::lock_guard<std::mutex> lock(map->mutex);
+    // Keyframes are kept in the order they were made: those before `kf`, not those that tracking
+    // has made since (still queued here when mapping lags).
+    auto it = std::find_if(map->keyframes.rbegin(), map->keyframes.rend(),
+                           [kf](const std::unique_ptr<KeyFrame>& k) { return k.get() == kf; });
     int added = 0;
-    for (auto it = map->keyframes.rbegin();
-         it != map->keyframes.rend() && added < options_.triangulation_neighbours; ++it) {
+    for (; it != map->keyframes.rend() && added < options_.triangulation_neighbours; ++it) {
       KeyFrame* other = it->get();
       if (other == kf || other->bad) continue;
       if (std::find(neighbours.begin(), neighbours.end(), other) == neighbours.end())

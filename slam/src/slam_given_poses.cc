@@ -17,7 +17,10 @@ bool SlamSystem::Impl::NeedKeyFrameAtPose(const Frame& cur, int tracked) const {
   // Keyframes a third of the keyframe interval apart then give the next points their baseline.
   constexpr int kFewTracked = 15;  // NeedKeyFrame's floor under its tracked-ratio test
   if (map->points.empty() || tracked <= kFewTracked) {
-    return cur.id >= last_keyframe_frame + std::max(1, keyframe_interval / 3);
+    // Not while mapping has a keyframe queued (live): a featureless stretch would queue one a
+    // third of a second for as long as it lasts, and skip their fusion and bundle adjustment.
+    return cur.id >= last_keyframe_frame + std::max(1, keyframe_interval / 3) &&
+           mapper->QueueSize() == 0;
   }
   return NeedKeyFrame(cur, tracked);
 }
