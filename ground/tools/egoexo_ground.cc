@@ -460,10 +460,5 @@ int Run(const Args& a) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  try {
-    return Run(Parse(argc, argv));
-  } catch (const egoexo::InputError& e) {
-    std::fprintf(stderr, "egoexo-ground: %s\n", e.what());
-    return 2;
-  }
+  return egoexo::ToolMain("egoexo-ground", [&] { return Run(Parse(argc, argv)); });
 }

@@ -50,10 +50,5 @@ int Run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  try {
-    return Run(argc, argv);
-  } catch (const egoexo::InputError& e) {
-    std::fprintf(stderr, "egoexo-export: %s\n", e.what());
-    return 2;
-  }
+  return egoexo::ToolMain("egoexo-export", [&] { return Run(argc, argv); });
 }

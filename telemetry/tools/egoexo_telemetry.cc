@@ -98,10 +98,5 @@ int Run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  try {
-    return Run(argc, argv);
-  } catch (const egoexo::InputError& e) {
-    std::fprintf(stderr, "egoexo-telemetry: %s\n", e.what());
-    return 2;
-  }
+  return egoexo::ToolMain("egoexo-telemetry", [&] { return Run(argc, argv); });
 }

@@ -3,6 +3,7 @@
 // client message, an unreadable frame) so that nothing throws across a thread or a socket.
 #pragma once
 
+#include <cstdio>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -18,6 +19,18 @@ class InputError : public std::runtime_error {
  public:
   explicit InputError(const std::string& message) : std::runtime_error(message) {}
 };
+
+// The body of a command-line tool's main(): runs `run` (returning the exit status) and turns bad
+// start-up input into one line on stderr, "NAME: message", and exit status 2. Main thread.
+template <typename Run>
+int ToolMain(const char* name, Run&& run) {
+  try {
+    return run();
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "%s: %s\n", name, e.what());
+    return 2;
+  }
+}
 
 // A runtime failure as a value. `code` is machine-readable (stable, snake_case), `message` is
 // for a person.
