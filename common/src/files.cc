@@ -1,5 +1,7 @@
 #include "egoexo/common/files.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
@@ -37,11 +39,12 @@ bool ResolvesInside(const fs::path& dir, const fs::path& path) {
   return std::mismatch(root.begin(), root.end(), real.begin(), real.end()).first == root.end();
 }
 
-bool WriteFileChecked(const fs::path& path, const void* data, size_t size) {
+bool WriteFileChecked(const fs::path& path, const void* data, size_t size, bool sync) {
   FILE* f = std::fopen(path.c_str(), "wb");
   if (!f) return false;
   int why = 0;  // errno of the first step that failed
   if (std::fwrite(data, 1, size, f) != size || std::fflush(f) != 0) why = errno;
+  if (!why && sync && ::fsync(::fileno(f)) != 0) why = errno;
   if (std::fclose(f) != 0 && !why) why = errno;
   if (!why) return true;
   std::error_code ec;

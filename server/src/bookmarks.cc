@@ -127,7 +127,7 @@ std::optional<std::string> Bookmarks::Save() const {
       json{{"bookmarks", list}}.dump(2, ' ', false, json::error_handler_t::replace) + "\n";
   errno = 0;
   if (WriteAtomically(path_, [&text](const std::filesystem::path& tmp) {
-        return WriteFileChecked(tmp, text.data(), text.size());
+        return WriteFileChecked(tmp, text.data(), text.size(), /*sync=*/true);
       }))
     return std::nullopt;
   return path_.string() + ": " + (errno ? std::strerror(errno) : "cannot be written");

@@ -41,7 +41,7 @@ std::string FromEnv(const char* variable) {
 void WritePrivateFile(const std::filesystem::path& path, const std::string& text) {
   const mode_t old_mask = umask(077);
   const bool ok = WriteAtomically(path, [&](const std::filesystem::path& tmp) {
-    return WriteFileChecked(tmp, text.data(), text.size());
+    return WriteFileChecked(tmp, text.data(), text.size(), /*sync=*/true);
   });
   umask(old_mask);
   if (!ok) {

@@ -29,8 +29,11 @@ bool ResolvesInside(const std::filesystem::path& dir, const std::filesystem::pat
 Expected<std::string> ReadSmallFile(const std::filesystem::path& path, uintmax_t max_bytes);
 
 // `size` bytes into `path`, every step checked (a full disk often fails only at the flush or
-// the close); a failed file is removed. errno says why.
-bool WriteFileChecked(const std::filesystem::path& path, const void* data, size_t size);
+// the close); a failed file is removed. errno says why. `sync`: also fsync before closing, for
+// the small files a person made and cannot make again (bookmarks, tokens): with WriteAtomically,
+// a power cut then leaves the old file or the new one, never an empty one.
+bool WriteFileChecked(const std::filesystem::path& path, const void* data, size_t size,
+                      bool sync = false);
 
 // Writes `path` through a temporary file (`write(tmp)` returns whether it succeeded) and a
 // rename: a reader never sees half a file, and a failed write leaves no temporary behind
