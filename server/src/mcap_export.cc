@@ -8,13 +8,14 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <sstream>
 
+#include "egoexo/common/files.h"
 #include "mcap_writer.h"
 
 namespace egoexo::server {
@@ -51,14 +52,6 @@ json Quat(const Eigen::Quaterniond& q) {
 json PoseOf(const Isometry3& T) {
   return {{"position", Vec3(T.translation())},
           {"orientation", Quat(Eigen::Quaterniond(T.linear()).normalized())}};
-}
-
-std::string ReadFile(const std::string& path, std::string* error) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  if (!in.good() && !in.eof()) *error = "cannot read " + path;
-  return s.str();
 }
 
 // A tile as a triangle list: its vertices (placed in `world` by T_world_mesh), the texture's
@@ -176,10 +169,12 @@ std::string Base64(std::string_view bytes) {
   return out;
 }
 
-std::string TileId(int64_t key) {
-  return "tile_" + std::to_string(static_cast<int32_t>(key >> 32)) + "_" +
+std::string TileStem(int64_t key) {
+  return std::to_string(static_cast<int32_t>(key >> 32)) + "_" +
          std::to_string(static_cast<int32_t>(key & 0xFFFFFFFF));
 }
+
+std::string TileId(int64_t key) { return "tile_" + TileStem(key); }
 
 std::optional<int64_t> TileKeyOf(std::string_view id) {
   if (id.substr(0, 5) == "tile_") id.remove_prefix(5);
@@ -354,24 +349,25 @@ void McapDive::RemoveTile(double t_s, const std::string& id) {
 
 void McapDive::Metrics(const ground::FrameMetrics& m) { Put(metrics_, m.t_s, MetricsJson(m)); }
 
-void McapDive::Telemetry(const TelemetrySample& t) {
+void McapDive::Telemetry(const SceneState& s) {
   const auto number = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
-  json m = {{"t_s", t.t_s},
-            {"depth_m", number(t.depth_m)},
-            {"altitude_m", number(t.altitude_m)},
-            {"altitude_source", proto::ToString(t.altitude_source)},
-            {"world_up_source", t.world_up_source},
-            {"heading_north", t.heading_north}};
-  if (t.scale) {
-    m["scale"] = {{"m_per_unit", t.scale->value},
-                  {"source", t.scale->source},
-                  {"confidence", t.scale->confidence},
-                  {"samples", t.scale->samples},
-                  {"fixed", t.scale->fixed}};
+  const double t_s = s.camera ? s.camera->t_s : 0.0;
+  json m = {{"t_s", t_s},
+            {"depth_m", number(s.depth_m)},
+            {"altitude_m", number(s.altitude_m)},
+            {"altitude_source", proto::ToString(s.altitude_source)},
+            {"world_up_source", s.world_up_source},
+            {"heading_north", s.heading_north}};
+  if (s.scale) {
+    m["scale"] = {{"m_per_unit", s.scale->value},
+                  {"source", s.scale->source},
+                  {"confidence", s.scale->confidence},
+                  {"samples", s.scale->samples},
+                  {"fixed", s.scale->fixed}};
   } else {
     m["scale"] = nullptr;
   }
-  Put(telemetry_, t.t_s, m);
+  Put(telemetry_, t_s, m);
 }
 
 void McapDive::Finish() {
@@ -413,10 +409,10 @@ std::optional<std::string> ExportMcap(const Recording& rec, const std::string& p
          next_metrics < rec.ground_metrics.size() && rec.ground_metrics[next_metrics].t_s <= f.t_s;
          ++next_metrics)
       dive.Metrics(rec.ground_metrics[next_metrics]);
-    std::string why;
-    const std::string jpeg = ReadFile(rec.dir + "/" + f.file, &why);
-    if (!why.empty()) return fail(why);
-    dive.Frame(f, jpeg);
+    const Expected<std::string> jpeg =
+        ReadSmallFile(std::filesystem::path(rec.dir) / f.file, kMaxRecordedFrameBytes);
+    if (!jpeg.ok()) return fail(jpeg.error().message);
+    dive.Frame(f, jpeg.value());
     if (progress) progress(i + 1, total);
   }
   for (; next_metrics < rec.ground_metrics.size(); ++next_metrics)

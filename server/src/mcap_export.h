@@ -51,17 +51,9 @@ class McapDive {
   void Tile(double t_s, const std::string& id, const Mesh& mesh, const Isometry3& T_world_mesh);
   void RemoveTile(double t_s, const std::string& id);  // a tile a new SLAM map dropped
   void Metrics(const ground::FrameMetrics& metrics);
-  // What the vehicle's telemetry gave the scene at a frame (the live recorder only: a recording
-  // folder keeps no telemetry of its own). NaN: unknown.
-  struct TelemetrySample {
-    double t_s = 0;
-    double depth_m = NAN, altitude_m = NAN;
-    proto::AltitudeSource altitude_source = proto::AltitudeSource::kUnknown;
-    std::optional<proto::SceneSummary::Scale> scale;
-    std::string world_up_source;
-    bool heading_north = false;
-  };
-  void Telemetry(const TelemetrySample& t);
+  // What the vehicle's telemetry gave the scene at its camera frame (the live recorder only: a
+  // recording folder keeps no telemetry of its own).
+  void Telemetry(const SceneState& s);
   void Finish();  // the path's last message
   int frames() const { return frames_; }
   int tiles() const { return tiles_written_; }
@@ -78,7 +70,9 @@ class McapDive {
   double path_sent_s_ = -1e9, last_t_s_ = 0;
 };
 
-// The entity id of the tile with packed key `key` (ground::TileKey::Packed): "tile_TX_TY".
+// A tile's name from its packed key (ground::TileKey::Packed): "TX_TY", the stem of its files in
+// a recording's ground/ and, as "tile_TX_TY", its MCAP entity id.
+std::string TileStem(int64_t key);
 std::string TileId(int64_t key);
 // The packed key of a tile id ("tile_TX_TY"), or of a recording's tile file stem ("TX_TY").
 std::optional<int64_t> TileKeyOf(std::string_view id);

@@ -51,10 +51,10 @@ class Cursor {
   size_t at_ = 0;
 };
 
-uint64_t Le64(const std::string& s, size_t at) {
+// The record length after a record's opcode at `at` (8 bytes there must exist).
+uint64_t RecordLength(std::string_view s, size_t at) {
   uint64_t v = 0;
-  for (size_t i = 0; i < 8; ++i)
-    v |= static_cast<uint64_t>(static_cast<uint8_t>(s[at + i])) << (8 * i);
+  Cursor(s.substr(at + 1, 8)).U64(&v);
   return v;
 }
 
@@ -91,7 +91,7 @@ Expected<std::unique_ptr<McapReader>> McapReader::Open(const std::string& path) 
   std::string record;
   if (!r->ReadAt(kMagicSize, kRecordHead, &record) || record[0] != kHeader)
     return r->Damaged(kMagicSize, "no header record after the magic");
-  const uint64_t length = Le64(record, 1);
+  const uint64_t length = RecordLength(record, 0);
   std::string content;
   if (length > (uint64_t{1} << 20) || !r->ReadAt(kMagicSize + kRecordHead, length, &content))
     return r->Damaged(kMagicSize, "the header record runs past the end of the file");
@@ -139,9 +139,7 @@ std::optional<Error> McapReader::Records(std::string_view records, uint64_t base
     const uint64_t where = base + at;
     if (records.size() - at < kRecordHead) return Damaged(where, "a record cut short in a chunk");
     const uint8_t op = static_cast<uint8_t>(records[at]);
-    uint64_t length = 0;
-    for (size_t i = 0; i < 8; ++i)
-      length |= static_cast<uint64_t>(static_cast<uint8_t>(records[at + 1 + i])) << (8 * i);
+    const uint64_t length = RecordLength(records, at);
     if (length > records.size() - at - kRecordHead)
       return Damaged(where, "a record runs past the end of its chunk");
     Cursor c(records.substr(at + kRecordHead, length));
@@ -191,10 +189,11 @@ Expected<McapReader::Scan> McapReader::ReadAll(
       return scan;
     }
     const uint8_t op = static_cast<uint8_t>(head[0]);
-    const uint64_t length = Le64(head, 1);
+    const uint64_t length = RecordLength(head, 0);
     if (op == kDataEnd || op == kFooter) {
       if (op == kDataEnd && length >= 4 && ReadAt(at + kRecordHead, 4, &content)) {
-        const uint32_t stored = static_cast<uint32_t>(Le64(content + std::string(4, '\0'), 0));
+        uint32_t stored = 0;
+        Cursor(content).U32(&stored);
         if (stored != 0 && stored != data_crc)
           return Damaged(at, "the data section fails its CRC-32: the file is damaged");
       }
@@ -253,7 +252,7 @@ Expected<std::string> McapReader::MessageAt(const Location& where) {
       std::string head, content;
       if (!ReadAt(where.chunk_offset, kRecordHead, &head) || head[0] != kChunk)
         return Damaged(where.chunk_offset, "no chunk record here any more (the file changed?)");
-      const uint64_t length = Le64(head, 1);
+      const uint64_t length = RecordLength(head, 0);
       if (length > kMaxMcapChunkBytes ||
           !ReadAt(where.chunk_offset + kRecordHead, length, &content))
         return Damaged(where.chunk_offset, "the chunk cannot be read again (the file changed?)");
@@ -266,7 +265,7 @@ Expected<std::string> McapReader::MessageAt(const Location& where) {
   } else {
     std::string head;
     if (!ReadAt(at, kRecordHead, &head)) return Damaged(at, "the message cannot be read again");
-    const uint64_t length = Le64(head, 1);
+    const uint64_t length = RecordLength(head, 0);
     if (length > kMaxMcapChunkBytes || !ReadAt(at + kRecordHead, length, &single))
       return Damaged(at, "the message cannot be read again");
     single = head + single;
@@ -276,9 +275,7 @@ Expected<std::string> McapReader::MessageAt(const Location& where) {
   if (at > records.size() || records.size() - at < kRecordHead ||
       static_cast<uint8_t>(records[at]) != kMessage)
     return Damaged(where.offset, "no message record here any more (the file changed?)");
-  uint64_t length = 0;
-  for (size_t i = 0; i < 8; ++i)
-    length |= static_cast<uint64_t>(static_cast<uint8_t>(records[at + 1 + i])) << (8 * i);
+  const uint64_t length = RecordLength(records, at);
   constexpr uint64_t kMessageFields = 2 + 4 + 8 + 8;
   if (length < kMessageFields || length > records.size() - at - kRecordHead)
     return Damaged(where.offset, "a malformed message record");

@@ -301,16 +301,21 @@ std::string Seconds(double t_s) {
   return text;
 }
 
+// What the scan of an MCAP's messages collects (ReadMcapRecording's first half).
+struct Scanned {
+  std::set<std::string> skipped;                     // channels not read, named
+  std::map<uint16_t, std::vector<Image>> images_of;  // by channel: one is the camera
+  std::optional<json> calibration;
+  std::map<uint64_t, RecordedFrame> exact;                           // egoexo.Frame by log time
+  std::map<std::pair<std::string, std::string>, Series> transforms;  // (parent, child)
+  std::map<std::string, TileState> tiles;                            // by entity id
+  std::vector<ground::FrameMetrics> metrics;
+};
+
 // The messages read, as a Recording (ReadMcapRecording's second half).
-Recording ToRecording(const std::string& path, std::shared_ptr<McapReader> reader,
-                      std::optional<json> calibration,
-                      std::map<uint16_t, std::vector<Image>> images_of,
-                      const std::map<uint64_t, RecordedFrame>& exact,
-                      std::map<std::pair<std::string, std::string>, Series> transforms,
-                      const std::map<std::string, TileState>& tiles,
-                      std::vector<ground::FrameMetrics> metrics, std::set<std::string> skipped,
-                      const McapReader::Scan& scan_result, const Isometry3& T_body_cam) {
-  const McapReader::Scan* scan = &scan_result;
+Recording ToRecording(const std::string& path, std::shared_ptr<McapReader> reader, Scanned in,
+                      const McapReader::Scan& scan, const Isometry3& T_body_cam) {
+  auto& [skipped, images_of, calibration, exact, transforms, tiles, metrics] = in;
   Recording r;
   r.dir = path;
   r.bookmarks_path = path + ".bookmarks.json";
@@ -443,8 +448,8 @@ Recording ToRecording(const std::string& path, std::shared_ptr<McapReader> reade
     for (const std::string& s : skipped) list += (list.empty() ? "" : ", ") + s;
     r.notes.push_back(path + ": skipped channels this server does not read: " + list);
   }
-  if (!scan->complete) {
-    r.notes.push_back(path + ": " + scan->ended_early + ": replaying its " +
+  if (!scan.complete) {
+    r.notes.push_back(path + ": " + scan.ended_early + ": replaying its " +
                       std::to_string(r.frames.size()) + " complete frames");
   }
   r.mcap = std::move(reader);
@@ -459,13 +464,8 @@ Recording ReadMcapRecording(const std::string& path, const Isometry3& T_body_cam
   std::shared_ptr<McapReader> reader = std::move(opened).value();
 
   std::map<uint16_t, Role> roles;
-  std::set<std::string> skipped;
-  std::map<uint16_t, std::vector<Image>> images_of;  // by channel: one is the camera
-  std::optional<json> calibration;
-  std::map<uint64_t, RecordedFrame> exact;                           // egoexo.Frame by log time
-  std::map<std::pair<std::string, std::string>, Series> transforms;  // (parent, child)
-  std::map<std::string, TileState> tiles;                            // by entity id
-  std::vector<ground::FrameMetrics> metrics;
+  Scanned in;
+  auto& [skipped, images_of, calibration, exact, transforms, tiles, metrics] = in;
   JpegCodec codec;
 
   const auto role_of = [&](uint16_t channel_id) {
@@ -491,19 +491,17 @@ Recording ReadMcapRecording(const std::string& path, const Isometry3& T_body_cam
     const Role role = role_of(m.channel_id);
     if (role == Role::kSkip || role == Role::kDerived) return;
     const std::string& topic = reader->channels().at(m.channel_id).topic;
-    const auto where_early = [&] {
-      return path + ": " + topic + " at " + Seconds(static_cast<double>(m.log_time_ns) * 1e-9);
-    };
+    const auto where = [&](double t_s) { return path + ": " + topic + " at " + Seconds(t_s); };
+    const double log_time_s = static_cast<double>(m.log_time_ns) * 1e-9;
     if (role != Role::kImage && m.data.size() > kMaxMessageBytes)
-      throw InputError(where_early() + ": a message of " + std::to_string(m.data.size() >> 20) +
+      throw InputError(where(log_time_s) + ": a message of " + std::to_string(m.data.size() >> 20) +
                        " MiB; at most 48 MiB are read");
     if (!NestsAtMost(m.data, kMaxJsonDepth))
-      throw InputError(where_early() + ": a message nested deeper than 64 levels");
+      throw InputError(where(log_time_s) + ": a message nested deeper than 64 levels");
     json msg = json::parse(m.data.begin(), m.data.end(), nullptr, false);
     const double t_s = TimeOf(msg, m.log_time_ns);
-    const auto where = [&] { return path + ": " + topic + " at " + Seconds(t_s); };
     if (msg.is_discarded() || !msg.is_object())
-      throw InputError(where() + ": a message that is not a JSON object");
+      throw InputError(where(t_s) + ": a message that is not a JSON object");
     try {
       switch (role) {
         case Role::kImage: {
@@ -577,7 +575,7 @@ Recording ReadMcapRecording(const std::string& path, const Isometry3& T_body_cam
     } catch (const InputError&) {
       throw;
     } catch (const std::exception& e) {  // json's type errors, stod, ours
-      throw InputError(where() + ": " + e.what());
+      throw InputError(where(t_s) + ": " + e.what());
     }
   };
   const auto scan = reader->ReadAll(on_message);
@@ -586,9 +584,7 @@ Recording ReadMcapRecording(const std::string& path, const Isometry3& T_body_cam
   // What is left only converts what was read; a JSON type error in it (a field of another type
   // than the schema's) is the file's problem, named as such.
   try {
-    return ToRecording(path, reader, std::move(calibration), std::move(images_of), exact,
-                       std::move(transforms), tiles, std::move(metrics), std::move(skipped), *scan,
-                       T_body_cam);
+    return ToRecording(path, reader, std::move(in), *scan, T_body_cam);
   } catch (const nlohmann::json::exception& e) {
     throw InputError(path + ": " + e.what());
   }

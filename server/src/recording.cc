@@ -56,8 +56,7 @@ bool AppendLineChecked(FILE* f, const std::string& text) {
 
 // A tile: its mesh in the world frame (x y z u v, triangles) and its texture.
 bool WriteTile(const fs::path& dir, int64_t key, const Mesh& mesh, const Isometry3& T_world_mesh) {
-  const std::string stem = std::to_string(static_cast<int32_t>(key >> 32)) + "_" +
-                           std::to_string(static_cast<int32_t>(key & 0xffffffff));
+  const std::string stem = TileStem(key);
   const bool ply_ok = WriteAtomically(dir / (stem + ".ply"), [&](const fs::path& p) {
     std::ofstream f(p);
     f << "ply\nformat ascii 1.0\ncomment egoexo ground tile (world frame), texture " << stem
@@ -179,35 +178,14 @@ void Recorder::CloseMcap() {
   mcap_.reset();
 }
 
-void Recorder::WriteMcap(const SceneState& s, bool new_frame) {
+void Recorder::WriteMcap(const SceneState& s, const RecordedFrame* frame) {
   if (!mcap_dive_) return;
-  if (new_frame) {
-    const CameraFrame& f = *s.camera;
-    RecordedFrame r;
-    r.number = f.number;
-    r.t_s = f.t_s;
-    r.pose_valid = f.pose_valid;
-    r.tracking_state = s.tracking_state;
-    r.T_world_cam = f.T_world_cam;
-    r.T_world_body = s.T_world_body;
-    r.map_id = s.slam ? s.slam->map_id : 0u;
-    if (std::isfinite(s.altitude_m)) {  // as frames.csv has it
-      r.altitude_m = s.altitude_m;
-      r.altitude_source = s.altitude_source;
-    }
+  if (frame) {
     // The JPEG as it is (no copy of it per frame): base64 reads it in place.
-    const auto& bytes = f.jpeg->jpeg;
-    mcap_dive_->Frame(r,
+    const auto& bytes = s.camera->jpeg->jpeg;
+    mcap_dive_->Frame(*frame,
                       std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
-    McapDive::TelemetrySample t;
-    t.t_s = f.t_s;
-    t.depth_m = s.depth_m;
-    t.altitude_m = s.altitude_m;
-    t.altitude_source = s.altitude_source;
-    t.scale = s.scale;
-    t.world_up_source = s.world_up_source;
-    t.heading_north = s.heading_north;
-    mcap_dive_->Telemetry(t);
+    mcap_dive_->Telemetry(s);
   } else if (s.ground) {
     const double t_s = s.camera ? s.camera->t_s : 0.0;
     mcap_dive_->Metrics(s.ground->last);
@@ -302,9 +280,32 @@ void Recorder::Succeeded() {
                static_cast<unsigned long long>(status_.frames_lost));
 }
 
+namespace {
+
+// The state's camera frame as the recording keeps it (frames.csv's line, the MCAP's frame).
+RecordedFrame RecordedFrameOf(const SceneState& s) {
+  const CameraFrame& f = *s.camera;
+  RecordedFrame r;
+  r.number = f.number;
+  r.t_s = f.t_s;
+  r.pose_valid = f.pose_valid;
+  r.tracking_state = s.tracking_state;
+  r.T_world_cam = f.T_world_cam;
+  r.T_world_body = s.T_world_body;
+  if (std::isfinite(s.altitude_m)) {
+    r.altitude_m = s.altitude_m;
+    r.altitude_source = s.altitude_source;
+  }
+  r.map_id = s.slam ? s.slam->map_id : 0u;
+  return r;
+}
+
+}  // namespace
+
 void Recorder::WriteFrame(const SceneState& s) {
   const fs::path dir(dir_);
   const CameraFrame& f = *s.camera;
+  const RecordedFrame r = RecordedFrameOf(s);
   const double now_s = SteadySeconds();
   if (Stopped(now_s)) return;  // the disk refused a write less than 5 s ago
   char name[32];
@@ -315,20 +316,20 @@ void Recorder::WriteFrame(const SceneState& s) {
     return;
   }
   char head[160];
-  std::snprintf(head, sizeof(head), "%llu,%.6f,%d,%s,%s", static_cast<unsigned long long>(f.number),
-                f.t_s, f.pose_valid ? 1 : 0, proto::ToString(s.tracking_state), name);
+  std::snprintf(head, sizeof(head), "%llu,%.6f,%d,%s,%s", static_cast<unsigned long long>(r.number),
+                r.t_s, r.pose_valid ? 1 : 0, proto::ToString(r.tracking_state), name);
   std::string line = head;
-  AppendPose(&line, f.T_world_cam);
-  AppendPose(&line, s.T_world_body);
-  if (std::isfinite(s.altitude_m)) {
+  AppendPose(&line, r.T_world_cam);
+  AppendPose(&line, r.T_world_body);
+  if (std::isfinite(r.altitude_m)) {
     char alt[64];
-    std::snprintf(alt, sizeof(alt), ",%.6f,%s", s.altitude_m, proto::ToString(s.altitude_source));
+    std::snprintf(alt, sizeof(alt), ",%.6f,%s", r.altitude_m, proto::ToString(r.altitude_source));
     line += alt;
   } else {
     line += ",,";
   }
   line += ',';
-  line += std::to_string(s.slam ? s.slam->map_id : 0u);
+  line += std::to_string(r.map_id);
   line += '\n';
   // Flushed per line: a crash loses no complete line; a refused one is cut back whole.
   if (!AppendLineChecked(frames_csv_, line)) {
@@ -347,7 +348,7 @@ void Recorder::WriteFrame(const SceneState& s) {
     AppendLineChecked(trajectory_, row);  // derived from frames.csv: a lost row costs nothing
   }
   Succeeded();
-  WriteMcap(s, true);
+  WriteMcap(s, &r);
 }
 
 void Recorder::Write(const SceneState& s) {
@@ -368,15 +369,14 @@ void Recorder::Write(const SceneState& s) {
   if (s.ground && s.ground->version != ground_version_) {
     ground_version_ = s.ground->version;
     AppendLineChecked(ground_csv_, ground::MetricsCsvRow(s.ground->last));
-    WriteMcap(s, false);
+    WriteMcap(s, nullptr);
     // Tiles that left the snapshot (a new SLAM map dropped them) leave the recording too.
     for (auto it = tile_revisions_.begin(); it != tile_revisions_.end();) {
       if (s.ground->tiles.count(it->first)) {
         ++it;
         continue;
       }
-      const std::string stem = std::to_string(static_cast<int32_t>(it->first >> 32)) + "_" +
-                               std::to_string(static_cast<int32_t>(it->first & 0xffffffff));
+      const std::string stem = TileStem(it->first);
       std::error_code ec;
       fs::remove(dir / "ground" / (stem + ".ply"), ec);
       fs::remove(dir / "ground" / (stem + ".png"), ec);

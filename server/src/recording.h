@@ -43,6 +43,7 @@
 namespace egoexo::server {
 class McapWriter;
 class McapDive;
+struct RecordedFrame;
 }  // namespace egoexo::server
 
 namespace egoexo::server {
@@ -96,7 +97,8 @@ class Recorder {
   std::unique_ptr<McapWriter> mcap_;
   std::unique_ptr<McapDive> mcap_dive_;
   std::map<int64_t, uint64_t> mcap_tiles_;  // tiles sent: key -> revision
-  void WriteMcap(const SceneState& state, bool new_frame);
+  // The new camera frame (`frame`, as frames.csv got it) or, null, the state's ground.
+  void WriteMcap(const SceneState& state, const RecordedFrame* frame);
   void CloseMcap();
   // Disk trouble (writer thread; Status() reads under the mutex).
   bool Stopped(double now_s);  // stopped and not yet due for a retry: the frame is lost

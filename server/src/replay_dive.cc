@@ -7,6 +7,7 @@
 #include <fstream>
 #include <iterator>
 
+#include "egoexo/common/files.h"
 #include "egoexo/common/time.h"
 #include "mcap_recording.h"
 
@@ -159,15 +160,9 @@ std::shared_ptr<const CameraFrame> ReplayDive::LoadFrame(size_t index) const {
       std::fprintf(stderr, "egoexo-server: %s\n", bytes.error().message.c_str());
     }
   } else {
-    const std::filesystem::path path = std::filesystem::path(recording_.dir) / r.file;
-    std::error_code ec;
-    const uintmax_t size = std::filesystem::file_size(path, ec);
-    if (!ec && size <= kMaxRecordedFrameBytes) {
-      jpeg.resize(static_cast<size_t>(size));
-      std::ifstream in(path, std::ios::binary);
-      in.read(reinterpret_cast<char*>(jpeg.data()), static_cast<std::streamsize>(jpeg.size()));
-      jpeg.resize(static_cast<size_t>(std::max<std::streamsize>(0, in.gcount())));
-    }
+    const Expected<std::string> bytes =
+        ReadSmallFile(std::filesystem::path(recording_.dir) / r.file, kMaxRecordedFrameBytes);
+    if (bytes.ok()) jpeg.assign(bytes->begin(), bytes->end());
   }
   pipeline::CameraFrameInfo info;
   info.number = r.number;

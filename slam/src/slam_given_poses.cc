@@ -44,21 +44,9 @@ FrameResult SlamSystem::TrackWithPose(const cv::Mat& image, double t_s,
       // The last frame's points where the given pose puts them (the motion model's windows),
       // else the reference keyframe's; then the local map, as tracking does.
       std::vector<ProjectionQuery> queries;
-      const Frame* from = s.have_last ? &s.last : nullptr;
-      if (from) {
-        const Features& lf = *from->features;
-        for (size_t i = 0; i < from->points.size(); ++i) {
-          const MapPointPtr& p = from->points[i];
-          if (p && !p->bad) queries.push_back({p, lf.keypoints[i].octave, lf.keypoints[i].angle});
-        }
-      }
-      if (queries.empty() && s.reference_kf) {
-        const Features& kf = *s.reference_kf->features;
-        for (size_t i = 0; i < s.reference_kf->points.size(); ++i) {
-          const MapPointPtr& p = s.reference_kf->points[i];
-          if (p && !p->bad) queries.push_back({p, kf.keypoints[i].octave, kf.keypoints[i].angle});
-        }
-      }
+      if (s.have_last) queries = SeenPointQueries(s.last.points, *s.last.features);
+      if (queries.empty() && s.reference_kf)
+        queries = SeenPointQueries(s.reference_kf->points, *s.reference_kf->features);
       if (SearchByProjection(s.K, s.pyramid, queries, 15.0, 0.9, true, &cur) < 20) {
         cur.Reset(cur.features->size());
         SearchByProjection(s.K, s.pyramid, queries, 30.0, 0.9, true, &cur);

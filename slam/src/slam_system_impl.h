@@ -175,5 +175,11 @@ cv::Mat Thumbnail(const cv::Mat& gray);
 int MatchedPoints(const Frame& f);
 // Drops the outliers of the last pose optimisation from the frame's matches.
 void DropOutliers(Frame& cur);
+// Projection queries for the good map points `points` holds per keypoint of `features` (a
+// frame's or a keyframe's), each with the level and angle it was seen at; `outlier` (if given)
+// leaves out the keypoints it marks.
+std::vector<ProjectionQuery> SeenPointQueries(const std::vector<MapPointPtr>& points,
+                                              const Features& features,
+                                              const std::vector<bool>* outlier = nullptr);
 
 }  // namespace egoexo::slam

@@ -75,6 +75,18 @@ int SlamSystem::Impl::ClassifyAtPose(Frame& cur) {
   return inliers;
 }
 
+std::vector<ProjectionQuery> SeenPointQueries(const std::vector<MapPointPtr>& points,
+                                              const Features& features,
+                                              const std::vector<bool>* outlier) {
+  std::vector<ProjectionQuery> queries;
+  for (size_t i = 0; i < points.size(); ++i) {
+    const MapPointPtr& p = points[i];
+    if (p && !p->bad && !(outlier && (*outlier)[i]))
+      queries.push_back({p, features.keypoints[i].octave, features.keypoints[i].angle});
+  }
+  return queries;
+}
+
 int MatchedPoints(const Frame& f) {
   return static_cast<int>(
       std::count_if(f.points.begin(), f.points.end(), [](const MapPointPtr& p) { return p; }));
@@ -116,16 +128,10 @@ bool SlamSystem::Impl::TrackWithMotionModel(Frame& cur) {
 
 bool SlamSystem::Impl::TrackFromPredictions(const std::vector<Isometry3>& predictions,
                                             int min_inliers, Frame& cur) {
-  std::vector<ProjectionQuery> queries;
-  const Features& lf = *last.features;
-  for (size_t i = 0; i < last.points.size(); ++i) {
-    const MapPointPtr& p = last.points[i];
-    if (p && !p->bad && !last.outlier[i]) {
-      queries.push_back({p, lf.keypoints[i].octave, lf.keypoints[i].angle});
-    }
-  }
   // The 15 then 30 px windows around a motion prediction cover a car at 10 Hz.
-  return TrackFromPredictions(predictions, min_inliers, queries, 15.0, cur);
+  return TrackFromPredictions(predictions, min_inliers,
+                              SeenPointQueries(last.points, *last.features, &last.outlier), 15.0,
+                              cur);
 }
 
 bool SlamSystem::Impl::TrackFromPredictions(const std::vector<Isometry3>& predictions,
